@@ -1,0 +1,60 @@
+"""The ``dynid`` command line: a thin layer over the library.
+
+Each subcommand lives in ``dynid.commands.<name>``, which defines ``register(subparsers)``; the
+module keeps heavy imports inside its ``run`` function so that ``dynid --help`` stays fast. Any
+:class:`~dynid.exceptions.DynidError` becomes one line on stderr and exit code 2 (``--debug`` shows
+the traceback instead).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from dynid import __version__
+from dynid.exceptions import DynidError
+
+__all__ = ["build_parser", "main"]
+
+# Subcommand modules, in the order ``dynid --help`` lists them.
+COMMANDS: tuple[str, ...] = ()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="dynid",
+        description="Identify robot dynamic parameters from joint logs with regressive "
+        "differential filters (Cedro & Janecki).",
+    )
+    parser.add_argument("--version", action="version", version=f"dynid {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f"dynid.commands.{name}").register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``dynid`` command line; return the exit code (0 ok, 2 bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except DynidError as err:
+        if args.debug:
+            raise
+        print(f"dynid {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"dynid {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,122 @@
+"""The :class:`Log` container: sampled joint positions and torques, optionally with ground truth."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from dynid.exceptions import JointMismatchError, LogFormatError
+
+__all__ = ["Log"]
+
+
+def _as_matrix(name: str, value: Any, shape: tuple[int, int], source: str | None) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 1 and shape[1] == 1:
+        arr = arr[:, None]
+    if arr.shape != shape:
+        where = f"{source}: " if source else ""
+        raise LogFormatError(
+            f"{where}{name} has shape {arr.shape}, expected {shape} (samples x joints)", file=source
+        )
+    return arr
+
+
+@dataclass(frozen=True)
+class Log:
+    """A log of one robot's joints, sampled at times ``t``.
+
+    Attributes:
+        t: sample times, shape (K,) [s], strictly increasing.
+        joint_names: names of the n joints, in column order (as in the URDF).
+        q: measured joint positions, shape (K, n) [rad] (or [m] for prismatic joints).
+        tau: measured joint torques, shape (K, n) [N·m] (or [N]).
+        dq: joint velocities if the log has them (simulated logs: ground truth), (K, n) [rad/s].
+        ddq: joint accelerations if the log has them (simulated logs: ground truth), (K, n)
+            [rad/s²].
+        q_true: noise-free positions of a simulated log, (K, n) [rad].
+        tau_true: noise-free torques of a simulated log, (K, n) [N·m].
+        source: where the log came from (a file name), used in error messages.
+        meta: free-form information (simulation settings, resampling notes).
+    """
+
+    t: np.ndarray
+    joint_names: tuple[str, ...]
+    q: np.ndarray
+    tau: np.ndarray
+    dq: np.ndarray | None = None
+    ddq: np.ndarray | None = None
+    q_true: np.ndarray | None = None
+    tau_true: np.ndarray | None = None
+    source: str | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float).reshape(-1)
+        names = tuple(str(n) for n in self.joint_names)
+        if len(set(names)) != len(names):
+            dup = sorted({n for n in names if names.count(n) > 1})
+            raise JointMismatchError(
+                f"{self.source or 'log'}: duplicated joints {', '.join(dup)}", file=self.source
+            )
+        shape = (t.size, len(names))
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "joint_names", names)
+        for name in ("q", "tau", "dq", "ddq", "q_true", "tau_true"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _as_matrix(name, value, shape, self.source))
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples K."""
+        return int(self.t.size)
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints n."""
+        return len(self.joint_names)
+
+    @property
+    def duration(self) -> float:
+        """Time between the first and the last sample [s]."""
+        return float(self.t[-1] - self.t[0]) if self.t.size else 0.0
+
+    @property
+    def dt(self) -> float:
+        """Median sampling period [s]."""
+        if self.t.size < 2:
+            raise LogFormatError(f"{self.source or 'log'}: fewer than 2 samples", file=self.source)
+        return float(np.median(np.diff(self.t)))
+
+    def select(self, joint_names: Sequence[str]) -> Log:
+        """Return the log restricted to (and reordered as) ``joint_names``.
+
+        Raises:
+            JointMismatchError: if a requested joint is not in the log.
+        """
+        missing = [n for n in joint_names if n not in self.joint_names]
+        if missing:
+            raise JointMismatchError(
+                f"{self.source or 'log'}: joints missing from the log: {', '.join(missing)} "
+                f"(log has: {', '.join(self.joint_names)})",
+                file=self.source,
+                joint=missing[0],
+            )
+        idx = [self.joint_names.index(n) for n in joint_names]
+        cols = {
+            name: (None if getattr(self, name) is None else getattr(self, name)[:, idx])
+            for name in ("q", "tau", "dq", "ddq", "q_true", "tau_true")
+        }
+        return replace(self, joint_names=tuple(joint_names), **cols)
+
+    def slice(self, start: int, stop: int) -> Log:
+        """Return samples ``start:stop`` of the log."""
+        cols = {
+            name: (None if getattr(self, name) is None else getattr(self, name)[start:stop])
+            for name in ("q", "tau", "dq", "ddq", "q_true", "tau_true")
+        }
+        return replace(self, t=self.t[start:stop], **cols)

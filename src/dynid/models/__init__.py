@@ -1,0 +1,1 @@
+"""URDF models shipped with dynid (see the top-level ``models/`` folder)."""

@@ -1,0 +1,212 @@
+"""Robot models: a URDF (file or example-robot-data name) loaded into Pinocchio.
+
+Only fixed-base robots whose joints all have one position and one velocity (revolute, prismatic)
+are supported: identification from joint logs needs one position and one torque per joint.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from functools import cached_property
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dynid.exceptions import ModelError
+
+__all__ = ["Robot", "bundled_model_path", "load_robot"]
+
+BUNDLED_MODELS = ("arm4",)
+
+
+def bundled_model_path(name: str = "arm4") -> Path:
+    """Path of a URDF shipped with dynid (``"arm4"``: the paper's 4-joint manipulator)."""
+    if name not in BUNDLED_MODELS:
+        raise ModelError(f"unknown bundled model {name!r}; available: {', '.join(BUNDLED_MODELS)}")
+    return Path(str(resources.files("dynid.models").joinpath(f"{name}.urdf")))
+
+
+@dataclass
+class Robot:
+    """A fixed-base robot: its Pinocchio model and what identification needs to know of it.
+
+    Attributes:
+        model: the Pinocchio model (mutable: parametrizations write into it in place).
+        joint_names: names of the actuated joints, in Pinocchio's order (= q and τ columns).
+        urdf_path: the URDF file the model came from, if any.
+        package_dirs: directories in which ``package://`` URIs of the URDF are resolved.
+        locked: joints removed from the model, locked at the given positions [rad] / [m].
+    """
+
+    model: Any
+    joint_names: tuple[str, ...]
+    urdf_path: Path | None = None
+    package_dirs: tuple[str, ...] = ()
+    locked: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def nq(self) -> int:
+        """Number of joints (positions = velocities)."""
+        return int(self.model.nq)
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower position limits (n,) [rad]."""
+        return np.array(self.model.lowerPositionLimit, dtype=float)
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper position limits (n,) [rad]."""
+        return np.array(self.model.upperPositionLimit, dtype=float)
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """Velocity limits (n,) [rad/s]."""
+        return np.array(self.model.velocityLimit, dtype=float)
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Effort limits (n,) [N·m]."""
+        return np.array(self.model.effortLimit, dtype=float)
+
+    @cached_property
+    def data(self) -> Any:
+        """A Pinocchio ``Data`` for :attr:`model` (shared scratch space; not thread-safe)."""
+        return self.model.createData()
+
+    @cached_property
+    def visual_model(self) -> Any:
+        """Pinocchio ``GeometryModel`` of the URDF's visual elements (loaded on first use)."""
+        import pinocchio as pin
+
+        if self.urdf_path is None:
+            raise ModelError("robot has no URDF file, so no visual geometry")
+        full = pin.buildModelFromUrdf(str(self.urdf_path))
+        geom = pin.buildGeomFromUrdf(
+            full, str(self.urdf_path), pin.GeometryType.VISUAL, package_dirs=list(self.package_dirs)
+        )
+        if self.locked:
+            ids = [full.getJointId(n) for n in self.locked]
+            q0 = pin.neutral(full)
+            for name, value in self.locked.items():
+                q0[full.joints[full.getJointId(name)].idx_q] = value
+            _, geom = pin.buildReducedModel(full, geom, ids, q0)
+        return geom
+
+    def joint_index(self, name: str) -> int:
+        """Column of joint ``name`` in q and τ.
+
+        Raises:
+            ModelError: if the robot has no such joint.
+        """
+        try:
+            return self.joint_names.index(name)
+        except ValueError:
+            raise ModelError(
+                f"robot has no joint {name!r} (joints: {', '.join(self.joint_names)})", joint=name
+            ) from None
+
+
+def _erd_package_dirs(urdf: Path) -> tuple[str, ...]:
+    # example-robot-data URDFs use package://example-robot-data/robots/<name>_description/...: the
+    # package root is two levels above the "robots" folder (as its own loaders pass it).
+    return tuple(str(p.parent.parent) for p in urdf.parents if p.name == "robots")[:1]
+
+
+def load_robot(
+    source: str | os.PathLike[str],
+    *,
+    lock: dict[str, float] | None = None,
+    package_dirs: tuple[str, ...] = (),
+) -> Robot:
+    """Load a fixed-base robot from a URDF file, a bundled model or an example-robot-data name.
+
+    Args:
+        source: a path to a ``.urdf`` file; ``"arm4"`` (bundled); or an example-robot-data name
+            such as ``"ur5"`` or ``"panda"``.
+        lock: joints to remove from the model, locked at the given positions [rad] (e.g. gripper
+            fingers that the log does not contain).
+        package_dirs: extra directories for resolving ``package://`` URIs.
+
+    Raises:
+        ModelError: missing or malformed file, unknown name, floating base, joints with nq != nv.
+    """
+    import pinocchio as pin
+
+    text = os.fspath(source)
+    path = Path(text)
+    if text in BUNDLED_MODELS:
+        path = bundled_model_path(text)
+    elif not path.suffix and not path.exists():
+        path = _erd_urdf(text)
+    if not path.is_file():
+        raise ModelError(f"{path}: no such URDF file", file=str(path))
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except (RuntimeError, ValueError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ModelError(f"{path}: not a valid URDF ({first})", file=str(path)) from err
+    return _robot_from_model(model, path, package_dirs + _erd_package_dirs(path), lock or {})
+
+
+def _erd_urdf(name: str) -> Path:
+    """URDF path of an example-robot-data robot, without building its model."""
+    from example_robot_data import getModelPath
+    from example_robot_data.robots_loader import ROBOTS
+
+    loader = ROBOTS.get(name)
+    if loader is None or not loader.urdf_filename:
+        raise ModelError(
+            f"{name}: no such file, and not an example-robot-data robot with a URDF "
+            "(try one of: ur5, ur10, panda, z1, xarm7, double_pendulum)"
+        )
+    if loader.free_flyer:
+        raise ModelError(
+            f"{name}: example-robot-data loads it with a floating base; dynid supports fixed-base "
+            "robots only (pass its URDF file to treat the base as fixed)"
+        )
+    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    return Path(getModelPath(sub)) / sub
+
+
+def _robot_from_model(
+    model: Any, path: Path | None, package_dirs: tuple[str, ...], lock: dict[str, float]
+) -> Robot:
+    import pinocchio as pin
+
+    where = f"{path}: " if path else ""
+    names = [model.names[i] for i in range(1, model.njoints)]
+    for i in range(1, model.njoints):
+        joint = model.joints[i]
+        if joint.nq != joint.nv or joint.nv != 1:
+            kind = joint.shortname()
+            hint = "a floating base" if "FreeFlyer" in kind else f"a {kind} joint"
+            raise ModelError(
+                f"{where}joint {model.names[i]!r} is {hint} (nq={joint.nq}, nv={joint.nv}); dynid "
+                "supports fixed-base robots with 1-DoF joints only",
+                file=str(path) if path else None,
+                joint=model.names[i],
+            )
+    unknown = [n for n in lock if n not in names]
+    if unknown:
+        raise ModelError(
+            f"{where}cannot lock unknown joints {', '.join(unknown)} (joints: {', '.join(names)})",
+            file=str(path) if path else None,
+            joint=unknown[0],
+        )
+    if lock:
+        q0 = pin.neutral(model)
+        for name, value in lock.items():
+            q0[model.joints[model.getJointId(name)].idx_q] = float(value)
+        model = pin.buildReducedModel(model, [model.getJointId(n) for n in lock], q0)
+        names = [model.names[i] for i in range(1, model.njoints)]
+    return Robot(
+        model=model,
+        joint_names=tuple(names),
+        urdf_path=path,
+        package_dirs=package_dirs,
+        locked=dict(lock),
+    )

@@ -1,0 +1,49 @@
+"""Robot loading: bundled model, example-robot-data names, refusals."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from dynid import load_robot
+from dynid.exceptions import ModelError
+
+
+def test_bundled_arm4_loads_with_four_revolute_joints():
+    robot = load_robot("arm4")
+    assert robot.joint_names == ("joint1", "joint2", "joint3", "joint4")
+    assert robot.nq == 4
+    assert np.all(robot.effort_limit > 0)
+
+
+def test_example_robot_data_name_loads_ur5():
+    robot = load_robot("ur5")
+    assert robot.nq == 6
+    assert robot.urdf_path is not None and robot.urdf_path.is_file()
+
+
+def test_locked_fingers_are_removed_from_panda():
+    robot = load_robot("panda", lock={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0})
+    assert robot.nq == 7
+    assert "panda_finger_joint1" not in robot.joint_names
+
+
+def test_floating_base_name_is_refused():
+    with pytest.raises(ModelError, match="floating base"):
+        load_robot("so100")
+
+
+def test_missing_and_malformed_files(tmp_path):
+    with pytest.raises(ModelError, match="no such URDF"):
+        load_robot(tmp_path / "absent.urdf")
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'>")
+    with pytest.raises(ModelError, match="not a valid URDF"):
+        load_robot(bad)
+
+
+def test_free_flyer_model_is_refused():
+    from dynid.robot import _robot_from_model
+
+    model = pin.buildModelFromUrdf(str(load_robot("arm4").urdf_path), pin.JointModelFreeFlyer())
+    with pytest.raises(ModelError, match="floating base"):
+        _robot_from_model(model, None, (), {})
