@@ -1,0 +1,211 @@
+r"""Physically consistent standard parameters by log-Cholesky parametrization (Rucker & Wensing 2022).
+
+Each body's 10 standard parameters are written as :math:`\pi_i = f(\theta_i)` with
+:math:`\theta_i = [\alpha, d_1, d_2, d_3, s_{12}, s_{23}, s_{13}, t_1, t_2, t_3]` (Pinocchio's
+``LogCholeskyParameters`` order): the pseudo-inertia :math:`J = U U^T` with
+:math:`U = e^\alpha [[e^{d_1}, s_{12}, s_{13}, t_1], [0, e^{d_2}, s_{23}, t_2], [0, 0, e^{d_3}, t_3],
+[0, 0, 0, 1]]` is positive definite for every real :math:`\theta_i`, so every estimate is a physical
+rigid body (positive mass, inertia satisfying the triangle inequalities). Armature and friction are
+bounded below by zero.
+
+The estimate minimises
+
+.. math:: \|W(\tau - Y\pi(\theta))\|^2 + \sum_j \lambda_j (\pi_j(\theta) - \pi_{0,j})^2,
+
+the second term a weak prior that pulls the directions the data do not identify toward the starting
+model :math:`\pi_0` (the input URDF): :math:`\lambda_j = \epsilon^2 (\|Y_j\|^2 + 10^{-6}\max_k\|Y_k\|^2)`
+with :math:`\epsilon` = ``prior_weight`` (default 1e-3), so identified directions move by a relative
+:math:`O(\epsilon^2)` only. The data term is reduced once by a QR factorisation of the weighted
+regressor (p rows instead of K·n), so each iteration costs O(p²).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+
+__all__ = [
+    "ConsistentFit",
+    "fit_consistent",
+    "log_cholesky_from_standard",
+    "nearest_consistent",
+    "standard_from_log_cholesky",
+]
+
+_FLIP = np.eye(4)[::-1]
+
+
+def standard_from_log_cholesky(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """π (10,) and dπ/dθ (10, 10) of one body from its log-Cholesky parameters."""
+    import pinocchio as pin
+
+    lc = pin.LogCholeskyParameters(np.asarray(theta, dtype=float))
+    return np.asarray(lc.toDynamicParameters()), np.asarray(lc.calculateJacobian())
+
+
+def _pseudo_inertia(pi: np.ndarray) -> np.ndarray:
+    import pinocchio as pin
+
+    return np.asarray(pin.PseudoInertia.FromDynamicParameters(np.asarray(pi, float)).toMatrix())
+
+
+def nearest_consistent(pi: np.ndarray, *, rel_floor: float = 1e-6) -> np.ndarray:
+    """Standard parameters of one body made strictly physical.
+
+    The pseudo-inertia's eigenvalues are raised to at least ``rel_floor`` times the largest (a zero
+    mass becomes a tiny one), which turns point masses and massless links into valid starting points.
+    """
+    import pinocchio as pin
+
+    j = _pseudo_inertia(pi)
+    vals, vecs = np.linalg.eigh(j)
+    top = max(float(vals.max()), 1e-12)
+    vals = np.maximum(vals, rel_floor * top)
+    j = (vecs * vals) @ vecs.T
+    return np.asarray(pin.PseudoInertia.FromMatrix(0.5 * (j + j.T)).toDynamicParameters())
+
+
+def log_cholesky_from_standard(pi: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`standard_from_log_cholesky` for a physical body (positive-definite J).
+
+    Raises:
+        ValueError: if the pseudo-inertia is not positive definite.
+    """
+    j = _pseudo_inertia(pi)
+    try:
+        low = np.linalg.cholesky(_FLIP @ j @ _FLIP)
+    except np.linalg.LinAlgError as err:
+        raise ValueError("pseudo-inertia is not positive definite") from err
+    u = _FLIP @ low @ _FLIP
+    ea = u[3, 3]
+    u = u / ea
+    return np.array(
+        [
+            np.log(ea),
+            np.log(u[0, 0]),
+            np.log(u[1, 1]),
+            np.log(u[2, 2]),
+            u[0, 1],
+            u[1, 2],
+            u[0, 2],
+            u[0, 3],
+            u[1, 3],
+            u[2, 3],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class ConsistentFit:
+    """Result of :func:`fit_consistent`.
+
+    Attributes:
+        pi: physically consistent parameters (p,) (10 per body, then the extra columns).
+        residual: τ − Y π, unweighted (K, n) [N·m].
+        iterations: function evaluations of the solver.
+        success: whether the solver reported convergence.
+    """
+
+    pi: np.ndarray
+    residual: np.ndarray
+    iterations: int
+    success: bool
+
+
+def fit_consistent(
+    y: np.ndarray,
+    tau: np.ndarray,
+    n_bodies: int,
+    prior: np.ndarray,
+    *,
+    weights: np.ndarray | None = None,
+    prior_weight: float = 1e-3,
+    start: np.ndarray | None = None,
+    max_nfev: int = 500,
+    method: str | None = None,
+    x_scale: str | float = "jac",
+    tol: float = 1e-10,
+) -> ConsistentFit:
+    """Physically consistent least squares (see the module docstring).
+
+    Args:
+        y: standard regressor (K, n, p) with 10 columns per body first, then extras (armature,
+            friction), which are constrained to be non-negative.
+        tau: torques (K, n) [N·m].
+        n_bodies: number of bodies (10 columns each).
+        prior: the starting model's parameters π0 (p,); also the default start, after
+            :func:`nearest_consistent`.
+        weights: per-joint weights (n,).
+        prior_weight: ε of the prior term.
+        start: optional starting parameters (p,) (made consistent first), e.g. a projection of an
+            unconstrained estimate.
+        max_nfev: cap on solver evaluations. Bodies whose true pseudo-inertia is singular (point
+            masses, or URDF inertias on the triangle-inequality boundary, as in UR5's wrist) are
+            approached only asymptotically by the log-Cholesky map; the cap stops that creep once
+            the torque residual has converged (measured on UR5: 400 evaluations leave the residual
+            within 1e-5 relative of the unconstrained one).
+        method: ``scipy.optimize.least_squares`` method (default ``"lm"``, ``"trf"`` with bounds).
+        x_scale: its ``x_scale``.
+        tol: its ``xtol``, ``ftol`` and ``gtol``.
+    """
+    k, n, p = y.shape
+    w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
+    yw = (y * w[None, :, None]).reshape(k * n, p)
+    tw = (tau * w[None, :]).reshape(k * n)
+    # Reduce the data term: ‖A π − b‖² = ‖R π − Qᵀb‖² + const.
+    _, r = scipy.linalg.qr(np.column_stack([yw, tw]), mode="economic")
+    r_pi, z = r[:, :p], r[:, p]
+    col2 = np.sum(yw**2, axis=0)
+    lam = prior_weight**2 * (col2 + 1e-6 * col2.max())
+    sqrt_lam = np.sqrt(lam)
+    nb10 = 10 * n_bodies
+    prior = np.asarray(prior, dtype=float)
+    x0_pi = prior if start is None else np.asarray(start, dtype=float)
+    x0 = np.empty(p)
+    for b in range(n_bodies):
+        sl = slice(10 * b, 10 * b + 10)
+        x0[sl] = log_cholesky_from_standard(nearest_consistent(x0_pi[sl]))
+    x0[nb10:] = np.maximum(x0_pi[nb10:], 0.0)
+
+    def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pi = np.empty(p)
+        jac = np.zeros((p, p))
+        for b in range(n_bodies):
+            sl = slice(10 * b, 10 * b + 10)
+            pi[sl], jac[sl, sl] = standard_from_log_cholesky(x[sl])
+        pi[nb10:] = x[nb10:]
+        jac[nb10:, nb10:] = np.eye(p - nb10)
+        return pi, jac
+
+    def fun(x: np.ndarray) -> np.ndarray:
+        with np.errstate(over="ignore", invalid="ignore"):
+            pi, _ = unpack(x)
+            out = np.concatenate([r_pi @ pi - z, sqrt_lam * (pi - prior)])
+        # A trial step that overflows exp() gets a huge residual, so the solver backs off.
+        return np.nan_to_num(out, nan=1e150, posinf=1e150, neginf=-1e150)
+
+    def jac(x: np.ndarray) -> np.ndarray:
+        _, d = unpack(x)
+        return np.vstack([r_pi @ d, sqrt_lam[:, None] * d])
+
+    lower = np.full(p, -np.inf)
+    lower[nb10:] = 0.0
+    bounded = p > nb10
+    sol = scipy.optimize.least_squares(
+        fun,
+        x0,
+        jac=jac,
+        bounds=(lower, np.full(p, np.inf)) if bounded else (-np.inf, np.inf),
+        method=method or ("trf" if bounded else "lm"),
+        x_scale=x_scale,
+        max_nfev=max_nfev,
+        xtol=tol,
+        ftol=tol,
+        gtol=tol,
+    )
+    pi, _ = unpack(sol.x)
+    resid = tau - np.einsum("knp,p->kn", y, pi)
+    return ConsistentFit(pi=pi, residual=resid, iterations=int(sol.nfev), success=bool(sol.success))

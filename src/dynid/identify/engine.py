@@ -1,0 +1,273 @@
+r"""Inverse-model identification (the paper's eq. 25 in discrete form).
+
+.. math:: \hat\theta = \arg\min_\theta \sum_k \|\tau^f_k - \hat\tau(\theta; q^f_k, \dot q^f_k,
+   \ddot q^f_k)\|^2
+
+where :math:`q^f, \dot q^f, \ddot q^f` are the derivative filter's outputs on the measured positions and
+:math:`\tau^f` is the measured torque through the same filter's output 0. No differential equation is
+solved: each evaluation is one inverse-dynamics (or regressor) pass over the samples.
+
+Linear parametrizations (standard inertial parameters, armature, friction) are solved through the base
+parameters by OLS, WLS, or physically consistent least squares; nonlinear ones (the paper's masses and
+lengths) by bounded nonlinear least squares (see :mod:`dynid.identify.nonlinear`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from dynid.exceptions import IdentificationError, InputError, JointMismatchError
+from dynid.identify.base import BaseParameters, base_parameters, structural_regressor
+from dynid.identify.consistent import fit_consistent
+from dynid.identify.linear import fit_linear, joint_weights
+from dynid.identify.regressor import joint_torque_regressor
+from dynid.identify.result import FilterSelection, IdentificationResult
+from dynid.identify.samples import Samples, filter_logs
+from dynid.logs.base import Log
+from dynid.robot import Robot
+
+__all__ = ["LINEAR_METHODS", "identify", "predict_torques"]
+
+LINEAR_METHODS = ("ols", "wls", "consistent")
+# Relative standard deviation above which a base parameter is reported as poorly identified [%].
+WARN_REL_STD = 25.0
+# A data column whose RMS is below this fraction of its RMS under random excitation is unexcited.
+UNEXCITED = 1e-6
+
+
+def _as_logs(robot: Robot, logs: Log | Sequence[Log]) -> list[Log]:
+    items = [logs] if isinstance(logs, Log) else list(logs)
+    if not items:
+        raise InputError("no logs given")
+    out = []
+    for log in items:
+        missing = [j for j in robot.joint_names if j not in log.joint_names]
+        if missing:
+            raise JointMismatchError(
+                f"{log.source or 'log'}: joints of the robot missing from the log: "
+                f"{', '.join(missing)} (log has: {', '.join(log.joint_names)})",
+                file=log.source,
+                joint=missing[0],
+            )
+        out.append(log.select(robot.joint_names))
+    return out
+
+
+def _default_parametrization(robot: Robot) -> Any:
+    from dynid.parametrization import StandardInertial
+
+    return StandardInertial(robot)
+
+
+def _make_estimator(estimator: Any, dt: float) -> Any:
+    if isinstance(estimator, str):
+        from dynid.filters import parse_filter
+
+        return parse_filter(estimator, dt=dt)
+    return estimator
+
+
+def identify(
+    robot: Robot,
+    logs: Log | Sequence[Log],
+    *,
+    parametrization: Any = None,
+    estimator: Any = "auto",
+    method: str | None = None,
+    stride: int | None = None,
+    trim_edges: bool = True,
+    prior: np.ndarray | None = None,
+    start: np.ndarray | None = None,
+    truth: bool = False,
+    prior_weight: float = 1e-3,
+) -> IdentificationResult:
+    """Identify the parameters of ``robot`` from ``logs``.
+
+    Args:
+        robot: the robot; its current model is the prior / starting point and is not modified.
+        logs: one or more logs (segments) at uniform sampling periods, joints named as the robot's.
+        parametrization: a :class:`dynid.parametrization.Parametrization`; default standard inertial
+            parameters of every body (:class:`~dynid.parametrization.StandardInertial`).
+        estimator: a derivative estimator (``RegressionFilter`` or a baseline), a spec string
+            (``"harris:80:4"``, ``"finite"``, ...), or ``"auto"`` to choose the regressive filter's
+            half-width and order from the data (:func:`dynid.identify.autofilter.choose_filter`).
+        method: ``"ols"``, ``"wls"`` or ``"consistent"`` (default) for linear parametrizations;
+            nonlinear ones always use bounded nonlinear least squares (``"nls"``).
+        stride: decimation after filtering (default: about M/8).
+        trim_edges: drop the filter's one-sided edge samples of every log (default).
+        prior: starting-model parameters (default: read from ``robot.model``).
+        start: initial guess for nonlinear parametrizations (default: the prior).
+        truth: use the simulated logs' ground truth instead of filtering (sanity checks).
+        prior_weight: ε of the consistent estimator's prior term.
+    """
+    t0 = time.perf_counter()
+    segments = _as_logs(robot, logs)
+    param = parametrization if parametrization is not None else _default_parametrization(robot)
+    selection: FilterSelection | None = None
+    if truth:
+        est = None
+    elif isinstance(estimator, str) and estimator == "auto":
+        from dynid.identify.autofilter import choose_filter
+
+        est, selection = choose_filter(robot, segments, trim_edges=trim_edges)
+    else:
+        est = _make_estimator(estimator, segments[0].dt)
+    samples = filter_logs(segments, est, stride=stride, trim_edges=trim_edges, truth=truth)
+    if samples.n_samples < 2:
+        raise InputError("too few samples left after trimming the filter's edges")
+    pi0 = np.asarray(param.from_model(robot.model) if prior is None else prior, dtype=float)
+    if param.linear:
+        method = method or "consistent"
+        if method not in LINEAR_METHODS:
+            raise InputError(f"method must be one of {', '.join(LINEAR_METHODS)}, got {method!r}")
+        fields = _identify_linear(robot, samples, param, pi0, method, prior_weight)
+    else:
+        from dynid.identify.nonlinear import identify_nonlinear
+
+        method = "nls"
+        fields = identify_nonlinear(robot, samples, param, pi0 if start is None else start)
+    warnings = list(fields.pop("warnings")) + _excitation_warnings(robot, samples)
+    return IdentificationResult(
+        names=tuple(param.names),
+        units=tuple(param.units),
+        joint_names=robot.joint_names,
+        torque_rms=np.sqrt(np.mean(samples.tau**2, axis=0)),
+        n_samples=samples.n_samples,
+        estimator="ground truth" if est is None else est.name,
+        estimator_info={"name": "ground truth"} if est is None else est.describe(),
+        method=method,
+        seconds=time.perf_counter() - t0,
+        warnings=tuple(warnings),
+        filter_selection=selection,
+        prior=pi0,
+        extra={"filter": est, "parametrization": param, "stride": stride, **fields.pop("extra")},
+        **fields,
+    )
+
+
+def _unexcited_columns(y: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    rms = np.sqrt(np.mean(y.reshape(-1, y.shape[-1]) ** 2, axis=0))
+    ref = np.sqrt(np.mean(reference**2, axis=0))
+    return rms < UNEXCITED * np.where(ref > 0, ref, 1.0)
+
+
+def _identify_linear(
+    robot: Robot,
+    samples: Samples,
+    param: Any,
+    pi0: np.ndarray,
+    method: str,
+    prior_weight: float,
+) -> dict[str, Any]:
+    model = robot.model
+    data = model.createData()
+    armature = bool(getattr(param, "armature", False))
+    friction = str(getattr(param, "friction", "none"))
+    y = joint_torque_regressor(
+        model, data, samples.q, samples.dq, samples.ddq, armature=armature, friction=friction
+    )
+    if y.shape[-1] != param.size:
+        raise IdentificationError(
+            f"regressor has {y.shape[-1]} columns but the parametrization {param.size} parameters"
+        )
+    ref = structural_regressor(model, armature=armature, friction=friction)
+    base = base_parameters(ref, param.names)
+    yb = base.columns(y)
+    beta0 = base.from_standard(pi0)
+    unexcited = _unexcited_columns(yb, base.columns(ref))
+    fixed = unexcited if unexcited.any() else None
+    fit = fit_linear(yb, samples.tau, fixed=fixed, fixed_values=beta0)
+    weights = None
+    if method in ("wls", "consistent"):
+        weights = joint_weights(fit.residual)
+        fit = fit_linear(yb, samples.tau, weights=weights, fixed=fixed, fixed_values=beta0)
+    warnings: list[str] = []
+    not_identified = set(np.flatnonzero(unexcited)) | set(fit.unidentified.tolist())
+    # Unidentified directions keep the prior's values.
+    beta = np.where(np.isin(np.arange(base.rank), sorted(not_identified)), beta0, fit.beta)
+    pi = _standard_from_base(base, beta, pi0)
+    extra: dict[str, Any] = {"weights": fit.weights}
+    if method == "consistent":
+        n_bodies = robot.model.njoints - 1
+        cf = fit_consistent(
+            y,
+            samples.tau,
+            n_bodies,
+            pi0,
+            weights=weights,
+            prior_weight=prior_weight,
+            start=pi,
+        )
+        pi = cf.pi
+        beta = base.from_standard(pi)
+        extra["solver_evaluations"] = cf.iterations
+    residual = samples.tau - np.einsum("knp,p->kn", y, pi)
+    beta_std = np.sqrt(np.clip(np.diag(fit.cov), 0.0, np.inf))
+    for i in sorted(not_identified):
+        beta_std[i] = np.inf
+    names = base.expressions()
+    for i in sorted(not_identified):
+        warnings.append(f"base parameter {names[i]!r} is not excited by the data: kept from prior")
+    rel = 100.0 * beta_std / np.maximum(np.abs(beta), 1e-300)
+    for i in np.flatnonzero(np.isfinite(rel) & (rel > WARN_REL_STD)):
+        warnings.append(
+            f"base parameter {names[i]!r} is poorly identified (rel. std {rel[i]:.3g} %)"
+        )
+    std = np.full(param.size, np.inf)
+    std[base.independent] = beta_std
+    return {
+        "theta": pi,
+        "std": std,
+        "residual_rms": np.sqrt(np.mean(residual**2, axis=0)),
+        "condition_number": fit.condition_number,
+        "rank": base.rank,
+        "base_names": tuple(names),
+        "beta": beta,
+        "beta_std": beta_std,
+        "warnings": warnings,
+        "extra": {**extra, "base": base},
+    }
+
+
+def _standard_from_base(base: BaseParameters, beta: np.ndarray, pi0: np.ndarray) -> np.ndarray:
+    """Standard parameters reproducing ``beta``: dependent ones kept at the prior."""
+    pi = np.array(pi0, dtype=float)
+    pi[base.independent] = beta - base.K @ pi0[base.dependent]
+    return pi
+
+
+def _excitation_warnings(robot: Robot, samples: Samples) -> list[str]:
+    out = []
+    span = samples.q.max(axis=0) - samples.q.min(axis=0)
+    for j, name in enumerate(robot.joint_names):
+        if span[j] < 1e-2:
+            out.append(
+                f"joint {name} barely moves (range {span[j]:.3g} rad): the parameters it alone "
+                "excites are poorly identified"
+            )
+    return out
+
+
+def predict_torques(robot: Robot, result: IdentificationResult, samples: Samples) -> np.ndarray:
+    """Torques (K, n) [N·m] the identified model predicts at filtered ``samples``."""
+    param = result.extra["parametrization"]
+    if param.linear:
+        y = joint_torque_regressor(
+            robot.model,
+            robot.model.createData(),
+            samples.q,
+            samples.dq,
+            samples.ddq,
+            armature=bool(getattr(param, "armature", False)),
+            friction=str(getattr(param, "friction", "none")),
+        )
+        return np.einsum("knp,p->kn", y, result.theta)
+    from dynid.dynamics import inverse_dynamics
+
+    model = robot.model.copy()
+    param.apply(model, result.theta)
+    return inverse_dynamics(model, model.createData(), samples.q, samples.dq, samples.ddq)

@@ -1,0 +1,117 @@
+r"""Linear least-squares estimators of base parameters: ordinary and weighted (Gautier).
+
+Both solve :math:`\min_\beta \sum_k \|W (\tau^f_k - Y_{b,k} \beta)\|^2` with the columns of
+:math:`Y_b` scaled to unit norm (which only improves the numerics) by an SVD-based solver.
+Ordinary least squares uses :math:`W = I`. Weighted least squares (Gautier & Poignet) uses
+:math:`W = \mathrm{diag}(1/\hat\sigma_j)`, where :math:`\hat\sigma_j` is the RMS of joint j's residual
+from a first OLS fit, so that every joint contributes according to its own noise level instead of
+its torque magnitude. Covariance: :math:`\hat\sigma^2 (Y_b^T W^2 Y_b)^{-1}` with
+:math:`\hat\sigma^2 = \|W r\|^2 / (N - r)`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["LinearFit", "fit_linear", "joint_weights"]
+
+# Singular values of the column-scaled regressor below this fraction of the largest are treated as
+# zero (directions the data do not identify).
+DATA_RANK_TOL = 1e-10
+
+
+@dataclass(frozen=True)
+class LinearFit:
+    """A (weighted) least-squares fit of τ ≈ Y β.
+
+    Attributes:
+        beta: estimate (r,).
+        cov: covariance of the estimate (r, r); infinite variance where the data do not identify.
+        residual: τ − Y β, unweighted, (K, n) [N·m].
+        weights: per-joint weights used (n,) [1/(N·m)].
+        condition_number: of the column-scaled, weighted regressor.
+        data_rank: numerical rank of that regressor.
+        unidentified: indices of parameters in directions the data do not determine.
+    """
+
+    beta: np.ndarray
+    cov: np.ndarray
+    residual: np.ndarray
+    weights: np.ndarray
+    condition_number: float
+    data_rank: int
+    unidentified: np.ndarray
+
+
+def joint_weights(residual: np.ndarray) -> np.ndarray:
+    """Gautier's per-joint weights 1/σ_j from a residual (K, n); joints with no residual weigh 1."""
+    sigma = np.sqrt(np.mean(residual**2, axis=0))
+    positive = sigma[sigma > 0]
+    floor = positive.max() * 1e-12 if positive.size else 1.0
+    return 1.0 / np.maximum(sigma, floor)
+
+
+def fit_linear(
+    y: np.ndarray,
+    tau: np.ndarray,
+    *,
+    weights: np.ndarray | None = None,
+    fixed: np.ndarray | None = None,
+    fixed_values: np.ndarray | None = None,
+) -> LinearFit:
+    """Solve τ ≈ Y β in the weighted least-squares sense.
+
+    Args:
+        y: regressor (K, n, r).
+        tau: torques (K, n) [N·m].
+        weights: per-joint weights (n,), default ones (OLS).
+        fixed: optional boolean mask (r,) of parameters held at ``fixed_values`` (e.g. the ones the data
+            do not identify, kept at their prior).
+        fixed_values: values of the fixed parameters (r,) (only the masked entries are used).
+    """
+    k, n, r = y.shape
+    w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
+    yw = (y * w[None, :, None]).reshape(k * n, r)
+    tw = (tau * w[None, :]).reshape(k * n)
+    free = np.ones(r, dtype=bool) if fixed is None else ~np.asarray(fixed, dtype=bool)
+    beta = np.zeros(r)
+    if fixed is not None and fixed_values is not None:
+        beta[~free] = np.asarray(fixed_values, dtype=float)[~free]
+        tw = tw - yw[:, ~free] @ beta[~free]
+    a = yw[:, free]
+    norms = np.linalg.norm(a, axis=0)
+    scale = np.where(norms > 0, norms, 1.0)
+    u, s, vt = np.linalg.svd(a / scale, full_matrices=False)
+    good = s > DATA_RANK_TOL * (s[0] if s.size else 1.0)
+    inv = np.where(good, 1.0 / np.where(good, s, 1.0), 0.0)
+    beta_free = (vt.T * inv) @ (u.T @ tw) / scale
+    beta[free] = beta_free
+    resid = tau - np.einsum("knr,r->kn", y, beta)
+    dof = max(k * n - int(good.sum()), 1)
+    sigma2 = float(np.sum((resid * w) ** 2)) / dof
+    cov = np.zeros((r, r))
+    cov_free = (vt.T * inv**2) @ vt / np.outer(scale, scale) * sigma2
+    # Directions with zero singular value: infinite variance for every parameter they touch.
+    unid = np.zeros(r, dtype=bool)
+    if not good.all():
+        null = vt[~good]
+        touched = np.any(np.abs(null) > 1e-8, axis=0)
+        idx_free = np.flatnonzero(free)
+        unid[idx_free[touched]] = True
+        cov_free[touched, :] = np.inf
+        cov_free[:, touched] = np.inf
+    cov[np.ix_(free, free)] = cov_free
+    cond = float(s[0] / s[good][-1]) if good.any() else np.inf
+    if not good.all():
+        cond = np.inf
+    return LinearFit(
+        beta=beta,
+        cov=cov,
+        residual=resid,
+        weights=w,
+        condition_number=cond,
+        data_rank=int(good.sum()),
+        unidentified=np.flatnonzero(unid),
+    )
