@@ -41,7 +41,7 @@ def ur5_data():
     model = robot.model
     data = model.createData()
     _, q, dq, ddq = sine_trajectory(6, duration=2.0, dt=2e-3)
-    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, dq, ddq)])
+    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, dq, ddq, strict=True)])
     return robot, q, dq, ddq, tau
 
 
@@ -62,7 +62,7 @@ def test_regressor_times_standard_parameters_is_rnea(name, sines):
         regressor_width(model, armature=True, friction="viscous+coulomb"),
     )
     theta = np.concatenate([_standard(model), model.armature, fv, fc])
-    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, dq, ddq)])
+    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, dq, ddq, strict=True)])
     tau += fv * dq + fc * coulomb_sign(dq)
     np.testing.assert_allclose(np.einsum("knp,p->kn", y, theta), tau, atol=1e-9)
 

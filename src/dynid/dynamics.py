@@ -1,4 +1,4 @@
-"""Placeholder of the lead's branch until the simulation branch (issue 3) lands with the full module."""
+"""Placeholder until the simulation branch (issue 3) lands with the full module."""
 
 from __future__ import annotations
 

@@ -7,8 +7,10 @@ decomposition :math:`Y = Q R` separates them (Gautier 1990): column i is indepen
 
 .. math:: \beta = \pi_b + K \pi_d, \qquad K = R_{11}^{-1} R_{12},
 
-so that :math:`Y \pi = Y_b \beta` for every :math:`\pi`. The rank :math:`r` counts the diagonal entries
-of :math:`R` with :math:`|R_{ii}| > \text{tol}\,\max_j |R_{jj}|` (``RANK_TOL`` = 1e-8 by default) on a
+so that :math:`Y \pi = Y_b \beta` for every :math:`\pi`. The rank :math:`r` counts the diagonal
+entries
+of :math:`R` with :math:`|R_{ii}| > \text{tol}\,\max_j |R_{jj}|` (``RANK_TOL`` = 1e-8 by default)
+on a
 regressor built from random configurations, velocities and accelerations of the model (structural
 identifiability, independent of any log), after scaling every column to unit norm.
 """
@@ -33,7 +35,9 @@ _K_ZERO = 1e-9
 
 @dataclass(frozen=True)
 class BaseParameters:
-    """The map from standard parameters π (p,) to base parameters β (r,), β = π[independent] + K π[dependent].
+    """The map from standard parameters π (p,) to base parameters β (r,).
+
+    β = π[independent] + K π[dependent].
 
     Attributes:
         independent: indices into π of the r independent columns (pivot order).
@@ -95,7 +99,7 @@ def structural_regressor(
     n_samples: int = 200,
     seed: int = 0,
 ) -> np.ndarray:
-    """Regressor (n_samples * n, p) at random positions within limits, velocities and accelerations."""
+    """Regressor (n_samples * n, p) at random positions, velocities and accelerations."""
     rng = np.random.default_rng(seed)
     n = model.nv
     lower = np.asarray(model.lowerPositionLimit, dtype=float)
@@ -120,7 +124,8 @@ def base_parameters(
         y: stacked regressor, rich enough to reveal structural dependencies (see
             :func:`structural_regressor`).
         names: the p standard-parameter names.
-        tol: rank tolerance relative to the largest diagonal entry of R (columns scaled to unit norm).
+        tol: rank tolerance relative to the largest diagonal entry of R (columns scaled to unit
+        norm).
     """
     y = np.asarray(y, dtype=float)
     p = y.shape[1]

@@ -1,9 +1,12 @@
-r"""Physically consistent standard parameters by log-Cholesky parametrization (Rucker & Wensing 2022).
+r"""Physically consistent standard parameters by log-Cholesky parametrization.
+
+See Rucker & Wensing 2022.
 
 Each body's 10 standard parameters are written as :math:`\pi_i = f(\theta_i)` with
 :math:`\theta_i = [\alpha, d_1, d_2, d_3, s_{12}, s_{23}, s_{13}, t_1, t_2, t_3]` (Pinocchio's
 ``LogCholeskyParameters`` order): the pseudo-inertia :math:`J = U U^T` with
-:math:`U = e^\alpha [[e^{d_1}, s_{12}, s_{13}, t_1], [0, e^{d_2}, s_{23}, t_2], [0, 0, e^{d_3}, t_3],
+:math:`U = e^\alpha [[e^{d_1}, s_{12}, s_{13}, t_1], [0, e^{d_2}, s_{23}, t_2], [0, 0, e^{d_3},
+t_3],
 [0, 0, 0, 1]]` is positive definite for every real :math:`\theta_i`, so every estimate is a physical
 rigid body (positive mass, inertia satisfying the triangle inequalities). Armature and friction are
 bounded below by zero.
@@ -13,7 +16,8 @@ The estimate minimises
 .. math:: \|W(\tau - Y\pi(\theta))\|^2 + \sum_j \lambda_j (\pi_j(\theta) - \pi_{0,j})^2,
 
 the second term a weak prior that pulls the directions the data do not identify toward the starting
-model :math:`\pi_0` (the input URDF): :math:`\lambda_j = \epsilon^2 (\|Y_j\|^2 + 10^{-6}\max_k\|Y_k\|^2)`
+model :math:`\pi_0` (the input URDF): :math:`\lambda_j = \epsilon^2 (\|Y_j\|^2 +
+10^{-6}\max_k\|Y_k\|^2)`
 with :math:`\epsilon` = ``prior_weight`` (default 1e-3), so identified directions move by a relative
 :math:`O(\epsilon^2)` only. The data term is reduced once by a QR factorisation of the weighted
 regressor (p rows instead of K·n), so each iteration costs O(p²).
@@ -56,7 +60,8 @@ def nearest_consistent(pi: np.ndarray, *, rel_floor: float = 1e-6) -> np.ndarray
     """Standard parameters of one body made strictly physical.
 
     The pseudo-inertia's eigenvalues are raised to at least ``rel_floor`` times the largest (a zero
-    mass becomes a tiny one), which turns point masses and massless links into valid starting points.
+    mass becomes a tiny one), which turns point masses and massless links into valid starting
+    points.
     """
     import pinocchio as pin
 

@@ -3,12 +3,16 @@ r"""Inverse-model identification (the paper's eq. 25 in discrete form).
 .. math:: \hat\theta = \arg\min_\theta \sum_k \|\tau^f_k - \hat\tau(\theta; q^f_k, \dot q^f_k,
    \ddot q^f_k)\|^2
 
-where :math:`q^f, \dot q^f, \ddot q^f` are the derivative filter's outputs on the measured positions and
-:math:`\tau^f` is the measured torque through the same filter's output 0. No differential equation is
+where :math:`q^f, \dot q^f, \ddot q^f` are the derivative filter's outputs on the measured
+positions and
+:math:`\tau^f` is the measured torque through the same filter's output 0. No differential equation
+is
 solved: each evaluation is one inverse-dynamics (or regressor) pass over the samples.
 
-Linear parametrizations (standard inertial parameters, armature, friction) are solved through the base
-parameters by OLS, WLS, or physically consistent least squares; nonlinear ones (the paper's masses and
+Linear parametrizations (standard inertial parameters, armature, friction) are solved through the
+base
+parameters by OLS, WLS, or physically consistent least squares; nonlinear ones (the paper's masses
+and
 lengths) by bounded nonlinear least squares (see :mod:`dynid.identify.nonlinear`).
 """
 

@@ -3,7 +3,8 @@ r"""Linear least-squares estimators of base parameters: ordinary and weighted (G
 Both solve :math:`\min_\beta \sum_k \|W (\tau^f_k - Y_{b,k} \beta)\|^2` with the columns of
 :math:`Y_b` scaled to unit norm (which only improves the numerics) by an SVD-based solver.
 Ordinary least squares uses :math:`W = I`. Weighted least squares (Gautier & Poignet) uses
-:math:`W = \mathrm{diag}(1/\hat\sigma_j)`, where :math:`\hat\sigma_j` is the RMS of joint j's residual
+:math:`W = \mathrm{diag}(1/\hat\sigma_j)`, where :math:`\hat\sigma_j` is the RMS of joint j's
+residual
 from a first OLS fit, so that every joint contributes according to its own noise level instead of
 its torque magnitude. Covariance: :math:`\hat\sigma^2 (Y_b^T W^2 Y_b)^{-1}` with
 :math:`\hat\sigma^2 = \|W r\|^2 / (N - r)`.
@@ -67,7 +68,8 @@ def fit_linear(
         y: regressor (K, n, r).
         tau: torques (K, n) [N·m].
         weights: per-joint weights (n,), default ones (OLS).
-        fixed: optional boolean mask (r,) of parameters held at ``fixed_values`` (e.g. the ones the data
+        fixed: optional boolean mask (r,) of parameters held at ``fixed_values`` (e.g. the ones the
+        data
             do not identify, kept at their prior).
         fixed_values: values of the fixed parameters (r,) (only the masked entries are used).
     """

@@ -50,7 +50,9 @@ def joint_torque_regressor(
     Args:
         model: Pinocchio model (only its kinematics matter; inertias are not used).
         data: a ``Data`` of ``model``.
-        q: positions (K, n) [rad]; dq: velocities (K, n) [rad/s]; ddq: accelerations (K, n) [rad/s²].
+        q: positions (K, n) [rad].
+        dq: velocities (K, n) [rad/s].
+        ddq: accelerations (K, n) [rad/s²].
         armature: add the armature columns.
         friction: ``"none"``, ``"viscous"``, ``"coulomb"`` or ``"viscous+coulomb"``.
 

@@ -52,7 +52,8 @@ class Samples:
 def auto_stride(estimator: Any) -> int:
     """Default decimation after filtering: about 8 samples per filter half-width.
 
-    The filtered signals are band-limited to the filter's passband and their noise is correlated over
+    The filtered signals are band-limited to the filter's passband and their noise is correlated
+    over
     the window, so consecutive samples carry almost the same information; keeping one in
     ``edge_samples / 8`` loses little accuracy and divides the regressor cost accordingly.
     """
@@ -75,7 +76,8 @@ def filter_logs(
             ``edge_samples``); ignored when ``truth`` is true.
         stride: keep every ``stride``-th sample after filtering (default :func:`auto_stride`).
         trim_edges: drop the ``estimator.edge_samples`` samples at each end of every segment, where
-            the one-sided windows make the estimates noisier (default). With ``False`` they are used.
+            the one-sided windows make the estimates noisier (default). With ``False`` they are
+            used.
         truth: use the logs' ground-truth ``q_true``/``dq``/``ddq``/``tau_true`` columns instead of
             filtering (sanity checks on simulated logs).
 
@@ -111,9 +113,7 @@ def filter_logs(
             d = est.apply(log.q, axis=0)
             cols = (d[0], d[1], d[2], est.apply(log.tau, axis=0)[0])
         keep = slice(edge, log.n_samples - edge, stride)
-        parts.append(
-            tuple(c[keep] for c in cols)
-            + (np.full(len(range(*keep.indices(log.n_samples))), index), log.t[keep])
-        )
+        kept = len(range(*keep.indices(log.n_samples)))
+        parts.append((*(c[keep] for c in cols), np.full(kept, index), log.t[keep]))
     stacked = [np.concatenate([p[i] for p in parts]) for i in range(6)]
     return Samples(*stacked)
