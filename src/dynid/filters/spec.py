@@ -1,0 +1,64 @@
+"""Derivative estimators from short text specifications (the CLI's ``--filter``).
+
+Grammar: ``harris:M:n``, ``rectangular:M:n`` (or any window name of :mod:`dynid.filters.windows`,
+M = half-width [samples], n = order), ``savgol:M:n``, ``butterworth:HZ`` (cut-off [Hz]) and
+``finite``. ``auto`` is handled by the identification engine, not here.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from dynid.exceptions import FilterConfigError
+
+__all__ = ["FILTER_SPEC_HELP", "parse_filter"]
+
+FILTER_SPEC_HELP = (
+    "auto | harris:M:n | rectangular:M:n | <window>:M:n | savgol:M:n | butterworth:HZ | finite"
+)
+
+
+def _ints(spec: str, parts: list[str], count: int) -> list[int]:
+    if len(parts) != count:
+        raise FilterConfigError(f"filter {spec!r}: expected {FILTER_SPEC_HELP}")
+    try:
+        return [int(p) for p in parts]
+    except ValueError:
+        raise FilterConfigError(
+            f"filter {spec!r}: half-width and order must be integers ({FILTER_SPEC_HELP})"
+        ) from None
+
+
+def parse_filter(spec: str, *, dt: float = 1.0) -> Any:
+    """Build the derivative estimator described by ``spec`` at sampling period ``dt`` [s].
+
+    Raises:
+        FilterConfigError: an unknown kind or malformed numbers (the message lists the grammar).
+    """
+    from dynid.filters import (
+        ButterworthDifference,
+        FiniteDifference,
+        RegressionFilter,
+        SavitzkyGolay,
+    )
+    from dynid.filters.windows import WINDOWS
+
+    text = spec.strip().lower()
+    kind, *parts = text.split(":")
+    if kind in ("finite", "finite-difference", "fd") and not parts:
+        return FiniteDifference(2, dt)
+    if kind in ("savgol", "savitzky-golay"):
+        m, n = _ints(spec, parts, 2)
+        return SavitzkyGolay(m, n, dt)
+    if kind in ("butterworth", "butter"):
+        if len(parts) != 1:
+            raise FilterConfigError(f"filter {spec!r}: expected butterworth:HZ")
+        try:
+            hz = float(parts[0])
+        except ValueError:
+            raise FilterConfigError(f"filter {spec!r}: cut-off must be a number of Hz") from None
+        return ButterworthDifference(hz, dt)
+    if kind in WINDOWS:
+        m, n = _ints(spec, parts, 2)
+        return RegressionFilter(m, n, window=kind, dt=dt)
+    raise FilterConfigError(f"unknown filter {spec!r}; expected {FILTER_SPEC_HELP}")

@@ -1,0 +1,205 @@
+r"""Nonlinear parametrizations: bounded nonlinear least squares on the filtered samples.
+
+For the paper's point-mass chain (:class:`~dynid.parametrization.PointMassChain`) the torques are
+linear in the masses once the lengths are fixed:
+:math:`\hat\tau = Y(l; q, \dot q, \ddot q)\,(C(l)\,m + b(l))`, with Y Pinocchio's joint-torque
+regressor of the model whose joints are placed by the lengths, C the standard parameters per unit
+mass and b those of bodies outside the chain. Variable projection (Golub & Pereyra) eliminates the
+masses: for each trial l they are the bounded linear least-squares solution (m ≥ 0), and
+``scipy.optimize.least_squares`` (trust-region reflective, bounds l > 0) minimises the projected
+residual over the lengths alone — 4 unknowns instead of 8 for arm4, and no starting guess is needed
+for the masses. Its Jacobian is by finite differences of the projected residual (one regressor pass
+per length), which is exact for the reduced problem up to the difference step.
+
+Other nonlinear parametrizations fall back to ``least_squares`` over all of θ with finite-difference
+Jacobians through :func:`dynid.dynamics.inverse_dynamics`.
+
+Standard errors come from the full Jacobian at the solution,
+:math:`\operatorname{cov} = \hat\sigma^2 (J^T J)^{-1}`; they treat the residuals as white, whereas
+filtered residuals are correlated over about a window, so read them as relative indicators.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import scipy.optimize
+
+from dynid.identify.regressor import joint_torque_regressor
+from dynid.identify.samples import Samples
+from dynid.robot import Robot
+
+__all__ = ["identify_nonlinear"]
+
+# Relative finite-difference step for length derivatives.
+_STEP = 1e-6
+
+
+class _MassLengthModel:
+    """τ̂(θ) = Y(l) (C m + b) for a parametrization linear in ``param.masses``."""
+
+    def __init__(self, robot: Robot, samples: Samples, param: Any, theta0: np.ndarray) -> None:
+        self.param = param
+        self.samples = samples
+        self.model = robot.model.copy()
+        self.data = self.model.createData()
+        self.theta0 = np.array(theta0, dtype=float)
+        self.im = np.arange(param.size)[param.masses]
+        self.il = np.arange(param.size)[param.lengths]
+
+    def theta(self, lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
+        th = self.theta0.copy()
+        th[self.il] = lengths
+        th[self.im] = masses
+        return th
+
+    def columns(self, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Mass columns Y C (K, n, nm) and the constant part Y b (K, n) at these lengths."""
+        zero = self.theta(lengths, np.zeros(self.im.size))
+        self.param.apply(self.model, zero)
+        s = self.samples
+        y = joint_torque_regressor(self.model, self.data, s.q, s.dq, s.ddq)
+        b = self.param.standard_parameters(zero).reshape(-1)
+        cols = []
+        for i in range(self.im.size):
+            unit = np.zeros(self.im.size)
+            unit[i] = 1.0
+            cols.append(self.param.standard_parameters(self.theta(lengths, unit)).reshape(-1) - b)
+        c = np.column_stack(cols)
+        return y @ c, y @ b
+
+    def masses(self, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Best masses for these lengths (bounded linear LS) and the residual vector."""
+        ym, y0 = self.columns(lengths)
+        a = ym.reshape(-1, self.im.size)
+        rhs = (self.samples.tau - y0).reshape(-1)
+        lo = self.param.lower[self.im]
+        hi = self.param.upper[self.im]
+        scale = np.linalg.norm(a, axis=0)
+        scale = np.where(scale > 0, scale, 1.0)
+        sol = scipy.optimize.lsq_linear(a / scale, rhs, bounds=(lo * scale, hi * scale))
+        m = sol.x / scale
+        return m, a @ m - rhs
+
+
+def _covariance(jac: np.ndarray, resid: np.ndarray, p: int) -> tuple[np.ndarray, float]:
+    norms = np.linalg.norm(jac, axis=0)
+    scale = np.where(norms > 0, norms, 1.0)
+    u, s, vt = np.linalg.svd(jac / scale, full_matrices=False)
+    cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
+    dof = max(resid.size - p, 1)
+    sigma2 = float(resid @ resid) / dof
+    with np.errstate(divide="ignore"):
+        inv2 = np.where(s > 0, 1.0 / s**2, np.inf)
+    cov = (vt.T * inv2) @ vt / np.outer(scale, scale) * sigma2
+    return cov, cond
+
+
+def identify_nonlinear(
+    robot: Robot, samples: Samples, param: Any, start: np.ndarray
+) -> dict[str, Any]:
+    """Estimate a nonlinear parametrization's θ from filtered samples (see the module docstring)."""
+    start = np.clip(np.asarray(start, dtype=float), param.lower, param.upper)
+    if hasattr(param, "masses") and hasattr(param, "standard_parameters"):
+        return _varpro(robot, samples, param, start)
+    return _generic(robot, samples, param, start)
+
+
+def _varpro(robot: Robot, samples: Samples, param: Any, start: np.ndarray) -> dict[str, Any]:
+    mm = _MassLengthModel(robot, samples, param, start)
+    lo, hi = param.lower[mm.il], param.upper[mm.il]
+    x0 = np.clip(start[mm.il], lo + 1e-12, hi)
+    nfev = 0
+
+    def fun(x: np.ndarray) -> np.ndarray:
+        nonlocal nfev
+        nfev += 1
+        return mm.masses(x)[1]
+
+    sol = scipy.optimize.least_squares(
+        fun,
+        x0,
+        bounds=(lo, hi),
+        method="trf",
+        x_scale=np.maximum(np.abs(x0), 1e-3),
+        diff_step=_STEP,
+        xtol=1e-12,
+        ftol=1e-12,
+        gtol=1e-10,
+        max_nfev=200,
+    )
+    lengths = sol.x
+    masses, resid = mm.masses(lengths)
+    theta = mm.theta(lengths, masses)
+    # Full Jacobian [∂τ̂/∂m, ∂τ̂/∂l] at the solution for the covariance.
+    ym, _ = mm.columns(lengths)
+    jl = []
+    for i in range(lengths.size):
+        h = _STEP * max(abs(lengths[i]), 1e-3)
+        up, dn = lengths.copy(), lengths.copy()
+        up[i] += h
+        dn[i] -= h
+        f_up = _predict(mm, up, masses)
+        f_dn = _predict(mm, dn, masses)
+        jl.append(((f_up - f_dn) / (2 * h)).reshape(-1))
+    jac = np.zeros((resid.size, param.size))
+    jac[:, mm.im] = ym.reshape(resid.size, -1)
+    jac[:, mm.il] = np.column_stack(jl)
+    cov, cond = _covariance(jac, resid, param.size)
+    notes = [] if sol.success else [f"nonlinear solver stopped: {sol.message}"]
+    return _fields(theta, cov, cond, resid.reshape(samples.tau.shape), notes, nfev)
+
+
+def _predict(mm: _MassLengthModel, lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
+    ym, y0 = mm.columns(lengths)
+    return ym @ masses + y0
+
+
+def _generic(robot: Robot, samples: Samples, param: Any, start: np.ndarray) -> dict[str, Any]:
+    from dynid.dynamics import inverse_dynamics
+
+    model = robot.model.copy()
+    data = model.createData()
+    s = samples
+    nfev = 0
+
+    def fun(theta: np.ndarray) -> np.ndarray:
+        nonlocal nfev
+        nfev += 1
+        param.apply(model, theta)
+        return (inverse_dynamics(model, data, s.q, s.dq, s.ddq) - s.tau).reshape(-1)
+
+    sol = scipy.optimize.least_squares(
+        fun,
+        start,
+        bounds=(param.lower, param.upper),
+        method="trf",
+        x_scale=np.maximum(np.abs(start), 1e-3),
+        diff_step=_STEP,
+        max_nfev=100 * param.size,
+    )
+    resid = fun(sol.x)
+    cov, cond = _covariance(sol.jac, resid, param.size)
+    notes = [] if sol.success else [f"nonlinear solver stopped: {sol.message}"]
+    return _fields(sol.x, cov, cond, resid.reshape(s.tau.shape), notes, nfev)
+
+
+def _fields(
+    theta: np.ndarray,
+    cov: np.ndarray,
+    cond: float,
+    resid: np.ndarray,
+    notes: list[str],
+    nfev: int,
+) -> dict[str, Any]:
+    std = np.sqrt(np.clip(np.diag(cov), 0.0, np.inf))
+    return {
+        "theta": theta,
+        "std": std,
+        "residual_rms": np.sqrt(np.mean(resid**2, axis=0)),
+        "condition_number": cond,
+        "rank": int(np.sum(np.isfinite(std))),
+        "warnings": notes,
+        "extra": {"solver_evaluations": nfev},
+    }
