@@ -1,0 +1,20 @@
+"""Derivative estimators: the paper's regressive differential filters and baselines.
+
+All of them implement :class:`~dynid.filters.base.DerivativeEstimator`: ``apply(x, axis=0)``
+returns the derivatives 0..order of every channel in one array of shape ``(order + 1, *x.shape)``.
+"""
+
+from dynid.filters.base import DerivativeEstimator
+from dynid.filters.baselines import ButterworthDifference, FiniteDifference, SavitzkyGolay
+from dynid.filters.regression import RegressionFilter
+from dynid.filters.windows import WINDOWS, window_weights
+
+__all__ = [
+    "WINDOWS",
+    "ButterworthDifference",
+    "DerivativeEstimator",
+    "FiniteDifference",
+    "RegressionFilter",
+    "SavitzkyGolay",
+    "window_weights",
+]
