@@ -23,7 +23,7 @@ _E = TypeVar("_E", bound="DerivativeEstimator")
 
 
 def check_order(order: Any, *, name: str = "order", minimum: int = 0) -> int:
-    """Return ``order`` as an int, or raise :class:`FilterConfigError` if it is not one >= minimum."""
+    """Return ``order`` as an int; raise :class:`FilterConfigError` unless an int >= minimum."""
     if isinstance(order, bool) or not isinstance(order, numbers.Integral):
         raise FilterConfigError(f"{name} must be an integer >= {minimum}, got {order!r}")
     if int(order) < minimum:

@@ -32,8 +32,9 @@ class FiniteDifference(DerivativeEstimator):
     r"""Central finite differences (the paper's "difference quotient"), one-sided at the edges.
 
     The i-th derivative uses the shortest centred stencil of :math:`2p + 1` points,
-    :math:`p = \lceil i/2 \rceil`, i.e. the derivative at the centre of the polynomial interpolating
-    those points: :math:`(x_{k+1} - x_{k-1}) / 2\Delta`, :math:`(x_{k+1} - 2x_k + x_{k-1})/\Delta^2`,
+    :math:`p = \lceil i/2 \rceil`, i.e. the derivative at the centre of the polynomial
+    interpolating those points: :math:`(x_{k+1} - x_{k-1}) / 2\Delta`,
+    :math:`(x_{k+1} - 2x_k + x_{k-1})/\Delta^2`,
     :math:`(x_{k+2} - 2x_{k+1} + 2x_{k-1} - x_{k-2}) / 2\Delta^3`, ... — all second-order accurate.
     In the first and last p samples the same interpolating polynomial through the first (last)
     2p + 1 samples is differentiated at the edge sample instead (one-sided stencils, e.g.

@@ -10,11 +10,12 @@ is a FIR filter, :math:`a_i[k] = \sum_{j=-M}^{M} h_i[j]\, x[k+j]`, whose taps :a
 the rows of :math:`A^{-1}\Phi^T W` (eq. (8)–(10)) and whose transmittance is eq. (18).
 
 Numerics. The normal equations of eq. (8)–(9) in the raw basis :math:`(\Delta m)^i / i!` are
-hopelessly ill-conditioned for wide windows and high orders (scipy's ``savgol_coeffs`` loses seven
-digits at W = 201, n = 7). Here every fit uses Legendre polynomials of :math:`u = (m - c)/h`, centred
-and scaled on the samples that carry weight, solved by a QR factorisation of the weighted basis;
-the derivatives at the evaluation point follow from the exact Legendre derivative matrices. The
-filters then reproduce every polynomial of degree <= n, at the edges too, to round-off.
+hopelessly ill-conditioned for wide windows and high orders (at W = 201, n = 7 the taps of scipy's
+``savgol_coeffs`` sum to 8e-7 instead of 1). Here every fit uses Legendre polynomials of
+:math:`u = (m - c)/h`, centred and scaled on the samples that carry weight, solved by a QR
+factorisation of the weighted basis; the derivatives at the evaluation point follow from the exact
+Legendre derivative matrices. The filters then reproduce every polynomial of degree <= n, at the
+edges too, to round-off.
 
 Speed. The interior outputs of all n + 1 filters are computed by overlap-save block convolution
 with one real forward FFT per block shared by the n + 1 kernels, in chunks of blocks so that no
@@ -54,7 +55,7 @@ _EDGE_CACHE_BYTES = 32 << 20
 
 
 def _legendre_derivative_matrices(order: int) -> list[np.ndarray]:
-    """``D[i]`` maps Legendre coefficients (0..order) to those of the i-th derivative (0..order-i)."""
+    """``D[i]`` maps Legendre coefficients (0..order) to those of their i-th derivative."""
     eye = np.eye(order + 1)
     return [eye] + [npleg.legder(eye, m=i) for i in range(1, order + 1)]
 
@@ -290,7 +291,11 @@ class RegressionFilter(DerivativeEstimator):
         return self._kernels @ phase
 
     def ideal_response(self, omega: Any) -> np.ndarray:
-        r"""The ideal differentiators :math:`(i\omega)^i`, i = 0..order: ``(order + 1, len(omega))``."""
+        r"""Ideal differentiators :math:`(i\omega)^i`, i = 0..order (shape as frequency_response).
+
+        Args:
+            omega: angular frequencies [rad/s], scalar or 1-D.
+        """
         w = np.atleast_1d(np.asarray(omega, dtype=np.float64)).reshape(-1)
         return (1j * w)[None, :] ** np.arange(self.order + 1)[:, None]
 

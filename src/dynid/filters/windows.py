@@ -80,7 +80,7 @@ def window_name(window: WindowSpec) -> str:
 
 
 def window_weights(window: WindowSpec, half_width: int) -> np.ndarray:
-    """The ``2M + 1`` weights :math:`w_{-M}, \\dots, w_M` of a window.
+    r"""The ``2M + 1`` weights :math:`w_{-M}, \dots, w_M` of a window.
 
     Args:
         window: a name from :data:`WINDOWS` (case-insensitive), a callable ``w(u)`` evaluated at
