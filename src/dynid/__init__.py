@@ -6,6 +6,7 @@ stays light.
 """
 
 from dynid.exceptions import DynidError, IdentifiabilityWarning
+from dynid.filters import RegressionFilter
 from dynid.logs import Log, read_log, write_log
 from dynid.robot import Robot, load_robot
 
@@ -15,6 +16,7 @@ __all__ = [
     "DynidError",
     "IdentifiabilityWarning",
     "Log",
+    "RegressionFilter",
     "Robot",
     "__version__",
     "load_robot",

@@ -75,7 +75,8 @@ def window_name(window: WindowSpec) -> str:
     if isinstance(window, str):
         return window.lower()
     if callable(window):
-        return getattr(window, "__name__", "callable")
+        name = getattr(window, "__name__", "")
+        return name if name and not name.startswith("<") else "callable"
     return "custom"
 
 
