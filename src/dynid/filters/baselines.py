@@ -163,8 +163,11 @@ class ButterworthDifference(DerivativeEstimator):
 
     Attributes:
         edge_samples: length of the filter's start-up transient: the samples after which the
-            tail of the (one-pass) impulse response holds less than 0.1 % of its absolute sum,
-            plus the one-sided stencil reach of the differences.
+            tail of the order-th difference of the (one-pass) impulse response holds less than
+            1e-4 of its absolute sum, plus the one-sided stencil reach of the differences. (At
+            the ends the odd extension of ``sosfiltfilt`` matches the signal only to first order;
+            for sin(2πt) at 1 kHz and 10 Hz the second-derivative error starts at ~260 % and is
+            below 0.1 % after these samples.)
     """
 
     def __init__(
@@ -196,9 +199,9 @@ class ButterworthDifference(DerivativeEstimator):
         n = max(64, int(40.0 / (2 * math.pi * self.cutoff_hz * self.dt)))
         impulse = np.zeros(n)
         impulse[0] = 1.0
-        h = np.abs(scipy.signal.sosfilt(self._sos, impulse))
+        h = np.abs(np.diff(scipy.signal.sosfilt(self._sos, impulse), self.order))
         tail = np.cumsum(h[::-1])[::-1]
-        return int(np.argmax(tail <= 1e-3 * tail[0]))
+        return int(np.argmax(tail <= 1e-4 * tail[0]))
 
     @property
     def name(self) -> str:
