@@ -37,9 +37,11 @@ def test_interface_shapes_channels_and_axes(est):
     q = np.cumsum(rng.standard_normal((700, 3)), axis=0) * 1e-3
     out = est.apply(q)
     assert out.shape == (est.order + 1, 700, 3)
+    # Equal up to round-off (the order of operations may differ with the layout).
+    tol = 1e-10 * np.abs(out).max(axis=(1, 2))[:, None]
     for j in range(3):
-        np.testing.assert_allclose(out[:, :, j], est.apply(q[:, j]), rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(est.apply(q.T, axis=1), out.transpose(0, 2, 1), atol=1e-12)
+        assert np.all(np.abs(out[:, :, j] - est.apply(q[:, j])) <= tol)
+    assert np.all(np.abs(est.apply(q.T, axis=1).transpose(0, 2, 1) - out) <= tol[:, :, None])
 
 
 @pytest.mark.parametrize("est", ESTIMATORS, ids=IDS)

@@ -110,13 +110,21 @@ class DerivativeEstimator(abc.ABC):
         moved = np.moveaxis(arr, axis, -1)
         n_samples = moved.shape[-1]
         rows = np.ascontiguousarray(moved.reshape(-1, n_samples))
-        out = self._apply_rows(rows)
-        out = out.reshape(self.order + 1, *moved.shape)
-        return np.ascontiguousarray(np.moveaxis(out, -1, axis + 1))
+        result = np.empty((self.order + 1, *arr.shape))
+        # Write straight into the caller's layout when the channel axes merge into one strided
+        # axis (always for 1-D and 2-D input): no transposed copy of the output.
+        target = np.moveaxis(result, axis + 1, -1)
+        flat = target.reshape(self.order + 1, rows.shape[0], n_samples)
+        if np.may_share_memory(flat, result):
+            self._apply_rows(rows, flat)
+        else:
+            self._apply_rows(rows, flat)
+            target[...] = flat.reshape(target.shape)
+        return result
 
     @abc.abstractmethod
-    def _apply_rows(self, rows: np.ndarray) -> np.ndarray:
-        """Filter C-contiguous float64 ``rows`` (channels × samples) → (order + 1, C, N)."""
+    def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
+        """Filter C-contiguous float64 ``rows`` (C × N) into ``out`` (order + 1, C, N), a view."""
 
     def _check_signal(self, x: Any, axis: Any) -> tuple[np.ndarray, int]:
         if np.iscomplexobj(x):

@@ -80,8 +80,7 @@ class FiniteDifference(DerivativeEstimator):
         stencils = self._stencils[check_order(i, name="derivative")]
         return stencils[stencils.shape[0] // 2].copy()
 
-    def _apply_rows(self, rows: np.ndarray) -> np.ndarray:
-        out = np.empty((self.order + 1, *rows.shape))
+    def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
         n = rows.shape[1]
         out[0] = rows
         for i in range(1, self.order + 1):
@@ -91,7 +90,6 @@ class FiniteDifference(DerivativeEstimator):
             scipy.ndimage.correlate1d(rows, st[p], axis=1, output=out[i], mode="nearest")
             out[i, :, :p] = rows[:, : 2 * p + 1] @ st[:p].T
             out[i, :, n - p :] = rows[:, n - 2 * p - 1 :] @ st[p + 1 :].T
-        return out
 
 
 class SavitzkyGolay(DerivativeEstimator):
@@ -136,16 +134,12 @@ class SavitzkyGolay(DerivativeEstimator):
         """JSON-able description (adds half_width)."""
         return {**super().describe(), "half_width": self.half_width}
 
-    def _apply_rows(self, rows: np.ndarray) -> np.ndarray:
+    def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
         width = 2 * self.half_width + 1
-        return np.stack(
-            [
-                scipy.signal.savgol_filter(
-                    rows, width, self.order, deriv=i, delta=self.dt, mode="interp", axis=-1
-                )
-                for i in range(self.order + 1)
-            ]
-        )
+        for i in range(self.order + 1):
+            out[i] = scipy.signal.savgol_filter(
+                rows, width, self.order, deriv=i, delta=self.dt, mode="interp", axis=-1
+            )
 
 
 class ButterworthDifference(DerivativeEstimator):
@@ -225,6 +219,6 @@ class ButterworthDifference(DerivativeEstimator):
             "filter_order": self.filter_order,
         }
 
-    def _apply_rows(self, rows: np.ndarray) -> np.ndarray:
+    def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
         smooth = scipy.signal.sosfiltfilt(self._sos, rows, axis=-1, padlen=self._padlen)
-        return self._fd._apply_rows(np.ascontiguousarray(smooth))
+        self._fd._apply_rows(np.ascontiguousarray(smooth), out)

@@ -32,7 +32,6 @@ from typing import Any
 import numpy as np
 import scipy.fft as sfft
 from numpy.polynomial import legendre as npleg
-from scipy.linalg import solve_triangular
 
 from dynid.exceptions import FilterConfigError, SignalError
 from dynid.filters.base import DerivativeEstimator, check_dt, check_order
@@ -60,35 +59,86 @@ def _legendre_derivative_matrices(order: int) -> list[np.ndarray]:
     return [eye] + [npleg.legder(eye, m=i) for i in range(1, order + 1)]
 
 
+def _legendre(u: np.ndarray, order: int) -> np.ndarray:
+    """Legendre polynomials P_0..P_order at ``u`` (three-term recurrence): (order + 1, *u.shape)."""
+    out = np.empty((order + 1, *u.shape))
+    out[0] = 1.0
+    if order >= 1:
+        out[1] = u
+    for j in range(2, order + 1):
+        np.multiply((2 * j - 1) / j * u, out[j - 1], out=out[j])
+        out[j] -= (j - 1) / j * out[j - 2]
+    return out
+
+
+def _fit_kernels(
+    offsets: np.ndarray, weights: np.ndarray, order: int, dt: float, dmats: list[np.ndarray]
+) -> np.ndarray:
+    """Taps mapping samples at ``offsets`` to the derivatives 0..order at offset 0, P problems.
+
+    Row p solves the weighted least-squares fit of eq. (6) of a polynomial of degree ``order``
+    to the samples at the integer ``offsets[p]`` (relative to the evaluation point) with
+    ``weights[p]``, and differentiates it at offset 0. The basis is Legendre in u = (m - c)/h,
+    centred and scaled on the samples of non-zero weight; the weighted basis is orthonormalised
+    by Gram–Schmidt with reorthogonalisation. Everything is elementwise numpy over the P
+    problems (no BLAS or LAPACK calls: tiny threaded calls are very slow on a loaded machine).
+
+    Args:
+        offsets: (P, L) sample offsets.
+        weights: (P, L) weights >= 0, at least order + 1 of them > 0 in every row.
+        order: polynomial degree n.
+        dt: sampling period Δ [s].
+        dmats: :func:`_legendre_derivative_matrices` of ``order``.
+
+    Returns:
+        Array ``(P, order + 1, L)``; row i is in units of 1/dt^i. Zero weights get zero taps.
+    """
+    k = order + 1
+    offsets = np.asarray(offsets, dtype=np.float64)
+    keep = weights > 0
+    lo = np.where(keep, offsets, np.inf).min(axis=1)
+    hi = np.where(keep, offsets, -np.inf).max(axis=1)
+    centre = 0.5 * (lo + hi)
+    half = 0.5 * (hi - lo)
+    half[half == 0] = 1.0
+    u = np.where(keep, (offsets - centre[:, None]) / half[:, None], 0.0)
+    sqrt_w = np.sqrt(weights)
+    # Weighted basis as (P, k, L): each basis vector contiguous, orthonormalised in place.
+    q = np.moveaxis(_legendre(u, order), 0, 1) * sqrt_w[:, None, :]
+    r = np.zeros((offsets.shape[0], k, k))
+    for j in range(k):
+        v = q[:, j]
+        for _ in range(2):  # "twice is enough" for orthogonality to round-off
+            for i in range(j):
+                c = np.einsum("pl,pl->p", q[:, i], v)
+                v -= c[:, None] * q[:, i]
+                r[:, i, j] += c
+        norm = np.sqrt(np.einsum("pl,pl->p", v, v))
+        r[:, j, j] = norm
+        v /= norm[:, None]
+    at_u0 = _legendre(-centre / half, order).T  # (P, k)
+    evaluate = np.empty((offsets.shape[0], k, k))
+    for i in range(k):
+        evaluate[:, i, :] = np.einsum("pm,mj->pj", at_u0[:, : k - i], dmats[i])
+        evaluate[:, i, :] /= ((half * dt) ** i)[:, None]
+    # Y = evaluate · R⁻¹ (forward substitution over the columns of the upper-triangular R).
+    y = np.empty_like(evaluate)
+    for j in range(k):
+        acc = evaluate[:, :, j].copy()
+        for m in range(j):
+            acc -= y[:, :, m] * r[:, m, j][:, None]
+        y[:, :, j] = acc / r[:, j, j][:, None]
+    # Kernel = Y · Qᵀ · diag(√w): the fitted derivatives as linear functions of the samples.
+    kernels = np.einsum("pij,pjl->pil", y, q)
+    kernels *= sqrt_w[:, None, :]
+    return kernels
+
+
 def _fit_kernel(
     offsets: np.ndarray, weights: np.ndarray, order: int, dt: float, dmats: list[np.ndarray]
 ) -> np.ndarray:
-    """Taps mapping samples at ``offsets`` to the derivatives 0..order at offset 0.
-
-    Solves the weighted least-squares fit of eq. (6) of a polynomial of degree ``order`` to the
-    samples at integer ``offsets`` (sorted, relative to the evaluation point) with ``weights``,
-    and differentiates it at offset 0.
-
-    Returns:
-        Array ``(order + 1, len(offsets))``; row i is in units of 1/dt^i. Samples of zero weight
-        get zero taps.
-    """
-    keep = weights > 0
-    p = offsets[keep].astype(np.float64)
-    sqrt_w = np.sqrt(weights[keep])
-    centre = 0.5 * (p[0] + p[-1])
-    half = 0.5 * (p[-1] - p[0]) or 1.0
-    basis = npleg.legvander((p - centre) / half, order) * sqrt_w[:, None]
-    q, r = np.linalg.qr(basis)
-    at_u0 = npleg.legvander(np.array([-centre / half]), order)[0]
-    evaluate = np.empty((order + 1, order + 1))
-    for i in range(order + 1):
-        evaluate[i] = at_u0[: order + 1 - i] @ dmats[i] / (half * dt) ** i
-    # evaluate · R⁻¹ · Qᵀ · diag(√w): the fitted derivatives as linear functions of the samples.
-    y = solve_triangular(r, evaluate.T, trans="T", check_finite=False).T
-    kernel = np.zeros((order + 1, offsets.size))
-    kernel[:, keep] = (y @ q.T) * sqrt_w
-    return kernel
+    """:func:`_fit_kernels` for one problem: taps ``(order + 1, len(offsets))``."""
+    return _fit_kernels(offsets[None, :], np.asarray(weights)[None, :], order, dt, dmats)[0]
 
 
 class RegressionFilter(DerivativeEstimator):
@@ -301,26 +351,42 @@ class RegressionFilter(DerivativeEstimator):
 
     # -- edges ----------------------------------------------------------------------------------
 
-    def _edge_kernel(self, n_samples: int, k: int) -> tuple[int, np.ndarray]:
-        """(first sample, taps) of the fit evaluated at output sample ``k``."""
-        m_half = self.half_width
-        if self.edges == "interp":
-            start = 0 if k < m_half else n_samples - (2 * m_half + 1)
-            offsets = np.arange(start, start + 2 * m_half + 1) - k
-            weights = self.weights
-        else:
-            start = max(0, k - m_half)
-            stop = min(n_samples - 1, k + m_half)
-            offsets = np.arange(start, stop + 1) - k
-            weights = self.weights[offsets + m_half]
-            if np.count_nonzero(weights) < self.order + 1:
-                raise SignalError(
-                    f"signal of {n_samples} samples is too short for {self.name}: the fit at "
-                    f"sample {k} has {np.count_nonzero(weights)} weighted samples, fewer than "
-                    f"order + 1 = {self.order + 1}; use a longer signal or a smaller half_width",
-                    row=k,
-                )
-        return start, _fit_kernel(offsets, weights, self.order, self.dt, self._dmats)
+    def _edge_problems(
+        self, n_samples: int, positions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Local least-squares problems of the output samples ``positions``.
+
+        Returns:
+            (first, offsets, weights): the fit at output ``positions[p]`` uses the samples
+            ``first[p] + arange(L)``, L = min(N, 2M + 1), at ``offsets[p]`` (relative to the
+            output sample) with ``weights[p]`` (zero outside the fit).
+        """
+        m_half, width = self.half_width, 2 * self.half_width + 1
+        span = min(n_samples, width)
+        local = np.arange(span)
+        if self.edges == "interp":  # the fit of the first / last full window
+            first = np.where(positions < m_half, 0, n_samples - width)
+            offsets = first[:, None] + local[None, :] - positions[:, None]
+            weights = np.broadcast_to(self.weights, offsets.shape).copy()
+            return first, offsets, weights
+        first = np.clip(positions - m_half, 0, n_samples - span)
+        offsets = first[:, None] + local[None, :] - positions[:, None]
+        inside = np.abs(offsets) <= m_half
+        weights = np.where(inside, self.weights[np.clip(offsets + m_half, 0, width - 1)], 0.0)
+        counts = np.count_nonzero(weights, axis=1)
+        if np.any(counts < self.order + 1):
+            bad = int(np.flatnonzero(counts < self.order + 1)[0])
+            raise SignalError(
+                f"signal of {n_samples} samples is too short for {self.name}: the fit at sample "
+                f"{int(positions[bad])} has {int(counts[bad])} weighted samples, fewer than "
+                f"order + 1 = {self.order + 1}; use a longer signal or a smaller half_width",
+                row=int(positions[bad]),
+            )
+        return first, offsets, weights
+
+    def _position_chunk(self, span: int) -> int:
+        # Positions per batch of local problems: temporaries of ~16 MB at most.
+        return max(1, (1 << 21) // (span * (self.order + 1)))
 
     @cached_property
     def _edge_matrices(self) -> tuple[np.ndarray, np.ndarray] | None:
@@ -332,35 +398,34 @@ class RegressionFilter(DerivativeEstimator):
         m_half, width = self.half_width, 2 * self.half_width + 1
         if 2 * (self.order + 1) * m_half * width * 8 > _EDGE_CACHE_BYTES:
             return None
-        start = np.zeros((self.order + 1, m_half, width))
-        end = np.zeros((self.order + 1, m_half, width))
-        n_ref = width  # any length >= 2M + 1 gives the same local problems
-        for r in range(m_half):
-            s0, kern = self._edge_kernel(n_ref, r)
-            start[:, r, s0 : s0 + kern.shape[1]] = kern
-            k_end = n_ref - m_half + r
-            s1, kern = self._edge_kernel(n_ref, k_end)
-            end[:, r, s1 : s1 + kern.shape[1]] = kern
-        return start, end
+        positions = np.r_[np.arange(m_half), np.arange(width - m_half, width)]
+        _, offsets, weights = self._edge_problems(width, positions)
+        taps = _fit_kernels(offsets, weights, self.order, self.dt, self._dmats)
+        taps = np.ascontiguousarray(taps.transpose(1, 0, 2))  # (order + 1, 2M, 2M + 1)
+        return taps[:, :m_half], taps[:, m_half:]
 
     def _apply_edges(self, rows: np.ndarray, out: np.ndarray) -> None:
         n_samples = rows.shape[1]
         m_half, width = self.half_width, 2 * self.half_width + 1
-        n_out = self.order + 1
         if n_samples >= width and self._edge_matrices is not None:
             start, end = self._edge_matrices
-            head = start.reshape(n_out * m_half, width) @ rows[:, :width].T
-            tail = end.reshape(n_out * m_half, width) @ rows[:, n_samples - width :].T
-            out[:, :, :m_half] = head.reshape(n_out, m_half, -1).transpose(0, 2, 1)
-            out[:, :, n_samples - m_half :] = tail.reshape(n_out, m_half, -1).transpose(0, 2, 1)
+            out[:, :, :m_half] = np.einsum("irj,cj->icr", start, rows[:, :width])
+            out[:, :, n_samples - m_half :] = np.einsum(
+                "irj,cj->icr", end, rows[:, n_samples - width :]
+            )
             return
         if n_samples >= width:
-            positions = [*range(m_half), *range(n_samples - m_half, n_samples)]
+            positions = np.r_[np.arange(m_half), np.arange(n_samples - m_half, n_samples)]
         else:
-            positions = list(range(n_samples))  # every sample is an edge sample
-        for k in positions:
-            s0, kern = self._edge_kernel(n_samples, k)
-            out[:, :, k] = (rows[:, s0 : s0 + kern.shape[1]] @ kern.T).T
+            positions = np.arange(n_samples)  # every sample is an edge sample
+        span = min(n_samples, width)
+        chunk = self._position_chunk(span)
+        for p0 in range(0, positions.size, chunk):
+            pos = positions[p0 : p0 + chunk]
+            first, offsets, weights = self._edge_problems(n_samples, pos)
+            taps = _fit_kernels(offsets, weights, self.order, self.dt, self._dmats)
+            samples = rows[:, first[:, None] + np.arange(span)[None, :]]  # (C, P, L)
+            out[:, :, pos] = np.einsum("pil,cpl->icp", taps, samples)
 
     # -- interior -------------------------------------------------------------------------------
 
@@ -394,15 +459,18 @@ class RegressionFilter(DerivativeEstimator):
         n_out = self.order + 1
         # Correlation = product with the conjugate spectrum of the zero-padded taps.
         spectra = np.conj(sfft.rfft(self._kernels, n=size, axis=-1))[:, None, :]
-        per_chunk = max(1, _CHUNK_SAMPLES // step)
+        n_chan = rows.shape[0]
+        # Channels inside the chunk loop: the strided output lines of all channels of a chunk
+        # are written while they are in cache.
+        per_chunk = max(1, _CHUNK_SAMPLES // (step * n_chan))
         n_blocks = -(-n_valid // step)
         prod = np.empty((n_out, min(per_chunk, n_blocks), size // 2 + 1), dtype=np.complex128)
-        for c in range(rows.shape[0]):
-            x = rows[c]
-            for b0 in range(0, n_blocks, per_chunk):
-                nb = min(per_chunk, n_blocks - b0)
-                first = b0 * step
-                needed = (nb - 1) * step + size
+        for b0 in range(0, n_blocks, per_chunk):
+            nb = min(per_chunk, n_blocks - b0)
+            first = b0 * step
+            needed = (nb - 1) * step + size
+            for c in range(n_chan):
+                x = rows[c]
                 src = x[first:]
                 if first + needed > n_samples:  # the last chunk runs past the end: zero-pad it
                     src = np.zeros(needed)
@@ -416,15 +484,17 @@ class RegressionFilter(DerivativeEstimator):
                 lo = m_half + first
                 count = min(nb * step, n_valid - first)
                 if count == nb * step:  # write the valid part of every block in place
-                    out[:, c, lo : lo + count].reshape(n_out, nb, step)[...] = blocks[:, :, :step]
+                    dest = out[:, c, lo : lo + count]
+                    s_out, s_smp = dest.strides
+                    np.lib.stride_tricks.as_strided(
+                        dest, shape=(n_out, nb, step), strides=(s_out, step * s_smp, s_smp)
+                    )[...] = blocks[:, :, :step]
                 else:
                     flat = blocks[:, :, :step].reshape(n_out, nb * step)
                     out[:, c, lo : lo + count] = flat[:, :count]
 
     # -- apply ----------------------------------------------------------------------------------
 
-    def _apply_rows(self, rows: np.ndarray) -> np.ndarray:
-        out = np.empty((self.order + 1, *rows.shape))
+    def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
         self._apply_interior(rows, out)
         self._apply_edges(rows, out)
-        return out
