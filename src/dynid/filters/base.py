@@ -109,7 +109,8 @@ class DerivativeEstimator(abc.ABC):
         arr, axis = self._check_signal(x, axis)
         moved = np.moveaxis(arr, axis, -1)
         n_samples = moved.shape[-1]
-        rows = np.ascontiguousarray(moved.reshape(-1, n_samples))
+        # Channels × samples, a view where possible (strided rows are fine for every estimator).
+        rows = moved.reshape(-1, n_samples)
         result = np.empty((self.order + 1, *arr.shape))
         # Write straight into the caller's layout when the channel axes merge into one strided
         # axis (always for 1-D and 2-D input): no transposed copy of the output.
@@ -124,7 +125,7 @@ class DerivativeEstimator(abc.ABC):
 
     @abc.abstractmethod
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
-        """Filter C-contiguous float64 ``rows`` (C × N) into ``out`` (order + 1, C, N), a view."""
+        """Filter float64 ``rows`` (C × N, any strides) into ``out`` (order + 1, C, N), a view."""
 
     def _check_signal(self, x: Any, axis: Any) -> tuple[np.ndarray, int]:
         if np.iscomplexobj(x):

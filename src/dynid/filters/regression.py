@@ -475,8 +475,9 @@ class RegressionFilter(DerivativeEstimator):
                 if first + needed > n_samples:  # the last chunk runs past the end: zero-pad it
                     src = np.zeros(needed)
                     src[: n_samples - first] = x[first:]
+                stride = src.strides[0]
                 segs = np.lib.stride_tricks.as_strided(
-                    src, shape=(nb, size), strides=(step * src.itemsize, src.itemsize)
+                    src, shape=(nb, size), strides=(step * stride, stride)
                 )
                 spec = sfft.rfft(segs, axis=-1, workers=self.workers)
                 np.multiply(spec[None, :, :], spectra, out=prod[:, :nb])
