@@ -13,8 +13,6 @@ import math
 from typing import Any
 
 import numpy as np
-import scipy.ndimage
-import scipy.signal
 
 from dynid.exceptions import FilterConfigError
 from dynid.filters.base import DerivativeEstimator, check_dt, check_order
@@ -83,6 +81,8 @@ class FiniteDifference(DerivativeEstimator):
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
         n = rows.shape[1]
         out[0] = rows
+        import scipy.ndimage  # lazily: keeps ``import dynid`` light
+
         for i in range(1, self.order + 1):
             st = self._stencils[i]
             p = st.shape[0] // 2
@@ -135,6 +135,8 @@ class SavitzkyGolay(DerivativeEstimator):
         return {**super().describe(), "half_width": self.half_width}
 
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
+        import scipy.signal
+
         width = 2 * self.half_width + 1
         for i in range(self.order + 1):
             out[i] = scipy.signal.savgol_filter(
@@ -181,6 +183,8 @@ class ButterworthDifference(DerivativeEstimator):
                 f"(dt = {self.dt:g} s); got {cutoff_hz!r}"
             )
         self.cutoff_hz = fc
+        import scipy.signal
+
         self._sos = scipy.signal.butter(
             self.filter_order, fc, btype="low", fs=1.0 / self.dt, output="sos"
         )
@@ -189,13 +193,17 @@ class ButterworthDifference(DerivativeEstimator):
         self.edge_samples = self._transient_samples() + self._fd.edge_samples
 
     def _transient_samples(self) -> int:
-        # Long enough for the slowest pole: 40 time constants of a 1st-order section at fc.
-        n = max(64, int(40.0 / (2 * math.pi * self.cutoff_hz * self.dt)))
+        import scipy.signal
+
+        # 30 time constants of the slowest pole, whose real part is ω_c·sin(π / 2N); capped.
+        slowest = 2 * math.pi * self.cutoff_hz * math.sin(math.pi / (2 * self.filter_order))
+        n = int(min(2_000_000, max(64, 30.0 / (slowest * self.dt))))
         impulse = np.zeros(n)
         impulse[0] = 1.0
         h = np.abs(np.diff(scipy.signal.sosfilt(self._sos, impulse), self.order))
         tail = np.cumsum(h[::-1])[::-1]
-        return int(np.argmax(tail <= 1e-4 * tail[0]))
+        settled = tail <= 1e-4 * tail[0]
+        return int(np.argmax(settled)) if settled.any() else n
 
     @property
     def name(self) -> str:
@@ -220,5 +228,7 @@ class ButterworthDifference(DerivativeEstimator):
         }
 
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
+        import scipy.signal
+
         smooth = scipy.signal.sosfiltfilt(self._sos, rows, axis=-1, padlen=self._padlen)
         self._fd._apply_rows(np.ascontiguousarray(smooth), out)
