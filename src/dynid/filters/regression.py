@@ -12,9 +12,10 @@ the rows of :math:`A^{-1}\Phi^T W` (eq. (8)–(10)) and whose transmittance is e
 Numerics. The normal equations of eq. (8)–(9) in the raw basis :math:`(\Delta m)^i / i!` are
 hopelessly ill-conditioned for wide windows and high orders (at W = 201, n = 7 the taps of scipy's
 ``savgol_coeffs`` sum to 8e-7 instead of 1). Here every fit uses Legendre polynomials of
-:math:`u = (m - c)/h`, centred and scaled on the samples that carry weight, solved by a QR
-factorisation of the weighted basis; the derivatives at the evaluation point follow from the exact
-Legendre derivative matrices. The filters then reproduce every polynomial of degree <= n, at the
+:math:`u = (m - c)/h`, centred and scaled on the samples that carry weight, solved through a QR
+factorisation of the weighted basis (Gram–Schmidt with reorthogonalisation, batched over all the
+local problems); the derivatives at the evaluation point follow from the exact Legendre
+derivative matrices. The filters then reproduce every polynomial of degree <= n, at the
 edges too, to round-off.
 
 Speed. The interior outputs of all n + 1 filters are computed by overlap-save block convolution
