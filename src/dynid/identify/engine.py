@@ -30,7 +30,7 @@ from dynid.identify.consistent import fit_consistent
 from dynid.identify.linear import fit_linear, joint_weights
 from dynid.identify.regressor import joint_torque_regressor
 from dynid.identify.result import FilterSelection, IdentificationResult
-from dynid.identify.samples import Samples, filter_logs
+from dynid.identify.samples import Samples, auto_stride, filter_logs
 from dynid.logs.base import Log
 from dynid.robot import Robot
 
@@ -39,6 +39,8 @@ __all__ = ["LINEAR_METHODS", "identify", "predict_torques"]
 LINEAR_METHODS = ("ols", "wls", "consistent")
 # Relative standard deviation above which a base parameter is reported as poorly identified [%].
 WARN_REL_STD = 25.0
+# Default cap on the samples used after decimation (see ``identify``'s ``max_samples``).
+MAX_SAMPLES = 8000
 # A data column whose RMS is below this fraction of its RMS under random excitation is unexcited.
 UNEXCITED = 1e-6
 
@@ -83,6 +85,7 @@ def identify(
     estimator: Any = "auto",
     method: str | None = None,
     stride: int | None = None,
+    max_samples: int | None = MAX_SAMPLES,
     trim_edges: bool = True,
     prior: np.ndarray | None = None,
     start: np.ndarray | None = None,
@@ -101,7 +104,11 @@ def identify(
             half-width and order from the data (:func:`dynid.identify.autofilter.choose_filter`).
         method: ``"ols"``, ``"wls"`` or ``"consistent"`` (default) for linear parametrizations;
             nonlinear ones always use bounded nonlinear least squares (``"nls"``).
-        stride: decimation after filtering (default: about M/8).
+        stride: decimation after filtering (default: about M/8, raised so that at most
+            ``max_samples`` samples are used).
+        max_samples: cap on the samples used by the default stride (``None``: no cap). Filtered
+            signals are smooth over the window, so a long log carries no more information per
+            sample than this many; the cap bounds the regressor cost of long logs.
         trim_edges: drop the filter's one-sided edge samples of every log (default).
         prior: starting-model parameters (default: read from ``robot.model``).
         start: initial guess for nonlinear parametrizations (default: the prior).
@@ -120,6 +127,9 @@ def identify(
         est, selection = choose_filter(robot, segments, trim_edges=trim_edges)
     else:
         est = _make_estimator(estimator, segments[0].dt)
+    if stride is None and max_samples is not None:
+        total = sum(log.n_samples for log in segments)
+        stride = max(1 if est is None else auto_stride(est), -(-total // max_samples))
     samples = filter_logs(segments, est, stride=stride, trim_edges=trim_edges, truth=truth)
     if samples.n_samples < 2:
         raise InputError("too few samples left after trimming the filter's edges")
