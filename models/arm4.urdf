@@ -33,7 +33,7 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.14159" upper="3.14159" velocity="3.0" effort="400"/>
+    <limit lower="-3.14159" upper="3.14159" velocity="3.0" effort="1500"/>
   </joint>
   <link name="link1">
     <inertial>
@@ -58,7 +58,7 @@
     <child link="link2"/>
     <origin xyz="0.4 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.6" upper="2.6" velocity="3.0" effort="1000"/>
+    <limit lower="-2.6" upper="2.6" velocity="3.0" effort="2500"/>
   </joint>
   <link name="link2">
     <inertial>
@@ -83,7 +83,7 @@
     <child link="link3"/>
     <origin xyz="0.8 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.6" upper="2.6" velocity="3.0" effort="500"/>
+    <limit lower="-2.6" upper="2.6" velocity="3.0" effort="800"/>
   </joint>
   <link name="link3">
     <inertial>
@@ -108,7 +108,7 @@
     <child link="link4"/>
     <origin xyz="0.6 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.6" upper="2.6" velocity="3.0" effort="100"/>
+    <limit lower="-2.6" upper="2.6" velocity="6.0" effort="100"/>
   </joint>
   <link name="link4">
     <inertial>

@@ -1,0 +1,641 @@
+r"""Closed-loop simulation of a robot under the paper's PD law: ABA + fixed-step RK4.
+
+The controller is eq. (24) of the paper, with optional gravity feed-forward,
+
+.. math:: Mzr_j = K_{pj}(\varphi_{rj} - \varphi_j) - K_{dj}\dot\varphi_j\ [+\ g_j(\varphi)],
+
+the plant is eq. (23) with joint friction (:mod:`dynid.dynamics`), integrated by the classical
+fourth-order Runge–Kutta method at the sampling period Δ (default 1 ms), optionally with
+``substeps`` internal steps per sample. Two controller modes:
+
+- ``"continuous"`` (default): the PD law acts continuously; the set-point is evaluated at every RK4
+  stage time (see :mod:`dynid.setpoints` for why this matters).
+- ``"discrete"``: as on a real robot, the torque is computed from the state sampled at t_k and held
+  over [t_k, t_k + Δ) (zero-order hold); the log records the held torque.
+
+The log holds the measured q and τ (:class:`~dynid.measurement.Measurement`) and the noise-free
+truth q, q̇, q̈, τ at the sample times, which satisfies
+``inverse_dynamics(q_true, dq, ddq) == tau_true`` to rounding: q̈ and τ of sample k are the
+first RK4 stage of step k.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from dynid.dynamics import COULOMB_EPS, gravity_torque, mass_matrix
+from dynid.exceptions import InputError, JointMismatchError, SimulationError
+from dynid.logs import Log
+from dynid.measurement import Measurement
+from dynid.setpoints import FourierSetpoint, Setpoint, StepSetpoint, TrajectorySetpoint
+
+__all__ = [
+    "CONTROLLERS",
+    "DEFAULT_DAMPING_RATIO",
+    "DEFAULT_NATURAL_FREQUENCY",
+    "default_gains",
+    "default_setpoint",
+    "simulate",
+    "static_equilibrium",
+]
+
+CONTROLLERS = ("continuous", "discrete")
+
+#: Closed-loop natural frequency ω_n of the default gains [rad/s]: fast enough to follow the
+#: paper's low-passed steps (ω_g = 25 rad/s) within a fraction of a second, slow enough to keep
+#: the torques of the default excitations inside the effort limits of arm4 and UR5.
+DEFAULT_NATURAL_FREQUENCY = 5.0
+
+#: Damping ratio ζ of the default gains: under-damped, so that the steps excite visible
+#: oscillations (information on the inertias), but well damped.
+DEFAULT_DAMPING_RATIO = 0.5
+
+#: Largest static sag under gravity that the default gains allow [rad] (see default_gains).
+DEFAULT_MAX_SAG = 0.2
+
+#: The integration stops when a joint speed exceeds this multiple of its velocity limit (or
+#: 1e4 rad/s for joints without one): no physical motion of the robot gets there.
+DIVERGENCE_FACTOR = 100.0
+
+# Samples between two divergence checks (a vectorised check of the block just logged).
+_CHECK_EVERY = 200
+
+
+def default_gains(
+    robot: Any,
+    q: Any = None,
+    natural_frequency: float = DEFAULT_NATURAL_FREQUENCY,
+    damping_ratio: float = DEFAULT_DAMPING_RATIO,
+    *,
+    max_sag: float | None = DEFAULT_MAX_SAG,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""PD gains scaled to the robot from its joint-space inertia and its gravity load.
+
+    Each joint is treated as a decoupled second-order system with the diagonal inertia
+    :math:`M_{jj}(q)` at the start pose:
+
+    .. math:: K_{pj} = \omega_n^2 M_{jj} + \hat g_j / \delta, \qquad
+        K_{dj} = 2\zeta\sqrt{K_{pj} M_{jj}}
+
+    The first term of :math:`K_p` sets the bandwidth ω_n; the second keeps the static sag
+    :math:`|g_j|/K_{pj}` of eq. (24) (no gravity compensation) below δ = ``max_sag``, with
+    :math:`\hat g_j` the largest |g_j| over the start pose and 64 poses drawn (fixed seed) within
+    the joint limits. Without it a light distal joint, whose inertia is small but whose gravity
+    load is not, would hang far below its set-point. ``K_d`` gives the damping ratio ζ with the
+    full ``K_p``.
+
+    Args:
+        robot: the :class:`~dynid.robot.Robot`.
+        q: pose at which M is evaluated, (n,) [rad] (default: Pinocchio's neutral pose).
+        natural_frequency: ω_n [rad/s].
+        damping_ratio: ζ (dimensionless).
+        max_sag: δ [rad]; ``None`` drops the gravity term (e.g. with gravity feed-forward).
+
+    Returns:
+        K_p (n,) [N·m/rad] and K_d (n,) [N·m·s/rad].
+    """
+    import pinocchio as pin
+
+    if not (natural_frequency > 0 and damping_ratio >= 0):
+        raise InputError(
+            f"natural frequency must be > 0 and damping ratio >= 0, got "
+            f"{natural_frequency}, {damping_ratio}"
+        )
+    model, data = robot.model, robot.data
+    q = pin.neutral(model) if q is None else np.asarray(q, dtype=float)
+    mjj = np.diag(mass_matrix(model, data, q)).copy()
+    kp = natural_frequency**2 * mjj
+    if max_sag is not None:
+        if not max_sag > 0:
+            raise InputError(f"max_sag must be > 0 [rad], got {max_sag}")
+        lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+        hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+        poses = np.random.default_rng(0).uniform(lo, hi, size=(64, robot.nq))
+        load = np.abs(gravity_torque(model, data, np.vstack([q, poses]))).max(axis=0)
+        kp = kp + load / max_sag
+    return kp, 2.0 * damping_ratio * np.sqrt(kp * mjj)
+
+
+def static_equilibrium(
+    robot: Any, setpoint_q: Any, kp: Any, *, gravity_feedforward: bool = False
+) -> np.ndarray:
+    r"""Rest pose of the PD loop for a constant set-point: :math:`K_p(\varphi_r - q) = g(q)`.
+
+    With gravity feed-forward the rest pose is the set-point itself.
+
+    Args:
+        robot: the :class:`~dynid.robot.Robot`.
+        setpoint_q: constant set-point (n,) [rad].
+        kp: proportional gains (n,) [N·m/rad].
+        gravity_feedforward: whether the controller adds g(q).
+
+    Raises:
+        SimulationError: if no rest pose is found (gains too weak to hold the arm).
+    """
+    from scipy.optimize import root
+
+    r = np.asarray(setpoint_q, dtype=float)
+    if gravity_feedforward:
+        return r.copy()
+    kp = np.asarray(kp, dtype=float)
+    model, data = robot.model, robot.data
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        return kp * (r - q) - gravity_torque(model, data, q)
+
+    sol = root(residual, r, method="hybr", options={"xtol": 1e-13})
+    scale = np.maximum(np.abs(kp), 1e-12)
+    # Residual expressed as a position error [rad]: 1e-9 rad is far below any sensor's LSB.
+    if not sol.success or np.max(np.abs(residual(sol.x)) / scale) > 1e-9:
+        raise SimulationError(
+            f"no rest pose of the PD loop near the set-point {r.round(4).tolist()} "
+            f"({sol.message}); raise kp or enable gravity feed-forward, or pass q0"
+        )
+    return np.asarray(sol.x, dtype=float)
+
+
+def default_setpoint(
+    robot: Any,
+    excitation: str = "steps",
+    duration: float = 20.0,
+    *,
+    seed: int = 0,
+    **options: Any,
+) -> Setpoint:
+    """The default excitation of ``dynid simulate``: ``"steps"`` or ``"fourier"``.
+
+    Args:
+        robot: the :class:`~dynid.robot.Robot`.
+        excitation: ``"steps"`` (:meth:`StepSetpoint.default`) or ``"fourier"``
+            (:meth:`FourierSetpoint.default`).
+        duration: length [s].
+        seed: seed of the random levels / phases.
+        **options: passed to the ``default`` constructor (e.g. ``cutoff``, ``harmonics``).
+    """
+    if excitation == "steps":
+        return StepSetpoint.default(robot, duration, seed=seed, **options)
+    if excitation == "fourier":
+        return FourierSetpoint.default(robot, duration, seed=seed, **options)
+    raise InputError(f"unknown excitation {excitation!r}; use 'steps' or 'fourier'")
+
+
+def _gain(name: str, value: Any, n: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise InputError(f"{name} has shape {np.shape(value)}, expected a scalar or ({n},)")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise InputError(f"{name} must be finite and >= 0, got {arr.tolist()}")
+    return arr
+
+
+def _matching_setpoint(robot: Any, setpoint: Setpoint) -> Setpoint:
+    if not isinstance(setpoint, Setpoint):
+        raise InputError(f"setpoint must be a dynid Setpoint, got {type(setpoint).__name__}")
+    names = setpoint.joint_names
+    if names is not None and tuple(names) != tuple(robot.joint_names):
+        if isinstance(setpoint, TrajectorySetpoint):
+            return setpoint.reorder(robot.joint_names)
+        unknown = [j for j in names if j not in robot.joint_names]
+        raise JointMismatchError(
+            f"set-point joints {', '.join(names)} do not match the robot's "
+            f"({', '.join(robot.joint_names)})",
+            joint=unknown[0] if unknown else None,
+        )
+    if setpoint.n_joints != robot.nq:
+        raise InputError(
+            f"set-point has {setpoint.n_joints} joints, the robot {robot.nq} "
+            f"({', '.join(robot.joint_names)})"
+        )
+    return setpoint
+
+
+def _check_setpoint_values(robot: Any, r: np.ndarray, t: np.ndarray) -> None:
+    bad = np.argwhere(~np.isfinite(r))
+    if bad.size:
+        k, j = (int(i) for i in bad[0])
+        raise InputError(
+            f"set-point of joint {robot.joint_names[j]} is {r[k, j]} at t = {t[k]:.6g} s",
+            joint=robot.joint_names[j],
+        )
+    lower, upper = robot.lower, robot.upper
+    tol = 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(upper), upper, 1.0)))
+    out = (r < lower - tol) | (r > upper + tol)
+    if np.any(out):
+        k, j = (int(i) for i in np.argwhere(out)[0])
+        from dynid.exceptions import ConstraintError
+
+        raise ConstraintError(
+            f"set-point of joint {robot.joint_names[j]} is {r[k, j]:.6g} at t = {t[k]:.6g} s, "
+            f"outside the joint limits [{lower[j]:.6g}, {upper[j]:.6g}]",
+            joint=robot.joint_names[j],
+        )
+
+
+def simulate(
+    robot: Any,
+    setpoint: Setpoint,
+    duration: float | None = None,
+    *,
+    dt: float = 1e-3,
+    kp: Any = None,
+    kd: Any = None,
+    gravity_feedforward: bool = False,
+    controller: str = "continuous",
+    substeps: int = 1,
+    measurement: Measurement | None = None,
+    seed: int = 0,
+    q0: Any = None,
+    dq0: Any = None,
+    natural_frequency: float = DEFAULT_NATURAL_FREQUENCY,
+    damping_ratio: float = DEFAULT_DAMPING_RATIO,
+    eps: float = COULOMB_EPS,
+) -> Log:
+    r"""Simulate the robot under the PD law of eq. (24) and return the sampled log.
+
+    Args:
+        robot: the :class:`~dynid.robot.Robot`; its model is used as it is (a parametrization
+            may have written θ into it). Friction from ``model.damping`` / ``model.friction``.
+        setpoint: the set-point φ_r(t) (:mod:`dynid.setpoints`), columns in the robot's joint
+            order (a :class:`~dynid.setpoints.TrajectorySetpoint` is reordered by name).
+        duration: simulated time [s]; ``None`` = the set-point's own duration (trajectories).
+            The log has ``round(duration / dt) + 1`` samples, from t = 0 to the end inclusive.
+        dt: sampling period Δ [s] (default 1 ms).
+        kp: proportional gains, scalar or (n,) [N·m/rad]; default :func:`default_gains` at the
+            set-point's start pose.
+        kd: derivative gains, scalar or (n,) [N·m·s/rad]; default :func:`default_gains`.
+        gravity_feedforward: add g(q) to the PD torque.
+        controller: ``"continuous"`` or ``"discrete"`` (torque from the state at t_k, held).
+        substeps: RK4 steps per sample (the log keeps every ``substeps``-th state).
+        measurement: sensor model of the logged q and τ; default :class:`Measurement()
+            <dynid.measurement.Measurement>` (the paper's 16-bit A/D, σ = 1 LSB);
+            :meth:`Measurement.exact() <dynid.measurement.Measurement.exact>` for none.
+        seed: seed of the measurement noise.
+        q0: initial positions (n,) [rad]; default: the rest pose of the loop at the set-point's
+            start (:func:`static_equilibrium`), so the log starts at rest.
+        dq0: initial velocities (n,) [rad/s]; default zero.
+        natural_frequency: ω_n of the default gains [rad/s].
+        damping_ratio: ζ of the default gains.
+        eps: velocity scale of the smooth Coulomb sign [rad/s]
+            (:func:`dynid.dynamics.coulomb_sign`).
+
+    Returns:
+        A :class:`~dynid.logs.Log` with measured ``q``, ``tau`` and the truth ``q_true``,
+        ``dq``, ``ddq``, ``tau_true`` (applied motor torques [N·m]); ``meta`` records the
+        settings, gains, measurement ranges and the wall-clock time.
+
+    Raises:
+        InputError: bad shapes, negative gains, unknown controller, non-finite set-points.
+        JointMismatchError: a set-point for other joints.
+        ConstraintError: a set-point outside the joint limits.
+        SimulationError: the state diverged (names the time and the joint).
+    """
+    import pinocchio as pin
+
+    wall0 = time.perf_counter()
+    model, data = robot.model, robot.data
+    n = robot.nq
+    names = robot.joint_names
+    if controller not in CONTROLLERS:
+        raise InputError(f"unknown controller {controller!r}; use one of: {', '.join(CONTROLLERS)}")
+    if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
+        raise InputError(f"substeps must be an integer >= 1, got {substeps!r}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"dt must be > 0 [s], got {dt}")
+    setpoint = _matching_setpoint(robot, setpoint)
+    if duration is None:
+        duration = setpoint.duration
+        if duration is None:
+            raise InputError(f"{type(setpoint).__name__} has no own duration; pass duration")
+    if not (np.isfinite(duration) and duration > 0):
+        raise InputError(f"duration must be > 0 [s], got {duration}")
+    measurement = Measurement() if measurement is None else measurement
+    if not isinstance(measurement, Measurement):
+        raise InputError(f"measurement must be a Measurement, got {type(measurement).__name__}")
+
+    steps = round(duration / dt)
+    if steps < 1:
+        raise InputError(f"duration {duration} s is shorter than one sample (dt = {dt} s)")
+    substeps = int(substeps)
+    h = dt / substeps
+    # Set-point at every half internal step: RK4 stages 1, 2-3, 4 of step i sit at grid points
+    # 2i, 2i+1, 2i+2.
+    grid = np.arange(2 * steps * substeps + 1) * (0.5 * h)
+    if controller == "discrete":
+        grid = grid[:: 2 * substeps]
+    ref = setpoint.position(grid)
+    if ref.shape != (grid.size, n):
+        raise InputError(f"set-point returned shape {ref.shape}, expected ({grid.size}, {n})")
+    _check_setpoint_values(robot, ref, grid)
+
+    r0 = ref[0]
+    if kp is None or kd is None:
+        kp_def, kd_def = default_gains(
+            robot,
+            r0,
+            natural_frequency,
+            damping_ratio,
+            max_sag=None if gravity_feedforward else DEFAULT_MAX_SAG,
+        )
+        kp = kp_def if kp is None else kp
+        kd = kd_def if kd is None else kd
+    kp = _gain("kp", kp, n)
+    kd = _gain("kd", kd, n)
+
+    if q0 is None:
+        q0 = static_equilibrium(robot, r0, kp, gravity_feedforward=gravity_feedforward)
+    q0 = np.asarray(q0, dtype=float)
+    dq0 = np.zeros(n) if dq0 is None else np.asarray(dq0, dtype=float)
+    for label, vec in (("q0", q0), ("dq0", dq0)):
+        if vec.shape != (n,) or not np.all(np.isfinite(vec)):
+            raise InputError(f"{label} must be a finite vector of shape ({n},), got {vec.tolist()}")
+
+    fv = np.asarray(model.damping, dtype=float).copy()
+    fc = np.asarray(model.friction, dtype=float).copy()
+    vlim = robot.velocity_limit
+    vbound = np.where(np.isfinite(vlim) & (vlim > 0), DIVERGENCE_FACTOR * vlim, 1e4)
+
+    samples = steps + 1
+    xlog = np.empty((samples, 2 * n))
+    alog = np.empty((samples, n))
+    ulog = np.empty((samples, n))
+    x = np.concatenate([q0, dq0])
+    run = _run_continuous if controller == "continuous" else _run_discrete
+    with np.errstate(all="ignore"):
+        run(
+            pin,
+            model,
+            data,
+            x,
+            kp * ref,
+            kp,
+            kd,
+            fv,
+            fc,
+            1.0 / eps if eps > 0 else math.inf,
+            gravity_feedforward,
+            n,
+            steps,
+            substeps,
+            h,
+            xlog,
+            alog,
+            ulog,
+            lambda k0, k1: _check_block(xlog, k0, k1, n, vbound, dt, names),
+        )
+    q_true = xlog[:, :n]
+    dq_true = xlog[:, n:]
+    if controller == "continuous":
+        # The loop logs the net torque given to ABA; the motor torque adds the friction back.
+        from dynid.dynamics import coulomb_sign
+
+        tau_true = ulog + fv * dq_true
+        if np.any(fc):
+            tau_true += fc * coulomb_sign(dq_true, eps)
+    else:
+        tau_true = ulog
+    t = np.arange(samples) * dt
+    wall_sim = time.perf_counter() - wall0
+
+    if measurement.is_exact:
+        q_meas, tau_meas = q_true.copy(), tau_true.copy()
+        minfo: dict[str, Any] = {"bits": 0, "exact": True}
+    else:
+        q_meas, tau_meas, minfo = measurement.apply(robot, q_true, tau_true, seed)
+    meta = {
+        "simulated": True,
+        "robot": str(robot.urdf_path) if robot.urdf_path else None,
+        "joint_names": list(names),
+        "duration": steps * dt,
+        "dt": dt,
+        "substeps": substeps,
+        "integrator": "rk4",
+        "controller": controller,
+        "gravity_feedforward": bool(gravity_feedforward),
+        "kp": kp.tolist(),
+        "kd": kd.tolist(),
+        "natural_frequency": natural_frequency,
+        "damping_ratio": damping_ratio,
+        "viscous_friction": fv.tolist(),
+        "coulomb_friction": fc.tolist(),
+        "coulomb_eps": eps,
+        "q0": q0.tolist(),
+        "dq0": dq0.tolist(),
+        "setpoint": setpoint.describe(),
+        "measurement": minfo,
+        "seed": seed,
+        "wall_time": wall_sim,
+        "real_time_factor": steps * dt / wall_sim if wall_sim > 0 else math.inf,
+    }
+    return Log(
+        t=t,
+        joint_names=names,
+        q=q_meas,
+        tau=tau_meas,
+        dq=dq_true.copy(),
+        ddq=alog,
+        q_true=q_true.copy(),
+        tau_true=tau_true,
+        source="simulation",
+        meta=meta,
+    )
+
+
+def _check_block(
+    xlog: np.ndarray,
+    k0: int,
+    k1: int,
+    n: int,
+    vbound: np.ndarray,
+    dt: float,
+    names: tuple[str, ...],
+) -> None:
+    """Raise SimulationError if samples k0..k1-1 hold a non-finite state or a runaway speed."""
+    block = xlog[k0:k1]
+    bad = ~np.isfinite(block)
+    bad = bad[:, :n] | bad[:, n:] | (np.abs(block[:, n:]) > vbound)
+    if not bad.any():
+        return
+    k, j = (int(i) for i in np.argwhere(bad)[0])
+    q, v = block[k, j], block[k, n + j]
+    raise SimulationError(
+        f"simulation diverged at t = {(k0 + k) * dt:.6g} s: joint {names[j]} reached "
+        f"q = {q:.4g} rad, dq = {v:.4g} rad/s (limit for divergence {vbound[j]:.4g} rad/s); "
+        "lower the gains, raise kd, use substeps, or check the model"
+    )
+
+
+def _run_continuous(
+    pin: Any,
+    model: Any,
+    data: Any,
+    x: np.ndarray,
+    b: np.ndarray,
+    kp: np.ndarray,
+    kd: np.ndarray,
+    fv: np.ndarray,
+    fc: np.ndarray,
+    inv_eps: float,
+    gff: bool,
+    n: int,
+    steps: int,
+    substeps: int,
+    h: float,
+    xlog: np.ndarray,
+    alog: np.ndarray,
+    ulog: np.ndarray,
+    check: Any,
+) -> None:
+    """RK4 with the PD law evaluated at every stage: net torque b(t) - G x [+ g(q)] [- f_c sgn]."""
+    aba = pin.aba
+    gravity = pin.computeGeneralizedGravity
+    # Net torque given to ABA: K_p φ_r - K_p q - (K_d + f_v) q̇, one matrix product per stage.
+    gmat = np.hstack([np.diag(kp), np.diag(kd + fv)])
+    coulomb = bool(np.any(fc))
+    tanh = np.tanh
+    h2 = 0.5 * h
+    weights = np.array([h / 6.0, h / 3.0, h / 3.0, h / 6.0])
+    kbuf = np.empty((4, 2 * n))
+
+    if not gff and not coulomb:
+
+        def net(xs: np.ndarray, j: int) -> np.ndarray:
+            return b[j] - gmat @ xs
+
+    else:
+
+        def net(xs: np.ndarray, j: int) -> np.ndarray:
+            u = b[j] - gmat @ xs
+            if gff:
+                u = u + gravity(model, data, xs[:n])
+            if coulomb:
+                u = u - fc * tanh(xs[n:] * inv_eps)
+            return u
+
+    def finish(x: np.ndarray, j: int, a1: np.ndarray) -> np.ndarray:
+        """RK4 stages 2-4 from stage 1's acceleration a1 (grid index j of stage 1)."""
+        kbuf[0, :n] = x[n:]
+        kbuf[0, n:] = a1
+        xs = x + h2 * kbuf[0]
+        vs = xs[n:]
+        kbuf[1, :n] = vs
+        kbuf[1, n:] = aba(model, data, xs[:n], vs, net(xs, j + 1))
+        xs = x + h2 * kbuf[1]
+        vs = xs[n:]
+        kbuf[2, :n] = vs
+        kbuf[2, n:] = aba(model, data, xs[:n], vs, net(xs, j + 1))
+        xs = x + h * kbuf[2]
+        vs = xs[n:]
+        kbuf[3, :n] = vs
+        kbuf[3, n:] = aba(model, data, xs[:n], vs, net(xs, j + 2))
+        return x + weights @ kbuf
+
+    last = 0
+    for k in range(steps):
+        j = 2 * substeps * k
+        xlog[k] = x
+        u = net(x, j)
+        a = aba(model, data, x[:n], x[n:], u)
+        alog[k] = a
+        ulog[k] = u
+        x = finish(x, j, a)
+        for s in range(1, substeps):
+            js = j + 2 * s
+            x = finish(x, js, aba(model, data, x[:n], x[n:], net(x, js)))
+        if k - last >= _CHECK_EVERY:
+            check(last, k + 1)
+            last = k + 1
+    xlog[steps] = x
+    check(last, steps + 1)
+    u = net(x, 2 * substeps * steps)
+    alog[steps] = aba(model, data, x[:n], x[n:], u)
+    ulog[steps] = u
+
+
+def _run_discrete(
+    pin: Any,
+    model: Any,
+    data: Any,
+    x: np.ndarray,
+    b: np.ndarray,
+    kp: np.ndarray,
+    kd: np.ndarray,
+    fv: np.ndarray,
+    fc: np.ndarray,
+    inv_eps: float,
+    gff: bool,
+    n: int,
+    steps: int,
+    substeps: int,
+    h: float,
+    xlog: np.ndarray,
+    alog: np.ndarray,
+    ulog: np.ndarray,
+    check: Any,
+) -> None:
+    """RK4 with the motor torque held over each sample (ZOH); friction still acts continuously."""
+    aba = pin.aba
+    gravity = pin.computeGeneralizedGravity
+    gmat = np.hstack([np.diag(kp), np.diag(kd)])
+    friction = bool(np.any(fv) or np.any(fc))
+    coulomb = bool(np.any(fc))
+    tanh = np.tanh
+    h2 = 0.5 * h
+    weights = np.array([h / 6.0, h / 3.0, h / 3.0, h / 6.0])
+    kbuf = np.empty((4, 2 * n))
+
+    def net(xs: np.ndarray, u: np.ndarray) -> np.ndarray:
+        if not friction:
+            return u
+        vs = xs[n:]
+        out = u - fv * vs
+        if coulomb:
+            out = out - fc * tanh(vs * inv_eps)
+        return out
+
+    def step(x: np.ndarray, u: np.ndarray, a1: np.ndarray) -> np.ndarray:
+        kbuf[0, :n] = x[n:]
+        kbuf[0, n:] = a1
+        xs = x + h2 * kbuf[0]
+        vs = xs[n:]
+        kbuf[1, :n] = vs
+        kbuf[1, n:] = aba(model, data, xs[:n], vs, net(xs, u))
+        xs = x + h2 * kbuf[1]
+        vs = xs[n:]
+        kbuf[2, :n] = vs
+        kbuf[2, n:] = aba(model, data, xs[:n], vs, net(xs, u))
+        xs = x + h * kbuf[2]
+        vs = xs[n:]
+        kbuf[3, :n] = vs
+        kbuf[3, n:] = aba(model, data, xs[:n], vs, net(xs, u))
+        return x + weights @ kbuf
+
+    def hold(x: np.ndarray, k: int) -> np.ndarray:
+        u = b[k] - gmat @ x
+        if gff:
+            u = u + gravity(model, data, x[:n])
+        return u
+
+    last = 0
+    for k in range(steps):
+        xlog[k] = x
+        u = hold(x, k)
+        a = aba(model, data, x[:n], x[n:], net(x, u))
+        alog[k] = a
+        ulog[k] = u
+        x = step(x, u, a)
+        for _ in range(1, substeps):
+            x = step(x, u, aba(model, data, x[:n], x[n:], net(x, u)))
+        if k - last >= _CHECK_EVERY:
+            check(last, k + 1)
+            last = k + 1
+    xlog[steps] = x
+    check(last, steps + 1)
+    u = hold(x, steps)
+    alog[steps] = aba(model, data, x[:n], x[n:], net(x, u))
+    ulog[steps] = u
