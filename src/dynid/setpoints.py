@@ -210,6 +210,7 @@ class StepSetpoint(Setpoint):
         period: float | None = None,
         cutoff: float = DEFAULT_CUTOFF,
         kp: Any = None,
+        natural_frequency: float | None = None,
         torque_fraction: float = 0.6,
         seed: int = 0,
     ) -> StepSetpoint:
@@ -237,6 +238,7 @@ class StepSetpoint(Setpoint):
             cutoff: limit frequency ω_g of the low-pass [rad/s].
             kp: the proportional gains the steps are meant for (n,) [N·m/rad] (default:
                 :func:`dynid.simulate.default_gains` at the centre).
+            natural_frequency: ω_n of those default gains [rad/s] (default: the simulator's).
             torque_fraction: share of the torque budget a step may use.
             seed: seed of the level draws.
 
@@ -251,7 +253,10 @@ class StepSetpoint(Setpoint):
             raise InputError(f"duration must be > 0 [s], got {duration}")
         center, amplitude = _center_amplitude(robot, center, amplitude, 0.5)
         if kp is None:
-            kp, _ = default_gains(robot, center)
+            if natural_frequency is None:
+                kp, _ = default_gains(robot, center)
+            else:
+                kp, _ = default_gains(robot, center, natural_frequency)
         kp = _vector("kp", kp, n)
         budget = _torque_budget(robot, center)
         with np.errstate(divide="ignore"):

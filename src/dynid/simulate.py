@@ -361,44 +361,29 @@ def simulate(
     vbound = np.where(np.isfinite(vlim) & (vlim > 0), DIVERGENCE_FACTOR * vlim, 1e4)
 
     samples = steps + 1
-    xlog = np.empty((samples, 2 * n))
-    alog = np.empty((samples, n))
-    ulog = np.empty((samples, n))
-    x = np.concatenate([q0, dq0])
-    run = _run_continuous if controller == "continuous" else _run_discrete
+    zlog = np.empty((samples, 9 * n))
+    integrator = _Integrator(
+        pin, model, data, n, h, kp, kd, fv, fc, eps, gravity_feedforward, controller
+    )
     with np.errstate(all="ignore"):
-        run(
-            pin,
-            model,
-            data,
-            x,
+        integrator.run(
+            np.concatenate([q0, dq0]),
             kp * ref,
-            kp,
-            kd,
-            fv,
-            fc,
-            1.0 / eps if eps > 0 else math.inf,
-            gravity_feedforward,
-            n,
             steps,
             substeps,
-            h,
-            xlog,
-            alog,
-            ulog,
-            lambda k0, k1: _check_block(xlog, k0, k1, n, vbound, dt, names),
+            zlog,
+            lambda k0, k1: _check_block(zlog, k0, k1, n, vbound, dt, names),
         )
-    q_true = xlog[:, :n]
-    dq_true = xlog[:, n:]
+    q_true = zlog[:, :n]
+    dq_true = zlog[:, n : 2 * n]
+    ddq_true = zlog[:, 2 * n : 3 * n]
     if controller == "continuous":
-        # The loop logs the net torque given to ABA; the motor torque adds the friction back.
-        from dynid.dynamics import coulomb_sign
-
-        tau_true = ulog + fv * dq_true
-        if np.any(fc):
-            tau_true += fc * coulomb_sign(dq_true, eps)
+        # Motor torque of eq. (24) at the samples (the loop gave ABA the torque net of friction).
+        tau_true = zlog[:, 6 * n : 7 * n] - kp * q_true - kd * dq_true
+        if gravity_feedforward:
+            tau_true = tau_true + gravity_torque(model, data, q_true)
     else:
-        tau_true = ulog
+        tau_true = zlog[:, 6 * n : 7 * n].copy()  # the torque held over each period
     t = np.arange(samples) * dt
     wall_sim = time.perf_counter() - wall0
 
@@ -438,7 +423,7 @@ def simulate(
         q=q_meas,
         tau=tau_meas,
         dq=dq_true.copy(),
-        ddq=alog,
+        ddq=ddq_true.copy(),
         q_true=q_true.copy(),
         tau_true=tau_true,
         source="simulation",
@@ -447,7 +432,7 @@ def simulate(
 
 
 def _check_block(
-    xlog: np.ndarray,
+    zlog: np.ndarray,
     k0: int,
     k1: int,
     n: int,
@@ -456,186 +441,174 @@ def _check_block(
     names: tuple[str, ...],
 ) -> None:
     """Raise SimulationError if samples k0..k1-1 hold a non-finite state or a runaway speed."""
-    block = xlog[k0:k1]
-    bad = ~np.isfinite(block)
-    bad = bad[:, :n] | bad[:, n:] | (np.abs(block[:, n:]) > vbound)
+    q, v = zlog[k0:k1, :n], zlog[k0:k1, n : 2 * n]
+    bad = ~np.isfinite(q) | ~np.isfinite(v) | (np.abs(v) > vbound)
     if not bad.any():
         return
     k, j = (int(i) for i in np.argwhere(bad)[0])
-    q, v = block[k, j], block[k, n + j]
     raise SimulationError(
         f"simulation diverged at t = {(k0 + k) * dt:.6g} s: joint {names[j]} reached "
-        f"q = {q:.4g} rad, dq = {v:.4g} rad/s (limit for divergence {vbound[j]:.4g} rad/s); "
-        "lower the gains, raise kd, use substeps, or check the model"
+        f"q = {q[k, j]:.4g} rad, dq = {v[k, j]:.4g} rad/s (divergence bound {vbound[j]:.4g} "
+        "rad/s); lower the gains, raise kd, use substeps, or check the model"
     )
 
 
-def _run_continuous(
-    pin: Any,
-    model: Any,
-    data: Any,
-    x: np.ndarray,
-    b: np.ndarray,
-    kp: np.ndarray,
-    kd: np.ndarray,
-    fv: np.ndarray,
-    fc: np.ndarray,
-    inv_eps: float,
-    gff: bool,
-    n: int,
-    steps: int,
-    substeps: int,
-    h: float,
-    xlog: np.ndarray,
-    alog: np.ndarray,
-    ulog: np.ndarray,
-    check: Any,
-) -> None:
-    """RK4 with the PD law evaluated at every stage: net torque b(t) - G x [+ g(q)] [- f_c sgn]."""
-    aba = pin.aba
-    gravity = pin.computeGeneralizedGravity
-    # Net torque given to ABA: K_p φ_r - K_p q - (K_d + f_v) q̇, one matrix product per stage.
-    gmat = np.hstack([np.diag(kp), np.diag(kd + fv)])
-    coulomb = bool(np.any(fc))
-    tanh = np.tanh
-    h2 = 0.5 * h
-    weights = np.array([h / 6.0, h / 3.0, h / 3.0, h / 6.0])
-    kbuf = np.empty((4, 2 * n))
+class _Integrator:
+    r"""Fixed-step RK4 of the closed loop, written as matrix products on one work vector.
 
-    if not gff and not coulomb:
+    The Python loop is the cost (Pinocchio's ABA takes ~1.5 µs), so each RK4 stage is one matrix
+    product, one ``aba`` call and one slice assignment. The work vector is
+    ``z = [q, q̇, a1, a2, a3, a4, b0, b½, b1]`` (9n): the state, the four stage accelerations and
+    the set-point term :math:`K_p\varphi_r` at t, t + h/2, t + h. Every RK4 stage state is linear
+    in z — for stage 3, e.g., :math:`q_3 = q + \tfrac h2 \dot q + \tfrac{h^2}{4} a_1`,
+    :math:`\dot q_3 = \dot q + \tfrac h2 a_2` — and so is the PD torque net of viscous friction,
+    :math:`b - K_p q_s - (K_d + f_v)\dot q_s`; one (3n × 9n) matrix per stage gives
+    [q_s, q̇_s, τ_s], and one (2n × 9n) matrix the RK4 update
+    :math:`q' = q + h\dot q + \tfrac{h^2}{6}(a_1 + a_2 + a_3)`,
+    :math:`\dot q' = \dot q + \tfrac h6 (a_1 + 2a_2 + 2a_3 + a_4)`.
 
-        def net(xs: np.ndarray, j: int) -> np.ndarray:
-            return b[j] - gmat @ xs
+    In ``discrete`` mode the b slot holds the held motor torque instead, and the stage torque is
+    that torque minus viscous friction. Gravity feed-forward and Coulomb friction are added to
+    the stage torque outside the matrix product (they are nonlinear).
+    """
 
-    else:
+    def __init__(
+        self,
+        pin: Any,
+        model: Any,
+        data: Any,
+        n: int,
+        h: float,
+        kp: np.ndarray,
+        kd: np.ndarray,
+        fv: np.ndarray,
+        fc: np.ndarray,
+        eps: float,
+        gravity_feedforward: bool,
+        controller: str,
+    ) -> None:
+        self.pin, self.model, self.data, self.n, self.h = pin, model, data, n, h
+        self.discrete = controller == "discrete"
+        self.gff = bool(gravity_feedforward)
+        self.fc = fc
+        self.coulomb = bool(np.any(fc))
+        self.inv_eps = 1.0 / eps if eps > 0 else math.inf
+        eye = np.eye(n)
+        zero = np.zeros((n, n))
 
-        def net(xs: np.ndarray, j: int) -> np.ndarray:
-            u = b[j] - gmat @ xs
-            if gff:
-                u = u + gravity(model, data, xs[:n])
-            if coulomb:
-                u = u - fc * tanh(xs[n:] * inv_eps)
-            return u
+        def row(*blocks: float) -> np.ndarray:
+            # One block row of coefficients c_i * I over the 9 slots of z.
+            return np.hstack([c * eye if c else zero for c in blocks])
 
-    def finish(x: np.ndarray, j: int, a1: np.ndarray) -> np.ndarray:
-        """RK4 stages 2-4 from stage 1's acceleration a1 (grid index j of stage 1)."""
-        kbuf[0, :n] = x[n:]
-        kbuf[0, n:] = a1
-        xs = x + h2 * kbuf[0]
-        vs = xs[n:]
-        kbuf[1, :n] = vs
-        kbuf[1, n:] = aba(model, data, xs[:n], vs, net(xs, j + 1))
-        xs = x + h2 * kbuf[1]
-        vs = xs[n:]
-        kbuf[2, :n] = vs
-        kbuf[2, n:] = aba(model, data, xs[:n], vs, net(xs, j + 1))
-        xs = x + h * kbuf[2]
-        vs = xs[n:]
-        kbuf[3, :n] = vs
-        kbuf[3, n:] = aba(model, data, xs[:n], vs, net(xs, j + 2))
-        return x + weights @ kbuf
+        h2 = 0.5 * h
+        # Rows of the stage states in z; the last entry of each tuple picks the b slot.
+        states = [
+            ((1, 0, 0, 0, 0, 0), (0, 1, 0, 0, 0, 0), 6),
+            ((1, h2, 0, 0, 0, 0), (0, 1, h2, 0, 0, 0), 7),
+            ((1, h2, h * h / 4, 0, 0, 0), (0, 1, 0, h2, 0, 0), 7),
+            ((1, h, 0, h * h / 2, 0, 0), (0, 1, 0, 0, h, 0), 8),
+        ]
+        kpm = np.diag(kp)
+        kdm = np.diag(fv) if self.discrete else np.diag(kd + fv)
+        self.stages = []
+        for qrow, vrow, slot in states:
+            cq = row(*qrow, 0, 0, 0)
+            cv = row(*vrow, 0, 0, 0)
+            cb = np.zeros((n, 9 * n))
+            cb[:, n * (6 if self.discrete else slot) : n * (7 if self.discrete else slot + 1)] = eye
+            tau = cb - (zero if self.discrete else kpm) @ cq - kdm @ cv
+            self.stages.append(np.vstack([cq, cv, tau]))
+        self.update = np.vstack(
+            [
+                row(1, h, h * h / 6, h * h / 6, h * h / 6, 0, 0, 0, 0),
+                row(0, 1, h / 6, h / 3, h / 3, h / 6, 0, 0, 0),
+            ]
+        )
+        self.hold = np.hstack([kpm, np.diag(kd)])  # discrete: u = b - [K_p, K_d] x
 
-    last = 0
-    for k in range(steps):
-        j = 2 * substeps * k
-        xlog[k] = x
-        u = net(x, j)
-        a = aba(model, data, x[:n], x[n:], u)
-        alog[k] = a
-        ulog[k] = u
-        x = finish(x, j, a)
-        for s in range(1, substeps):
-            js = j + 2 * s
-            x = finish(x, js, aba(model, data, x[:n], x[n:], net(x, js)))
-        if k - last >= _CHECK_EVERY:
-            check(last, k + 1)
-            last = k + 1
-    xlog[steps] = x
-    check(last, steps + 1)
-    u = net(x, 2 * substeps * steps)
-    alog[steps] = aba(model, data, x[:n], x[n:], u)
-    ulog[steps] = u
+    def run(
+        self,
+        x0: np.ndarray,
+        b: np.ndarray,
+        steps: int,
+        substeps: int,
+        zlog: np.ndarray,
+        check: Any,
+    ) -> None:
+        """Integrate ``steps`` samples from x0; row k of ``zlog`` gets z at the start of sample k.
 
+        Args:
+            x0: initial state [q, q̇] (2n,).
+            b: K_p φ_r on the half-step grid (continuous) or at the samples (discrete), (·, n).
+            steps: number of samples to advance.
+            substeps: RK4 steps per sample.
+            zlog: output, (steps + 1, 9n).
+            check: ``check(k0, k1)`` raises on divergence in rows k0..k1-1 of ``zlog``.
+        """
+        n = self.n
+        n2 = 2 * n
+        z = np.zeros(9 * n)
+        z[:n2] = x0
+        if self.discrete:
+            bz = None
+        else:
+            # b at t, t + h/2, t + h for every internal step i: rows 2i, 2i+1, 2i+2.
+            bz = np.hstack([b[:-1:2], b[1::2], b[2::2]])
+        fast = not (self.discrete or self.gff or self.coulomb)
+        last = 0
+        for k in range(steps):
+            for s in range(substeps):
+                if self.discrete:
+                    if s == 0:
+                        z[6 * n : 7 * n] = self._held(z, b[k])
+                else:
+                    z[6 * n :] = bz[k * substeps + s]
+                if fast:
+                    self._stages_fast(z)
+                else:
+                    self._stages(z)
+                if s == 0:
+                    zlog[k] = z
+                z[:n2] = self.update @ z
+            if k - last >= _CHECK_EVERY:
+                check(last, k + 1)
+                last = k + 1
+        # Last sample: its acceleration is stage 1 of the step that would follow.
+        if self.discrete:
+            z[6 * n : 7 * n] = self._held(z, b[steps])
+        else:
+            z[6 * n : 7 * n] = b[-1]
+        self._stages(z, only_first=True)
+        zlog[steps] = z
+        check(last, steps + 1)
 
-def _run_discrete(
-    pin: Any,
-    model: Any,
-    data: Any,
-    x: np.ndarray,
-    b: np.ndarray,
-    kp: np.ndarray,
-    kd: np.ndarray,
-    fv: np.ndarray,
-    fc: np.ndarray,
-    inv_eps: float,
-    gff: bool,
-    n: int,
-    steps: int,
-    substeps: int,
-    h: float,
-    xlog: np.ndarray,
-    alog: np.ndarray,
-    ulog: np.ndarray,
-    check: Any,
-) -> None:
-    """RK4 with the motor torque held over each sample (ZOH); friction still acts continuously."""
-    aba = pin.aba
-    gravity = pin.computeGeneralizedGravity
-    gmat = np.hstack([np.diag(kp), np.diag(kd)])
-    friction = bool(np.any(fv) or np.any(fc))
-    coulomb = bool(np.any(fc))
-    tanh = np.tanh
-    h2 = 0.5 * h
-    weights = np.array([h / 6.0, h / 3.0, h / 3.0, h / 6.0])
-    kbuf = np.empty((4, 2 * n))
-
-    def net(xs: np.ndarray, u: np.ndarray) -> np.ndarray:
-        if not friction:
-            return u
-        vs = xs[n:]
-        out = u - fv * vs
-        if coulomb:
-            out = out - fc * tanh(vs * inv_eps)
-        return out
-
-    def step(x: np.ndarray, u: np.ndarray, a1: np.ndarray) -> np.ndarray:
-        kbuf[0, :n] = x[n:]
-        kbuf[0, n:] = a1
-        xs = x + h2 * kbuf[0]
-        vs = xs[n:]
-        kbuf[1, :n] = vs
-        kbuf[1, n:] = aba(model, data, xs[:n], vs, net(xs, u))
-        xs = x + h2 * kbuf[1]
-        vs = xs[n:]
-        kbuf[2, :n] = vs
-        kbuf[2, n:] = aba(model, data, xs[:n], vs, net(xs, u))
-        xs = x + h * kbuf[2]
-        vs = xs[n:]
-        kbuf[3, :n] = vs
-        kbuf[3, n:] = aba(model, data, xs[:n], vs, net(xs, u))
-        return x + weights @ kbuf
-
-    def hold(x: np.ndarray, k: int) -> np.ndarray:
-        u = b[k] - gmat @ x
-        if gff:
-            u = u + gravity(model, data, x[:n])
+    def _held(self, z: np.ndarray, b: np.ndarray) -> np.ndarray:
+        u = b - self.hold @ z[: 2 * self.n]
+        if self.gff:
+            u = u + self.pin.computeGeneralizedGravity(self.model, self.data, z[: self.n])
         return u
 
-    last = 0
-    for k in range(steps):
-        xlog[k] = x
-        u = hold(x, k)
-        a = aba(model, data, x[:n], x[n:], net(x, u))
-        alog[k] = a
-        ulog[k] = u
-        x = step(x, u, a)
-        for _ in range(1, substeps):
-            x = step(x, u, aba(model, data, x[:n], x[n:], net(x, u)))
-        if k - last >= _CHECK_EVERY:
-            check(last, k + 1)
-            last = k + 1
-    xlog[steps] = x
-    check(last, steps + 1)
-    u = hold(x, steps)
-    alog[steps] = aba(model, data, x[:n], x[n:], net(x, u))
-    ulog[steps] = u
+    def _stages_fast(self, z: np.ndarray) -> None:
+        n, aba, model, data = self.n, self.pin.aba, self.model, self.data
+        n2 = 2 * n
+        w1, w2, w3, w4 = self.stages
+        y = w1 @ z
+        z[n2 : 3 * n] = aba(model, data, y[:n], y[n:n2], y[n2:])
+        y = w2 @ z
+        z[3 * n : 4 * n] = aba(model, data, y[:n], y[n:n2], y[n2:])
+        y = w3 @ z
+        z[4 * n : 5 * n] = aba(model, data, y[:n], y[n:n2], y[n2:])
+        y = w4 @ z
+        z[5 * n : 6 * n] = aba(model, data, y[:n], y[n:n2], y[n2:])
+
+    def _stages(self, z: np.ndarray, only_first: bool = False) -> None:
+        n, aba, model, data = self.n, self.pin.aba, self.model, self.data
+        n2 = 2 * n
+        for i, w in enumerate(self.stages[:1] if only_first else self.stages):
+            y = w @ z
+            u = y[n2:]
+            if self.gff and not self.discrete:
+                u = u + self.pin.computeGeneralizedGravity(model, data, y[:n])
+            if self.coulomb:
+                u = u - self.fc * np.tanh(y[n:n2] * self.inv_eps)
+            z[(2 + i) * n : (3 + i) * n] = aba(model, data, y[:n], y[n:n2], u)
