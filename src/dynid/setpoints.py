@@ -482,8 +482,11 @@ class FourierSetpoint(Setpoint):
         sine, cosine = np.cos(phase) / k, np.sin(phase) / k
         grid = np.linspace(0, duration, int(40 * harmonics) + 1)
         shape = cls(np.zeros(n), sine, cosine, wf)
-        peak = np.abs(shape.position(grid)).max(axis=0)
-        peak_rate = np.abs(shape.velocity(grid)).max(axis=0)
+        # A signal band-limited to ω_H peaks at most 1/cos(ω_H Δ/2) above its largest sample on a
+        # grid of spacing Δ (here π/40 per highest harmonic): the bounds hold between samples too.
+        margin = np.cos(0.5 * harmonics * wf * (grid[1] - grid[0]))
+        peak = np.abs(shape.position(grid)).max(axis=0) / margin
+        peak_rate = np.abs(shape.velocity(grid)).max(axis=0) / margin
         vlim = robot.velocity_limit
         vmax = velocity_fraction * np.where(vlim > 0, vlim, np.inf)
         scale = np.minimum(amplitude / peak, vmax / peak_rate)

@@ -1,8 +1,8 @@
-"""``dynid simulate``: closed-loop simulation of a URDF robot under PD control, written as a log.
+r"""``dynid simulate``: closed-loop simulation of a URDF robot under PD control, written as a log.
 
 Example::
 
-    dynid simulate --urdf models/arm4.urdf --out log.csv --duration 20 --excitation steps \\
+    dynid simulate --urdf models/arm4.urdf --out log.csv --duration 20 --excitation steps \
         --bits 16 --noise 1 --seed 0
 """
 
