@@ -135,7 +135,7 @@ def register(subparsers: Any) -> None:
         type=_floats,
         default=None,
         metavar="LO,HI",
-        help="position converter range [rad] (default -pi,pi)",
+        help="position converter range [rad] (default -pi,pi; write --position-range=-4,4)",
     )
     m.add_argument(
         "--torque-range",
