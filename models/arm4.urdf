@@ -12,7 +12,12 @@
   - links 2-4 lie along their link frame's x axis (all horizontal at q = 0); gravity is -z.
   m1 sits on the axis of joint2, so it appears only through the joint-1 inertia m1*l1^2.
   Point masses: all inertia tags are zero. ABA stays regular because every body carries a mass off
-  its joint axis (articulated inertia about joint o is at least m_o*l_o^2 > 0).
+  its joint axis (articulated inertia about joint o is at least m_o*l_o^2 > 0); M(q) is positive
+  definite in every pose (tests/test_arm4_model.py: smallest eigenvalue ~0.12 kg*m^2 over 20000
+  random poses).
+  Limits: positions +-pi (joint1) and +-2.6 rad; velocities 3 rad/s (6 rad/s for the light joint4);
+  efforts 1500, 2500, 800, 100 N*m: at least 5x the largest gravity torque of joints 2-4
+  (481, 128, 9.8 N*m, arm stretched) with room for the PD transients of the default excitations.
   Visuals: thin cylinders for links, spheres of radius 0.05*(m/5)^(1/3) m for the masses.
 -->
 <robot name="arm4">
