@@ -94,6 +94,16 @@ def test_ranges_per_joint_and_from_limits(arm4):
     np.testing.assert_allclose(res["position_range"][1], [-2.6, 2.6])
 
 
+def test_joints_without_effort_limit_use_the_data(arm4):
+    arm4.model.effortLimit = np.zeros(4)  # URDF effort="0"
+    q, tau = signals(load_robot("arm4"), 100)
+    res = Measurement().resolve(arm4, tau)
+    np.testing.assert_allclose(res["torque_range"][:, 1], 1.25 * np.abs(tau).max(axis=0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Measurement().apply(arm4, q, tau)
+
+
 def test_bad_settings_are_refused():
     with pytest.raises(InputError, match="needs bits > 0"):
         Measurement(bits=0, noise=1.0)

@@ -322,6 +322,10 @@ def test_bad_input_raises_clear_errors(arm4):
         simulate(arm4, sp)
     with pytest.raises(InputError, match=r"q0 must be a finite vector of shape \(4,\)"):
         simulate(arm4, sp, 1.0, q0=[0.0, np.nan, 0, 0])
+    with pytest.raises(InputError, match="eps must be > 0"):
+        simulate(arm4, sp, 1.0, eps=0.0)
+    with pytest.raises(InputError, match="measurement must be a Measurement"):
+        simulate(arm4, sp, 1.0, measurement="16 bits")
 
 
 @pytest.mark.parametrize("controller", ["continuous", "discrete"])

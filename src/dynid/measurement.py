@@ -50,7 +50,7 @@ class Measurement:
         position_range: converter range (lo, hi) of the joint positions [rad], or one per joint
             as an (n, 2) array; ``None`` = each joint's position limits (paper: [−π, π)).
         torque_range: converter range of the torques [N·m]; ``None`` = ± each joint's effort
-            limit (joints without one: 1.25 × the largest |τ| of the log).
+            limit (joints without a usable one, 0 or ≥ 1e12: 1.25 × the largest |τ| of the log).
         noise: σ of the additive Gaussian noise in LSB of the converter (paper's noisy log: 1).
         position_noise: σ of the position noise [rad]; overrides ``noise`` for positions.
         torque_noise: σ of the torque noise [N·m]; overrides ``noise`` for torques.
@@ -110,13 +110,14 @@ class Measurement:
         n = robot.nq
         if self.position_range is None:
             lo, hi = robot.lower, robot.upper
-            ok = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+            ok = np.isfinite(hi - lo) & (hi > lo) & (hi - lo < 1e6)
             prange = np.column_stack([np.where(ok, lo, -np.pi), np.where(ok, hi, np.pi)])
         else:
             prange = _ranges("position_range", self.position_range, n)
         if self.torque_range is None:
             effort = robot.effort_limit
-            ok = np.isfinite(effort) & (effort > 0)
+            # URDFs without a usable limit give 0 (or a huge placeholder): use the data instead.
+            ok = np.isfinite(effort) & (effort > 0) & (effort < 1e12)
             if not np.all(ok):
                 peak = np.abs(tau).max(axis=0) if tau is not None else np.ones(n)
                 effort = np.where(ok, effort, 1.25 * np.maximum(peak, 1e-9))

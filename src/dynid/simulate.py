@@ -58,7 +58,7 @@ DEFAULT_DAMPING_RATIO = 0.5
 DEFAULT_MAX_SAG = 0.2
 
 #: The integration stops when a joint speed exceeds this multiple of its velocity limit (or
-#: 1e4 rad/s for joints without one): no physical motion of the robot gets there.
+#: 1e4 rad/s for joints without a usable one): no physical motion of the robot gets there.
 DIVERGENCE_FACTOR = 100.0
 
 # Samples between two divergence checks (a vectorised check of the block just logged).
@@ -314,6 +314,11 @@ def simulate(
             raise InputError(f"{type(setpoint).__name__} has no own duration; pass duration")
     if not (np.isfinite(duration) and duration > 0):
         raise InputError(f"duration must be > 0 [s], got {duration}")
+    if not (np.isfinite(eps) and eps > 0):
+        raise InputError(
+            f"eps must be > 0 [rad/s] in a simulation (a discontinuous Coulomb sign breaks RK4), "
+            f"got {eps}"
+        )
     measurement = Measurement() if measurement is None else measurement
     if not isinstance(measurement, Measurement):
         raise InputError(f"measurement must be a Measurement, got {type(measurement).__name__}")
@@ -358,7 +363,8 @@ def simulate(
     fv = np.asarray(model.damping, dtype=float).copy()
     fc = np.asarray(model.friction, dtype=float).copy()
     vlim = robot.velocity_limit
-    vbound = np.where(np.isfinite(vlim) & (vlim > 0), DIVERGENCE_FACTOR * vlim, 1e4)
+    known = np.isfinite(vlim) & (vlim > 0) & (vlim < 1e4)
+    vbound = np.where(known, DIVERGENCE_FACTOR * np.where(known, vlim, 0.0), 1e4)
 
     samples = steps + 1
     zlog = np.empty((samples, 9 * n))
@@ -492,7 +498,7 @@ class _Integrator:
         self.gff = bool(gravity_feedforward)
         self.fc = fc
         self.coulomb = bool(np.any(fc))
-        self.inv_eps = 1.0 / eps if eps > 0 else math.inf
+        self.inv_eps = 1.0 / eps
         eye = np.eye(n)
         zero = np.zeros((n, n))
 
