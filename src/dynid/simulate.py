@@ -36,6 +36,7 @@ from dynid.setpoints import FourierSetpoint, Setpoint, StepSetpoint, TrajectoryS
 __all__ = [
     "CONTROLLERS",
     "DEFAULT_DAMPING_RATIO",
+    "DEFAULT_MAX_SAG",
     "DEFAULT_NATURAL_FREQUENCY",
     "default_gains",
     "default_setpoint",
@@ -45,9 +46,9 @@ __all__ = [
 
 CONTROLLERS = ("continuous", "discrete")
 
-#: Closed-loop natural frequency ω_n of the default gains [rad/s]: fast enough to follow the
-#: paper's low-passed steps (ω_g = 25 rad/s) within a fraction of a second, slow enough to keep
-#: the torques of the default excitations inside the effort limits of arm4 and UR5.
+#: Closed-loop natural frequency ω_n of the default gains [rad/s]: a step settles in about
+#: 4/(ζω_n) ≈ 1.6 s, within the default step period (4 s), while the torques of the default
+#: excitations stay inside the effort limits of arm4 and UR5 (PD torque ≈ ω_n² M_jj × step).
 DEFAULT_NATURAL_FREQUENCY = 5.0
 
 #: Damping ratio ζ of the default gains: under-damped, so that the steps excite visible
@@ -391,13 +392,12 @@ def simulate(
     else:
         tau_true = zlog[:, 6 * n : 7 * n].copy()  # the torque held over each period
     t = np.arange(samples) * dt
-    wall_sim = time.perf_counter() - wall0
-
     if measurement.is_exact:
         q_meas, tau_meas = q_true.copy(), tau_true.copy()
         minfo: dict[str, Any] = {"bits": 0, "exact": True}
     else:
         q_meas, tau_meas, minfo = measurement.apply(robot, q_true, tau_true, seed)
+    wall_sim = time.perf_counter() - wall0
     meta = {
         "simulated": True,
         "robot": str(robot.urdf_path) if robot.urdf_path else None,
