@@ -4,7 +4,8 @@ Real-time factor = simulated time / wall-clock time of one ``simulate`` call (se
 evaluation, gains, rest pose, the RK4 loop with 4 ABA calls per sample, and the 16-bit + noise
 measurement). Goals: arm4 ≥ 40× (20 s of motion in ≤ 0.5 s), UR5 ≥ 20×. For scale, the same
 closed loop written as a textbook RK4 loop (separate numpy operations for q and q̇ in every stage)
-is timed as the baseline. Best and median of several runs (the machine may be shared).
+is timed as the baseline. Best and median of several runs (the machine may be shared); the CPU
+time of the process is printed too, as it depends less on the load of a shared machine.
 
 Run: ``PYTHONPATH=src python benchmarks/simulate.py [--repeat 5] [--duration 20]``
 """
@@ -55,16 +56,18 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=20.0)
     args = parser.parse_args()
     print(f"{'robot':6} {'excitation':10} {'best [s]':>9} {'median [s]':>10} {'RTF best':>9} "
-          f"{'RTF median':>10} {'goal':>5} {'best/goal':>9} {'vs textbook':>11}")  # fmt: skip
+          f"{'RTF median':>10} {'RTF CPU':>8} {'goal':>5} {'best/goal':>9} "
+          f"{'vs textbook':>11}")  # fmt: skip
     for name in ("arm4", "ur5"):
         robot = load_robot(name)
         for excitation in ("steps", "fourier"):
             sp = default_setpoint(robot, excitation, args.duration)
-            times = []
+            times, cpu = [], []
             for _ in range(args.repeat):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 log = simulate(robot, sp, args.duration)
                 times.append(time.perf_counter() - t0)
+                cpu.append(time.process_time() - c0)
             kp, kd = default_gains(robot, sp.position([0.0])[0])
             base = []
             for _ in range(max(1, args.repeat // 2)):
@@ -76,8 +79,10 @@ def main() -> None:
             best, med = min(times), statistics.median(times)
             rtf, rtf_med = args.duration / best, args.duration / med
             goal = GOALS[name]
+            rtf_cpu = args.duration / min(cpu)
             print(f"{name:6} {excitation:10} {best:9.3f} {med:10.3f} {rtf:9.1f} {rtf_med:10.1f} "
-                  f"{goal:5.0f} {rtf / goal:9.2f} {min(base) / best:10.2f}x")  # fmt: skip
+                  f"{rtf_cpu:8.1f} {goal:5.0f} {rtf / goal:9.2f} "
+                  f"{min(base) / best:10.2f}x")  # fmt: skip
 
 
 if __name__ == "__main__":

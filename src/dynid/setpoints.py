@@ -390,8 +390,11 @@ class FourierSetpoint(Setpoint):
         out = np.zeros((t.size, self.n_joints)) + (self.center if order == 0 else 0.0)
         chunk = 50_000
         for a in range(0, t.size, chunk):
-            phase = t[a : a + chunk, None] * w[None, :]  # (K, H)
-            s, c = np.sin(phase), np.cos(phase)
+            # e^{ikω_f t} as powers of e^{iω_f t}: one complex product per harmonic instead of a
+            # sine and a cosine (rounding grows like k·1e-16, negligible for H in the hundreds).
+            base = np.exp(1j * self.base_frequency * t[a : a + chunk])
+            power = np.cumprod(np.broadcast_to(base[:, None], (base.size, w.size)), axis=1)
+            s, c = power.imag, power.real
             # d^p/dt^p of (a sin + b cos) = w^p (a sin(.+pπ/2) + b cos(.+pπ/2)).
             r = order % 4
             ds, dc = [(s, c), (c, -s), (-s, -c), (-c, s)][r]

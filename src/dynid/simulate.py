@@ -562,7 +562,9 @@ class _Integrator:
             bz = np.hstack([b[:-1:2], b[1::2], b[2::2]])
         fast = not (self.discrete or self.gff or self.coulomb)
         last = 0
-        for k in range(steps):
+        if fast and substeps == 1:
+            last = self._run_fast(z, bz, steps, zlog, check)
+        for k in range(last, steps):
             for s in range(substeps):
                 if self.discrete:
                     if s == 0:
@@ -587,6 +589,40 @@ class _Integrator:
         self._stages(z, only_first=True)
         zlog[steps] = z
         check(last, steps + 1)
+
+    def _run_fast(
+        self, z: np.ndarray, bz: np.ndarray, steps: int, zlog: np.ndarray, check: Any
+    ) -> int:
+        """The default case (continuous PD, no Coulomb friction or feed-forward, no substeps).
+
+        The same computation as the general loop, inlined with local names and precomputed
+        slices: the Python overhead per RK4 stage is what limits the real-time factor.
+        """
+        n = self.n
+        aba, model, data = self.pin.aba, self.model, self.data
+        w1, w2, w3, w4 = self.stages
+        update = self.update
+        sq, sv, st = slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)
+        s1, s2, s3, s4 = (slice((2 + i) * n, (3 + i) * n) for i in range(4))
+        sx, sb = slice(0, 2 * n), slice(6 * n, 9 * n)
+        last = 0
+        for k in range(steps):
+            z[sb] = bz[k]
+            y = w1 @ z
+            z[s1] = aba(model, data, y[sq], y[sv], y[st])
+            y = w2 @ z
+            z[s2] = aba(model, data, y[sq], y[sv], y[st])
+            y = w3 @ z
+            z[s3] = aba(model, data, y[sq], y[sv], y[st])
+            y = w4 @ z
+            z[s4] = aba(model, data, y[sq], y[sv], y[st])
+            zlog[k] = z
+            z[sx] = update @ z
+            if k - last >= _CHECK_EVERY:
+                check(last, k + 1)
+                last = k + 1
+        check(last, steps)
+        return steps
 
     def _held(self, z: np.ndarray, b: np.ndarray) -> np.ndarray:
         u = b - self.hold @ z[: 2 * self.n]
