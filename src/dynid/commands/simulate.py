@@ -93,7 +93,12 @@ def register(subparsers: Any) -> None:
         help="steps: limit frequency of the low-pass [rad/s] (default 25 = paper's 0.025 rad "
         "per 1 ms sample)",
     )
-    g.add_argument("--period", type=float, help="steps: time between two steps of a joint [s]")
+    g.add_argument(
+        "--period",
+        type=float,
+        help="steps: time between two steps of a joint [s] (default min(4, duration/3); "
+        "--period equal to --duration gives the paper's single delayed step per joint)",
+    )
     g.add_argument("--harmonics", type=int, help="fourier: number of harmonics")
     g.add_argument(
         "--max-frequency",
@@ -109,7 +114,7 @@ def register(subparsers: Any) -> None:
         help="continuous PD law, or torque computed at each sample and held (ZOH)",
     )
     c.add_argument("--kp", type=_floats, help="proportional gains [N·m/rad], one or one per joint")
-    c.add_argument("--kd", type=_floats, help="derivative gains [N·m·s/rad], one or per joint")
+    c.add_argument("--kd", type=_floats, help="derivative gains [N·m·s/rad], one or one per joint")
     c.add_argument(
         "--natural-frequency",
         type=float,
