@@ -11,7 +11,8 @@ fourth-order Runge–Kutta method at the sampling period Δ (default 1 ms), opti
 - ``"continuous"`` (default): the PD law acts continuously; the set-point is evaluated at every RK4
   stage time (see :mod:`dynid.setpoints` for why this matters).
 - ``"discrete"``: as on a real robot, the torque is computed from the state sampled at t_k and held
-  over [t_k, t_k + Δ) (zero-order hold); the log records the held torque.
+  over [t_k, t_k + Δ) (zero-order hold); the log records the held torque. The feedback uses the
+  noise-free sampled state (the measurement model applies to the log only).
 
 The log holds the measured q and τ (:class:`~dynid.measurement.Measurement`) and the noise-free
 truth q, q̇, q̈, τ at the sample times, which satisfies
@@ -271,7 +272,8 @@ def simulate(
             set-point's start pose.
         kd: derivative gains, scalar or (n,) [N·m·s/rad]; default :func:`default_gains`.
         gravity_feedforward: add g(q) to the PD torque.
-        controller: ``"continuous"`` or ``"discrete"`` (torque from the state at t_k, held).
+        controller: ``"continuous"`` or ``"discrete"`` (torque from the noise-free state
+            sampled at t_k, held over the period).
         substeps: RK4 steps per sample (the log keeps every ``substeps``-th state).
         measurement: sensor model of the logged q and τ; default :class:`Measurement()
             <dynid.measurement.Measurement>` (the paper's 16-bit A/D, σ = 1 LSB);
