@@ -533,6 +533,7 @@ class _Integrator:
             ]
         )
         self.hold = np.hstack([kpm, np.diag(kd)])  # discrete: u = b - [K_p, K_d] x
+        self._y = np.empty(3 * n)  # [q_s, q̇_s, τ_s] of the current stage
 
     def run(
         self,
@@ -573,10 +574,7 @@ class _Integrator:
                         z[6 * n : 7 * n] = self._held(z, b[k])
                 else:
                     z[6 * n :] = bz[k * substeps + s]
-                if fast:
-                    self._stages_fast(z)
-                else:
-                    self._stages(z)
+                self._stages(z)
                 if s == 0:
                     zlog[k] = z
                 z[:n2] = self.update @ z
@@ -601,25 +599,29 @@ class _Integrator:
         slices: the Python overhead per RK4 stage is what limits the real-time factor.
         """
         n = self.n
-        aba, model, data = self.pin.aba, self.model, self.data
+        aba, model, data, dot = self.pin.aba, self.model, self.data, np.dot
         w1, w2, w3, w4 = self.stages
         update = self.update
-        sq, sv, st = slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)
+        # Stage products go into one buffer whose q, q̇, τ views are made once.
+        y = np.empty(3 * n)
+        yq, yv, yt = y[:n], y[n : 2 * n], y[2 * n :]
+        xnew = np.empty(2 * n)
         s1, s2, s3, s4 = (slice((2 + i) * n, (3 + i) * n) for i in range(4))
         sx, sb = slice(0, 2 * n), slice(6 * n, 9 * n)
         last = 0
         for k in range(steps):
             z[sb] = bz[k]
-            y = w1 @ z
-            z[s1] = aba(model, data, y[sq], y[sv], y[st])
-            y = w2 @ z
-            z[s2] = aba(model, data, y[sq], y[sv], y[st])
-            y = w3 @ z
-            z[s3] = aba(model, data, y[sq], y[sv], y[st])
-            y = w4 @ z
-            z[s4] = aba(model, data, y[sq], y[sv], y[st])
+            dot(w1, z, y)
+            z[s1] = aba(model, data, yq, yv, yt)
+            dot(w2, z, y)
+            z[s2] = aba(model, data, yq, yv, yt)
+            dot(w3, z, y)
+            z[s3] = aba(model, data, yq, yv, yt)
+            dot(w4, z, y)
+            z[s4] = aba(model, data, yq, yv, yt)
             zlog[k] = z
-            z[sx] = update @ z
+            dot(update, z, xnew)
+            z[sx] = xnew
             if k - last >= _CHECK_EVERY:
                 check(last, k + 1)
                 last = k + 1
@@ -632,27 +634,16 @@ class _Integrator:
             u = u + self.pin.computeGeneralizedGravity(self.model, self.data, z[: self.n])
         return u
 
-    def _stages_fast(self, z: np.ndarray) -> None:
-        n, aba, model, data = self.n, self.pin.aba, self.model, self.data
-        n2 = 2 * n
-        w1, w2, w3, w4 = self.stages
-        y = w1 @ z
-        z[n2 : 3 * n] = aba(model, data, y[:n], y[n:n2], y[n2:])
-        y = w2 @ z
-        z[3 * n : 4 * n] = aba(model, data, y[:n], y[n:n2], y[n2:])
-        y = w3 @ z
-        z[4 * n : 5 * n] = aba(model, data, y[:n], y[n:n2], y[n2:])
-        y = w4 @ z
-        z[5 * n : 6 * n] = aba(model, data, y[:n], y[n:n2], y[n2:])
-
     def _stages(self, z: np.ndarray, only_first: bool = False) -> None:
+        """The four RK4 stages of one step (or only the first), accelerations written into z."""
         n, aba, model, data = self.n, self.pin.aba, self.model, self.data
-        n2 = 2 * n
+        y = self._y
+        yq, yv, yt = y[:n], y[n : 2 * n], y[2 * n :]
         for i, w in enumerate(self.stages[:1] if only_first else self.stages):
-            y = w @ z
-            u = y[n2:]
+            np.dot(w, z, y)
+            u = yt
             if self.gff and not self.discrete:
-                u = u + self.pin.computeGeneralizedGravity(model, data, y[:n])
+                u = u + self.pin.computeGeneralizedGravity(model, data, yq)
             if self.coulomb:
-                u = u - self.fc * np.tanh(y[n:n2] * self.inv_eps)
-            z[(2 + i) * n : (3 + i) * n] = aba(model, data, y[:n], y[n:n2], u)
+                u = u - self.fc * np.tanh(yv * self.inv_eps)
+            z[(2 + i) * n : (3 + i) * n] = aba(model, data, yq, yv, u)
