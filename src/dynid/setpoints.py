@@ -384,22 +384,25 @@ class FourierSetpoint(Setpoint):
         return self.harmonics * self.base_frequency
 
     def derivative(self, t: Any, order: int = 0) -> np.ndarray:
-        """Derivative of the given order at times ``t`` (K,) [s] → (K, n) [rad/s^order]."""
+        r"""Derivative of the given order at times ``t`` (K,) [s] → (K, n) [rad/s^order].
+
+        With :math:`a\sin\theta + b\cos\theta = \mathrm{Re}((b - ia)e^{i\theta})`, the series
+        and its derivatives are :math:`\mathrm{Re}\sum_k (ik\omega_f)^p (b_k - ia_k)
+        e^{ik\omega_f t}`: one complex matrix product.
+        """
         t = self._times(t)
         w = self._k * self.base_frequency  # (H,) [rad/s]
-        out = np.zeros((t.size, self.n_joints)) + (self.center if order == 0 else 0.0)
+        coef = ((1j * w) ** order)[:, None] * (self.cosine - 1j * self.sine).T  # (H, n)
+        out = np.empty((t.size, self.n_joints))
         chunk = 50_000
         for a in range(0, t.size, chunk):
             # e^{ikω_f t} as powers of e^{iω_f t}: one complex product per harmonic instead of a
             # sine and a cosine (rounding grows like k·1e-16, negligible for H in the hundreds).
             base = np.exp(1j * self.base_frequency * t[a : a + chunk])
             power = np.cumprod(np.broadcast_to(base[:, None], (base.size, w.size)), axis=1)
-            s, c = power.imag, power.real
-            # d^p/dt^p of (a sin + b cos) = w^p (a sin(.+pπ/2) + b cos(.+pπ/2)).
-            r = order % 4
-            ds, dc = [(s, c), (c, -s), (-s, -c), (-c, s)][r]
-            scale = w**order
-            out[a : a + chunk] += (ds * scale) @ self.sine.T + (dc * scale) @ self.cosine.T
+            out[a : a + chunk] = (power @ coef).real
+        if order == 0:
+            out += self.center
         return out
 
     def position(self, t: Any) -> np.ndarray:
