@@ -5,7 +5,8 @@ evaluation, gains, rest pose, the RK4 loop with 4 ABA calls per sample, and the 
 measurement). Goals: arm4 ≥ 40× (20 s of motion in ≤ 0.5 s), UR5 ≥ 20×. For scale, the same
 closed loop written as a textbook RK4 loop (separate numpy operations for q and q̇ in every stage)
 is timed as the baseline. Best and median of several runs (the machine may be shared); the CPU
-time of the process is printed too, as it depends less on the load of a shared machine.
+time of the process is printed too (it depends less on the load of a shared machine, but counts
+every BLAS thread, so it can exceed the wall time).
 
 Run: ``PYTHONPATH=src python benchmarks/simulate.py [--repeat 5] [--duration 20]``
 """
