@@ -1,0 +1,649 @@
+r"""Closed-loop simulation of a robot under the paper's PD law: ABA + fixed-step RK4.
+
+The controller is eq. (24) of the paper, with optional gravity feed-forward,
+
+.. math:: Mzr_j = K_{pj}(\varphi_{rj} - \varphi_j) - K_{dj}\dot\varphi_j\ [+\ g_j(\varphi)],
+
+the plant is eq. (23) with joint friction (:mod:`dynid.dynamics`), integrated by the classical
+fourth-order Runge–Kutta method at the sampling period Δ (default 1 ms), optionally with
+``substeps`` internal steps per sample. Two controller modes:
+
+- ``"continuous"`` (default): the PD law acts continuously; the set-point is evaluated at every RK4
+  stage time (see :mod:`dynid.setpoints` for why this matters).
+- ``"discrete"``: as on a real robot, the torque is computed from the state sampled at t_k and held
+  over [t_k, t_k + Δ) (zero-order hold); the log records the held torque. The feedback uses the
+  noise-free sampled state (the measurement model applies to the log only).
+
+The log holds the measured q and τ (:class:`~dynid.measurement.Measurement`) and the noise-free
+truth q, q̇, q̈, τ at the sample times, which satisfies
+``inverse_dynamics(q_true, dq, ddq) == tau_true`` to rounding: q̈ and τ of sample k are the
+first RK4 stage of step k.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from dynid.dynamics import COULOMB_EPS, gravity_torque, mass_matrix
+from dynid.exceptions import InputError, JointMismatchError, SimulationError
+from dynid.logs import Log
+from dynid.measurement import Measurement
+from dynid.setpoints import FourierSetpoint, Setpoint, StepSetpoint, TrajectorySetpoint
+
+__all__ = [
+    "CONTROLLERS",
+    "DEFAULT_DAMPING_RATIO",
+    "DEFAULT_MAX_SAG",
+    "DEFAULT_NATURAL_FREQUENCY",
+    "default_gains",
+    "default_setpoint",
+    "simulate",
+    "static_equilibrium",
+]
+
+CONTROLLERS = ("continuous", "discrete")
+
+#: Closed-loop natural frequency ω_n of the default gains [rad/s]: a step settles in about
+#: 4/(ζω_n) ≈ 1.6 s, within the default step period (4 s), while the torques of the default
+#: excitations stay inside the effort limits of arm4 and UR5 (PD torque ≈ ω_n² M_jj × step).
+DEFAULT_NATURAL_FREQUENCY = 5.0
+
+#: Damping ratio ζ of the default gains: under-damped, so that the steps excite visible
+#: oscillations (information on the inertias), but well damped.
+DEFAULT_DAMPING_RATIO = 0.5
+
+#: Largest static sag under gravity that the default gains allow [rad] (see default_gains).
+DEFAULT_MAX_SAG = 0.2
+
+#: The integration stops when a joint speed exceeds this multiple of its velocity limit (or
+#: 1e4 rad/s for joints without a usable one): no physical motion of the robot gets there.
+DIVERGENCE_FACTOR = 100.0
+
+# Samples between two divergence checks (a vectorised check of the block just logged).
+_CHECK_EVERY = 200
+
+
+def default_gains(
+    robot: Any,
+    q: Any = None,
+    natural_frequency: float = DEFAULT_NATURAL_FREQUENCY,
+    damping_ratio: float = DEFAULT_DAMPING_RATIO,
+    *,
+    max_sag: float | None = DEFAULT_MAX_SAG,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""PD gains scaled to the robot from its joint-space inertia and its gravity load.
+
+    Each joint is treated as a decoupled second-order system with the diagonal inertia
+    :math:`M_{jj}(q)` at the start pose:
+
+    .. math:: K_{pj} = \omega_n^2 M_{jj} + \hat g_j / \delta, \qquad
+        K_{dj} = 2\zeta\sqrt{K_{pj} M_{jj}}
+
+    The first term of :math:`K_p` sets the bandwidth ω_n; the second keeps the static sag
+    :math:`|g_j|/K_{pj}` of eq. (24) (no gravity compensation) below δ = ``max_sag``, with
+    :math:`\hat g_j` the largest |g_j| over the start pose and 64 poses drawn (fixed seed) within
+    the joint limits. Without it a light distal joint, whose inertia is small but whose gravity
+    load is not, would hang far below its set-point. ``K_d`` gives the damping ratio ζ with the
+    full ``K_p``.
+
+    Args:
+        robot: the :class:`~dynid.robot.Robot`.
+        q: pose at which M is evaluated, (n,) [rad] (default: Pinocchio's neutral pose).
+        natural_frequency: ω_n [rad/s].
+        damping_ratio: ζ (dimensionless).
+        max_sag: δ [rad]; ``None`` drops the gravity term (e.g. with gravity feed-forward).
+
+    Returns:
+        K_p (n,) [N·m/rad] and K_d (n,) [N·m·s/rad].
+    """
+    import pinocchio as pin
+
+    if not (natural_frequency > 0 and damping_ratio >= 0):
+        raise InputError(
+            f"natural frequency must be > 0 and damping ratio >= 0, got "
+            f"{natural_frequency}, {damping_ratio}"
+        )
+    model, data = robot.model, robot.data
+    q = pin.neutral(model) if q is None else np.asarray(q, dtype=float)
+    mjj = np.diag(mass_matrix(model, data, q)).copy()
+    kp = natural_frequency**2 * mjj
+    if max_sag is not None:
+        if not max_sag > 0:
+            raise InputError(f"max_sag must be > 0 [rad], got {max_sag}")
+        lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+        hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+        poses = np.random.default_rng(0).uniform(lo, hi, size=(64, robot.nq))
+        load = np.abs(gravity_torque(model, data, np.vstack([q, poses]))).max(axis=0)
+        kp = kp + load / max_sag
+    return kp, 2.0 * damping_ratio * np.sqrt(kp * mjj)
+
+
+def static_equilibrium(
+    robot: Any, setpoint_q: Any, kp: Any, *, gravity_feedforward: bool = False
+) -> np.ndarray:
+    r"""Rest pose of the PD loop for a constant set-point: :math:`K_p(\varphi_r - q) = g(q)`.
+
+    With gravity feed-forward the rest pose is the set-point itself.
+
+    Args:
+        robot: the :class:`~dynid.robot.Robot`.
+        setpoint_q: constant set-point (n,) [rad].
+        kp: proportional gains (n,) [N·m/rad].
+        gravity_feedforward: whether the controller adds g(q).
+
+    Raises:
+        SimulationError: if no rest pose is found (gains too weak to hold the arm).
+    """
+    from scipy.optimize import root
+
+    r = np.asarray(setpoint_q, dtype=float)
+    if gravity_feedforward:
+        return r.copy()
+    kp = np.asarray(kp, dtype=float)
+    model, data = robot.model, robot.data
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        return kp * (r - q) - gravity_torque(model, data, q)
+
+    sol = root(residual, r, method="hybr", options={"xtol": 1e-13})
+    scale = np.maximum(np.abs(kp), 1e-12)
+    # Residual expressed as a position error [rad]: 1e-9 rad is far below any sensor's LSB.
+    if not sol.success or np.max(np.abs(residual(sol.x)) / scale) > 1e-9:
+        raise SimulationError(
+            f"no rest pose of the PD loop near the set-point {r.round(4).tolist()} "
+            f"({sol.message}); raise kp or enable gravity feed-forward, or pass q0"
+        )
+    return np.asarray(sol.x, dtype=float)
+
+
+def default_setpoint(
+    robot: Any,
+    excitation: str = "steps",
+    duration: float = 20.0,
+    *,
+    seed: int = 0,
+    **options: Any,
+) -> Setpoint:
+    """The default excitation of ``dynid simulate``: ``"steps"`` or ``"fourier"``.
+
+    Args:
+        robot: the :class:`~dynid.robot.Robot`.
+        excitation: ``"steps"`` (:meth:`StepSetpoint.default`) or ``"fourier"``
+            (:meth:`FourierSetpoint.default`).
+        duration: length [s].
+        seed: seed of the random levels / phases.
+        **options: passed to the ``default`` constructor (e.g. ``cutoff``, ``harmonics``).
+    """
+    if excitation == "steps":
+        return StepSetpoint.default(robot, duration, seed=seed, **options)
+    if excitation == "fourier":
+        return FourierSetpoint.default(robot, duration, seed=seed, **options)
+    raise InputError(f"unknown excitation {excitation!r}; use 'steps' or 'fourier'")
+
+
+def _gain(name: str, value: Any, n: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise InputError(f"{name} has shape {np.shape(value)}, expected a scalar or ({n},)")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise InputError(f"{name} must be finite and >= 0, got {arr.tolist()}")
+    return arr
+
+
+def _matching_setpoint(robot: Any, setpoint: Setpoint) -> Setpoint:
+    if not isinstance(setpoint, Setpoint):
+        raise InputError(f"setpoint must be a dynid Setpoint, got {type(setpoint).__name__}")
+    names = setpoint.joint_names
+    if names is not None and tuple(names) != tuple(robot.joint_names):
+        if isinstance(setpoint, TrajectorySetpoint):
+            return setpoint.reorder(robot.joint_names)
+        unknown = [j for j in names if j not in robot.joint_names]
+        raise JointMismatchError(
+            f"set-point joints {', '.join(names)} do not match the robot's "
+            f"({', '.join(robot.joint_names)})",
+            joint=unknown[0] if unknown else None,
+        )
+    if setpoint.n_joints != robot.nq:
+        raise InputError(
+            f"set-point has {setpoint.n_joints} joints, the robot {robot.nq} "
+            f"({', '.join(robot.joint_names)})"
+        )
+    return setpoint
+
+
+def _check_setpoint_values(robot: Any, r: np.ndarray, t: np.ndarray) -> None:
+    bad = np.argwhere(~np.isfinite(r))
+    if bad.size:
+        k, j = (int(i) for i in bad[0])
+        raise InputError(
+            f"set-point of joint {robot.joint_names[j]} is {r[k, j]} at t = {t[k]:.6g} s",
+            joint=robot.joint_names[j],
+        )
+    lower, upper = robot.lower, robot.upper
+    tol = 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(upper), upper, 1.0)))
+    out = (r < lower - tol) | (r > upper + tol)
+    if np.any(out):
+        k, j = (int(i) for i in np.argwhere(out)[0])
+        from dynid.exceptions import ConstraintError
+
+        raise ConstraintError(
+            f"set-point of joint {robot.joint_names[j]} is {r[k, j]:.6g} at t = {t[k]:.6g} s, "
+            f"outside the joint limits [{lower[j]:.6g}, {upper[j]:.6g}]",
+            joint=robot.joint_names[j],
+        )
+
+
+def simulate(
+    robot: Any,
+    setpoint: Setpoint,
+    duration: float | None = None,
+    *,
+    dt: float = 1e-3,
+    kp: Any = None,
+    kd: Any = None,
+    gravity_feedforward: bool = False,
+    controller: str = "continuous",
+    substeps: int = 1,
+    measurement: Measurement | None = None,
+    seed: int = 0,
+    q0: Any = None,
+    dq0: Any = None,
+    natural_frequency: float = DEFAULT_NATURAL_FREQUENCY,
+    damping_ratio: float = DEFAULT_DAMPING_RATIO,
+    eps: float = COULOMB_EPS,
+) -> Log:
+    r"""Simulate the robot under the PD law of eq. (24) and return the sampled log.
+
+    Args:
+        robot: the :class:`~dynid.robot.Robot`; its model is used as it is (a parametrization
+            may have written θ into it). Friction from ``model.damping`` / ``model.friction``.
+        setpoint: the set-point φ_r(t) (:mod:`dynid.setpoints`), columns in the robot's joint
+            order (a :class:`~dynid.setpoints.TrajectorySetpoint` is reordered by name).
+        duration: simulated time [s]; ``None`` = the set-point's own duration (trajectories).
+            The log has ``round(duration / dt) + 1`` samples, from t = 0 to the end inclusive.
+        dt: sampling period Δ [s] (default 1 ms).
+        kp: proportional gains, scalar or (n,) [N·m/rad]; default :func:`default_gains` at the
+            set-point's start pose.
+        kd: derivative gains, scalar or (n,) [N·m·s/rad]; default :func:`default_gains`.
+        gravity_feedforward: add g(q) to the PD torque.
+        controller: ``"continuous"`` or ``"discrete"`` (torque from the noise-free state
+            sampled at t_k, held over the period).
+        substeps: RK4 steps per sample (the log keeps every ``substeps``-th state).
+        measurement: sensor model of the logged q and τ; default :class:`Measurement()
+            <dynid.measurement.Measurement>` (the paper's 16-bit A/D, σ = 1 LSB);
+            :meth:`Measurement.exact() <dynid.measurement.Measurement.exact>` for none.
+        seed: seed of the measurement noise.
+        q0: initial positions (n,) [rad]; default: the rest pose of the loop at the set-point's
+            start (:func:`static_equilibrium`), so the log starts at rest.
+        dq0: initial velocities (n,) [rad/s]; default zero.
+        natural_frequency: ω_n of the default gains [rad/s].
+        damping_ratio: ζ of the default gains.
+        eps: velocity scale of the smooth Coulomb sign [rad/s]
+            (:func:`dynid.dynamics.coulomb_sign`).
+
+    Returns:
+        A :class:`~dynid.logs.Log` with measured ``q``, ``tau`` and the truth ``q_true``,
+        ``dq``, ``ddq``, ``tau_true`` (applied motor torques [N·m]); ``meta`` records the
+        settings, gains, measurement ranges and the wall-clock time.
+
+    Raises:
+        InputError: bad shapes, negative gains, unknown controller, non-finite set-points.
+        JointMismatchError: a set-point for other joints.
+        ConstraintError: a set-point outside the joint limits.
+        SimulationError: the state diverged (names the time and the joint).
+    """
+    import pinocchio as pin
+
+    wall0 = time.perf_counter()
+    model, data = robot.model, robot.data
+    n = robot.nq
+    names = robot.joint_names
+    if controller not in CONTROLLERS:
+        raise InputError(f"unknown controller {controller!r}; use one of: {', '.join(CONTROLLERS)}")
+    if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
+        raise InputError(f"substeps must be an integer >= 1, got {substeps!r}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"dt must be > 0 [s], got {dt}")
+    setpoint = _matching_setpoint(robot, setpoint)
+    if duration is None:
+        duration = setpoint.duration
+        if duration is None:
+            raise InputError(f"{type(setpoint).__name__} has no own duration; pass duration")
+    if not (np.isfinite(duration) and duration > 0):
+        raise InputError(f"duration must be > 0 [s], got {duration}")
+    if not (np.isfinite(eps) and eps > 0):
+        raise InputError(
+            f"eps must be > 0 [rad/s] in a simulation (a discontinuous Coulomb sign breaks RK4), "
+            f"got {eps}"
+        )
+    measurement = Measurement() if measurement is None else measurement
+    if not isinstance(measurement, Measurement):
+        raise InputError(f"measurement must be a Measurement, got {type(measurement).__name__}")
+
+    steps = round(duration / dt)
+    if steps < 1:
+        raise InputError(f"duration {duration} s is shorter than one sample (dt = {dt} s)")
+    substeps = int(substeps)
+    h = dt / substeps
+    # Set-point at every half internal step: RK4 stages 1, 2-3, 4 of step i sit at grid points
+    # 2i, 2i+1, 2i+2.
+    grid = np.arange(2 * steps * substeps + 1) * (0.5 * h)
+    if controller == "discrete":
+        grid = grid[:: 2 * substeps]
+    ref = setpoint.position(grid)
+    if ref.shape != (grid.size, n):
+        raise InputError(f"set-point returned shape {ref.shape}, expected ({grid.size}, {n})")
+    _check_setpoint_values(robot, ref, grid)
+
+    r0 = ref[0]
+    if kp is None or kd is None:
+        kp_def, kd_def = default_gains(
+            robot,
+            r0,
+            natural_frequency,
+            damping_ratio,
+            max_sag=None if gravity_feedforward else DEFAULT_MAX_SAG,
+        )
+        kp = kp_def if kp is None else kp
+        kd = kd_def if kd is None else kd
+    kp = _gain("kp", kp, n)
+    kd = _gain("kd", kd, n)
+
+    if q0 is None:
+        q0 = static_equilibrium(robot, r0, kp, gravity_feedforward=gravity_feedforward)
+    q0 = np.asarray(q0, dtype=float)
+    dq0 = np.zeros(n) if dq0 is None else np.asarray(dq0, dtype=float)
+    for label, vec in (("q0", q0), ("dq0", dq0)):
+        if vec.shape != (n,) or not np.all(np.isfinite(vec)):
+            raise InputError(f"{label} must be a finite vector of shape ({n},), got {vec.tolist()}")
+
+    fv = np.asarray(model.damping, dtype=float).copy()
+    fc = np.asarray(model.friction, dtype=float).copy()
+    vlim = robot.velocity_limit
+    known = np.isfinite(vlim) & (vlim > 0) & (vlim < 1e4)
+    vbound = np.where(known, DIVERGENCE_FACTOR * np.where(known, vlim, 0.0), 1e4)
+
+    samples = steps + 1
+    zlog = np.empty((samples, 9 * n))
+    integrator = _Integrator(
+        pin, model, data, n, h, kp, kd, fv, fc, eps, gravity_feedforward, controller
+    )
+    with np.errstate(all="ignore"):
+        integrator.run(
+            np.concatenate([q0, dq0]),
+            kp * ref,
+            steps,
+            substeps,
+            zlog,
+            lambda k0, k1: _check_block(zlog, k0, k1, n, vbound, dt, names),
+        )
+    q_true = zlog[:, :n]
+    dq_true = zlog[:, n : 2 * n]
+    ddq_true = zlog[:, 2 * n : 3 * n]
+    if controller == "continuous":
+        # Motor torque of eq. (24) at the samples (the loop gave ABA the torque net of friction).
+        tau_true = zlog[:, 6 * n : 7 * n] - kp * q_true - kd * dq_true
+        if gravity_feedforward:
+            tau_true = tau_true + gravity_torque(model, data, q_true)
+    else:
+        tau_true = zlog[:, 6 * n : 7 * n].copy()  # the torque held over each period
+    t = np.arange(samples) * dt
+    if measurement.is_exact:
+        q_meas, tau_meas = q_true.copy(), tau_true.copy()
+        minfo: dict[str, Any] = {"bits": 0, "exact": True}
+    else:
+        q_meas, tau_meas, minfo = measurement.apply(robot, q_true, tau_true, seed)
+    wall_sim = time.perf_counter() - wall0
+    meta = {
+        "simulated": True,
+        "robot": str(robot.urdf_path) if robot.urdf_path else None,
+        "joint_names": list(names),
+        "duration": steps * dt,
+        "dt": dt,
+        "substeps": substeps,
+        "integrator": "rk4",
+        "controller": controller,
+        "gravity_feedforward": bool(gravity_feedforward),
+        "kp": kp.tolist(),
+        "kd": kd.tolist(),
+        "natural_frequency": natural_frequency,
+        "damping_ratio": damping_ratio,
+        "viscous_friction": fv.tolist(),
+        "coulomb_friction": fc.tolist(),
+        "coulomb_eps": eps,
+        "q0": q0.tolist(),
+        "dq0": dq0.tolist(),
+        "setpoint": setpoint.describe(),
+        "measurement": minfo,
+        "seed": seed,
+        "wall_time": wall_sim,
+        "real_time_factor": steps * dt / wall_sim if wall_sim > 0 else math.inf,
+    }
+    return Log(
+        t=t,
+        joint_names=names,
+        q=q_meas,
+        tau=tau_meas,
+        dq=dq_true.copy(),
+        ddq=ddq_true.copy(),
+        q_true=q_true.copy(),
+        tau_true=tau_true,
+        source="simulation",
+        meta=meta,
+    )
+
+
+def _check_block(
+    zlog: np.ndarray,
+    k0: int,
+    k1: int,
+    n: int,
+    vbound: np.ndarray,
+    dt: float,
+    names: tuple[str, ...],
+) -> None:
+    """Raise SimulationError if samples k0..k1-1 hold a non-finite state or a runaway speed."""
+    q, v = zlog[k0:k1, :n], zlog[k0:k1, n : 2 * n]
+    bad = ~np.isfinite(q) | ~np.isfinite(v) | (np.abs(v) > vbound)
+    if not bad.any():
+        return
+    k, j = (int(i) for i in np.argwhere(bad)[0])
+    raise SimulationError(
+        f"simulation diverged at t = {(k0 + k) * dt:.6g} s: joint {names[j]} reached "
+        f"q = {q[k, j]:.4g} rad, dq = {v[k, j]:.4g} rad/s (divergence bound {vbound[j]:.4g} "
+        "rad/s); lower the gains, raise kd, use substeps, or check the model"
+    )
+
+
+class _Integrator:
+    r"""Fixed-step RK4 of the closed loop, written as matrix products on one work vector.
+
+    The Python loop is the cost (Pinocchio's ABA takes ~1.5 µs), so each RK4 stage is one matrix
+    product, one ``aba`` call and one slice assignment. The work vector is
+    ``z = [q, q̇, a1, a2, a3, a4, b0, b½, b1]`` (9n): the state, the four stage accelerations and
+    the set-point term :math:`K_p\varphi_r` at t, t + h/2, t + h. Every RK4 stage state is linear
+    in z — for stage 3, e.g., :math:`q_3 = q + \tfrac h2 \dot q + \tfrac{h^2}{4} a_1`,
+    :math:`\dot q_3 = \dot q + \tfrac h2 a_2` — and so is the PD torque net of viscous friction,
+    :math:`b - K_p q_s - (K_d + f_v)\dot q_s`; one (3n × 9n) matrix per stage gives
+    [q_s, q̇_s, τ_s], and one (2n × 9n) matrix the RK4 update
+    :math:`q' = q + h\dot q + \tfrac{h^2}{6}(a_1 + a_2 + a_3)`,
+    :math:`\dot q' = \dot q + \tfrac h6 (a_1 + 2a_2 + 2a_3 + a_4)`.
+
+    In ``discrete`` mode the b slot holds the held motor torque instead, and the stage torque is
+    that torque minus viscous friction. Gravity feed-forward and Coulomb friction are added to
+    the stage torque outside the matrix product (they are nonlinear).
+    """
+
+    def __init__(
+        self,
+        pin: Any,
+        model: Any,
+        data: Any,
+        n: int,
+        h: float,
+        kp: np.ndarray,
+        kd: np.ndarray,
+        fv: np.ndarray,
+        fc: np.ndarray,
+        eps: float,
+        gravity_feedforward: bool,
+        controller: str,
+    ) -> None:
+        self.pin, self.model, self.data, self.n, self.h = pin, model, data, n, h
+        self.discrete = controller == "discrete"
+        self.gff = bool(gravity_feedforward)
+        self.fc = fc
+        self.coulomb = bool(np.any(fc))
+        self.inv_eps = 1.0 / eps
+        eye = np.eye(n)
+        zero = np.zeros((n, n))
+
+        def row(*blocks: float) -> np.ndarray:
+            # One block row of coefficients c_i * I over the 9 slots of z.
+            return np.hstack([c * eye if c else zero for c in blocks])
+
+        h2 = 0.5 * h
+        # Rows of the stage states in z; the last entry of each tuple picks the b slot.
+        states = [
+            ((1, 0, 0, 0, 0, 0), (0, 1, 0, 0, 0, 0), 6),
+            ((1, h2, 0, 0, 0, 0), (0, 1, h2, 0, 0, 0), 7),
+            ((1, h2, h * h / 4, 0, 0, 0), (0, 1, 0, h2, 0, 0), 7),
+            ((1, h, 0, h * h / 2, 0, 0), (0, 1, 0, 0, h, 0), 8),
+        ]
+        kpm = np.diag(kp)
+        kdm = np.diag(fv) if self.discrete else np.diag(kd + fv)
+        self.stages = []
+        for qrow, vrow, slot in states:
+            cq = row(*qrow, 0, 0, 0)
+            cv = row(*vrow, 0, 0, 0)
+            cb = np.zeros((n, 9 * n))
+            cb[:, n * (6 if self.discrete else slot) : n * (7 if self.discrete else slot + 1)] = eye
+            tau = cb - (zero if self.discrete else kpm) @ cq - kdm @ cv
+            self.stages.append(np.vstack([cq, cv, tau]))
+        self.update = np.vstack(
+            [
+                row(1, h, h * h / 6, h * h / 6, h * h / 6, 0, 0, 0, 0),
+                row(0, 1, h / 6, h / 3, h / 3, h / 6, 0, 0, 0),
+            ]
+        )
+        self.hold = np.hstack([kpm, np.diag(kd)])  # discrete: u = b - [K_p, K_d] x
+        self._y = np.empty(3 * n)  # [q_s, q̇_s, τ_s] of the current stage
+
+    def run(
+        self,
+        x0: np.ndarray,
+        b: np.ndarray,
+        steps: int,
+        substeps: int,
+        zlog: np.ndarray,
+        check: Any,
+    ) -> None:
+        """Integrate ``steps`` samples from x0; row k of ``zlog`` gets z at the start of sample k.
+
+        Args:
+            x0: initial state [q, q̇] (2n,).
+            b: K_p φ_r on the half-step grid (continuous) or at the samples (discrete), (·, n).
+            steps: number of samples to advance.
+            substeps: RK4 steps per sample.
+            zlog: output, (steps + 1, 9n).
+            check: ``check(k0, k1)`` raises on divergence in rows k0..k1-1 of ``zlog``.
+        """
+        n = self.n
+        n2 = 2 * n
+        z = np.zeros(9 * n)
+        z[:n2] = x0
+        if self.discrete:
+            bz = None
+        else:
+            # b at t, t + h/2, t + h for every internal step i: rows 2i, 2i+1, 2i+2.
+            bz = np.hstack([b[:-1:2], b[1::2], b[2::2]])
+        fast = not (self.discrete or self.gff or self.coulomb)
+        last = 0
+        if fast and substeps == 1:
+            last = self._run_fast(z, bz, steps, zlog, check)
+        for k in range(last, steps):
+            for s in range(substeps):
+                if self.discrete:
+                    if s == 0:
+                        z[6 * n : 7 * n] = self._held(z, b[k])
+                else:
+                    z[6 * n :] = bz[k * substeps + s]
+                self._stages(z)
+                if s == 0:
+                    zlog[k] = z
+                z[:n2] = self.update @ z
+            if k - last >= _CHECK_EVERY:
+                check(last, k + 1)
+                last = k + 1
+        # Last sample: its acceleration is stage 1 of the step that would follow.
+        if self.discrete:
+            z[6 * n : 7 * n] = self._held(z, b[steps])
+        else:
+            z[6 * n : 7 * n] = b[-1]
+        self._stages(z, only_first=True)
+        zlog[steps] = z
+        check(last, steps + 1)
+
+    def _run_fast(
+        self, z: np.ndarray, bz: np.ndarray, steps: int, zlog: np.ndarray, check: Any
+    ) -> int:
+        """The default case (continuous PD, no Coulomb friction or feed-forward, no substeps).
+
+        The same computation as the general loop, inlined with local names and precomputed
+        slices: the Python overhead per RK4 stage is what limits the real-time factor.
+        """
+        n = self.n
+        aba, model, data, dot = self.pin.aba, self.model, self.data, np.dot
+        w1, w2, w3, w4 = self.stages
+        update = self.update
+        # Stage products go into one buffer whose q, q̇, τ views are made once.
+        y = np.empty(3 * n)
+        yq, yv, yt = y[:n], y[n : 2 * n], y[2 * n :]
+        xnew = np.empty(2 * n)
+        s1, s2, s3, s4 = (slice((2 + i) * n, (3 + i) * n) for i in range(4))
+        sx, sb = slice(0, 2 * n), slice(6 * n, 9 * n)
+        last = 0
+        for k in range(steps):
+            z[sb] = bz[k]
+            dot(w1, z, y)
+            z[s1] = aba(model, data, yq, yv, yt)
+            dot(w2, z, y)
+            z[s2] = aba(model, data, yq, yv, yt)
+            dot(w3, z, y)
+            z[s3] = aba(model, data, yq, yv, yt)
+            dot(w4, z, y)
+            z[s4] = aba(model, data, yq, yv, yt)
+            zlog[k] = z
+            dot(update, z, xnew)
+            z[sx] = xnew
+            if k - last >= _CHECK_EVERY:
+                check(last, k + 1)
+                last = k + 1
+        check(last, steps)
+        return steps
+
+    def _held(self, z: np.ndarray, b: np.ndarray) -> np.ndarray:
+        u = b - self.hold @ z[: 2 * self.n]
+        if self.gff:
+            u = u + self.pin.computeGeneralizedGravity(self.model, self.data, z[: self.n])
+        return u
+
+    def _stages(self, z: np.ndarray, only_first: bool = False) -> None:
+        """The four RK4 stages of one step (or only the first), accelerations written into z."""
+        n, aba, model, data = self.n, self.pin.aba, self.model, self.data
+        y = self._y
+        yq, yv, yt = y[:n], y[n : 2 * n], y[2 * n :]
+        for i, w in enumerate(self.stages[:1] if only_first else self.stages):
+            np.dot(w, z, y)
+            u = yt
+            if self.gff and not self.discrete:
+                u = u + self.pin.computeGeneralizedGravity(model, data, yq)
+            if self.coulomb:
+                u = u - self.fc * np.tanh(yv * self.inv_eps)
+            z[(2 + i) * n : (3 + i) * n] = aba(model, data, yq, yv, u)
