@@ -22,6 +22,7 @@ __all__ = [
     "ModelError",
     "SignalError",
     "SimulationError",
+    "VisualizationError",
 ]
 
 
@@ -90,6 +91,10 @@ class SimulationError(DynidError, RuntimeError):
 
 class IdentificationError(DynidError, RuntimeError):
     """An identification that could not produce an estimate."""
+
+
+class VisualizationError(DynidError, RuntimeError):
+    """The meshcat viewer server could not be started, or stopped answering."""
 
 
 class DynidWarning(UserWarning):

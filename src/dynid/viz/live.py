@@ -1,0 +1,4 @@
+"""Live view (placeholder while prototyping)."""
+
+def play(*a, **k):
+    raise NotImplementedError

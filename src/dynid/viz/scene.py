@@ -1,0 +1,363 @@
+"""Shared machinery of the meshcat views: the server, the robot's geometry, its placements.
+
+meshcat 0.3.2 runs its viewer as a subprocess (a tornado web server fed through ZeroMQ) that even
+the HTML export needs, and its ``Visualizer.close()`` is broken: :class:`MeshcatServer` owns that
+process and kills it on :meth:`~MeshcatServer.close`. Geometry is loaded by Pinocchio's
+``MeshcatVisualizer``; placements come from Pinocchio's forward kinematics.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from dynid.exceptions import MissingDependencyError, ModelError, SignalError, VisualizationError
+from dynid.logs.base import Log
+from dynid.robot import Robot
+
+__all__ = [
+    "GHOST_COLOR",
+    "MeshcatServer",
+    "RobotScene",
+    "aim_camera",
+    "geometry_poses",
+    "joint_positions",
+    "load_scene",
+    "quaternions_from_rotations",
+]
+
+#: RGBA colour of the translucent ghost robot of ``--compare`` (opacity 0.35).
+GHOST_COLOR: tuple[float, float, float, float] = (0.25, 0.55, 1.0, 0.35)
+
+#: How long a request to the meshcat server may take before it counts as dead [s].
+SERVER_TIMEOUT = 60.0
+
+
+def import_meshcat() -> Any:
+    """Import meshcat, or say how to install it.
+
+    Raises:
+        MissingDependencyError: if meshcat (or Pinocchio's meshcat support) is not installed.
+    """
+    try:
+        import meshcat
+        import meshcat.animation  # noqa: F401
+        from pinocchio.visualize import MeshcatVisualizer  # noqa: F401
+    except ImportError as err:
+        raise MissingDependencyError(
+            f"the meshcat viewer needs the meshcat package ({err}); install it with "
+            "`pip install meshcat`"
+        ) from err
+    return meshcat
+
+
+class MeshcatServer:
+    """A meshcat server subprocess and a ``meshcat.Visualizer`` connected to it.
+
+    Use it as a context manager (or call :meth:`close`): closing kills the server process and
+    waits for it, which meshcat 0.3.2's own ``Visualizer.close()`` fails to do.
+
+    Attributes:
+        viewer: the connected ``meshcat.Visualizer``.
+    """
+
+    def __init__(self, timeout: float = SERVER_TIMEOUT) -> None:
+        """Start the server (it picks free ports from 6000 (ZeroMQ) and 7000 (web)).
+
+        Args:
+            timeout: seconds a request may take before the server counts as dead [s].
+
+        Raises:
+            VisualizationError: if the server does not start.
+        """
+        meshcat = import_meshcat()
+        import zmq
+
+        # meshcat prints its URL on construction; the views print their own line instead.
+        with contextlib.redirect_stdout(io.StringIO()):
+            try:
+                self.viewer = meshcat.Visualizer()
+            except (RuntimeError, OSError) as err:
+                raise VisualizationError(f"the meshcat server did not start: {err}") from err
+        self._proc = self.viewer.window.server_proc
+        socket = self.viewer.window.zmq_socket
+        socket.setsockopt(zmq.RCVTIMEO, int(timeout * 1000))
+        socket.setsockopt(zmq.SNDTIMEO, int(timeout * 1000))
+        # The server logs every browser connection to its stderr pipe, which nobody reads: drain
+        # it so that a long live session cannot fill the pipe and block the server.
+        self._drains = [
+            threading.Thread(target=_drain, args=(stream,), daemon=True)
+            for stream in (self._proc.stdout, self._proc.stderr)
+            if stream is not None
+        ]
+        for thread in self._drains:
+            thread.start()
+
+    @property
+    def url(self) -> str:
+        """Address of the viewer page (``http://127.0.0.1:<port>/static/``)."""
+        return str(self.viewer.url())
+
+    @property
+    def pid(self) -> int:
+        """Process id of the server subprocess."""
+        return int(self._proc.pid)
+
+    @property
+    def running(self) -> bool:
+        """Whether the server process is still alive."""
+        return self._proc.poll() is None
+
+    def request(self, func: Any, *args: Any, **kwargs: Any) -> Any:
+        """Call ``func(*args, **kwargs)``, which talks to the server, turning timeouts into errors.
+
+        Raises:
+            VisualizationError: if the server does not answer within the timeout.
+        """
+        import zmq
+
+        try:
+            return func(*args, **kwargs)
+        except zmq.ZMQError as err:
+            state = "running" if self.running else f"exited with code {self._proc.returncode}"
+            raise VisualizationError(
+                f"the meshcat server did not answer ({err}; server {state})"
+            ) from err
+
+    def close(self) -> None:
+        """Kill the server process, wait for it and close the connection (idempotent)."""
+        if self._proc.poll() is None:
+            self._proc.kill()
+        self._proc.wait()
+        for thread in self._drains:
+            thread.join(timeout=5.0)
+        for stream in (self._proc.stdout, self._proc.stderr):
+            if stream is not None:
+                stream.close()
+        self.viewer.window.zmq_socket.close(linger=0)
+
+    def __enter__(self) -> MeshcatServer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _drain(stream: Any) -> None:
+    with contextlib.suppress(ValueError, OSError):
+        for _ in iter(stream.readline, b""):
+            pass
+
+
+def joint_positions(robot: Robot, log: Log) -> np.ndarray:
+    """The log's joint positions in the robot's joint order, shape (K, nq) [rad] or [m].
+
+    Raises:
+        JointMismatchError: if the log lacks one of the robot's joints.
+        SignalError: if the log is empty or holds non-finite positions.
+    """
+    q = log.select(robot.joint_names).q
+    where = log.source or "log"
+    if q.shape[0] == 0:
+        raise SignalError(f"{where}: the log has no samples to show", file=log.source)
+    bad = np.argwhere(~np.isfinite(q))
+    if bad.size:
+        row, col = (int(v) for v in bad[0])
+        name = robot.joint_names[col]
+        raise SignalError(
+            f"{where}: q_{name} is not finite at row {row} (t = {log.t[row]:g} s); "
+            "remove or fill the bad samples",
+            file=log.source,
+            column=f"q_{name}",
+            row=row,
+            joint=name,
+        )
+    return q
+
+
+def visual_model(robot: Robot) -> Any:
+    """The robot's visual ``GeometryModel``, with loading failures as :class:`ModelError`."""
+    try:
+        return robot.visual_model
+    except (ValueError, RuntimeError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ModelError(
+            f"{robot.urdf_path}: cannot load the visual geometry ({first}); check the mesh file "
+            "names and pass package directories for package:// URIs",
+            file=str(robot.urdf_path) if robot.urdf_path else None,
+        ) from err
+
+
+def quaternions_from_rotations(rot: np.ndarray) -> np.ndarray:
+    """Unit quaternions ``[x, y, z, w]`` (three.js order) of rotation matrices.
+
+    Args:
+        rot: rotation matrices, shape (..., 3, 3).
+
+    Returns:
+        Quaternions, shape (..., 4), with ``w >= 0``.
+    """
+    rot = np.asarray(rot, dtype=float)
+    m = rot.reshape(-1, 3, 3)
+    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    # Shepperd's method: build the quaternion from its largest component, which is never small.
+    diag = np.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=1)
+    pick = np.argmax(diag, axis=1)
+    q = np.empty((m.shape[0], 4))
+    for case in range(4):
+        sel = pick == case
+        if not np.any(sel):
+            continue
+        r = m[sel]
+        if case == 0:
+            s = 2.0 * np.sqrt(1.0 + tr[sel])
+            q[sel] = np.stack(
+                [
+                    (r[:, 2, 1] - r[:, 1, 2]) / s,
+                    (r[:, 0, 2] - r[:, 2, 0]) / s,
+                    (r[:, 1, 0] - r[:, 0, 1]) / s,
+                    0.25 * s,
+                ],
+                axis=1,
+            )
+        else:
+            i = case - 1
+            j, k = (i + 1) % 3, (i + 2) % 3
+            s = 2.0 * np.sqrt(1.0 + r[:, i, i] - r[:, j, j] - r[:, k, k])
+            out = np.empty((r.shape[0], 4))
+            out[:, i] = 0.25 * s
+            out[:, j] = (r[:, j, i] + r[:, i, j]) / s
+            out[:, k] = (r[:, k, i] + r[:, i, k]) / s
+            out[:, 3] = (r[:, k, j] - r[:, j, k]) / s
+            q[sel] = out
+    q *= np.where(q[:, 3:4] < 0.0, -1.0, 1.0)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return q.reshape(*rot.shape[:-2], 4)
+
+
+def geometry_poses(robot: Robot, q: np.ndarray, geometry: Any | None = None) -> np.ndarray:
+    """Unscaled world placements ``oMg`` of every visual geometry, by forward kinematics.
+
+    Args:
+        robot: the robot.
+        q: joint positions, shape (K, nq) [rad] or [m].
+        geometry: a ``GeometryModel`` of the robot (default: its visual model).
+
+    Returns:
+        Homogeneous transforms, shape (K, G, 4, 4) [m], in the order of
+        ``geometry.geometryObjects``; the mesh scale is not included.
+    """
+    import pinocchio as pin
+
+    geom = visual_model(robot) if geometry is None else geometry
+    model = robot.model
+    data = model.createData()
+    gdata = pin.GeometryData(geom)
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    out = np.empty((q.shape[0], geom.ngeoms, 4, 4))
+    for k, qk in enumerate(q):
+        pin.forwardKinematics(model, data, qk)
+        pin.updateGeometryPlacements(model, data, geom, gdata)
+        for g in range(geom.ngeoms):
+            out[k, g] = gdata.oMg[g].homogeneous
+    return out
+
+
+@dataclass
+class RobotScene:
+    """A robot loaded into a meshcat viewer.
+
+    Attributes:
+        visualizer: Pinocchio's ``MeshcatVisualizer`` holding the robot's geometry.
+        geometry: the ``GeometryModel`` whose objects were loaded (same order as the nodes).
+        nodes: meshcat path of each geometry's node, relative to the viewer root.
+        root: name of the robot's root node (``"robot"`` or ``"ghost"``).
+    """
+
+    visualizer: Any
+    geometry: Any
+    nodes: tuple[str, ...]
+    root: str
+
+
+def load_scene(
+    server: MeshcatServer,
+    robot: Robot,
+    root: str = "robot",
+    color: Sequence[float] | None = None,
+    mesh_files: bool = False,
+) -> RobotScene:
+    """Load the robot's visual geometry into the server's viewer under node ``root``.
+
+    Meshes are sent as the triangle meshes Pinocchio loaded from the mesh files (their vertices
+    already include the URDF's mesh scale), coloured by the URDF's materials. meshcat 0.3.2 can
+    also embed the mesh files themselves (``mesh_files=True``), which keeps Collada materials and
+    textures but drops the parts of multi-material Collada meshes (the UR5's wrists lose their
+    joint covers), ignores any colour given to them, and makes the page about four times larger.
+    Scales of meshes sent as files are set once as a property of each node, so that the node
+    transforms stay unscaled (three.js animations carry only position and orientation).
+
+    Args:
+        server: a running meshcat server.
+        robot: the robot to show.
+        root: name of the robot's node in the viewer.
+        color: RGBA colour in [0, 1] for every geometry, or None for the URDF's materials; an
+            alpha below 1 makes the robot translucent (a ghost).
+        mesh_files: embed Collada/STL/OBJ files instead of triangle meshes (ignored with
+            ``color``, which file meshes do not honour).
+    """
+    import_meshcat()
+    from pinocchio.visualize import MeshcatVisualizer
+    from pinocchio.visualize.meshcat_visualizer import hasMeshFileInfo
+
+    geom = visual_model(robot).copy()
+    baked = set()
+    if color is not None or not mesh_files:
+        for obj in geom.geometryObjects:
+            if hasMeshFileInfo(obj) and hasattr(obj.geometry, "num_tris"):
+                obj.meshPath = ""
+                baked.add(obj.name)
+    viz = MeshcatVisualizer(robot.model, None, geom)
+    viz.initViewer(viewer=server.viewer)
+    server.request(
+        viz.loadViewerModel,
+        rootNodeName=root,
+        visual_color=None if color is None else [float(c) for c in color],
+    )
+    nodes = tuple(viz.getViewerNodeName(obj, _visual_type()) for obj in geom.geometryObjects)
+    for obj, node in zip(geom.geometryObjects, nodes, strict=True):
+        scale = np.asarray(obj.meshScale, dtype=float).reshape(-1)
+        if obj.name not in baked and not np.allclose(scale, 1.0):
+            server.request(server.viewer[node].set_property, "scale", [float(s) for s in scale])
+    return RobotScene(visualizer=viz, geometry=geom, nodes=nodes, root=root)
+
+
+def _visual_type() -> Any:
+    import pinocchio as pin
+
+    return pin.GeometryType.VISUAL
+
+
+def aim_camera(server: MeshcatServer, points: np.ndarray) -> None:
+    """Place the viewer's camera so that it sees ``points`` from the front right, above.
+
+    The viewer's orbit controls always look at the world origin (the robot's base), so only the
+    camera's distance is chosen, from the farthest point.
+
+    Args:
+        server: the meshcat server.
+        points: world positions the view should contain, shape (N, 3) [m].
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    reach = max(float(np.max(np.linalg.norm(pts, axis=1))), 0.2) + 0.1
+    direction = np.array([0.7, 0.55, 0.45])
+    eye = 1.9 * reach * direction / np.linalg.norm(direction)
+    # The camera node below "rotated" uses three.js axes (y up): world (x, y, z) is (x, z, -y).
+    node = server.viewer["/Cameras/default/rotated/<object>"]
+    server.request(node.set_property, "position", [float(eye[0]), float(eye[2]), float(-eye[1])])
