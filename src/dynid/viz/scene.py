@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import io
 import threading
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -46,9 +47,12 @@ def import_meshcat() -> Any:
         MissingDependencyError: if meshcat (or Pinocchio's meshcat support) is not installed.
     """
     try:
-        import meshcat
-        import meshcat.animation  # noqa: F401
-        from pinocchio.visualize import MeshcatVisualizer  # noqa: F401
+        with warnings.catch_warnings():
+            # meshcat 0.3.2 imports a pyzmq module deprecated since pyzmq 17: noise to users.
+            warnings.filterwarnings("ignore", "zmq.eventloop.ioloop", DeprecationWarning)
+            import meshcat
+            import meshcat.animation  # noqa: F401
+            from pinocchio.visualize import MeshcatVisualizer  # noqa: F401
     except ImportError as err:
         raise MissingDependencyError(
             f"the meshcat viewer needs the meshcat package ({err}); install it with "
@@ -278,12 +282,14 @@ class RobotScene:
         geometry: the ``GeometryModel`` whose objects were loaded (same order as the nodes).
         nodes: meshcat path of each geometry's node, relative to the viewer root.
         root: name of the robot's root node (``"robot"`` or ``"ghost"``).
+        scales: scale set on each node, shape (G, 3) (1 where the mesh vertices include it).
     """
 
     visualizer: Any
     geometry: Any
     nodes: tuple[str, ...]
     root: str
+    scales: np.ndarray
 
 
 def load_scene(
@@ -331,11 +337,13 @@ def load_scene(
         visual_color=None if color is None else [float(c) for c in color],
     )
     nodes = tuple(viz.getViewerNodeName(obj, _visual_type()) for obj in geom.geometryObjects)
-    for obj, node in zip(geom.geometryObjects, nodes, strict=True):
+    scales = np.ones((len(nodes), 3))
+    for g, (obj, node) in enumerate(zip(geom.geometryObjects, nodes, strict=True)):
         scale = np.asarray(obj.meshScale, dtype=float).reshape(-1)
         if obj.name not in baked and not np.allclose(scale, 1.0):
+            scales[g] = scale
             server.request(server.viewer[node].set_property, "scale", [float(s) for s in scale])
-    return RobotScene(visualizer=viz, geometry=geom, nodes=nodes, root=root)
+    return RobotScene(visualizer=viz, geometry=geom, nodes=nodes, root=root, scales=scales)
 
 
 def _visual_type() -> Any:

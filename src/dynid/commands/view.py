@@ -1,0 +1,146 @@
+"""``dynid view``: play a log's motion in meshcat, live or as a self-contained HTML file."""
+
+from __future__ import annotations
+
+import argparse
+
+from dynid.exceptions import InputError
+
+__all__ = ["register", "run"]
+
+
+def parse_locks(items: list[str] | None) -> dict[str, float]:
+    """``["joint=0.01", ...]`` → ``{"joint": 0.01}`` (positions [rad] or [m]).
+
+    Raises:
+        InputError: for an item that is not ``NAME=NUMBER``.
+    """
+    locks: dict[str, float] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        try:
+            if not sep or not name:
+                raise ValueError(item)
+            locks[name] = float(value)
+        except ValueError:
+            raise InputError(
+                f"--lock {item!r}: expected JOINT=POSITION, e.g. --lock panda_finger_joint1=0"
+            ) from None
+    return locks
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``view`` subcommand."""
+    p = subparsers.add_parser(
+        "view",
+        help="play a log's joint motion in meshcat (live, or as a self-contained HTML file)",
+        description="Play the joint trajectory of LOG on the robot in a meshcat viewer. Without "
+        "--html: start a meshcat server, print its URL and play in real time (scaled by "
+        "--speed), looping until Ctrl-C. With --html: write one self-contained HTML file with an "
+        "animation of the whole log that plays offline in any browser.",
+    )
+    p.add_argument("log", help="log file (.csv or .npz)")
+    p.add_argument(
+        "--urdf",
+        required=True,
+        help="robot: a URDF file, 'arm4' (bundled) or an example-robot-data name such as 'ur5'",
+    )
+    p.add_argument("--html", metavar="OUT.html", help="write a self-contained HTML animation")
+    p.add_argument(
+        "--speed", type=float, default=1.0, help="live playback speed (log s per wall s; 1.0)"
+    )
+    p.add_argument(
+        "--compare",
+        metavar="LOG2",
+        help="second log of the same robot, shown as a translucent ghost (e.g. simulated motion)",
+    )
+    p.add_argument(
+        "--fps", type=float, default=30.0, help="frames per second of the animation (30)"
+    )
+    p.add_argument(
+        "--thin",
+        type=float,
+        default=1e-4,
+        metavar="TOL",
+        help="--html: drop key frames that interpolation reproduces within TOL metres and "
+        "radians (1e-4; raise it, or lower --fps, to shrink the file of a long log)",
+    )
+    p.add_argument(
+        "--mesh-files",
+        action="store_true",
+        help="embed the URDF's mesh files (keeps Collada materials; larger, and meshcat 0.3.2 "
+        "drops parts of multi-material Collada meshes) instead of triangle meshes",
+    )
+    p.add_argument(
+        "--lock",
+        action="append",
+        metavar="JOINT=POS",
+        help="remove a joint the log lacks, locked at POS [rad] (repeatable)",
+    )
+    p.add_argument("--package-dir", action="append", help="directory for package:// URIs")
+    p.add_argument("--open", action="store_true", help="open the viewer in the web browser")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``dynid view``."""
+    from pathlib import Path
+
+    from dynid import load_robot, read_log
+    from dynid._io import check_not_input
+
+    robot = load_robot(
+        args.urdf, lock=parse_locks(args.lock), package_dirs=tuple(args.package_dir or ())
+    )
+    log = read_log(args.log)
+    compare = read_log(args.compare) if args.compare else None
+    if args.html:
+        from dynid.viz import write_html
+
+        inputs = [args.log] + ([args.compare] if args.compare else [])
+        if robot.urdf_path is not None:
+            inputs.append(str(robot.urdf_path))
+        check_not_input(args.html, inputs)
+        out = write_html(
+            robot,
+            log,
+            args.html,
+            inputs=inputs,
+            fps=args.fps,
+            compare=compare,
+            thin=args.thin,
+            mesh_files=args.mesh_files,
+        )
+        size = Path(out).stat().st_size
+        print(
+            f"dynid view: wrote {out} ({size / 1e6:.2f} MB, {log.duration:g} s of motion); "
+            "open it in a browser"
+        )
+        if args.open:
+            import webbrowser
+
+            webbrowser.open(Path(out).resolve().as_uri())
+        return 0
+
+    from dynid.viz import play
+
+    def _open(server: object) -> None:
+        if args.open:
+            import webbrowser
+
+            webbrowser.open(server.url)  # type: ignore[attr-defined]
+
+    result = play(
+        robot,
+        log,
+        speed=args.speed,
+        compare=compare,
+        fps=args.fps,
+        mesh_files=args.mesh_files,
+        on_start=_open,
+    )
+    print(
+        f"dynid view: stopped after {result.wall_time:.1f} s ({result.log_time:.1f} s of log); "
+        "meshcat server shut down"
+    )
+    return 0

@@ -1,0 +1,54 @@
+"""Figure creation and saving shared by the plot modules.
+
+Figures are built with ``matplotlib.figure.Figure`` directly, not pyplot: no global state, no GUI
+backend needed (Agg-safe), and the caller's own backend is left alone.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from dynid._io import atomic_path
+from dynid.exceptions import InputError, MissingDependencyError
+
+__all__ = ["FORMATS", "new_figure", "save_figure"]
+
+#: File formats the plots are written in, chosen by the suffix of the output path.
+FORMATS = (".png", ".svg", ".pdf")
+
+
+def new_figure(width: float, height: float) -> Any:
+    """A matplotlib ``Figure`` of ``width`` × ``height`` inches with constrained layout.
+
+    Raises:
+        MissingDependencyError: if matplotlib is not installed.
+    """
+    try:
+        from matplotlib.figure import Figure
+    except ImportError as err:
+        raise MissingDependencyError(
+            f"plots need matplotlib ({err}); install it with `pip install matplotlib`"
+        ) from err
+    return Figure(figsize=(width, height), layout="constrained")
+
+
+def save_figure(fig: Any, path: str | os.PathLike[str] | None) -> Path | None:
+    """Write ``fig`` to ``path`` (PNG, SVG or PDF by suffix), atomically; do nothing for None.
+
+    Raises:
+        InputError: if the suffix is not one of :data:`FORMATS`, or the directory is missing.
+    """
+    if path is None:
+        return None
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in FORMATS:
+        raise InputError(
+            f"{path}: unknown image format {suffix or '(none)'!r}; use one of {', '.join(FORMATS)}",
+            file=str(path),
+        )
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=suffix[1:], dpi=150)
+    return path
