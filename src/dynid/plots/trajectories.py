@@ -36,8 +36,10 @@ def _prismatic(robot: Robot | None, names: Sequence[str]) -> np.ndarray:
     if robot is None:
         return np.zeros(len(names), dtype=bool)
     model = robot.model
+    # Pinocchio names prismatic joints JointModelPX/PY/PZ or JointModelPrismaticUnaligned.
     return np.array(
-        ["Prismatic" in model.joints[model.getJointId(n)].shortname() for n in names], dtype=bool
+        [model.joints[model.getJointId(n)].shortname().startswith("JointModelP") for n in names],
+        dtype=bool,
     )
 
 

@@ -30,6 +30,7 @@ from dynid.viz.scene import (
     MeshcatServer,
     RobotScene,
     geometry_poses,
+    import_meshcat,
     joint_positions,
     aim_camera,
     load_scene,
@@ -229,11 +230,10 @@ def animate(
     joint_positions(robot, log)
     if compare is not None:
         joint_positions(robot, compare)
-    from meshcat.animation import Animation
-
+    meshcat = import_meshcat()
     with MeshcatServer() as server:
         viewer = server.viewer
-        anim = Animation(default_framerate=fps)
+        anim = meshcat.animation.Animation(default_framerate=fps)
         scene = load_scene(server, robot, root="robot", mesh_files=mesh_files)
         points = _add_tracks(anim, viewer, scene, robot, log, fps, thin)
         if compare is not None:
