@@ -23,7 +23,7 @@ def sinusoid_log(
     source: str = "synthetic",
 ) -> Log:
     """q_j(t) = mid_j + a_j sin(w_j t + j + phase), a_j <= amplitude [rad], inside the limits."""
-    t = t0 + np.arange(int(round(duration / dt)) + 1) * dt
+    t = t0 + np.arange(round(duration / dt) + 1) * dt
     lo, hi = robot.lower, robot.upper
     mid = np.where(np.isfinite(lo + hi), 0.5 * (lo + hi), 0.0)
     amp = np.minimum(0.35 * np.where(np.isfinite(hi - lo), hi - lo, 10.0), amplitude)
@@ -34,7 +34,9 @@ def sinusoid_log(
     dq = amp * w * np.cos(arg)
     ddq = -amp * w**2 * np.sin(arg)
     data = robot.model.createData()
-    tau = np.array([pin.rnea(robot.model, data, a, b, c) for a, b, c in zip(q, dq, ddq)])
+    tau = np.array(
+        [pin.rnea(robot.model, data, a, b, c) for a, b, c in zip(q, dq, ddq, strict=True)]
+    )
     return Log(t, robot.joint_names, q, tau, dq=dq, ddq=ddq, source=source)
 
 

@@ -18,7 +18,9 @@ THETA = np.array([50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2])
 FILTERS = np.array([46.6791, 25.0535, 14.8852, 5.0470, 0.4096, 0.8005, 0.6011, 0.1992])
 # Section "Identification and Measurement Noise": filters and finite differences, noisy signals.
 FILTERS_NOISY = np.array([46.311, 25.0531, 14.8745, 5.0558, 0.4111, 0.8005, 0.6011, 0.1991])
-FINITE_DIFF = np.array([47.7121, 24.6767, 15.1828, 5.08051, 0.00819064, 0.799134, 0.595849, 0.200085])
+FINITE_DIFF = np.array(
+    [47.7121, 24.6767, 15.1828, 5.08051, 0.00819064, 0.799134, 0.595849, 0.200085]
+)
 
 
 def _fits(rng):
@@ -80,7 +82,9 @@ def test_parameters_against_the_papers_reference():
         point, _caps, (segments,) = bars.lines
         assert point.get_ydata()[0] == FILTERS[i]
         (segment,) = segments.get_segments()
-        np.testing.assert_allclose(segment[:, 1], [FILTERS[i] - 2 * std[i], FILTERS[i] + 2 * std[i]])
+        np.testing.assert_allclose(
+            segment[:, 1], [FILTERS[i] - 2 * std[i], FILTERS[i] + 2 * std[i]]
+        )
         (reference,) = [line for line in ax.get_lines() if line.get_linestyle() == "--"]
         assert reference.get_ydata()[0] == THETA[i]
         rel = 100 * (FILTERS[i] - THETA[i]) / THETA[i]

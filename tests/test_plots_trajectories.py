@@ -8,8 +8,8 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
-from _viz_synthetic import sinusoid_log
 
+from _viz_synthetic import sinusoid_log
 from dynid import Log, load_robot
 from dynid.exceptions import InputError
 from dynid.plots.trajectories import plot_waveforms
@@ -125,7 +125,7 @@ def test_png_svg_pdf_by_suffix_and_atomic_refusal(arm4, tmp_path):
     assert sum(1 for e in root.iter() if e.get("id", "").startswith("axes_")) == 2
     plot_waveforms(log, path=tmp_path / "w.pdf")
     assert (tmp_path / "w.pdf").read_bytes()[:5] == b"%PDF-"
-    with pytest.raises(InputError, match="unknown image format '.jpg'"):
+    with pytest.raises(InputError, match=r"unknown image format '\.jpg'"):
         plot_waveforms(log, path=tmp_path / "w.jpg")
     with pytest.raises(InputError, match="does not exist"):
         plot_waveforms(log, path=tmp_path / "no" / "w.png")

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from _viz_synthetic import decode_commands, meshcat_servers, sinusoid_log
 from scipy.spatial.transform import Rotation, Slerp
 
+from _viz_synthetic import decode_commands, meshcat_servers, sinusoid_log
 from dynid import Log, load_robot
 from dynid.exceptions import InputError, JointMismatchError, SignalError
 from dynid.viz import animate, write_html
@@ -46,7 +46,9 @@ def _animation(commands):
 
 def _track(clip, name):
     (track,) = [tr for tr in clip["tracks"] if tr["name"] == f".{name}"]
-    return np.array([k["time"] for k in track["keys"]]), np.array([k["value"] for k in track["keys"]])
+    return np.array([k["time"] for k in track["keys"]]), np.array(
+        [k["value"] for k in track["keys"]]
+    )
 
 
 # --- quaternions, frames, thinning -------------------------------------------------------------
@@ -176,7 +178,9 @@ def test_ghost_is_translucent_and_follows_the_compared_log(arm4):
     assert frames[-1] / 30.0 == pytest.approx(other.duration)
     model, data = arm4.model, arm4.model.createData()
     pin.framesForwardKinematics(model, data, other.q[-1])
-    np.testing.assert_allclose(pos[-1], data.oMf[model.getFrameId("link4")].act(np.array([0.2, 0, 0])))
+    np.testing.assert_allclose(
+        pos[-1], data.oMf[model.getFrameId("link4")].act(np.array([0.2, 0, 0]))
+    )
 
 
 def _scaled_mesh_robot(tmp_path):

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from _viz_synthetic import meshcat_servers, sinusoid_log
 
+from _viz_synthetic import meshcat_servers, sinusoid_log
 from dynid import load_robot
 from dynid.viz import animate, play
 from dynid.viz.animation import frame_indices

@@ -5,8 +5,8 @@ import threading
 
 import numpy as np
 import pytest
-from _viz_synthetic import decode_commands, meshcat_servers, sinusoid_log
 
+from _viz_synthetic import decode_commands, meshcat_servers, sinusoid_log
 from dynid import load_robot, write_log
 from dynid.cli import main
 
@@ -39,7 +39,9 @@ def test_view_html_with_a_ghost_and_options(logs, tmp_path):
     (anim,) = [c for c in decode_commands(out.read_text()) if c["type"] == "set_animation"]
     paths = {a["path"] for a in anim["animations"]}
     assert len(paths) == 18 and "/meshcat/ghost/visuals/link4_1" in paths
-    clip = next(a["clip"] for a in anim["animations"] if a["path"].endswith("robot/visuals/link4_1"))
+    clip = next(
+        a["clip"] for a in anim["animations"] if a["path"].endswith("robot/visuals/link4_1")
+    )
     assert clip["fps"] == 10.0 and len(clip["tracks"][0]["keys"]) == 21  # 2 s at 10 fps
 
 
@@ -98,7 +100,7 @@ def test_plot_writes_waveforms(logs, tmp_path, capsys):
     assert pixels.std() > 10  # axes, lines and text drawn, not a blank canvas
     assert main(["plot", str(logs / "arm4_b.npz"), "--out", str(tmp_path), "--format", "svg",
                  "--quantities", "q,dq,ddq"]) == 0  # fmt: skip
-    assert (tmp_path / "waveforms.svg").read_text().count("<g id=\"axes_") == 3
+    assert (tmp_path / "waveforms.svg").read_text().count('<g id="axes_') == 3
 
 
 def test_plot_errors(logs, tmp_path, capsys):

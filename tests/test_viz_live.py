@@ -13,8 +13,8 @@ import urllib.error
 import urllib.request
 
 import pytest
-from _viz_synthetic import meshcat_servers, sinusoid_log
 
+from _viz_synthetic import meshcat_servers, sinusoid_log
 from dynid import load_robot
 from dynid.exceptions import InputError, JointMismatchError
 from dynid.viz import play

@@ -3,8 +3,8 @@
 Pinocchio's ``MeshcatVisualizer`` has no animation export, so the key frames are written into a
 ``meshcat.animation.Animation`` directly: for every key frame and every visual geometry, the
 *unscaled* world placement ``oMg`` (position and quaternion; three.js animation tracks carry no
-scale, which is set once on each node instead). meshcat's ``static_html()`` then packs the scene, the
-animation and the viewer's JavaScript into one HTML file.
+scale, which is set once on each node instead). meshcat's ``static_html()`` then packs the scene,
+the animation and the viewer's JavaScript into one HTML file.
 
 Key times are the log's own sample times, at most ``fps`` per second, so the last key frame falls on
 the last sample and the animation lasts exactly as long as the log. Between key frames three.js
@@ -29,10 +29,10 @@ from dynid.viz.scene import (
     GHOST_COLOR,
     MeshcatServer,
     RobotScene,
+    aim_camera,
     geometry_poses,
     import_meshcat,
     joint_positions,
-    aim_camera,
     load_scene,
     quaternions_from_rotations,
 )
@@ -79,7 +79,9 @@ def _slerp(qa: np.ndarray, qb: np.ndarray, s: np.ndarray) -> np.ndarray:
     return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
-def _within(times: np.ndarray, pos: np.ndarray, quat: np.ndarray, a: int, c: int, tol: float) -> bool:
+def _within(
+    times: np.ndarray, pos: np.ndarray, quat: np.ndarray, a: int, c: int, tol: float
+) -> bool:
     """Whether interpolating between keys a and c reproduces every frame in between within tol."""
     if c - a < 2:
         return True
@@ -238,7 +240,9 @@ def animate(
         points = _add_tracks(anim, viewer, scene, robot, log, fps, thin)
         if compare is not None:
             ghost = load_scene(server, robot, root="ghost", color=ghost_color)
-            points = np.vstack([points, _add_tracks(anim, viewer, ghost, robot, compare, fps, thin)])
+            points = np.vstack(
+                [points, _add_tracks(anim, viewer, ghost, robot, compare, fps, thin)]
+            )
         aim_camera(server, points)
         server.request(viewer.set_animation, anim, play=play, repetitions=1)
         html = str(server.request(viewer.static_html))

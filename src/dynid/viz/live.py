@@ -1,9 +1,9 @@
 """Live view: play a log in a meshcat viewer in real time, looping until stopped.
 
 The robot's placements are sent to a meshcat server about ``fps`` times per second; the log time
-follows the wall clock scaled by ``speed``. Playback ends on Ctrl-C, when a ``stop`` event is set, or
-after one pass with ``loop=False``; the server process is then killed and waited for, so that no
-server outlives the view (meshcat 0.3.2's ``Visualizer.close()`` does not do that).
+follows the wall clock scaled by ``speed``. Playback ends on Ctrl-C, when a ``stop`` event is set,
+or after one pass with ``loop=False``; the server process is then killed and waited for, so that
+no server outlives the view (meshcat 0.3.2's ``Visualizer.close()`` does not do that).
 """
 
 from __future__ import annotations
@@ -131,21 +131,17 @@ def play(
         joint_positions(robot, compare)
     out = sys.stdout if out is None else out
     with MeshcatServer() as server:
-        tracks = [_Track(server, load_scene(server, robot, "robot", mesh_files=mesh_files), robot, log)]
+        scene = load_scene(server, robot, "robot", mesh_files=mesh_files)
+        tracks = [_Track(server, scene, robot, log)]
         if compare is not None:
             ghost = load_scene(server, robot, "ghost", color=ghost_color)
             tracks.append(_Track(server, ghost, robot, compare))
-        aim_camera(
-            server,
-            np.vstack(
-                [geometry_poses(robot, tr.q[:: max(1, len(tr.q) // 50)])[:, :, :3, 3] for tr in tracks]
-            ).reshape(-1, 3),
-        )
+        # Aim the camera at the reach of about 50 poses of each log.
+        sampled = [tr.q[:: max(1, len(tr.q) // 50)] for tr in tracks]
+        aim_camera(server, np.vstack([geometry_poses(robot, q)[:, :, :3, 3] for q in sampled]))
         for track in tracks:
             track.show(0.0)
-        print(
-            f"dynid view: open {server.url} in a browser (Ctrl-C to stop)", file=out, flush=True
-        )
+        print(f"dynid view: open {server.url} in a browser (Ctrl-C to stop)", file=out, flush=True)
         if on_start is not None:
             on_start(server)
         return _run(server, tracks, speed, fps, loop, stop)
@@ -164,13 +160,9 @@ def _run(
     frames = 0
     interrupted = False
     start = time.monotonic()
-    now = start
     try:
         while stop is None or not stop.is_set():
-            now = time.monotonic()
-            played = (now - start) * speed
-            if not loop and played > duration:
-                played = duration
+            played = (time.monotonic() - start) * speed
             t = played % duration if (loop and duration > 0) else min(played, duration)
             for track in tracks:
                 track.show(t)
@@ -185,8 +177,7 @@ def _run(
                 time.sleep(delay)
     except KeyboardInterrupt:
         interrupted = True
-    now = time.monotonic()
-    wall = now - start
+    wall = time.monotonic() - start
     return Playback(
         frames=frames,
         wall_time=wall,

@@ -51,7 +51,7 @@ def import_meshcat() -> Any:
             # meshcat 0.3.2 imports a pyzmq module deprecated since pyzmq 17: noise to users.
             warnings.filterwarnings("ignore", "zmq.eventloop.ioloop", DeprecationWarning)
             import meshcat
-            import meshcat.animation  # noqa: F401
+            import meshcat.animation
             from pinocchio.visualize import MeshcatVisualizer  # noqa: F401
     except ImportError as err:
         raise MissingDependencyError(
