@@ -47,6 +47,6 @@ def run(args: argparse.Namespace) -> int:
     path = out_dir / f"waveforms.{args.format}"
     check_not_input(path, [args.log])
     quantities = [q.strip() for q in args.quantities.split(",") if q.strip()]
-    plot_waveforms(log, quantities=quantities, robot=robot, path=path)
+    plot_waveforms(log, quantities=quantities, robot=robot, path=path, title=Path(args.log).name)
     print(f"dynid plot: wrote {path}")
     return 0

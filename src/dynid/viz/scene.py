@@ -365,7 +365,7 @@ def aim_camera(server: MeshcatServer, points: np.ndarray) -> None:
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     reach = max(float(np.max(np.linalg.norm(pts, axis=1))), 0.2) + 0.1
     direction = np.array([0.7, 0.55, 0.45])
-    eye = 1.9 * reach * direction / np.linalg.norm(direction)
+    eye = 1.3 * reach * direction / np.linalg.norm(direction)
     # The camera node below "rotated" uses three.js axes (y up): world (x, y, z) is (x, z, -y).
     node = server.viewer["/Cameras/default/rotated/<object>"]
     server.request(node.set_property, "position", [float(eye[0]), float(eye[2]), float(-eye[1])])

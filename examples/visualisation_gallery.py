@@ -1,0 +1,165 @@
+"""Make the README's visualisation images (docs/img/) and measure the HTML export sizes.
+
+Shows every plot of dynid.plots.trajectories and dynid.plots.identification, the `dynid plot`
+command, and the meshcat HTML export of 20 s arm4 and UR5 logs. The logs are synthetic (smooth
+sinusoids within the joint limits, torques by Pinocchio's RNEA, Gaussian torque noise), and the
+identification figures come from a stand-in linear least-squares fit of the four arm4 masses with
+the lengths known, until `dynid identify --plots` produces them from a real identification.
+
+    python examples/visualisation_gallery.py [OUT_DIR] [--html] [--screenshot] [--duration S]
+
+The HTML sizes are always measured on 20 s logs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+import dynid
+from dynid.cli import main as dynid_main
+from dynid.plots.identification import plot_method_errors, plot_parameters, plot_torque_fit
+
+ROOT = Path(__file__).resolve().parents[1]
+THETA = np.array([50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2])  # paper: [m1..m4 [kg], l1..l4 [m]]
+# The paper's published estimates (sections "Identification", "... and Measurement Noise").
+PAPER = {
+    "regressive filters": [46.6791, 25.0535, 14.8852, 5.0470, 0.4096, 0.8005, 0.6011, 0.1992],
+    "regressive filters, noisy": [46.311, 25.0531, 14.8745, 5.0558, 0.4111, 0.8005, 0.6011, 0.1991],
+    "finite differences, noisy": [
+        47.7121, 24.6767, 15.1828, 5.08051, 0.00819064, 0.799134, 0.595849, 0.200085,
+    ],
+}  # fmt: skip
+
+
+def synthetic_log(robot, duration=20.0, dt=1e-3, freqs=(0.1, 0.3), phase=0.0, noise=0.0, seed=0):
+    """Sinusoids within the limits (at most ±1 rad about the middle), RNEA torques + noise."""
+    t = np.arange(round(duration / dt) + 1) * dt
+    mid = 0.5 * (robot.lower + robot.upper)
+    amp = np.minimum(0.35 * (robot.upper - robot.lower), 1.0)
+    w = 2 * np.pi * np.linspace(*freqs, robot.nq)
+    arg = w * t[:, None] + np.arange(robot.nq) + phase
+    q, dq, ddq = mid + amp * np.sin(arg), amp * w * np.cos(arg), -amp * w**2 * np.sin(arg)
+    data = robot.model.createData()
+    tau_true = np.array([pin.rnea(robot.model, data, *s) for s in zip(q, dq, ddq, strict=True)])
+    tau = tau_true + np.random.default_rng(seed).normal(0.0, noise, tau_true.shape)
+    return dynid.Log(t, robot.joint_names, q, tau, dq=dq, ddq=ddq, tau_true=tau_true)
+
+
+def mass_regressor(robot, log):
+    """Columns of τ = Σ_k m_k Y_k: RNEA with a unit point mass on body k only (lengths fixed)."""
+    cols = []
+    for k in range(1, robot.model.njoints):
+        model = robot.model.copy()
+        for j in range(1, model.njoints):
+            lever = model.inertias[j].lever.copy()
+            model.inertias[j] = pin.Inertia(1.0 if j == k else 0.0, lever, np.zeros((3, 3)))
+        data = model.createData()
+        cols.append(
+            np.array([pin.rnea(model, data, *s) for s in zip(log.q, log.dq, log.ddq, strict=True)])
+        )
+    return np.stack(cols, axis=-1)  # (K, n, p)
+
+
+def identification_figures(out: Path, duration: float) -> None:
+    arm4 = dynid.load_robot("arm4")
+    train = synthetic_log(arm4, duration, noise=2.0, seed=1)
+    valid = synthetic_log(arm4, duration, freqs=(0.15, 0.35), phase=0.7, noise=2.0, seed=2)
+    y_train = mass_regressor(arm4, train)
+    a, b = y_train.reshape(-1, 4), train.tau.reshape(-1)
+    masses, *_ = np.linalg.lstsq(a, b, rcond=None)
+    dof = b.size - masses.size
+    std = np.sqrt(np.sum((b - a @ masses) ** 2) / dof * np.diag(np.linalg.inv(a.T @ a)))
+    predicted = {
+        "training": (train, y_train @ masses),
+        "validation": (valid, mass_regressor(arm4, valid) @ masses),
+    }
+    plot_torque_fit(
+        {label: (log.t, log.tau, pred) for label, (log, pred) in predicted.items()},
+        arm4.joint_names,
+        title="arm4: measured vs predicted torques (stand-in fit of the masses)",
+        path=out / "torque_fit.png",
+    )
+    plot_parameters(
+        ["m1", "m2", "m3", "m4"],
+        masses,
+        reference=THETA[:4],
+        std=std,
+        units=["kg"] * 4,
+        title="arm4 masses: identified ± 2σ vs reference (torque noise 2 N·m)",
+        path=out / "parameters.png",
+    )
+    names = ["m1", "m2", "m3", "m4", "l1", "l2", "l3", "l4"]
+    plot_method_errors(
+        {label: (np.array(est) - THETA) / THETA for label, est in PAPER.items()},
+        names,
+        title="Parameter errors per derivative method (paper's published estimates)",
+        path=out / "method_errors.png",
+    )
+
+
+def html_sizes(out: Path, screenshot: bool) -> dict[str, float]:
+    from dynid.viz import animate
+
+    sizes = {}
+    for name in ("arm4", "ur5"):
+        robot = dynid.load_robot(name)
+        log = synthetic_log(robot)
+        for label, kwargs in {"default": {}, "fps10_thin1e-3": {"fps": 10, "thin": 1e-3}}.items():
+            html = animate(robot, log, **kwargs)
+            sizes[f"{name} {label}"] = len(html.encode()) / 1e6
+        ghost = animate(robot, log, compare=synthetic_log(robot, phase=0.5))
+        sizes[f"{name} with ghost"] = len(ghost.encode()) / 1e6
+        if screenshot and name == "arm4":
+            path = out / "view_arm4.html"
+            path.write_text(ghost)
+            _screenshot(path, out / "view_arm4.png", t=6.0)
+            path.unlink()
+    return sizes
+
+
+def _screenshot(html: Path, png: Path, t: float) -> None:
+    from playwright.sync_api import sync_playwright
+
+    args = ["--no-sandbox", "--disable-gpu", "--disable-background-networking"]
+    args += ["--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic"]
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=args)
+        page = browser.new_page(viewport={"width": 800, "height": 500})
+        page.goto(html.as_uri())
+        page.wait_for_function("() => window.viewer && viewer.animator.actions.length > 0")
+        page.evaluate(f"() => {{ viewer.animator.pause(); viewer.animator.seek({t}); }}")
+        page.wait_for_timeout(500)
+        page.screenshot(path=str(png))
+        browser.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out", nargs="?", default=str(ROOT / "docs" / "img"))
+    parser.add_argument("--html", action="store_true", help="measure HTML export sizes")
+    parser.add_argument("--screenshot", action="store_true", help="screenshot of the export")
+    parser.add_argument("--duration", type=float, default=20.0, help="log duration [s] (20)")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    log_path = out / "arm4_demo.csv"
+    dynid.write_log(synthetic_log(dynid.load_robot("arm4"), args.duration), log_path)
+    try:
+        # The waveform figure comes from the command line, as a user would make it.
+        code = dynid_main(["plot", str(log_path), "--urdf", "arm4", "--out", str(out)])
+    finally:
+        log_path.unlink()
+    identification_figures(out, args.duration)
+    if args.html or args.screenshot:
+        for key, size in html_sizes(out, args.screenshot).items():
+            print(f"{key}: {size:.2f} MB")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
