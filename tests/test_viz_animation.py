@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from _viz_synthetic import decode_commands, meshcat_servers, sinusoid_log
 from dynid import Log, load_robot
-from dynid.exceptions import InputError, JointMismatchError, SignalError
+from dynid.exceptions import InputError, JointMismatchError, ModelError, SignalError
 from dynid.viz import animate, write_html
 from dynid.viz.animation import frame_indices, thin_keyframes
 from dynid.viz.scene import quaternions_from_rotations
@@ -183,7 +183,7 @@ def test_ghost_is_translucent_and_follows_the_compared_log(arm4):
     )
 
 
-def _scaled_mesh_robot(tmp_path):
+def _scaled_mesh_robot(tmp_path, relative=False):
     """A one-joint robot whose visual is an STL in millimetres with scale 0.001."""
     stl = tmp_path / "tet.stl"
     corners = [(0, 0, 0), (1000, 0, 0), (0, 1000, 0), (0, 0, 1000)]
@@ -202,7 +202,8 @@ def _scaled_mesh_robot(tmp_path):
         <link name="l"><inertial><mass value="1"/>
         <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>
         <visual><origin xyz="0.5 0 0"/>
-        <geometry><mesh filename="{stl}" scale="0.001 0.001 0.001"/></geometry></visual>
+        <geometry><mesh filename="{stl.name if relative else stl}" scale="0.001 0.001 0.001"/>
+        </geometry></visual>
         </link></robot>"""
     )
     return load_robot(urdf)
@@ -226,6 +227,14 @@ def test_mesh_scale_is_set_once_and_key_frames_stay_unscaled(tmp_path):
     (geometry,) = obj["object"]["geometries"]
     vertices = np.frombuffer(geometry["data"]["attributes"]["position"]["array"].data, np.float32)
     assert vertices.max() == pytest.approx(1.0)
+
+
+def test_unloadable_mesh_is_a_model_error_naming_the_urdf(tmp_path):
+    robot = _scaled_mesh_robot(tmp_path, relative=True)  # Pinocchio does not find "tet.stl"
+    before = meshcat_servers()
+    with pytest.raises(ModelError, match=r"mm.urdf: cannot load the visual geometry \(Mesh tet"):
+        animate(robot, sinusoid_log(robot, duration=0.2))
+    assert meshcat_servers() == before
 
 
 def test_ur5_meshes_come_from_package_uris():

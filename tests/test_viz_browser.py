@@ -35,9 +35,13 @@ ARGS = [
     "--disable-quic",
 ]
 
-sync_api = pytest.importorskip(
-    "playwright.sync_api", reason="Playwright is not installed (pip install '.[test]')"
-)
+try:
+    from playwright import sync_api
+except ImportError as err:  # absent, or installed without its dependencies
+    pytest.skip(
+        f"Playwright is not usable ({err}); install it with pip install '.[test]'",
+        allow_module_level=True,
+    )
 if not Path(CHROMIUM).is_file():
     pytest.skip(
         f"Chromium not found at {CHROMIUM} (install the Debian package `chromium`, as .ci/run "
