@@ -10,7 +10,10 @@ import numpy as np
 
 from dynid.exceptions import JointMismatchError, LogFormatError
 
-__all__ = ["Log"]
+__all__ = ["SIGNALS", "Log"]
+
+# The per-joint signals of a Log, (K, n) arrays each; "q" and "tau" are required.
+SIGNALS = ("q", "tau", "dq", "ddq", "q_true", "tau_true")
 
 
 def _as_matrix(name: str, value: Any, shape: tuple[int, int], source: str | None) -> np.ndarray:
@@ -65,7 +68,7 @@ class Log:
         shape = (t.size, len(names))
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "joint_names", names)
-        for name in ("q", "tau", "dq", "ddq", "q_true", "tau_true"):
+        for name in SIGNALS:
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, _as_matrix(name, value, shape, self.source))
@@ -109,7 +112,7 @@ class Log:
         idx = [self.joint_names.index(n) for n in joint_names]
         cols = {
             name: (None if getattr(self, name) is None else getattr(self, name)[:, idx])
-            for name in ("q", "tau", "dq", "ddq", "q_true", "tau_true")
+            for name in SIGNALS
         }
         return replace(self, joint_names=tuple(joint_names), **cols)
 
@@ -117,6 +120,6 @@ class Log:
         """Return samples ``start:stop`` of the log."""
         cols = {
             name: (None if getattr(self, name) is None else getattr(self, name)[start:stop])
-            for name in ("q", "tau", "dq", "ddq", "q_true", "tau_true")
+            for name in SIGNALS
         }
         return replace(self, t=self.t[start:stop], **cols)

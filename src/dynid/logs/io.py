@@ -1,75 +1,130 @@
-"""Read and write logs by file suffix: ``.csv`` (DESIGN.md layout) and ``.npz``.
+"""Read any supported log, chosen by content (then suffix); write CSV, NPZ or ROS bags by suffix.
 
-CSV layout: a header row; ``t`` [s]; for every joint ``q_<joint>`` [rad] and ``tau_<joint>`` [N·m];
-optional ``dq_<joint>`` [rad/s] and ``ddq_<joint>`` [rad/s²] (ground truth in simulated logs)
-and, in simulated logs, ``qtrue_<joint>`` and ``tautrue_<joint>`` (noise-free values). Other
-columns are ignored.
+Formats: CSV (text; :mod:`dynid.logs.csv`), NPZ (:mod:`dynid.logs.npz`), ROS 2 bags (a directory,
+a ``.db3`` or an ``.mcap`` file) and ROS 1 ``.bag`` files (:mod:`dynid.logs.rosbag`). The first
+bytes decide (zip → NPZ, ``#ROSBAG`` → ROS 1, MCAP and SQLite magics → ROS 2, other text → CSV),
+so a misnamed file is still read, and binary garbage is refused with a message naming the file.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
-from dynid._io import atomic_path
 from dynid.exceptions import LogFormatError
 from dynid.logs.base import Log
 
-__all__ = ["read_log", "write_log"]
+__all__ = ["detect_format", "read_log", "write_log"]
 
-# Column prefix for each optional Log field in CSV files, in the order they are written.
-CSV_PREFIXES = {
-    "q": "q_",
-    "tau": "tau_",
-    "dq": "dq_",
-    "ddq": "ddq_",
-    "q_true": "qtrue_",
-    "tau_true": "tautrue_",
-}
-_FIELDS = tuple(CSV_PREFIXES)
+_MAGIC = (
+    (b"PK\x03\x04", "npz"),
+    (b"PK\x05\x06", "npz"),
+    (b"#ROSBAG", "rosbag1"),
+    (b"\x89MCAP", "rosbag2"),
+    (b"SQLite format 3\x00", "rosbag2"),
+    (b"\x93NUMPY", "npy"),
+)
+
+
+def detect_format(path: str | os.PathLike[str]) -> str:
+    """Format of a log file or directory: ``"csv"``, ``"npz"``, ``"rosbag1"`` or ``"rosbag2"``.
+
+    Raises:
+        LogFormatError: missing path, unreadable file, a directory that is not a ROS 2 bag, a
+            single ``.npy`` array.
+    """
+    path = Path(path)
+    source = str(path)
+    if path.is_dir():
+        if (path / "metadata.yaml").is_file():
+            return "rosbag2"
+        raise LogFormatError(
+            f"{source}: a directory without metadata.yaml, so not a ROS 2 bag", file=source
+        )
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(16)
+    except FileNotFoundError:
+        raise LogFormatError(f"{source}: no such file", file=source) from None
+    except OSError as err:
+        raise LogFormatError(f"{source}: cannot read ({err.strerror})", file=source) from None
+    for magic, kind in _MAGIC:
+        if head.startswith(magic):
+            if kind == "npy":
+                raise LogFormatError(
+                    f"{source}: a single .npy array, not a log; save named arrays with np.savez "
+                    "(t, joint_names, q, tau)",
+                    file=source,
+                )
+            return kind
+    return "csv"
+
+
+def read_log(
+    path: str | os.PathLike[str],
+    *,
+    topic: str | None = "/joint_states",
+    joints: Sequence[str] | None = None,
+    stamps: str = "auto",
+) -> Log:
+    """Read a log from a CSV, NPZ or ROS bag; the file is only read, never modified.
+
+    Args:
+        path: the log file (or ROS 2 bag directory).
+        topic: ROS bags: the ``sensor_msgs/JointState`` topic (``None``: the only one).
+        joints: ROS bags: joints to extract (default: the topic's most frequent name set).
+        stamps: ROS bags: ``"auto"``, ``"header"`` or ``"bag"`` time stamps.
+
+    Returns:
+        The :class:`Log`, with joint names as the file spells them (map them onto the URDF's with
+        :func:`dynid.logs.prepare_logs`). ``meta["format"]`` says which reader ran.
+
+    Raises:
+        LogFormatError: every problem of the file (missing, empty, binary, malformed numbers,
+            missing columns, NaN/Inf, bad time stamps), naming the file, row and column.
+        JointMismatchError: duplicated joint columns.
+    """
+    kind = detect_format(path)
+    if kind == "npz":
+        from dynid.logs.npz import read_npz
+
+        return read_npz(path)
+    if kind in ("rosbag1", "rosbag2"):
+        from dynid.logs.rosbag import read_rosbag
+
+        return read_rosbag(path, topic=topic, joints=joints, stamps=stamps)  # type: ignore[arg-type]
+    from dynid.logs.csv import read_csv
+
+    return read_csv(path)
 
 
 def write_log(log: Log, path: str | os.PathLike[str]) -> Path:
-    """Write ``log`` to ``path`` (``.csv`` or ``.npz``), atomically.
+    """Write ``log`` by suffix: ``.csv``, ``.npz``, ``.bag`` (ROS 1) or ``.mcap`` (ROS 2).
+
+    ``.mcap`` makes a ROS 2 bag directory of that name with MCAP storage. Writes are atomic; bags
+    are never overwritten.
 
     Returns:
         The path written.
+
+    Raises:
+        LogFormatError: unknown suffix.
     """
     path = Path(path)
     suffix = path.suffix.lower()
-    if suffix not in (".csv", ".npz"):
-        raise LogFormatError(
-            f"{path}: unknown log format {suffix!r}; use .csv or .npz", file=str(path)
-        )
-    with atomic_path(path) as tmp:
-        if suffix == ".csv":
-            header = ["t"]
-            blocks = [log.t[:, None]]
-            for name, prefix in CSV_PREFIXES.items():
-                value = getattr(log, name)
-                if value is not None:
-                    header += [prefix + j for j in log.joint_names]
-                    blocks.append(value)
-            np.savetxt(
-                tmp,
-                np.hstack(blocks),
-                delimiter=",",
-                header=",".join(header),
-                comments="",
-                fmt="%.17g",
-            )
-        else:
-            arrays = {
-                name: getattr(log, name) for name in _FIELDS if getattr(log, name) is not None
-            }
-            np.savez(tmp, t=log.t, joint_names=np.array(log.joint_names), **arrays)
-    return path
+    if suffix == ".csv":
+        from dynid.logs.csv import write_csv
 
+        return write_csv(log, path)
+    if suffix == ".npz":
+        from dynid.logs.npz import write_npz
 
-def read_log(path: str | os.PathLike[str]) -> Log:
-    """Read a log written by :func:`write_log` (``.csv`` or ``.npz``)."""
-    from dynid.logs import readers
+        return write_npz(log, path)
+    if suffix in (".bag", ".mcap"):
+        from dynid.logs.rosbag import write_rosbag
 
-    return readers.read(path)
+        return write_rosbag(log, path, storage="ros1" if suffix == ".bag" else "mcap")
+    raise LogFormatError(
+        f"{path}: unknown log format {suffix!r}; use .csv, .npz, .bag or .mcap", file=str(path)
+    )

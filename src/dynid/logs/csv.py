@@ -1,0 +1,224 @@
+"""CSV logs (DESIGN.md layout): one header row, one sample per row.
+
+Columns: ``t`` [s]; for every joint ``q_<joint>`` [rad] and ``tau_<joint>`` [N·m]; optional
+``dq_<joint>`` [rad/s], ``ddq_<joint>`` [rad/s²], ``qtrue_<joint>``, ``tautrue_<joint>``; other
+columns are ignored (they may hold text). The delimiter is taken from the header: comma,
+semicolon, tab or runs of blanks. With a semicolon, tab or blank delimiter, decimal commas
+(``1,25``) are accepted when no value of the file uses a decimal point. Blank lines and lines
+starting with ``#`` are skipped; a ``#`` in front of the header itself (numpy's ``savetxt``
+default) is allowed.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from dynid._io import atomic_path
+from dynid.exceptions import LogFormatError
+from dynid.logs._checks import check_finite, check_increasing
+from dynid.logs._columns import PREFIXES, TIME_NAMES, clean_name, plan_columns
+from dynid.logs.base import Log
+
+__all__ = ["read_csv", "write_csv"]
+
+_DELIMITER_NAMES = {",": "comma", ";": "semicolon", "\t": "tab", None: "whitespace"}
+
+
+def decode_text(raw: bytes, source: str, what: str = "CSV log") -> str:
+    """Bytes of a text file → str; refuse empty files and binary content.
+
+    Raises:
+        LogFormatError: empty file, NUL or control bytes, not UTF-8.
+    """
+    if not raw.strip():
+        size = "0 bytes" if not raw else "only blanks"
+        raise LogFormatError(f"{source}: empty file ({size}); expected a {what}", file=source)
+    head = raw[:65536]
+    controls = sum(head.count(bytes([c])) for c in range(32) if c not in (9, 10, 12, 13))
+    if b"\x00" in head or controls > len(head) // 100:
+        raise LogFormatError(
+            f"{source}: binary content, not a {what} (nor NPZ, ROS bag or MCAP)", file=source
+        )
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise LogFormatError(
+            f"{source}: byte {err.start} is not UTF-8 text; expected a {what}", file=source
+        ) from None
+
+
+def _split(line: str, delimiter: str | None) -> list[str]:
+    return line.split() if delimiter is None else line.split(delimiter)
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell.strip().strip("\"'"))
+    except ValueError:
+        return False
+    return True
+
+
+def _find_header(lines: list[str], source: str) -> int:
+    for i, line in enumerate(lines):
+        text = line.strip()
+        if not text:
+            continue
+        if text.startswith("#"):
+            candidate = text.lstrip("#").strip()
+            cells = [clean_name(c) for c in _split(candidate, _detect_delimiter(candidate))]
+            if any(c.lower() in TIME_NAMES for c in cells):
+                lines[i] = candidate
+                return i
+            continue
+        cells = _split(text, _detect_delimiter(text))
+        if all(_is_number(c) for c in cells):
+            raise LogFormatError(
+                f"{source}: line {i + 1} holds numbers but no header came before it; the first "
+                "row must name the columns (t, q_<joint>, ..., tau_<joint>, ...)",
+                file=source,
+                row=0,
+            )
+        return i
+    raise LogFormatError(f"{source}: no header row (only comments)", file=source)
+
+
+def _detect_delimiter(header: str) -> str | None:
+    counts = {d: header.count(d) for d in (",", ";", "\t")}
+    best = max(counts, key=counts.__getitem__)
+    return best if counts[best] else None
+
+
+def _locate_bad_value(
+    data: list[str],
+    line_no: list[int],
+    delimiter: str | None,
+    used: list[int],
+    names: list[str],
+    source: str,
+) -> LogFormatError | None:
+    """Find the first cell that does not parse, to name its line and column."""
+    need = max(used) + 1
+    for k, line in enumerate(data):
+        cells = _split(line, delimiter)
+        if len(cells) < need:
+            return LogFormatError(
+                f"{source}: line {line_no[k]} has {len(cells)} fields, but column "
+                f"{names[need - 1]} is field {need} (header has {len(names)})",
+                file=source,
+                row=k,
+            )
+        for c in used:
+            cell = cells[c].strip().strip("\"'").strip()
+            try:
+                float(cell)
+            except ValueError:
+                what = "empty value" if not cell else f"{cell!r} is not a number"
+                return LogFormatError(
+                    f"{source}: line {line_no[k]}, column {names[c]}: {what}",
+                    file=source,
+                    column=names[c],
+                    row=k,
+                )
+    return None
+
+
+def read_csv(path: str | os.PathLike[str]) -> Log:
+    """Read a CSV log (layout in the module docstring).
+
+    Args:
+        path: the ``.csv`` (or ``.tsv``, ``.txt``) file. It is only read.
+
+    Returns:
+        The :class:`Log`; ``meta`` holds ``format``, ``delimiter``, ``decimal_comma``,
+        ``ignored_columns`` and ``notes``. Error rows (``InputError.row``) are 0-based sample
+        indices; messages give the file's line numbers.
+
+    Raises:
+        LogFormatError: empty or binary file, no header, missing time/position/torque columns,
+            text in a number, NaN/Inf, time stamps that repeat or go back.
+        JointMismatchError: a duplicated column.
+    """
+    path = Path(path)
+    source = str(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise LogFormatError(f"{source}: no such file", file=source) from None
+    except OSError as err:
+        raise LogFormatError(f"{source}: cannot read ({err.strerror})", file=source) from None
+    lines = decode_text(raw, source).splitlines()
+    h = _find_header(lines, source)
+    delimiter = _detect_delimiter(lines[h])
+    plan = plan_columns(_split(lines[h].strip(), delimiter), source)
+    data: list[str] = []
+    line_no: list[int] = []
+    for i in range(h + 1, len(lines)):
+        text = lines[i].strip()
+        if text and not text.startswith("#"):
+            data.append(text)
+            line_no.append(i + 1)
+    if not data:
+        raise LogFormatError(f"{source}: a header but no data rows", file=source)
+    decimal_comma = False
+    if delimiter != "," and not any("." in line for line in data):
+        decimal_comma = any("," in line for line in data)
+        if decimal_comma:
+            data = [line.replace(",", ".") for line in data]
+    used = plan.used
+    try:
+        values = np.loadtxt(
+            data,
+            delimiter=delimiter,
+            usecols=used,
+            ndmin=2,
+            comments=None,
+            quotechar='"',
+            dtype=float,
+        )
+    except ValueError as err:
+        located = _locate_bad_value(data, line_no, delimiter, used, plan.names, source)
+        if located is not None:
+            raise located from None
+        raise LogFormatError(f"{source}: cannot parse the numbers ({err})", file=source) from None
+
+    def where(k: int) -> str:
+        return f"line {line_no[k]}"
+
+    col = {c: j for j, c in enumerate(used)}
+    check_finite(values, [plan.names[c] for c in used], source, where)
+    t = values[:, col[plan.time]]
+    check_increasing(t, source, where, column=plan.names[plan.time])
+    fields = {fld: values[:, [col[c] for c in idx]] for fld, idx in plan.fields.items()}
+    meta = {
+        "format": "csv",
+        "delimiter": _DELIMITER_NAMES[delimiter],
+        "decimal_comma": decimal_comma,
+        "ignored_columns": list(plan.ignored),
+        "notes": list(plan.notes),
+    }
+    return Log(t=t, joint_names=plan.joints, source=source, meta=meta, **fields)
+
+
+def write_csv(log: Log, path: str | os.PathLike[str]) -> Path:
+    """Write ``log`` as a comma-separated CSV file, atomically, with 17 significant digits.
+
+    Returns:
+        The path written.
+    """
+    path = Path(path)
+    header = ["t"]
+    blocks = [log.t[:, None]]
+    for fld, prefix in PREFIXES.items():
+        value = getattr(log, fld)
+        if value is not None:
+            header += [prefix + j for j in log.joint_names]
+            blocks.append(value)
+    with atomic_path(path) as tmp:
+        np.savetxt(
+            tmp, np.hstack(blocks), delimiter=",", header=",".join(header), comments="", fmt="%.17g"
+        )
+    return path
