@@ -1,0 +1,729 @@
+r"""Write identified inertial parameters (and joint friction) into a copy of a URDF.
+
+Only the numbers that change are touched: the attribute values of each identified link's
+``<inertial>`` (``origin xyz``, ``mass value``, ``inertia ixx..izz``) and of each joint's
+``<dynamics damping friction>``. Everything else of the file stays byte for byte as it was:
+comments, ``package://`` mesh paths, ``<transmission>``, ``<gazebo>`` and ``<ros2_control>`` tags,
+attribute order and quoting, indentation, line endings. lxml parses the file and locates the
+elements; because lxml's serializer would reorder namespace attributes, rewrite ``<x />`` and
+drop the line breaks between top-level nodes, the edits are spliced into the original text at the
+positions of those elements (a small tokenizer maps lxml's elements onto the text), and the result
+is checked by parsing it again with lxml and Pinocchio.
+
+Parameters per body follow ``pinocchio.Inertia.toDynamicParameters()`` (the columns of
+``computeJointTorqueRegressor``): :math:`\pi = [m, mc_x, mc_y, mc_z, I_{xx}, I_{xy}, I_{yy},
+I_{xz}, I_{yz}, I_{zz}]` [kg, kg·m, kg·m²], first moment and inertia about the joint frame's
+origin, in the joint frame (= the frame of the link the joint moves). The URDF stores the mass,
+the centre of mass :math:`c = h/m` and the inertia about the centre of mass,
+:math:`I_C = I_O - m\,([c]_\times^\top [c]_\times) = I_O - m(\|c\|^2 E - c c^\top)`, expressed in
+the frame of the ``<inertial><origin rpy>`` (kept as it was; :math:`I = R^\top I_C R`).
+
+**Links merged through fixed joints.** Pinocchio lumps every link attached by fixed joints to a
+moving link into that joint's body, and ``load_robot(lock=...)`` also lumps locked subtrees. The
+identified parameters are those of the whole body, so they are written as follows:
+
+* ``fixed_links="merge"`` (default): the moving link gets the whole body; links attached to it by
+  fixed joints that carried mass have their ``<inertial>`` replaced by a comment
+  ``<!-- dynid: inertial merged into <link> -->`` (zero-mass inertials are left alone).
+* ``fixed_links="keep"``: fixed links keep their inertials; the moving link gets the body minus
+  them (fails if the remainder is not physical, e.g. a tool heavier than the identified body).
+
+Links of locked subtrees (e.g. gripper fingers) always keep their inertials and are subtracted,
+since the full URDF still moves them. Either way, the written URDF loaded by Pinocchio (with the
+same ``lock``) has exactly the identified bodies: ``model.inertias[i].toDynamicParameters()``
+equals ``body_params[i - 1]``.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from dynid._io import atomic_path, check_not_input
+from dynid.exceptions import InputError, ModelError
+
+__all__ = [
+    "body_parameters",
+    "render_identified_urdf",
+    "write_identified_urdf",
+]
+
+FixedLinks = Literal["merge", "keep"]
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+def body_parameters(model: Any) -> np.ndarray:
+    """Standard parameters of every body of a Pinocchio model, shape (nbodies, 10).
+
+    Rows in joint order (body of joint 1 first), columns as ``Inertia.toDynamicParameters()``.
+    """
+    return np.array(
+        [np.asarray(model.inertias[i].toDynamicParameters()) for i in range(1, model.njoints)]
+    ).reshape(-1, 10)
+
+
+# --------------------------------------------------------------------------------------------
+# Text positions of the elements (lxml gives no byte offsets).
+
+_TOKEN = re.compile(
+    r"""<!--.*?-->
+    |<!\[CDATA\[.*?\]\]>
+    |<\?.*?\?>
+    |<!DOCTYPE(?:[^\[>]|\[.*?\])*>
+    |(?P<end></(?P<endname>[^\s>]+)\s*>)
+    |(?P<start><(?P<name>[^\s/>!?]+)(?:\s+[^\s=/>]+\s*=\s*(?:"[^"]*"|'[^']*'))*\s*(?P<empty>/?)>)
+    """,
+    re.S | re.X,
+)
+_ATTR = re.compile(r"""\s([^\s=/>]+)(\s*=\s*)("([^"]*)"|'([^']*)')""")
+
+
+@dataclass
+class _Span:
+    name: str
+    start: int  # offset of "<"
+    head_end: int  # offset after the start tag's ">"
+    end: int = -1  # offset after the end tag's ">" (= head_end for <x/>)
+    inner_end: int = -1  # offset of "</" (= head_end for <x/>)
+
+
+def _scan(text: str) -> list[_Span]:
+    """Element spans in document order (the order of lxml's ``iter()``)."""
+    spans: list[_Span] = []
+    stack: list[_Span] = []
+    pos = text.find("<")
+    while pos >= 0:
+        m = _TOKEN.match(text, pos)
+        if m is None:
+            raise ValueError(f"unrecognised markup at offset {pos}")
+        if m.group("start"):
+            span = _Span(m.group("name"), pos, m.end())
+            spans.append(span)
+            if m.group("empty"):
+                span.end = span.inner_end = m.end()
+            else:
+                stack.append(span)
+        elif m.group("end"):
+            if not stack or stack[-1].name != m.group("endname"):
+                raise ValueError(f"unbalanced end tag at offset {pos}")
+            span = stack.pop()
+            span.inner_end, span.end = pos, m.end()
+        pos = text.find("<", m.end())
+    if stack:
+        raise ValueError("unclosed elements")
+    return spans
+
+
+# --------------------------------------------------------------------------------------------
+# Number formatting and start-tag edits.
+
+
+def _num(x: float) -> str:
+    x = float(x)
+    if x == 0:
+        return "0"
+    s = repr(x)
+    return s[:-2] if s.endswith(".0") else s
+
+
+def _tokens(old: str | None, new: Sequence[float]) -> str:
+    """New attribute value; old tokens that already equal the new numbers are kept as written."""
+    parts = old.split() if old is not None else []
+    out = []
+    for i, value in enumerate(new):
+        try:
+            same = i < len(parts) and float(parts[i]) == float(value)
+        except ValueError:
+            same = False
+        out.append(parts[i] if same else _num(value))
+    return " ".join(out)
+
+
+def _set_attrs(tag: str, values: Mapping[str, Sequence[float]]) -> str:
+    """Start tag ``tag`` with the given attributes set (added at the end if absent)."""
+    found = {m.group(1): m for m in _ATTR.finditer(tag)}
+    edits: list[tuple[int, int, str]] = []
+    added = []
+    for name, new in values.items():
+        m = found.get(name)
+        if m is None:
+            added.append(f' {name}="{_tokens(None, new)}"')
+            continue
+        old = m.group(4) if m.group(4) is not None else m.group(5)
+        group = 4 if m.group(4) is not None else 5
+        edits.append((m.start(group), m.end(group), _tokens(old, new)))
+    if added:
+        last = max((m.end() for m in found.values()), default=None)
+        if last is None:
+            last = re.match(r"<[^\s/>]+", tag).end()  # type: ignore[union-attr]
+        edits.append((last, last, "".join(added)))
+    for a, b, s in sorted(edits, reverse=True):
+        tag = tag[:a] + s + tag[b:]
+    return tag
+
+
+def _attr_values(value: str | None, n: int, what: str, where: str) -> np.ndarray:
+    if value is None:
+        return np.zeros(n)
+    try:
+        arr = np.array([float(v) for v in value.split()])
+    except ValueError:
+        raise ModelError(f"{where}: {what}={value!r} is not {n} numbers") from None
+    if arr.size != n:
+        raise ModelError(f"{where}: {what}={value!r} is not {n} numbers")
+    return arr
+
+
+def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
+    import pinocchio as pin
+
+    return np.asarray(pin.rpy.rpyToMatrix(float(rpy[0]), float(rpy[1]), float(rpy[2])))
+
+
+# --------------------------------------------------------------------------------------------
+# Physical consistency.
+
+
+def _split_params(pi: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """π → mass [kg], first moment h = m·c [kg·m], inertia about the origin I_O [kg·m²]."""
+    m = float(pi[0])
+    h = np.asarray(pi[1:4], dtype=float)
+    ixx, ixy, iyy, ixz, iyz, izz = pi[4:10]
+    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], dtype=float)
+    return m, h, inertia
+
+
+def _check_physical(m: float, inertia_c: np.ndarray, scale: float, where: str, hint: str) -> None:
+    """Mass > 0, inertia about the COM positive semi-definite and realisable (triangle).
+
+    ``scale`` [kg·m²] is the size of the inertia about the joint origin, which I_C is computed
+    from: differences below 1e-10 of it are rounding, not physics.
+    """
+    if not m > 0:
+        raise ModelError(f"{where}: mass {m:.6g} kg is not positive{hint}")
+    eig = np.linalg.eigvalsh(inertia_c)
+    tol = 1e-10 * scale
+    if eig[0] < -tol:
+        raise ModelError(
+            f"{where}: inertia about the centre of mass is not positive semi-definite "
+            f"(principal moments {', '.join(f'{e:.4g}' for e in eig)} kg·m²){hint}"
+        )
+    if eig[0] + eig[1] < eig[2] - tol:
+        raise ModelError(
+            f"{where}: principal moments {', '.join(f'{e:.4g}' for e in eig)} kg·m² violate the "
+            f"triangle inequality (no mass distribution has them){hint}"
+        )
+
+
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Urdf:
+    path: Path
+    text: str
+    raw: bytes
+    bom: bool
+    encoding: str
+    tree: Any
+    elements: list[Any]
+    spans: list[_Span]
+    links: dict[str, Any]
+    joints: dict[str, Any]
+
+
+def _parse(path: Path) -> _Urdf:
+    from lxml import etree
+
+    source = str(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise ModelError(f"{source}: no such URDF file", file=source) from None
+    except OSError as err:
+        raise ModelError(f"{source}: cannot read ({err.strerror})", file=source) from None
+    if not raw.strip():
+        raise ModelError(f"{source}: empty file, not a URDF", file=source)
+    parser = etree.XMLParser(
+        remove_blank_text=False, remove_comments=False, resolve_entities=False, no_network=True
+    )
+    try:
+        root = etree.fromstring(raw, parser)
+    except etree.XMLSyntaxError as err:
+        msg = str(err.msg or err).splitlines()[0]
+        raise ModelError(
+            f"{source}: not a valid URDF (line {err.lineno}: {msg}); truncated or not XML?",
+            file=source,
+        ) from None
+    if etree.QName(root).localname != "robot":
+        raise ModelError(
+            f"{source}: not a URDF (root element is <{root.tag}>, not <robot>)", file=source
+        )
+    tree = root.getroottree()
+    encoding = tree.docinfo.encoding or "utf-8"
+    bom = raw.startswith(b"\xef\xbb\xbf")
+    try:
+        text = raw.decode("utf-8-sig" if bom else encoding)
+    except (LookupError, UnicodeDecodeError) as err:
+        raise ModelError(f"{source}: cannot decode as {encoding} ({err})", file=source) from None
+    elements = [e for e in root.iter() if isinstance(e.tag, str)]
+    try:
+        spans = _scan(text)
+    except ValueError as err:
+        raise ModelError(f"{source}: cannot locate the XML elements ({err})", file=source) from None
+    if len(spans) != len(elements) or any(
+        etree.QName(e).localname != s.name.rpartition(":")[2]
+        for e, s in zip(elements, spans, strict=False)
+    ):
+        raise ModelError(
+            f"{source}: XML constructs (entities or DTD) that dynid cannot edit in place",
+            file=source,
+        )
+    links = {e.get("name"): e for e in root.findall("link")}
+    joints = {e.get("name"): e for e in root.findall("joint")}
+    return _Urdf(path, text, raw, bom, encoding, tree, elements, spans, links, joints)
+
+
+def _inertial_values(link: Any, where: str) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """(mass, origin xyz, origin rpy, inertia matrix in the origin frame) of a link's inertial."""
+    inertial = link.find("inertial")
+    if inertial is None:
+        return 0.0, np.zeros(3), np.zeros(3), np.zeros((3, 3))
+    origin = inertial.find("origin")
+    xyz = _attr_values(None if origin is None else origin.get("xyz"), 3, "xyz", where)
+    rpy = _attr_values(None if origin is None else origin.get("rpy"), 3, "rpy", where)
+    mass_el = inertial.find("mass")
+    mass = _attr_values(None if mass_el is None else mass_el.get("value"), 1, "mass", where)[0]
+    el = inertial.find("inertia")
+    vals = {
+        k: _attr_values(None if el is None else el.get(k), 1, k, where)[0] for k in _INERTIA_KEYS
+    }
+    inertia = np.array(
+        [
+            [vals["ixx"], vals["ixy"], vals["ixz"]],
+            [vals["ixy"], vals["iyy"], vals["iyz"]],
+            [vals["ixz"], vals["iyz"], vals["izz"]],
+        ]
+    )
+    return float(mass), xyz, rpy, inertia
+
+
+def _fixed_descendants(urdf: _Urdf, link: str) -> list[str]:
+    children: dict[str, list[tuple[str, str]]] = {}
+    for j in urdf.joints.values():
+        parent, child = j.find("parent"), j.find("child")
+        if parent is not None and child is not None:
+            children.setdefault(parent.get("link"), []).append((j.get("type"), child.get("link")))
+    out, todo = [], [link]
+    while todo:
+        for kind, child in children.get(todo.pop(), []):
+            if kind == "fixed":
+                out.append(child)
+                todo.append(child)
+    return out
+
+
+def _reduced(model: Any, lock: Mapping[str, float]) -> Any:
+    from dynid.robot import _robot_from_model
+
+    return _robot_from_model(model, None, (), dict(lock)).model
+
+
+def _friction_table(
+    friction: Any, joint_names: Sequence[str]
+) -> dict[str, tuple[float | None, float | None]]:
+    """Normalize ``friction`` to {joint: (viscous or None, Coulomb or None)}."""
+    if friction is None:
+        return {}
+    if isinstance(friction, Mapping):
+        unknown = [k for k in friction if k not in joint_names]
+        if unknown:
+            raise InputError(
+                f"friction given for unknown joints {', '.join(unknown)} (robot joints: "
+                f"{', '.join(joint_names)})",
+                joint=unknown[0],
+            )
+        table = {}
+        for name, pair in friction.items():
+            if len(pair) != 2:
+                raise InputError(f"friction of {name} must be (viscous, coulomb)", joint=name)
+            table[name] = tuple(None if v is None else float(v) for v in pair)
+        return table  # type: ignore[return-value]
+    arr = np.asarray(friction, dtype=float)
+    if arr.shape != (len(joint_names), 2):
+        raise InputError(
+            f"friction must have shape ({len(joint_names)}, 2) (viscous [N·m·s/rad], Coulomb "
+            f"[N·m] per joint), not {arr.shape}"
+        )
+    return {
+        n: tuple(None if np.isnan(v) else float(v) for v in row)  # type: ignore[misc]
+        for n, row in zip(joint_names, arr, strict=True)
+    }
+
+
+def render_identified_urdf(
+    urdf_in: str | os.PathLike[str],
+    robot: Any,
+    body_params: Any,
+    *,
+    friction: Any = None,
+    fixed_links: FixedLinks = "merge",
+    allow_nonphysical: bool = False,
+) -> str:
+    """The text of the identified URDF (see :func:`write_identified_urdf`); nothing is written."""
+    text, _ = _render(urdf_in, robot, body_params, friction, fixed_links, allow_nonphysical)
+    return text
+
+
+def _render(
+    urdf_in: str | os.PathLike[str],
+    robot: Any,
+    body_params: Any,
+    friction: Any,
+    fixed_links: FixedLinks,
+    allow_nonphysical: bool,
+) -> tuple[str, _Urdf]:
+    import pinocchio as pin
+
+    path = Path(urdf_in)
+    source = str(path)
+    if fixed_links not in ("merge", "keep"):
+        raise InputError(f"fixed_links must be 'merge' or 'keep', not {fixed_links!r}")
+    urdf = _parse(path)
+    lock = dict(getattr(robot, "locked", {}) or {})
+    names = tuple(robot.joint_names)
+    nb = len(names)
+    params = np.asarray(body_params, dtype=float)
+    if params.shape == (10 * nb,):
+        params = params.reshape(nb, 10)
+    if params.shape != (nb, 10):
+        raise InputError(
+            f"body_params must have shape ({nb}, 10) (one row per body, in the order of "
+            f"Inertia.toDynamicParameters()), not {params.shape}"
+        )
+    skip = np.all(np.isnan(params), axis=1)
+    if np.any(~np.isfinite(params[~skip])):
+        row = int(np.flatnonzero(~skip & ~np.all(np.isfinite(params), axis=1))[0])
+        raise InputError(f"body_params row {row} ({names[row]}) has NaN or Inf values", row=row)
+    table = _friction_table(friction, names)
+
+    def build(text: str) -> Any:
+        try:
+            return _reduced(pin.buildModelFromXML(text), lock)
+        except (RuntimeError, ValueError) as err:
+            raise ModelError(f"{source}: Pinocchio cannot read it ({err})", file=source) from err
+
+    model = build(urdf.text)
+    model_names = tuple(model.names[i] for i in range(1, model.njoints))
+    if model_names != names:
+        raise ModelError(
+            f"{source}: the robot's joints ({', '.join(names)}) are not those of this URDF with "
+            f"lock={lock} ({', '.join(model_names)}); pass the URDF the robot was loaded from",
+            file=source,
+        )
+    moving: dict[int, str] = {}
+    for i, name in enumerate(names):
+        if skip[i]:
+            continue
+        child = urdf.joints[name].find("child")
+        moving[i] = child.get("link")
+    merged: dict[str, str] = {}
+    if fixed_links == "merge":
+        for link in moving.values():
+            for child in _fixed_descendants(urdf, link):
+                el = urdf.links.get(child)
+                if el is None or el.find("inertial") is None:
+                    continue
+                mass, _, _, inertia = _inertial_values(el, f"{source}: link {child}")
+                if mass != 0 or np.any(inertia != 0):
+                    merged[child] = link
+    # What the body holds besides its moving link: Pinocchio's own lumping of what stays.
+    stripped = copy.deepcopy(urdf.tree.getroot())
+    for link in (*moving.values(), *merged):
+        el = stripped.find(f"link[@name='{link}']")
+        inertial = el.find("inertial") if el is not None else None
+        if inertial is not None:
+            el.remove(inertial)
+    from lxml import etree
+
+    others = body_parameters(build(etree.tostring(stripped, encoding="unicode")))
+    edits: list[tuple[int, int, str]] = []
+    index = {id(e): k for k, e in enumerate(urdf.elements)}
+    newline = "\r\n" if "\r\n" in urdf.text else "\n"
+    unit = _indent_unit(urdf)
+    for i, link in moving.items():
+        where = f"{source}: link {link} (body of joint {names[i]})"
+        pi_link = params[i] - others[i]
+        m, h, inertia_o = _split_params(pi_link)
+        el = urdf.links[link]
+        _, _, rpy, _ = _inertial_values(el, where)
+        if m == 0:
+            if np.any(h != 0):
+                raise ModelError(f"{where}: zero mass with a non-zero first moment m·c")
+            c = np.zeros(3)
+        else:
+            c = h / m
+        inertia_c = inertia_o - m * (float(c @ c) * np.eye(3) - np.outer(c, c))
+        scale = max(float(np.max(np.abs(inertia_o))), abs(m) * float(c @ c), 1e-300)
+        inertia_c[np.abs(inertia_c) < 1e-13 * scale] = 0.0
+        if not allow_nonphysical:
+            hint = "; pass allow_nonphysical=True to write it anyway"
+            if fixed_links == "keep" and not np.allclose(others[i], 0):
+                hint = (
+                    " after subtracting the links fixed to it (fixed_links='merge' puts the "
+                    "whole body on it)" + hint
+                )
+            _check_physical(m, inertia_c, scale, where, hint)
+        rot = _rpy_matrix(rpy)
+        frame = rot.T @ inertia_c @ rot
+        frame[np.abs(frame) < 1e-13 * scale] = 0.0
+        values = {
+            "xyz": c,
+            "value": [m],
+            **{
+                k: [frame[a, b]]
+                for k, (a, b) in zip(
+                    _INERTIA_KEYS, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)), strict=True
+                )
+            },
+        }
+        edits.extend(_inertial_edits(urdf, el, values, index, newline, unit))
+    for child, link in merged.items():
+        inertial = urdf.links[child].find("inertial")
+        span = urdf.spans[index[id(inertial)]]
+        edits.append((span.start, span.end, f"<!-- dynid: inertial merged into {link} -->"))
+    for name, (viscous, coulomb) in table.items():
+        for label, v in (("viscous friction", viscous), ("Coulomb friction", coulomb)):
+            if v is not None and (not np.isfinite(v) or (v < 0 and not allow_nonphysical)):
+                raise InputError(
+                    f"joint {name}: {label} {v:g} must be a non-negative finite number", joint=name
+                )
+        values = {}
+        if viscous is not None:
+            values["damping"] = [viscous]
+        if coulomb is not None:
+            values["friction"] = [coulomb]
+        if values:
+            edits.extend(
+                _child_edits(urdf, urdf.joints[name], "dynamics", values, index, newline, unit)
+            )
+    text = urdf.text
+    for a, b, s in sorted(edits, key=lambda e: (e[0], e[1]), reverse=True):
+        text = text[:a] + s + text[b:]
+    _verify(text, urdf, build, params, skip, table, names)
+    return text, urdf
+
+
+def _indent_of(text: str, offset: int) -> str:
+    line_start = text.rfind("\n", 0, offset) + 1
+    prefix = text[line_start:offset]
+    return prefix if not prefix.strip() else ""
+
+
+def _indent_unit(urdf: _Urdf) -> str:
+    root = urdf.spans[0]
+    for span in urdf.spans[1:]:
+        inner = _indent_of(urdf.text, span.start)
+        outer = _indent_of(urdf.text, root.start)
+        if inner.startswith(outer) and len(inner) > len(outer):
+            return inner[len(outer) :]
+    return "  "
+
+
+def _child_indent(urdf: _Urdf, element: Any, index: dict[int, int], unit: str) -> str:
+    kids = [e for e in element if isinstance(e.tag, str)]
+    if kids:
+        indent = _indent_of(urdf.text, urdf.spans[index[id(kids[0])]].start)
+        if indent:
+            return indent
+    return _indent_of(urdf.text, urdf.spans[index[id(element)]].start) + unit
+
+
+def _insert_child(
+    urdf: _Urdf,
+    parent: Any,
+    snippet: str,
+    index: dict[int, int],
+    newline: str,
+    unit: str,
+    first: bool,
+) -> tuple[int, int, str]:
+    """Edit inserting ``snippet`` (already indented after its first line) into ``parent``."""
+    span = urdf.spans[index[id(parent)]]
+    indent = _child_indent(urdf, parent, index, unit)
+    if span.end == span.head_end:  # <parent .../> becomes <parent ...> snippet </parent>
+        head = urdf.text[span.start : span.end]
+        head = re.sub(r"\s*/>$", ">", head)
+        outer = _indent_of(urdf.text, span.start)
+        name = span.name
+        return (
+            span.start,
+            span.end,
+            f"{head}{newline}{indent}{snippet}{newline}{outer}</{name}>",
+        )
+    if first:
+        return (span.head_end, span.head_end, f"{newline}{indent}{snippet}")
+    kids = [e for e in parent if isinstance(e.tag, str)]
+    at = urdf.spans[index[id(kids[-1])]].end if kids else span.head_end
+    return (at, at, f"{newline}{indent}{snippet}")
+
+
+def _child_edits(
+    urdf: _Urdf,
+    parent: Any,
+    tag: str,
+    values: Mapping[str, Sequence[float]],
+    index: dict[int, int],
+    newline: str,
+    unit: str,
+    first: bool = False,
+) -> list[tuple[int, int, str]]:
+    el = parent.find(tag)
+    if el is not None:
+        span = urdf.spans[index[id(el)]]
+        head = urdf.text[span.start : span.head_end]
+        return [(span.start, span.head_end, _set_attrs(head, values))]
+    attrs = " ".join(f'{k}="{_tokens(None, v)}"' for k, v in values.items())
+    return [_insert_child(urdf, parent, f"<{tag} {attrs}/>", index, newline, unit, first)]
+
+
+def _inertial_edits(
+    urdf: _Urdf,
+    link: Any,
+    values: Mapping[str, Sequence[float]],
+    index: dict[int, int],
+    newline: str,
+    unit: str,
+) -> list[tuple[int, int, str]]:
+    inertial = link.find("inertial")
+    inertia = {k: values[k] for k in _INERTIA_KEYS}
+    empty = inertial is not None and not any(isinstance(e.tag, str) for e in inertial)
+    if inertial is None or empty:
+        indent = _child_indent(urdf, link, index, unit)
+        inner = indent + unit
+        attrs = " ".join(f'{k}="{_tokens(None, v)}"' for k, v in inertia.items())
+        snippet = (
+            f"<inertial>{newline}"
+            f'{inner}<origin xyz="{_tokens(None, values["xyz"])}" rpy="0 0 0"/>{newline}'
+            f'{inner}<mass value="{_tokens(None, values["value"])}"/>{newline}'
+            f"{inner}<inertia {attrs}/>{newline}"
+            f"{indent}</inertial>"
+        )
+        if empty:
+            span = urdf.spans[index[id(inertial)]]
+            return [(span.start, span.end, snippet)]
+        return [_insert_child(urdf, link, snippet, index, newline, unit, first=True)]
+    edits = []
+    edits += _child_edits(
+        urdf, inertial, "origin", {"xyz": values["xyz"]}, index, newline, unit, True
+    )
+    edits += _child_edits(urdf, inertial, "mass", {"value": values["value"]}, index, newline, unit)
+    edits += _child_edits(urdf, inertial, "inertia", inertia, index, newline, unit)
+    return _merge_insertions(edits)
+
+
+def _merge_insertions(edits: list[tuple[int, int, str]]) -> list[tuple[int, int, str]]:
+    """Join insertions at one offset (several new children of one element) in the given order."""
+    out: dict[tuple[int, int], str] = {}
+    for a, b, s in edits:
+        out[(a, b)] = out.get((a, b), "") + s if a == b else s
+    return [(a, b, s) for (a, b), s in out.items()]
+
+
+def _encode(text: str, urdf: _Urdf) -> bytes:
+    return (b"\xef\xbb\xbf" if urdf.bom else b"") + text.encode(urdf.encoding)
+
+
+def _verify(
+    text: str,
+    urdf: _Urdf,
+    build: Any,
+    params: np.ndarray,
+    skip: np.ndarray,
+    table: Mapping[str, tuple[float | None, float | None]],
+    names: Sequence[str],
+) -> None:
+    """Parse the new text with lxml and Pinocchio: it must hold exactly the identified values."""
+    from lxml import etree
+
+    source = str(urdf.path)
+    try:
+        etree.fromstring(_encode(text, urdf), etree.XMLParser(resolve_entities=False))
+    except etree.XMLSyntaxError as err:  # pragma: no cover - a dynid bug, not a user error
+        raise ModelError(f"{source}: the edited URDF is not well-formed ({err})") from err
+    model = build(text)
+    got = body_parameters(model)
+    scale = np.maximum(np.max(np.abs(params[~skip]), axis=1, initial=1.0), 1.0)
+    err = np.max(np.abs(got[~skip] - params[~skip]), axis=1, initial=0.0) / scale
+    if np.any(err > 1e-9):  # pragma: no cover - a dynid bug, not a user error
+        i = int(np.flatnonzero(~skip)[np.argmax(err)])
+        raise ModelError(
+            f"{source}: the edited URDF does not reproduce body {names[i]} (relative error "
+            f"{err.max():.2g}); please report this"
+        )
+    for name, (viscous, coulomb) in table.items():
+        v = model.joints[model.getJointId(name)].idx_v
+        for want, have in ((viscous, model.damping[v]), (coulomb, model.friction[v])):
+            if want is not None and abs(have - want) > 1e-12 * max(1.0, abs(want)):
+                raise ModelError(  # pragma: no cover - a dynid bug
+                    f"{source}: the edited URDF does not reproduce the friction of {name}"
+                )
+
+
+def write_identified_urdf(
+    urdf_in: str | os.PathLike[str] | None,
+    out: str | os.PathLike[str],
+    robot: Any,
+    body_params: Any,
+    *,
+    friction: Any = None,
+    fixed_links: FixedLinks = "merge",
+    allow_nonphysical: bool = False,
+    protect: Sequence[str | os.PathLike[str]] = (),
+) -> Path:
+    r"""Write a copy of ``urdf_in`` whose links carry the identified inertial parameters.
+
+    Args:
+        urdf_in: the URDF the robot was loaded from (default: ``robot.urdf_path``). Only read.
+        out: the identified URDF to write (atomically: a temporary file, then a rename).
+        robot: the :class:`dynid.Robot` identified (its joints and ``locked`` joints).
+        body_params: identified standard parameters, shape (nbodies, 10) or (10·nbodies,), body
+            ``i`` = the body of ``robot.joint_names[i]``, columns
+            ``[m, mcx, mcy, mcz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]`` [kg, kg·m, kg·m²] about the joint
+            frame origin (``Inertia.toDynamicParameters()``). A row of NaN leaves that body as it
+            is.
+        friction: per joint (viscous [N·m·s/rad], Coulomb [N·m]) → ``<dynamics damping friction>``:
+            an array (n, 2) in ``robot.joint_names`` order or a mapping joint → pair; NaN or None
+            leaves that attribute as it is.
+        fixed_links: ``"merge"`` or ``"keep"``: what happens to links fixed to an identified link
+            (module docstring).
+        allow_nonphysical: write a non-positive mass, an inertia about the centre of mass that is
+            not positive semi-definite or violates the triangle inequality, or negative friction
+            instead of raising.
+        protect: other input files (the logs) that ``out`` must not overwrite.
+
+    Returns:
+        The path written.
+
+    Raises:
+        ModelError: missing, malformed or truncated URDF; a robot that does not come from it;
+            non-physical values (unless allowed).
+        InputError: ``out`` equal to an input; wrong shapes; NaN values.
+    """
+    if urdf_in is None:
+        urdf_in = getattr(robot, "urdf_path", None)
+        if urdf_in is None:
+            raise InputError("the robot has no URDF file; pass urdf_in")
+    check_not_input(out, [urdf_in, *protect])
+    text, urdf = _render(urdf_in, robot, body_params, friction, fixed_links, allow_nonphysical)
+    out_path = Path(out)
+    with atomic_path(out_path) as tmp:
+        tmp.write_bytes(_encode(text, urdf))
+    return out_path
