@@ -1,0 +1,204 @@
+"""CSV logs: the DESIGN.md layout, delimiters, tolerated variations, and every bad-input case."""
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from dynid.exceptions import DynidError, JointMismatchError, LogFormatError
+from dynid.logs import Log, read_log
+from dynid.logs.csv import read_csv, write_csv
+
+JOINTS = ("shoulder", "elbow", "wrist")
+
+
+def random_log(seed=0, k=50, truth=True):
+    rng = np.random.default_rng(seed)
+    n = len(JOINTS)
+    extra = {}
+    if truth:
+        extra = {name: rng.normal(size=(k, n)) for name in ("dq", "ddq", "q_true", "tau_true")}
+    return Log(
+        t=np.cumsum(rng.uniform(0.5e-3, 1.5e-3, k)),
+        joint_names=JOINTS,
+        q=rng.normal(size=(k, n)),
+        tau=rng.normal(scale=30, size=(k, n)),
+        **extra,
+    )
+
+
+def digest(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_write_then_read_is_exact_for_every_signal(tmp_path, seed):
+    log = random_log(seed)
+    path = write_csv(log, tmp_path / "log.csv")
+    back = read_log(path)
+    assert back.joint_names == JOINTS
+    for name in ("t", "q", "tau", "dq", "ddq", "q_true", "tau_true"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(log, name))
+    assert back.meta["format"] == "csv" and back.source == str(path)
+
+
+def _table(log, delimiter, decimal_comma=False):
+    header = ["t"] + [f"{p}_{j}" for p in ("q", "tau") for j in JOINTS]
+    rows = np.hstack([log.t[:, None], log.q, log.tau])
+    fmt = "{:.17g}"
+    lines = [delimiter.join(header)]
+    for row in rows:
+        cells = [fmt.format(v) for v in row]
+        if decimal_comma:
+            cells = [c.replace(".", ",") for c in cells]
+        lines.append(delimiter.join(cells))
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize(
+    ("delimiter", "name"),
+    [(",", "comma"), (";", "semicolon"), ("\t", "tab"), ("   ", "whitespace"), (" ", "whitespace")],
+)
+def test_delimiter_is_detected(tmp_path, delimiter, name):
+    log = random_log(1, truth=False)
+    path = tmp_path / "log.txt"
+    path.write_text(_table(log, delimiter))
+    back = read_log(path)
+    assert back.meta["delimiter"] == name
+    np.testing.assert_array_equal(back.q, log.q)
+    np.testing.assert_array_equal(back.tau, log.tau)
+
+
+def test_semicolon_file_with_decimal_commas(tmp_path):
+    log = random_log(2, truth=False)
+    path = tmp_path / "excel.csv"
+    path.write_text(_table(log, ";", decimal_comma=True))
+    back = read_log(path)
+    assert back.meta["decimal_comma"]
+    np.testing.assert_array_equal(back.tau, log.tau)
+
+
+def test_columns_in_any_order_with_units_quotes_comments_and_extra_text_columns(tmp_path):
+    path = tmp_path / "log.csv"
+    path.write_text(
+        "# exported by a robot controller\n"
+        '"mode","tau_b [N·m]",q_a [rad],time,q_b,tau_a,current_a\n'
+        "\n"
+        "run,1.5,0.1,0.0,0.2,-3,7\n"
+        "# a comment between rows\n"
+        "run,1.6,0.11,0.001,0.21,-3.1,7\n"
+        "\n"
+    )
+    back = read_log(path)
+    assert back.joint_names == ("a", "b")
+    np.testing.assert_array_equal(back.t, [0.0, 0.001])
+    np.testing.assert_array_equal(back.q, [[0.1, 0.2], [0.11, 0.21]])
+    np.testing.assert_array_equal(back.tau, [[-3, 1.5], [-3.1, 1.6]])
+    assert back.meta["ignored_columns"] == ["mode", "current_a"]
+
+
+def test_numpy_savetxt_default_hash_header(tmp_path):
+    path = tmp_path / "log.csv"
+    data = np.array([[0.0, 1.0, 2.0], [0.01, 1.5, 2.5]])
+    np.savetxt(path, data, delimiter=",", header="t,q_j,tau_j")
+    assert path.read_text().startswith("# t,")
+    back = read_log(path)
+    np.testing.assert_array_equal(back.tau[:, 0], [2.0, 2.5])
+
+
+def test_incomplete_optional_group_is_dropped_with_a_note(tmp_path):
+    path = tmp_path / "log.csv"
+    path.write_text("t,q_a,q_b,tau_a,tau_b,dq_a\n0,1,2,3,4,5\n1,1,2,3,4,5\n")
+    back = read_log(path)
+    assert back.dq is None
+    assert any("dq_<joint>" in note and "none for b" in note for note in back.meta["notes"])
+
+
+BAD_CASES = {
+    "empty": (b"", LogFormatError, "empty file"),
+    "blank": (b"  \n\n", LogFormatError, "empty file"),
+    "binary": (
+        bytes(np.random.default_rng(7).integers(0, 256, 4096, dtype=np.uint8)),
+        LogFormatError,
+        "binary",
+    ),
+    "latin1": ("t,q_a,tau_a\n0,1,2\n# caf\xe9\n".encode("latin-1"), LogFormatError, "not UTF-8"),
+    "text_in_number": (
+        b"t,q_a,tau_a\n0,1,2\n0.001,1,abc\n",
+        LogFormatError,
+        r"line 3, column tau_a: 'abc' is not a number",
+    ),
+    "empty_value": (
+        b"t,q_a,tau_a\n0,1,2\n0.001,,2\n",
+        LogFormatError,
+        r"line 3, column q_a: empty",
+    ),
+    "short_row": (b"t,q_a,tau_a\n0,1,2\n0.001,1\n", LogFormatError, r"line 3 has 2 fields"),
+    "no_torque": (b"t,q_a,q_b\n0,1,2\n", LogFormatError, r"no torque columns tau_<joint>"),
+    "no_position": (b"t,tau_a\n0,1\n", LogFormatError, r"no position columns q_<joint>"),
+    "torque_missing_for_one": (
+        b"t,q_a,q_b,tau_a\n0,1,2,3\n",
+        LogFormatError,
+        r"no torque column for q_b",
+    ),
+    "no_time": (b"q_a,tau_a\n1,2\n", LogFormatError, r"no time column"),
+    "duplicated_joint_column": (
+        b"t,q_a,tau_a,q_a\n0,1,2,1\n",
+        JointMismatchError,
+        r"column q_a appears twice \(columns 2 and 4\)",
+    ),
+    "duplicated_time_column": (
+        b"t,q_a,tau_a,t\n0,1,2,0\n",
+        LogFormatError,
+        "column t appears twice",
+    ),
+    "nan": (b"t,q_a,tau_a\n0,1,2\n0.001,nan,2\n", LogFormatError, r"line 3, column q_a: NaN"),
+    "inf": (b"t,q_a,tau_a\n0,1,2\n0.001,1,-inf\n", LogFormatError, r"line 3, column tau_a: -Inf"),
+    "time_backwards": (
+        b"t,q_a,tau_a\n0,1,2\n0.002,1,2\n0.001,1,2\n",
+        LogFormatError,
+        r"line 4, column t: time goes backwards",
+    ),
+    "time_duplicated": (
+        b"t,q_a,tau_a\n0,1,2\n0.001,1,2\n0.001,1,2\n",
+        LogFormatError,
+        r"line 4, column t: time stamp 0.001 s repeats",
+    ),
+    "header_only": (b"t,q_a,tau_a\n", LogFormatError, "no data rows"),
+    "no_header": (b"0,1,2\n0.001,1,2\n", LogFormatError, "no header came before it"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CASES))
+def test_bad_input_is_one_line_error_naming_the_file_and_file_is_unchanged(tmp_path, case):
+    content, error, pattern = BAD_CASES[case]
+    path = tmp_path / f"{case}.csv"
+    path.write_bytes(content)
+    before = digest(path)
+    with pytest.raises(error, match=pattern) as info:
+        read_log(path)
+    message = str(info.value)
+    assert isinstance(info.value, DynidError) and isinstance(info.value, ValueError)
+    assert message.startswith(str(path)) and "\n" not in message
+    assert info.value.file == str(path)
+    assert digest(path) == before
+
+
+def test_error_attributes_name_row_and_column(tmp_path):
+    path = tmp_path / "log.csv"
+    path.write_text("t,q_a,tau_a\n0,1,2\n0.001,1,2\n0.002,x,2\n")
+    with pytest.raises(LogFormatError) as info:
+        read_csv(path)
+    assert info.value.row == 2 and info.value.column == "q_a"
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(LogFormatError, match="no such file"):
+        read_log(tmp_path / "absent.csv")
+
+
+def test_good_file_is_not_modified(tmp_path):
+    path = write_csv(random_log(4), tmp_path / "log.csv")
+    before = digest(path)
+    read_log(path)
+    assert digest(path) == before
