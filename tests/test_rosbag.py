@@ -300,7 +300,7 @@ def test_garbage_with_a_bag_suffix_and_a_plain_directory(tmp_path):
         read_log(garbage)
     folder = tmp_path / "folder"
     folder.mkdir()
-    with pytest.raises(LogFormatError, match="without metadata.yaml"):
+    with pytest.raises(LogFormatError, match=r"without metadata\.yaml"):
         read_log(folder)
     with pytest.raises(LogFormatError, match="no such file"):
         read_rosbag(tmp_path / "absent")
