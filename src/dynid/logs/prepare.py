@@ -93,8 +93,9 @@ def prepare_logs(
         lock: joints locked in the model (default: ``robot.locked``); logged columns of these are
             dropped.
         ignore: log joints to drop although the URDF lacks them.
-        dt: the common period Δ [s]; default: the smallest median step among the logs (logs at a
-            coarser rate are resampled onto it, which adds no information but keeps one Δ).
+        dt: the common period Δ [s]; default: the smallest nominal period among the logs (mean
+            step outside gaps; logs at a coarser rate are resampled onto it, which adds no
+            information but keeps one Δ).
         max_gap: steps longer than ``max_gap`` times a log's median step split it (default 1.5:
             any missing sample splits).
         uniform_tol: segments whose steps all lie within ``uniform_tol``·Δ of Δ are kept as they
@@ -139,7 +140,7 @@ def prepare_logs(
             shown = ", ".join(ignored[:8]) + (", ..." if len(ignored) > 8 else "")
             notes.append(f"{source}: ignored {len(ignored)} columns: {shown}")
         matched.append(m)
-    common = float(dt) if dt is not None else min(nominal_dt(m.t) for m in matched)
+    common = float(dt) if dt is not None else min(nominal_dt(m.t, max_gap) for m in matched)
     if not (np.isfinite(common) and common > 0):
         raise InputError(f"dt must be a positive number of seconds, not {dt}")
     segments: list[Log] = []

@@ -4,16 +4,20 @@ The filters of Cedro & Janecki work on samples :math:`x(\Delta k)`, :math:`k = 1
 equally spaced. Real logs are not:
 
 * **Jitter** — steps that differ from Δ by more than ``uniform_tol``·Δ (default 0.1 %): the
-  segment is resampled onto :math:`t_0 + k\Delta` by interpolation. The default is Akima's
-  piecewise cubic (``scipy.interpolate.Akima1DInterpolator``): on smooth signals its error is
-  20–60× below linear interpolation's, and unlike a global cubic spline it does not amplify noise
-  where two stamps nearly coincide (``benchmarks/log_resampling.py`` measures the three). The
-  stamps are trusted as the true sampling instants.
+  segment is resampled onto :math:`t_0 + k\Delta` by interpolation (ignoring 5–40 % jitter would
+  cost about 0.2 % of q and 1–1.5 % of q̈ after filtering). The default is Akima's piecewise cubic
+  (``scipy.interpolate.Akima1DInterpolator``): on noise-free smooth signals its error after
+  filtering is 8–57× (q) and 3–18× (q̈) below linear interpolation's, and unlike a global cubic
+  spline it does not amplify noise where two stamps nearly coincide (the spline adds 20 % to the
+  q̈ error at Gaussian jitter σ = 0.3 Δ with encoder noise); with encoder-level noise every method
+  but the spline sits at the noise floor. ``benchmarks/log_resampling.py`` measures all of them.
+  The stamps are trusted as the true sampling instants.
 * **Gaps** — a step longer than ``max_gap``·Δ (default 1.5, i.e. any missing sample) splits the log
   into segments; each is filtered on its own, never across the gap, so no data are invented.
 * **Time going back or repeating** — an error naming the sample (never sorted or dropped silently).
 
-Δ of a log is the median step; segments shorter than ``min_samples`` are dropped and reported.
+Δ of a log is the mean of its steps that are not gaps (the median decides what a gap is); segments
+shorter than ``min_samples`` are dropped and reported.
 """
 
 from __future__ import annotations
@@ -41,12 +45,22 @@ Interpolation = Literal["akima", "linear", "cubic"]
 INTERPOLATIONS = ("akima", "linear", "cubic")
 
 
-def nominal_dt(t: np.ndarray) -> float:
-    """Nominal sampling period Δ [s] of stamps ``t``: the median step."""
+def nominal_dt(t: np.ndarray, max_gap: float = 1.5) -> float:
+    """Nominal sampling period Δ [s] of stamps ``t``.
+
+    Steps longer than ``max_gap`` times the median step are gaps and do not count. A step of more
+    than 1.5 median steps that is not a gap (``max_gap`` > 1.5) counts as that many periods
+    (missing samples). Δ is then the total time over the number of periods: unbiased under
+    jitter, where the median is not, and under missing samples, where the plain mean is not.
+    """
     t = np.asarray(t, dtype=float)
     if t.size < 2:
         raise LogFormatError("fewer than 2 samples: no sampling period")
-    return float(np.median(np.diff(t)))
+    step = np.diff(t)
+    ratio = step / np.median(step)
+    regular = ratio <= max_gap
+    periods = np.where(ratio > 1.5, np.rint(ratio), 1.0)[regular]
+    return float(np.sum(step[regular]) / np.sum(periods))
 
 
 def require_samples(log: Log, min_samples: int) -> None:
@@ -106,8 +120,9 @@ def resample(log: Log, dt: float, *, method: Interpolation = "akima") -> Log:
         )
     t = log.t
     x = t - t[0]
-    n_out = int(np.floor(x[-1] / dt * (1 + 1e-12) + 1e-9)) + 1
-    xi = np.arange(n_out) * dt
+    # The last grid point may overshoot the last stamp by rounding: clamp it inside.
+    n_out = int(np.floor(x[-1] / dt + 1e-9)) + 1
+    xi = np.minimum(np.arange(n_out) * dt, x[-1])
     present = [name for name in SIGNALS if getattr(log, name) is not None]
     y = np.hstack([getattr(log, name) for name in present])
     yi = _interpolate(x, y, xi, method)
@@ -155,7 +170,7 @@ def regularize(
         )
     require_samples(log, min_samples)
     check_increasing(log.t, source)
-    own = nominal_dt(log.t)
+    own = nominal_dt(log.t, max_gap)
     target = own if dt is None else float(dt)
     if not (np.isfinite(target) and target > 0):
         raise InputError(f"dt must be a positive number of seconds, not {dt}")
@@ -163,7 +178,7 @@ def regularize(
     ranges = find_segments(log.t, max_gap)
     if len(ranges) > 1:
         step = np.diff(log.t)
-        gaps = step[step > max_gap * own]
+        gaps = step[step > max_gap * np.median(step)]
         k = int(np.argmax(step))
         notes.append(
             f"{source}: {len(gaps)} gap{'s' if len(gaps) > 1 else ''} longer than {max_gap:g} Δ "
