@@ -133,21 +133,30 @@ def _num(x: float) -> str:
     return s[:-2] if s.endswith(".0") else s
 
 
-def _tokens(old: str | None, new: Sequence[float]) -> str:
-    """New attribute value; old tokens that already equal the new numbers are kept as written."""
+def _tokens(old: str | None, new: Sequence[float], tol: float = 0.0) -> str:
+    """New attribute value; old numbers within ``tol`` of the new ones keep their spelling.
+
+    ``tol`` covers the last-digit noise of recomputing a value (c = h/m, I_C from I_O), so that
+    writing a URDF's own parameters back gives the same text.
+    """
     parts = old.split() if old is not None else []
     out = []
     for i, value in enumerate(new):
         try:
-            same = i < len(parts) and float(parts[i]) == float(value)
+            same = i < len(parts) and abs(float(parts[i]) - float(value)) <= tol
         except ValueError:
             same = False
         out.append(parts[i] if same else _num(value))
+    if old is not None and out == parts:
+        return old
     return " ".join(out)
 
 
-def _set_attrs(tag: str, values: Mapping[str, Sequence[float]]) -> str:
+def _set_attrs(
+    tag: str, values: Mapping[str, Sequence[float]], tols: Mapping[str, float] | None = None
+) -> str:
     """Start tag ``tag`` with the given attributes set (added at the end if absent)."""
+    tols = tols or {}
     found = {m.group(1): m for m in _ATTR.finditer(tag)}
     edits: list[tuple[int, int, str]] = []
     added = []
@@ -158,7 +167,7 @@ def _set_attrs(tag: str, values: Mapping[str, Sequence[float]]) -> str:
             continue
         old = m.group(4) if m.group(4) is not None else m.group(5)
         group = 4 if m.group(4) is not None else 5
-        edits.append((m.start(group), m.end(group), _tokens(old, new)))
+        edits.append((m.start(group), m.end(group), _tokens(old, new, tols.get(name, 0.0))))
     if added:
         last = max((m.end() for m in found.values()), default=None)
         if last is None:
@@ -454,10 +463,8 @@ def _render(
     from lxml import etree
 
     others = body_parameters(build(etree.tostring(stripped, encoding="unicode")))
-    edits: list[tuple[int, int, str]] = []
-    index = {id(e): k for k, e in enumerate(urdf.elements)}
-    newline = "\r\n" if "\r\n" in urdf.text else "\n"
-    unit = _indent_unit(urdf)
+    editor = _Editor(urdf)
+    edits: list[Edit] = []
     for i, link in moving.items():
         where = f"{source}: link {link} (body of joint {names[i]})"
         pi_link = params[i] - others[i]
@@ -494,11 +501,13 @@ def _render(
                 )
             },
         }
-        edits.extend(_inertial_edits(urdf, el, values, index, newline, unit))
+        # Recomputing c and I_C costs a few ulps: such differences keep the file's spelling.
+        tols = {"xyz": 1e-12 * float(np.max(np.abs(c))), "value": 1e-12 * abs(m)}
+        tols.update(dict.fromkeys(_INERTIA_KEYS, 1e-12 * float(np.max(np.abs(frame)))))
+        edits.extend(editor.inertial(el, values, tols))
     for child, link in merged.items():
         inertial = urdf.links[child].find("inertial")
-        span = urdf.spans[index[id(inertial)]]
-        edits.append((span.start, span.end, f"<!-- dynid: inertial merged into {link} -->"))
+        edits.append(editor.replace(inertial, f"<!-- dynid: inertial merged into {link} -->"))
     for name, (viscous, coulomb) in table.items():
         for label, v in (("viscous friction", viscous), ("Coulomb friction", coulomb)):
             if v is not None and (not np.isfinite(v) or (v < 0 and not allow_nonphysical)):
@@ -511,12 +520,9 @@ def _render(
         if coulomb is not None:
             values["friction"] = [coulomb]
         if values:
-            edits.extend(
-                _child_edits(urdf, urdf.joints[name], "dynamics", values, index, newline, unit)
-            )
-    text = urdf.text
-    for a, b, s in sorted(edits, key=lambda e: (e[0], e[1]), reverse=True):
-        text = text[:a] + s + text[b:]
+            tols = {k: 1e-12 * abs(v[0]) for k, v in values.items()}
+            edits.append(editor.set_child(urdf.joints[name], "dynamics", values, tols))
+    text = editor.apply(edits)
     _verify(text, urdf, build, params, skip, table, names)
     return text, urdf
 
@@ -527,114 +533,111 @@ def _indent_of(text: str, offset: int) -> str:
     return prefix if not prefix.strip() else ""
 
 
-def _indent_unit(urdf: _Urdf) -> str:
-    root = urdf.spans[0]
-    for span in urdf.spans[1:]:
-        inner = _indent_of(urdf.text, span.start)
-        outer = _indent_of(urdf.text, root.start)
-        if inner.startswith(outer) and len(inner) > len(outer):
-            return inner[len(outer) :]
-    return "  "
+Edit = tuple[int, int, str]  # replace text[a:b] by s
 
 
-def _child_indent(urdf: _Urdf, element: Any, index: dict[int, int], unit: str) -> str:
-    kids = [e for e in element if isinstance(e.tag, str)]
-    if kids:
-        indent = _indent_of(urdf.text, urdf.spans[index[id(kids[0])]].start)
-        if indent:
-            return indent
-    return _indent_of(urdf.text, urdf.spans[index[id(element)]].start) + unit
+class _Editor:
+    """Text edits of one URDF, in the file's own newline and indentation style."""
 
+    def __init__(self, urdf: _Urdf) -> None:
+        self.urdf = urdf
+        self.text = urdf.text
+        self.index = {id(e): k for k, e in enumerate(urdf.elements)}
+        self.newline = "\r\n" if "\r\n" in urdf.text else "\n"
+        self.unit = self._indent_unit()
 
-def _insert_child(
-    urdf: _Urdf,
-    parent: Any,
-    snippet: str,
-    index: dict[int, int],
-    newline: str,
-    unit: str,
-    first: bool,
-) -> tuple[int, int, str]:
-    """Edit inserting ``snippet`` (already indented after its first line) into ``parent``."""
-    span = urdf.spans[index[id(parent)]]
-    indent = _child_indent(urdf, parent, index, unit)
-    if span.end == span.head_end:  # <parent .../> becomes <parent ...> snippet </parent>
-        head = urdf.text[span.start : span.end]
-        head = re.sub(r"\s*/>$", ">", head)
-        outer = _indent_of(urdf.text, span.start)
-        name = span.name
-        return (
-            span.start,
-            span.end,
-            f"{head}{newline}{indent}{snippet}{newline}{outer}</{name}>",
-        )
-    if first:
-        return (span.head_end, span.head_end, f"{newline}{indent}{snippet}")
-    kids = [e for e in parent if isinstance(e.tag, str)]
-    at = urdf.spans[index[id(kids[-1])]].end if kids else span.head_end
-    return (at, at, f"{newline}{indent}{snippet}")
+    def span(self, element: Any) -> _Span:
+        return self.urdf.spans[self.index[id(element)]]
 
+    def _indent_unit(self) -> str:
+        spans = self.urdf.spans
+        outer = _indent_of(self.text, spans[0].start)
+        for span in spans[1:]:
+            inner = _indent_of(self.text, span.start)
+            if inner.startswith(outer) and len(inner) > len(outer):
+                return inner[len(outer) :]
+        return "  "
 
-def _child_edits(
-    urdf: _Urdf,
-    parent: Any,
-    tag: str,
-    values: Mapping[str, Sequence[float]],
-    index: dict[int, int],
-    newline: str,
-    unit: str,
-    first: bool = False,
-) -> list[tuple[int, int, str]]:
-    el = parent.find(tag)
-    if el is not None:
-        span = urdf.spans[index[id(el)]]
-        head = urdf.text[span.start : span.head_end]
-        return [(span.start, span.head_end, _set_attrs(head, values))]
-    attrs = " ".join(f'{k}="{_tokens(None, v)}"' for k, v in values.items())
-    return [_insert_child(urdf, parent, f"<{tag} {attrs}/>", index, newline, unit, first)]
+    def child_indent(self, element: Any) -> str:
+        kids = [e for e in element if isinstance(e.tag, str)]
+        if kids:
+            indent = _indent_of(self.text, self.span(kids[0]).start)
+            if indent:
+                return indent
+        return _indent_of(self.text, self.span(element).start) + self.unit
 
+    def insert_child(self, parent: Any, snippet: str, first: bool) -> Edit:
+        """Insert ``snippet`` (its later lines already indented) as a child of ``parent``."""
+        span = self.span(parent)
+        indent = self.child_indent(parent)
+        nl = self.newline
+        if span.end == span.head_end:  # <parent .../> becomes <parent ...> snippet </parent>
+            head = re.sub(r"\s*/>$", ">", self.text[span.start : span.end])
+            outer = _indent_of(self.text, span.start)
+            return (span.start, span.end, f"{head}{nl}{indent}{snippet}{nl}{outer}</{span.name}>")
+        kids = [e for e in parent if isinstance(e.tag, str)]
+        at = span.head_end if first or not kids else self.span(kids[-1]).end
+        return (at, at, f"{nl}{indent}{snippet}")
 
-def _inertial_edits(
-    urdf: _Urdf,
-    link: Any,
-    values: Mapping[str, Sequence[float]],
-    index: dict[int, int],
-    newline: str,
-    unit: str,
-) -> list[tuple[int, int, str]]:
-    inertial = link.find("inertial")
-    inertia = {k: values[k] for k in _INERTIA_KEYS}
-    empty = inertial is not None and not any(isinstance(e.tag, str) for e in inertial)
-    if inertial is None or empty:
-        indent = _child_indent(urdf, link, index, unit)
-        inner = indent + unit
-        attrs = " ".join(f'{k}="{_tokens(None, v)}"' for k, v in inertia.items())
-        snippet = (
-            f"<inertial>{newline}"
-            f'{inner}<origin xyz="{_tokens(None, values["xyz"])}" rpy="0 0 0"/>{newline}'
-            f'{inner}<mass value="{_tokens(None, values["value"])}"/>{newline}'
-            f"{inner}<inertia {attrs}/>{newline}"
-            f"{indent}</inertial>"
-        )
-        if empty:
-            span = urdf.spans[index[id(inertial)]]
-            return [(span.start, span.end, snippet)]
-        return [_insert_child(urdf, link, snippet, index, newline, unit, first=True)]
-    edits = []
-    edits += _child_edits(
-        urdf, inertial, "origin", {"xyz": values["xyz"]}, index, newline, unit, True
-    )
-    edits += _child_edits(urdf, inertial, "mass", {"value": values["value"]}, index, newline, unit)
-    edits += _child_edits(urdf, inertial, "inertia", inertia, index, newline, unit)
-    return _merge_insertions(edits)
+    def set_child(
+        self,
+        parent: Any,
+        tag: str,
+        values: Mapping[str, Sequence[float]],
+        tols: Mapping[str, float],
+        first: bool = False,
+    ) -> Edit:
+        """Set attributes of ``parent``'s ``tag`` child, creating the child if it is absent."""
+        el = parent.find(tag)
+        if el is not None:
+            span = self.span(el)
+            head = self.text[span.start : span.head_end]
+            return (span.start, span.head_end, _set_attrs(head, values, tols))
+        attrs = " ".join(f'{k}="{_tokens(None, v)}"' for k, v in values.items())
+        return self.insert_child(parent, f"<{tag} {attrs}/>", first)
 
+    def inertial(
+        self, link: Any, values: Mapping[str, Sequence[float]], tols: Mapping[str, float]
+    ) -> list[Edit]:
+        """Edits writing ``values`` (xyz, value, ixx..izz) into ``link``'s ``<inertial>``."""
+        inertial = link.find("inertial")
+        inertia = {k: values[k] for k in _INERTIA_KEYS}
+        empty = inertial is not None and not any(isinstance(e.tag, str) for e in inertial)
+        if inertial is None or empty:
+            indent = self.child_indent(link)
+            inner, nl = indent + self.unit, self.newline
+            attrs = " ".join(f'{k}="{_tokens(None, v)}"' for k, v in inertia.items())
+            snippet = (
+                f"<inertial>{nl}"
+                f'{inner}<origin xyz="{_tokens(None, values["xyz"])}" rpy="0 0 0"/>{nl}'
+                f'{inner}<mass value="{_tokens(None, values["value"])}"/>{nl}'
+                f"{inner}<inertia {attrs}/>{nl}"
+                f"{indent}</inertial>"
+            )
+            if empty:
+                span = self.span(inertial)
+                return [(span.start, span.end, snippet)]
+            return [self.insert_child(link, snippet, first=True)]
+        edits = [
+            self.set_child(inertial, "origin", {"xyz": values["xyz"]}, tols, first=True),
+            self.set_child(inertial, "mass", {"value": values["value"]}, tols),
+            self.set_child(inertial, "inertia", inertia, tols),
+        ]
+        # Several new children at one offset: join them, in this order.
+        joined: dict[tuple[int, int], str] = {}
+        for a, b, text in edits:
+            joined[(a, b)] = joined.get((a, b), "") + text if a == b else text
+        return [(a, b, text) for (a, b), text in joined.items()]
 
-def _merge_insertions(edits: list[tuple[int, int, str]]) -> list[tuple[int, int, str]]:
-    """Join insertions at one offset (several new children of one element) in the given order."""
-    out: dict[tuple[int, int], str] = {}
-    for a, b, s in edits:
-        out[(a, b)] = out.get((a, b), "") + s if a == b else s
-    return [(a, b, s) for (a, b), s in out.items()]
+    def replace(self, element: Any, text: str) -> Edit:
+        span = self.span(element)
+        return (span.start, span.end, text)
+
+    def apply(self, edits: list[Edit]) -> str:
+        text = self.text
+        for a, b, new in sorted(edits, key=lambda e: (e[0], e[1]), reverse=True):
+            text = text[:a] + new + text[b:]
+        return text
 
 
 def _encode(text: str, urdf: _Urdf) -> bytes:
