@@ -215,8 +215,6 @@ def _check_physical(m: float, inertia_c: np.ndarray, scale: float, where: str, h
     ``scale`` [kg·m²] is the size of the inertia about the joint origin, which I_C is computed
     from: differences below 1e-10 of it are rounding, not physics.
     """
-    if not m > 0:
-        raise ModelError(f"{where}: mass {m:.6g} kg is not positive{hint}")
     eig = np.linalg.eigvalsh(inertia_c)
     tol = 1e-10 * scale
     if eig[0] < -tol:
@@ -471,12 +469,19 @@ def _render(
         m, h, inertia_o = _split_params(pi_link)
         el = urdf.links[link]
         _, _, rpy, _ = _inertial_values(el, where)
-        if m == 0:
-            if np.any(h != 0):
-                raise ModelError(f"{where}: zero mass with a non-zero first moment m·c")
-            c = np.zeros(3)
-        else:
-            c = h / m
+        if not m > 0:
+            # Not even allow_nonphysical: Pinocchio's URDF parser turns a mass <= 0 into
+            # garbage (a 1e31 m lever), so no URDF can carry such a body.
+            extra = ""
+            if fixed_links == "keep" and not np.allclose(others[i], 0):
+                extra = (
+                    " after subtracting the links fixed to it (fixed_links='merge' puts the "
+                    "whole body on it)"
+                )
+            raise ModelError(
+                f"{where}: mass {m:.6g} kg is not positive{extra}; a URDF cannot hold it"
+            )
+        c = h / m
         inertia_c = inertia_o - m * (float(c @ c) * np.eye(3) - np.outer(c, c))
         scale = max(float(np.max(np.abs(inertia_o))), abs(m) * float(c @ c), 1e-300)
         inertia_c[np.abs(inertia_c) < 1e-13 * scale] = 0.0
@@ -707,9 +712,9 @@ def write_identified_urdf(
             leaves that attribute as it is.
         fixed_links: ``"merge"`` or ``"keep"``: what happens to links fixed to an identified link
             (module docstring).
-        allow_nonphysical: write a non-positive mass, an inertia about the centre of mass that is
-            not positive semi-definite or violates the triangle inequality, or negative friction
-            instead of raising.
+        allow_nonphysical: write an inertia about the centre of mass that is not positive
+            semi-definite or violates the triangle inequality, or negative friction, instead of
+            raising. A mass ≤ 0 is always refused: Pinocchio cannot read it back.
         protect: other input files (the logs) that ``out`` must not overwrite.
 
     Returns:
