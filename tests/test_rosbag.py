@@ -14,7 +14,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from dynid.exceptions import JointMismatchError, LogFormatError
 from dynid.logs import Log, read_log
-from dynid.logs.rosbag import JOINT_STATE, read_rosbag, write_rosbag
+from dynid.logs.rosbag import JOINT_STATE, _Decoder, read_rosbag, write_rosbag
 
 STORAGES = ("mcap", "sqlite3", "ros1")
 NAMES = ("j1", "j2", "j3")
@@ -327,3 +327,53 @@ def test_write_rosbag_round_trip(tmp_path, storage):
     with pytest.raises(LogFormatError, match="exists already"):
         write_rosbag(log, path, storage=storage)
     assert [p.name for p in tmp_path.iterdir()] == [path.name]
+
+
+@pytest.mark.parametrize("ros2", [True, False])
+def test_fast_decoder_equals_rosbags_deserialization(ros2):
+    """dynid decodes JointState bytes itself (speed); it must agree with rosbags exactly."""
+    store = get_typestore(Stores.ROS2_HUMBLE if ros2 else Stores.ROS1_NOETIC)
+    js = store.types[JOINT_STATE]
+    header = store.types["std_msgs/msg/Header"]
+    time = store.types["builtin_interfaces/msg/Time"]
+    rng = np.random.default_rng(4)
+    decode = _Decoder(ros2)
+    cache = {}
+    for k in range(300):
+        n = int(rng.integers(0, 5))
+        names = ["j" * int(rng.integers(1, 9)) + str(i) for i in range(n)]
+        arrays = [rng.normal(size=n) if rng.random() < 0.7 else np.zeros(0) for _ in range(3)]
+        stamp = time(sec=int(rng.integers(0, 2**31)), nanosec=int(rng.integers(0, 10**9)))
+        frame = "f" * int(rng.integers(0, 7))
+        hdr = (
+            header(stamp=stamp, frame_id=frame)
+            if ros2
+            else header(seq=k, stamp=stamp, frame_id=frame)
+        )
+        msg = js(header=hdr, name=names, position=arrays[0], velocity=arrays[1], effort=arrays[2])
+        raw = (
+            store.serialize_cdr(msg, JOINT_STATE)
+            if ros2
+            else store.serialize_ros1(msg, JOINT_STATE)
+        )
+        row = decode(raw, 7, cache)
+        assert row[0] == stamp.sec * 10**9 + stamp.nanosec and row[1] == 7
+        assert row[2] == tuple(names)
+        for got, want in zip(row[3:], arrays, strict=True):
+            np.testing.assert_array_equal(np.asarray(got, dtype=float), want)
+
+
+def test_fast_decoder_is_used_only_for_the_standard_message_layout():
+    from types import SimpleNamespace
+
+    from dynid.logs.rosbag import _fast_decoder
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    assert _fast_decoder(SimpleNamespace(is2=True, typestore=store)) is not None
+    custom = SimpleNamespace(fielddefs=dict(store.fielddefs))
+    consts, fields = custom.fielddefs[JOINT_STATE]
+    custom.fielddefs[JOINT_STATE] = (consts, fields[:-1])  # no effort field
+    assert _fast_decoder(SimpleNamespace(is2=True, typestore=custom)) is None
+    assert (
+        _fast_decoder(SimpleNamespace(is2=False, typestore=store)) is None
+    )  # ROS 1 Header has seq

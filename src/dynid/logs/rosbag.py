@@ -22,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import struct
 import tempfile
 from collections import Counter
 from collections.abc import Iterator, Sequence
@@ -30,7 +31,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from dynid.exceptions import DynidError, JointMismatchError, LogFormatError
+from dynid.exceptions import DynidError, InputError, JointMismatchError, LogFormatError
 from dynid.logs._checks import check_finite, check_increasing
 from dynid.logs.base import Log
 
@@ -115,11 +116,27 @@ def read_rosbag(
             kind = "rosbag2" if reader.is2 else "rosbag1"
             conns = _connections(reader, topic, source)
             topic = conns[0].topic
-            rows = []
-            for conn, bag_ns, raw in reader.messages(connections=conns):
-                msg = reader.deserialize(raw, conn.msgtype)
+            fast = _fast_decoder(reader)
+            names_cache: dict[tuple[str, ...], tuple[str, ...]] = {}
+
+            def slow(raw: bytes, bag_ns: int) -> Row:
+                msg = reader.deserialize(raw, JOINT_STATE)
                 stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-                rows.append((stamp, int(bag_ns), msg.name, msg.position, msg.velocity, msg.effort))
+                key = tuple(msg.name)
+                names = names_cache.setdefault(key, key)
+                return (stamp, int(bag_ns), names, msg.position, msg.velocity, msg.effort)
+
+            rows: list[Row] = []
+            for _, bag_ns, raw in reader.messages(connections=conns):
+                row = None
+                if fast is not None:
+                    try:
+                        row = fast(raw, bag_ns, names_cache)
+                    except (struct.error, ValueError, IndexError, UnicodeDecodeError):
+                        row = None
+                    if not rows and row is not None and not _same(row, slow(raw, bag_ns)):
+                        fast, row = None, None  # never trust the fast path on a mismatch
+                rows.append(slow(raw, bag_ns) if row is None else row)
     except DynidError:
         raise
     except Exception as err:
@@ -128,6 +145,103 @@ def read_rosbag(
     if not rows:
         raise LogFormatError(f"{source}: topic {topic} has no messages", file=source)
     return _assemble(rows, source, kind, topic, joints, stamps)
+
+
+Row = tuple[int, int, tuple[str, ...], Any, Any, Any]  # stamp, bag time, names, pos, vel, eff
+_U32 = struct.Struct("<I")
+_STAMP2 = struct.Struct("<iI")
+_STAMP1 = struct.Struct("<III")
+
+
+def _fast_decoder(reader: Any) -> Any:
+    """A decoder of raw JointState messages, faster than rosbags' generic one, or None.
+
+    Used only when the bag's JointState, Header and Time definitions are the standard ones; the
+    caller also checks its result against rosbags on the first message.
+    """
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE if reader.is2 else Stores.ROS1_NOETIC)
+    types = (JOINT_STATE, "std_msgs/msg/Header", "builtin_interfaces/msg/Time")
+    try:
+        if any(reader.typestore.fielddefs[t] != store.fielddefs[t] for t in types):
+            return None
+    except KeyError:
+        return None
+    return _Decoder(bool(reader.is2))
+
+
+class _Decoder:
+    """Decoder of raw JointState messages (little-endian CDR for ROS 2, or ROS 1).
+
+    Consecutive messages usually name the same joints: when the bytes of the names section equal
+    the previous message's at the same offset, its decoded names are reused (one comparison
+    instead of a parse per name).
+    """
+
+    def __init__(self, ros2: bool) -> None:
+        self.ros2 = ros2
+        self.names: dict[tuple[str, ...], tuple[str, ...]] = {}
+        self.last: tuple[int, bytes, int, tuple[str, ...]] = (-1, b"", -1, ())
+        self.doubles: dict[int, struct.Struct] = {}
+
+    def _floats(self, buf: memoryview, off: int) -> tuple[tuple[float, ...], int]:
+        if self.ros2:
+            off = (off + 3) & ~3
+        count = _U32.unpack_from(buf, off)[0]
+        off += 4
+        if not count:
+            return (), off
+        if self.ros2:
+            off = (off + 7) & ~7
+        fmt = self.doubles.get(count)
+        if fmt is None:
+            fmt = self.doubles.setdefault(count, struct.Struct(f"<{count}d"))
+        return fmt.unpack_from(buf, off), off + 8 * count
+
+    def __call__(self, raw: bytes, bag_ns: int, names_cache: dict) -> Row:
+        if self.ros2:
+            if raw[:2] != b"\x00\x01":
+                raise ValueError("not little-endian CDR")
+            buf = memoryview(raw)[4:]  # CDR alignment counts from after the 4-byte header
+            sec, nsec = _STAMP2.unpack_from(buf, 0)
+            off = 12 + _U32.unpack_from(buf, 8)[0]
+            off = (off + 3) & ~3
+        else:
+            buf = memoryview(raw)
+            _, sec, nsec = _STAMP1.unpack_from(buf, 0)
+            off = 16 + _U32.unpack_from(buf, 12)[0]
+        start, region, end, names = self.last
+        if off == start and buf[off:end] == region:
+            off = end
+        else:
+            start = off
+            count = _U32.unpack_from(buf, off)[0]
+            off += 4
+            decoded = []
+            for _ in range(count):
+                if self.ros2:
+                    off = (off + 3) & ~3
+                n = _U32.unpack_from(buf, off)[0]
+                stop = off + 3 + n if self.ros2 else off + 4 + n  # CDR strings end with NUL
+                decoded.append(str(buf[off + 4 : stop], "utf-8"))
+                off += 4 + n
+            key = tuple(decoded)
+            names = names_cache.setdefault(key, key)
+            self.last = (start, bytes(buf[start:off]), off, names)
+        pos, off = self._floats(buf, off)
+        vel, off = self._floats(buf, off)
+        eff, off = self._floats(buf, off)
+        if off > len(buf) or (not self.ros2 and off != len(buf)):
+            raise ValueError("message size does not match its content")
+        return (sec * 1_000_000_000 + nsec, int(bag_ns), names, pos, vel, eff)
+
+
+def _same(a: Row, b: Row) -> bool:
+    return a[:3] == b[:3] and all(
+        np.array_equal(np.asarray(x, float), np.asarray(y, float))
+        for x, y in zip(a[3:], b[3:], strict=True)
+    )
 
 
 def _connections(reader: Any, topic: str | None, source: str) -> list[Any]:
@@ -154,7 +268,7 @@ def _connections(reader: Any, topic: str | None, source: str) -> list[Any]:
 
 
 def _assemble(
-    rows: list[tuple[int, int, Any, Any, Any, Any]],
+    rows: list[Row],
     source: str,
     kind: str,
     topic: str,
@@ -163,10 +277,23 @@ def _assemble(
 ) -> Log:
     bag_all = [r[1] for r in rows]
     notes: list[str] = []
-    sets = Counter(frozenset(r[2]) for r in rows)
+    # Readers intern the names tuples, so identical layouts share one object: group by id.
+    by_id: dict[int, list[int]] = {}
+    for k, row in enumerate(rows):
+        by_id.setdefault(id(row[2]), []).append(k)
+    groups: dict[tuple[str, ...], list[int]] = {}
+    for ks in by_id.values():
+        group = groups.setdefault(rows[ks[0]][2], [])
+        if group:  # equal names in distinct objects (not interned): keep message order
+            ks = sorted(group + ks)
+            group.clear()
+        group.extend(ks)
+    sets: Counter[frozenset[str]] = Counter()
+    for key, ks in groups.items():
+        sets[frozenset(key)] += len(ks)
     if joints is None:
         chosen = max(sets, key=sets.__getitem__)
-        first = next(r[2] for r in rows if frozenset(r[2]) == chosen)
+        first = min((ks[0], key) for key, ks in groups.items() if frozenset(key) == chosen)[1]
         names = tuple(first)
         others = sorted(set().union(*sets) - chosen)
         if others:
@@ -177,46 +304,57 @@ def _assemble(
             )
     else:
         names = tuple(joints)
-    skipped = Counter()
-    keep: list[int] = []
-    q_rows, tau_rows, dq_rows = [], [], []
-    index_cache: dict[tuple[str, ...], list[int] | None] = {}
-    for k, (_, _, msg_names, pos, vel, eff) in enumerate(rows):
-        key = tuple(msg_names)
-        if key not in index_cache:
-            if len(set(key)) != len(key):
-                dup = sorted({n for n in key if key.count(n) > 1})
-                raise JointMismatchError(
-                    f"{source}: {_label(k, bag_all)} names joint {', '.join(dup)} twice",
-                    file=source,
-                    joint=dup[0],
-                    row=k,
+    skipped: Counter[str] = Counter()
+    errors: list[tuple[int, InputError]] = []  # the first in message order is raised
+    parts = []  # per name layout: (message indices, q, tau, dq or None, some velocities)
+    for key, ks in groups.items():
+        if len(set(key)) != len(key):
+            dup = sorted({n for n in key if key.count(n) > 1})
+            k = ks[0]
+            message = f"{source}: {_label(k, bag_all)} names joint {', '.join(dup)} twice"
+            errors.append((k, JointMismatchError(message, file=source, joint=dup[0], row=k)))
+            continue
+        if not set(names) <= set(key):
+            skipped["without all joints"] += len(ks)
+            continue
+        idx = [key.index(n) for n in names]
+        lengths = {
+            label: np.fromiter((len(rows[k][col]) for k in ks), dtype=np.int64, count=len(ks))
+            for label, col in (("position", 3), ("velocity", 4), ("effort", 5))
+        }
+        malformed = False
+        for label, n in lengths.items():
+            bad = (n != 0) & (n != len(key))
+            if bad.any():
+                malformed = True
+                i = int(np.argmax(bad))
+                k = ks[i]
+                message = (
+                    f"{source}: {_label(k, bag_all)} has {len(key)} names but {n[i]} {label} values"
                 )
-            index_cache[key] = [key.index(n) for n in names] if set(names) <= set(key) else None
-        idx = index_cache[key]
-        if idx is None:
-            skipped["without all joints"] += 1
+                errors.append((k, LogFormatError(message, file=source, column=label, row=k)))
+        if malformed:
             continue
-        for label, arr in (("position", pos), ("velocity", vel), ("effort", eff)):
-            if len(arr) not in (0, len(key)):
-                raise LogFormatError(
-                    f"{source}: {_label(k, bag_all)} has {len(key)} names but {len(arr)} {label} "
-                    "values",
-                    file=source,
-                    column=label,
-                    row=k,
-                )
-        if len(pos) == 0:
-            skipped["without positions"] += 1
+        no_pos = lengths["position"] == 0
+        no_eff = ~no_pos & (lengths["effort"] == 0)
+        skipped["without positions"] += int(no_pos.sum())
+        skipped["without efforts"] += int(no_eff.sum())
+        ok = ~no_pos & ~no_eff
+        sel = np.asarray(ks)[ok].tolist()
+        if not sel:
             continue
-        if len(eff) == 0:
-            skipped["without efforts"] += 1
-            continue
-        keep.append(k)
-        q_rows.append(np.asarray(pos, dtype=float)[idx])
-        tau_rows.append(np.asarray(eff, dtype=float)[idx])
-        dq_rows.append(np.asarray(vel, dtype=float)[idx] if len(vel) else None)
-    if not keep:
+
+        def block(col: int, sel: list[int] = sel, width: int = len(key)) -> np.ndarray:
+            data = np.array([rows[k][col] for k in sel], dtype=float).reshape(len(sel), width)
+            return data[:, idx]  # noqa: B023 - used within this iteration only
+
+        has_vel = lengths["velocity"][ok] > 0
+        dq = block(4) if has_vel.all() else None
+        parts.append((sel, block(3), block(5), dq, bool(has_vel.any())))
+    if errors:
+        raise min(errors, key=lambda e: e[0])[1]
+    skipped = Counter({why: n for why, n in skipped.items() if n})
+    if not parts:
         reasons = ", ".join(f"{n} {why}" for why, n in skipped.items())
         raise LogFormatError(
             f"{source}: no message on {topic} has positions and efforts of joints "
@@ -229,6 +367,16 @@ def _assemble(
             + ", ".join(f"{n} messages {why}" for why, n in skipped.items())
             + f" of {len(rows)}"
         )
+    unsorted = np.concatenate([np.asarray(p[0]) for p in parts])
+    order = np.argsort(unsorted, kind="stable")
+    keep = unsorted[order].tolist()
+    q = np.vstack([p[1] for p in parts])[order]
+    tau = np.vstack([p[2] for p in parts])[order]
+    dq = None
+    if all(p[3] is not None for p in parts):
+        dq = np.vstack([p[3] for p in parts])[order]
+    elif any(p[4] for p in parts):
+        notes.append(f"{source}: some messages have no velocities: velocities dropped")
     header = np.array([rows[k][0] for k in keep], dtype=np.int64)
     bag = np.array([rows[k][1] for k in keep], dtype=np.int64)
     used = stamps
@@ -252,17 +400,11 @@ def _assemble(
     def where(i: int) -> str:
         return _label(keep[i], bag_all)
 
-    q = np.vstack(q_rows)
-    tau = np.vstack(tau_rows)
     check_finite(q, [f"position[{j}]" for j in names], source, where)
     check_finite(tau, [f"effort[{j}]" for j in names], source, where)
     check_increasing(t, source, where, column=f"{used} stamp")
-    dq = None
-    if all(v is not None for v in dq_rows):
-        dq = np.vstack(dq_rows)
+    if dq is not None:
         check_finite(dq, [f"velocity[{j}]" for j in names], source, where)
-    elif any(v is not None for v in dq_rows):
-        notes.append(f"{source}: some messages have no velocities: velocities dropped")
     meta = {
         "format": kind,
         "topic": topic,
