@@ -122,7 +122,6 @@ BAD_CASES = {
         LogFormatError,
         "binary",
     ),
-    "latin1": ("t,q_a,tau_a\n0,1,2\n# caf\xe9\n".encode("latin-1"), LogFormatError, "not UTF-8"),
     "text_in_number": (
         b"t,q_a,tau_a\n0,1,2\n0.001,1,abc\n",
         LogFormatError,
@@ -142,15 +141,15 @@ BAD_CASES = {
         r"no torque column for q_b",
     ),
     "no_time": (b"q_a,tau_a\n1,2\n", LogFormatError, r"no time column"),
-    "duplicated_joint_column": (
-        b"t,q_a,tau_a,q_a\n0,1,2,1\n",
+    "duplicated_joint_columns": (
+        b"t,q_a,tau_a,q_a,tau_b,q_b,tau_b\n0,1,2,1,0,0,0\n",
         JointMismatchError,
-        r"column q_a appears twice \(columns 2 and 4\)",
+        r"duplicated columns: q_a \(columns 2, 4\); tau_b \(columns 5, 7\); keep one of each",
     ),
     "duplicated_time_column": (
         b"t,q_a,tau_a,t\n0,1,2,0\n",
         LogFormatError,
-        "column t appears twice",
+        r"duplicated columns: t \(columns 1, 4\)",
     ),
     "nan": (b"t,q_a,tau_a\n0,1,2\n0.001,nan,2\n", LogFormatError, r"line 3, column q_a: NaN"),
     "inf": (b"t,q_a,tau_a\n0,1,2\n0.001,1,-inf\n", LogFormatError, r"line 3, column tau_a: -Inf"),
@@ -202,3 +201,11 @@ def test_good_file_is_not_modified(tmp_path):
     before = digest(path)
     read_log(path)
     assert digest(path) == before
+
+
+def test_latin1_text_and_trailing_delimiters_are_read(tmp_path):
+    path = tmp_path / "export.csv"
+    path.write_bytes("t;q_a;tau_a;temp [\xb0C];\n0;1;2;20;\n0,001;1;2;20;\n".encode("latin-1"))
+    log = read_log(path)
+    np.testing.assert_array_equal(log.t, [0.0, 0.001])
+    assert log.meta["ignored_columns"] == ["temp", ""]

@@ -134,3 +134,12 @@ def test_truncated_and_garbage_archives(tmp_path):
     with pytest.raises(LogFormatError, match=r"single \.npy array"):
         read_log(npy)
     assert zipfile.is_zipfile(tmp_path / "good.npz")
+
+
+def test_byte_string_joint_names(tmp_path):
+    t = np.arange(3.0)
+    names = np.array([b"a", b"b"])
+    path = _save(
+        tmp_path / "b.npz", t=t, joint_names=names, q=np.zeros((3, 2)), tau=np.zeros((3, 2))
+    )
+    assert read_log(path).joint_names == ("a", "b")

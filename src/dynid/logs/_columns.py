@@ -88,18 +88,24 @@ def plan_columns(raw_names: Sequence[str], source: str) -> ColumnPlan:
     """
     names = [clean_name(n) for n in raw_names]
     found = ", ".join(names) if len(names) <= 12 else ", ".join(names[:12]) + ", ..."
-    seen: dict[str, int] = {}
+    where: dict[str, list[int]] = {}
     for i, name in enumerate(names):
-        relevant = name.lower() in TIME_NAMES or _split(name) is not None
-        if relevant and name in seen:
-            err = LogFormatError if name.lower() in TIME_NAMES else JointMismatchError
-            raise err(
-                f"{source}: column {name} appears twice (columns {seen[name] + 1} and {i + 1}); "
-                "keep one of them",
-                file=source,
-                column=name,
-            )
-        seen.setdefault(name, i)
+        if name.lower() in TIME_NAMES or _split(name) is not None:
+            where.setdefault(name, []).append(i + 1)
+    dups = {name: cols for name, cols in where.items() if len(cols) > 1}
+    if dups:
+        listed = "; ".join(
+            f"{name} (columns {', '.join(map(str, cols))})" for name, cols in dups.items()
+        )
+        first = next(iter(dups))
+        err = (
+            JointMismatchError if any(n.lower() not in TIME_NAMES for n in dups) else LogFormatError
+        )
+        raise err(
+            f"{source}: duplicated columns: {listed}; keep one of each",
+            file=source,
+            column=first,
+        )
     times = [i for i, n in enumerate(names) if n.lower() in TIME_NAMES]
     if not times:
         raise LogFormatError(

@@ -28,10 +28,10 @@ _DELIMITER_NAMES = {",": "comma", ";": "semicolon", "\t": "tab", None: "whitespa
 
 
 def decode_text(raw: bytes, source: str, what: str = "CSV log") -> str:
-    """Bytes of a text file → str; refuse empty files and binary content.
+    """Bytes of a text file → str (UTF-8, else Latin-1); refuse empty files and binary content.
 
     Raises:
-        LogFormatError: empty file, NUL or control bytes, not UTF-8.
+        LogFormatError: empty file, NUL bytes or more than 1 % control bytes.
     """
     if not raw.strip():
         size = "0 bytes" if not raw else "only blanks"
@@ -44,10 +44,10 @@ def decode_text(raw: bytes, source: str, what: str = "CSV log") -> str:
         )
     try:
         return raw.decode("utf-8-sig")
-    except UnicodeDecodeError as err:
-        raise LogFormatError(
-            f"{source}: byte {err.start} is not UTF-8 text; expected a {what}", file=source
-        ) from None
+    except UnicodeDecodeError:
+        # Text without NUL or control bytes that is not UTF-8: an 8-bit export (Windows tools
+        # write units such as "°" or "µ" in Latin-1); Latin-1 decodes any byte.
+        return raw.decode("latin-1")
 
 
 def _split(line: str, delimiter: str | None) -> list[str]:

@@ -95,7 +95,7 @@ def _read_matrix(arrays: dict[str, np.ndarray], source: str) -> Log:
             file=source,
             column="joint_names",
         )
-    names = tuple(str(n) for n in names_arr.tolist())
+    names = tuple(n.decode() if isinstance(n, bytes) else str(n) for n in names_arr.tolist())
     t = _numeric("t", arrays["t"], source)
     if t.ndim != 1:
         raise LogFormatError(f"{source}: t must be 1-D, not {t.shape}", file=source, column="t")
