@@ -39,7 +39,7 @@ from __future__ import annotations
 import copy
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -337,6 +337,61 @@ def _fixed_descendants(urdf: _Urdf, link: str) -> list[str]:
     return out
 
 
+def _merged_links(urdf: _Urdf, moving: Iterable[str]) -> dict[str, str]:
+    """Links fixed to a moving link whose inertial carries mass: link → the moving link."""
+    merged = {}
+    for link in moving:
+        for child in _fixed_descendants(urdf, link):
+            el = urdf.links.get(child)
+            if el is None or el.find("inertial") is None:
+                continue
+            mass, _, _, inertia = _inertial_values(el, f"{urdf.path}: link {child}")
+            if mass != 0 or np.any(inertia != 0):
+                merged[child] = link
+    return merged
+
+
+def _link_values(
+    pi: np.ndarray, rpy: np.ndarray, allow_nonphysical: bool, where: str, where_hint: str
+) -> tuple[dict[str, list[float]], dict[str, float]]:
+    r"""URDF numbers of a link's inertial from its parameters π about the link frame origin.
+
+    :math:`c = h/m`, :math:`I_C = I_O - m(\|c\|^2 E - c c^\top)`, expressed in the inertial
+    frame :math:`R` = rpy as :math:`R^\top I_C R`.
+
+    Returns:
+        Attribute values (``xyz``, ``value``, ``ixx``..``izz``) and, per attribute, the
+        difference below which the file's own spelling is kept.
+
+    Raises:
+        ModelError: mass ≤ 0 (always); a non-physical inertia unless ``allow_nonphysical``.
+    """
+    m, h, inertia_o = _split_params(pi)
+    if not m > 0:
+        # Even with allow_nonphysical: Pinocchio's URDF parser turns a mass <= 0 into garbage
+        # (a lever of 1e31 m), so no URDF can carry such a body.
+        raise ModelError(
+            f"{where}: mass {m:.6g} kg is not positive{where_hint}; a URDF cannot hold it"
+        )
+    c = h / m
+    inertia_c = inertia_o - m * (float(c @ c) * np.eye(3) - np.outer(c, c))
+    scale = max(float(np.max(np.abs(inertia_o))), m * float(c @ c), 1e-300)
+    inertia_c[np.abs(inertia_c) < 1e-13 * scale] = 0.0  # rounding of the difference above
+    if not allow_nonphysical:
+        hint = f"{where_hint}; pass allow_nonphysical=True to write it anyway"
+        _check_physical(m, inertia_c, scale, where, hint)
+    rot = _rpy_matrix(rpy)
+    frame = rot.T @ inertia_c @ rot
+    frame[np.abs(frame) < 1e-13 * scale] = 0.0
+    cells = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+    values = {"xyz": list(c), "value": [m]}
+    values.update({k: [frame[a, b]] for k, (a, b) in zip(_INERTIA_KEYS, cells, strict=True)})
+    # Recomputing c and I_C costs a few ulps: such differences keep the file's spelling.
+    tols = {"xyz": 1e-12 * float(np.max(np.abs(c))), "value": 1e-12 * m}
+    tols.update(dict.fromkeys(_INERTIA_KEYS, 1e-12 * float(np.max(np.abs(frame)))))
+    return values, tols
+
+
 def _reduced(model: Any, lock: Mapping[str, float]) -> Any:
     from dynid.robot import _robot_from_model
 
@@ -435,23 +490,14 @@ def _render(
             f"lock={lock} ({', '.join(model_names)}); pass the URDF the robot was loaded from",
             file=source,
         )
-    moving: dict[int, str] = {}
-    for i, name in enumerate(names):
-        if skip[i]:
-            continue
-        child = urdf.joints[name].find("child")
-        moving[i] = child.get("link")
-    merged: dict[str, str] = {}
-    if fixed_links == "merge":
-        for link in moving.values():
-            for child in _fixed_descendants(urdf, link):
-                el = urdf.links.get(child)
-                if el is None or el.find("inertial") is None:
-                    continue
-                mass, _, _, inertia = _inertial_values(el, f"{source}: link {child}")
-                if mass != 0 or np.any(inertia != 0):
-                    merged[child] = link
-    # What the body holds besides its moving link: Pinocchio's own lumping of what stays.
+    moving = {
+        i: urdf.joints[name].find("child").get("link")
+        for i, name in enumerate(names)
+        if not skip[i]
+    }
+    merged = _merged_links(urdf, moving.values()) if fixed_links == "merge" else {}
+    # What each body holds besides its moving link, as Pinocchio lumps it: the model of the URDF
+    # without the inertials that are about to be rewritten or merged.
     stripped = copy.deepcopy(urdf.tree.getroot())
     for link in (*moving.values(), *merged):
         el = stripped.find(f"link[@name='{link}']")
@@ -465,50 +511,18 @@ def _render(
     edits: list[Edit] = []
     for i, link in moving.items():
         where = f"{source}: link {link} (body of joint {names[i]})"
-        pi_link = params[i] - others[i]
-        m, h, inertia_o = _split_params(pi_link)
+        if fixed_links == "keep" and not np.allclose(others[i], 0):
+            where_hint = (
+                " after subtracting the links fixed to it (fixed_links='merge' puts the whole "
+                "body on it)"
+            )
+        else:
+            where_hint = ""
         el = urdf.links[link]
         _, _, rpy, _ = _inertial_values(el, where)
-        if not m > 0:
-            # Not even allow_nonphysical: Pinocchio's URDF parser turns a mass <= 0 into
-            # garbage (a 1e31 m lever), so no URDF can carry such a body.
-            extra = ""
-            if fixed_links == "keep" and not np.allclose(others[i], 0):
-                extra = (
-                    " after subtracting the links fixed to it (fixed_links='merge' puts the "
-                    "whole body on it)"
-                )
-            raise ModelError(
-                f"{where}: mass {m:.6g} kg is not positive{extra}; a URDF cannot hold it"
-            )
-        c = h / m
-        inertia_c = inertia_o - m * (float(c @ c) * np.eye(3) - np.outer(c, c))
-        scale = max(float(np.max(np.abs(inertia_o))), abs(m) * float(c @ c), 1e-300)
-        inertia_c[np.abs(inertia_c) < 1e-13 * scale] = 0.0
-        if not allow_nonphysical:
-            hint = "; pass allow_nonphysical=True to write it anyway"
-            if fixed_links == "keep" and not np.allclose(others[i], 0):
-                hint = (
-                    " after subtracting the links fixed to it (fixed_links='merge' puts the "
-                    "whole body on it)" + hint
-                )
-            _check_physical(m, inertia_c, scale, where, hint)
-        rot = _rpy_matrix(rpy)
-        frame = rot.T @ inertia_c @ rot
-        frame[np.abs(frame) < 1e-13 * scale] = 0.0
-        values = {
-            "xyz": c,
-            "value": [m],
-            **{
-                k: [frame[a, b]]
-                for k, (a, b) in zip(
-                    _INERTIA_KEYS, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)), strict=True
-                )
-            },
-        }
-        # Recomputing c and I_C costs a few ulps: such differences keep the file's spelling.
-        tols = {"xyz": 1e-12 * float(np.max(np.abs(c))), "value": 1e-12 * abs(m)}
-        tols.update(dict.fromkeys(_INERTIA_KEYS, 1e-12 * float(np.max(np.abs(frame)))))
+        values, tols = _link_values(
+            params[i] - others[i], rpy, allow_nonphysical, where, where_hint
+        )
         edits.extend(editor.inertial(el, values, tols))
     for child, link in merged.items():
         inertial = urdf.links[child].find("inertial")
