@@ -69,7 +69,8 @@ def main():
         uniform = best(lambda: prepare_logs(log, JOINTS, min_samples=201))
         resampled = best(lambda: prepare_logs(jitter, JOINTS, min_samples=201))
         print(
-            f"prepare_logs, uniform log: {uniform:.3f} s; with ±10 % jitter (Akima resampling): {resampled:.3f} s"
+            f"prepare_logs, uniform log: {uniform:.3f} s; "
+            f"with ±10 % jitter (Akima resampling): {resampled:.3f} s"
         )
 
 
