@@ -9,7 +9,12 @@ import pytest
 
 from dynid import load_robot
 from dynid.exceptions import DynidError, InputError, ModelError
-from dynid.urdf_writer import body_parameters, render_identified_urdf, write_identified_urdf
+from dynid.urdf_writer import (
+    body_parameters,
+    check_urdf,
+    render_identified_urdf,
+    write_identified_urdf,
+)
 
 FINGERS = {"panda_finger_joint1": 0.01, "panda_finger_joint2": 0.03}
 
@@ -352,3 +357,16 @@ def test_output_never_overwrites_an_input(tmp_path, edge):
         write_identified_urdf(edge, tmp_path / "missing_dir" / "out.urdf", robot, bodies)
     assert sha(edge) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["edge.urdf", "log.csv"]
+
+
+def test_check_urdf_is_a_quiet_one_line_precheck(tmp_path, capfd):
+    robot = load_robot("ur5")
+    check_urdf(robot.urdf_path)
+    data = robot.urdf_path.read_bytes()
+    truncated = tmp_path / "truncated.urdf"
+    truncated.write_bytes(data[: len(data) - 20])
+    with pytest.raises(ModelError, match=r"truncated\.urdf: not a valid URDF \(line \d+: ") as info:
+        check_urdf(truncated)
+    assert "\n" not in str(info.value)
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""

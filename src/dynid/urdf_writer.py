@@ -51,6 +51,7 @@ from dynid.exceptions import InputError, ModelError
 
 __all__ = [
     "body_parameters",
+    "check_urdf",
     "render_identified_urdf",
     "write_identified_urdf",
 ]
@@ -296,6 +297,19 @@ def _parse(path: Path) -> _Urdf:
     links = {e.get("name"): e for e in root.findall("link")}
     joints = {e.get("name"): e for e in root.findall("joint")}
     return _Urdf(path, text, raw, bom, encoding, tree, elements, spans, links, joints)
+
+
+def check_urdf(path: str | os.PathLike[str]) -> None:
+    """Raise a one-line :class:`ModelError` unless ``path`` is a readable, well-formed URDF.
+
+    A quiet pre-check for loaders: Pinocchio's URDF parser (urdfdom) prints its own multi-line
+    complaints to stderr before failing, which a command line should not show.
+
+    Raises:
+        ModelError: missing, unreadable or empty file; malformed or truncated XML (with the
+            line); a root element other than ``<robot>``.
+    """
+    _parse(Path(path))
 
 
 def _inertial_values(link: Any, where: str) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
