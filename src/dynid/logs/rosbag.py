@@ -40,6 +40,11 @@ __all__ = ["JOINT_STATE", "read_rosbag", "write_rosbag"]
 JOINT_STATE = "sensor_msgs/msg/JointState"
 Stamps = Literal["auto", "header", "bag"]
 
+Row = tuple[int, int, tuple[str, ...], Any, Any, Any]  # stamp, bag time, names, pos, vel, eff
+_U32 = struct.Struct("<I")
+_STAMP2 = struct.Struct("<iI")
+_STAMP1 = struct.Struct("<III")
+
 
 def _magic(path: Path) -> bytes:
     with open(path, "rb") as fh:
@@ -145,12 +150,6 @@ def read_rosbag(
     if not rows:
         raise LogFormatError(f"{source}: topic {topic} has no messages", file=source)
     return _assemble(rows, source, kind, topic, joints, stamps)
-
-
-Row = tuple[int, int, tuple[str, ...], Any, Any, Any]  # stamp, bag time, names, pos, vel, eff
-_U32 = struct.Struct("<I")
-_STAMP2 = struct.Struct("<iI")
-_STAMP1 = struct.Struct("<III")
 
 
 def _fast_decoder(reader: Any) -> Any:
