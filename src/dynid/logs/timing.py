@@ -144,7 +144,8 @@ def regularize(
 
     Args:
         log: the log.
-        dt: the period Δ [s] of every output segment; default: this log's median step.
+        dt: the period Δ [s] of every output segment; default: this log's nominal period
+            (:func:`nominal_dt`).
         max_gap: a step longer than ``max_gap`` times the log's median step splits the log.
         uniform_tol: a segment whose steps all lie within ``uniform_tol``·Δ of Δ is kept as it is
             (no interpolation); otherwise it is resampled.
