@@ -229,8 +229,15 @@ def test_mesh_scale_is_set_once_and_key_frames_stay_unscaled(tmp_path):
     assert vertices.max() == pytest.approx(1.0)
 
 
+def test_relative_mesh_paths_resolve_from_the_urdf_folder(tmp_path):
+    robot = _scaled_mesh_robot(tmp_path, relative=True)
+    (obj,) = robot.visual_model.geometryObjects
+    assert Path(obj.meshPath).resolve() == (tmp_path / "tet.stl").resolve()
+
+
 def test_unloadable_mesh_is_a_model_error_naming_the_urdf(tmp_path):
-    robot = _scaled_mesh_robot(tmp_path, relative=True)  # Pinocchio does not find "tet.stl"
+    robot = _scaled_mesh_robot(tmp_path, relative=True)
+    (tmp_path / "tet.stl").unlink()  # Pinocchio cannot find "tet.stl" any more
     before = meshcat_servers()
     with pytest.raises(ModelError, match=r"mm.urdf: cannot load the visual geometry \(Mesh tet"):
         animate(robot, sinusoid_log(robot, duration=0.2))

@@ -144,12 +144,17 @@ def load_robot(
         path = _erd_urdf(text)
     if not path.is_file():
         raise ModelError(f"{path}: no such URDF file", file=str(path))
+    from dynid.urdf_writer import check_urdf
+
+    # urdfdom prints multi-line complaints to stderr before failing: check the XML quietly first.
+    check_urdf(path)
     try:
         model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ModelError(f"{path}: not a valid URDF ({first})", file=str(path)) from err
-    return _robot_from_model(model, path, package_dirs + _erd_package_dirs(path), lock or {})
+    dirs = (*package_dirs, *_erd_package_dirs(path), str(path.parent.resolve()))
+    return _robot_from_model(model, path, dirs, lock or {})
 
 
 def _erd_urdf(name: str) -> Path:

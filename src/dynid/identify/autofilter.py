@@ -1,7 +1,8 @@
 r"""Automatic choice of the regressive filter's half-width M and order n from the data.
 
 The paper notes that the filter parameters must be re-selected for every waveform; this module does
-it for the user. Every candidate filter F (Harris window by default, orders 3 and 4, half-widths on a
+it for the user. Every candidate filter F (Harris window by default, orders 3 and 4, half-widths on
+a
 geometric grid from a few milliseconds to about half a second) is scored by the **excess held-out
 torque residual**:
 
@@ -11,13 +12,15 @@ torque residual**:
    fold, predict the other, for each joint j the held-out mean square residual :math:`e_j(F)`;
 3. subtract the part of it that is plain torque noise passed by F's output-0 filter,
    :math:`\hat\sigma_j^2 \sum_m h_0[m]^2`, with :math:`\hat\sigma_j` the white-noise level of joint
-   j's raw torque (from its second differences, :math:`\operatorname{var}(\Delta^2\tau) = 6\sigma^2`);
+   j's raw torque (from its second differences, :math:`\operatorname{var}(\Delta^2\tau) =
+   6\sigma^2`);
 4. score = mean over joints of the excess divided by the variance of :math:`\tau^f_j`.
 
 What remains is what biases the estimates: noise in the regressors (positions differentiated twice:
 large for small M, it attenuates least squares) and the filter's distortion of the signal band
 (large for large M, it breaks eq. (26)). The smallest score wins. The torque-noise estimate assumes
-white torque noise; on torques that were already low-pass filtered it underestimates the noise and the
+white torque noise; on torques that were already low-pass filtered it underestimates the noise and
+the
 choice leans toward wider filters.
 """
 
@@ -53,14 +56,17 @@ def candidate_filters(
     seconds: tuple[float, float] = DEFAULT_SECONDS,
     steps: int = 12,
 ) -> list[Any]:
-    """Regressive filters to try for logs at period ``dt`` [s] whose shortest segment has
-    ``shortest`` samples (a filter must leave at least half of it after edge trimming)."""
+    """Regressive filters to try for logs at period ``dt`` [s].
+
+    ``shortest`` is the number of samples of the shortest segment: a filter must leave at least
+    half of it after edge trimming.
+    """
     from dynid.filters import RegressionFilter
 
-    m_max = min(int(round(seconds[1] / dt)), max((shortest - 1) // 4, 1))
+    m_max = min(round(seconds[1] / dt), max((shortest - 1) // 4, 1))
     out = []
     for n in orders:
-        m_min = max(int(round(seconds[0] / dt)), n, 2)
+        m_min = max(round(seconds[0] / dt), n, 2)
         if m_max < m_min:
             m_grid = [m_min]
         else:
@@ -74,7 +80,10 @@ def candidate_filters(
 
 
 def torque_noise(logs: Sequence[Log]) -> np.ndarray:
-    """White-noise standard deviation of each joint's raw torque (n,) [N·m], from 2nd differences."""
+    """White-noise standard deviation of each joint's raw torque (n,) [N·m].
+
+    From second differences: var(Δ²τ) = 6σ² for white noise on a smooth signal.
+    """
     d2 = np.concatenate([np.diff(log.tau, 2, axis=0) for log in logs if log.n_samples > 2])
     return np.sqrt(np.mean(d2**2, axis=0) / 6.0)
 

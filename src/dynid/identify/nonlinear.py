@@ -86,7 +86,7 @@ class _MassLengthModel:
 def _covariance(jac: np.ndarray, resid: np.ndarray, p: int) -> tuple[np.ndarray, float]:
     norms = np.linalg.norm(jac, axis=0)
     scale = np.where(norms > 0, norms, 1.0)
-    u, s, vt = np.linalg.svd(jac / scale, full_matrices=False)
+    _u, s, vt = np.linalg.svd(jac / scale, full_matrices=False)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
     dof = max(resid.size - p, 1)
     sigma2 = float(resid @ resid) / dof
