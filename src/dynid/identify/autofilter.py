@@ -1,27 +1,36 @@
-r"""Automatic choice of the regressive filter's half-width M and order n from the data.
+r"""Automatic choice of the regressive filter's half-width M and order n, by parametric bootstrap.
 
 The paper notes that the filter parameters must be re-selected for every waveform; this module does
-it for the user. Every candidate filter F (Harris window by default, orders 3 and 4, half-widths on
-a
-geometric grid from a few milliseconds to about half a second) is scored by the **excess held-out
-torque residual**:
+it for the user. What makes a filter good for identification is the error it causes in the
+*parameters*: noise left in the differentiated positions biases least squares (errors in variables,
+worst for small M), and distortion of the signal band breaks eq. (26) (worst for large M). How much
+each matters depends on the motion, the noise and how weakly each parameter is excited — the
+paper's m1 shows up only through m1·l1², so small regressor errors move it a lot. Residual-based
+criteria do not see this (a flexible model absorbs distortion with little extra residual), so the
+choice is made by rehearsing the whole identification on a synthetic copy of the log whose truth is
+known:
 
-1. filter the logs with F and build the base regressor (standard inertial parameters, plus the
-   requested friction/armature columns), decimated to at most ``max_samples`` samples;
-2. two-fold cross-validation over interleaved time blocks: fit by ordinary least squares on one
-   fold, predict the other, for each joint j the held-out mean square residual :math:`e_j(F)`;
-3. subtract the part of it that is plain torque noise passed by F's output-0 filter,
-   :math:`\hat\sigma_j^2 \sum_m h_0[m]^2`, with :math:`\hat\sigma_j` the white-noise level of joint
-   j's raw torque (from its second differences, :math:`\operatorname{var}(\Delta^2\tau) =
-   6\sigma^2`);
-4. score = mean over joints of the excess divided by the variance of :math:`\tau^f_j`.
+1. **Surrogate motion**: a least-squares quintic spline through each joint's measured positions
+   (a knot every ``knot_samples`` samples, ~8 ms at 1 kHz), with exact derivatives s, ṡ, s̈.
+2. **Pilot estimate** θ_p: one identification with a middle-of-the-range filter (Harris, n = 4,
+   ``pilot_seconds`` of half-width).
+3. **Synthetic log**: positions s and torques τ(θ_p; s, ṡ, s̈) measured like the real ones: white
+   noise of the measured level (from second differences of the raw signal, var(Δ²x) = 6σ² for white
+   noise on a smooth signal), then, where the log's values lie on a grid (an A/D converter's LSB,
+   detected per channel), quantised to that grid. Quantisation must be reproduced, not replaced by
+   noise of the same variance: slow motion turns it into a staircase whose steps are impulses in
+   q̈, far worse for narrow filters than white noise.
+4. **Rehearsal**: every candidate filter (Harris window, orders 4 and 6, half-widths on a
+   geometric grid from ~10 ms to ~0.3 s, then the two geometric midpoints around the best)
+   identifies θ from the synthetic log; its score is the error
+   with respect to θ_p — the largest relative parameter error for nonlinear (physical)
+   parametrizations, and for linear ones the relative torque error the estimate makes on random
+   motions (the structural regressor of :mod:`dynid.identify.base`: positions within the limits,
+   unit-variance velocities and accelerations), averaged over joints.
 
-What remains is what biases the estimates: noise in the regressors (positions differentiated twice:
-large for small M, it attenuates least squares) and the filter's distortion of the signal band
-(large for large M, it breaks eq. (26)). The smallest score wins. The torque-noise estimate assumes
-white torque noise; on torques that were already low-pass filtered it underestimates the noise and
-the
-choice leans toward wider filters.
+The smallest score wins; every candidate's score is reported. On the paper's arm4 this ranking
+follows the true parameter errors closely (see the README's figures). It assumes white measurement
+noise; quantisation of slowly moving positions is only approximately white.
 """
 
 from __future__ import annotations
@@ -30,21 +39,38 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import scipy.interpolate
 
-from dynid.identify.base import base_parameters, structural_regressor
-from dynid.identify.linear import fit_linear
+from dynid.identify.base import structural_regressor
 from dynid.identify.regressor import joint_torque_regressor
 from dynid.identify.result import FilterSelection
-from dynid.identify.samples import auto_stride, filter_logs
 from dynid.logs.base import Log
 from dynid.robot import Robot
 
-__all__ = ["CRITERION", "candidate_filters", "choose_filter", "torque_noise"]
+__all__ = [
+    "CRITERION",
+    "candidate_filters",
+    "choose_filter",
+    "noise_level",
+    "quantization_step",
+    "surrogate",
+]
 
-CRITERION = "excess held-out torque residual (2-fold CV), relative to torque variance"
-DEFAULT_ORDERS = (3, 4)
-# Half-widths span about 4 ms .. 0.5 s of window, 12 steps, at the log's sampling period.
-DEFAULT_SECONDS = (0.004, 0.5)
+CRITERION = (
+    "parametric bootstrap: parameter error of each filter on a synthetic copy of the log "
+    "(spline surrogate of the motion, pilot parameters, measured noise levels)"
+)
+DEFAULT_ORDERS = (4, 6)
+# Half-widths span about 10 ms .. 0.3 s at the log's sampling period.
+DEFAULT_SECONDS = (0.01, 0.3)
+DEFAULT_STEPS = 7
+PILOT_SECONDS = 0.08
+KNOT_SECONDS = 0.008
+# Samples per candidate rehearsal: the default stride (M/8) decimates further when possible.
+REHEARSAL_SAMPLES = 1500
+# Nonlinear solver evaluations per rehearsal: a poor filter's estimate is poor long before its
+# solver converges, and its score only needs to be poor.
+REHEARSAL_EVALUATIONS = 40
 
 
 def candidate_filters(
@@ -54,113 +80,245 @@ def candidate_filters(
     window: str = "harris",
     orders: Sequence[int] = DEFAULT_ORDERS,
     seconds: tuple[float, float] = DEFAULT_SECONDS,
-    steps: int = 12,
+    steps: int = DEFAULT_STEPS,
 ) -> list[Any]:
     """Regressive filters to try for logs at period ``dt`` [s].
 
-    ``shortest`` is the number of samples of the shortest segment: a filter must leave at least
-    half of it after edge trimming.
+    ``shortest`` is the number of samples of the shortest segment: a candidate must leave at least
+    half of it after trimming its edges (2M <= shortest / 2).
     """
     from dynid.filters import RegressionFilter
 
-    m_max = min(round(seconds[1] / dt), max((shortest - 1) // 4, 1))
+    m_max = min(round(seconds[1] / dt), max(shortest // 4, 1))
     out = []
     for n in orders:
-        m_min = max(round(seconds[0] / dt), n, 2)
+        m_min = max(round(seconds[0] / dt), n + 1, 2)
         if m_max < m_min:
-            m_grid = [m_min]
-        else:
-            m_grid = np.unique(np.round(np.geomspace(m_min, m_max, steps)).astype(int)).tolist()
-        for m in m_grid:
+            continue
+        grid = np.unique(np.round(np.geomspace(m_min, m_max, steps)).astype(int))
+        for m in grid.tolist():
             try:
-                out.append(RegressionFilter(int(m), int(n), window=window, dt=dt))
+                out.append(RegressionFilter(m, n, window=window, dt=dt))
             except ValueError:
                 continue
     return out
 
 
-def torque_noise(logs: Sequence[Log]) -> np.ndarray:
-    """White-noise standard deviation of each joint's raw torque (n,) [N·m].
+def quantization_step(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Grid step and offset of each column of ``x`` (K, n) whose values all lie on a grid.
 
-    From second differences: var(Δ²τ) = 6σ² for white noise on a smooth signal.
+    A column is quantised with step δ when every value is offset + k·δ for integers k (to 1e-6 δ);
+    δ is the smallest difference between distinct values. Columns that are not: step 0.
+
+    Returns:
+        (step, offset), each (n,), in the units of ``x``.
     """
-    d2 = np.concatenate([np.diff(log.tau, 2, axis=0) for log in logs if log.n_samples > 2])
+    x = np.asarray(x, dtype=float)
+    step = np.zeros(x.shape[1])
+    offset = np.zeros(x.shape[1])
+    for j in range(x.shape[1]):
+        u = np.unique(x[:, j])
+        if u.size < 3:
+            continue
+        d = float(np.min(np.diff(u)))
+        k = (u - u[0]) / d
+        if d > 0 and np.max(np.abs(k - np.round(k))) < 1e-6 and u.size < 0.9 * x.shape[0]:
+            step[j] = d
+            offset[j] = u[0] - d * np.floor(u[0] / d)
+    return step, offset
+
+
+def _measure(x: np.ndarray, like: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """``x`` measured like ``like``: its white-noise level, then its quantisation grid if any."""
+    step, offset = quantization_step(like)
+    sigma2 = noise_level(like) ** 2
+    # Quantisation contributes δ²/12 of the measured level; add only the rest as noise.
+    extra = np.sqrt(np.maximum(sigma2 - step**2 / 12.0, 0.0))
+    y = x + extra * rng.standard_normal(x.shape)
+    grid = step > 0
+    if np.any(grid):
+        y[:, grid] = offset[grid] + step[grid] * np.round((y[:, grid] - offset[grid]) / step[grid])
+    return y
+
+
+def _neighbours(candidates: Sequence[Any], best: Any, shortest: int) -> list[Any]:
+    """Filters of the best one's order at the geometric midpoints to its grid neighbours."""
+    from dynid.filters import RegressionFilter
+
+    same = sorted({c.half_width for c in candidates if c.order == best.order})
+    i = same.index(best.half_width)
+    out = []
+    for j in (i - 1, i + 1):
+        if 0 <= j < len(same):
+            m = round(float(np.sqrt(same[i] * same[j])))
+            if m not in same and best.order < m <= shortest // 4:
+                try:
+                    out.append(RegressionFilter(m, best.order, window=best.window, dt=best.dt))
+                except ValueError:
+                    continue
+    return out
+
+
+def noise_level(x: np.ndarray) -> np.ndarray:
+    """White-noise standard deviation of each column of ``x`` (K, n), from second differences."""
+    d2 = np.diff(np.asarray(x, dtype=float), 2, axis=0)
     return np.sqrt(np.mean(d2**2, axis=0) / 6.0)
 
 
-def _folds(samples_t: np.ndarray, segment: np.ndarray, blocks: int) -> np.ndarray:
-    fold = np.zeros(samples_t.size, dtype=int)
-    for s in np.unique(segment):
-        idx = np.flatnonzero(segment == s)
-        t = samples_t[idx]
-        span = max(t.max() - t.min(), 1e-12)
-        fold[idx] = np.minimum((t - t.min()) / span * blocks, blocks - 1).astype(int) % 2
-    return fold
+def surrogate(log: Log, knot_samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Smooth surrogate of a log's positions: a least-squares quintic spline and its derivatives.
+
+    Returns:
+        s [rad], ṡ [rad/s], s̈ [rad/s²], each (K, n), at the log's sample times.
+    """
+    t = log.t
+    degree = 5
+    k = max(int(knot_samples), 1)
+    inner = t[k:-k:k] if t.size > 4 * k else t[t.size // 2 : t.size // 2 + 1]
+    knots = np.r_[[t[0]] * (degree + 1), inner, [t[-1]] * (degree + 1)]
+    spline = scipy.interpolate.make_lsq_spline(t, log.q, knots, k=degree)
+    return spline(t), spline.derivative(1)(t), spline.derivative(2)(t)
+
+
+def _predict(robot: Robot, param: Any, theta: np.ndarray, s: tuple[np.ndarray, ...]) -> np.ndarray:
+    if param.linear:
+        model = robot.model
+        y = joint_torque_regressor(
+            model,
+            model.createData(),
+            *s,
+            armature=bool(getattr(param, "armature", False)),
+            friction=str(getattr(param, "friction", "none")),
+        )
+        return np.einsum("knp,p->kn", y, theta)
+    from dynid.dynamics import inverse_dynamics
+
+    model = robot.model.copy()
+    param.apply(model, theta)
+    return inverse_dynamics(model, model.createData(), *s)
+
+
+class _Score:
+    """Distance of an estimate from the pilot (see the module docstring)."""
+
+    def __init__(self, robot: Robot, param: Any, pilot: np.ndarray) -> None:
+        self.pilot = pilot
+        self.linear = param.linear
+        if self.linear:
+            model = robot.model
+            y = structural_regressor(
+                model,
+                armature=bool(getattr(param, "armature", False)),
+                friction=str(getattr(param, "friction", "none")),
+            )
+            self.y = y.reshape(-1, model.nv, y.shape[-1])
+            ref = np.einsum("knp,p->kn", self.y, pilot)
+            rms = np.sqrt(np.mean(ref**2, axis=0))
+            self.rms = np.where(rms > 0, rms, 1.0)
+
+    def __call__(self, theta: np.ndarray) -> float:
+        if self.linear:
+            err = np.einsum("knp,p->kn", self.y, theta - self.pilot)
+            return float(np.mean(np.sqrt(np.mean(err**2, axis=0)) / self.rms))
+        scale = np.maximum(np.abs(self.pilot), 1e-12)
+        return float(np.max(np.abs(theta - self.pilot) / scale))
 
 
 def choose_filter(
     robot: Robot,
     logs: Sequence[Log],
+    param: Any,
     *,
+    start: np.ndarray,
     candidates: Sequence[Any] | None = None,
     trim_edges: bool = True,
-    armature: bool = False,
-    friction: str = "none",
-    max_samples: int = 4000,
-    blocks: int = 10,
+    seed: int = 0,
+    knot_seconds: float = KNOT_SECONDS,
+    pilot_seconds: float = PILOT_SECONDS,
 ) -> tuple[Any, FilterSelection]:
-    """Pick the candidate filter with the smallest excess held-out torque residual.
+    """Pick the candidate filter that identifies a synthetic copy of the logs best.
 
     Args:
-        robot: the robot (its kinematics build the regressor).
+        robot: the robot.
         logs: uniform-period logs with the robot's joints in order.
+        param: the parametrization the identification will use.
+        start: prior / starting parameters of that parametrization.
         candidates: filters to compare (default :func:`candidate_filters`).
         trim_edges: as in :func:`dynid.identify.samples.filter_logs`.
-        armature: include armature columns in the scoring model.
-        friction: friction columns of the scoring model.
-        max_samples: samples per candidate (decimation beyond the default stride keeps it cheap).
-        blocks: time blocks per log for the 2-fold cross-validation.
+        seed: seed of the synthetic noise.
+        knot_seconds: knot spacing of the surrogate spline [s].
+        pilot_seconds: half-width of the pilot filter [s].
 
     Returns:
         The chosen filter and a :class:`FilterSelection` with every candidate's score.
     """
+    from dynid.filters import RegressionFilter
+    from dynid.identify.engine import identify
+
     dt = logs[0].dt
+    shortest = min(log.n_samples for log in logs)
+    explicit = candidates
     if candidates is None:
-        candidates = candidate_filters(dt, min(log.n_samples for log in logs))
-    model = robot.model
-    data = model.createData()
-    ref = structural_regressor(model, armature=armature, friction=friction)
-    base = base_parameters(ref, [str(i) for i in range(ref.shape[1])])
-    sigma2 = torque_noise(logs) ** 2
-    total = sum(log.n_samples for log in logs)
-    scores = []
-    for cand in candidates:
-        stride = max(auto_stride(cand), int(np.ceil(total / max_samples)))
-        try:
-            s = filter_logs(logs, cand, stride=stride, trim_edges=trim_edges)
-        except ValueError:
-            scores.append(np.inf)
-            continue
-        y = base.columns(
-            joint_torque_regressor(
-                model, data, s.q, s.dq, s.ddq, armature=armature, friction=friction
+        candidates = candidate_filters(dt, shortest)
+    if not candidates:
+        raise ValueError(f"logs too short for any candidate filter ({shortest} samples)")
+    method = "ols" if param.linear else None
+    pilot_m = int(np.clip(round(pilot_seconds / dt), 5, max(shortest // 4, 5)))
+    pilot_filter = RegressionFilter(pilot_m, 4, dt=dt)
+    pilot = identify(
+        robot,
+        logs,
+        parametrization=param,
+        estimator=pilot_filter,
+        method=method,
+        prior=start,
+        start=start,
+        trim_edges=trim_edges,
+        max_samples=REHEARSAL_SAMPLES,
+    ).theta
+    rng = np.random.default_rng(seed)
+    knots = max(2, round(knot_seconds / dt))
+    synthetic = []
+    for log in logs:
+        s = surrogate(log, knots)
+        tau = _predict(robot, param, pilot, s)
+        synthetic.append(
+            Log(
+                t=log.t,
+                joint_names=log.joint_names,
+                q=_measure(s[0], log.q, rng),
+                tau=_measure(tau, log.tau, rng),
+                source=f"synthetic copy of {log.source or 'log'}",
             )
         )
-        fold = _folds(s.t, s.segment, blocks)
-        err = np.zeros(s.tau.shape[1])
-        for f in (0, 1):
-            train, test = fold == f, fold != f
-            if train.sum() < 2 or test.sum() < 2:
-                continue
-            fit = fit_linear(y[train], s.tau[train])
-            r = s.tau[test] - np.einsum("knr,r->kn", y[test], fit.beta)
-            err += np.sum(r**2, axis=0)
-        err /= s.n_samples
-        gain = float(np.sum(np.asarray(cand.kernels)[0] ** 2))
-        var = np.var(s.tau, axis=0)
-        excess = (err - sigma2 * gain) / np.where(var > 0, var, 1.0)
-        scores.append(float(np.mean(excess)))
+    score = _Score(robot, param, pilot)
+
+    def rehearse(cand: Any) -> float:
+        try:
+            est = identify(
+                robot,
+                synthetic,
+                parametrization=param,
+                estimator=cand,
+                method=method,
+                prior=pilot,
+                start=pilot,
+                trim_edges=trim_edges,
+                max_samples=REHEARSAL_SAMPLES,
+                max_evaluations=REHEARSAL_EVALUATIONS,
+            ).theta
+        except ValueError:
+            return float("inf")
+        return score(est)
+
+    candidates = list(candidates)
+    scores = [rehearse(c) for c in candidates]
     best = int(np.argmin(scores))
+    if explicit is None:
+        for cand in _neighbours(candidates, candidates[best], shortest):
+            candidates.append(cand)
+            scores.append(rehearse(cand))
+        best = int(np.argmin(scores))
     chosen = candidates[best]
     return chosen, FilterSelection(
         chosen=chosen.name,

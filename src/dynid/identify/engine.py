@@ -91,6 +91,7 @@ def identify(
     start: np.ndarray | None = None,
     truth: bool = False,
     prior_weight: float = 1e-3,
+    max_evaluations: int | None = None,
 ) -> IdentificationResult:
     """Identify the parameters of ``robot`` from ``logs``.
 
@@ -114,6 +115,7 @@ def identify(
         start: initial guess for nonlinear parametrizations (default: the prior).
         truth: use the simulated logs' ground truth instead of filtering (sanity checks).
         prior_weight: ε of the consistent estimator's prior term.
+        max_evaluations: cap on the nonlinear solver's function evaluations (default: its own).
     """
     t0 = time.perf_counter()
     segments = _as_logs(robot, logs)
@@ -124,7 +126,14 @@ def identify(
     elif isinstance(estimator, str) and estimator == "auto":
         from dynid.identify.autofilter import choose_filter
 
-        est, selection = choose_filter(robot, segments, trim_edges=trim_edges)
+        pi_start = param.from_model(robot.model) if prior is None else prior
+        est, selection = choose_filter(
+            robot,
+            segments,
+            param,
+            start=np.asarray(pi_start if start is None else start, dtype=float),
+            trim_edges=trim_edges,
+        )
     else:
         est = _make_estimator(estimator, segments[0].dt)
     if stride is None and max_samples is not None:
@@ -143,7 +152,9 @@ def identify(
         from dynid.identify.nonlinear import identify_nonlinear
 
         method = "nls"
-        fields = identify_nonlinear(robot, samples, param, pi0 if start is None else start)
+        fields = identify_nonlinear(
+            robot, samples, param, pi0 if start is None else start, max_nfev=max_evaluations
+        )
     warnings = list(fields.pop("warnings")) + _excitation_warnings(robot, samples)
     return IdentificationResult(
         names=tuple(param.names),

@@ -78,8 +78,11 @@ class _MassLengthModel:
         hi = self.param.upper[self.im]
         scale = np.linalg.norm(a, axis=0)
         scale = np.where(scale > 0, scale, 1.0)
-        sol = scipy.optimize.lsq_linear(a / scale, rhs, bounds=(lo * scale, hi * scale))
-        m = sol.x / scale
+        m = np.linalg.lstsq(a / scale, rhs, rcond=None)[0] / scale
+        if np.any(m < lo) or np.any(m > hi):
+            # Only when the unconstrained optimum leaves the bounds (e.g. m ≥ 0 violated).
+            sol = scipy.optimize.lsq_linear(a / scale, rhs, bounds=(lo * scale, hi * scale))
+            m = sol.x / scale
         return m, a @ m - rhs
 
 
@@ -97,16 +100,32 @@ def _covariance(jac: np.ndarray, resid: np.ndarray, p: int) -> tuple[np.ndarray,
 
 
 def identify_nonlinear(
-    robot: Robot, samples: Samples, param: Any, start: np.ndarray
+    robot: Robot,
+    samples: Samples,
+    param: Any,
+    start: np.ndarray,
+    *,
+    max_nfev: int | None = None,
 ) -> dict[str, Any]:
-    """Estimate a nonlinear parametrization's θ from filtered samples (see the module docstring)."""
+    """Estimate a nonlinear parametrization's θ from filtered samples (see the module docstring).
+
+    Args:
+        robot: the robot (its model is copied, not modified).
+        samples: filtered samples.
+        param: the parametrization.
+        start: initial guess (clipped into the bounds).
+        max_nfev: cap on residual evaluations (default 200 for variable projection, 100 per
+            parameter otherwise).
+    """
     start = np.clip(np.asarray(start, dtype=float), param.lower, param.upper)
     if hasattr(param, "masses") and hasattr(param, "standard_parameters"):
-        return _varpro(robot, samples, param, start)
-    return _generic(robot, samples, param, start)
+        return _varpro(robot, samples, param, start, max_nfev or 200)
+    return _generic(robot, samples, param, start, max_nfev or 100 * param.size)
 
 
-def _varpro(robot: Robot, samples: Samples, param: Any, start: np.ndarray) -> dict[str, Any]:
+def _varpro(
+    robot: Robot, samples: Samples, param: Any, start: np.ndarray, max_nfev: int
+) -> dict[str, Any]:
     mm = _MassLengthModel(robot, samples, param, start)
     lo, hi = param.lower[mm.il], param.upper[mm.il]
     x0 = np.clip(start[mm.il], lo + 1e-12, hi)
@@ -124,10 +143,12 @@ def _varpro(robot: Robot, samples: Samples, param: Any, start: np.ndarray) -> di
         method="trf",
         x_scale=np.maximum(np.abs(x0), 1e-3),
         diff_step=_STEP,
-        xtol=1e-12,
-        ftol=1e-12,
+        # Relative tolerances of 1e-10 on a physical parameter are far below any identification
+        # error; tighter ones only add evaluations (one regressor pass each).
+        xtol=1e-10,
+        ftol=1e-10,
         gtol=1e-10,
-        max_nfev=200,
+        max_nfev=max_nfev,
     )
     lengths = sol.x
     masses, resid = mm.masses(lengths)
@@ -156,7 +177,9 @@ def _predict(mm: _MassLengthModel, lengths: np.ndarray, masses: np.ndarray) -> n
     return ym @ masses + y0
 
 
-def _generic(robot: Robot, samples: Samples, param: Any, start: np.ndarray) -> dict[str, Any]:
+def _generic(
+    robot: Robot, samples: Samples, param: Any, start: np.ndarray, max_nfev: int
+) -> dict[str, Any]:
     from dynid.dynamics import inverse_dynamics
 
     model = robot.model.copy()
@@ -177,7 +200,7 @@ def _generic(robot: Robot, samples: Samples, param: Any, start: np.ndarray) -> d
         method="trf",
         x_scale=np.maximum(np.abs(start), 1e-3),
         diff_step=_STEP,
-        max_nfev=100 * param.size,
+        max_nfev=max_nfev,
     )
     resid = fun(sol.x)
     cov, cond = _covariance(sol.jac, resid, param.size)
