@@ -49,6 +49,7 @@ from dynid.robot import Robot
 
 __all__ = [
     "CRITERION",
+    "Bootstrap",
     "candidate_filters",
     "choose_filter",
     "noise_level",
@@ -128,13 +129,16 @@ def quantization_step(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return step, offset
 
 
-def _measure(x: np.ndarray, like: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """``x`` measured like ``like``: its white-noise level, then its quantisation grid if any."""
+def _measure(x: np.ndarray, like: np.ndarray, draw: np.ndarray) -> np.ndarray:
+    """``x`` measured like ``like``: white noise of its level, then its quantisation grid if any.
+
+    ``draw`` holds standard normal samples of ``x``'s shape (fixed: common random numbers).
+    """
     step, offset = quantization_step(like)
     sigma2 = noise_level(like) ** 2
     # Quantisation contributes δ²/12 of the measured level; add only the rest as noise.
     extra = np.sqrt(np.maximum(sigma2 - step**2 / 12.0, 0.0))
-    y = x + extra * rng.standard_normal(x.shape)
+    y = x + extra * draw
     grid = step > 0
     if np.any(grid):
         y[:, grid] = offset[grid] + step[grid] * np.round((y[:, grid] - offset[grid]) / step[grid])
@@ -180,7 +184,10 @@ def surrogate(log: Log, knot_samples: int) -> tuple[np.ndarray, np.ndarray, np.n
     return spline(t), spline.derivative(1)(t), spline.derivative(2)(t)
 
 
-def _predict(robot: Robot, param: Any, theta: np.ndarray, s: tuple[np.ndarray, ...]) -> np.ndarray:
+def predict_at(
+    robot: Robot, param: Any, theta: np.ndarray, s: tuple[np.ndarray, ...]
+) -> np.ndarray:
+    """Torques (K, n) [N·m] of ``param`` at ``theta`` for positions, velocities, accelerations."""
     if param.linear:
         model = robot.model
         y = joint_torque_regressor(
@@ -199,10 +206,10 @@ def _predict(robot: Robot, param: Any, theta: np.ndarray, s: tuple[np.ndarray, .
 
 
 class _Score:
-    """Distance of an estimate from the pilot (see the module docstring)."""
+    """Distance of an estimate from the synthetic truth (see the module docstring)."""
 
-    def __init__(self, robot: Robot, param: Any, pilot: np.ndarray) -> None:
-        self.pilot = pilot
+    def __init__(self, robot: Robot, param: Any, truth: np.ndarray) -> None:
+        self.truth = truth
         self.linear = param.linear
         if self.linear:
             model = robot.model
@@ -212,16 +219,97 @@ class _Score:
                 friction=str(getattr(param, "friction", "none")),
             )
             self.y = y.reshape(-1, model.nv, y.shape[-1])
-            ref = np.einsum("knp,p->kn", self.y, pilot)
+            ref = np.einsum("knp,p->kn", self.y, truth)
             rms = np.sqrt(np.mean(ref**2, axis=0))
             self.rms = np.where(rms > 0, rms, 1.0)
 
     def __call__(self, theta: np.ndarray) -> float:
         if self.linear:
-            err = np.einsum("knp,p->kn", self.y, theta - self.pilot)
+            err = np.einsum("knp,p->kn", self.y, theta - self.truth)
             return float(np.mean(np.sqrt(np.mean(err**2, axis=0)) / self.rms))
-        scale = np.maximum(np.abs(self.pilot), 1e-12)
-        return float(np.max(np.abs(theta - self.pilot) / scale))
+        scale = np.maximum(np.abs(self.truth), 1e-12)
+        return float(np.max(np.abs(theta - self.truth) / scale))
+
+
+class Bootstrap:
+    """Synthetic copies of a set of logs, for rehearsing identifications whose truth is known.
+
+    The surrogate motion and the noise draws are made once (common random numbers), so that
+    rehearsals with different filters or different true parameters differ only by what changed.
+
+    Args:
+        robot: the robot.
+        logs: uniform-period logs with the robot's joints in order.
+        param: the parametrization the identification uses.
+        seed: seed of the synthetic noise.
+        knot_seconds: knot spacing of the surrogate spline [s].
+        trim_edges: as in :func:`dynid.identify.samples.filter_logs`.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        logs: Sequence[Log],
+        param: Any,
+        *,
+        seed: int = 0,
+        knot_seconds: float = KNOT_SECONDS,
+        trim_edges: bool = True,
+    ) -> None:
+        self.robot = robot
+        self.logs = list(logs)
+        self.param = param
+        self.trim_edges = trim_edges
+        self.method = "ols" if param.linear else None
+        dt = self.logs[0].dt
+        knots = max(2, round(knot_seconds / dt))
+        self.surrogates = [surrogate(log, knots) for log in self.logs]
+        rng = np.random.default_rng(seed)
+        self.q_draws = [rng.standard_normal(log.q.shape) for log in self.logs]
+        self.tau_draws = [rng.standard_normal(log.tau.shape) for log in self.logs]
+
+    def synthetic(self, theta: np.ndarray) -> list[Log]:
+        """The logs as they would be measured if the robot had parameters ``theta``."""
+        out = []
+        for log, s, dq_, dt_ in zip(
+            self.logs, self.surrogates, self.q_draws, self.tau_draws, strict=True
+        ):
+            tau = predict_at(self.robot, self.param, theta, s)
+            out.append(
+                Log(
+                    t=log.t,
+                    joint_names=log.joint_names,
+                    q=_measure(s[0], log.q, dq_),
+                    tau=_measure(tau, log.tau, dt_),
+                    source=f"synthetic copy of {log.source or 'log'}",
+                )
+            )
+        return out
+
+    def estimate(
+        self,
+        logs: Sequence[Log],
+        estimator: Any,
+        start: np.ndarray,
+        *,
+        max_samples: int | None = REHEARSAL_SAMPLES,
+        max_evaluations: int | None = REHEARSAL_EVALUATIONS,
+    ) -> np.ndarray:
+        """θ̂ from ``logs`` with ``estimator`` (ordinary least squares for linear models)."""
+        from dynid.identify.engine import identify
+
+        return identify(
+            self.robot,
+            logs,
+            parametrization=self.param,
+            estimator=estimator,
+            method=self.method,
+            prior=start,
+            start=start,
+            trim_edges=self.trim_edges,
+            max_samples=max_samples,
+            max_evaluations=max_evaluations,
+        ).theta
 
 
 def choose_filter(
@@ -253,7 +341,6 @@ def choose_filter(
         The chosen filter and a :class:`FilterSelection` with every candidate's score.
     """
     from dynid.filters import RegressionFilter
-    from dynid.identify.engine import identify
 
     dt = logs[0].dt
     shortest = min(log.n_samples for log in logs)
@@ -262,54 +349,19 @@ def choose_filter(
         candidates = candidate_filters(dt, shortest)
     if not candidates:
         raise ValueError(f"logs too short for any candidate filter ({shortest} samples)")
-    method = "ols" if param.linear else None
+    boot = Bootstrap(
+        robot, logs, param, seed=seed, knot_seconds=knot_seconds, trim_edges=trim_edges
+    )
     pilot_m = int(np.clip(round(pilot_seconds / dt), 5, max(shortest // 4, 5)))
-    pilot_filter = RegressionFilter(pilot_m, 4, dt=dt)
-    pilot = identify(
-        robot,
-        logs,
-        parametrization=param,
-        estimator=pilot_filter,
-        method=method,
-        prior=start,
-        start=start,
-        trim_edges=trim_edges,
-        max_samples=REHEARSAL_SAMPLES,
-    ).theta
-    rng = np.random.default_rng(seed)
-    knots = max(2, round(knot_seconds / dt))
-    synthetic = []
-    for log in logs:
-        s = surrogate(log, knots)
-        tau = _predict(robot, param, pilot, s)
-        synthetic.append(
-            Log(
-                t=log.t,
-                joint_names=log.joint_names,
-                q=_measure(s[0], log.q, rng),
-                tau=_measure(tau, log.tau, rng),
-                source=f"synthetic copy of {log.source or 'log'}",
-            )
-        )
+    pilot = boot.estimate(logs, RegressionFilter(pilot_m, 4, dt=dt), start, max_evaluations=None)
+    synthetic = boot.synthetic(pilot)
     score = _Score(robot, param, pilot)
 
     def rehearse(cand: Any) -> float:
         try:
-            est = identify(
-                robot,
-                synthetic,
-                parametrization=param,
-                estimator=cand,
-                method=method,
-                prior=pilot,
-                start=pilot,
-                trim_edges=trim_edges,
-                max_samples=REHEARSAL_SAMPLES,
-                max_evaluations=REHEARSAL_EVALUATIONS,
-            ).theta
+            return score(boot.estimate(synthetic, cand, pilot))
         except ValueError:
             return float("inf")
-        return score(est)
 
     candidates = list(candidates)
     scores = [rehearse(c) for c in candidates]
@@ -320,9 +372,10 @@ def choose_filter(
             scores.append(rehearse(cand))
         best = int(np.argmin(scores))
     chosen = candidates[best]
-    return chosen, FilterSelection(
+    selection = FilterSelection(
         chosen=chosen.name,
         candidates=tuple(c.name for c in candidates),
         scores=tuple(scores),
         criterion=CRITERION,
     )
+    return chosen, selection
