@@ -7,14 +7,17 @@ returns the derivatives 0..order of every channel in one array of shape ``(order
 from dynid.filters.base import DerivativeEstimator
 from dynid.filters.baselines import ButterworthDifference, FiniteDifference, SavitzkyGolay
 from dynid.filters.regression import RegressionFilter
+from dynid.filters.spec import FILTER_SPEC_HELP, parse_filter
 from dynid.filters.windows import WINDOWS, window_weights
 
 __all__ = [
+    "FILTER_SPEC_HELP",
     "WINDOWS",
     "ButterworthDifference",
     "DerivativeEstimator",
     "FiniteDifference",
     "RegressionFilter",
     "SavitzkyGolay",
+    "parse_filter",
     "window_weights",
 ]

@@ -12,7 +12,8 @@ entries
 of :math:`R` with :math:`|R_{ii}| > \text{tol}\,\max_j |R_{jj}|` (``RANK_TOL`` = 1e-8 by default)
 on a
 regressor built from random configurations, velocities and accelerations of the model (structural
-identifiability, independent of any log), after scaling every column to unit norm.
+identifiability, independent of any log), after scaling every column to unit norm; columns whose
+norm is below ``ZERO_COLUMN`` = 1e-12 of the largest are rounding noise and count as zero.
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ from dynid.identify.regressor import joint_torque_regressor
 __all__ = ["RANK_TOL", "BaseParameters", "base_parameters", "structural_regressor"]
 
 RANK_TOL = 1e-8
+# Columns whose norm is below this fraction of the largest are structurally zero.
+ZERO_COLUMN = 1e-12
 # Coefficients of K smaller than this (relative) are rounding noise of exact zeros.
 _K_ZERO = 1e-9
 
@@ -132,8 +135,11 @@ def base_parameters(
     if len(names) != p:
         raise ValueError(f"{len(names)} names for {p} regressor columns")
     norms = np.linalg.norm(y, axis=0)
-    scale = np.where(norms > 0, norms, 1.0)
-    ys = y / scale
+    # A column that is rounding noise (a parameter that never acts, computed through cancelling
+    # terms) must not be scaled up to unit norm, or it would look independent.
+    zero = norms <= ZERO_COLUMN * (norms.max() if norms.size else 0.0)
+    scale = np.where(zero, 1.0, norms)
+    ys = np.where(zero, 0.0, y / scale)
     # QR without pivoting, columns in the order of π (bodies from the base outwards): a column is
     # dependent when it adds nothing to the span of the columns before it. This keeps the proximal
     # parameters and regroups the distal ones onto them (Khalil's convention), which gives

@@ -40,6 +40,8 @@ __all__ = [
 ]
 
 _FLIP = np.eye(4)[::-1]
+# Smallest pseudo-inertia eigenvalue kept in results, relative to the largest.
+CONSISTENCY_MARGIN = 1e-9
 
 
 def standard_from_log_cholesky(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -68,6 +70,8 @@ def nearest_consistent(pi: np.ndarray, *, rel_floor: float = 1e-6) -> np.ndarray
     j = _pseudo_inertia(pi)
     vals, vecs = np.linalg.eigh(j)
     top = max(float(vals.max()), 1e-12)
+    if vals.min() >= rel_floor * top:
+        return np.asarray(pi, dtype=float).copy()
     vals = np.maximum(vals, rel_floor * top)
     j = (vecs * vals) @ vecs.T
     return np.asarray(pin.PseudoInertia.FromMatrix(0.5 * (j + j.T)).toDynamicParameters())
@@ -212,5 +216,12 @@ def fit_consistent(
         gtol=tol,
     )
     pi, _ = unpack(sol.x)
+    # Bodies whose best fit lies on the boundary of physical consistency (a point mass, an inertia
+    # meeting the triangle inequality, as UR5's wrist links) are approached only asymptotically:
+    # keep their pseudo-inertia a relative CONSISTENCY_MARGIN inside, so that the result stays
+    # positive definite after rounding (and the URDF writer accepts it).
+    for b in range(n_bodies):
+        sl = slice(10 * b, 10 * b + 10)
+        pi[sl] = nearest_consistent(pi[sl], rel_floor=CONSISTENCY_MARGIN)
     resid = tau - np.einsum("knp,p->kn", y, pi)
     return ConsistentFit(pi=pi, residual=resid, iterations=int(sol.nfev), success=bool(sol.success))

@@ -81,7 +81,8 @@ class _MassLengthModel:
         m = np.linalg.lstsq(a / scale, rhs, rcond=None)[0] / scale
         if np.any(m < lo) or np.any(m > hi):
             # Only when the unconstrained optimum leaves the bounds (e.g. m ≥ 0 violated).
-            sol = scipy.optimize.lsq_linear(a / scale, rhs, bounds=(lo * scale, hi * scale))
+            with np.errstate(invalid="ignore", over="ignore"):
+                sol = scipy.optimize.lsq_linear(a / scale, rhs, bounds=(lo * scale, hi * scale))
             m = sol.x / scale
         return m, a @ m - rhs
 
