@@ -1,0 +1,53 @@
+"""Identify the paper's arm from a simulated 16-bit, noisy log, as a library user would.
+
+Shows: simulate a closed-loop log, identify the paper's masses and lengths with the regressive
+filters (automatic filter choice), and compare with finite differences. Run:
+``python examples/identify_arm4.py [--duration S]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from dynid import load_robot
+from dynid.identify.engine import identify
+from dynid.measurement import Measurement
+from dynid.parametrization import PointMassChain
+from dynid.setpoints import FourierSetpoint
+from dynid.simulate import simulate
+
+THETA = np.array([50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2])  # [kg] x4, [m] x4 (the paper's θ)
+
+
+def main(duration: float = 30.0) -> dict[str, float]:
+    """Simulate, identify, print a table; return the largest relative error per method."""
+    robot = load_robot("arm4")
+    setpoint = FourierSetpoint.default(
+        robot,
+        duration,
+        amplitude=[2.5, 1.5, 1.5, 1.5],
+        velocity_fraction=0.9,
+        max_frequency=5.0,
+        torque_fraction=0.8,
+    )
+    log = simulate(robot, setpoint, duration, measurement=Measurement(bits=16, noise=1.0))
+    param = PointMassChain(robot)
+    errors = {}
+    for label, estimator in (("regressive (auto)", "auto"), ("finite differences", "finite")):
+        result = identify(robot, log, parametrization=param, estimator=estimator, start=1.3 * THETA)
+        err = np.abs(result.theta / THETA - 1)
+        errors[label] = float(err.max())
+        print(f"{label:20s} {result.estimator:30s} max error {100 * err.max():9.3f} %")
+        print(
+            "   "
+            + "  ".join(f"{n}={v:.4g}" for n, v in zip(param.names, result.theta, strict=True))
+        )
+    return errors
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=30.0, help="log length [s]")
+    main(parser.parse_args().duration)
