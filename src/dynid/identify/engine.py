@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from dynid._threads import serial_blas
 from dynid.exceptions import IdentificationError, InputError, JointMismatchError
 from dynid.identify.base import BaseParameters, base_parameters, structural_regressor
 from dynid.identify.consistent import fit_consistent
@@ -77,6 +78,7 @@ def _make_estimator(estimator: Any, dt: float) -> Any:
     return estimator
 
 
+@serial_blas
 def identify(
     robot: Robot,
     logs: Log | Sequence[Log],
