@@ -14,6 +14,7 @@ import pytest
 from dynid import load_robot
 from dynid.exceptions import (
     FilterConfigError,
+    IdentifiabilityWarning,
     InputError,
     JointMismatchError,
     ModelError,
@@ -135,7 +136,10 @@ def test_automatic_filter_choice_beats_finite_differences(arm4, arm4_noisy):
     assert sel is not None and sel.chosen == auto.estimator
     assert len(sel.candidates) == len(sel.scores) >= 10
     assert np.max(np.abs(auto.theta / THETA - 1)) < 0.01
-    fd = identify(arm4, arm4_noisy, parametrization=param, estimator="finite", start=1.3 * THETA)
+    with pytest.warns(IdentifiabilityWarning, match="poorly identified"):
+        fd = identify(
+            arm4, arm4_noisy, parametrization=param, estimator="finite", start=1.3 * THETA
+        )
     assert np.max(np.abs(fd.theta / THETA - 1)) > 0.5  # the paper: differences fail under noise
 
 
@@ -179,7 +183,8 @@ def test_joint_that_never_moves_is_a_warning_and_the_rest_is_identified():
 
     tau = inverse_dynamics(robot.model, robot.model.createData(), still, dq, ddq)
     frozen = replace(log, q=still, q_true=still, dq=dq, ddq=ddq, tau=tau, tau_true=tau)
-    result = identify(robot, frozen, truth=True, method="ols")
+    with pytest.warns(IdentifiabilityWarning, match="wrist_3_joint barely moves"):
+        result = identify(robot, frozen, truth=True, method="ols")
     assert any("wrist_3_joint barely moves" in w for w in result.warnings)
     assert np.all(np.isfinite(result.theta))
     # The other joints' torques are still explained exactly.

@@ -35,12 +35,14 @@ noise; quantisation of slowly moving positions is only approximately white.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import scipy.interpolate
 
+from dynid.exceptions import IdentifiabilityWarning
 from dynid.identify.base import structural_regressor
 from dynid.identify.regressor import joint_torque_regressor
 from dynid.identify.result import FilterSelection
@@ -305,18 +307,21 @@ class Bootstrap:
         """θ̂ from ``logs`` with ``estimator`` (ordinary least squares for linear models)."""
         from dynid.identify.engine import identify
 
-        return identify(
-            self.robot,
-            logs,
-            parametrization=self.param,
-            estimator=estimator,
-            method=self.method,
-            prior=start,
-            start=start,
-            trim_edges=self.trim_edges,
-            max_samples=max_samples,
-            max_evaluations=max_evaluations,
-        ).theta
+        with warnings.catch_warnings():
+            # Rehearsals of poor filters are expected to identify poorly.
+            warnings.simplefilter("ignore", IdentifiabilityWarning)
+            return identify(
+                self.robot,
+                logs,
+                parametrization=self.param,
+                estimator=estimator,
+                method=self.method,
+                prior=start,
+                start=start,
+                trim_edges=self.trim_edges,
+                max_samples=max_samples,
+                max_evaluations=max_evaluations,
+            ).theta
 
 
 def choose_filter(

@@ -19,13 +19,19 @@ lengths) by bounded nonlinear least squares (see :mod:`dynid.identify.nonlinear`
 from __future__ import annotations
 
 import time
+import warnings as _warnings
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from dynid._threads import serial_blas
-from dynid.exceptions import IdentificationError, InputError, JointMismatchError
+from dynid.exceptions import (
+    IdentifiabilityWarning,
+    IdentificationError,
+    InputError,
+    JointMismatchError,
+)
 from dynid.identify.base import BaseParameters, base_parameters, structural_regressor
 from dynid.identify.consistent import fit_consistent
 from dynid.identify.linear import fit_linear, joint_weights
@@ -40,6 +46,8 @@ __all__ = ["LINEAR_METHODS", "identify", "predict_torques"]
 LINEAR_METHODS = ("ols", "wls", "consistent")
 # Relative standard deviation above which a base parameter is reported as poorly identified [%].
 WARN_REL_STD = 25.0
+# ... and whose uncertainty moves the torques by more than this share of their RMS.
+WARN_TORQUE_SHARE = 1e-3
 # Default cap on the samples used after decimation (see ``identify``'s ``max_samples``).
 MAX_SAMPLES = 8000
 # A data column whose RMS is below this fraction of its RMS under random excitation is unexcited.
@@ -158,6 +166,8 @@ def identify(
             robot, samples, param, pi0 if start is None else start, max_nfev=max_evaluations
         )
     warnings = list(fields.pop("warnings")) + _excitation_warnings(robot, samples)
+    for text in warnings:
+        _warnings.warn(text, IdentifiabilityWarning, stacklevel=3)
     return IdentificationResult(
         names=tuple(param.names),
         units=tuple(param.units),
@@ -240,7 +250,12 @@ def _identify_linear(
     for i in sorted(not_identified):
         warnings.append(f"base parameter {names[i]!r} is not excited by the data: kept from prior")
     rel = 100.0 * beta_std / np.maximum(np.abs(beta), 1e-300)
-    for i in np.flatnonzero(np.isfinite(rel) & (rel > WARN_REL_STD)):
+    # A large relative std of a parameter that hardly acts (a near-zero product of inertia) does
+    # not matter; warn when the uncertainty shows in the torques.
+    col_rms = np.sqrt(np.mean(yb.reshape(-1, base.rank) ** 2, axis=0))
+    tau_rms = float(np.sqrt(np.mean(samples.tau**2)))
+    visible = beta_std * col_rms > WARN_TORQUE_SHARE * tau_rms
+    for i in np.flatnonzero(np.isfinite(rel) & (rel > WARN_REL_STD) & visible):
         warnings.append(
             f"base parameter {names[i]!r} is poorly identified (rel. std {rel[i]:.3g} %)"
         )

@@ -21,6 +21,7 @@ filtered residuals are correlated over about a window, so read them as relative 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -32,6 +33,8 @@ from dynid.robot import Robot
 
 __all__ = ["identify_nonlinear"]
 
+# Relative standard deviation above which a parameter is reported as poorly identified [%].
+WARN_REL_STD = 25.0
 # Relative finite-difference step for length derivatives.
 _STEP = 1e-6
 
@@ -170,7 +173,7 @@ def _varpro(
     jac[:, mm.il] = np.column_stack(jl)
     cov, cond = _covariance(jac, resid, param.size)
     notes = [] if sol.success else [f"nonlinear solver stopped: {sol.message}"]
-    return _fields(theta, cov, cond, resid.reshape(samples.tau.shape), notes, nfev)
+    return _fields(param.names, theta, cov, cond, resid.reshape(samples.tau.shape), notes, nfev)
 
 
 def _predict(mm: _MassLengthModel, lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
@@ -206,10 +209,11 @@ def _generic(
     resid = fun(sol.x)
     cov, cond = _covariance(sol.jac, resid, param.size)
     notes = [] if sol.success else [f"nonlinear solver stopped: {sol.message}"]
-    return _fields(sol.x, cov, cond, resid.reshape(s.tau.shape), notes, nfev)
+    return _fields(param.names, sol.x, cov, cond, resid.reshape(s.tau.shape), notes, nfev)
 
 
 def _fields(
+    names: Sequence[str],
     theta: np.ndarray,
     cov: np.ndarray,
     cond: float,
@@ -218,6 +222,9 @@ def _fields(
     nfev: int,
 ) -> dict[str, Any]:
     std = np.sqrt(np.clip(np.diag(cov), 0.0, np.inf))
+    rel = 100.0 * std / np.maximum(np.abs(theta), 1e-300)
+    for i in np.flatnonzero(~np.isfinite(rel) | (rel > WARN_REL_STD)):
+        notes.append(f"parameter {names[i]!r} is poorly identified (rel. std {rel[i]:.3g} %)")
     return {
         "theta": theta,
         "std": std,
