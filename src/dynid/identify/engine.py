@@ -26,12 +26,7 @@ from typing import Any
 import numpy as np
 
 from dynid._threads import serial_blas
-from dynid.exceptions import (
-    IdentifiabilityWarning,
-    IdentificationError,
-    InputError,
-    JointMismatchError,
-)
+from dynid.exceptions import IdentifiabilityWarning, IdentificationError, InputError
 from dynid.identify.base import BaseParameters, base_parameters, structural_regressor
 from dynid.identify.consistent import fit_consistent
 from dynid.identify.linear import fit_linear, joint_weights
@@ -55,21 +50,11 @@ UNEXCITED = 1e-6
 
 
 def _as_logs(robot: Robot, logs: Log | Sequence[Log]) -> list[Log]:
+    """The logs with the robot's joints, in its order (``Log.select`` names missing joints)."""
     items = [logs] if isinstance(logs, Log) else list(logs)
     if not items:
         raise InputError("no logs given")
-    out = []
-    for log in items:
-        missing = [j for j in robot.joint_names if j not in log.joint_names]
-        if missing:
-            raise JointMismatchError(
-                f"{log.source or 'log'}: joints of the robot missing from the log: "
-                f"{', '.join(missing)} (log has: {', '.join(log.joint_names)})",
-                file=log.source,
-                joint=missing[0],
-            )
-        out.append(log.select(robot.joint_names))
-    return out
+    return [log.select(robot.joint_names) for log in items]
 
 
 def _default_parametrization(robot: Robot) -> Any:
