@@ -218,18 +218,25 @@ def _identify_linear(
     extra: dict[str, Any] = {"weights": fit.weights}
     if method == "consistent":
         n_bodies = robot.model.njoints - 1
-        cf = fit_consistent(
-            y,
-            samples.tau,
-            n_bodies,
-            pi0,
-            weights=weights,
-            prior_weight=prior_weight,
-            start=pi,
-        )
+        # From the projected unconstrained estimate the solver can stop in a flat region of the
+        # log-Cholesky map far from the optimum (UR5, perturbed prior: 80x the residual of a
+        # start at the prior, which is physical by construction): keep the better of both starts.
+        fits = [
+            fit_consistent(
+                y,
+                samples.tau,
+                n_bodies,
+                pi0,
+                weights=weights,
+                prior_weight=prior_weight,
+                start=start_pi,
+            )
+            for start_pi in (pi, None)
+        ]
+        cf = min(fits, key=lambda f: float(np.sum((f.residual * weights) ** 2)))
         pi = cf.pi
         beta = base.from_standard(pi)
-        extra["solver_evaluations"] = cf.iterations
+        extra["solver_evaluations"] = sum(f.iterations for f in fits)
     residual = samples.tau - np.einsum("knp,p->kn", y, pi)
     beta_std = np.sqrt(np.clip(np.diag(fit.cov), 0.0, np.inf))
     for i in sorted(not_identified):
