@@ -11,6 +11,8 @@ from dynid.filters import RegressionFilter
 from dynid.logs import Log, read_log, write_log
 from dynid.measurement import Measurement
 from dynid.parametrization import Parametrization, PointMassChain, StandardInertial
+from dynid.pipeline import identify_robot
+from dynid.report import IdentificationReport
 from dynid.robot import Robot, load_robot
 from dynid.setpoints import FourierSetpoint, StepSetpoint, TrajectorySetpoint
 
@@ -24,6 +26,7 @@ __all__ = [
     "DynidError",
     "FourierSetpoint",
     "IdentifiabilityWarning",
+    "IdentificationReport",
     "Log",
     "Measurement",
     "Parametrization",
@@ -35,6 +38,7 @@ __all__ = [
     "TrajectorySetpoint",
     "__version__",
     "forward_dynamics",
+    "identify_robot",
     "inverse_dynamics",
     "load_robot",
     "read_log",

@@ -71,7 +71,7 @@ def _default_parametrization(robot: Robot) -> Any:
 
 def _make_estimator(estimator: Any, dt: float) -> Any:
     if isinstance(estimator, str):
-        from dynid.filters import parse_filter
+        from dynid.filters.spec import parse_filter
 
         return parse_filter(estimator, dt=dt)
     return estimator

@@ -1,0 +1,132 @@
+r"""``dynid identify``: identify a URDF robot's dynamic parameters from logs; write a new URDF.
+
+Example::
+
+    dynid identify --urdf robot.urdf run1.csv run2.mcap --out robot_identified.urdf \
+        --report report.json --validate held_out.csv --friction viscous+coulomb
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``identify`` subcommand."""
+    from dynid.filters.spec import FILTER_SPEC_HELP
+
+    p = subparsers.add_parser(
+        "identify",
+        help="identify a URDF robot's inertial parameters (and friction) from joint logs",
+        description="Identify the dynamic parameters of a fixed-base URDF robot from logs of "
+        "joint positions and torques (CSV, NPZ, ROS 1/2 bags): derivatives by the regressive "
+        "differential filters, the torques passed through the same filter, physically "
+        "consistent standard parameters by default. Writes a copy of the URDF carrying the "
+        "identified <inertial> and <dynamics> values (everything else unchanged), prints a "
+        "report (base parameters, standard errors, torque fit on training and --validate logs) "
+        "and optionally writes it as JSON.",
+    )
+    p.add_argument(
+        "--urdf",
+        required=True,
+        help="robot: a URDF file, 'arm4' (bundled) or an example-robot-data name (e.g. ur5)",
+    )
+    p.add_argument("logs", nargs="+", metavar="LOG", help="training logs (.csv, .npz, ROS bags)")
+    p.add_argument("--out", required=True, metavar="IDENTIFIED.urdf", help="URDF to write")
+    p.add_argument("--report", metavar="REPORT.json", help="also write the report as JSON")
+    p.add_argument(
+        "--validate",
+        nargs="+",
+        default=[],
+        metavar="LOG",
+        help="held-out logs: report how well the identified model predicts their torques",
+    )
+    p.add_argument(
+        "--friction",
+        choices=("none", "viscous", "coulomb", "viscous+coulomb"),
+        default="none",
+        help="joint friction to identify (default none)",
+    )
+    p.add_argument(
+        "--armature",
+        action="store_true",
+        help="identify rotor inertias too (reported only: URDF has no field for them)",
+    )
+    p.add_argument(
+        "--filter",
+        default="auto",
+        metavar="SPEC",
+        help=f"derivative filter: {FILTER_SPEC_HELP} (default auto: half-width and order "
+        "chosen by rehearsing the identification on a synthetic copy of the logs)",
+    )
+    p.add_argument(
+        "--estimator",
+        choices=("consistent", "ols", "wls"),
+        default="consistent",
+        help="consistent (default: every body a physical rigid body), or unconstrained ordinary "
+        "/ weighted least squares of the base parameters",
+    )
+    p.add_argument(
+        "--lock",
+        action="append",
+        default=[],
+        metavar="JOINT=VALUE",
+        help="remove a joint the logs lack (e.g. a gripper finger), locked at VALUE [rad] "
+        "(repeatable, or comma-separated)",
+    )
+    p.add_argument(
+        "--joint-map",
+        action="append",
+        default=[],
+        metavar="LOG_NAME=URDF_NAME",
+        help="rename a log joint to the URDF's name (repeatable, or comma-separated)",
+    )
+    p.add_argument(
+        "--topic",
+        default="/joint_states",
+        help="ROS bags: the sensor_msgs/JointState topic (default /joint_states)",
+    )
+    p.add_argument(
+        "--max-gap",
+        type=float,
+        default=1.5,
+        metavar="PERIODS",
+        help="steps longer than this many sampling periods split a log (default 1.5: any "
+        "dropped sample; 2.5 bridges single drops by interpolation)",
+    )
+    p.add_argument(
+        "--plots",
+        metavar="DIR",
+        help="write torque_fit.png (training, validation, residuals) and parameters.png "
+        "(identified vs input URDF, ±2σ) into DIR",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``dynid identify``."""
+    from dynid.logs import parse_joint_map, parse_lock
+    from dynid.pipeline import identify_robot
+
+    report = identify_robot(
+        args.urdf,
+        args.logs,
+        out=args.out,
+        report=args.report,
+        validate=args.validate,
+        friction=args.friction,
+        armature=args.armature,
+        filter=args.filter,
+        estimator=args.estimator,
+        lock=parse_lock(args.lock) if args.lock else None,
+        joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
+        topic=args.topic,
+        max_gap=args.max_gap,
+        plots=args.plots,
+        progress=True,
+    )
+    print(report.table())
+    return 0
