@@ -404,7 +404,9 @@ def identify_robot(
         with steps.step(
             "identifying (automatic filter choice)" if isinstance(est, str) else "identifying"
         ):
-            with _single_threaded_blas():
+            # over: the consistent solver's rejected trial steps overflow by design (their
+            # residual is capped at 1e150, whose square scipy's trust-region code overflows).
+            with _single_threaded_blas(), np.errstate(over="ignore"):
                 try:
                     result = identify(
                         robot,

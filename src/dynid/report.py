@@ -286,6 +286,16 @@ class IdentificationReport:
         nb = len(self.joint_names)
         return np.asarray(self.result.theta[: 10 * nb], dtype=float).reshape(nb, 10)
 
+    @property
+    def physically_consistent(self) -> bool:
+        """Every body's pseudo-inertia positive semi-definite, within rounding.
+
+        Bodies that are point masses (arm4) or whose inertia lies on the triangle-inequality
+        boundary (UR5's wrist) have a singular pseudo-inertia; their smallest eigenvalue is then
+        rounding noise of either sign, so 1e-10 of the largest is tolerated.
+        """
+        return bool(self.result.is_physically_consistent(tol=-1e-10))
+
     def filter_dict(self) -> dict[str, Any]:
         """The derivative filter and, if chosen automatically, every candidate's score."""
         r = self.result
@@ -315,7 +325,7 @@ class IdentificationReport:
             "condition_number": ident["condition_number"],
             "base_parameters": ident.get("base_parameters", []),
             "parameters": ident["parameters"],
-            "physically_consistent": bool(r.is_physically_consistent()),
+            "physically_consistent": self.physically_consistent,
             "training": self.training.to_dict(),
             "validation": [v.to_dict() for v in self.validation],
             "validation_total": (
@@ -468,7 +478,9 @@ class IdentificationReport:
     def _warning_lines(self) -> list[str]:
         # The engine flags each poorly identified base parameter; on a 6-joint arm that can be a
         # dozen lines about near-zero values, so the table gives them as one line (JSON: all).
-        poorly = [w for w in self.warnings if "poorly identified" in w]
+        poorly = [
+            w for w in self.warnings if w.startswith("base parameter") and "poorly identified" in w
+        ]
         others = [w for w in self.warnings if w not in poorly]
         lines = [f"warning: {w}" for w in others]
         if poorly:
