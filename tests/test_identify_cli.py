@@ -65,8 +65,9 @@ def run(capsys, *argv):
 def expect_error(capsys, case, argv, *needles, out="out.urdf"):
     """Run ``argv``; check exit 2, one line naming what is wrong, nothing written, inputs kept."""
     before = hashes(case)
-    code, stdout, stderr = run(capsys, *argv, "--out", str(case / out), "--report",
-                               str(case / "report.json"))  # fmt: skip
+    code, _, stderr = run(
+        capsys, *argv, "--out", str(case / out), "--report", str(case / "report.json")
+    )
     assert code == 2, stderr
     lines = stderr.strip().splitlines()
     assert len(lines) == 1, stderr
@@ -87,10 +88,21 @@ def test_identifies_writes_urdf_report_and_plots(case, capsys):
     out, rep, plots = case / "id.urdf", case / "report.json", case / "plots"
     before = hashes(case)
     code, stdout, stderr = run(
-        capsys, "--urdf", str(case / "arm4.urdf"), str(case / "train.csv"),
-        "--validate", str(case / "val.csv"), "--out", str(out), "--report", str(rep),
-        "--filter", FILTER, "--plots", str(plots),
-    )  # fmt: skip
+        capsys,
+        "--urdf",
+        str(case / "arm4.urdf"),
+        str(case / "train.csv"),
+        "--validate",
+        str(case / "val.csv"),
+        "--out",
+        str(out),
+        "--report",
+        str(rep),
+        "--filter",
+        FILTER,
+        "--plots",
+        str(plots),
+    )
     assert code == 0, stderr
     assert stderr == ""  # not a terminal: no progress bar
     after = hashes(case)
@@ -123,8 +135,16 @@ def test_library_call_equals_cli(case, capsys):
     from dynid import identify_robot
 
     rep = identify_robot(case / "arm4.urdf", [case / "train.csv"], filter=FILTER)
-    code, stdout, _ = run(capsys, "--urdf", str(case / "arm4.urdf"), str(case / "train.csv"),
-                          "--out", str(case / "id.urdf"), "--filter", FILTER)  # fmt: skip
+    code, stdout, _ = run(
+        capsys,
+        "--urdf",
+        str(case / "arm4.urdf"),
+        str(case / "train.csv"),
+        "--out",
+        str(case / "id.urdf"),
+        "--filter",
+        FILTER,
+    )
     assert code == 0
     assert rep.outputs == {}  # nothing requested, nothing written
     assert not (case / "report.json").exists()
@@ -136,8 +156,18 @@ def test_library_call_equals_cli(case, capsys):
 
 def test_friction_goes_into_the_urdf(case, capsys):
     out = case / "id.urdf"
-    code, _, stderr = run(capsys, "--urdf", str(case / "arm4.urdf"), str(case / "train.csv"),
-                          "--out", str(out), "--filter", FILTER, "--friction", "viscous")  # fmt: skip
+    code, _, stderr = run(
+        capsys,
+        "--urdf",
+        str(case / "arm4.urdf"),
+        str(case / "train.csv"),
+        "--out",
+        str(out),
+        "--filter",
+        FILTER,
+        "--friction",
+        "viscous",
+    )
     assert code == 0, stderr
     model = load_robot(out).model
     # arm4 is simulated without friction: the identified (non-negative) damping is small.
@@ -151,13 +181,19 @@ def test_friction_goes_into_the_urdf(case, capsys):
 
 
 def test_missing_log_file(case, capsys):
-    expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(case / "nope.csv")],
-                 "nope.csv", "no such")  # fmt: skip
+    expect_error(
+        capsys,
+        case,
+        ["--urdf", str(case / "arm4.urdf"), str(case / "nope.csv")],
+        "nope.csv",
+        "no such",
+    )
 
 
 def test_missing_urdf(case, capsys):
-    expect_error(capsys, case, ["--urdf", str(case / "nope.urdf"), str(case / "train.csv")],
-                 "nope.urdf")  # fmt: skip
+    expect_error(
+        capsys, case, ["--urdf", str(case / "nope.urdf"), str(case / "train.csv")], "nope.urdf"
+    )
 
 
 @pytest.mark.parametrize(
@@ -186,8 +222,13 @@ def test_floating_base_robot(case, capsys):
         '    <parent link="world"/>\n    <child link="base_link"/>\n  </joint>',
     )
     (case / "floating.urdf").write_text(floating)
-    expect_error(capsys, case, ["--urdf", str(case / "floating.urdf"), str(case / "train.csv")],
-                 "floating.urdf", "floating base")  # fmt: skip
+    expect_error(
+        capsys,
+        case,
+        ["--urdf", str(case / "floating.urdf"), str(case / "train.csv")],
+        "floating.urdf",
+        "floating base",
+    )
 
 
 @pytest.mark.parametrize(
@@ -199,8 +240,13 @@ def test_floating_base_robot(case, capsys):
 )
 def test_empty_or_binary_log(case, capsys, content, needles):
     (case / "bad.csv").write_bytes(content)
-    expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(case / "bad.csv")],
-                 "bad.csv", *needles)  # fmt: skip
+    expect_error(
+        capsys,
+        case,
+        ["--urdf", str(case / "arm4.urdf"), str(case / "bad.csv")],
+        "bad.csv",
+        *needles,
+    )
 
 
 def edit_csv(case, name, edit):
@@ -221,15 +267,22 @@ def set_cell(lines, row, column, value):
 
 def test_text_in_a_number(case, capsys):
     bad = edit_csv(case, "bad.csv", lambda ls: set_cell(ls, 7, "tau_joint2", "1.2.3"))
-    expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)],
-                 "bad.csv", "tau_joint2", "line 8")  # fmt: skip
+    expect_error(
+        capsys,
+        case,
+        ["--urdf", str(case / "arm4.urdf"), str(bad)],
+        "bad.csv",
+        "tau_joint2",
+        "line 8",
+    )
 
 
 @pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
 def test_nan_or_inf_names_row_and_column(case, capsys, value):
     bad = edit_csv(case, "bad.csv", lambda ls: set_cell(ls, 100, "q_joint3", value))
-    msg = expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)],
-                       "bad.csv", "joint3")  # fmt: skip
+    msg = expect_error(
+        capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)], "bad.csv", "joint3"
+    )
     assert "100" in msg or "101" in msg  # data row 100 is line 101 of the file
 
 
@@ -245,14 +298,14 @@ def drop_columns(prefix):
 @pytest.mark.parametrize("prefix, needle", [("tau_", "tau_"), ("q_", "q_")])
 def test_no_torque_or_no_position_columns(case, capsys, prefix, needle):
     bad = edit_csv(case, "bad.csv", drop_columns(prefix))
-    expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)],
-                 "bad.csv", needle)  # fmt: skip
+    expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)], "bad.csv", needle)
 
 
 def test_joint_names_that_do_not_match(case, capsys):
     bad = edit_csv(case, "bad.csv", lambda ls: [ls[0].replace("joint4", "wrist"), *ls[1:]])
-    msg = expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)],
-                       "bad.csv", "joint4")  # fmt: skip
+    msg = expect_error(
+        capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)], "bad.csv", "joint4"
+    )
     assert "wrist" in msg
 
 
@@ -263,8 +316,7 @@ def test_duplicated_columns(case, capsys):
         return [line + "," + line.split(",")[col] for line in lines]
 
     bad = edit_csv(case, "bad.csv", dup)
-    expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)],
-                 "bad.csv", "q_joint2")  # fmt: skip
+    expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)], "bad.csv", "q_joint2")
 
 
 @pytest.mark.parametrize("kind", ["backwards", "duplicated"])
@@ -275,49 +327,86 @@ def test_time_backwards_or_duplicated(case, capsys, kind):
         return set_cell(lines, 51, "t", repr(t_here))
 
     bad = edit_csv(case, "bad.csv", edit)
-    msg = expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)],
-                       "bad.csv")  # fmt: skip
+    msg = expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)], "bad.csv")
     assert "51" in msg or "52" in msg
 
 
 @pytest.mark.parametrize("spec", ["harris:200:4", "auto"])
 def test_log_shorter_than_the_filter_window(case, capsys, spec):
     bad = edit_csv(case, "short.csv", lambda ls: ls[:31])  # 30 samples
-    expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad), "--filter", spec],
-                 "short.csv", "30 samples")  # fmt: skip
+    expect_error(
+        capsys,
+        case,
+        ["--urdf", str(case / "arm4.urdf"), str(bad), "--filter", spec],
+        "short.csv",
+        "30 samples",
+    )
 
 
 def test_validation_log_errors_are_reported_before_identifying(case, capsys):
     bad = edit_csv(case, "badval.csv", lambda ls: set_cell(ls, 9, "tau_joint1", "oops"))
-    expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(case / "train.csv"),
-                                "--validate", str(bad), "--filter", FILTER],
-                 "badval.csv")  # fmt: skip
+    expect_error(
+        capsys,
+        case,
+        [
+            "--urdf",
+            str(case / "arm4.urdf"),
+            str(case / "train.csv"),
+            "--validate",
+            str(bad),
+            "--filter",
+            FILTER,
+        ],
+        "badval.csv",
+    )
 
 
 @pytest.mark.parametrize("target", ["arm4.urdf", "train.csv", "val.csv"])
 def test_out_equal_to_an_input(case, capsys, target):
-    argv = ["--urdf", str(case / "arm4.urdf"), str(case / "train.csv"),
-            "--validate", str(case / "val.csv")]  # fmt: skip
+    argv = [
+        "--urdf",
+        str(case / "arm4.urdf"),
+        str(case / "train.csv"),
+        "--validate",
+        str(case / "val.csv"),
+    ]
     expect_error(capsys, case, argv, target, "input", out=target)
 
 
 def test_report_equal_to_an_input(case, capsys):
     before = hashes(case)
-    code, _, stderr = run(capsys, "--urdf", str(case / "arm4.urdf"), str(case / "train.csv"),
-                          "--out", str(case / "out.urdf"), "--report", str(case / "train.csv"))  # fmt: skip
+    code, _, stderr = run(
+        capsys,
+        "--urdf",
+        str(case / "arm4.urdf"),
+        str(case / "train.csv"),
+        "--out",
+        str(case / "out.urdf"),
+        "--report",
+        str(case / "train.csv"),
+    )
     assert code == 2 and "train.csv" in stderr and len(stderr.strip().splitlines()) == 1
     assert hashes(case) == before
 
 
 def test_out_in_a_missing_directory(case, capsys):
-    expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(case / "train.csv")],
-                 "does not exist", out="nowhere/out.urdf")  # fmt: skip
+    expect_error(
+        capsys,
+        case,
+        ["--urdf", str(case / "arm4.urdf"), str(case / "train.csv")],
+        "does not exist",
+        out="nowhere/out.urdf",
+    )
 
 
 @pytest.mark.parametrize("spec", ["harris:x:4", "wobbly:3:2"])
 def test_bad_filter_spec(case, capsys, spec):
-    expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(case / "train.csv"),
-                                "--filter", spec], spec)  # fmt: skip
+    expect_error(
+        capsys,
+        case,
+        ["--urdf", str(case / "arm4.urdf"), str(case / "train.csv"), "--filter", spec],
+        spec,
+    )
 
 
 def test_joint_that_never_moves_is_a_warning(tmp_path, capsys):
@@ -340,9 +429,18 @@ def test_joint_that_never_moves_is_a_warning(tmp_path, capsys):
     write_log(log, tmp_path / "still.csv")
     shutil.copy(bundled_model_path("arm4"), tmp_path / "arm4.urdf")
     out, rep = tmp_path / "id.urdf", tmp_path / "r.json"
-    code, stdout, stderr = run(capsys, "--urdf", str(tmp_path / "arm4.urdf"),
-                               str(tmp_path / "still.csv"), "--out", str(out), "--report",
-                               str(rep), "--filter", FILTER)  # fmt: skip
+    code, stdout, stderr = run(
+        capsys,
+        "--urdf",
+        str(tmp_path / "arm4.urdf"),
+        str(tmp_path / "still.csv"),
+        "--out",
+        str(out),
+        "--report",
+        str(rep),
+        "--filter",
+        FILTER,
+    )
     assert code == 0, stderr
     report = json.loads(rep.read_text())
     assert any("joint4" in w and "moves" in w for w in report["warnings"])
