@@ -221,6 +221,8 @@ def _identify_linear(
         # From the projected unconstrained estimate the solver can stop in a flat region of the
         # log-Cholesky map far from the optimum (UR5, perturbed prior: 80x the residual of a
         # start at the prior, which is physical by construction): keep the better of both starts.
+        # From a prior of point masses (arm4) "lm" stops at once (a tolerance met wrongly, 10
+        # evaluations), while "trf" reaches the noise floor.
         fits = [
             fit_consistent(
                 y,
@@ -230,8 +232,9 @@ def _identify_linear(
                 weights=weights,
                 prior_weight=prior_weight,
                 start=start_pi,
+                method=how,
             )
-            for start_pi in (pi, None)
+            for start_pi, how in ((pi, None), (None, "trf"))
         ]
         cf = min(fits, key=lambda f: float(np.sum((f.residual * weights) ** 2)))
         pi = cf.pi
