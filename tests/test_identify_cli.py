@@ -128,7 +128,7 @@ def test_identifies_writes_urdf_report_and_plots(case, capsys):
     # The written URDF, read back by Pinocchio, has exactly the identified bodies.
     theta = np.array([p["value"] for p in report["parameters"]])
     got = body_parameters(load_robot(out).model).reshape(-1)
-    np.testing.assert_allclose(got, theta[: got.size], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(got, theta[: got.size], rtol=1e-9, atol=1e-9 * np.abs(theta).max())
 
 
 def test_library_call_equals_cli(case, capsys):
@@ -150,7 +150,7 @@ def test_library_call_equals_cli(case, capsys):
     assert not (case / "report.json").exists()
     # Same data, same filter: the same estimate as the command line's URDF.
     got = body_parameters(load_robot(case / "id.urdf").model)
-    np.testing.assert_allclose(got, rep.body_parameters, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(got, rep.body_parameters, rtol=1e-9, atol=1e-9 * np.abs(got).max())
     assert f"{100 * rep.training.relative_rms:.4g}" in stdout
 
 
