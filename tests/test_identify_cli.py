@@ -449,3 +449,31 @@ def test_joint_that_never_moves_is_a_warning(tmp_path, capsys):
     assert max(nrmse[:3]) < 0.01  # the moving joints are still fitted
     assert load_robot(out).nq == 4
     assert read_log(tmp_path / "still.csv").n_samples == k
+
+
+def test_progress_bar_only_on_a_terminal_and_after_a_second(monkeypatch):
+    import io
+    import sys
+    import time
+
+    from dynid import pipeline
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty = Terminal()
+    monkeypatch.setattr(sys, "stderr", tty)
+    steps = pipeline._Steps(3, enabled=True)
+    with steps.step("quick"):
+        pass
+    assert tty.getvalue() == ""  # nothing shown during the first second
+    with steps.step("slow step"):
+        time.sleep(1.1)
+    with steps.step("last"):
+        pass
+    steps.close()
+    assert "dynid identify" in tty.getvalue() and "slow step" in tty.getvalue()
+    assert pipeline._Steps(3, enabled=False).bar is None
+    monkeypatch.setattr(sys, "stderr", io.StringIO())  # not a terminal: silent
+    assert pipeline._Steps(3, enabled=True).bar is None

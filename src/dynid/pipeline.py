@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import replace
@@ -33,13 +34,16 @@ FRICTION_MODELS = ("none", "viscous", "coulomb", "viscous+coulomb")
 
 
 class _Steps:
-    """A tqdm bar over the pipeline's steps, shown once a run lasts over a second.
+    """A tqdm bar over the pipeline's steps, shown once a step has lasted over a second.
 
-    Silent unless ``enabled`` and stderr is a terminal (so logs and pipes stay clean).
+    Silent unless ``enabled`` and stderr is a terminal (so logs and pipes stay clean). A timer
+    draws the bar one second into a step, so a long step (the automatic filter choice) shows
+    what is running while it runs.
     """
 
     def __init__(self, total: int, enabled: bool) -> None:
-        self.bar = None
+        self.bar: Any = None
+        self._lock = threading.Lock()
         if enabled and sys.stderr.isatty():
             from tqdm import tqdm
 
@@ -47,23 +51,40 @@ class _Steps:
                 total=total,
                 desc="dynid identify",
                 unit="step",
-                delay=1.0,
                 leave=False,
                 file=sys.stderr,
-                bar_format="{desc}: {n}/{total} {postfix} [{elapsed}]",
+                bar_format="{desc}: {n}/{total}{postfix} [{elapsed}]",
+                delay=1e9,  # drawn by the timer only
             )
+
+    def _show(self) -> None:
+        with self._lock:
+            if self.bar is not None:
+                self.bar.delay = 0
+                self.bar.refresh()
 
     @contextlib.contextmanager
     def step(self, what: str) -> Iterator[None]:
-        if self.bar is not None:
-            self.bar.set_postfix_str(what)
-        yield
-        if self.bar is not None:
-            self.bar.update(1)
+        if self.bar is None:
+            yield
+            return
+        with self._lock:
+            self.bar.set_postfix_str(what, refresh=False)
+        timer = threading.Timer(1.0, self._show)
+        timer.daemon = True
+        timer.start()
+        try:
+            yield
+        finally:
+            timer.cancel()
+            with self._lock:
+                self.bar.update(1)
 
     def close(self) -> None:
         if self.bar is not None:
-            self.bar.close()
+            with self._lock:
+                self.bar.close()
+            self.bar = None
 
 
 @contextlib.contextmanager
@@ -366,7 +387,7 @@ def identify_robot(
         if not Path(item).exists():
             raise InputError(f"{item}: no such log file", file=item)
 
-    steps = _Steps(4 + len(train_items) + len(val_items) + int(bool(val_items)), progress)
+    steps = _Steps(5 + len(train_items) + len(val_items) + int(bool(val_items)), progress)
     try:
         with steps.step("loading the URDF"):
             robot = urdf if isinstance(urdf, Robot) else load_robot(urdf, lock=dict(lock or {}))
