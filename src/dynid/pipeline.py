@@ -216,7 +216,14 @@ def _series(robot: Any, result: Any, segments: Sequence[Any]) -> dict[str, Any]:
         if np.any(mask):
             t[mask] = t[mask] - t[mask][0] + offset
             offset = float(t[mask][-1]) + float(segment.dt)
-    return {"t": t, "measured": samples.tau, "predicted": predicted, "prior": prior, "truth": truth}
+    return {
+        "t": t,
+        "dt": float(segments[-1].dt),
+        "measured": samples.tau,
+        "predicted": predicted,
+        "prior": prior,
+        "truth": truth,
+    }
 
 
 def _pool(parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -225,7 +232,7 @@ def _pool(parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
     times = []
     for p in parts:
         times.append(p["t"] - p["t"][0] + offset)
-        offset = float(times[-1][-1]) + 1e-3
+        offset = float(times[-1][-1]) + p["dt"]
     out["t"] = np.concatenate(times)
     for key in ("measured", "predicted", "prior"):
         out[key] = np.concatenate([p[key] for p in parts])
