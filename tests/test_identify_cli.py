@@ -409,8 +409,8 @@ def test_bad_filter_spec(case, capsys, spec):
     )
 
 
-def test_joint_that_never_moves_is_a_warning(tmp_path, capsys):
-    """joint4 held still: a warning; the other joints' parameters are still identified."""
+def still_log(tmp_path):
+    """arm4 with joint4 held still at 0.3 rad (exact torques of the full model), as CSV."""
     full = load_robot("arm4")
     held = load_robot("arm4", lock={"joint4": 0.3})
     sp = default_setpoint(held, "fourier", 4.0, seed=3)
@@ -428,6 +428,13 @@ def test_joint_that_never_moves_is_a_warning(tmp_path, capsys):
     log = Log(t=log3.t, joint_names=JOINTS, q=qm, tau=taum, tau_true=tau)
     write_log(log, tmp_path / "still.csv")
     shutil.copy(bundled_model_path("arm4"), tmp_path / "arm4.urdf")
+    return tmp_path / "still.csv"
+
+
+def test_joint_that_never_moves_is_a_warning(tmp_path, capsys):
+    """joint4 held still: a warning; the other joints' parameters are still identified."""
+    still_log(tmp_path)
+    k = read_log(tmp_path / "still.csv").n_samples
     out, rep = tmp_path / "id.urdf", tmp_path / "r.json"
     code, stdout, stderr = run(
         capsys,
@@ -477,3 +484,73 @@ def test_progress_bar_only_on_a_terminal_and_after_a_second(monkeypatch):
     assert pipeline._Steps(3, enabled=False).bar is None
     monkeypatch.setattr(sys, "stderr", io.StringIO())  # not a terminal: silent
     assert pipeline._Steps(3, enabled=True).bar is None
+
+
+def test_joint_map_renames_log_joints(case, capsys):
+    renamed = edit_csv(case, "renamed.csv", lambda ls: [ls[0].replace("joint", "arm_j"), *ls[1:]])
+    maps = [f"arm_j{i}=joint{i}" for i in range(1, 5)]
+    code, stdout, stderr = run(
+        capsys,
+        "--urdf",
+        str(case / "arm4.urdf"),
+        str(renamed),
+        "--out",
+        str(case / "id.urdf"),
+        "--filter",
+        FILTER,
+        "--joint-map",
+        ",".join(maps[:2]),
+        "--joint-map",
+        ",".join(maps[2:]),
+    )
+    assert code == 0, stderr
+    assert "joint4" in stdout
+    # Without the map the names do not match: one line listing them.
+    before = hashes(case)
+    code, _, stderr = run(
+        capsys,
+        "--urdf",
+        str(case / "arm4.urdf"),
+        str(renamed),
+        "--out",
+        str(case / "id2.urdf"),
+        "--filter",
+        FILTER,
+    )
+    assert code == 2 and "arm_j1" in stderr and len(stderr.strip().splitlines()) == 1
+    assert hashes(case) == before
+
+
+def test_lock_removes_a_joint(tmp_path, capsys):
+    """joint4 held still and locked: three joints identified; arm4's URDF cannot take them.
+
+    The writer keeps the locked link's inertial and subtracts it from the identified body of
+    joint3; arm4's link3 is a point mass, so the remainder is on the boundary of physical bodies
+    and estimation noise pushes it out: a one-line error, nothing written.
+    """
+    still = still_log(tmp_path)
+    rep, out = tmp_path / "r.json", tmp_path / "id.urdf"
+    from dynid import identify_robot
+
+    report = identify_robot(tmp_path / "arm4.urdf", [still], lock={"joint4": 0.3}, filter=FILTER)
+    assert report.joint_names == ("joint1", "joint2", "joint3")
+    assert dict(report.locked) == {"joint4": 0.3}
+    assert report.training.relative_rms < 0.01
+    before = hashes(tmp_path)
+    code, _, stderr = run(
+        capsys,
+        "--urdf",
+        str(tmp_path / "arm4.urdf"),
+        str(still),
+        "--out",
+        str(out),
+        "--report",
+        str(rep),
+        "--filter",
+        FILTER,
+        "--lock",
+        "joint4=0.3",
+    )
+    assert code == 2 and len(stderr.strip().splitlines()) == 1
+    assert "locked links (joint4)" in stderr and "id.urdf" in stderr
+    assert hashes(tmp_path) == before

@@ -539,9 +539,18 @@ def _write_urdf(
             protect=inputs,
         )
     except ModelError as err:
-        if estimator == "consistent":
-            raise
-        raise IdentificationError(
-            f"{out}: not written: the {estimator} estimate is not physical ({err}); use the "
-            "default --estimator consistent for a URDF"
-        ) from err
+        what = str(err).split("; pass allow_nonphysical")[0]
+        if estimator != "consistent":
+            raise IdentificationError(
+                f"{out}: not written: the {estimator} estimate is not physical ({what}); use the "
+                "default --estimator consistent for a URDF"
+            ) from err
+        if robot.locked:
+            # The writer keeps the locked links' inertials and subtracts them from the identified
+            # body that carries them; the consistent estimate constrains the whole body only.
+            raise IdentificationError(
+                f"{out}: not written: {what}, after subtracting the inertials of the locked "
+                f"links ({', '.join(robot.locked)}) that the URDF keeps; log those joints and "
+                "identify them instead of locking them, or correct their inertials"
+            ) from err
+        raise
