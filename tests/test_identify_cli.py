@@ -17,6 +17,7 @@ import pytest
 
 from dynid import load_robot, read_log
 from dynid.cli import main
+from dynid.dynamics import inverse_dynamics
 from dynid.logs import Log, write_log
 from dynid.measurement import Measurement
 from dynid.robot import bundled_model_path
@@ -425,7 +426,7 @@ def still_log(tmp_path):
     )
     np.testing.assert_allclose(tau[:, :3], log3.tau_true, rtol=1e-9, atol=1e-9)
     qm, taum, _ = Measurement().apply(full, q, tau, rng=3)
-    log = Log(t=log3.t, joint_names=JOINTS, q=qm, tau=taum, tau_true=tau)
+    log = Log(t=log3.t, joint_names=JOINTS, q=qm, tau=taum, dq=dq, ddq=ddq, q_true=q, tau_true=tau)
     write_log(log, tmp_path / "still.csv")
     shutil.copy(bundled_model_path("arm4"), tmp_path / "arm4.urdf")
     return tmp_path / "still.csv"
@@ -434,7 +435,6 @@ def still_log(tmp_path):
 def test_joint_that_never_moves_is_a_warning(tmp_path, capsys):
     """joint4 held still: a warning; the other joints' parameters are still identified."""
     still_log(tmp_path)
-    k = read_log(tmp_path / "still.csv").n_samples
     out, rep = tmp_path / "id.urdf", tmp_path / "r.json"
     code, stdout, stderr = run(
         capsys,
@@ -454,8 +454,11 @@ def test_joint_that_never_moves_is_a_warning(tmp_path, capsys):
     assert "warning: joint joint4" in stdout
     nrmse = [j["nrmse"] for j in report["training"]["joints"]]
     assert max(nrmse[:3]) < 0.01  # the moving joints are still fitted
-    assert load_robot(out).nq == 4
-    assert read_log(tmp_path / "still.csv").n_samples == k
+    # The identified URDF reproduces the true torques of the moving joints along the true motion.
+    robot, log = load_robot(out), read_log(tmp_path / "still.csv")
+    tau = inverse_dynamics(robot.model, robot.model.createData(), log.q_true, log.dq, log.ddq)
+    err = np.linalg.norm(tau[:, :3] - log.tau_true[:, :3]) / np.linalg.norm(log.tau_true[:, :3])
+    assert err < 0.01
 
 
 def test_progress_bar_only_on_a_terminal_and_after_a_second(monkeypatch):
