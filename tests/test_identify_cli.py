@@ -529,7 +529,7 @@ def test_lock_removes_a_joint(tmp_path, capsys):
 
     The writer keeps the locked link's inertial and subtracts it from the identified body of
     joint3; arm4's link3 is a point mass, so the remainder is on the boundary of physical bodies
-    and estimation noise pushes it out: a one-line error, nothing written.
+    and estimation noise pushes it out: a one-line error and no URDF (the report is written).
     """
     still = still_log(tmp_path)
     rep, out = tmp_path / "r.json", tmp_path / "id.urdf"
@@ -556,4 +556,32 @@ def test_lock_removes_a_joint(tmp_path, capsys):
     )
     assert code == 2 and len(stderr.strip().splitlines()) == 1
     assert "locked links (joint4)" in stderr and "id.urdf" in stderr
-    assert hashes(tmp_path) == before
+    # The identification is valid: the report is written, the URDF is not; inputs unchanged.
+    after = hashes(tmp_path)
+    assert {k: after[k] for k in before} == before
+    assert set(after) - set(before) == {"r.json"}
+    assert "not written" in " ".join(json.loads(rep.read_text())["warnings"])
+
+
+def test_ols_estimate_that_is_not_physical_keeps_the_report(case, capsys):
+    rep = case / "r.json"
+    code, stdout, stderr = run(
+        capsys,
+        "--urdf",
+        str(case / "arm4.urdf"),
+        str(case / "train.csv"),
+        "--out",
+        str(case / "id.urdf"),
+        "--report",
+        str(rep),
+        "--filter",
+        FILTER,
+        "--estimator",
+        "ols",
+    )
+    assert code == 2 and len(stderr.strip().splitlines()) == 1
+    assert "not physical" in stderr and "--estimator consistent" in stderr
+    assert "base parameters:" in stdout  # the table is still shown
+    assert not (case / "id.urdf").exists()
+    report = json.loads(rep.read_text())
+    assert report["method"] == "ols" and "urdf" not in report["outputs"]

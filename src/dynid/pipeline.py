@@ -365,7 +365,9 @@ def identify_robot(
             time stamps, NaN/Inf, a log shorter than the filter, an output equal to an input),
             as a subclass naming the file. Nothing is written then.
         IdentificationError: an estimate that cannot be written as a URDF (``ols``/``wls``
-            estimates that are not physical).
+            estimates that are not physical; a locked subtree heavier than the body carrying
+            it). The report and plots are written all the same; the exception's ``report``
+            attribute holds the :class:`~dynid.report.IdentificationReport`.
     """
     from dynid.identify.engine import MAX_SAMPLES, identify
     from dynid.logs import Log, prepare_logs
@@ -504,9 +506,16 @@ def identify_robot(
             warnings=tuple(warnings),
             outputs=outputs,
         )
+        refused: IdentificationError | None = None
         with steps.step("writing"):
             if out is not None:
-                _write_urdf(out, robot, rep, param, inputs, estimator)
+                try:
+                    _write_urdf(out, robot, rep, param, inputs, estimator)
+                except IdentificationError as err:
+                    # The estimate is valid, only not as a URDF: keep the report and plots.
+                    refused = err
+                    del outputs["urdf"]
+                    rep = replace(rep, warnings=(*rep.warnings, str(err)))
             if plots is not None:
                 outputs["plots"] = _plot(Path(plots), rep, series)
             rep = replace(rep, outputs=outputs, seconds=time.perf_counter() - t_start)
@@ -514,6 +523,9 @@ def identify_robot(
                 rep.write_json(report)
     finally:
         steps.close()
+    if refused is not None:
+        refused.report = rep  # type: ignore[attr-defined]
+        raise refused
     return rep
 
 

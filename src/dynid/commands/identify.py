@@ -108,25 +108,32 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid identify``."""
+    from dynid.exceptions import IdentificationError
     from dynid.logs import parse_joint_map, parse_lock
     from dynid.pipeline import identify_robot
 
-    report = identify_robot(
-        args.urdf,
-        args.logs,
-        out=args.out,
-        report=args.report,
-        validate=args.validate,
-        friction=args.friction,
-        armature=args.armature,
-        filter=args.filter,
-        estimator=args.estimator,
-        lock=parse_lock(args.lock) if args.lock else None,
-        joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
-        topic=args.topic,
-        max_gap=args.max_gap,
-        plots=args.plots,
-        progress=True,
-    )
+    try:
+        report = identify_robot(
+            args.urdf,
+            args.logs,
+            out=args.out,
+            report=args.report,
+            validate=args.validate,
+            friction=args.friction,
+            armature=args.armature,
+            filter=args.filter,
+            estimator=args.estimator,
+            lock=parse_lock(args.lock) if args.lock else None,
+            joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
+            topic=args.topic,
+            max_gap=args.max_gap,
+            plots=args.plots,
+            progress=True,
+        )
+    except IdentificationError as err:
+        # Identified, but the URDF was refused: show the report, then the error (exit code 2).
+        if getattr(err, "report", None) is not None:
+            print(err.report.table())  # type: ignore[attr-defined]
+        raise
     print(report.table())
     return 0
