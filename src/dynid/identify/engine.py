@@ -65,7 +65,7 @@ def _default_parametrization(robot: Robot) -> Any:
 
 def _make_estimator(estimator: Any, dt: float) -> Any:
     if isinstance(estimator, str):
-        from dynid.filters import parse_filter
+        from dynid.filters.spec import parse_filter
 
         return parse_filter(estimator, dt=dt)
     return estimator
@@ -215,18 +215,28 @@ def _identify_linear(
     extra: dict[str, Any] = {"weights": fit.weights}
     if method == "consistent":
         n_bodies = robot.model.njoints - 1
-        cf = fit_consistent(
-            y,
-            samples.tau,
-            n_bodies,
-            pi0,
-            weights=weights,
-            prior_weight=prior_weight,
-            start=pi,
-        )
+        # From the projected unconstrained estimate the solver can stop in a flat region of the
+        # log-Cholesky map far from the optimum (UR5, perturbed prior: 80x the residual of a
+        # start at the prior, which is physical by construction): keep the better of both starts.
+        # From a prior of point masses (arm4) "lm" stops at once (a tolerance met wrongly, 10
+        # evaluations), while "trf" reaches the noise floor.
+        fits = [
+            fit_consistent(
+                y,
+                samples.tau,
+                n_bodies,
+                pi0,
+                weights=weights,
+                prior_weight=prior_weight,
+                start=start_pi,
+                method=how,
+            )
+            for start_pi, how in ((pi, None), (None, "trf"))
+        ]
+        cf = min(fits, key=lambda f: float(np.sum((f.residual * weights) ** 2)))
         pi = cf.pi
         beta = base.from_standard(pi)
-        extra["solver_evaluations"] = cf.iterations
+        extra["solver_evaluations"] = sum(f.iterations for f in fits)
     residual = samples.tau - np.einsum("knp,p->kn", y, pi)
     beta_std = np.sqrt(np.clip(np.diag(fit.cov), 0.0, np.inf))
     for i in sorted(not_identified):
