@@ -9,12 +9,14 @@ the traceback instead).
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib
 import sys
+import warnings
 from collections.abc import Sequence
 
 from dynid import __version__
-from dynid.exceptions import DynidError
+from dynid.exceptions import DynidError, DynidWarning
 
 __all__ = ["build_parser", "main"]
 
@@ -44,6 +46,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    with warnings.catch_warnings():
+        warnings.showwarning = functools.partial(_show_warning, args.command)
+        return _run(args)
+
+
+def _show_warning(
+    command: str, message: Warning | str, category: type[Warning], *_: object
+) -> None:
+    """Print dynid's own warnings on one line, like its errors; others as Python prints them."""
+    if issubclass(category, DynidWarning):
+        print(f"dynid {command}: warning: {message}", file=sys.stderr)
+    else:
+        print(f"{category.__name__}: {message}", file=sys.stderr)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args) or 0)
     except DynidError as err:

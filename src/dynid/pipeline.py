@@ -17,6 +17,7 @@ import os
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -24,7 +25,14 @@ from typing import Any
 
 import numpy as np
 
-from dynid.exceptions import IdentificationError, InputError, ModelError, SignalError
+from dynid._threads import serial_blas
+from dynid.exceptions import (
+    IdentifiabilityWarning,
+    IdentificationError,
+    InputError,
+    ModelError,
+    SignalError,
+)
 from dynid.report import IdentificationReport, TorqueFit, torque_fit
 
 __all__ = ["ESTIMATORS", "FRICTION_MODELS", "identify_robot"]
@@ -85,20 +93,6 @@ class _Steps:
             with self._lock:
                 self.bar.close()
             self.bar = None
-
-
-@contextlib.contextmanager
-def _single_threaded_blas() -> Iterator[None]:
-    # The engine's matrices are small (p ≤ ~100 columns): threaded OpenBLAS gains nothing there,
-    # and on a loaded machine its threads made QR/SVD calls 20-100x slower (measured here: an
-    # end-to-end UR5 identification took 14 s instead of 2.4 s).
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - a declared dependency
-        yield
-        return
-    with threadpool_limits(limits=1, user_api="blas"):
-        yield
 
 
 def _source(item: Any) -> str:
@@ -303,6 +297,7 @@ def _plot(
     return paths
 
 
+@serial_blas
 def identify_robot(
     urdf: Any,
     logs: Any,
@@ -431,30 +426,32 @@ def identify_robot(
                 window = _window(est, first.dt)
             prepared = prepare_logs(raw_train, robot, min_samples=max(window, 2), **common)
         param = StandardInertial(robot, armature=armature, friction=friction)
-        with steps.step(
-            "identifying (automatic filter choice)" if isinstance(est, str) else "identifying"
+        with (
+            steps.step(
+                "identifying (automatic filter choice)" if isinstance(est, str) else "identifying"
+            ),
+            warnings.catch_warnings(),
         ):
-            # over: the consistent solver's rejected trial steps overflow by design (their
-            # residual is capped at 1e150, whose square scipy's trust-region code overflows).
-            with _single_threaded_blas(), np.errstate(over="ignore"):
-                try:
-                    result = identify(
-                        robot,
-                        list(prepared),
-                        parametrization=param,
-                        estimator=est,
-                        method=estimator,
-                        max_samples=MAX_SAMPLES if max_samples is None else max_samples,
-                    )
-                except ValueError as err:
-                    if isinstance(err, InputError):
-                        raise
-                    # The engine's own ValueErrors (e.g. no candidate filter fits) are about the
-                    # data, not a bug worth a traceback.
-                    names = ", ".join(_source(i) for i in train_items)
-                    raise SignalError(f"{names}: cannot identify: {err}") from err
+            # The report lists the identifiability warnings (result.warnings); don't repeat them.
+            warnings.simplefilter("ignore", IdentifiabilityWarning)
+            try:
+                result = identify(
+                    robot,
+                    list(prepared),
+                    parametrization=param,
+                    estimator=est,
+                    method=estimator,
+                    max_samples=MAX_SAMPLES if max_samples is None else max_samples,
+                )
+            except ValueError as err:
+                if isinstance(err, InputError):
+                    raise
+                # The engine's own ValueErrors (e.g. no candidate filter fits) are about the
+                # data, not a bug worth a traceback.
+                names = ", ".join(_source(i) for i in train_items)
+                raise SignalError(f"{names}: cannot identify: {err}") from err
         names = tuple(robot.joint_names)
-        with steps.step("predicting the training torques"), _single_threaded_blas():
+        with steps.step("predicting the training torques"):
             train_series = _series(robot, result, list(prepared))
             training = _torque_fit(
                 "training", [_source(i) for i in train_items], names, train_series
@@ -464,7 +461,7 @@ def identify_robot(
         val_notes: list[str] = []
         total = None
         if raw_val:
-            with steps.step("validating"), _single_threaded_blas():
+            with steps.step("validating"):
                 chosen = result.extra["filter"]
                 parts = []
                 for raw in raw_val:
@@ -482,9 +479,9 @@ def identify_robot(
                 pooled = _pool(parts)
                 total = _torque_fit("validation", [_source(i) for i in val_items], names, pooled)
                 series["validation"] = _plotted(pooled)
-        warnings = list(result.warnings)
+        notes = list(result.warnings)
         if armature:
-            warnings.append(
+            notes.append(
                 "armature identified (see the report's parameters) but not written: a URDF has no "
                 "field for rotor inertia"
             )
@@ -503,7 +500,7 @@ def identify_robot(
             validation=tuple(validation),
             validation_total=total,
             notes=tuple(dict.fromkeys([*prepared.notes, *val_notes])),
-            warnings=tuple(warnings),
+            warnings=tuple(notes),
             outputs=outputs,
         )
         refused: IdentificationError | None = None

@@ -194,11 +194,14 @@ def fit_consistent(
             pi, _ = unpack(x)
             out = np.concatenate([r_pi @ pi - z, sqrt_lam * (pi - prior)])
         # A trial step that overflows exp() gets a huge residual, so the solver backs off.
-        return np.nan_to_num(out, nan=1e150, posinf=1e150, neginf=-1e150)
+        # (Clipped at 1e50: products with the Jacobian, clipped alike, still fit in a double.)
+        return np.clip(np.nan_to_num(out, nan=1e50), -1e50, 1e50)
 
     def jac(x: np.ndarray) -> np.ndarray:
-        _, d = unpack(x)
-        return np.vstack([r_pi @ d, sqrt_lam[:, None] * d])
+        with np.errstate(over="ignore", invalid="ignore"):
+            _, d = unpack(x)
+            out = np.vstack([r_pi @ d, sqrt_lam[:, None] * d])
+        return np.clip(np.nan_to_num(out, nan=0.0), -1e50, 1e50)
 
     lower = np.full(p, -np.inf)
     lower[nb10:] = 0.0
