@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+import threadpoolctl
 
-import dynid.pipeline as pipeline
 from dynid import identify_robot, load_robot
 from dynid.identify.regressor import joint_torque_regressor
 from dynid.identify.samples import filter_logs
@@ -84,12 +84,13 @@ def main():
         out = tmp / "identified.urdf"
         times, cpu, report = end_to_end(urdf, npz, out, args.repeats)
         limited = min(times)
-        original = pipeline._single_threaded_blas
-        pipeline._single_threaded_blas = contextlib.nullcontext
+        # dynid._threads.serial_blas imports threadpool_limits at each call: make it a no-op.
+        original = threadpoolctl.threadpool_limits
+        threadpoolctl.threadpool_limits = lambda *a, **k: contextlib.nullcontext()
         try:
             threaded_times, _, _ = end_to_end(urdf, npz, out, max(1, args.repeats // 2))
         finally:
-            pipeline._single_threaded_blas = original
+            threadpoolctl.threadpool_limits = original
         r = report.result
         print(
             f"\n1. end to end, {args.duration:.0f} s UR5 log at 1 kHz ({log.n_samples} samples): "
