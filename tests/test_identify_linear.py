@@ -162,12 +162,15 @@ def test_consistent_fit_is_physical_and_matches_ols(ur5_data):
     tau_noisy = tau + 0.05 * rng.standard_normal(tau.shape)
     truth = _standard(model)
     prior = truth * (1 + 0.3 * rng.standard_normal(truth.size))
-    fit = fit_consistent(y, tau_noisy, model.njoints - 1, prior)
+    base = base_parameters(structural_regressor(model), _names(model))
+    ols = fit_linear(base.columns(y), tau_noisy)
+    # Start as the engine does: the unconstrained estimate, dependent parameters from the prior.
+    start = prior.copy()
+    start[base.independent] = ols.beta - base.K @ prior[base.dependent]
+    fit = fit_consistent(y, tau_noisy, model.njoints - 1, prior, start=start)
     for b in range(model.njoints - 1):
         j = pin.PseudoInertia.FromDynamicParameters(fit.pi[10 * b : 10 * b + 10]).toMatrix()
         assert np.linalg.eigvalsh(j).min() > 0
-    base = base_parameters(structural_regressor(model), _names(model))
-    ols = fit_linear(base.columns(y), tau_noisy)
     rms_c = np.sqrt(np.mean(fit.residual**2))
     rms_o = np.sqrt(np.mean(ols.residual**2))
     # UR5's URDF is physical, so the constraint costs (almost) nothing in residual.

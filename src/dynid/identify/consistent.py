@@ -42,6 +42,13 @@ __all__ = [
 _FLIP = np.eye(4)[::-1]
 # Smallest pseudo-inertia eigenvalue kept in results, relative to the largest.
 CONSISTENCY_MARGIN = 1e-9
+# By default starting points are moved this far (relative smallest pseudo-inertia eigenvalue)
+# inside the PD cone: from a projected unconstrained estimate on its boundary the log-Cholesky map
+# is flat and Levenberg-Marquardt stops at once (UR5: 13 evaluations at 40x the optimal residual
+# from a 1e-6 floor; from 1e-2, the optimum). The engine's retry from a prior of point masses
+# uses 1e-6 instead: from there trust-region reflective reaches the boundary optimum, from 1e-2
+# it stalls (arm4: 0.017 % against 0.4 % relative RMS).
+START_FLOOR = 1e-2
 
 
 def standard_from_log_cholesky(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -137,6 +144,7 @@ def fit_consistent(
     method: str | None = None,
     x_scale: str | float = "jac",
     tol: float = 1e-10,
+    start_floor: float = START_FLOOR,
 ) -> ConsistentFit:
     """Physically consistent least squares (see the module docstring).
 
@@ -159,6 +167,7 @@ def fit_consistent(
         method: ``scipy.optimize.least_squares`` method (default ``"lm"``, ``"trf"`` with bounds).
         x_scale: its ``x_scale``.
         tol: its ``xtol``, ``ftol`` and ``gtol``.
+        start_floor: smallest pseudo-inertia eigenvalue of the start, relative to the largest.
     """
     k, n, p = y.shape
     w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
@@ -176,7 +185,7 @@ def fit_consistent(
     x0 = np.empty(p)
     for b in range(n_bodies):
         sl = slice(10 * b, 10 * b + 10)
-        x0[sl] = log_cholesky_from_standard(nearest_consistent(x0_pi[sl]))
+        x0[sl] = log_cholesky_from_standard(nearest_consistent(x0_pi[sl], rel_floor=start_floor))
     x0[nb10:] = np.maximum(x0_pi[nb10:], 0.0)
 
     def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -28,7 +28,7 @@ import numpy as np
 from dynid._threads import serial_blas
 from dynid.exceptions import IdentifiabilityWarning, IdentificationError, InputError
 from dynid.identify.base import BaseParameters, base_parameters, structural_regressor
-from dynid.identify.consistent import fit_consistent
+from dynid.identify.consistent import START_FLOOR, fit_consistent
 from dynid.identify.linear import fit_linear, joint_weights
 from dynid.identify.regressor import joint_torque_regressor
 from dynid.identify.result import FilterSelection, IdentificationResult
@@ -43,6 +43,8 @@ LINEAR_METHODS = ("ols", "wls", "consistent")
 WARN_REL_STD = 25.0
 # ... and whose uncertainty moves the torques by more than this share of their RMS.
 WARN_TORQUE_SHARE = 1e-3
+# Weighted residual ratio (consistent / unconstrained) above which a second start is tried.
+CONSISTENT_RETRY = 1.01
 # Default cap on the samples used after decimation (see ``identify``'s ``max_samples``).
 MAX_SAMPLES = 8000
 # A data column whose RMS is below this fraction of its RMS under random excitation is unexcited.
@@ -215,13 +217,11 @@ def _identify_linear(
     extra: dict[str, Any] = {"weights": fit.weights}
     if method == "consistent":
         n_bodies = robot.model.njoints - 1
-        # From the projected unconstrained estimate the solver can stop in a flat region of the
-        # log-Cholesky map far from the optimum (UR5, perturbed prior: 80x the residual of a
-        # start at the prior, which is physical by construction): keep the better of both starts.
-        # From a prior of point masses (arm4) "lm" stops at once (a tolerance met wrongly, 10
-        # evaluations), while "trf" reaches the noise floor.
-        fits = [
-            fit_consistent(
+
+        def consistent(
+            start_pi: np.ndarray | None, how: str | None = None, floor: float = START_FLOOR
+        ) -> Any:
+            return fit_consistent(
                 y,
                 samples.tau,
                 n_bodies,
@@ -230,10 +230,23 @@ def _identify_linear(
                 prior_weight=prior_weight,
                 start=start_pi,
                 method=how,
+                start_floor=floor,
             )
-            for start_pi, how in ((pi, None), (None, "trf"))
-        ]
-        cf = min(fits, key=lambda f: float(np.sum((f.residual * weights) ** 2)))
+
+        def cost(f: Any) -> float:
+            return float(np.sum((f.residual * weights) ** 2))
+
+        # Levenberg-Marquardt from the projected unconstrained estimate reaches the optimum when
+        # it lies inside the cone of physical bodies (UR5: 8903.6279 against 8903.6275 for the
+        # unconstrained fit). When the optimum is on its boundary (arm4's point masses) the
+        # log-Cholesky map flattens and LM stalls (0.4 % relative RMS against 0.017 %); then the
+        # trust-region reflective method from the prior gets there (0.06 %), at ~20x the cost
+        # per evaluation, so it runs only when the first fit is clearly worse than the
+        # unconstrained one.
+        fits = [consistent(pi)]
+        if cost(fits[0]) > CONSISTENT_RETRY * float(np.sum((fit.residual * weights) ** 2)):
+            fits.append(consistent(None, "trf", 1e-6))
+        cf = min(fits, key=cost)
         pi = cf.pi
         beta = base.from_standard(pi)
         extra["solver_evaluations"] = sum(f.iterations for f in fits)
