@@ -189,6 +189,15 @@ class PaperRow:
     estimator: str
     notes: tuple[str, ...] = ()
 
+    @property
+    def label(self) -> str:
+        """Method and setting for tables and legends, e.g. ``regressive-harris auto M=128,n=6``."""
+        name = self.estimator
+        inner = name[name.find("(") + 1 : name.find(")")] if "(" in name else ""
+        if self.method == "regressive-harris":
+            inner = f"auto {inner}"
+        return f"{self.method} {inner}".strip()
+
     def rel_errors(self, truth: Sequence[float] = THETA_TRUE) -> np.ndarray:
         """Signed relative errors (θ̂ − θ)/θ (8,)."""
         t = np.asarray(truth, dtype=float)

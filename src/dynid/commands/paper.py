@@ -27,14 +27,11 @@ from dynid.exceptions import InputError
 
 __all__ = ["format_header", "format_row", "format_summary", "register", "run"]
 
-FIG1 = "fig1_frequency_response.png"
-FIG4 = "fig4_waveforms_{excitation}.png"
-ERRORS = "parameter_errors_{excitation}.png"
 GOAL_SECONDS = 60.0
 GOAL_ERROR = 0.01
 
 _VALUE_WIDTH = 8
-_LABEL_WIDTH = 34
+_LABEL_WIDTH = 33
 
 
 def register(subparsers: Any) -> None:
@@ -126,19 +123,10 @@ def _max_rel(theta: Sequence[float], truth: Sequence[float]) -> float:
     return max(abs(a - b) / abs(b) for a, b in zip(theta, truth, strict=True))
 
 
-def _setting(row: Any) -> str:
-    """The estimator's settings, e.g. ``auto M=128,n=6`` or ``7Hz``, for the table."""
-    name = row.estimator
-    inner = name[name.find("(") + 1 : name.find(")")] if "(" in name else ""
-    if row.method == "regressive-harris":
-        return f"auto {inner}"
-    return inner
-
-
 def format_header(names: Sequence[str]) -> str:
     """Column header of the identification table."""
     cols = "".join(f"{n:>{_VALUE_WIDTH}}" for n in names)
-    return f"  {'':<{_LABEL_WIDTH}}{cols}{'max err':>11}{'time':>8}"
+    return f"  {'':<{_LABEL_WIDTH}}{cols}{'max err':>10}{'time':>7}"
 
 
 def format_paper_rows(truth: Sequence[float]) -> list[str]:
@@ -148,16 +136,15 @@ def format_paper_rows(truth: Sequence[float]) -> list[str]:
     lines = [f"  {'true θ':<{_LABEL_WIDTH}}{_values(truth)}"]
     for label, theta in PAPER_ESTIMATES.items():
         err = _pct(_max_rel(theta, truth))
-        lines.append(f"  {'paper: ' + label:<{_LABEL_WIDTH}}{_values(theta)}{err:>11}")
+        lines.append(f"  {'paper: ' + label:<{_LABEL_WIDTH}}{_values(theta)}{err:>10}")
     return lines
 
 
 def format_row(row: Any) -> str:
     """One identification as a table line: method [setting], θ̂, worst error, time."""
-    label = f"{row.method} {_setting(row)}".strip()
     return (
-        f"  {label:<{_LABEL_WIDTH}}{_values(row.theta)}{_pct(row.max_rel_error):>11}"
-        f"{row.seconds:>7.2f}s"
+        f"  {row.label:<{_LABEL_WIDTH}}{_values(row.theta)}{_pct(row.max_rel_error):>10}"
+        f"{row.seconds:>6.2f}s"
     )
 
 
@@ -302,57 +289,6 @@ def _check_outputs(args: argparse.Namespace) -> tuple[Path | None, Path | None]:
     return plots_dir, json_path
 
 
-def write_plots(result: Any, plots_dir: Path) -> list[Path]:
-    """Fig. 1, Fig. 4 (waveforms) and the parameter errors per method, as PNG files."""
-    from dynid.paper import PAPER_ESTIMATES, THETA_TRUE
-    from dynid.plots.filters import plot_frequency_response
-    from dynid.plots.identification import plot_method_errors
-    from dynid.plots.trajectories import plot_waveforms
-    from dynid.robot import load_robot
-
-    plots_dir.mkdir(parents=True, exist_ok=True)
-    written = [plot_frequency_response(plots_dir / FIG1)]
-    robot = load_robot("arm4")
-    for excitation, log in result.logs.items():
-        spec = result.excitations[excitation]
-        path = plots_dir / FIG4.format(excitation=excitation)
-        plot_waveforms(
-            log,
-            robot=robot,
-            path=path,
-            title=f"Fig. 4: joint waveforms ({log.source})",
-        )
-        written.append(path)
-        shown = next(
-            (
-                name
-                for name in ("quantized+noise", "quantized", "exact")
-                if any(r.log == name and r.excitation == excitation for r in result.rows)
-            ),
-            None,
-        )
-        errors: dict[str, Any] = {}
-        for r in result.rows:
-            if r.excitation == excitation and r.log == shown and r.method != "exact-derivatives":
-                errors[f"{r.method} {_setting(r)}".strip()] = r.rel_errors(THETA_TRUE)
-        if excitation == "steps" and shown == "quantized+noise":
-            for label in ("filters, noise", "finite differences, noise"):
-                theta = PAPER_ESTIMATES[label]
-                errors[f"paper: {label}"] = [
-                    (a - b) / b for a, b in zip(theta, THETA_TRUE, strict=True)
-                ]
-        if errors:
-            path = plots_dir / ERRORS.format(excitation=excitation)
-            plot_method_errors(
-                errors,
-                result.names,
-                path=path,
-                title=f"arm4 parameter errors, {shown} log, {spec.name} excitation",
-            )
-            written.append(path)
-    return written
-
-
 def _tune(args: argparse.Namespace, excitations: Sequence[str]) -> int:
     from dynid.paper import BUTTERWORTH_HZ, SAVGOL, tune_baselines
 
@@ -440,8 +376,10 @@ def run(args: argparse.Namespace) -> int:
             show_row(row)
     print(format_summary(result))
     if plots_dir is not None:
-        written = write_plots(result, plots_dir)
-        print("\nwrote " + ", ".join(str(p) for p in written))
+        from dynid.plots.paper import write_paper_figures
+
+        written = write_paper_figures(result, plots_dir)
+        print("\nwrote:\n" + "\n".join(f"  {p}" for p in written))
     if json_path is not None:
         with atomic_path(json_path) as tmp:
             tmp.write_text(json.dumps(result.to_dict(), indent=2) + "\n", encoding="utf-8")
