@@ -307,3 +307,19 @@ def test_written_figures_show_the_waveforms(short_log, tmp_path):
     assert len(lines) == 4
     for j, line in enumerate(lines):
         np.testing.assert_array_equal(line.get_ydata(), short_log.q[:, j])
+
+
+def test_frozen_baseline_settings_are_near_the_best_of_their_sweep():
+    """SAVGOL / BUTTERWORTH_HZ come from tune_baselines: on a (quick) calibration log they stay
+    within 2× of the best setting of the sweep."""
+    from dynid.paper import BUTTERWORTH_GRID, BUTTERWORTH_HZ, SAVGOL, SAVGOL_GRID, tune_baselines
+
+    rows = tune_baselines(excitations=("fourier",), quick=True)
+    for method, grid, used in (
+        ("savgol", SAVGOL_GRID, SAVGOL["fourier"][0]),
+        ("butterworth", BUTTERWORTH_GRID, BUTTERWORTH_HZ["fourier"]),
+    ):
+        sel = {r.setting: r.max_rel_error for r in rows if r.method == method}
+        assert sorted(sel) == sorted(float(g) for g in grid)
+        assert all(np.isfinite(v) and v > 0 for v in sel.values())
+        assert sel[float(used)] <= 2 * min(sel.values())

@@ -110,7 +110,7 @@ def _pct(fraction: float) -> str:
     p = 100.0 * fraction
     if not math.isfinite(p):
         return f"{p} %"
-    if p >= 1e4:
+    if p >= 1e3:
         return f"{p:.1e} %"
     return f"{p:.3g} %" if p >= 0.01 else f"{p:.2g} %"
 
@@ -171,17 +171,17 @@ def format_filters(filter_errors: Sequence[float], experiment: Any) -> str:
         f"   over the interior ({e.margin} samples left out at each end). The paper: difference "
         "quotient 11 %,",
         "   its regressive filter < 0.02 % (a 'calibration error' it does not define).",
-        f"     {'difference quotient':<48}{_pct(dq.rel_rms):>10}   (energy ratio "
+        f"     {'difference quotient':<53}{_pct(dq.rel_rms):>10}   (energy ratio "
         f"{_pct(dq.energy)})",
     ]
     if table is not None:
         lines.append(
-            f"     {table.estimator + ' (the table filter of the paper)':<48}"
+            f"     {table.estimator + ' (as in the paper)':<53}"
             f"{_pct(table.rel_rms):>10}   (its bias: {_pct(table.bias)})"
         )
     lines += [
-        f"     {best_h.estimator + ' (best Harris)':<48}{_pct(best_h.rel_rms):>10}",
-        f"     {best_r.estimator + ' (best rectangular)':<48}{_pct(best_r.rel_rms):>10}",
+        f"     {best_h.estimator + ' (best Harris)':<53}{_pct(best_h.rel_rms):>10}",
+        f"     {best_r.estimator + ' (best rectangular)':<53}{_pct(best_r.rel_rms):>10}",
         "   (`dynid filters` prints all the filters and the definitions)",
     ]
     return "\n".join(lines)
@@ -244,7 +244,7 @@ def format_summary(result: Any) -> str:
         fails = best is None or all(r.max_rel_error > 10 * best.max_rel_error for r in fd.values())
         lines.append(
             f"  finite differences, quantized+noise: worst parameter {worst}: "
-            f"{'fail, as in the paper' if fails else 'do NOT fail'} (paper: l1 98 % off)"
+            f"{'fail, as in the paper' if fails else 'do NOT fail'} (its l1: 98 % off)"
         )
     full = not result.settings["quick"]
     lines.append(
@@ -302,14 +302,18 @@ def _tune(args: argparse.Namespace, excitations: Sequence[str]) -> int:
             sel = [r for r in rows if r.excitation == excitation and r.method == method]
             best = min(sel, key=lambda r: r.max_rel_error)
             used = SAVGOL[excitation][0] if method == "savgol" else BUTTERWORTH_HZ[excitation]
-            cells = "  ".join(
-                f"{r.setting:g}{'' if unit == 'M' else ' Hz'}: {_pct(r.max_rel_error)}" for r in sel
-            )
-            print(f"  {excitation:<8}{method:<12}{cells}")
+
+            def show(value: float, unit: str = unit) -> str:
+                return f"M = {value:g}" if unit == "M" else f"{value:g} Hz"
+
             print(
-                f"  {'':<20}best {best.setting:g}{' Hz' if unit == 'Hz' else ''}; "
-                f"the table uses {used:g}{' Hz' if unit == 'Hz' else ''}"
+                f"  {excitation:<8}{method:<12}{unit:<8}"
+                + "".join(f"{r.setting:>10g}" for r in sel)
             )
+            print(
+                f"  {'':<20}{'max err':<8}" + "".join(f"{_pct(r.max_rel_error):>10}" for r in sel)
+            )
+            print(f"  {'':<20}best {show(best.setting)}; the table uses {show(used)}")
     return 0
 
 

@@ -76,17 +76,19 @@ def plot_paper_errors(
     Returns:
         The matplotlib ``Figure`` (bar ``k`` of method ``m`` is patch ``m * 8 + k``).
     """
+    from dynid.plots._figure import save_figure
     from dynid.plots.identification import plot_method_errors
 
     log, errors = method_errors(result, excitation)
     if not errors:
         raise InputError(f"no derivative-method rows for excitation {excitation!r}")
-    return plot_method_errors(
-        errors,
-        result.names,
-        path=path,
-        title=f"arm4 parameter errors, {excitation} excitation, {log} log",
+    fig = plot_method_errors(
+        errors, result.names, title=f"arm4 parameter errors, {excitation} excitation, {log} log"
     )
+    # plot_method_errors widens the figure with every method; 12 in keeps it legible on a page.
+    fig.set_size_inches(12.0, 4.5)
+    save_figure(fig, path)
+    return fig
 
 
 def write_paper_figures(result: Any, directory: str | os.PathLike[str]) -> list[Path]:
