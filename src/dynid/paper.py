@@ -22,10 +22,11 @@ Setup, chosen to be fair to every method (the README's "Reproducing the paper" g
   as ``dynid simulate --seed`` would.
 - The identifying model starts 30 % off on every parameter (``start_factor`` = 1.3): the robot
   handed to :func:`~dynid.identify.engine.identify` holds the start values, not the truth.
-- Every row uses at most :data:`MAX_SAMPLES` samples after decimation and at most
-  :data:`MAX_EVALUATIONS` residual evaluations of the nonlinear solver; the rows that converge need
-  about 40. Finite differences never converge (the solver wanders while its error grows) and stop
-  at that cap.
+- Every row uses at most :data:`MAX_SAMPLES` samples after decimation, and the nonlinear solver
+  the same cap :data:`MAX_EVALUATIONS` on its function evaluations (scipy's ``max_nfev``, which
+  does not count those of its finite-difference Jacobian). The full table never reaches it: the
+  converging rows take 30–45 residual passes (Jacobian included); finite differences 27–171,
+  while the solver runs away to a wrong point, often on the bounds.
 - ``regressive-harris`` is the engine's automatic choice (``estimator="auto"``) on each log;
   ``regressive-rectangular`` is fixed (:data:`RECTANGULAR`); ``savgol`` (cubic, the usual choice)
   and ``butterworth`` (4th-order zero-phase low-pass, then central differences) have their one
@@ -104,7 +105,7 @@ METHODS = (
 
 #: Cap on the samples each identification uses after decimation (the engine's ``max_samples``).
 MAX_SAMPLES = 2000
-#: Cap on the nonlinear solver's residual evaluations, the same for every row.
+#: Cap on the nonlinear solver's function evaluations (``max_nfev``), the same for every row.
 MAX_EVALUATIONS = 100
 #: Fixed regressive filter with the rectangular window (eq. (21)): the paper's M = 100, with n = 4
 #: because n = 3 (the paper's) biases q̈ (|G₂(10)| is 2.84 % low) and so breaks eq. (26).
@@ -178,6 +179,7 @@ class PaperRow:
         seconds: wall time of the identification [s] (the automatic filter choice included).
         estimator: the derivative estimator actually used (e.g. the filter ``auto`` chose).
         notes: the engine's warnings (solver stopped, poorly identified parameters).
+        evaluations: residual evaluations of the nonlinear solver.
     """
 
     log: str
@@ -188,6 +190,7 @@ class PaperRow:
     seconds: float
     estimator: str
     notes: tuple[str, ...] = ()
+    evaluations: int | None = None
 
     @property
     def label(self) -> str:
@@ -367,6 +370,7 @@ def _identify_row(
         seconds=seconds,
         estimator=result.estimator,
         notes=notes,
+        evaluations=result.extra.get("solver_evaluations"),
     )
 
 

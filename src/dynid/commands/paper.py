@@ -198,7 +198,7 @@ def format_table_intro(result_settings: dict[str, Any], names: Sequence[str]) ->
         "max err = max |θ̂ − θ| / θ",
         f"   logs: exact, 16-bit quantised, quantised + noise σ = 1 LSB (seed {s['seed']}); "
         f"≤ {s['max_samples']} samples and",
-        f"   ≤ {s['max_evaluations']} solver evaluations per row; time = wall time of each "
+        f"   a solver cap of {s['max_evaluations']} evaluations per row; time = wall time of each "
         "identification.",
         "   regressive-harris: automatic M, n; regressive-rectangular: fixed; savgol (cubic) and",
         "   butterworth: tuned per excitation with the truth known, on another noise draw",
