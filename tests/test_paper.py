@@ -323,3 +323,19 @@ def test_frozen_baseline_settings_are_near_the_best_of_their_sweep():
         assert sorted(sel) == sorted(float(g) for g in grid)
         assert all(np.isfinite(v) and v > 0 for v in sel.values())
         assert sel[float(used)] <= 2 * min(sel.values())
+
+
+def test_worker_processes_give_the_serial_rows():
+    kwargs = {
+        "logs": ("exact",),
+        "methods": ("exact-derivatives", "butterworth"),
+        "quick": True,
+    }
+    serial = run_paper(**kwargs)
+    parallel = run_paper(jobs=2, **kwargs)
+    assert [(r.excitation, r.method) for r in parallel.rows] == [
+        (e, m) for e in ("steps", "fourier") for m in ("exact-derivatives", "butterworth")
+    ]
+    for a, b in zip(serial.rows, parallel.rows, strict=True):
+        np.testing.assert_array_equal(a.theta, b.theta)
+    assert set(parallel.logs) == {"steps", "fourier"}
