@@ -21,7 +21,7 @@ from dynid.exceptions import DynidError, DynidWarning
 __all__ = ["build_parser", "main"]
 
 # Subcommand modules, in the order ``dynid --help`` lists them.
-COMMANDS: tuple[str, ...] = ("filters", "simulate", "identify", "view", "plot")
+COMMANDS: tuple[str, ...] = ("paper", "identify", "simulate", "filters", "view", "plot")
 
 
 def build_parser() -> argparse.ArgumentParser:
