@@ -8,14 +8,15 @@ filters (automatic filter choice), and compare with finite differences. Run:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 import numpy as np
 
 from dynid import load_robot
 from dynid.identify.engine import identify
 from dynid.measurement import Measurement
+from dynid.paper import excitation_spec, setpoint
 from dynid.parametrization import PointMassChain
-from dynid.setpoints import FourierSetpoint
 from dynid.simulate import simulate
 
 THETA = np.array([50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2])  # [kg] x4, [m] x4 (the paper's θ)
@@ -24,15 +25,11 @@ THETA = np.array([50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2])  # [kg] x4, [m] x4 (the pa
 def main(duration: float = 30.0) -> dict[str, float]:
     """Simulate, identify, print a table; return the largest relative error per method."""
     robot = load_robot("arm4")
-    setpoint = FourierSetpoint.default(
-        robot,
-        duration,
-        amplitude=[2.5, 1.5, 1.5, 1.5],
-        velocity_fraction=0.9,
-        max_frequency=5.0,
-        torque_fraction=0.8,
+    # The band-limited multisine of `dynid paper`, stronger than the default for m1's sake.
+    spec = dataclasses.replace(excitation_spec("fourier"), duration=duration)
+    log = simulate(
+        robot, setpoint(robot, spec), duration, measurement=Measurement(bits=16, noise=1.0)
     )
-    log = simulate(robot, setpoint, duration, measurement=Measurement(bits=16, noise=1.0))
     param = PointMassChain(robot)
     errors = {}
     for label, estimator in (("regressive (auto)", "auto"), ("finite differences", "finite")):

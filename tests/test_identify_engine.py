@@ -5,6 +5,7 @@ paper's section "Identification", eq. (25), is exact when eq. (26) holds exactly
 chain θ is the paper's [50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2].
 """
 
+import dataclasses
 import json
 
 import numpy as np
@@ -25,24 +26,18 @@ from dynid.filters.spec import parse_filter
 from dynid.identify.engine import identify, predict_torques
 from dynid.identify.samples import filter_logs
 from dynid.measurement import Measurement
+from dynid.paper import excitation_spec
+from dynid.paper import setpoint as paper_setpoint
 from dynid.parametrization import PointMassChain, StandardInertial
-from dynid.setpoints import FourierSetpoint
 from dynid.simulate import default_setpoint, simulate
 
 THETA = np.array([50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2])
 
 
 def rich_fourier(robot, duration):
-    """The band-limited Fourier set-point that `dynid paper` uses for arm4."""
-    return FourierSetpoint.default(
-        robot,
-        duration,
-        amplitude=[2.5, 1.5, 1.5, 1.5],
-        velocity_fraction=0.9,
-        max_frequency=5.0,
-        torque_fraction=0.8,
-        seed=0,
-    )
+    """The band-limited Fourier set-point of `dynid paper` (stronger than the default)."""
+    spec = dataclasses.replace(excitation_spec("fourier"), duration=duration)
+    return paper_setpoint(robot, spec)
 
 
 @pytest.fixture(scope="module")

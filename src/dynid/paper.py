@@ -267,6 +267,13 @@ def _load_arm4() -> Any:
     return load_robot("arm4")
 
 
+def setpoint(robot: Any, spec: ExcitationSpec, *, seed: int = 0) -> Any:
+    """The set-point of excitation ``spec`` for ``robot`` (seeded levels / phases)."""
+    from dynid.simulate import default_setpoint
+
+    return default_setpoint(robot, spec.name, spec.duration, seed=seed, **spec.options)
+
+
 def make_logs(
     robot: Any, spec: ExcitationSpec, *, seed: int = 0, logs: Sequence[str] = LOGS
 ) -> dict[str, Log]:
@@ -285,13 +292,18 @@ def make_logs(
         conversion — the same as ``simulate(..., measurement=Measurement(), seed=seed)``.
     """
     from dynid.measurement import Measurement
-    from dynid.simulate import default_setpoint, simulate
+    from dynid.simulate import simulate
 
     unknown = [name for name in logs if name not in LOGS]
     if unknown:
         raise InputError(f"unknown log {unknown[0]!r}; use one of: {', '.join(LOGS)}")
-    setpoint = default_setpoint(robot, spec.name, spec.duration, seed=seed, **spec.options)
-    exact = simulate(robot, setpoint, spec.duration, measurement=Measurement.exact(), seed=seed)
+    exact = simulate(
+        robot,
+        setpoint(robot, spec, seed=seed),
+        spec.duration,
+        measurement=Measurement.exact(),
+        seed=seed,
+    )
     out: dict[str, Log] = {}
     sensors = {
         "exact": None,
