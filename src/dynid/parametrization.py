@@ -149,6 +149,10 @@ class PointMassChain(Parametrization):
     """
 
     linear = False
+    #: The torques are a polynomial of this degree in the lengths for a fixed motion (positions,
+    #: velocities and accelerations of every point are linear in the lengths): the identification
+    #: engine builds that polynomial once instead of a regressor pass per trial length.
+    length_degree = 2
 
     def __init__(
         self,

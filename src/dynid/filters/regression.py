@@ -250,7 +250,14 @@ class RegressionFilter(DerivativeEstimator):
         return cls(half_width, order, window=window, dt=dt, edges=edges, **kwargs)
 
     def with_dt(self, dt: float) -> RegressionFilter:
-        """The same filter (half-width in samples, window, order) for another period ``dt`` [s]."""
+        """The same filter (half-width in samples, window, order) for another period ``dt`` [s].
+
+        Returns this filter itself when ``dt`` equals its own to rounding (1e-9 relative): a
+        log's period estimated from its time stamps differs from the nominal one by a few ulps,
+        and rebuilding the edge taps costs more than the filtering.
+        """
+        if abs(float(dt) - self.dt) <= 1e-9 * self.dt:
+            return self
         return type(self)(
             self.half_width,
             self.order,

@@ -22,15 +22,17 @@ known:
    q̈, far worse for narrow filters than white noise.
 4. **Rehearsal**: every candidate filter (Harris window, orders 4 and 6, half-widths on a
    geometric grid from ~10 ms to ~0.3 s, then the two geometric midpoints around the best)
-   identifies θ from the synthetic log; its score is the error
-   with respect to θ_p — the largest relative parameter error for nonlinear (physical)
-   parametrizations, and for linear ones the relative torque error the estimate makes on random
-   motions (the structural regressor of :mod:`dynid.identify.base`: positions within the limits,
-   unit-variance velocities and accelerations), averaged over joints.
+   identifies θ from the synthetic log; its score is the error with respect to θ_p — the largest
+   relative parameter error for nonlinear (physical) parametrizations, and for linear ones the
+   relative torque error the estimate makes on random motions (the structural regressor of
+   :mod:`dynid.identify.base`: positions within the limits, unit-variance velocities and
+   accelerations), averaged over joints.
+5. **Successive halving over noise draws**: all candidates are rehearsed on one noise draw, the
+   four best on two more, and the best mean wins (a single draw lets a filter win by luck).
 
-The smallest score wins; every candidate's score is reported. On the paper's arm4 this ranking
-follows the true parameter errors closely (see the README's figures). It assumes white measurement
-noise; quantisation of slowly moving positions is only approximately white.
+Every candidate's score is reported. On the paper's arm4 this ranking follows the true parameter
+errors closely (see the README's figures). It assumes white measurement noise, apart from the
+quantisation it reproduces.
 """
 
 from __future__ import annotations
@@ -74,6 +76,9 @@ REHEARSAL_SAMPLES = 1500
 # Nonlinear solver evaluations per rehearsal: a poor filter's estimate is poor long before its
 # solver converges, and its score only needs to be poor.
 REHEARSAL_EVALUATIONS = 40
+REPLICATES = 3
+# Candidates rehearsed on every noise draw (the others on the first only).
+FINALISTS = 4
 
 
 def candidate_filters(
@@ -253,6 +258,7 @@ class Bootstrap:
         seed: seed of the synthetic noise.
         knot_seconds: knot spacing of the surrogate spline [s].
         trim_edges: as in :func:`dynid.identify.samples.filter_logs`.
+        replicates: independent noise draws.
     """
 
     def __init__(
@@ -264,6 +270,7 @@ class Bootstrap:
         seed: int = 0,
         knot_seconds: float = KNOT_SECONDS,
         trim_edges: bool = True,
+        replicates: int = 1,
     ) -> None:
         self.robot = robot
         self.logs = list(logs)
@@ -274,14 +281,26 @@ class Bootstrap:
         knots = max(2, round(knot_seconds / dt))
         self.surrogates = [surrogate(log, knots) for log in self.logs]
         rng = np.random.default_rng(seed)
-        self.q_draws = [rng.standard_normal(log.q.shape) for log in self.logs]
-        self.tau_draws = [rng.standard_normal(log.tau.shape) for log in self.logs]
+        self.replicates = int(replicates)
+        self.q_draws = [
+            [rng.standard_normal(log.q.shape) for log in self.logs] for _ in range(replicates)
+        ]
+        self.tau_draws = [
+            [rng.standard_normal(log.tau.shape) for log in self.logs] for _ in range(replicates)
+        ]
 
-    def synthetic(self, theta: np.ndarray) -> list[Log]:
-        """The logs as they would be measured if the robot had parameters ``theta``."""
+    def synthetic(self, theta: np.ndarray, replicate: int = 0) -> list[Log]:
+        """The logs as they would be measured if the robot had parameters ``theta``.
+
+        ``replicate`` selects one of the independent noise draws.
+        """
         out = []
         for log, s, dq_, dt_ in zip(
-            self.logs, self.surrogates, self.q_draws, self.tau_draws, strict=True
+            self.logs,
+            self.surrogates,
+            self.q_draws[replicate],
+            self.tau_draws[replicate],
+            strict=True,
         ):
             tau = predict_at(self.robot, self.param, theta, s)
             out.append(
@@ -362,27 +381,41 @@ def choose_filter(
     if not candidates:
         raise ValueError(f"logs too short for any candidate filter ({shortest} samples)")
     boot = Bootstrap(
-        robot, logs, param, seed=seed, knot_seconds=knot_seconds, trim_edges=trim_edges
+        robot,
+        logs,
+        param,
+        seed=seed,
+        knot_seconds=knot_seconds,
+        trim_edges=trim_edges,
+        replicates=REPLICATES,
     )
     pilot_m = int(np.clip(round(pilot_seconds / dt), 5, max(shortest // 4, 5)))
     pilot = boot.estimate(logs, RegressionFilter(pilot_m, 4, dt=dt), start, max_evaluations=None)
-    synthetic = boot.synthetic(pilot)
+    synthetic = [boot.synthetic(pilot, r) for r in range(boot.replicates)]
     score = _Score(robot, param, pilot)
 
-    def rehearse(cand: Any) -> float:
+    def rehearse(cand: Any, replicate: int) -> float:
         try:
-            return score(boot.estimate(synthetic, cand, pilot))
+            return score(boot.estimate(synthetic[replicate], cand, pilot))
         except ValueError:
             return float("inf")
 
+    # Successive halving: every candidate on the first noise draw, then the FINALISTS best ones
+    # on the other draws too; the winner has the best mean (one draw alone lets a filter win by
+    # luck: on the paper's steps, single-draw choices missed m1 by up to 28 %, three-draw ones by
+    # at most 4.2 % over five seeds).
     candidates = list(candidates)
-    scores = [rehearse(c) for c in candidates]
-    best = int(np.argmin(scores))
+    draws = [[rehearse(c, 0)] for c in candidates]
     if explicit is None:
+        best = int(np.argmin([d[0] for d in draws]))
         for cand in _neighbours(candidates, candidates[best], shortest):
             candidates.append(cand)
-            scores.append(rehearse(cand))
-        best = int(np.argmin(scores))
+            draws.append([rehearse(cand, 0)])
+    finalists = np.argsort([d[0] for d in draws])[:FINALISTS]
+    for i in finalists:
+        draws[i] += [rehearse(candidates[i], r) for r in range(1, boot.replicates)]
+    scores = [float(np.mean(d)) for d in draws]
+    best = int(finalists[np.argmin([scores[i] for i in finalists])])
     chosen = candidates[best]
     selection = FilterSelection(
         chosen=chosen.name,

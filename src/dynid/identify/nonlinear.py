@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 import scipy.optimize
 
 from dynid.identify.regressor import joint_torque_regressor
@@ -39,6 +40,78 @@ WARN_REL_STD = 25.0
 _STEP = 1e-6
 
 
+class _LengthPolynomial:
+    r"""Exact polynomial form of the mass columns in the lengths.
+
+    When the torques are a polynomial of known degree in the lengths for fixed motion (a chain
+    of point masses whose lengths only translate joints and masses along link axes: positions,
+    velocities and accelerations are linear in the lengths, so the torques
+    :math:`\sum_o m_o J_o^T (\ddot p_o - g)` are quadratic), its coefficients follow from the
+    columns at as many length vectors as there are monomials. Every later evaluation is a
+    contraction instead of a regressor pass over all samples: the solver's iterations and
+    finite-difference Jacobians become almost free. Variables are scaled, u = (l − l0)/s, and
+    the design points are 0, ±½ eᵢ and ½(eᵢ + eⱼ) for degree 2 (otherwise a seeded random
+    design with twice as many points as monomials, solved by least squares).
+    """
+
+    def __init__(self, evaluate: Any, center: np.ndarray, degree: int) -> None:
+        import itertools
+
+        self.center = np.asarray(center, dtype=float)
+        self.scale = np.maximum(np.abs(self.center), 1e-2)
+        n = self.center.size
+        self.terms = [
+            combo
+            for k in range(degree + 1)
+            for combo in itertools.combinations_with_replacement(range(n), k)
+        ]
+        if degree == 2:
+            eye = np.eye(n)
+            points = [np.zeros(n), *(0.5 * eye), *(-0.5 * eye)]
+            points += [0.5 * (eye[i] + eye[j]) for i in range(n) for j in range(i + 1, n)]
+            u = np.array(points)
+        else:
+            u = np.random.default_rng(0).uniform(-0.5, 0.5, (2 * len(self.terms), n))
+        blocks = []
+        for ui in u:
+            ym, y0 = evaluate(self.center + self.scale * ui)
+            blocks.append(np.concatenate([ym, y0[..., None]], axis=-1))
+        shape = blocks[0].shape
+        values = np.stack(blocks).reshape(len(blocks), -1)
+        # pinv of the small design matrix once, then one product (lstsq with K·n·c right-hand
+        # sides was 30x slower).
+        coef = np.linalg.pinv(self._monomials(u)) @ values
+        self.coef = coef.reshape(len(self.terms), *shape)
+
+    def reduce(self, target: np.ndarray) -> None:
+        """Precompute the QR reduction of the least-squares problem against ``target`` (K, n).
+
+        Every residual Σₖ φₖ(l) Cₖ w − target lies in the span of the coefficient columns and
+        the target, so one QR of [C₀ … C_T, target] gives an equivalent residual with as many
+        rows as columns there (4 + 1 mass columns x 15 monomials + 1 for arm4, against K·n).
+        """
+        t = len(self.terms)
+        c = self.coef.shape[-1]
+        mat = np.moveaxis(self.coef.reshape(t, -1, c), 0, 1).reshape(-1, t * c)
+        _, r = scipy.linalg.qr(np.column_stack([mat, target.reshape(-1)]), mode="economic")
+        self.r_blocks = np.moveaxis(r[:, : t * c].reshape(-1, t, c), 1, 0)
+        self.r_target = r[:, -1]
+
+    def reduced(self, lengths: np.ndarray) -> np.ndarray:
+        """The reduced columns (rows, c) at these lengths (after :meth:`reduce`)."""
+        u = (np.asarray(lengths, dtype=float) - self.center) / self.scale
+        phi = self._monomials(u[None, :])[0]
+        return np.tensordot(phi, self.r_blocks, axes=1)
+
+    def _monomials(self, u: np.ndarray) -> np.ndarray:
+        return np.column_stack([np.prod(u[:, list(t)], axis=1) for t in self.terms])
+
+    def __call__(self, lengths: np.ndarray) -> np.ndarray:
+        u = (np.asarray(lengths, dtype=float) - self.center) / self.scale
+        phi = self._monomials(u[None, :])[0]
+        return np.tensordot(phi, self.coef, axes=1)
+
+
 class _MassLengthModel:
     """τ̂(θ) = Y(l) (C m + b) for a parametrization linear in ``param.masses``."""
 
@@ -50,6 +123,7 @@ class _MassLengthModel:
         self.theta0 = np.array(theta0, dtype=float)
         self.im = np.arange(param.size)[param.masses]
         self.il = np.arange(param.size)[param.lengths]
+        self._poly: _LengthPolynomial | None = None
 
     def theta(self, lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
         th = self.theta0.copy()
@@ -59,6 +133,15 @@ class _MassLengthModel:
 
     def columns(self, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Mass columns Y C (K, n, nm) and the constant part Y b (K, n) at these lengths."""
+        degree = getattr(self.param, "length_degree", None)
+        if degree is None:
+            return self._columns(lengths)
+        if self._poly is None:
+            self._poly = _LengthPolynomial(self._columns, self.theta0[self.il], int(degree))
+        both = self._poly(lengths)
+        return both[..., :-1], both[..., -1]
+
+    def _columns(self, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         zero = self.theta(lengths, np.zeros(self.im.size))
         self.param.apply(self.model, zero)
         s = self.samples
@@ -72,11 +155,22 @@ class _MassLengthModel:
         c = np.column_stack(cols)
         return y @ c, y @ b
 
-    def masses(self, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Best masses for these lengths (bounded linear LS) and the residual vector."""
-        ym, y0 = self.columns(lengths)
-        a = ym.reshape(-1, self.im.size)
-        rhs = (self.samples.tau - y0).reshape(-1)
+    def masses(
+        self, lengths: np.ndarray, *, reduced: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Best masses for these lengths (bounded linear LS) and the residual vector.
+
+        With ``reduced`` (and a length polynomial) the residual is the QR-reduced one of
+        :meth:`_LengthPolynomial.reduce`: same norm up to a constant, a few dozen entries.
+        """
+        if reduced and self._poly is not None:
+            b = self._poly.reduced(lengths)
+            a = b[:, :-1]
+            rhs = self._poly.r_target - b[:, -1]
+        else:
+            ym, y0 = self.columns(lengths)
+            a = ym.reshape(-1, self.im.size)
+            rhs = (self.samples.tau - y0).reshape(-1)
         lo = self.param.lower[self.im]
         hi = self.param.upper[self.im]
         scale = np.linalg.norm(a, axis=0)
@@ -84,9 +178,12 @@ class _MassLengthModel:
         m = np.linalg.lstsq(a / scale, rhs, rcond=None)[0] / scale
         if np.any(m < lo) or np.any(m > hi):
             # Only when the unconstrained optimum leaves the bounds (e.g. m ≥ 0 violated).
-            with np.errstate(invalid="ignore", over="ignore"):
-                sol = scipy.optimize.lsq_linear(a / scale, rhs, bounds=(lo * scale, hi * scale))
-            m = sol.x / scale
+            if np.all(lo == 0) and np.all(np.isinf(hi)):
+                m = scipy.optimize.nnls(a / scale, rhs)[0] / scale
+            else:
+                with np.errstate(invalid="ignore", over="ignore"):
+                    sol = scipy.optimize.lsq_linear(a / scale, rhs, bounds=(lo * scale, hi * scale))
+                m = sol.x / scale
         return m, a @ m - rhs
 
 
@@ -134,11 +231,15 @@ def _varpro(
     lo, hi = param.lower[mm.il], param.upper[mm.il]
     x0 = np.clip(start[mm.il], lo + 1e-12, hi)
     nfev = 0
+    mm.columns(x0)  # builds the length polynomial where the parametrization has one
+    reduced = mm._poly is not None
+    if reduced:
+        mm._poly.reduce(samples.tau)
 
     def fun(x: np.ndarray) -> np.ndarray:
         nonlocal nfev
         nfev += 1
-        return mm.masses(x)[1]
+        return mm.masses(x, reduced=reduced)[1]
 
     sol = scipy.optimize.least_squares(
         fun,
@@ -148,7 +249,7 @@ def _varpro(
         x_scale=np.maximum(np.abs(x0), 1e-3),
         diff_step=_STEP,
         # Relative tolerances of 1e-10 on a physical parameter are far below any identification
-        # error; tighter ones only add evaluations (one regressor pass each).
+        # error; tighter ones only add evaluations.
         xtol=1e-10,
         ftol=1e-10,
         gtol=1e-10,
