@@ -323,7 +323,8 @@ def _fields(
     nfev: int,
 ) -> dict[str, Any]:
     std = np.sqrt(np.clip(np.diag(cov), 0.0, np.inf))
-    rel = 100.0 * std / np.maximum(np.abs(theta), 1e-300)
+    with np.errstate(over="ignore", divide="ignore"):
+        rel = 100.0 * std / np.maximum(np.abs(theta), 1e-300)
     for i in np.flatnonzero(~np.isfinite(rel) | (rel > WARN_REL_STD)):
         notes.append(f"parameter {names[i]!r} is poorly identified (rel. std {rel[i]:.3g} %)")
     return {
