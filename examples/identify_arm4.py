@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import warnings
 
 import numpy as np
 
 from dynid import load_robot
+from dynid.exceptions import IdentifiabilityWarning
 from dynid.identify.engine import identify
 from dynid.measurement import Measurement
 from dynid.paper import excitation_spec, setpoint
@@ -33,10 +35,16 @@ def main(duration: float = 30.0) -> dict[str, float]:
     param = PointMassChain(robot)
     errors = {}
     for label, estimator in (("regressive (auto)", "auto"), ("finite differences", "finite")):
-        result = identify(robot, log, parametrization=param, estimator=estimator, start=1.3 * THETA)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", IdentifiabilityWarning)
+            result = identify(
+                robot, log, parametrization=param, estimator=estimator, start=1.3 * THETA
+            )
         err = np.abs(result.theta / THETA - 1)
         errors[label] = float(err.max())
         print(f"{label:20s} {result.estimator:30s} max error {100 * err.max():9.3f} %")
+        if caught:
+            print(f"   {len(caught)} identifiability warnings, e.g.: {caught[0].message}")
         print(
             "   "
             + "  ".join(f"{n}={v:.4g}" for n, v in zip(param.names, result.theta, strict=True))
