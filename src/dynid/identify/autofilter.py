@@ -280,6 +280,7 @@ class Bootstrap:
         dt = self.logs[0].dt
         knots = max(2, round(knot_seconds / dt))
         self.surrogates = [surrogate(log, knots) for log in self.logs]
+        self._torques: tuple[bytes, list[np.ndarray]] = (b"", [])
         rng = np.random.default_rng(seed)
         self.replicates = int(replicates)
         self.q_draws = [
@@ -294,15 +295,22 @@ class Bootstrap:
 
         ``replicate`` selects one of the independent noise draws.
         """
+        key = np.asarray(theta, dtype=float).tobytes()
+        if self._torques[0] != key:
+            # The noise-free torques are the same for every noise draw: compute them once.
+            self._torques = (
+                key,
+                [predict_at(self.robot, self.param, theta, s) for s in self.surrogates],
+            )
         out = []
-        for log, s, dq_, dt_ in zip(
+        for log, s, tau, dq_, dt_ in zip(
             self.logs,
             self.surrogates,
+            self._torques[1],
             self.q_draws[replicate],
             self.tau_draws[replicate],
             strict=True,
         ):
-            tau = predict_at(self.robot, self.param, theta, s)
             out.append(
                 Log(
                     t=log.t,
