@@ -339,3 +339,17 @@ def test_worker_processes_give_the_serial_rows():
     for a, b in zip(serial.rows, parallel.rows, strict=True):
         np.testing.assert_array_equal(a.theta, b.theta)
     assert set(parallel.logs) == {"steps", "fourier"}
+
+
+def test_markdown_table_lists_every_row(tmp_path):
+    from dynid.commands.paper import markdown_table
+    from dynid.paper import run_paper
+
+    result = run_paper(
+        quick=True, excitations=("fourier",), logs=("exact",), methods=("exact-derivatives",)
+    )
+    text = markdown_table(result)
+    lines = text.strip().splitlines()
+    assert lines[0].startswith("| excitation | log | method (setting) | m1")
+    assert len(lines) == 2 + 1 + 3 + len(result.rows)
+    assert "exact-derivatives" in lines[-1] and "fourier" in lines[-1]

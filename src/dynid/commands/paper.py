@@ -44,6 +44,9 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("--json", metavar="FILE", help="write theta_true, filter_errors, rows")
     parser.add_argument(
+        "--markdown", metavar="FILE", help="write the identification table as Markdown"
+    )
+    parser.add_argument(
         "--plots", metavar="DIR", help="write Fig. 1, Fig. 4 and the parameter errors into DIR"
     )
     parser.add_argument(
@@ -388,4 +391,32 @@ def run(args: argparse.Namespace) -> int:
         with atomic_path(json_path) as tmp:
             tmp.write_text(json.dumps(result.to_dict(), indent=2) + "\n", encoding="utf-8")
         print(f"wrote {json_path}")
+    if args.markdown:
+        with atomic_path(args.markdown) as tmp:
+            tmp.write_text(markdown_table(result), encoding="utf-8")
+        print(f"wrote {args.markdown}")
     return 0
+
+
+def markdown_table(result: Any) -> str:
+    """The identification table as Markdown: the paper's rows, then ours (as in the README)."""
+    from dynid.paper import PAPER_ESTIMATES
+
+    names = result.names
+    head = "| excitation | log | method (setting) | " + " | ".join(names) + " | max err | time |"
+    lines = [head, "|---|---|---|" + "---:|" * (len(names) + 2)]
+    truth = result.theta_true
+    lines.append("| | | **true θ** | " + " | ".join(_num(v) for v in truth) + " | | |")
+    for label, theta in PAPER_ESTIMATES.items():
+        tag = "noise" if "noise" in label else "no noise"
+        err = _pct(_max_rel(theta, truth))
+        method = "regressive filters" if label.startswith("filters") else "finite differences"
+        cells = " | ".join(_num(v) for v in theta)
+        lines.append(f"| paper's steps | {tag} | **paper**: {method} | {cells} | {err} | |")
+    for row in result.rows:
+        cells = " | ".join(_num(v) for v in row.theta)
+        lines.append(
+            f"| {row.excitation} | {row.log} | {row.label} | {cells} | "
+            f"{_pct(row.max_rel_error)} | {row.seconds:.2f}s |"
+        )
+    return "\n".join(lines) + "\n"
