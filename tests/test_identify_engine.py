@@ -220,3 +220,13 @@ def test_filter_specs(spec, kind, order):
 def test_bad_filter_specs(spec):
     with pytest.raises(FilterConfigError, match="filter"):
         parse_filter(spec, dt=1e-3)
+
+
+def test_decimated_filtering_equals_full_rate_filtering(arm4, arm4_noisy):
+    # The kept samples are computed by direct correlation with the interior taps when the
+    # stride is large; they must equal the full-rate filter's outputs at those samples.
+    est = RegressionFilter(60, 4, dt=arm4_noisy.dt)
+    fast = filter_logs([arm4_noisy], est, stride=20)
+    full = est.apply(arm4_noisy.q)[:, 60:-60:20]
+    np.testing.assert_allclose(fast.ddq, full[2], rtol=1e-9, atol=1e-9 * np.abs(full[2]).max())
+    np.testing.assert_allclose(fast.tau, est.apply(arm4_noisy.tau)[0][60:-60:20], rtol=1e-12)

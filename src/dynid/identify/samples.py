@@ -60,6 +60,29 @@ def auto_stride(estimator: Any) -> int:
     return max(1, int(getattr(estimator, "edge_samples", 0)) // 8)
 
 
+def _decimated(est: Any, edge: int, stride: int) -> bool:
+    """Whether to evaluate only the kept samples, by direct correlation with the interior taps.
+
+    Only for estimators with interior ``kernels`` whose edges are trimmed (every kept sample is
+    then an interior one): the cost is (K / stride)·(2M + 1) per output instead of a full-rate
+    FFT filtering of K samples, less once the stride is a twelfth of the window or more (the
+    cap on samples makes it so for long logs).
+    """
+    m = getattr(est, "half_width", None)
+    # Measured break-even: (2M + 1) / stride ≈ 15 taps per kept sample against the FFT path.
+    return m is not None and hasattr(est, "kernels") and edge >= m and 2 * m + 1 <= 12 * stride
+
+
+def _interior_at(est: Any, x: np.ndarray, keep: slice, outputs: int) -> np.ndarray:
+    """Outputs 0..outputs-1 of ``est`` at the samples ``keep`` of ``x`` (K, n) [units/s^i]."""
+    m = int(est.half_width)
+    taps = np.asarray(est.kernels)[:outputs]  # (outputs, 2M + 1)
+    windows = np.lib.stride_tricks.sliding_window_view(x, 2 * m + 1, axis=0)  # (K-2M, n, 2M+1)
+    start, stop, step = keep.indices(x.shape[0])
+    sel = windows[start - m : stop - m : step]
+    return np.moveaxis(np.tensordot(sel, taps, axes=([2], [1])), -1, 0)
+
+
 def filter_logs(
     logs: Sequence[Log],
     estimator: Any,
@@ -94,10 +117,10 @@ def filter_logs(
         if truth:
             if log.dq is None or log.ddq is None:
                 raise SignalError(f"{name}: no ground-truth dq_/ddq_ columns", file=log.source)
+            keep = slice(0, log.n_samples, stride)
             q = log.q_true if log.q_true is not None else log.q
             tau = log.tau_true if log.tau_true is not None else log.tau
-            cols = (q, log.dq, log.ddq, tau)
-            edge = 0
+            cols = tuple(c[keep] for c in (q, log.dq, log.ddq, tau))
         else:
             if estimator.order < 2:
                 raise SignalError(f"the derivative estimator must give 2 derivatives: {estimator}")
@@ -110,10 +133,17 @@ def filter_logs(
                     "filter",
                     file=log.source,
                 )
-            d = est.apply(log.q, axis=0)
-            cols = (d[0], d[1], d[2], est.apply(log.tau, axis=0)[0])
-        keep = slice(edge, log.n_samples - edge, stride)
+            keep = slice(edge, log.n_samples - edge, stride)
+            finite = np.isfinite(log.q).all() and np.isfinite(log.tau).all()
+            if finite and _decimated(est, edge, stride):
+                d = _interior_at(est, log.q, keep, 3)
+                tau = _interior_at(est, log.tau, keep, 1)[0]
+            else:
+                # Full-rate filtering (which also names any non-finite sample).
+                d = est.apply(log.q, axis=0)[:, keep]
+                tau = est.apply(log.tau, axis=0)[0][keep]
+            cols = (d[0], d[1], d[2], tau)
         kept = len(range(*keep.indices(log.n_samples)))
-        parts.append((*(c[keep] for c in cols), np.full(kept, index), log.t[keep]))
+        parts.append((*cols, np.full(kept, index), log.t[keep]))
     stacked = [np.concatenate([p[i] for p in parts]) for i in range(6)]
     return Samples(*stacked)
