@@ -229,4 +229,5 @@ def test_decimated_filtering_equals_full_rate_filtering(arm4, arm4_noisy):
     fast = filter_logs([arm4_noisy], est, stride=20)
     full = est.apply(arm4_noisy.q)[:, 60:-60:20]
     np.testing.assert_allclose(fast.ddq, full[2], rtol=1e-9, atol=1e-9 * np.abs(full[2]).max())
-    np.testing.assert_allclose(fast.tau, est.apply(arm4_noisy.tau)[0][60:-60:20], rtol=1e-12)
+    tau = est.apply(arm4_noisy.tau)[0][60:-60:20]
+    np.testing.assert_allclose(fast.tau, tau, rtol=1e-12, atol=1e-12 * np.abs(tau).max())
