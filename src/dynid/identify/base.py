@@ -132,8 +132,11 @@ def base_parameters(
     if len(names) != p:
         raise ValueError(f"{len(names)} names for {p} regressor columns")
     norms = np.linalg.norm(y, axis=0)
-    scale = np.where(norms > 0, norms, 1.0)
-    ys = y / scale
+    # A column of rounding noise (a parameter that never acts, such as arm4's link2.my, ~1e-15)
+    # would look independent once scaled to unit norm: treat it as zero.
+    live = norms > tol * norms.max() if norms.size and norms.max() > 0 else norms > 0
+    scale = np.where(live, norms, 1.0)
+    ys = np.where(live, y / scale, 0.0)
     # QR without pivoting, columns in the order of π (bodies from the base outwards): a column is
     # dependent when it adds nothing to the span of the columns before it. This keeps the proximal
     # parameters and regroups the distal ones onto them (Khalil's convention), which gives
