@@ -61,6 +61,7 @@ from dynid.setpoints import FourierSetpoint
 __all__ = [
     "CRITERIA",
     "DEFAULT_FILTER",
+    "DEFAULT_SPAN",
     "PASSBAND_TOLERANCE",
     "ExcitationResult",
     "StartResult",
@@ -77,6 +78,10 @@ CRITERIA = ("cond", "logdet")
 DEFAULT_FILTER = "harris:80:4"
 #: Largest relative error of G_0, G_1, G_2 accepted up to the highest harmonic.
 PASSBAND_TOLERANCE = 0.01
+#: Default largest peak-to-peak motion of a joint [rad]: half a turn. URDF limits are often those
+#: of a joint that may turn freely (UR5: ±2π), and nothing here knows the floor or the robot's own
+#: links; a wider motion is asked for with ``span`` (``inf``: the whole range).
+DEFAULT_SPAN = np.pi
 #: Longest default period [s] (Swevers' 0.1 Hz base frequency).
 DEFAULT_LONGEST_PERIOD = 10.0
 # Forward-difference step of the objective's gradient (variables are O(1)).
@@ -182,15 +187,10 @@ def _log_sigma(gram: np.ndarray) -> np.ndarray:
     return 0.5 * np.log(np.maximum(lam, np.finfo(float).tiny))
 
 
-def _criterion(log_sigma: np.ndarray, criterion: str, sharpness: float) -> np.ndarray:
-    """The objective of log σ (..., r): log condition number, its smooth version, -log det/r."""
-    from scipy.special import logsumexp
-
+def _criterion(log_sigma: np.ndarray, criterion: str) -> np.ndarray:
+    """The objective of log σ (..., r): log condition number, or -log det(ŶᵀŶ)/r."""
     if criterion == "cond":
         return log_sigma[..., -1] - log_sigma[..., 0]
-    if criterion == "softcond":
-        p = sharpness
-        return (logsumexp(p * log_sigma, axis=-1) + logsumexp(-p * log_sigma, axis=-1)) / p
     return -2.0 * log_sigma.mean(axis=-1)
 
 
@@ -334,7 +334,7 @@ def _limits(
     vel = _per_joint("velocity limit", velocity_limit, robot, robot.velocity_limit)
     eff = _per_joint("torque limit", torque_limit, robot, robot.effort_limit)
     acc = _per_joint("acceleration limit", acceleration_limit, robot, np.full(n, np.inf))
-    span = _per_joint("span", span, robot, np.full(n, np.nan))
+    asked = _per_joint("span", span, robot, np.full(n, np.nan))
     mid = 0.5 * (lower + upper)
     center = _per_joint("center", center, robot, np.full(n, np.nan))
     for j, joint in enumerate(names):
@@ -365,13 +365,14 @@ def _limits(
                 f"acceleration limit of joint {joint} must be > 0 [rad/s²], got {acc[j]:.6g}",
                 joint=joint,
             )
-        if not np.isnan(span[j]):
-            if not span[j] > 0:
-                raise InputError(f"span of joint {joint} must be > 0 [rad], got {span[j]}")
-            if span[j] > room * (1 + 1e-12):
+        if not np.isnan(asked[j]):
+            if not asked[j] > 0:
+                raise InputError(f"span of joint {joint} must be > 0 [rad], got {asked[j]}")
+            if np.isfinite(asked[j]) and asked[j] > room * (1 + 1e-12):
                 raise ConstraintError(
-                    f"span {span[j]:.4g} rad of joint {joint} is wider than its range "
-                    f"[{lower[j]:.4g}, {upper[j]:.4g}] less the margins ({room:.4g} rad)",
+                    f"span {asked[j]:.4g} rad of joint {joint} is wider than its range "
+                    f"[{lower[j]:.4g}, {upper[j]:.4g}] less the margins ({room:.4g} rad); "
+                    f"use --span {joint}={room:.4g} or less",
                     joint=joint,
                 )
         if not np.isnan(center[j]) and not (
@@ -383,14 +384,11 @@ def _limits(
                 joint=joint,
             )
     box_lo, box_hi = lower + margin, upper - margin
-    has_span = ~np.isnan(span)
+    span = np.minimum(np.where(np.isnan(asked), DEFAULT_SPAN, asked), box_hi - box_lo)
     c = np.where(np.isnan(center), mid, center)
-    lo_s = np.where(has_span, np.maximum(box_lo, c - span / 2), box_lo)
-    hi_s = np.where(has_span, np.minimum(box_hi, c + span / 2), box_hi)
-    # A span centred too near a limit is shifted inside the range rather than cut.
-    lo_s = np.where(has_span, np.minimum(lo_s, box_hi - span), lo_s)
-    hi_s = np.where(has_span, np.maximum(hi_s, box_lo + span), hi_s)
-    lo_s = np.where(has_span, np.maximum(lo_s, hi_s - span), lo_s)
+    # The span around the centre, shifted inside the range if the centre is near a limit.
+    lo_s = np.clip(c - span / 2, box_lo, box_hi - span)
+    hi_s = lo_s + span
     tq = np.full(n, np.inf) if torque_fraction is None else torque_fraction * eff
     return _Limits(
         lower=lo_s,
@@ -497,7 +495,6 @@ class _Problem:
     ) -> None:
         self.robot, self.basis, self.limits, self.base = robot, basis, limits, base
         self.armature, self.friction, self.criterion = armature, friction, criterion
-        self.sharpness = 8.0
         self.n = robot.nq
         self.m = basis.m
         self.mid = 0.5 * (limits.lower + limits.upper)
@@ -515,6 +512,7 @@ class _Problem:
         self.torque_rho = 1.0
         self._linear = self._linear_matrix()
         self._cache: tuple[bytes, float] | None = None
+        self._torque_cache: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self.evaluations = 0
 
     # -- trajectories ---------------------------------------------------------------------------
@@ -551,7 +549,7 @@ class _Problem:
         )
         yb = self.base.columns(y).reshape(b, k * self.n, self.base.rank)
         self.evaluations += b
-        return _criterion(_log_sigma(_normalised_gram(yb)), criterion or self.criterion, self.sharpness)
+        return _criterion(_log_sigma(_normalised_gram(yb)), criterion or self.criterion)
 
     def objective(self, x: np.ndarray) -> float:
         """The criterion at x (cached for the gradient call at the same point)."""
@@ -598,6 +596,12 @@ class _Problem:
 
     def _torque_terms(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Scaled torques τ/τ_max (K, n) on the constraint grid and their Jacobian (K, n, n·m)."""
+        key = x.tobytes()
+        if self._torque_cache is None or self._torque_cache[0] != key:
+            self._torque_cache = (key, *self._torque_eval(x))
+        return self._torque_cache[1], self._torque_cache[2]
+
+    def _torque_eval(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         import pinocchio as pin
 
         from dynid.dynamics import COULOMB_EPS, friction_torque
@@ -659,22 +663,29 @@ class _Problem:
 
     # -- starts ---------------------------------------------------------------------------
 
-    def random_start(self, rng: np.random.Generator, fill: float = 0.5) -> np.ndarray:
-        """Random coefficients scaled so that the limits are used up to ``fill``."""
+    def random_start(self, rng: np.random.Generator, fill: float = 0.9) -> np.ndarray:
+        """Random coefficients, every joint scaled to use its limits up to ``fill``.
+
+        Coefficients are N(0, 1) in the scaled variables (sine and cosine amplitudes ∝ 1/k),
+        the centre is the middle of the box; each joint is scaled so that its position,
+        velocity and acceleration reach ``fill`` of their limits, then joints whose torque
+        exceeds ``fill`` of its limit are shrunk until none does.
+        """
         x = rng.standard_normal((self.n, self.m))
-        x[:, 0] = 0.0  # start at the centre of the box
-        x = x.reshape(-1)
-        ax = np.abs(self._linear @ x).max()
-        x *= fill * self.rho / ax
+        x[:, 0] = 0.0
+        for j in range(self.n):
+            block = self._linear[:, j * self.m : (j + 1) * self.m]
+            rows = np.any(block != 0, axis=1)
+            x[j] *= fill * self.rho / np.abs(block[rows] @ x[j]).max()
         if self.has_torque():
             for _ in range(30):
-                r, _ = self._torque_terms(x)
+                r, _ = self._torque_terms(x.reshape(-1))
                 worst = np.abs(r).max(axis=0)
                 if np.all(worst <= fill):
                     break
-                shrink = np.where(worst > fill, 0.8 * fill / worst, 1.0)
-                x = (x.reshape(self.n, self.m) * np.repeat(shrink, 1)[:, None]).reshape(-1)
-        return x
+                # The torque is not proportional to the amplitude (gravity): shrink and re-check.
+                x *= np.where(worst > fill, 0.9 * fill / worst, 1.0)[:, None]
+        return x.reshape(-1)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -687,7 +698,8 @@ class StartResult:
     """One start of the optimiser.
 
     Attributes:
-        seed: seed of the start's random coefficients.
+        candidate: index c of the screened random trajectory the start came from (drawn with
+            the seed sequence [seed, c]).
         condition_number: condition number reached (objective grid).
         objective: the criterion's value reached.
         feasible: whether the limits hold on the constraint grid.
@@ -696,7 +708,7 @@ class StartResult:
         message: SLSQP's exit message.
     """
 
-    seed: int
+    candidate: int
     condition_number: float
     objective: float
     feasible: bool
@@ -792,7 +804,7 @@ class ExcitationResult:
             f"({self.improvement:.1f}x higher)",
             f"optimised by {self.criterion} from {len(self.starts)} starts in "
             f"{self.seconds:.1f} s ({self.evaluations} trajectory evaluations)"
-            + (f"; best start seed {best.seed}" if best else ""),
+            + (f"; best start: candidate {best.candidate}" if best else ""),
             "peak use of the limits: "
             + ", ".join(
                 f"{k} {float(np.max(v)):.0%}" for k, v in self.usage.items() if np.max(v) > 0
@@ -960,7 +972,8 @@ def design_excitation(
     criterion: str = "cond",
     seed: int = 0,
     starts: int = 4,
-    max_iterations: int = 100,
+    screen: int = 16,
+    max_iterations: int = 150,
     rest: bool = True,
     margin: Any = 0.1,
     span: Any = None,
@@ -998,12 +1011,15 @@ def design_excitation(
         passband_tolerance: relative error defining the accurate passband (1 %).
         criterion: ``"cond"`` (condition number) or ``"logdet"`` (D-optimality).
         seed: seed of the random starts and of the random baseline.
-        starts: number of optimiser starts.
+        starts: number of optimiser starts: the best of ``screen × starts`` random
+            trajectories within the limits.
+        screen: random candidates screened per start.
         max_iterations: SLSQP iterations per start.
         rest: start and end at rest (q̇ = q̈ = 0); needs H >= 2.
         margin: distance kept from the position limits [rad], scalar, (n,) or {joint: value}.
         span: largest peak-to-peak motion per joint [rad] (scalar, (n,) or {joint: value});
-            default: the whole range within the margins.
+            default π (:data:`DEFAULT_SPAN`) or the range within the margins if narrower;
+            ``inf``: the whole range.
         center: centre of the span per joint [rad] (default: mid-range).
         position_limits: override of the URDF's position limits, (n, 2) or {joint: (lo, hi)}.
         velocity_limit: override of the velocity limits [rad/s].
@@ -1099,23 +1115,31 @@ def design_excitation(
             constraints.append(
                 {"type": "ineq", "fun": problem.torque, "jac": problem.torque_jac}
             )
-        for s in range(starts):
+        # Screening: the landscape has many local optima, so the optimiser starts from the best
+        # of many random candidates (cheap: one batched regressor call for all of them).
+        candidates = np.array(
+            [
+                problem.random_start(np.random.default_rng([seed, c]))
+                for c in range(screen * starts)
+            ]
+        )
+        scores = problem._values(candidates)
+        for s in np.argsort(scores, kind="stable")[:starts].tolist():
             t0 = time.perf_counter()
-            x0 = problem.random_start(np.random.default_rng([seed, s]))
             sol = scipy.optimize.minimize(
                 problem.objective,
-                x0,
+                candidates[s],
                 jac=problem.gradient,
                 constraints=constraints,
                 method="SLSQP",
-                options={"maxiter": max_iterations, "ftol": 1e-7},
+                options={"maxiter": max_iterations, "ftol": 1e-9},
             )
             x = np.asarray(sol.x, dtype=float)
             feasible = problem.violation(x) <= 1e-6
             f = problem.objective(x)
             results.append(
                 StartResult(
-                    seed=s,
+                    candidate=s,
                     condition_number=float(np.exp(_log_cond(problem, x))),
                     objective=f,
                     feasible=feasible,
@@ -1243,7 +1267,7 @@ def _enforce_dense(
             jac=problem.gradient,
             constraints=constraints,
             method="SLSQP",
-            options={"maxiter": iters, "ftol": 1e-7},
+            options={"maxiter": iters, "ftol": 1e-9},
         )
         x = np.asarray(sol.x, dtype=float)
     peak = _dense_torque_usage(problem, x, dt)
