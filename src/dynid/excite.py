@@ -61,6 +61,7 @@ from dynid.setpoints import FourierSetpoint
 __all__ = [
     "CRITERIA",
     "DEFAULT_FILTER",
+    "DEFAULT_MIN_MOTION",
     "DEFAULT_SPAN",
     "PASSBAND_TOLERANCE",
     "ExcitationResult",
@@ -82,6 +83,11 @@ PASSBAND_TOLERANCE = 0.01
 #: of a joint that may turn freely (UR5: ±2π), and nothing here knows the floor or the robot's own
 #: links; a wider motion is asked for with ``span`` (``inf``: the whole range).
 DEFAULT_SPAN = np.pi
+#: Default floor on every joint's motion: RMS deviation from its mean ≥ 0.2 × half its span. The
+#: column-normalised condition number does not see how *much* a column is excited, only how
+#: independent it is: without a floor the optimiser left arm4's joint 1 within 0.1 rad, and its
+#: torque then drowned in the sensor noise.
+DEFAULT_MIN_MOTION = 0.2
 #: Longest default period [s] (Swevers' 0.1 Hz base frequency).
 DEFAULT_LONGEST_PERIOD = 10.0
 # Forward-difference step of the objective's gradient (variables are O(1)).
@@ -187,11 +193,25 @@ def _log_sigma(gram: np.ndarray) -> np.ndarray:
     return 0.5 * np.log(np.maximum(lam, np.finfo(float).tiny))
 
 
-def _criterion(log_sigma: np.ndarray, criterion: str) -> np.ndarray:
-    """The objective of log σ (..., r): log condition number, or -log det(ŶᵀŶ)/r."""
+def _criterion(yb: np.ndarray, criterion: str, weight: np.ndarray) -> np.ndarray:
+    r"""The objective of stacked base regressors ``yb`` (..., K, n, r).
+
+    ``"cond"``: log σ_max/σ_min of the column-normalised regressor. ``"logdet"``:
+    :math:`-\frac1r \log\det(Y^T W^2 Y / K)`, rows weighted by ``weight`` (n,) [1/N·m], computed
+    as the log column norms plus the log-determinant of the normalised matrix, which keeps it
+    accurate whatever the units of the columns.
+    """
+    k, n, r = yb.shape[-3:]
     if criterion == "cond":
-        return log_sigma[..., -1] - log_sigma[..., 0]
-    return -2.0 * log_sigma.mean(axis=-1)
+        ls = _log_sigma(_normalised_gram(yb.reshape(*yb.shape[:-3], k * n, r)))
+        return ls[..., -1] - ls[..., 0]
+    yw = (yb * weight[:, None]).reshape(*yb.shape[:-3], k * n, r)
+    gram = np.swapaxes(yw, -1, -2) @ yw / k
+    d2 = np.einsum("...ii->...i", gram)
+    tiny = np.finfo(float).tiny
+    d = np.sqrt(np.maximum(d2, tiny))
+    ls = _log_sigma(gram / (d[..., :, None] * d[..., None, :]))
+    return -(np.log(np.maximum(d2, tiny)) + 2.0 * ls).mean(axis=-1)
 
 
 def _figures(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -288,11 +308,13 @@ def _per_joint(
 
 @dataclass(frozen=True)
 class _Limits:
-    lower: np.ndarray  # box the motion must stay in (margin and span applied) [rad]
+    lower: np.ndarray  # box the motion must stay in: range less margins, or the centred span [rad]
     upper: np.ndarray
+    span: np.ndarray  # largest peak-to-peak motion [rad] (<= upper - lower)
     velocity: np.ndarray  # [rad/s]
     acceleration: np.ndarray  # [rad/s²] (inf: not constrained)
     torque: np.ndarray  # [N·m] (inf: not constrained)
+    torque_range: np.ndarray  # effort limits [N·m] (weights of the D-criterion)
     joint_lower: np.ndarray  # the robot's own position limits [rad]
     joint_upper: np.ndarray
 
@@ -335,7 +357,6 @@ def _limits(
     eff = _per_joint("torque limit", torque_limit, robot, robot.effort_limit)
     acc = _per_joint("acceleration limit", acceleration_limit, robot, np.full(n, np.inf))
     asked = _per_joint("span", span, robot, np.full(n, np.nan))
-    mid = 0.5 * (lower + upper)
     center = _per_joint("center", center, robot, np.full(n, np.nan))
     for j, joint in enumerate(names):
         width = upper[j] - lower[j]
@@ -385,17 +406,21 @@ def _limits(
             )
     box_lo, box_hi = lower + margin, upper - margin
     span = np.minimum(np.where(np.isnan(asked), DEFAULT_SPAN, asked), box_hi - box_lo)
-    c = np.where(np.isnan(center), mid, center)
-    # The span around the centre, shifted inside the range if the centre is near a limit.
-    lo_s = np.clip(c - span / 2, box_lo, box_hi - span)
-    hi_s = lo_s + span
+    # With a centre the span is a fixed window (shifted inside the range if the centre is near
+    # a limit); without one the window may lie anywhere in the range (the optimiser places it).
+    fixed = ~np.isnan(center)
+    lo_w = np.clip(center - span / 2, box_lo, box_hi - span)
+    lo_s = np.where(fixed, lo_w, box_lo)
+    hi_s = np.where(fixed, lo_w + span, box_hi)
     tq = np.full(n, np.inf) if torque_fraction is None else torque_fraction * eff
     return _Limits(
         lower=lo_s,
         upper=hi_s,
+        span=span,
         velocity=velocity_fraction * vel,
         acceleration=acc,
         torque=tq,
+        torque_range=eff,
         joint_lower=lower,
         joint_upper=upper,
     )
@@ -478,7 +503,13 @@ def _grid(period: float, points: int) -> np.ndarray:
 
 
 class _Problem:
-    """Objective and constraints of the design, in the scaled variables x (n·m,)."""
+    """Objective and constraints of the design in the variables z = [x (n·m), e (n_w)].
+
+    x holds the scaled Fourier variables of every joint (:class:`_Basis`), e the centre of the
+    span window of the joints whose span is narrower than their box (scaled like x): the window
+    is free, so the constraint ``|q_j(t) - c_j| <= S_j / 2`` with c_j a variable bounds the
+    peak-to-peak motion by S_j, linearly.
+    """
 
     def __init__(
         self,
@@ -492,13 +523,17 @@ class _Problem:
         criterion: str,
         objective_points: int,
         grid_points: int,
+        min_motion: float = 0.0,
     ) -> None:
         self.robot, self.basis, self.limits, self.base = robot, basis, limits, base
         self.armature, self.friction, self.criterion = armature, friction, criterion
         self.n = robot.nq
         self.m = basis.m
+        self.nx = self.n * self.m
         self.mid = 0.5 * (limits.lower + limits.upper)
         self.half = 0.5 * (limits.upper - limits.lower)
+        self.windowed = np.flatnonzero(limits.span < (limits.upper - limits.lower) * (1 - 1e-9))
+        self.size = self.nx + self.windowed.size
         period = 2 * np.pi / basis.omega
         h = basis.harmonics
         self.t_obj = _grid(period, objective_points)
@@ -510,6 +545,13 @@ class _Problem:
         step = period / (grid_points * h)
         self.rho = 1.0 - (h * basis.omega * step) ** 2 / 8.0
         self.torque_rho = 1.0
+        self.min_motion = min_motion
+        # Sine and cosine rows of T: 0.5 |T_osc x_j|² is the mean square of q_j - c_j over s_j².
+        self._osc = basis.T[1:]
+        # Rows of the D-criterion in units of each joint's torque range: the torque sensors'
+        # resolution (and noise) scales with it.
+        ref = limits.torque_range
+        self.weight = 1.0 / np.where(np.isfinite(ref) & (ref > 0), ref, 1.0)
         self._linear = self._linear_matrix()
         self._cache: tuple[bytes, float] | None = None
         self._torque_cache: tuple[bytes, np.ndarray, np.ndarray] | None = None
@@ -517,97 +559,107 @@ class _Problem:
 
     # -- trajectories ---------------------------------------------------------------------------
 
-    def states(self, x: np.ndarray, mats: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
-        """(q, q̇, q̈), each (K, n), of variables x (n·m,) on the grid of ``mats``."""
-        xm = x.reshape(self.n, self.m)
+    def states(self, z: np.ndarray, mats: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+        """(q, q̇, q̈), each (K, n), of variables z on the grid of ``mats``."""
+        xm = z[: self.nx].reshape(self.n, self.m)
         p0, p1, p2 = mats
         q = self.mid + (p0 @ xm.T) * self.half
         return q, (p1 @ xm.T) * self.half, (p2 @ xm.T) * self.half
 
+    def setpoint(self, z: np.ndarray, names: Sequence[str]) -> FourierSetpoint:
+        """The :class:`FourierSetpoint` of variables z."""
+        return self.basis.setpoint(
+            z[: self.nx].reshape(self.n, self.m), self.mid, self.half, names
+        )
+
     # -- objective --------------------------------------------------------------------------
 
-    def _values(self, xs: np.ndarray, criterion: str | None = None) -> np.ndarray:
-        """Objective of a batch of variable vectors (B, n·m) in one regressor call."""
+    def _values(self, zs: np.ndarray, criterion: str | None = None) -> np.ndarray:
+        """Objective of a batch of variable vectors (B, size) in one regressor call."""
         from dynid.identify.regressor import joint_torque_regressor
 
-        b = xs.shape[0]
+        b = zs.shape[0]
         k = self.t_obj.size
-        qs, dqs, ddqs = [], [], []
-        for x in xs:
-            q, dq, ddq = self.states(x, self.obj)
-            qs.append(q)
-            dqs.append(dq)
-            ddqs.append(ddq)
+        states = [self.states(z, self.obj) for z in zs]
         y = joint_torque_regressor(
             self.robot.model,
             self.robot.data,
-            np.concatenate(qs),
-            np.concatenate(dqs),
-            np.concatenate(ddqs),
+            np.concatenate([s[0] for s in states]),
+            np.concatenate([s[1] for s in states]),
+            np.concatenate([s[2] for s in states]),
             armature=self.armature,
             friction=self.friction,
         )
-        yb = self.base.columns(y).reshape(b, k * self.n, self.base.rank)
+        yb = self.base.columns(y).reshape(b, k, self.n, self.base.rank)
         self.evaluations += b
-        return _criterion(_log_sigma(_normalised_gram(yb)), criterion or self.criterion)
+        return _criterion(yb, criterion or self.criterion, self.weight)
 
-    def objective(self, x: np.ndarray) -> float:
-        """The criterion at x (cached for the gradient call at the same point)."""
-        key = x.tobytes()
+    def objective(self, z: np.ndarray) -> float:
+        """The criterion at z (cached for the gradient call at the same point)."""
+        key = z.tobytes()
         if self._cache is None or self._cache[0] != key:
-            self._cache = (key, float(self._values(x[None])[0]))
+            self._cache = (key, float(self._values(z[None])[0]))
         return self._cache[1]
 
-    def gradient(self, x: np.ndarray) -> np.ndarray:
+    def gradient(self, z: np.ndarray) -> np.ndarray:
         """Forward-difference gradient, all perturbed trajectories in one batch."""
-        xs = np.repeat(x[None], x.size + 1, axis=0)
-        xs[1:] += _FD_STEP * np.eye(x.size)
-        f = self._values(xs)
-        self._cache = (x.tobytes(), float(f[0]))
-        return (f[1:] - f[0]) / _FD_STEP
+        zs = np.repeat(z[None], self.nx + 1, axis=0)
+        zs[1:, : self.nx] += _FD_STEP * np.eye(self.nx)
+        f = self._values(zs)
+        self._cache = (z.tobytes(), float(f[0]))
+        grad = np.zeros(z.size)
+        grad[: self.nx] = (f[1:] - f[0]) / _FD_STEP
+        return grad
 
     # -- constraints --------------------------------------------------------------------------
 
     def _linear_matrix(self) -> np.ndarray:
-        """Rows A with A x ∈ [-ρ, ρ] for the position, velocity and acceleration limits."""
+        """Rows A with A z ∈ [-ρ, ρ]: position box, span windows, velocity, acceleration."""
         p0, p1, p2 = self.con
         lim = self.limits
-        blocks = [(p0, np.ones(self.n)), (p1, self.half / lim.velocity)]
-        if np.any(np.isfinite(lim.acceleration)):
-            blocks.append((p2, self.half / lim.acceleration))
         rows = []
-        for p, scale in blocks:
-            for j in range(self.n):
-                if scale[j] == 0:
-                    continue
-                a = np.zeros((p.shape[0], self.n * self.m))
-                a[:, j * self.m : (j + 1) * self.m] = p * scale[j]
-                rows.append(a)
+
+        def block(p: np.ndarray, j: int, scale: float) -> np.ndarray:
+            a = np.zeros((p.shape[0], self.size))
+            a[:, j * self.m : (j + 1) * self.m] = p * scale
+            return a
+
+        for j in range(self.n):
+            rows.append(block(p0, j, 1.0))
+        for w, j in enumerate(self.windowed.tolist()):
+            scale = self.half[j] / (0.5 * lim.span[j])
+            a = block(p0, j, scale)
+            a[:, self.nx + w] = -scale
+            rows.append(a)
+        for j in range(self.n):
+            rows.append(block(p1, j, self.half[j] / lim.velocity[j]))
+        for j in np.flatnonzero(np.isfinite(lim.acceleration)).tolist():
+            rows.append(block(p2, j, self.half[j] / lim.acceleration[j]))
         return np.vstack(rows)
 
-    def linear(self, x: np.ndarray) -> np.ndarray:
+    def linear(self, z: np.ndarray) -> np.ndarray:
         """Linear constraints, ≥ 0 when met."""
-        ax = self._linear @ x
-        return np.concatenate([self.rho - ax, self.rho + ax])
+        az = self._linear @ z
+        return np.concatenate([self.rho - az, self.rho + az])
 
-    def linear_jac(self, x: np.ndarray) -> np.ndarray:
+    def linear_jac(self, z: np.ndarray) -> np.ndarray:
         """Jacobian of :meth:`linear` (constant)."""
         return np.vstack([-self._linear, self._linear])
 
-    def _torque_terms(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Scaled torques τ/τ_max (K, n) on the constraint grid and their Jacobian (K, n, n·m)."""
-        key = x.tobytes()
+    def _torque_terms(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Scaled torques τ/τ_max (K, n) on the constraint grid and their Jacobian (K, n, nx)."""
+        key = z.tobytes()
         if self._torque_cache is None or self._torque_cache[0] != key:
-            self._torque_cache = (key, *self._torque_eval(x))
+            self._torque_cache = (key, *self._torque_eval(z))
         return self._torque_cache[1], self._torque_cache[2]
 
-    def _torque_eval(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _torque_eval(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         import pinocchio as pin
 
         from dynid.dynamics import COULOMB_EPS, friction_torque
 
         model, data = self.robot.model, self.robot.data
-        q, dq, ddq = self.states(x, self.con)
+        q, dq, ddq = self.states(z, self.con)
         kk, n = q.shape
         tau = np.empty((kk, n))
         d_q = np.empty((kk, n, n))
@@ -634,31 +686,60 @@ class _Problem:
             + np.einsum("kij,km->kijm", mass, p2)
         ) * self.half[None, None, :, None]
         scale = self.limits.torque
-        return tau / scale, (jac / scale[None, :, None, None]).reshape(kk, n, n * self.m)
+        return tau / scale, (jac / scale[None, :, None, None]).reshape(kk, n, self.nx)
 
     def has_torque(self) -> bool:
         """Whether any joint has a torque limit."""
         return bool(np.any(np.isfinite(self.limits.torque)))
 
-    def torque(self, x: np.ndarray) -> np.ndarray:
+    def torque(self, z: np.ndarray) -> np.ndarray:
         """Torque constraints, ≥ 0 when met."""
-        r, _ = self._torque_terms(x)
-        fin = np.isfinite(self.limits.torque)
-        r = r[:, fin].reshape(-1)
+        r, _ = self._torque_terms(z)
+        r = r[:, np.isfinite(self.limits.torque)].reshape(-1)
         return np.concatenate([self.torque_rho - r, self.torque_rho + r])
 
-    def torque_jac(self, x: np.ndarray) -> np.ndarray:
+    def torque_jac(self, z: np.ndarray) -> np.ndarray:
         """Jacobian of :meth:`torque`."""
-        _, jac = self._torque_terms(x)
-        fin = np.isfinite(self.limits.torque)
-        jac = jac[:, fin].reshape(-1, x.size)
-        return np.vstack([-jac, jac])
+        _, jac = self._torque_terms(z)
+        jac = jac[:, np.isfinite(self.limits.torque)].reshape(-1, self.nx)
+        full = np.zeros((jac.shape[0], self.size))
+        full[:, : self.nx] = jac
+        return np.vstack([-full, full])
 
-    def violation(self, x: np.ndarray) -> float:
-        """Largest constraint violation on the grid (0 when feasible), in units of the limits."""
-        worst = -float(self.linear(x).min())
+    def _motion_floor(self) -> np.ndarray:
+        # rms(q_j - mean) >= γ S_j / 2, in units of s_j.
+        return self.min_motion * 0.5 * self.limits.span / self.half
+
+    def motion(self, z: np.ndarray) -> np.ndarray:
+        """Excitation constraints, ≥ 0 when met: rms(q_j - mean) ≥ γ S_j / 2 for every joint."""
+        c = z[: self.nx].reshape(self.n, self.m) @ self._osc.T
+        return 0.5 * (c**2).sum(1) - self._motion_floor() ** 2
+
+    def motion_jac(self, z: np.ndarray) -> np.ndarray:
+        """Jacobian of :meth:`motion`."""
+        xm = z[: self.nx].reshape(self.n, self.m)
+        g = (xm @ self._osc.T) @ self._osc  # (n, m)
+        jac = np.zeros((self.n, self.size))
+        for j in range(self.n):
+            jac[j, j * self.m : (j + 1) * self.m] = g[j]
+        return jac
+
+    def constraints(self) -> list[dict[str, Any]]:
+        """The constraints in scipy's SLSQP format."""
+        out = [{"type": "ineq", "fun": self.linear, "jac": self.linear_jac}]
+        if self.min_motion > 0:
+            out.append({"type": "ineq", "fun": self.motion, "jac": self.motion_jac})
         if self.has_torque():
-            worst = max(worst, -float(self.torque(x).min()))
+            out.append({"type": "ineq", "fun": self.torque, "jac": self.torque_jac})
+        return out
+
+    def violation(self, z: np.ndarray) -> float:
+        """Largest constraint violation (0 when feasible), in units of the limits."""
+        worst = -float(self.linear(z).min())
+        if self.min_motion > 0:
+            worst = max(worst, -float(self.motion(z).min()))
+        if self.has_torque():
+            worst = max(worst, -float(self.torque(z).min()))
         return max(worst, 0.0)
 
     # -- starts ---------------------------------------------------------------------------
@@ -666,26 +747,42 @@ class _Problem:
     def random_start(self, rng: np.random.Generator, fill: float = 0.9) -> np.ndarray:
         """Random coefficients, every joint scaled to use its limits up to ``fill``.
 
-        Coefficients are N(0, 1) in the scaled variables (sine and cosine amplitudes ∝ 1/k),
-        the centre is the middle of the box; each joint is scaled so that its position,
-        velocity and acceleration reach ``fill`` of their limits, then joints whose torque
-        exceeds ``fill`` of its limit are shrunk until none does.
+        Coefficients are N(0, 1) in the scaled variables (sine and cosine amplitudes ∝ 1/k);
+        the centre of a windowed joint is drawn uniformly where its window fits. Each joint's
+        oscillation is scaled so that its position, span, velocity and acceleration reach
+        ``fill`` of their limits, then joints whose torque exceeds ``fill`` of its limit are
+        shrunk until none does.
         """
-        x = rng.standard_normal((self.n, self.m))
-        x[:, 0] = 0.0
+        z = np.zeros(self.size)
+        xm = rng.standard_normal((self.n, self.m))
+        xm[:, 0] = 0.0
+        room = np.clip(1.0 - 0.5 * self.limits.span / self.half, 0.0, 1.0)
+        for w, j in enumerate(self.windowed.tolist()):
+            xm[j, 0] = fill * room[j] * rng.uniform(-1.0, 1.0)
+            z[self.nx + w] = xm[j, 0]
+        z[: self.nx] = xm.reshape(-1)
         for j in range(self.n):
-            block = self._linear[:, j * self.m : (j + 1) * self.m]
-            rows = np.any(block != 0, axis=1)
-            x[j] *= fill * self.rho / np.abs(block[rows] @ x[j]).max()
+            cols = np.zeros(self.size, dtype=bool)
+            cols[j * self.m + 1 : (j + 1) * self.m] = True
+            rows = np.any(self._linear[:, cols] != 0, axis=1)
+            a = self._linear[rows]
+            v = a[:, cols] @ z[cols]
+            c = a[:, ~cols] @ z[~cols]
+            keep = np.abs(v) > 0
+            alpha = np.min((fill * self.rho - c[keep] * np.sign(v[keep])) / np.abs(v[keep]))
+            z[cols] *= max(alpha, 0.0)
         if self.has_torque():
             for _ in range(30):
-                r, _ = self._torque_terms(x.reshape(-1))
+                r, _ = self._torque_terms(z)
                 worst = np.abs(r).max(axis=0)
                 if np.all(worst <= fill):
                     break
                 # The torque is not proportional to the amplitude (gravity): shrink and re-check.
-                x *= np.where(worst > fill, 0.9 * fill / worst, 1.0)[:, None]
-        return x.reshape(-1)
+                shrink = np.where(worst > fill, 0.9 * fill / worst, 1.0)
+                xm = z[: self.nx].reshape(self.n, self.m).copy()
+                xm[:, 1:] *= shrink[:, None]
+                z[: self.nx] = xm.reshape(-1)
+        return z
 
 
 # ---------------------------------------------------------------------------------------------
@@ -740,9 +837,12 @@ class ExcitationResult:
             same harmonics and per-joint span (see :func:`random_fourier`).
         base_names: names of the base parameters (their leading standard parameter).
         usage: peak share of each limit per joint on the output grid (every ``dt``):
-            ``"position"`` (of the box within the margins), ``"velocity"``, ``"acceleration"``
-            (of the given limits; 0 when none), ``"torque"`` (of the effort limit).
+            ``"position"`` (of the range within the margins, or of the fixed window around
+            ``center``), ``"span"`` (peak-to-peak of the allowed span), ``"velocity"``,
+            ``"acceleration"`` (of the given limits; 0 when none), ``"torque"`` (of the allowed
+            torque, ``torque_fraction`` × effort limit).
         span: peak-to-peak motion of every joint [rad].
+        center: middle of the motion of every joint [rad].
         starts: one :class:`StartResult` per start.
         seconds: wall time of the whole design [s].
         evaluations: objective evaluations (trajectories whose regressor was built).
@@ -765,6 +865,7 @@ class ExcitationResult:
     base_names: tuple[str, ...]
     usage: dict[str, np.ndarray]
     span: np.ndarray
+    center: np.ndarray
     starts: tuple[StartResult, ...]
     seconds: float
     evaluations: int
@@ -832,6 +933,7 @@ class ExcitationResult:
             "improvement": self.improvement,
             "usage": {k: v.tolist() for k, v in self.usage.items()},
             "span": self.span.tolist(),
+            "center": self.center.tolist(),
             "seconds": self.seconds,
             "setpoint": self.setpoint.describe(),
         }
@@ -990,6 +1092,7 @@ def design_excitation(
     grid_points: int = 24,
     evaluation_points: int | None = None,
     baseline: int = 20,
+    min_motion: float = DEFAULT_MIN_MOTION,
 ) -> ExcitationResult:
     r"""Design an excitation trajectory: an optimised finite Fourier series within the limits.
 
@@ -1037,6 +1140,9 @@ def design_excitation(
         evaluation_points: samples per period of the reported condition numbers (default
             max(400, 50·H)).
         baseline: number of random trajectories for the comparison.
+        min_motion: every joint's RMS deviation from its mean position must be at least this
+            share of half its span (a sinusoid over the whole span has 0.71); 0 lets joints stay
+            almost still (see :data:`DEFAULT_MIN_MOTION`).
 
     Returns:
         An :class:`ExcitationResult`.
@@ -1103,6 +1209,7 @@ def design_excitation(
         criterion=criterion,
         objective_points=objective_points,
         grid_points=grid_points,
+        min_motion=min_motion,
     )
     _check_gravity(robot, problem)
     names = tuple(robot.joint_names)
@@ -1110,11 +1217,7 @@ def design_excitation(
     best_x: np.ndarray | None = None
     best_f = np.inf
     with _one_blas_thread():
-        constraints = [{"type": "ineq", "fun": problem.linear, "jac": problem.linear_jac}]
-        if problem.has_torque():
-            constraints.append(
-                {"type": "ineq", "fun": problem.torque, "jac": problem.torque_jac}
-            )
+        constraints = problem.constraints()
         # Screening: the landscape has many local optima, so the optimiser starts from the best
         # of many random candidates (cheap: one batched regressor call for all of them).
         candidates = np.array(
@@ -1156,7 +1259,7 @@ def design_excitation(
                 "--torque-fraction) or lower the base frequency"
             )
         best_x = _enforce_dense(problem, best_x, constraints, dt, max_iterations)
-        sp = basis.setpoint(best_x.reshape(problem.n, problem.m), problem.mid, problem.half, names)
+        sp = problem.setpoint(best_x, names)
         t_eval = _grid(period, evaluation_points)
         q, dq, ddq = sp.position(t_eval), sp.velocity(t_eval), sp.acceleration(t_eval)
         cond = condition_number(robot, q, dq, ddq, armature=armature, friction=friction, base=base)
@@ -1205,6 +1308,7 @@ def design_excitation(
         base_names=tuple(base.names[i] for i in base.independent),
         usage=usage,
         span=spans,
+        center=mids,
         starts=tuple(results),
         seconds=time.perf_counter() - wall0,
         evaluations=problem.evaluations,
@@ -1298,6 +1402,7 @@ def _usage(
         torque = np.where(np.isfinite(limits.torque), np.abs(tau).max(0) / limits.torque, 0.0)
     return {
         "position": np.abs(q - mid).max(0) / half,
+        "span": (q.max(0) - q.min(0)) / limits.span,
         "velocity": np.abs(dq).max(0) / limits.velocity,
         "acceleration": acc,
         "torque": torque,

@@ -1,0 +1,173 @@
+"""Excitation design against random Fourier trajectories: conditioning, time, identification.
+
+For each robot (arm4, UR5): design a 20 s excitation with the defaults of ``dynid excite``
+(5 harmonics of 0.1 Hz, spans of at most π, RMS motion >= 0.2 × half the span, 80 % of the effort
+limits), and compare it with random Fourier trajectories with the same harmonics and the same
+per-joint span and centre (:func:`dynid.excite.random_fourier`):
+
+1. the condition number of the column-normalised base regressor over one period (design vs the
+   median of ``--random`` random trajectories), and the wall time of the design;
+2. identification: the design (written to CSV and read back as ``dynid simulate --setpoint``
+   does) and the first ``--runs`` random trajectories are simulated (16-bit A/D, σ = 1 LSB, PD
+   with ω_n = ``--natural-frequency`` and gravity feed-forward, so that the arm follows the
+   set-point), then identified with ``dynid.identify.engine.identify``: standard inertial
+   parameters with the physically consistent estimator (error of the base parameters, as the
+   relative torque error they make on random motions) and, for arm4, the paper's point-mass
+   chain (largest relative error of the 8 parameters). Priors are perturbed by ±20 % per body
+   (point masses: ±10 % / ±5 %) so that the prior term cannot pull the estimate to the truth.
+
+Run: ``PYTHONPATH=src python benchmarks/excite.py [--robots arm4,ur5] [--runs 5]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from dynid.excite import condition_number, design_excitation, random_fourier, write_trajectory
+from dynid.filters.spec import parse_filter
+from dynid.identify.base import structural_regressor
+from dynid.identify.engine import identify
+from dynid.parametrization import PointMassChain, StandardInertial
+from dynid.robot import load_robot
+from dynid.setpoints import TrajectorySetpoint
+from dynid.simulate import simulate
+
+
+def base_error(robot, result, pi_true: np.ndarray, ys: np.ndarray) -> float:
+    """‖Y_s (β̂ - β)‖ / ‖Y_s β‖ on the structural regressor's random motions [%]."""
+    base = result.extra["base"]
+    beta = base.from_standard(pi_true)
+    yb = base.columns(ys)
+    return 100 * float(np.linalg.norm(yb @ (result.beta - beta)) / np.linalg.norm(yb @ beta))
+
+
+def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
+    robot = load_robot(name)
+    t0 = time.perf_counter()
+    design = design_excitation(robot, args.duration, seed=args.seed, baseline=args.random)
+    seconds = time.perf_counter() - t0
+    print(f"\n== {name}: designed in {seconds:.1f} s")
+    print(design.summary())
+    path = write_trajectory(design, tmp / f"{name}.csv", robot)
+    setpoint = TrajectorySetpoint.from_csv(path, robot.joint_names)
+    randoms = random_fourier(
+        design.setpoint, design.span, design.center, count=args.runs, seed=args.seed + 1
+    )
+    param = StandardInertial(robot)
+    pi_true = param.from_model(robot.model)
+    rng = np.random.default_rng(args.seed + 2)
+    prior = pi_true * np.repeat(rng.uniform(0.8, 1.2, param.nbodies), 10)
+    ys = structural_regressor(robot.model, seed=args.seed + 3)
+    chain = PointMassChain(robot) if name == "arm4" else None
+    rows = []
+    for label, sp in [("design", setpoint)] + [(f"random {i}", r) for i, r in enumerate(randoms)]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            log = simulate(
+                robot,
+                sp,
+                args.duration,
+                seed=args.seed,
+                natural_frequency=args.natural_frequency,
+                gravity_feedforward=True,
+            )
+        g = np.linspace(0, design.period, 400, endpoint=False)
+        if isinstance(sp, TrajectorySetpoint):
+            designed = design.condition_number
+        else:
+            designed = condition_number(
+                robot, sp.position(g), sp.velocity(g), sp.acceleration(g)
+            )
+        executed = condition_number(robot, log.q_true[::10], log.dq[::10], log.ddq[::10])
+        est = args.estimator
+        if est != "auto":
+            est = parse_filter(est, dt=log.dt)
+        t1 = time.perf_counter()
+        fit = identify(robot, log, estimator=est, prior=prior)
+        row = {
+            "trajectory": label,
+            "designed_cond": designed,
+            "executed_cond": executed,
+            "torque_saturated": int(np.sum(log.meta["measurement"]["torque_saturated"])),
+            "standard_error": base_error(robot, fit, pi_true, ys),
+            "standard_filter": fit.estimator,
+            "standard_seconds": time.perf_counter() - t1,
+        }
+        if chain is not None:
+            theta = chain.from_model(robot.model)
+            start = theta * np.array([1.1, 0.9, 1.1, 0.9, 1.05, 0.95, 1.05, 0.95])
+            fit2 = identify(robot, log, parametrization=chain, estimator=est, start=start)
+            row["chain_max_error"] = 100 * float(np.max(np.abs(fit2.theta / theta - 1)))
+            row["chain_filter"] = fit2.estimator
+        rows.append(row)
+        extra = (
+            f", point-mass max error {row['chain_max_error']:.3g} %" if chain is not None else ""
+        )
+        print(
+            f"  {label:9s}: cond designed {designed:6.3g}, executed {executed:6.3g}; "
+            f"base-parameter error {row['standard_error']:.3g} %{extra} "
+            f"[{row['standard_filter']}]",
+            flush=True,
+        )
+    rnd = rows[1:]
+    summary = {
+        "robot": name,
+        "design_seconds": seconds,
+        "design": design.to_dict(),
+        "rows": rows,
+        "cond_ratio": design.improvement,
+        "executed_cond_ratio": float(np.median([r["executed_cond"] for r in rnd]))
+        / rows[0]["executed_cond"],
+        "standard_error_ratio": float(np.median([r["standard_error"] for r in rnd]))
+        / rows[0]["standard_error"],
+    }
+    if chain is not None:
+        summary["chain_error_ratio"] = (
+            float(np.median([r["chain_max_error"] for r in rnd])) / rows[0]["chain_max_error"]
+        )
+    print(
+        f"  => condition number {design.condition_number:.3g} vs random median "
+        f"{design.baseline_median:.3g}: {design.improvement:.2f}x lower (goal >= 5x); design "
+        f"{seconds:.1f} s"
+        + (" (goal <= 60 s)" if name == "ur5" else "")
+    )
+    print(
+        f"  => executed motion {summary['executed_cond_ratio']:.2f}x lower condition number; "
+        f"base-parameter error {summary['standard_error_ratio']:.2f}x lower than the random median"
+        + (
+            f"; point-mass error {summary['chain_error_ratio']:.2f}x lower"
+            if chain is not None
+            else ""
+        )
+    )
+    return summary
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robots", default="arm4,ur5")
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--random", type=int, default=50, help="random trajectories (cond)")
+    parser.add_argument("--runs", type=int, default=5, help="random trajectories identified")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--estimator", default="auto")
+    parser.add_argument("--natural-frequency", type=float, default=25.0)
+    parser.add_argument("--json", help="write the figures to this file")
+    args = parser.parse_args()
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in args.robots.split(","):
+            out.append(run_robot(name, args, Path(tmp)))
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1, default=str))
+
+
+if __name__ == "__main__":
+    main()
