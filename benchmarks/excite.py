@@ -82,70 +82,65 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
         if isinstance(sp, TrajectorySetpoint):
             designed = design.condition_number
         else:
-            designed = condition_number(
-                robot, sp.position(g), sp.velocity(g), sp.acceleration(g)
-            )
+            designed = condition_number(robot, sp.position(g), sp.velocity(g), sp.acceleration(g))
         executed = condition_number(robot, log.q_true[::10], log.dq[::10], log.ddq[::10])
         est = args.estimator
         if est != "auto":
             est = parse_filter(est, dt=log.dt)
         t1 = time.perf_counter()
         fit = identify(robot, log, estimator=est, prior=prior)
+        seconds_id = time.perf_counter() - t1
+        # The filter chosen for the consistent fit serves the other fits of the same log.
+        chosen = fit.extra["filter"]
+        ols = identify(robot, log, estimator=chosen, method="ols")
         row = {
             "trajectory": label,
             "designed_cond": designed,
             "executed_cond": executed,
+            "position_saturated": int(np.sum(log.meta["measurement"]["position_saturated"])),
             "torque_saturated": int(np.sum(log.meta["measurement"]["torque_saturated"])),
-            "standard_error": base_error(robot, fit, pi_true, ys),
-            "standard_filter": fit.estimator,
-            "standard_seconds": time.perf_counter() - t1,
+            "consistent_error": base_error(robot, fit, pi_true, ys),
+            "ols_error": base_error(robot, ols, pi_true, ys),
+            "filter": fit.estimator,
+            "identify_seconds": seconds_id,
         }
         if chain is not None:
             theta = chain.from_model(robot.model)
             start = theta * np.array([1.1, 0.9, 1.1, 0.9, 1.05, 0.95, 1.05, 0.95])
-            fit2 = identify(robot, log, parametrization=chain, estimator=est, start=start)
+            fit2 = identify(robot, log, parametrization=chain, estimator=chosen, start=start)
             row["chain_max_error"] = 100 * float(np.max(np.abs(fit2.theta / theta - 1)))
-            row["chain_filter"] = fit2.estimator
         rows.append(row)
-        extra = (
-            f", point-mass max error {row['chain_max_error']:.3g} %" if chain is not None else ""
-        )
+        extra = f", point masses {row['chain_max_error']:.3g} %" if chain is not None else ""
         print(
             f"  {label:9s}: cond designed {designed:6.3g}, executed {executed:6.3g}; "
-            f"base-parameter error {row['standard_error']:.3g} %{extra} "
-            f"[{row['standard_filter']}]",
+            f"base-parameter error OLS {row['ols_error']:.3g} %, consistent "
+            f"{row['consistent_error']:.3g} %{extra} [{row['filter']}; saturated samples "
+            f"{row['position_saturated'] + row['torque_saturated']}]",
             flush=True,
         )
     rnd = rows[1:]
+
+    def ratio(key: str) -> float:
+        return float(np.median([r[key] for r in rnd])) / rows[0][key]
+
+    keys = ["executed_cond", "ols_error", "consistent_error"]
+    keys += ["chain_max_error"] if chain is not None else []
     summary = {
         "robot": name,
         "design_seconds": seconds,
         "design": design.to_dict(),
         "rows": rows,
         "cond_ratio": design.improvement,
-        "executed_cond_ratio": float(np.median([r["executed_cond"] for r in rnd]))
-        / rows[0]["executed_cond"],
-        "standard_error_ratio": float(np.median([r["standard_error"] for r in rnd]))
-        / rows[0]["standard_error"],
+        "ratios": {k: ratio(k) for k in keys},
     }
-    if chain is not None:
-        summary["chain_error_ratio"] = (
-            float(np.median([r["chain_max_error"] for r in rnd])) / rows[0]["chain_max_error"]
-        )
     print(
         f"  => condition number {design.condition_number:.3g} vs random median "
         f"{design.baseline_median:.3g}: {design.improvement:.2f}x lower (goal >= 5x); design "
-        f"{seconds:.1f} s"
-        + (" (goal <= 60 s)" if name == "ur5" else "")
+        f"{seconds:.1f} s" + (" (goal <= 60 s)" if name == "ur5" else "")
     )
     print(
-        f"  => executed motion {summary['executed_cond_ratio']:.2f}x lower condition number; "
-        f"base-parameter error {summary['standard_error_ratio']:.2f}x lower than the random median"
-        + (
-            f"; point-mass error {summary['chain_error_ratio']:.2f}x lower"
-            if chain is not None
-            else ""
-        )
+        "  => random median / design: "
+        + ", ".join(f"{k} {v:.2f}x" for k, v in summary["ratios"].items())
     )
     return summary
 

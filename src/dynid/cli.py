@@ -19,7 +19,7 @@ from dynid.exceptions import DynidError
 __all__ = ["build_parser", "main"]
 
 # Subcommand modules, in the order ``dynid --help`` lists them.
-COMMANDS: tuple[str, ...] = ("filters", "simulate", "view", "plot")
+COMMANDS: tuple[str, ...] = ("filters", "simulate", "excite", "view", "plot")
 
 
 def build_parser() -> argparse.ArgumentParser:

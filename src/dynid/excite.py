@@ -61,6 +61,7 @@ from dynid.setpoints import FourierSetpoint
 __all__ = [
     "CRITERIA",
     "DEFAULT_FILTER",
+    "DEFAULT_MARGIN",
     "DEFAULT_MIN_MOTION",
     "DEFAULT_SPAN",
     "PASSBAND_TOLERANCE",
@@ -79,6 +80,8 @@ CRITERIA = ("cond", "logdet")
 DEFAULT_FILTER = "harris:80:4"
 #: Largest relative error of G_0, G_1, G_2 accepted up to the highest harmonic.
 PASSBAND_TOLERANCE = 0.01
+#: Default distance kept from the position limits [rad].
+DEFAULT_MARGIN = 0.1
 #: Default largest peak-to-peak motion of a joint [rad]: half a turn. URDF limits are often those
 #: of a joint that may turn freely (UR5: ±2π), and nothing here knows the floor or the robot's own
 #: links; a wider motion is asked for with ``span`` (``inf``: the whole range).
@@ -187,7 +190,7 @@ def _normalised_gram(yb: np.ndarray) -> np.ndarray:
 
 
 def _log_sigma(gram: np.ndarray) -> np.ndarray:
-    """log σ_i (ascending) of the regressors whose normalised Gram matrices are ``gram``."""
+    """Log σ_i (ascending) of the regressors whose normalised Gram matrices are ``gram``."""
     lam = np.linalg.eigvalsh(gram)
     # Eigenvalues of the Gram matrix are σ²; rounding can push the smallest below zero.
     return 0.5 * np.log(np.maximum(lam, np.finfo(float).tiny))
@@ -259,7 +262,7 @@ def condition_number(
     return float(np.exp(log_cond))
 
 
-class _one_blas_thread:  # noqa: N801 - used like a function
+class _one_blas_thread:
     """Context manager limiting BLAS to one thread (a no-op without threadpoolctl)."""
 
     def __enter__(self) -> None:
@@ -352,7 +355,7 @@ def _limits(
                 f"{upper[j]:.6g}); give them, e.g. --position-limit {joint}=-1.5,1.5",
                 joint=joint,
             )
-    margin = _per_joint("margin", margin, robot, np.zeros(n))
+    margin = _per_joint("margin", margin, robot, np.full(n, DEFAULT_MARGIN))
     vel = _per_joint("velocity limit", velocity_limit, robot, robot.velocity_limit)
     eff = _per_joint("torque limit", torque_limit, robot, robot.effort_limit)
     acc = _per_joint("acceleration limit", acceleration_limit, robot, np.full(n, np.inf))
@@ -405,6 +408,23 @@ def _limits(
                 joint=joint,
             )
     box_lo, box_hi = lower + margin, upper - margin
+    # A revolute joint's dynamics repeat every 2π: a range wider than that adds no configuration,
+    # so the box is the turn centred on mid-range (±π for UR5's ±2π joints, also the default
+    # range of the position A/D converter of dynid simulate).
+    mid = 0.5 * (lower + upper)
+    # An explicit wider span (inf: the whole range) keeps the whole range.
+    turn = (
+        np.array(
+            [
+                not str(robot.model.joints[j + 1].shortname()).startswith("JointModelP")
+                for j in range(n)
+            ]
+        )
+        & (box_hi - box_lo > 2 * np.pi)
+        & ~(asked > 2 * np.pi - 2 * margin)
+    )
+    box_lo = np.where(turn, np.maximum(box_lo, mid - np.pi), box_lo)
+    box_hi = np.where(turn, np.minimum(box_hi, mid + np.pi), box_hi)
     span = np.minimum(np.where(np.isnan(asked), DEFAULT_SPAN, asked), box_hi - box_lo)
     # With a centre the span is a fixed window (shifted inside the range if the centre is near
     # a limit); without one the window may lie anywhere in the range (the optimiser places it).
@@ -568,9 +588,7 @@ class _Problem:
 
     def setpoint(self, z: np.ndarray, names: Sequence[str]) -> FourierSetpoint:
         """The :class:`FourierSetpoint` of variables z."""
-        return self.basis.setpoint(
-            z[: self.nx].reshape(self.n, self.m), self.mid, self.half, names
-        )
+        return self.basis.setpoint(z[: self.nx].reshape(self.n, self.m), self.mid, self.half, names)
 
     # -- objective --------------------------------------------------------------------------
 
@@ -983,9 +1001,7 @@ def random_fourier(
         lo, hi = q.min(0), q.max(0)
         scale = np.where(hi > lo, span / np.where(hi > lo, hi - lo, 1.0), 0.0)
         sp = basis.setpoint(x, center - scale * 0.5 * (lo + hi), scale, like.joint_names or ())
-        out.append(
-            FourierSetpoint(sp.center, sp.sine, sp.cosine, w, joint_names=like.joint_names)
-        )
+        out.append(FourierSetpoint(sp.center, sp.sine, sp.cosine, w, joint_names=like.joint_names))
     return out
 
 
@@ -1068,7 +1084,7 @@ def design_excitation(
     base_frequency: float | None = None,
     harmonics: int = 5,
     bandwidth: float | None = None,
-    filter: Any = DEFAULT_FILTER,  # noqa: A002 - the CLI's --filter
+    filter: Any = DEFAULT_FILTER,
     dt: float = 1e-3,
     passband_tolerance: float = PASSBAND_TOLERANCE,
     criterion: str = "cond",
@@ -1077,7 +1093,7 @@ def design_excitation(
     screen: int = 16,
     max_iterations: int = 150,
     rest: bool = True,
-    margin: Any = 0.1,
+    margin: Any = DEFAULT_MARGIN,
     span: Any = None,
     center: Any = None,
     position_limits: Any = None,
@@ -1221,10 +1237,7 @@ def design_excitation(
         # Screening: the landscape has many local optima, so the optimiser starts from the best
         # of many random candidates (cheap: one batched regressor call for all of them).
         candidates = np.array(
-            [
-                problem.random_start(np.random.default_rng([seed, c]))
-                for c in range(screen * starts)
-            ]
+            [problem.random_start(np.random.default_rng([seed, c])) for c in range(screen * starts)]
         )
         scores = problem._values(candidates)
         for s in np.argsort(scores, kind="stable")[:starts].tolist():
