@@ -34,6 +34,7 @@ from dynid.excite import condition_number, design_excitation, random_fourier, wr
 from dynid.filters.spec import parse_filter
 from dynid.identify.base import structural_regressor
 from dynid.identify.engine import identify
+from dynid.measurement import Measurement
 from dynid.parametrization import PointMassChain, StandardInertial
 from dynid.robot import load_robot
 from dynid.setpoints import TrajectorySetpoint
@@ -66,56 +67,69 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
     prior = pi_true * np.repeat(rng.uniform(0.8, 1.2, param.nbodies), 10)
     ys = structural_regressor(robot.model, seed=args.seed + 3)
     chain = PointMassChain(robot) if name == "arm4" else None
+    levels = {
+        "paper": Measurement(),
+        "noisy": Measurement(torque_noise=args.torque_noise),
+    }
     rows = []
     for label, sp in [("design", setpoint)] + [(f"random {i}", r) for i, r in enumerate(randoms)]:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            log = simulate(
-                robot,
-                sp,
-                args.duration,
-                seed=args.seed,
-                natural_frequency=args.natural_frequency,
-                gravity_feedforward=True,
-            )
         g = np.linspace(0, design.period, 400, endpoint=False)
         if isinstance(sp, TrajectorySetpoint):
             designed = design.condition_number
         else:
             designed = condition_number(robot, sp.position(g), sp.velocity(g), sp.acceleration(g))
-        executed = condition_number(robot, log.q_true[::10], log.dq[::10], log.ddq[::10])
-        est = args.estimator
-        if est != "auto":
-            est = parse_filter(est, dt=log.dt)
-        t1 = time.perf_counter()
-        fit = identify(robot, log, estimator=est, prior=prior)
-        seconds_id = time.perf_counter() - t1
-        # The filter chosen for the consistent fit serves the other fits of the same log.
-        chosen = fit.extra["filter"]
-        ols = identify(robot, log, estimator=chosen, method="ols")
-        row = {
-            "trajectory": label,
-            "designed_cond": designed,
-            "executed_cond": executed,
-            "position_saturated": int(np.sum(log.meta["measurement"]["position_saturated"])),
-            "torque_saturated": int(np.sum(log.meta["measurement"]["torque_saturated"])),
-            "consistent_error": base_error(robot, fit, pi_true, ys),
-            "ols_error": base_error(robot, ols, pi_true, ys),
-            "filter": fit.estimator,
-            "identify_seconds": seconds_id,
-        }
-        if chain is not None:
-            theta = chain.from_model(robot.model)
-            start = theta * np.array([1.1, 0.9, 1.1, 0.9, 1.05, 0.95, 1.05, 0.95])
-            fit2 = identify(robot, log, parametrization=chain, estimator=chosen, start=start)
-            row["chain_max_error"] = 100 * float(np.max(np.abs(fit2.theta / theta - 1)))
+        row: dict = {"trajectory": label, "designed_cond": designed, "saturated": 0}
+        for level, measurement in levels.items():
+            errors: dict[str, list[float]] = {}
+            for seed in range(args.seeds):
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    log = simulate(
+                        robot,
+                        sp,
+                        args.duration,
+                        seed=seed,
+                        natural_frequency=args.natural_frequency,
+                        gravity_feedforward=True,
+                        measurement=measurement,
+                    )
+                meta = log.meta["measurement"]
+                row["saturated"] += int(
+                    np.sum(meta["position_saturated"]) + np.sum(meta["torque_saturated"])
+                )
+                row["executed_cond"] = condition_number(
+                    robot, log.q_true[::10], log.dq[::10], log.ddq[::10]
+                )
+                est = args.estimator
+                if est != "auto":
+                    est = parse_filter(est, dt=log.dt)
+                fit = identify(robot, log, estimator=est, prior=prior)
+                # The filter chosen for the consistent fit serves the other fits of the log.
+                chosen = fit.extra["filter"]
+                ols = identify(robot, log, estimator=chosen, method="ols")
+                errors.setdefault("consistent", []).append(base_error(robot, fit, pi_true, ys))
+                errors.setdefault("ols", []).append(base_error(robot, ols, pi_true, ys))
+                if chain is not None:
+                    theta = chain.from_model(robot.model)
+                    start = theta * np.array([1.1, 0.9, 1.1, 0.9, 1.05, 0.95, 1.05, 0.95])
+                    fit2 = identify(
+                        robot, log, parametrization=chain, estimator=chosen, start=start
+                    )
+                    errors.setdefault("chain", []).append(
+                        100 * float(np.max(np.abs(fit2.theta / theta - 1)))
+                    )
+            for key, values in errors.items():
+                row[f"{level}_{key}"] = float(np.mean(values))
         rows.append(row)
-        extra = f", point masses {row['chain_max_error']:.3g} %" if chain is not None else ""
+        text = "; ".join(
+            f"{level}: OLS {row[level + '_ols']:.3g} %, consistent "
+            f"{row[level + '_consistent']:.3g} %"
+            + (f", point masses {row[level + '_chain']:.3g} %" if chain is not None else "")
+            for level in levels
+        )
         print(
-            f"  {label:9s}: cond designed {designed:6.3g}, executed {executed:6.3g}; "
-            f"base-parameter error OLS {row['ols_error']:.3g} %, consistent "
-            f"{row['consistent_error']:.3g} %{extra} [{row['filter']}; saturated samples "
-            f"{row['position_saturated'] + row['torque_saturated']}]",
+            f"  {label:9s}: cond designed {designed:6.3g}, executed {row['executed_cond']:6.3g}; "
+            f"{text} [saturated samples {row['saturated']}]",
             flush=True,
         )
     rnd = rows[1:]
@@ -123,8 +137,7 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
     def ratio(key: str) -> float:
         return float(np.median([r[key] for r in rnd])) / rows[0][key]
 
-    keys = ["executed_cond", "ols_error", "consistent_error"]
-    keys += ["chain_max_error"] if chain is not None else []
+    keys = ["executed_cond"] + [k for k in rows[0] if k.startswith(("paper_", "noisy_"))]
     summary = {
         "robot": name,
         "design_seconds": seconds,
@@ -154,6 +167,10 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--estimator", default="auto")
     parser.add_argument("--natural-frequency", type=float, default=25.0)
+    parser.add_argument("--seeds", type=int, default=2, help="noise draws per trajectory")
+    parser.add_argument(
+        "--torque-noise", type=float, default=0.5, help="σ of the noisy torque sensors [N·m]"
+    )
     parser.add_argument("--json", help="write the figures to this file")
     args = parser.parse_args()
     out = []

@@ -102,19 +102,18 @@ _FD_STEP = 1e-6
 # ---------------------------------------------------------------------------------------------
 
 
-def _response(estimator: Any, omega: np.ndarray) -> np.ndarray:
-    """G_i(ω), i = 0..order, of a linear estimator: its own formula, or read off a sinusoid."""
+def _response(estimator: Any) -> Any:
+    """ω ↦ G_i(ω), i = 0..order, of a linear estimator: its own formula, or its impulse response."""
     if hasattr(estimator, "frequency_response"):
-        return np.asarray(estimator.frequency_response(omega))
-    # Any linear, time-invariant estimator: filter e^{iωt} and read the response at the middle
-    # sample, far from both edges.
+        return lambda omega: np.asarray(estimator.frequency_response(omega))
+    # Any linear, time-invariant estimator: the middle output sample of a signal far longer than
+    # the edges is Σ_p h_i[p] x[p]; filtering the unit impulses gives h_i, hence
+    # G_i(ω) = Σ_p h_i[p] e^{iωΔ(p - mid)}.
     half = int(getattr(estimator, "edge_samples", 0)) + 64
-    dt = float(estimator.dt)
-    t = dt * np.arange(-half, half + 1)
-    x = np.exp(1j * np.outer(t, omega))
-    re = np.asarray(estimator.apply(x.real, axis=0))
-    im = np.asarray(estimator.apply(x.imag, axis=0))
-    return re[:, half] + 1j * im[:, half]
+    impulses = np.eye(2 * half + 1)
+    taps = np.asarray(estimator.apply(impulses, axis=0))[:, half, :]  # (order + 1, 2 half + 1)
+    offsets = float(estimator.dt) * (np.arange(2 * half + 1) - half)
+    return lambda omega: taps @ np.exp(1j * np.outer(offsets, omega))
 
 
 def passband_edge(
@@ -143,9 +142,10 @@ def passband_edge(
             f"excitation design needs order {orders} (q̈)"
         )
     nyquist = np.pi / float(estimator.dt)
+    response = _response(estimator)
 
     def error(w: np.ndarray) -> np.ndarray:
-        g = _response(estimator, w)[: orders + 1]
+        g = response(w)[: orders + 1]
         ideal = (1j * w)[None, :] ** np.arange(orders + 1)[:, None]
         return (np.abs(g - ideal) / np.abs(w)[None, :] ** np.arange(orders + 1)[:, None]).max(0)
 
