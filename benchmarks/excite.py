@@ -52,7 +52,14 @@ def base_error(robot, result, pi_true: np.ndarray, ys: np.ndarray) -> float:
 def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
     robot = load_robot(name)
     t0 = time.perf_counter()
-    design = design_excitation(robot, args.duration, seed=args.seed, baseline=args.random)
+    design = design_excitation(
+        robot,
+        args.duration,
+        seed=args.seed,
+        baseline=args.random,
+        criterion=args.criterion,
+        min_motion=args.min_motion,
+    )
     seconds = time.perf_counter() - t0
     print(f"\n== {name}: designed in {seconds:.1f} s")
     print(design.summary())
@@ -167,6 +174,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--estimator", default="auto")
     parser.add_argument("--natural-frequency", type=float, default=25.0)
+    parser.add_argument("--criterion", default="cond", choices=("cond", "logdet"))
+    parser.add_argument("--min-motion", type=float, default=0.2)
     parser.add_argument("--seeds", type=int, default=2, help="noise draws per trajectory")
     parser.add_argument(
         "--torque-noise", type=float, default=0.5, help="σ of the noisy torque sensors [N·m]"

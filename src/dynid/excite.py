@@ -18,28 +18,32 @@ base-parameter regressor along the trajectory is as well conditioned as the limi
   passband of the filter identification will use (default the Harris filter M = 80, n = 4 at
   Δ = 1 ms): :math:`\max_{i\le 2} |G_i(\omega) - (i\omega)^i| / \omega^i \le` 1 % for every
   ω ≤ Hω_f, with G_i the filter's transmittance (eq. (18)).
-- **Constraints at every sample.** Position (with a margin), velocity and, optionally,
+- **Constraints at every sample.** Position (within a margin of the limits), span (peak-to-peak
+  motion at most ``span``, default π, in a window the optimiser places), velocity and, optionally,
   acceleration limits are linear in the coefficients and are imposed on a grid of
   ``grid_points`` samples per period of the highest harmonic, tightened by the factor
   :math:`1 - (\omega_H \delta)^2 / 8` (δ the grid step): by Bernstein's inequality a trigonometric
   polynomial of degree H cannot exceed its grid maximum by more between samples, so the limits hold
   at every instant. The torque limits are checked through RNEA (friction included,
   :func:`dynid.dynamics.inverse_dynamics`) on the same grid, with the analytic Jacobian of
-  Pinocchio's ``computeRNEADerivatives``, and the result is verified on the output grid (every Δ);
-  a violation there tightens the bound and re-polishes.
+  Pinocchio's ``computeRNEADerivatives``, and verified on the output grid (every Δ); a violation
+  there tightens the bound and re-polishes. Every joint must also move: its RMS deviation from its
+  mean is at least ``min_motion`` × half its span (see :data:`DEFAULT_MIN_MOTION`).
 - **Objective.** ``criterion="cond"`` (default): the condition number of the base-parameter
-  regressor (:mod:`dynid.identify.base`) stacked over one period, with every column scaled to unit
-  norm (so that it does not depend on the units of the parameters), minimised as
-  :math:`\log(\sigma_{max}/\sigma_{min})`. ``criterion="logdet"``: D-optimality of the same
-  normalised regressor, :math:`-\log\det(\hat Y^T\hat Y)/r`. The condition number is the default
-  because it is the figure the design is judged by and it bounds the relative error amplification
-  of least squares directly; log-det is smooth everywhere and rewards volume, but it tolerates
-  one poorly excited direction compensated by the others. The condition number's gradient is
-  reported to break down above ~1e8 in other tools; here, with columns normalised, it starts
-  below 1e4 for both robots tried, and the logarithm keeps finite differences well scaled.
-  Measured comparison: README, "Excitation design".
-- **Optimiser.** scipy's SLSQP from several seeded random starts (each scaled into the limits
-  first), forward-difference gradients of the objective evaluated in one batch of regressors.
+  regressor (:mod:`dynid.identify.base`) stacked over one period, every column scaled to unit norm
+  (so that it does not depend on the units of the parameters), minimised as
+  :math:`\log(\sigma_{max}/\sigma_{min})`. ``criterion="logdet"``: D-optimality,
+  :math:`-\log\det(Y^T W^2 Y / K)/r` with the rows of joint j in units of its effort limit
+  (W = diag(1/τ_max)), which rewards large torques as well as independent columns. The condition
+  number is the default: it is the figure identification error bounds are written in, and on
+  both robots tried it reached a 2–3× lower condition number than log-det at equal cost, with
+  lower identification errors (README, "Excitation design"). Its gradient is known to break
+  down above ~1e8 in other tools; column normalisation and the logarithm keep it below ~1e2 here,
+  where forward differences are accurate. Column normalisation makes it blind to how *much* a
+  column is excited, hence the motion floor.
+- **Optimiser.** scipy's SLSQP from the best ``starts`` of ``screen × starts`` seeded random
+  trajectories scaled into the limits (the criterion has many local optima), forward-difference
+  gradients evaluated in one batch of regressors.
 
 BLAS threads are limited to one during the design: on small matrices a shared machine's threaded
 BLAS was measured 30–200× slower than one thread.

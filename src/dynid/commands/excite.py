@@ -281,7 +281,8 @@ def run(args: argparse.Namespace) -> int:
     n_samples = round(result.duration / result.dt) + 1
     print(
         f"wrote {path}: {n_samples} samples x {robot.nq} joints (t, q_, dq_, ddq_, tau_); "
-        f"simulate it with: dynid simulate --urdf {args.urdf} --setpoint {path} --out LOG.csv",
+        f"simulate it with: dynid simulate --urdf {args.urdf} --setpoint {path} --out LOG.csv "
+        "--natural-frequency 25 --gravity-feedforward (stiff tracking keeps the design)",
         file=sys.stdout,
     )
     return 0
