@@ -107,12 +107,17 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
                 row["executed_cond"] = condition_number(
                     robot, log.q_true[::10], log.dq[::10], log.ddq[::10]
                 )
-                est = args.estimator
-                if est != "auto":
-                    est = parse_filter(est, dt=log.dt)
-                fit = identify(robot, log, estimator=est, prior=prior)
-                # The filter chosen for the consistent fit serves the other fits of the log.
-                chosen = fit.extra["filter"]
+                if seed == 0:
+                    est = args.estimator
+                    if est != "auto":
+                        est = parse_filter(est, dt=log.dt)
+                    fit = identify(robot, log, estimator=est, prior=prior)
+                    # The filter chosen on the first noise draw serves every fit of this
+                    # trajectory and noise level (the automatic choice costs ~15 fits).
+                    chosen = fit.extra["filter"]
+                    row[f"{level}_filter"] = fit.estimator
+                else:
+                    fit = identify(robot, log, estimator=chosen, prior=prior)
                 ols = identify(robot, log, estimator=chosen, method="ols")
                 errors.setdefault("consistent", []).append(base_error(robot, fit, pi_true, ys))
                 errors.setdefault("ols", []).append(base_error(robot, ols, pi_true, ys))
@@ -127,11 +132,13 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
                     )
             for key, values in errors.items():
                 row[f"{level}_{key}"] = float(np.mean(values))
+                row[f"{level}_{key}_draws"] = values
         rows.append(row)
         text = "; ".join(
             f"{level}: OLS {row[level + '_ols']:.3g} %, consistent "
             f"{row[level + '_consistent']:.3g} %"
             + (f", point masses {row[level + '_chain']:.3g} %" if chain is not None else "")
+            + f" [{row[level + '_filter']}]"
             for level in levels
         )
         print(
@@ -144,7 +151,11 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
     def ratio(key: str) -> float:
         return float(np.median([r[key] for r in rnd])) / rows[0][key]
 
-    keys = ["executed_cond"] + [k for k in rows[0] if k.startswith(("paper_", "noisy_"))]
+    keys = ["executed_cond"] + [
+        k
+        for k in rows[0]
+        if k.startswith(("paper_", "noisy_")) and not k.endswith(("_filter", "_draws"))
+    ]
     summary = {
         "robot": name,
         "design_seconds": seconds,

@@ -869,6 +869,8 @@ class ExcitationResult:
         seconds: wall time of the whole design [s].
         evaluations: objective evaluations (trajectories whose regressor was built).
         dt: sampling period of :meth:`sample` by default [s].
+        joint_names: the robot's joints, in column order.
+        passband_tolerance: relative error defining the passband.
     """
 
     setpoint: FourierSetpoint
@@ -893,6 +895,7 @@ class ExcitationResult:
     evaluations: int
     dt: float
     joint_names: tuple[str, ...] = field(default=())
+    passband_tolerance: float = PASSBAND_TOLERANCE
 
     @property
     def baseline_median(self) -> float:
@@ -918,13 +921,17 @@ class ExcitationResult:
         lines = [
             f"{len(self.joint_names)} joints, {self.harmonics} harmonics of "
             f"{self.base_frequency:.4g} Hz (period {self.period:.4g} s, highest "
-            f"{self.harmonics * self.base_frequency:.4g} Hz; {self.filter_name} accurate to 1 % "
-            f"up to {self.passband:.4g} Hz), {self.duration:g} s"
-            + (", starts and ends at rest" if self.rest else ""),
+            f"{self.harmonics * self.base_frequency:.4g} Hz; {self.filter_name} accurate to "
+            f"{self.passband_tolerance * 100:g} % up to {self.passband:.4g} Hz), "
+            f"{self.duration:g} s" + (", starts and ends at rest" if self.rest else ""),
             f"condition number {self.condition_number:.4g} (column-normalised base regressor, "
-            f"{len(self.base_names)} base parameters); random Fourier trajectories with the same "
-            f"harmonics and spans: median {self.baseline_median:.4g} "
-            f"({self.improvement:.1f}x higher)",
+            f"{len(self.base_names)} base parameters)"
+            + (
+                f"; random Fourier trajectories with the same harmonics and spans: median "
+                f"{self.baseline_median:.4g} ({self.improvement:.1f}x higher)"
+                if self.baseline_condition_numbers.size
+                else ""
+            ),
             f"optimised by {self.criterion} from {len(self.starts)} starts in "
             f"{self.seconds:.1f} s ({self.evaluations} trajectory evaluations)"
             + (f"; best start: candidate {best.candidate}" if best else ""),
@@ -1188,6 +1195,21 @@ def design_excitation(
         )
     if not (np.isfinite(dt) and dt > 0):
         raise InputError(f"dt must be > 0 [s], got {dt}")
+    if not (np.isfinite(velocity_fraction) and velocity_fraction > 0):
+        raise InputError(f"velocity fraction must be > 0, got {velocity_fraction}")
+    if torque_fraction is not None and not (np.isfinite(torque_fraction) and torque_fraction > 0):
+        raise InputError(f"torque fraction must be > 0, got {torque_fraction}")
+    if not (np.isfinite(min_motion) and 0 <= min_motion < 0.7):
+        # A sinusoid over the whole span has an RMS of 0.71 × half the span: nothing more exists.
+        raise InputError(f"min_motion must be in [0, 0.7), got {min_motion}")
+    for name, value, least in (
+        ("grid_points", grid_points, 4),
+        ("screen", screen, 1),
+        ("max_iterations", max_iterations, 1),
+        ("baseline", baseline, 0),
+    ):
+        if not (isinstance(value, (int, np.integer)) and value >= least):
+            raise InputError(f"{name} must be an integer >= {least}, got {value!r}")
     if isinstance(filter, str):
         from dynid.filters.spec import parse_filter
 
@@ -1331,6 +1353,7 @@ def design_excitation(
         evaluations=problem.evaluations,
         dt=float(dt),
         joint_names=names,
+        passband_tolerance=float(passband_tolerance),
     )
 
 
@@ -1395,7 +1418,7 @@ def _enforce_dense(
     if peak > 1.0:
         raise ConstraintError(
             f"the designed trajectory needs {peak:.1%} of the allowed torque between the "
-            "constraint samples; raise --grid-points"
+            "constraint samples; raise grid_points (--grid-points)"
         )
     return x
 

@@ -136,6 +136,12 @@ def register(subparsers: Any) -> None:
     o.add_argument(
         "--baseline", type=int, default=20, help="random trajectories to compare with (20)"
     )
+    o.add_argument(
+        "--grid-points",
+        type=int,
+        default=24,
+        help="constraint samples per period of the highest harmonic (default 24)",
+    )
     c = p.add_argument_group("limits (JOINT=VALUE for one joint, a bare VALUE for all)")
     c.add_argument(
         "--margin",
@@ -271,6 +277,7 @@ def run(args: argparse.Namespace) -> int:
         armature=args.armature,
         friction=args.friction,
         baseline=args.baseline,
+        grid_points=args.grid_points,
         min_motion=args.min_motion,
     )
     path = write_trajectory(result, args.out, robot)
