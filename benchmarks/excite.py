@@ -68,6 +68,21 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
     randoms = random_fourier(
         design.setpoint, design.span, design.center, count=args.runs, seed=args.seed + 1
     )
+    # A second baseline centred at mid-range (limited to ±π/2), as dynid simulate's default
+    # Fourier excitation is: the design also chooses where each joint moves.
+    mid = np.clip(0.5 * (robot.lower + robot.upper), -np.pi / 2, np.pi / 2)
+    g = np.linspace(0, design.period, 400, endpoint=False)
+    centred = [
+        condition_number(robot, r.position(g), r.velocity(g), r.acceleration(g))
+        for r in random_fourier(
+            design.setpoint, design.span, mid, count=args.random, seed=args.seed
+        )
+    ]
+    print(
+        f"  random trajectories centred at mid-range instead: median condition number "
+        f"{np.median(centred):.3g} ({np.median(centred) / design.condition_number:.2f}x the "
+        "design's)"
+    )
     param = StandardInertial(robot)
     pi_true = param.from_model(robot.model)
     rng = np.random.default_rng(args.seed + 2)
@@ -162,6 +177,8 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
         "design": design.to_dict(),
         "rows": rows,
         "cond_ratio": design.improvement,
+        "centred_median": float(np.median(centred)),
+        "centred_ratio": float(np.median(centred)) / design.condition_number,
         "ratios": {k: ratio(k) for k in keys},
     }
     print(
