@@ -35,11 +35,12 @@ base-parameter regressor along the trajectory is as well conditioned as the limi
   :math:`\log(\sigma_{max}/\sigma_{min})`. ``criterion="logdet"``: D-optimality,
   :math:`-\log\det(Y^T W^2 Y / K)/r` with the rows of joint j in units of its effort limit
   (W = diag(1/τ_max)), which rewards large torques as well as independent columns. The condition
-  number is the default: it is the figure identification error bounds are written in, and on
-  both robots tried it reached a 2–3× lower condition number than log-det at equal cost, with
-  lower identification errors (README, "Excitation design"). Its gradient is known to break
-  down above ~1e8 in other tools; column normalisation and the logarithm keep it below ~1e2 here,
-  where forward differences are accurate. Column normalisation makes it blind to how *much* a
+  number is the default: it is the figure the design is judged by and the one that bounds the
+  error amplification of least squares; on arm4 and UR5 it reached 2.6–2.8× lower condition
+  numbers than log-det (which in turn gave lower errors when torque noise dominates; README,
+  "Excitation design"). Its gradient is known to break down above ~1e8 in other tools; column
+  normalisation and the logarithm keep it below ~1e2 here, where forward differences are
+  accurate. Column normalisation makes it blind to how *much* a
   column is excited, hence the motion floor.
 - **Optimiser.** scipy's SLSQP from the best ``starts`` of ``screen × starts`` seeded random
   trajectories scaled into the limits (the criterion has many local optima), forward-difference
