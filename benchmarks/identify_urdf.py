@@ -31,28 +31,12 @@ from dynid.identify.regressor import joint_torque_regressor
 from dynid.identify.samples import filter_logs
 from dynid.logs import write_log
 from dynid.measurement import Measurement
+from dynid.parametrization import perturb_bodies
 from dynid.simulate import default_setpoint, simulate
-from dynid.urdf_writer import body_parameters, write_identified_urdf
+from dynid.urdf_writer import write_identified_urdf
 
 GOAL_SECONDS = 3.0
 GOAL_REGRESSOR = 1.5
-
-
-def perturbed(model, seed=5):
-    rng = np.random.default_rng(seed)
-    out = []
-    for row in body_parameters(model):
-        body = pin.Inertia.FromDynamicParameters(row)
-        while True:
-            inertia = body.inertia * (1 + rng.uniform(-0.4, 0.4, (3, 3)))
-            inertia = 0.5 * (inertia + inertia.T)
-            ev = np.linalg.eigvalsh(inertia)
-            if ev[0] >= 0 and ev[0] + ev[1] >= ev[2]:
-                break
-        mass = body.mass * (1 + rng.uniform(-0.3, 0.3))
-        com = body.lever + rng.uniform(-0.02, 0.02, 3)
-        out.append(pin.Inertia(mass, com, inertia).toDynamicParameters())
-    return np.array(out)
 
 
 def end_to_end(urdf, log, out, repeats):
@@ -80,7 +64,7 @@ def main():
         tmp = Path(tmp)
         npz = write_log(log, tmp / "ur5.npz")
         urdf = tmp / "perturbed.urdf"
-        write_identified_urdf(robot.urdf_path, urdf, robot, perturbed(robot.model))
+        write_identified_urdf(robot.urdf_path, urdf, robot, perturb_bodies(robot.model, seed=5))
         out = tmp / "identified.urdf"
         times, cpu, report = end_to_end(urdf, npz, out, args.repeats)
         limited = min(times)

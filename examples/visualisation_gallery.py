@@ -1,10 +1,10 @@
 """Make the README's visualisation images (docs/img/) and measure the HTML export sizes.
 
-Shows every plot of dynid.plots.trajectories and dynid.plots.identification, the `dynid plot`
-command, and the meshcat HTML export of 20 s arm4 and UR5 logs. The logs are synthetic (smooth
-sinusoids within the joint limits, torques by Pinocchio's RNEA, Gaussian torque noise), and the
-identification figures come from a stand-in linear least-squares fit of the four arm4 masses with
-the lengths known, until `dynid identify --plots` produces them from a real identification.
+Shows the `dynid plot` command (joint waveforms), `plot_method_errors` on the paper's published
+estimates, and the meshcat HTML export of 20 s arm4 and UR5 logs. The logs are synthetic (smooth
+sinusoids within the joint limits, torques by Pinocchio's RNEA, Gaussian torque noise). The
+torque-fit and parameter figures come from a real identification instead:
+examples/identify_ur5_from_wrong_urdf.py (`dynid identify --plots`).
 
     python examples/visualisation_gallery.py [OUT_DIR] [--html] [--screenshot] [--duration S]
 
@@ -22,7 +22,7 @@ import pinocchio as pin
 
 import dynid
 from dynid.cli import main as dynid_main
-from dynid.plots.identification import plot_method_errors, plot_parameters, plot_torque_fit
+from dynid.plots.identification import plot_method_errors
 
 ROOT = Path(__file__).resolve().parents[1]
 THETA = np.array([50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2])  # paper: [m1..m4 [kg], l1..l4 [m]]
@@ -50,49 +50,8 @@ def synthetic_log(robot, duration=20.0, dt=1e-3, freqs=(0.1, 0.3), phase=0.0, no
     return dynid.Log(t, robot.joint_names, q, tau, dq=dq, ddq=ddq, tau_true=tau_true)
 
 
-def mass_regressor(robot, log):
-    """Columns of τ = Σ_k m_k Y_k: RNEA with a unit point mass on body k only (lengths fixed)."""
-    cols = []
-    for k in range(1, robot.model.njoints):
-        model = robot.model.copy()
-        for j in range(1, model.njoints):
-            lever = model.inertias[j].lever.copy()
-            model.inertias[j] = pin.Inertia(1.0 if j == k else 0.0, lever, np.zeros((3, 3)))
-        data = model.createData()
-        cols.append(
-            np.array([pin.rnea(model, data, *s) for s in zip(log.q, log.dq, log.ddq, strict=True)])
-        )
-    return np.stack(cols, axis=-1)  # (K, n, p)
-
-
 def identification_figures(out: Path, duration: float) -> None:
-    arm4 = dynid.load_robot("arm4")
-    train = synthetic_log(arm4, duration, noise=2.0, seed=1)
-    valid = synthetic_log(arm4, duration, freqs=(0.15, 0.35), phase=0.7, noise=2.0, seed=2)
-    y_train = mass_regressor(arm4, train)
-    a, b = y_train.reshape(-1, 4), train.tau.reshape(-1)
-    masses, *_ = np.linalg.lstsq(a, b, rcond=None)
-    dof = b.size - masses.size
-    std = np.sqrt(np.sum((b - a @ masses) ** 2) / dof * np.diag(np.linalg.inv(a.T @ a)))
-    predicted = {
-        "training": (train, y_train @ masses),
-        "validation": (valid, mass_regressor(arm4, valid) @ masses),
-    }
-    plot_torque_fit(
-        {label: (log.t, log.tau, pred) for label, (log, pred) in predicted.items()},
-        arm4.joint_names,
-        title="arm4: measured vs predicted torques (stand-in fit of the masses)",
-        path=out / "torque_fit.png",
-    )
-    plot_parameters(
-        ["m1", "m2", "m3", "m4"],
-        masses,
-        reference=THETA[:4],
-        std=std,
-        units=["kg"] * 4,
-        title="arm4 masses: identified ± 2σ vs reference (torque noise 2 N·m)",
-        path=out / "parameters.png",
-    )
+    """The paper's published estimates per method, as relative parameter errors."""
     names = ["m1", "m2", "m3", "m4", "l1", "l2", "l3", "l4"]
     plot_method_errors(
         {label: (np.array(est) - THETA) / THETA for label, est in PAPER.items()},

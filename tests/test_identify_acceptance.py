@@ -26,7 +26,6 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from dynid import identify_robot, load_robot
@@ -34,10 +33,10 @@ from dynid.dynamics import inverse_dynamics
 from dynid.logs import prepare_logs, write_log
 from dynid.logs.rosbag import write_rosbag
 from dynid.measurement import Measurement
-from dynid.parametrization import StandardInertial
+from dynid.parametrization import StandardInertial, perturb_bodies
 from dynid.pipeline import _series
 from dynid.simulate import default_setpoint, simulate
-from dynid.urdf_writer import body_parameters, write_identified_urdf
+from dynid.urdf_writer import write_identified_urdf
 
 GOAL_OVERALL = 0.002
 GOAL_WORST = 0.05
@@ -47,20 +46,7 @@ FINGERS = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
 
 def perturbed_bodies(model, seed: int) -> np.ndarray:
     """Body parameters with masses ±30 %, COM ±2 cm, inertia elements ±40 % (physical)."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for row in body_parameters(model):
-        body = pin.Inertia.FromDynamicParameters(row)
-        mass = body.mass * (1 + rng.uniform(-0.3, 0.3))
-        com = body.lever + rng.uniform(-0.02, 0.02, 3)
-        while True:
-            inertia = body.inertia * (1 + rng.uniform(-0.4, 0.4, (3, 3)))
-            inertia = 0.5 * (inertia + inertia.T)
-            ev = np.linalg.eigvalsh(inertia)
-            if ev[0] >= 0 and ev[0] + ev[1] >= ev[2]:
-                break
-        out.append(pin.Inertia(mass, com, inertia).toDynamicParameters())
-    return np.array(out)
+    return perturb_bodies(model, seed=seed)
 
 
 class Case:

@@ -17,7 +17,7 @@ def test_gallery_makes_the_readme_images(tmp_path, capsys):
     finally:
         sys.path.remove(str(ROOT / "examples"))
     assert visualisation_gallery.main([str(tmp_path), "--duration", "3"]) == 0
-    names = {"waveforms.png", "torque_fit.png", "parameters.png", "method_errors.png"}
+    names = {"waveforms.png", "method_errors.png"}
     assert {p.name for p in tmp_path.iterdir()} == names  # the demo log was removed
     for name in names:
         with Image.open(tmp_path / name) as img:

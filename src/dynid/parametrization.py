@@ -26,7 +26,13 @@ import numpy as np
 
 from dynid.exceptions import InputError, ModelError
 
-__all__ = ["FRICTION_MODELS", "Parametrization", "PointMassChain", "StandardInertial"]
+__all__ = [
+    "FRICTION_MODELS",
+    "Parametrization",
+    "PointMassChain",
+    "StandardInertial",
+    "perturb_bodies",
+]
 
 #: Order of :meth:`pinocchio.Inertia.toDynamicParameters` (inertia about the joint frame origin).
 DYNAMIC_PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -386,3 +392,46 @@ class StandardInertial(Parametrization):
             k += n
         if self.coulomb:
             model.friction = theta[k : k + n].copy()
+
+
+def perturb_bodies(
+    model: Any,
+    *,
+    seed: int = 0,
+    mass: float = 0.3,
+    com: float = 0.02,
+    inertia: float = 0.4,
+) -> np.ndarray:
+    """Physically valid random perturbation of every body, e.g. to make a wrong starting URDF.
+
+    Each body's mass is scaled by 1 + U(−mass, mass), its centre of mass moved by U(−com, com) per
+    axis [m], and each element of its rotational inertia about the centre of mass scaled by
+    1 + U(−inertia, inertia) (symmetrised; redrawn until it is positive semidefinite and meets the
+    triangle inequality).
+
+    Args:
+        model: Pinocchio model.
+        seed: seed of the draws.
+        mass: relative mass spread.
+        com: centre-of-mass spread per axis [m].
+        inertia: relative spread of the inertia elements.
+
+    Returns:
+        Standard parameters (nbodies, 10) in ``Inertia.toDynamicParameters()`` order.
+    """
+    import pinocchio as pin
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(1, model.njoints):
+        body = model.inertias[i]
+        m = body.mass * (1 + rng.uniform(-mass, mass))
+        c = np.asarray(body.lever) + rng.uniform(-com, com, 3)
+        while True:
+            inner = np.asarray(body.inertia) * (1 + rng.uniform(-inertia, inertia, (3, 3)))
+            inner = 0.5 * (inner + inner.T)
+            ev = np.linalg.eigvalsh(inner)
+            if ev[0] >= 0 and ev[0] + ev[1] >= ev[2]:
+                break
+        out.append(np.asarray(pin.Inertia(m, c, inner).toDynamicParameters()))
+    return np.array(out).reshape(-1, 10)

@@ -408,7 +408,7 @@ def markdown_table(result: Any) -> str:
     truth = result.theta_true
     lines.append("| | | **true θ** | " + " | ".join(_num(v) for v in truth) + " | | |")
     for label, theta in PAPER_ESTIMATES.items():
-        tag = "noise" if "noise" in label else "no noise"
+        tag = "no noise" if "no noise" in label else "noise"
         err = _pct(_max_rel(theta, truth))
         method = "regressive filters" if label.startswith("filters") else "finite differences"
         cells = " | ".join(_num(v) for v in theta)

@@ -16,10 +16,9 @@ from typing import Any
 import numpy as np
 
 from dynid.dynamics import coulomb_sign
+from dynid.parametrization import FRICTION_MODELS
 
 __all__ = ["FRICTION_MODELS", "joint_torque_regressor", "regressor_width"]
-
-FRICTION_MODELS = ("none", "viscous", "coulomb", "viscous+coulomb")
 
 
 def _friction_flags(friction: str) -> tuple[bool, bool]:
