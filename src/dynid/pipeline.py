@@ -169,19 +169,14 @@ def _predictions(
 ) -> list[np.ndarray]:
     """Predicted torques (K, n) for each parameter vector (one regressor for all)."""
     from dynid.identify.engine import predict_torques
-    from dynid.identify.regressor import joint_torque_regressor
+    from dynid.identify.regressor import joint_torque_regressor, regressor_options
 
     param = result.extra["parametrization"]
     if not param.linear:
         return [predict_torques(robot, replace(result, theta=th), samples) for th in thetas]
+    model = robot.model
     y = joint_torque_regressor(
-        robot.model,
-        robot.model.createData(),
-        samples.q,
-        samples.dq,
-        samples.ddq,
-        armature=bool(getattr(param, "armature", False)),
-        friction=str(getattr(param, "friction", "none")),
+        model, model.createData(), samples.q, samples.dq, samples.ddq, **regressor_options(param)
     )
     return [np.einsum("knp,p->kn", y, th) for th in thetas]
 

@@ -64,16 +64,6 @@ def _pairs(items: list[tuple[str | None, str]] | None) -> Any:
     return out
 
 
-def _lock(text: str) -> tuple[str, float]:
-    name, sep, value = text.partition("=")
-    try:
-        if not sep or not name:
-            raise ValueError
-        return name, float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not JOINT=VALUE") from None
-
-
 def register(subparsers: Any) -> None:
     """Add the ``excite`` subcommand."""
     p = subparsers.add_parser(
@@ -226,7 +216,6 @@ def register(subparsers: Any) -> None:
     )
     m.add_argument(
         "--lock",
-        type=_lock,
         action="append",
         default=[],
         metavar="JOINT=VALUE",
@@ -242,6 +231,7 @@ def run(args: argparse.Namespace) -> int:
 
     from dynid._io import atomic_path, check_not_input
     from dynid.excite import design_excitation, write_trajectory
+    from dynid.logs import parse_lock
     from dynid.robot import load_robot
 
     inputs = [args.urdf]
@@ -250,7 +240,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.out}: the trajectory is written as CSV; use a .csv file")
     if args.json:
         check_not_input(args.json, [*inputs, args.out])
-    robot = load_robot(args.urdf, lock=dict(args.lock))
+    robot = load_robot(args.urdf, lock=parse_lock(args.lock) if args.lock else None)
     joints = robot.joint_names
     result = design_excitation(
         robot,

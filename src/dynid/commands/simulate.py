@@ -27,16 +27,6 @@ def _floats(text: str) -> list[float]:
         ) from None
 
 
-def _lock(text: str) -> tuple[str, float]:
-    name, sep, value = text.partition("=")
-    try:
-        if not sep or not name:
-            raise ValueError
-        return name, float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not JOINT=VALUE") from None
-
-
 def register(subparsers: Any) -> None:
     """Add the ``simulate`` subcommand."""
     p = subparsers.add_parser(
@@ -53,7 +43,6 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--lock",
-        type=_lock,
         action="append",
         default=[],
         metavar="JOINT=VALUE",
@@ -178,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from dynid._io import check_not_input
-    from dynid.logs import write_log
+    from dynid.logs import parse_lock, write_log
     from dynid.measurement import Measurement
     from dynid.robot import load_robot
     from dynid.setpoints import TrajectorySetpoint
@@ -193,7 +182,7 @@ def run(args: argparse.Namespace) -> int:
     check_not_input(args.out, inputs)
     if not str(args.out).lower().endswith((".csv", ".npz")):
         raise InputError(f"{args.out}: unknown log format; use a .csv or .npz file", file=args.out)
-    robot = load_robot(args.urdf, lock=dict(args.lock))
+    robot = load_robot(args.urdf, lock=parse_lock(args.lock) if args.lock else None)
     n = robot.nq
     if args.setpoint:
         setpoint = TrajectorySetpoint.from_csv(args.setpoint, robot.joint_names)

@@ -46,7 +46,8 @@ import scipy.interpolate
 
 from dynid.exceptions import IdentifiabilityWarning
 from dynid.identify.base import structural_regressor
-from dynid.identify.regressor import joint_torque_regressor
+from dynid.identify.engine import predict_at
+from dynid.identify.regressor import regressor_options
 from dynid.identify.result import FilterSelection
 from dynid.logs.base import Log
 from dynid.robot import Robot
@@ -198,27 +199,6 @@ def surrogate(log: Log, knot_samples: int) -> tuple[np.ndarray, np.ndarray, np.n
     return spline(t), spline.derivative(1)(t), spline.derivative(2)(t)
 
 
-def predict_at(
-    robot: Robot, param: Any, theta: np.ndarray, s: tuple[np.ndarray, ...]
-) -> np.ndarray:
-    """Torques (K, n) [N·m] of ``param`` at ``theta`` for positions, velocities, accelerations."""
-    if param.linear:
-        model = robot.model
-        y = joint_torque_regressor(
-            model,
-            model.createData(),
-            *s,
-            armature=bool(getattr(param, "armature", False)),
-            friction=str(getattr(param, "friction", "none")),
-        )
-        return np.einsum("knp,p->kn", y, theta)
-    from dynid.dynamics import inverse_dynamics
-
-    model = robot.model.copy()
-    param.apply(model, theta)
-    return inverse_dynamics(model, model.createData(), *s)
-
-
 class _Score:
     """Distance of an estimate from the synthetic truth (see the module docstring)."""
 
@@ -227,11 +207,7 @@ class _Score:
         self.linear = param.linear
         if self.linear:
             model = robot.model
-            y = structural_regressor(
-                model,
-                armature=bool(getattr(param, "armature", False)),
-                friction=str(getattr(param, "friction", "none")),
-            )
+            y = structural_regressor(model, **regressor_options(param))
             self.y = y.reshape(-1, model.nv, y.shape[-1])
             ref = np.einsum("knp,p->kn", self.y, truth)
             rms = np.sqrt(np.mean(ref**2, axis=0))
@@ -300,7 +276,7 @@ class Bootstrap:
             # The noise-free torques are the same for every noise draw: compute them once.
             self._torques = (
                 key,
-                [predict_at(self.robot, self.param, theta, s) for s in self.surrogates],
+                [predict_at(self.robot, self.param, theta, *s) for s in self.surrogates],
             )
         out = []
         for log, s, tau, dq_, dt_ in zip(

@@ -30,13 +30,13 @@ from dynid.exceptions import IdentifiabilityWarning, IdentificationError, InputE
 from dynid.identify.base import BaseParameters, base_parameters, structural_regressor
 from dynid.identify.consistent import START_FLOOR, fit_consistent
 from dynid.identify.linear import fit_linear, joint_weights
-from dynid.identify.regressor import joint_torque_regressor
+from dynid.identify.regressor import joint_torque_regressor, regressor_options
 from dynid.identify.result import FilterSelection, IdentificationResult
 from dynid.identify.samples import Samples, auto_stride, filter_logs
 from dynid.logs.base import Log
 from dynid.robot import Robot
 
-__all__ = ["LINEAR_METHODS", "identify", "predict_torques"]
+__all__ = ["LINEAR_METHODS", "identify", "predict_at", "predict_torques"]
 
 LINEAR_METHODS = ("ols", "wls", "consistent")
 # Relative standard deviation above which a base parameter is reported as poorly identified [%].
@@ -189,16 +189,13 @@ def _identify_linear(
 ) -> dict[str, Any]:
     model = robot.model
     data = model.createData()
-    armature = bool(getattr(param, "armature", False))
-    friction = str(getattr(param, "friction", "none"))
-    y = joint_torque_regressor(
-        model, data, samples.q, samples.dq, samples.ddq, armature=armature, friction=friction
-    )
+    options = regressor_options(param)
+    y = joint_torque_regressor(model, data, samples.q, samples.dq, samples.ddq, **options)
     if y.shape[-1] != param.size:
         raise IdentificationError(
             f"regressor has {y.shape[-1]} columns but the parametrization {param.size} parameters"
         )
-    ref = structural_regressor(model, armature=armature, friction=friction)
+    ref = structural_regressor(model, **options)
     base = base_parameters(ref, param.names)
     yb = base.columns(y)
     beta0 = base.from_standard(pi0)
@@ -302,22 +299,24 @@ def _excitation_warnings(robot: Robot, samples: Samples) -> list[str]:
     return out
 
 
-def predict_torques(robot: Robot, result: IdentificationResult, samples: Samples) -> np.ndarray:
-    """Torques (K, n) [N·m] the identified model predicts at filtered ``samples``."""
-    param = result.extra["parametrization"]
+def predict_at(
+    robot: Robot, param: Any, theta: np.ndarray, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray
+) -> np.ndarray:
+    """Torques (K, n) [N·m] of parametrization ``param`` at ``theta`` along q, q̇, q̈ (K, n)."""
     if param.linear:
+        model = robot.model
         y = joint_torque_regressor(
-            robot.model,
-            robot.model.createData(),
-            samples.q,
-            samples.dq,
-            samples.ddq,
-            armature=bool(getattr(param, "armature", False)),
-            friction=str(getattr(param, "friction", "none")),
+            model, model.createData(), q, dq, ddq, **regressor_options(param)
         )
-        return np.einsum("knp,p->kn", y, result.theta)
+        return np.einsum("knp,p->kn", y, theta)
     from dynid.dynamics import inverse_dynamics
 
     model = robot.model.copy()
-    param.apply(model, result.theta)
-    return inverse_dynamics(model, model.createData(), samples.q, samples.dq, samples.ddq)
+    param.apply(model, theta)
+    return inverse_dynamics(model, model.createData(), q, dq, ddq)
+
+
+def predict_torques(robot: Robot, result: IdentificationResult, samples: Samples) -> np.ndarray:
+    """Torques (K, n) [N·m] the identified model predicts at filtered ``samples``."""
+    param = result.extra["parametrization"]
+    return predict_at(robot, param, result.theta, samples.q, samples.dq, samples.ddq)

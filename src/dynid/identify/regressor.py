@@ -18,13 +18,21 @@ import numpy as np
 from dynid.dynamics import coulomb_sign
 from dynid.parametrization import FRICTION_MODELS
 
-__all__ = ["FRICTION_MODELS", "joint_torque_regressor", "regressor_width"]
+__all__ = ["FRICTION_MODELS", "joint_torque_regressor", "regressor_options", "regressor_width"]
 
 
 def _friction_flags(friction: str) -> tuple[bool, bool]:
     if friction not in FRICTION_MODELS:
         raise ValueError(f"friction must be one of {', '.join(FRICTION_MODELS)}, got {friction!r}")
     return "viscous" in friction, "coulomb" in friction
+
+
+def regressor_options(param: Any) -> dict[str, Any]:
+    """The ``armature`` and ``friction`` arguments matching a parametrization's extra columns."""
+    return {
+        "armature": bool(getattr(param, "armature", False)),
+        "friction": str(getattr(param, "friction", "none")),
+    }
 
 
 def regressor_width(model: Any, *, armature: bool = False, friction: str = "none") -> int:
