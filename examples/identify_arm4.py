@@ -17,11 +17,11 @@ from dynid import load_robot
 from dynid.exceptions import IdentifiabilityWarning
 from dynid.identify.engine import identify
 from dynid.measurement import Measurement
-from dynid.paper import excitation_spec, setpoint
+from dynid.paper import THETA_TRUE, excitation_spec, setpoint
 from dynid.parametrization import PointMassChain
 from dynid.simulate import simulate
 
-THETA = np.array([50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2])  # [kg] x4, [m] x4 (the paper's θ)
+THETA = np.array(THETA_TRUE)  # [kg] x4, [m] x4 (the paper's θ)
 
 
 def main(duration: float = 30.0) -> dict[str, float]:

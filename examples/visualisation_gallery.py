@@ -22,18 +22,11 @@ import pinocchio as pin
 
 import dynid
 from dynid.cli import main as dynid_main
+from dynid.paper import PAPER_ESTIMATES, THETA_TRUE
 from dynid.plots.identification import plot_method_errors
 
 ROOT = Path(__file__).resolve().parents[1]
-THETA = np.array([50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2])  # paper: [m1..m4 [kg], l1..l4 [m]]
-# The paper's published estimates (sections "Identification", "... and Measurement Noise").
-PAPER = {
-    "regressive filters": [46.6791, 25.0535, 14.8852, 5.0470, 0.4096, 0.8005, 0.6011, 0.1992],
-    "regressive filters, noisy": [46.311, 25.0531, 14.8745, 5.0558, 0.4111, 0.8005, 0.6011, 0.1991],
-    "finite differences, noisy": [
-        47.7121, 24.6767, 15.1828, 5.08051, 0.00819064, 0.799134, 0.595849, 0.200085,
-    ],
-}  # fmt: skip
+THETA = np.array(THETA_TRUE)  # paper: [m1..m4 [kg], l1..l4 [m]]
 
 
 def synthetic_log(robot, duration=20.0, dt=1e-3, freqs=(0.1, 0.3), phase=0.0, noise=0.0, seed=0):
@@ -54,7 +47,7 @@ def identification_figures(out: Path, duration: float) -> None:
     """The paper's published estimates per method, as relative parameter errors."""
     names = ["m1", "m2", "m3", "m4", "l1", "l2", "l3", "l4"]
     plot_method_errors(
-        {label: (np.array(est) - THETA) / THETA for label, est in PAPER.items()},
+        {label: (np.array(est) - THETA) / THETA for label, est in PAPER_ESTIMATES.items()},
         names,
         title="Parameter errors per derivative method (paper's published estimates)",
         path=out / "method_errors.png",

@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from dynid.exceptions import InputError
+from dynid.experiments.differentiation import PAPER_APPROXIMATION_ERRORS
 from dynid.logs.base import Log
 
 __all__ = [
@@ -74,7 +75,7 @@ __all__ = [
 #: True parameters of the paper's arm, [m1, m2, m3, m4 (kg), l1, l2, l3, l4 (m)].
 THETA_TRUE = (50.0, 25.0, 15.0, 5.0, 0.4, 0.8, 0.6, 0.2)
 #: The paper's four approximation errors [%] (Harris, M = 100, n = 3, Δ = 1 ms, ω = 10 rad/s).
-PAPER_FILTER_ERRORS = (0.0533604, 0.0442875, 3.11234, 2.84098)
+PAPER_FILTER_ERRORS = tuple(round(100 * e, 9) for e in PAPER_APPROXIMATION_ERRORS)
 #: The paper's published estimates of θ (sections "Identification" and "Identification and
 #: Measurement Noise"); all three from its delayed-step excitation.
 PAPER_ESTIMATES: Mapping[str, tuple[float, ...]] = {
