@@ -136,7 +136,7 @@ def test_torque_jacobian_matches_finite_differences():
         prob = _problem(robot)
         z = prob.random_start(np.random.default_rng(4))
         tau, _ = prob._torque_terms(z)
-        q, dq, ddq = prob.states(z, prob.con)
+        q, dq, ddq = prob.states(z, prob.torque_grid)
         ref = inverse_dynamics(model, robot.data, q, dq, ddq) / prob.limits.torque
         np.testing.assert_allclose(tau, ref, rtol=1e-10, atol=1e-12)
         jac = prob.torque_jac(z)
@@ -184,7 +184,12 @@ def test_criteria_against_numpy(arm4):
     y = prob.base.columns(joint_torque_regressor(arm4.model, arm4.data, q, dq, ddq))
     flat = y.reshape(-1, prob.base.rank)
     cond = np.linalg.cond(flat / np.linalg.norm(flat, axis=0))
-    assert np.exp(prob._values(z[None], "cond")[0]) == pytest.approx(cond, rel=1e-8)
+    assert np.exp(prob._values(z[None], "exact")[0]) == pytest.approx(cond, rel=1e-8)
+    # The optimiser's smooth condition number: an upper bound within (log r)/p of log cond.
+    soft = prob._values(z[None], "cond")[0]
+    assert np.log(cond) <= soft <= np.log(cond) + np.log(prob.base.rank) / ex.SOFT_POWER
+    prob.set_power(1e4)
+    assert prob._values(z[None], "cond")[0] == pytest.approx(np.log(cond), abs=1e-3)
     assert ex.condition_number(arm4, q, dq, ddq) == pytest.approx(cond, rel=1e-8)
     weighted = (y * prob.weight[:, None]).reshape(-1, prob.base.rank)
     _, logdet = np.linalg.slogdet(weighted.T @ weighted / q.shape[0])
@@ -235,6 +240,25 @@ def test_design_beats_random_trajectories_with_the_same_spans(arm4, small_design
     np.testing.assert_allclose(np.sort(conds), np.sort(res.baseline_condition_numbers))
     assert res.improvement > 2.0
     assert res.baseline_median == pytest.approx(np.median(conds))
+
+
+@pytest.mark.parametrize("robot", ["arm4", "ur5"])
+def test_default_design_is_five_times_better_conditioned_than_random(robot):
+    """The issue's goal, with ``dynid excite``'s defaults (20 s, 6 harmonics of 0.1 Hz).
+
+    The median is over 20 random Fourier trajectories with the same harmonics and the design's
+    spans and centres; measured 7.2-7.9x on arm4 and 5.5-7.2x on UR5 (seeds 0-2).
+    """
+    res = ex.design_excitation(load_robot(robot), 20.0, seed=0)
+    assert res.harmonics == ex.DEFAULT_HARMONICS and res.baseline_condition_numbers.size == 20
+    assert all(s.feasible for s in res.starts)
+    assert res.improvement >= 5.0, res.summary()
+
+
+def test_cli_default_harmonics_is_the_library_default():
+    from dynid.commands import excite as command
+
+    assert command.DEFAULT_HARMONICS == ex.DEFAULT_HARMONICS
 
 
 def test_random_fourier_has_the_requested_spans_and_centres(arm4, small_design):
@@ -319,7 +343,7 @@ def _cli_error(capsys, tmp_path, *argv):
         (["--margin", "joint3=3"], "margin 3 rad of joint joint3 leaves no room"),
         (["--duration", "5", "--base-frequency", "0.1"], "duration 5 s is too short"),
         (["--duration", "10", "--base-frequency", "0.15"], "does not divide the duration"),
-        (["--duration", "1", "--bandwidth", "2"], "duration 1 s is too short for 5 harmonics"),
+        (["--duration", "1", "--bandwidth", "2"], "duration 1 s is too short for 6 harmonics"),
         (["--bandwidth", "10"], "beyond the accurate passband"),
         (["--margin", "elbow=0.1"], "unknown joint 'elbow'"),
         (["--velocity-limit", "wrist=1"], "unknown joint 'wrist'"),

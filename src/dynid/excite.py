@@ -31,20 +31,33 @@ base-parameter regressor along the trajectory is as well conditioned as the limi
   mean is at least ``min_motion`` × half its span (see :data:`DEFAULT_MIN_MOTION`).
 - **Objective.** ``criterion="cond"`` (default): the condition number of the base-parameter
   regressor (:mod:`dynid.identify.base`) stacked over one period, every column scaled to unit norm
-  (so that it does not depend on the units of the parameters), minimised as
-  :math:`\log(\sigma_{max}/\sigma_{min})`. ``criterion="logdet"``: D-optimality,
-  :math:`-\log\det(Y^T W^2 Y / K)/r` with the rows of joint j in units of its effort limit
-  (W = diag(1/τ_max)), which rewards large torques as well as independent columns. The condition
-  number is the default: it is the figure the design is judged by and the one that bounds the
-  error amplification of least squares; on arm4 and UR5 it reached 2.6–2.8× lower condition
-  numbers than log-det (which in turn gave lower errors when torque noise dominates; README,
-  "Excitation design"). Its gradient is known to break down above ~1e8 in other tools; column
-  normalisation and the logarithm keep it below ~1e2 here, where forward differences are
-  accurate. Column normalisation makes it blind to how *much* a
-  column is excited, hence the motion floor.
+  (so that it does not depend on the units of the parameters). ``criterion="logdet"``:
+  D-optimality, :math:`-\log\det(Y^T W^2 Y / K)/r` with the rows of joint j in units of its effort
+  limit (W = diag(1/τ_max)), which rewards large torques as well as independent columns. The
+  condition number is the default: it is the figure the design is judged by and the one that
+  bounds the error amplification of least squares; on arm4 and UR5 it reached 2.6–2.8× lower
+  condition numbers than log-det (which in turn gave lower errors when torque noise dominates;
+  README, "Excitation design"). Column normalisation makes it blind to how *much* a column is
+  excited, hence the motion floor.
+- **A smooth condition number.** σ_max/σ_min is not differentiable where the extreme singular
+  values are multiple, and its optimum is exactly such a point (the smallest ones coalesce):
+  SLSQP on log σ_max/σ_min stalled there, every start ending at its iteration limit. The
+  optimiser minimises instead the smooth upper bound
+  :math:`\frac{1}{2p}[\log\sum\lambda_i^p + \log\sum\lambda_i^{-p}]` of the eigenvalues λ = σ²
+  of the normalised information matrix, which exceeds log σ_max/σ_min by at most (log r)/p,
+  first at p = 20 (it shapes the whole spectrum), then at p = 100 (its ends): see
+  :data:`SOFT_POWERS`. Starts are ranked by the condition number itself. Column normalisation
+  and the logarithm keep the figure below ~1e2 (other tools report their condition-number
+  gradient breaking down above 1e8).
+- **Gradient.** Exact, from the eigen-decomposition (:func:`_criterion`) and the derivatives of
+  each sample's regressor along q_j, q̇_j, q̈_j (the regressor is linear in q̈ and quadratic in
+  q̇), chained through the Fourier basis: K (3n + 1) regressor rows per gradient instead of the
+  K (nH + 1) of finite differences along every coefficient (verified against central
+  differences in the tests).
 - **Optimiser.** scipy's SLSQP from the best ``starts`` of ``screen × starts`` seeded random
-  trajectories scaled into the limits (the criterion has many local optima), forward-difference
-  gradients evaluated in one batch of regressors.
+  trajectories scaled into the limits (the criterion has many local optima). SLSQP's cost grows
+  with the number of constraint rows, so redundant ones are left out: a joint whose span window
+  is free gets the bound of its window's centre instead of position rows.
 
 BLAS threads are limited to one during the design: on small matrices a shared machine's threaded
 BLAS was measured 30–200× slower than one thread.
@@ -80,6 +93,11 @@ __all__ = [
 ]
 
 CRITERIA = ("cond", "logdet")
+#: Power p of the smooth condition number the optimiser minimises (see :func:`_soft_log_cond`):
+#: within (log r)/p of log σ_max/σ_min (a factor ≤ 1.2 for r = 36 base parameters).
+SOFT_POWER = 20.0
+#: Continuation of the power p: each start is optimised at every power in turn.
+SOFT_POWERS = (20.0, 100.0)
 #: The filter the passband criterion assumes by default: the Harris filter M = 80, n = 4 (at
 #: Δ = 1 ms, 80 ms of half-width: the pilot filter of the automatic filter choice).
 DEFAULT_FILTER = "harris:80:4"
@@ -96,6 +114,11 @@ DEFAULT_SPAN = np.pi
 #: independent it is: without a floor the optimiser left arm4's joint 1 within 0.1 rad, and its
 #: torque then drowned in the sensor noise.
 DEFAULT_MIN_MOTION = 0.2
+#: Default number of harmonics H. With the rest conditions the first harmonic's coefficients
+#: are fixed by the others, so H = 6 leaves five free sine/cosine pairs per joint: the freedom of
+#: Swevers' five-harmonic design. With H = 5 (four free pairs) the UR5 designs reached condition
+#: numbers 2.65-2.9, 4.4-5.5x below random trajectories; with H = 6, 2.47-2.58 (README).
+DEFAULT_HARMONICS = 6
 #: Longest default period [s] (Swevers' 0.1 Hz base frequency).
 DEFAULT_LONGEST_PERIOD = 10.0
 # Forward-difference step of the objective's gradient (variables are O(1)).
@@ -201,25 +224,73 @@ def _log_sigma(gram: np.ndarray) -> np.ndarray:
     return 0.5 * np.log(np.maximum(lam, np.finfo(float).tiny))
 
 
-def _criterion(yb: np.ndarray, criterion: str, weight: np.ndarray) -> np.ndarray:
-    r"""The objective of stacked base regressors ``yb`` (..., K, n, r).
+def _soft_log_cond(lam: np.ndarray, power: float) -> tuple[np.ndarray, np.ndarray]:
+    r"""Smooth upper bound of log σ_max/σ_min from Gram eigenvalues λ (..., r), and ∂/∂λ.
 
-    ``"cond"``: log σ_max/σ_min of the column-normalised regressor. ``"logdet"``:
-    :math:`-\frac1r \log\det(Y^T W^2 Y / K)`, rows weighted by ``weight`` (n,) [1/N·m], computed
-    as the log column norms plus the log-determinant of the normalised matrix, which keeps it
-    accurate whatever the units of the columns.
+    :math:`\frac{1}{2p}\left[\log\sum_i \lambda_i^{p} + \log\sum_i \lambda_i^{-p}\right]`:
+    the log of the ratio of the p-th power means of σ² and σ⁻², halved. It is at least
+    log σ_max/σ_min and exceeds it by at most (log r)/p.
+    """
+    from scipy.special import logsumexp, softmax
+
+    ll = np.log(lam)
+    value = 0.5 * (logsumexp(power * ll, axis=-1) + logsumexp(-power * ll, axis=-1)) / power
+    slope = 0.5 * (softmax(power * ll, axis=-1) - softmax(-power * ll, axis=-1)) / lam
+    return value, slope
+
+
+def _criterion(
+    yb: np.ndarray,
+    criterion: str,
+    weight: np.ndarray,
+    *,
+    gradient: bool = False,
+    power: float = SOFT_POWER,
+) -> Any:
+    r"""The objective of stacked base regressors ``yb`` (..., K, n, r) [and its gradient].
+
+    ``"cond"``: the smooth upper bound (:func:`_soft_log_cond`, p = :data:`SOFT_POWER`) of
+    log σ_max/σ_min of the column-normalised regressor. ``"logdet"``:
+    :math:`-\frac1r \log\det(Y^T W^2 Y / K)`, rows weighted by ``weight`` (n,) [1/N·m],
+    computed as the log column norms plus the log-determinant of the normalised matrix, which
+    keeps it accurate whatever the units of the columns.
+
+    With ``gradient``, also ∂f/∂Y (same shape as ``yb``), from the eigen-decomposition of the
+    normalised Gram matrix A = D⁻¹ S D⁻¹ (S = YᵀY, D² = diag S): for f = Σ φ(λ_i),
+    df = tr(Φ dA) with Φ = V diag(φ') Vᵀ, and dA's dependence on D gives
+    ∂f/∂Y = 2 Y (D⁻¹ Φ D⁻¹ − diag((ΦA)_cc / S_cc)).
     """
     k, n, r = yb.shape[-3:]
+    lead = yb.shape[:-3]
     if criterion == "cond":
-        ls = _log_sigma(_normalised_gram(yb.reshape(*yb.shape[:-3], k * n, r)))
-        return ls[..., -1] - ls[..., 0]
-    yw = (yb * weight[:, None]).reshape(*yb.shape[:-3], k * n, r)
-    gram = np.swapaxes(yw, -1, -2) @ yw / k
-    d2 = np.einsum("...ii->...i", gram)
-    tiny = np.finfo(float).tiny
-    d = np.sqrt(np.maximum(d2, tiny))
-    ls = _log_sigma(gram / (d[..., :, None] * d[..., None, :]))
-    return -(np.log(np.maximum(d2, tiny)) + 2.0 * ls).mean(axis=-1)
+        y = yb.reshape(*lead, k * n, r)
+    else:
+        y = (yb * weight[:, None]).reshape(*lead, k * n, r)
+    gram = np.swapaxes(y, -1, -2) @ y
+    d2 = np.maximum(np.einsum("...ii->...i", gram), np.finfo(float).tiny)
+    d = np.sqrt(d2)
+    a = gram / (d[..., :, None] * d[..., None, :])
+    lam, vec = np.linalg.eigh(a)
+    lam = np.maximum(lam, np.finfo(float).tiny)
+    if criterion == "cond":
+        value, slope = _soft_log_cond(lam, power)
+    else:
+        # -(1/r) log det(S / K) = -(1/r) [Σ log d² - r log K + Σ log λ].
+        value = -(np.log(d2).sum(-1) - r * np.log(k) + np.log(lam).sum(-1)) / r
+        slope = -1.0 / (r * lam)
+    if not gradient:
+        return value
+    phi = (vec * slope[..., None, :]) @ np.swapaxes(vec, -1, -2)
+    psi = phi / (d[..., :, None] * d[..., None, :])
+    diag = np.einsum("...ij,...ji->...i", phi, a) / d2
+    if criterion == "logdet":
+        # The column norms enter f directly as well: ∂(-(1/r) Σ log S_cc)/∂S_cc = -1/(r S_cc).
+        diag = diag + 1.0 / (r * d2)
+    psi = psi - diag[..., :, None] * np.eye(r)
+    grad = 2.0 * (y @ psi).reshape(*lead, k, n, r)
+    if criterion != "cond":
+        grad = grad * weight[:, None]
+    return value, grad
 
 
 def _figures(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -548,6 +619,7 @@ class _Problem:
         criterion: str,
         objective_points: int,
         grid_points: int,
+        torque_points: int = 8,
         min_motion: float = 0.0,
     ) -> None:
         self.robot, self.basis, self.limits, self.base = robot, basis, limits, base
@@ -565,6 +637,10 @@ class _Problem:
         self.obj = basis.matrices(self.t_obj)
         self.t_con = _grid(period, grid_points * h)
         self.con = basis.matrices(self.t_con)
+        # Torques are not band-limited (no Bernstein bound): a coarser grid, verified at every Δ
+        # afterwards (:func:`_enforce_dense`).
+        self.t_torque = _grid(period, torque_points * h)
+        self.torque_grid = basis.matrices(self.t_torque)
         # Bernstein: |p(t)| <= max_grid |p| / (1 - (ω_H δ)²/8) for a degree-H trigonometric
         # polynomial p sampled every δ.
         step = period / (grid_points * h)
@@ -581,6 +657,7 @@ class _Problem:
         self._cache: tuple[bytes, float] | None = None
         self._torque_cache: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self.evaluations = 0
+        self.power = SOFT_POWER
 
     # -- trajectories ---------------------------------------------------------------------------
 
@@ -597,8 +674,17 @@ class _Problem:
 
     # -- objective --------------------------------------------------------------------------
 
+    def set_power(self, power: float) -> None:
+        """Use the smooth condition number of power p from now on."""
+        if power != self.power:
+            self.power = float(power)
+            self._cache = None
+
     def _values(self, zs: np.ndarray, criterion: str | None = None) -> np.ndarray:
-        """Objective of a batch of variable vectors (B, size) in one regressor call."""
+        """Objective of a batch of variable vectors (B, size) in one regressor call.
+
+        ``criterion="exact"``: the log condition number itself (not its smooth bound).
+        """
         from dynid.identify.regressor import joint_torque_regressor
 
         b = zs.shape[0]
@@ -615,7 +701,9 @@ class _Problem:
         )
         yb = self.base.columns(y).reshape(b, k, self.n, self.base.rank)
         self.evaluations += b
-        return _criterion(yb, criterion or self.criterion, self.weight)
+        if criterion == "exact":
+            return _figures(_normalised_gram(yb.reshape(b, k * self.n, self.base.rank)))[0]
+        return _criterion(yb, criterion or self.criterion, self.weight, power=self.power)
 
     def objective(self, z: np.ndarray) -> float:
         """The criterion at z (cached for the gradient call at the same point)."""
@@ -625,13 +713,50 @@ class _Problem:
         return self._cache[1]
 
     def gradient(self, z: np.ndarray) -> np.ndarray:
-        """Forward-difference gradient, all perturbed trajectories in one batch."""
-        zs = np.repeat(z[None], self.nx + 1, axis=0)
-        zs[1:, : self.nx] += _FD_STEP * np.eye(self.nx)
-        f = self._values(zs)
-        self._cache = (z.tobytes(), float(f[0]))
+        """Exact gradient of the criterion (caches the value at z too).
+
+        ∂f/∂Y from :func:`_criterion`, contracted with the derivatives of every sample's
+        regressor along q_j, q̇_j and q̈_j: Y is linear in q̈ (a unit step is exact), quadratic
+        in q̇ and smooth in q (forward differences of step :data:`_FD_STEP`), so one batch of
+        K (3n + 1) regressors replaces the K (n m + 1) of differences along every variable;
+        the chain rule through the Fourier basis does the rest.
+        """
+        from dynid.identify.regressor import joint_torque_regressor
+
+        q, dq, ddq = self.states(z, self.obj)
+        k, n = q.shape
+        # Samples: the point, then +h e_j in q, q̇ and +e_j in q̈ for every joint j.
+        eye = np.eye(n)
+        qs = np.repeat(q[:, None, :], 3 * n + 1, axis=1)
+        dqs = np.repeat(dq[:, None, :], 3 * n + 1, axis=1)
+        ddqs = np.repeat(ddq[:, None, :], 3 * n + 1, axis=1)
+        qs[:, 1 : n + 1] += _FD_STEP * eye
+        dqs[:, n + 1 : 2 * n + 1] += _FD_STEP * eye
+        ddqs[:, 2 * n + 1 :] += eye
+        y = joint_torque_regressor(
+            self.robot.model,
+            self.robot.data,
+            qs.reshape(-1, n),
+            dqs.reshape(-1, n),
+            ddqs.reshape(-1, n),
+            armature=self.armature,
+            friction=self.friction,
+        )
+        yb = self.base.columns(y).reshape(k, 3 * n + 1, n, self.base.rank)
+        y0 = yb[:, 0]
+        value, dfdy = _criterion(
+            y0, self.criterion, self.weight, gradient=True, power=self.power
+        )
+        self.evaluations += 1
+        # ⟨∂f/∂Y_k, ∂Y_k/∂s⟩ for s = q_j, q̇_j, q̈_j: (K, 3n).
+        diff = yb[:, 1:] - y0[:, None]
+        scale = np.concatenate([np.full(2 * n, 1.0 / _FD_STEP), np.ones(n)])
+        g = np.einsum("kir,ksir->ks", dfdy, diff) * scale
+        p0, p1, p2 = self.obj
+        gx = g[:, :n].T @ p0 + g[:, n : 2 * n].T @ p1 + g[:, 2 * n :].T @ p2  # (n, m)
         grad = np.zeros(z.size)
-        grad[: self.nx] = (f[1:] - f[0]) / _FD_STEP
+        grad[: self.nx] = (gx * self.half[:, None]).reshape(-1)
+        self._cache = (z.tobytes(), float(value))
         return grad
 
     # -- constraints --------------------------------------------------------------------------
@@ -647,13 +772,21 @@ class _Problem:
             a[:, j * self.m : (j + 1) * self.m] = p * scale
             return a
 
+        windowed = set(self.windowed.tolist())
         for j in range(self.n):
-            rows.append(block(p0, j, 1.0))
+            if j not in windowed:
+                rows.append(block(p0, j, 1.0))
         for w, j in enumerate(self.windowed.tolist()):
             scale = self.half[j] / (0.5 * lim.span[j])
             a = block(p0, j, scale)
             a[:, self.nx + w] = -scale
             rows.append(a)
+            # The window's centre e keeps the window inside the box, |e| <= 1 - S/(2 s), which
+            # with |q - e| <= S/2 implies the position rows: they are left out (fewer rows make
+            # SLSQP's subproblem cheaper).
+            bound = np.zeros((1, self.size))
+            bound[0, self.nx + w] = 1.0 / (1.0 - 0.5 * lim.span[j] / self.half[j])
+            rows.append(bound)
         for j in range(self.n):
             rows.append(block(p1, j, self.half[j] / lim.velocity[j]))
         for j in np.flatnonzero(np.isfinite(lim.acceleration)).tolist():
@@ -682,7 +815,7 @@ class _Problem:
         from dynid.dynamics import COULOMB_EPS, friction_torque
 
         model, data = self.robot.model, self.robot.data
-        q, dq, ddq = self.states(z, self.con)
+        q, dq, ddq = self.states(z, self.torque_grid)
         kk, n = q.shape
         tau = np.empty((kk, n))
         d_q = np.empty((kk, n, n))
@@ -702,7 +835,7 @@ class _Problem:
             1.0 - np.tanh(dq / COULOMB_EPS) ** 2
         )
         d_v[:, np.arange(n), np.arange(n)] += slope
-        p0, p1, p2 = self.con
+        p0, p1, p2 = self.torque_grid
         jac = (
             np.einsum("kij,km->kijm", d_q, p0)
             + np.einsum("kij,km->kijm", d_v, p1)
@@ -1094,7 +1227,7 @@ def design_excitation(
     duration: float,
     *,
     base_frequency: float | None = None,
-    harmonics: int = 5,
+    harmonics: int = DEFAULT_HARMONICS,
     bandwidth: float | None = None,
     filter: Any = DEFAULT_FILTER,
     dt: float = 1e-3,
@@ -1103,7 +1236,7 @@ def design_excitation(
     seed: int = 0,
     starts: int = 4,
     screen: int = 16,
-    max_iterations: int = 150,
+    max_iterations: int = 200,
     rest: bool = True,
     margin: Any = DEFAULT_MARGIN,
     span: Any = None,
@@ -1117,7 +1250,7 @@ def design_excitation(
     armature: bool = False,
     friction: str = "none",
     objective_points: int | None = None,
-    grid_points: int = 24,
+    grid_points: int = 16,
     evaluation_points: int | None = None,
     baseline: int = 20,
     min_motion: float = DEFAULT_MIN_MOTION,
@@ -1267,32 +1400,45 @@ def design_excitation(
             [problem.random_start(np.random.default_rng([seed, c])) for c in range(screen * starts)]
         )
         scores = problem._values(candidates)
+        # The condition number is minimised through its smooth bound at increasing powers p
+        # (continuation): a low p shapes the whole spectrum, a high one its ends.
+        powers = SOFT_POWERS if criterion == "cond" else SOFT_POWERS[:1]
         for s in np.argsort(scores, kind="stable")[:starts].tolist():
             t0 = time.perf_counter()
-            sol = scipy.optimize.minimize(
-                problem.objective,
-                candidates[s],
-                jac=problem.gradient,
-                constraints=constraints,
-                method="SLSQP",
-                options={"maxiter": max_iterations, "ftol": 1e-9},
-            )
-            x = np.asarray(sol.x, dtype=float)
+            x = candidates[s]
+            iterations, message = 0, ""
+            for power in powers:
+                problem.set_power(power)
+                sol = scipy.optimize.minimize(
+                    problem.objective,
+                    x,
+                    jac=problem.gradient,
+                    constraints=constraints,
+                    method="SLSQP",
+                    options={"maxiter": max_iterations, "ftol": 1e-9},
+                )
+                x = np.asarray(sol.x, dtype=float)
+                iterations += int(sol.get("nit", 0))
+                message = str(sol.get("message", ""))
             feasible = problem.violation(x) <= 1e-6
             f = problem.objective(x)
+            log_cond = _log_cond(problem, x)
             results.append(
                 StartResult(
                     candidate=s,
-                    condition_number=float(np.exp(_log_cond(problem, x))),
+                    condition_number=float(np.exp(log_cond)),
                     objective=f,
                     feasible=feasible,
-                    iterations=int(sol.get("nit", 0)),
+                    iterations=iterations,
                     seconds=time.perf_counter() - t0,
-                    message=str(sol.get("message", "")),
+                    message=message,
                 )
             )
-            if feasible and f < best_f:
-                best_x, best_f = x, f
+            # Starts are ranked by the figure the design is judged by: the condition number
+            # itself for "cond" (the smooth bound is only the optimiser's means).
+            rank = log_cond if criterion == "cond" else f
+            if feasible and rank < best_f:
+                best_x, best_f = x, rank
         if best_x is None:
             raise ConstraintError(
                 "no start of the optimiser met the limits; relax the limits (--margin, "
@@ -1359,7 +1505,7 @@ def design_excitation(
 
 
 def _log_cond(problem: _Problem, x: np.ndarray) -> float:
-    return float(problem._values(x[None], "cond")[0])
+    return float(problem._values(x[None], "exact")[0])
 
 
 def _check_gravity(robot: Any, problem: _Problem) -> None:

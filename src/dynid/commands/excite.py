@@ -2,7 +2,7 @@ r"""``dynid excite``: design an excitation trajectory (optimised Fourier series)
 
 Example::
 
-    dynid excite --urdf ur5 --duration 20 --out traj.csv --harmonics 5 --seed 0
+    dynid excite --urdf ur5 --duration 20 --out traj.csv --harmonics 6 --seed 0
     dynid simulate --urdf ur5 --setpoint traj.csv --out log.csv --natural-frequency 25 \
         --gravity-feedforward
 """
@@ -14,6 +14,10 @@ import sys
 from typing import Any
 
 from dynid.exceptions import InputError
+
+#: Default number of harmonics (:data:`dynid.excite.DEFAULT_HARMONICS`; not imported from there,
+#: so that ``dynid --help`` does not load numpy).
+DEFAULT_HARMONICS = 6
 
 __all__ = ["register", "run"]
 
@@ -93,7 +97,13 @@ def register(subparsers: Any) -> None:
         help="lowest harmonic [Hz]; its period must divide the duration (default: the shortest "
         "whole number of periods of at most 10 s)",
     )
-    p.add_argument("--harmonics", type=int, default=5, help="number of harmonics (default 5)")
+    p.add_argument(
+        "--harmonics",
+        type=int,
+        default=DEFAULT_HARMONICS,
+        help=f"number of harmonics (default {DEFAULT_HARMONICS}; the first is fixed by the rest "
+        "conditions)",
+    )
     p.add_argument(
         "--bandwidth",
         type=float,
@@ -121,7 +131,10 @@ def register(subparsers: Any) -> None:
     )
     o.add_argument("--starts", type=int, default=4, help="optimiser starts (default 4)")
     o.add_argument(
-        "--iterations", type=int, default=150, help="SLSQP iterations per start (default 150)"
+        "--iterations",
+        type=int,
+        default=200,
+        help="SLSQP iterations per start and stage (default 200)",
     )
     o.add_argument(
         "--baseline", type=int, default=20, help="random trajectories to compare with (20)"
@@ -129,8 +142,8 @@ def register(subparsers: Any) -> None:
     o.add_argument(
         "--grid-points",
         type=int,
-        default=24,
-        help="constraint samples per period of the highest harmonic (default 24)",
+        default=16,
+        help="constraint samples per period of the highest harmonic (default 16)",
     )
     c = p.add_argument_group("limits (JOINT=VALUE for one joint, a bare VALUE for all)")
     c.add_argument(
