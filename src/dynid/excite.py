@@ -744,9 +744,7 @@ class _Problem:
         )
         yb = self.base.columns(y).reshape(k, 3 * n + 1, n, self.base.rank)
         y0 = yb[:, 0]
-        value, dfdy = _criterion(
-            y0, self.criterion, self.weight, gradient=True, power=self.power
-        )
+        value, dfdy = _criterion(y0, self.criterion, self.weight, gradient=True, power=self.power)
         self.evaluations += 1
         # ⟨∂f/∂Y_k, ∂Y_k/∂s⟩ for s = q_j, q̇_j, q̈_j: (K, 3n).
         diff = yb[:, 1:] - y0[:, None]
