@@ -1,7 +1,7 @@
 """Excitation design against random Fourier trajectories: conditioning, time, identification.
 
 For each robot (arm4, UR5): design a 20 s excitation with the defaults of ``dynid excite``
-(5 harmonics of 0.1 Hz, spans of at most π, RMS motion >= 0.2 × half the span, 80 % of the effort
+(6 harmonics of 0.1 Hz, spans of at most π, RMS motion >= 0.2 × half the span, 80 % of the effort
 limits), and compare it with random Fourier trajectories with the same harmonics and the same
 per-joint span and centre (:func:`dynid.excite.random_fourier`):
 
@@ -16,7 +16,8 @@ per-joint span and centre (:func:`dynid.excite.random_fourier`):
    chain (largest relative error of the 8 parameters). Priors are perturbed by ±20 % per body
    (point masses: ±10 % / ±5 %) so that the prior term cannot pull the estimate to the truth.
 
-Run: ``PYTHONPATH=src python benchmarks/excite.py [--robots arm4,ur5] [--runs 5]``.
+Run: ``PYTHONPATH=src python benchmarks/excite.py [--robots arm4,ur5] [--runs 5] [--seed S]
+[--harmonics H] [--design-only]``.
 """
 
 from __future__ import annotations
@@ -52,9 +53,11 @@ def base_error(robot, result, pi_true: np.ndarray, ys: np.ndarray) -> float:
 def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
     robot = load_robot(name)
     t0 = time.perf_counter()
+    options = {} if args.harmonics is None else {"harmonics": args.harmonics}
     design = design_excitation(
         robot,
         args.duration,
+        **options,
         seed=args.seed,
         baseline=args.random,
         criterion=args.criterion,
@@ -83,6 +86,19 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
         f"{np.median(centred):.3g} ({np.median(centred) / design.condition_number:.2f}x the "
         "design's)"
     )
+    if args.design_only:
+        print(
+            f"  => condition number {design.condition_number:.3g} vs random median "
+            f"{design.baseline_median:.3g}: {design.improvement:.2f}x lower (goal >= 5x); design "
+            f"{seconds:.1f} s" + (" (goal <= 60 s)" if name == "ur5" else "")
+        )
+        return {
+            "robot": name,
+            "design_seconds": seconds,
+            "design": design.to_dict(),
+            "cond_ratio": design.improvement,
+            "centred_median": float(np.median(centred)),
+        }
     param = StandardInertial(robot)
     pi_true = param.from_model(robot.model)
     rng = np.random.default_rng(args.seed + 2)
@@ -200,6 +216,10 @@ def main() -> None:
     parser.add_argument("--random", type=int, default=50, help="random trajectories (cond)")
     parser.add_argument("--runs", type=int, default=5, help="random trajectories identified")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--harmonics", type=int, help="default: dynid excite's")
+    parser.add_argument(
+        "--design-only", action="store_true", help="condition numbers only, no identification"
+    )
     parser.add_argument("--estimator", default="auto")
     parser.add_argument("--natural-frequency", type=float, default=25.0)
     parser.add_argument("--criterion", default="cond", choices=("cond", "logdet"))

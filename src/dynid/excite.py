@@ -25,10 +25,11 @@ base-parameter regressor along the trajectory is as well conditioned as the limi
   :math:`1 - (\omega_H \delta)^2 / 8` (δ the grid step): by Bernstein's inequality a trigonometric
   polynomial of degree H cannot exceed its grid maximum by more between samples, so the limits hold
   at every instant. The torque limits are checked through RNEA (friction included,
-  :func:`dynid.dynamics.inverse_dynamics`) on the same grid, with the analytic Jacobian of
-  Pinocchio's ``computeRNEADerivatives``, and verified on the output grid (every Δ); a violation
-  there tightens the bound and re-polishes. Every joint must also move: its RMS deviation from its
-  mean is at least ``min_motion`` × half its span (see :data:`DEFAULT_MIN_MOTION`).
+  :func:`dynid.dynamics.inverse_dynamics`) on 8 samples per period of the highest harmonic, with
+  the analytic Jacobian of Pinocchio's ``computeRNEADerivatives``, and verified on the output grid
+  (every Δ); a violation there tightens the bound and re-polishes. Every joint must also move:
+  its RMS deviation from its mean is at least ``min_motion`` × half its span (see
+  :data:`DEFAULT_MIN_MOTION`).
 - **Objective.** ``criterion="cond"`` (default): the condition number of the base-parameter
   regressor (:mod:`dynid.identify.base`) stacked over one period, every column scaled to unit norm
   (so that it does not depend on the units of the parameters). ``criterion="logdet"``:
@@ -117,7 +118,7 @@ DEFAULT_MIN_MOTION = 0.2
 #: Default number of harmonics H. With the rest conditions the first harmonic's coefficients
 #: are fixed by the others, so H = 6 leaves five free sine/cosine pairs per joint: the freedom of
 #: Swevers' five-harmonic design. With H = 5 (four free pairs) the UR5 designs reached condition
-#: numbers 2.65-2.9, 4.4-5.5x below random trajectories; with H = 6, 2.47-2.58 (README).
+#: numbers 2.65-2.93, 4.3-5.5x below random trajectories; with H = 6, 2.5-2.6 (README).
 DEFAULT_HARMONICS = 6
 #: Longest default period [s] (Swevers' 0.1 Hz base frequency).
 DEFAULT_LONGEST_PERIOD = 10.0
@@ -1276,7 +1277,8 @@ def design_excitation(
         starts: number of optimiser starts: the best of ``screen × starts`` random
             trajectories within the limits.
         screen: random candidates screened per start.
-        max_iterations: SLSQP iterations per start.
+        max_iterations: SLSQP iterations per start and per power of the smooth condition
+            number (:data:`SOFT_POWERS`).
         rest: start and end at rest (q̇ = q̈ = 0); needs H >= 2.
         margin: distance kept from the position limits [rad], scalar, (n,) or {joint: value}.
         span: largest peak-to-peak motion per joint [rad] (scalar, (n,) or {joint: value});
@@ -1295,7 +1297,7 @@ def design_excitation(
         friction: design for a model with these friction columns.
         objective_points: samples per period of the objective's regressor (default 12·H, at
             least 48).
-        grid_points: constraint samples per period of the highest harmonic.
+        grid_points: constraint samples per period of the highest harmonic (torques: 8).
         evaluation_points: samples per period of the reported condition numbers (default
             max(400, 50·H)).
         baseline: number of random trajectories for the comparison.
