@@ -242,17 +242,54 @@ def test_design_beats_random_trajectories_with_the_same_spans(arm4, small_design
     assert res.baseline_median == pytest.approx(np.median(conds))
 
 
-@pytest.mark.parametrize("robot", ["arm4", "ur5"])
-def test_default_design_is_five_times_better_conditioned_than_random(robot):
-    """The issue's goal, with ``dynid excite``'s defaults (20 s, 6 harmonics of 0.1 Hz).
+@pytest.fixture(scope="module", params=["arm4", "ur5"])
+def default_design(request):
+    """``dynid excite``'s defaults (20 s, 6 harmonics of 0.1 Hz, seed 0) on arm4 and UR5."""
+    robot = load_robot(request.param)
+    return robot, ex.design_excitation(robot, 20.0, seed=0)
 
-    The median is over 20 random Fourier trajectories with the same harmonics and the design's
-    spans and centres; measured 7.2-7.9x on arm4 and 5.5-7.2x on UR5 (seeds 0-2).
+
+def test_default_design_is_five_times_better_conditioned_than_random(default_design):
+    """The issue's goal: condition number at least 5x below the random median.
+
+    The median is over 100 random Fourier trajectories with the same harmonics and the design's
+    spans and centres; measured 6.3-6.9x on arm4 and 5.4-5.8x on UR5 (seeds 0-2, README).
     """
-    res = ex.design_excitation(load_robot(robot), 20.0, seed=0)
-    assert res.harmonics == ex.DEFAULT_HARMONICS and res.baseline_condition_numbers.size == 20
+    _, res = default_design
+    assert res.harmonics == ex.DEFAULT_HARMONICS and res.baseline_condition_numbers.size == 100
     assert all(s.feasible for s in res.starts)
     assert res.improvement >= 5.0, res.summary()
+
+
+def test_default_design_identifies_better_than_random(default_design):
+    """The issue's second goal: lower parameter errors from a simulated run of the design.
+
+    16-bit A/D, 1 LSB of noise on the positions and σ = 0.5 N·m on the torques, stiff PD
+    tracking; OLS on the base parameters with one fixed filter; error ‖Y_s(β̂ − β)‖/‖Y_s β‖ on
+    the structural regressor's random motions. The design must beat the median of three random
+    trajectories; measured 0.051 % vs 0.10-0.17 % (arm4), 0.14 % vs 0.36-0.45 % (UR5).
+    """
+    from dynid.identify.base import structural_regressor
+    from dynid.identify.engine import identify
+    from dynid.measurement import Measurement
+    from dynid.parametrization import StandardInertial
+
+    robot, res = default_design
+    pi_true = StandardInertial(robot).from_model(robot.model)
+    ys = structural_regressor(robot.model, seed=3)
+    randoms = ex.random_fourier(res.setpoint, res.span, res.center, count=3, seed=1)
+    errors = []
+    for sp in [res.setpoint, *randoms]:
+        log = simulate(
+            robot, sp, 20.0, seed=0, natural_frequency=25.0, gravity_feedforward=True,
+            measurement=Measurement(torque_noise=0.5),
+        )  # fmt: skip
+        fit = identify(robot, log, estimator="harris:200:4", method="ols")
+        base = fit.extra["base"]
+        yb = base.columns(ys)
+        beta = base.from_standard(pi_true)
+        errors.append(float(np.linalg.norm(yb @ (fit.beta - beta)) / np.linalg.norm(yb @ beta)))
+    assert errors[0] < np.median(errors[1:]), errors
 
 
 def test_cli_default_harmonics_is_the_library_default():

@@ -1251,7 +1251,7 @@ def design_excitation(
     objective_points: int | None = None,
     grid_points: int = 16,
     evaluation_points: int | None = None,
-    baseline: int = 20,
+    baseline: int = 100,
     min_motion: float = DEFAULT_MIN_MOTION,
 ) -> ExcitationResult:
     r"""Design an excitation trajectory: an optimised finite Fourier series within the limits.
