@@ -1315,8 +1315,6 @@ def design_excitation(
             joint and the constraint).
         InputError: unknown joints in per-joint options, bad numbers, unknown criterion.
     """
-    import scipy.optimize
-
     wall0 = time.perf_counter()
     if criterion not in CRITERIA:
         raise InputError(f"unknown criterion {criterion!r}; use one of: {', '.join(CRITERIA)}")
@@ -1409,14 +1407,7 @@ def design_excitation(
             iterations, message = 0, ""
             for power in powers:
                 problem.set_power(power)
-                sol = scipy.optimize.minimize(
-                    problem.objective,
-                    x,
-                    jac=problem.gradient,
-                    constraints=constraints,
-                    method="SLSQP",
-                    options={"maxiter": max_iterations, "ftol": 1e-9},
-                )
+                sol = _slsqp(problem, x, constraints, max_iterations)
                 x = np.asarray(sol.x, dtype=float)
                 iterations += int(sol.get("nit", 0))
                 message = str(sol.get("message", ""))
@@ -1504,6 +1495,20 @@ def design_excitation(
     )
 
 
+def _slsqp(problem: _Problem, x: np.ndarray, constraints: list[dict[str, Any]], iters: int) -> Any:
+    """One SLSQP run on the problem's objective from x (scipy's ``OptimizeResult``)."""
+    import scipy.optimize
+
+    return scipy.optimize.minimize(
+        problem.objective,
+        x,
+        jac=problem.gradient,
+        constraints=constraints,
+        method="SLSQP",
+        options={"maxiter": iters, "ftol": 1e-9},
+    )
+
+
 def _log_cond(problem: _Problem, x: np.ndarray) -> float:
     return float(problem._values(x[None], "exact")[0])
 
@@ -1543,8 +1548,6 @@ def _enforce_dense(
     problem: _Problem, x: np.ndarray, constraints: list[dict[str, Any]], dt: float, iters: int
 ) -> np.ndarray:
     """Re-polish with a tighter torque bound until the torque limits hold at every Δ."""
-    import scipy.optimize
-
     if not problem.has_torque():
         return x
     for _ in range(4):
@@ -1552,15 +1555,7 @@ def _enforce_dense(
         if peak <= 1.0:
             return x
         problem.torque_rho *= 0.998 / peak
-        sol = scipy.optimize.minimize(
-            problem.objective,
-            x,
-            jac=problem.gradient,
-            constraints=constraints,
-            method="SLSQP",
-            options={"maxiter": iters, "ftol": 1e-9},
-        )
-        x = np.asarray(sol.x, dtype=float)
+        x = np.asarray(_slsqp(problem, x, constraints, iters).x, dtype=float)
     peak = _dense_torque_usage(problem, x, dt)
     if peak > 1.0:
         raise ConstraintError(
