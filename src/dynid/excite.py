@@ -36,7 +36,7 @@ base-parameter regressor along the trajectory is as well conditioned as the limi
   D-optimality, :math:`-\log\det(Y^T W^2 Y / K)/r` with the rows of joint j in units of its effort
   limit (W = diag(1/τ_max)), which rewards large torques as well as independent columns. The
   condition number is the default: it is the figure the design is judged by and the one that
-  bounds the error amplification of least squares; on arm4 and UR5 it reached 2.6–2.8× lower
+  bounds the error amplification of least squares; on arm4 and UR5 it reached 3.0–3.5× lower
   condition numbers than log-det (which in turn gave lower errors when torque noise dominates;
   README, "Excitation design"). Column normalisation makes it blind to how *much* a column is
   excited, hence the motion floor.
