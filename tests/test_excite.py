@@ -378,6 +378,7 @@ def _cli_error(capsys, tmp_path, *argv):
     [
         (["--span", "joint2=6"], "span 6 rad of joint joint2 is wider than its range"),
         (["--margin", "joint3=3"], "margin 3 rad of joint joint3 leaves no room"),
+        (["--margin", "joint3=3"], "or keep the joint still with --lock joint3=0"),
         (["--duration", "5", "--base-frequency", "0.1"], "duration 5 s is too short"),
         (["--duration", "10", "--base-frequency", "0.15"], "does not divide the duration"),
         (["--duration", "1", "--bandwidth", "2"], "duration 1 s is too short for 6 harmonics"),

@@ -446,7 +446,9 @@ def _limits(
         if room <= 0:
             raise ConstraintError(
                 f"position margin {margin[j]:.4g} rad of joint {joint} leaves no room in its "
-                f"range [{lower[j]:.4g}, {upper[j]:.4g}]; use a smaller --margin",
+                f"range [{lower[j]:.4g}, {upper[j]:.4g}]; use a smaller --margin (e.g. "
+                f"--margin {joint}={0.25 * width:.3g}), or keep the joint still with --lock "
+                f"{joint}={0.5 * (lower[j] + upper[j]):.4g}",
                 joint=joint,
             )
         if not (np.isfinite(vel[j]) and vel[j] > 0):
