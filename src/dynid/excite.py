@@ -94,11 +94,13 @@ __all__ = [
 ]
 
 CRITERIA = ("cond", "logdet")
-#: Power p of the smooth condition number the optimiser minimises (see :func:`_soft_log_cond`):
-#: within (log r)/p of log σ_max/σ_min (a factor ≤ 1.2 for r = 36 base parameters).
-SOFT_POWER = 20.0
-#: Continuation of the power p: each start is optimised at every power in turn.
+#: Powers p of the smooth condition number the optimiser minimises (see :func:`_soft_log_cond`),
+#: in turn for every start (continuation): within (log r)/p of log σ_max/σ_min, a factor ≤ 1.2
+#: for r = 36 base parameters at p = 20, ≤ 1.04 at p = 100 (a further stage at p = 400 changed
+#: the UR5 designs by < 0.5 %).
 SOFT_POWERS = (20.0, 100.0)
+#: The first of them: the power of the criterion outside the continuation.
+SOFT_POWER = SOFT_POWERS[0]
 #: The filter the passband criterion assumes by default: the Harris filter M = 80, n = 4 (at
 #: Δ = 1 ms, 80 ms of half-width: the pilot filter of the automatic filter choice).
 DEFAULT_FILTER = "harris:80:4"
