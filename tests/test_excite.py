@@ -29,7 +29,9 @@ def small_design(arm4):
     )
 
 
-def _problem(robot, harmonics=3, frequency=0.1, rest=True, **limits):
+def _problem(
+    robot, harmonics=3, frequency=0.1, rest=True, armature=False, friction="none", **limits
+):
     options = dict(
         margin=0.1, span=None, center=None, position_limits=None, velocity_limit=None,
         acceleration_limit=None, torque_limit=None, velocity_fraction=1.0, torque_fraction=0.8,
@@ -37,9 +39,9 @@ def _problem(robot, harmonics=3, frequency=0.1, rest=True, **limits):
     options.update(limits)
     lim = ex._limits(robot, **options)
     basis = ex._Basis(harmonics, 2 * np.pi * frequency, rest)
-    base = ex._base(robot, False, "none")
+    base = ex._base(robot, armature, friction)
     return ex._Problem(
-        robot, basis, lim, base, armature=False, friction="none", criterion="cond",
+        robot, basis, lim, base, armature=armature, friction=friction, criterion="cond",
         objective_points=36, grid_points=12, min_motion=0.2,
     )  # fmt: skip
 
@@ -152,8 +154,14 @@ def test_torque_jacobian_matches_finite_differences():
 
 
 @pytest.mark.parametrize("criterion", ["cond", "logdet"])
-def test_objective_gradient_matches_central_differences(arm4, criterion):
-    prob = _problem(arm4)
+@pytest.mark.parametrize(
+    ("armature", "friction", "rest"),
+    [(False, "none", True), (True, "viscous+coulomb", True), (False, "viscous", False)],
+)
+def test_objective_gradient_matches_central_differences(arm4, criterion, armature, friction, rest):
+    # The exact gradient: eigen-decomposition and regressor derivatives along q, q̇, q̈, with the
+    # armature (linear in q̈) and friction (viscous: linear, Coulomb: tanh in q̇) columns too.
+    prob = _problem(arm4, armature=armature, friction=friction, rest=rest)
     prob.criterion = criterion
     z = prob.random_start(np.random.default_rng(5))
     g = prob.gradient(z)
@@ -317,6 +325,25 @@ def test_logdet_design_and_fixed_centre(arm4):
     q = res.sample(1e-2)[1]
     assert q[:, 1].min() >= 0.0 - 1e-9 and q[:, 1].max() <= 1.0 + 1e-9
     assert res.criterion == "logdet" and np.isfinite(res.log_det) and res.log_det <= 0
+
+
+def test_design_for_a_model_with_friction_and_a_moving_start(arm4):
+    res = ex.design_excitation(
+        arm4, 10.0, harmonics=3, starts=1, screen=4, max_iterations=20, baseline=3,
+        armature=True, friction="viscous+coulomb", rest=False,
+    )  # fmt: skip
+    assert all(s.feasible for s in res.starts) and not res.rest
+    _, q, dq, ddq = res.sample(1e-3)
+    # Periodic: the end state is the start state, which moves.
+    np.testing.assert_allclose([q[-1], dq[-1], ddq[-1]], [q[0], dq[0], ddq[0]], atol=1e-9)
+    assert np.abs(dq[0]).max() > 1e-3
+    assert np.all(np.abs(dq) <= arm4.velocity_limit + 1e-9)
+    # Friction and armature add 4 + 4 + 4 columns to the 22 rigid-body base parameters; the
+    # armatures of joints 1 and 2 merge into the base parameters led by link1.Izz and link2's.
+    names = res.base_names
+    assert len(names) == 32 and {"joint3.armature", "joint4.fv", "joint4.fc"} <= set(names)
+    assert "joint1.armature" not in names
+    assert np.isfinite(res.condition_number)
 
 
 # -- output file -----------------------------------------------------------------------------
