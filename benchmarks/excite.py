@@ -213,7 +213,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default="arm4,ur5")
     parser.add_argument("--duration", type=float, default=20.0)
-    parser.add_argument("--random", type=int, default=100, help="random trajectories (cond)")
+    parser.add_argument("--random", type=int, default=1000, help="random trajectories (cond)")
     parser.add_argument("--runs", type=int, default=5, help="random trajectories identified")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--harmonics", type=int, help="default: dynid excite's")

@@ -260,11 +260,12 @@ def default_design(request):
 def test_default_design_is_five_times_better_conditioned_than_random(default_design):
     """The issue's goal: condition number at least 5x below the random median.
 
-    The median is over 100 random Fourier trajectories with the same harmonics and the design's
-    spans and centres; measured 6.3-6.9x on arm4 and 5.4-5.8x on UR5 (seeds 0-2, README).
+    The median is over 500 random Fourier trajectories with the same harmonics and the design's
+    spans and centres; measured (1000 of them) 6.3-6.9x on arm4 (seeds 0-2) and 5.3x on UR5 for
+    seed 0 (4.35-5.7x over seeds 0-4, README).
     """
     _, res = default_design
-    assert res.harmonics == ex.DEFAULT_HARMONICS and res.baseline_condition_numbers.size == 100
+    assert res.harmonics == ex.DEFAULT_HARMONICS and res.baseline_condition_numbers.size == 500
     assert all(s.feasible for s in res.starts)
     assert res.improvement >= 5.0, res.summary()
 

@@ -120,7 +120,8 @@ DEFAULT_MIN_MOTION = 0.2
 #: Default number of harmonics H. With the rest conditions the first harmonic's coefficients
 #: are fixed by the others, so H = 6 leaves five free sine/cosine pairs per joint: the freedom of
 #: Swevers' five-harmonic design. With H = 5 (four free pairs) the UR5 designs reached condition
-#: numbers 2.65-2.93, 4.3-5.5x below random trajectories; with H = 6, 2.5-2.6 (README).
+#: numbers 2.80-2.88, 3.8-4.9x below random trajectories (seeds 0-2); with H = 6, 2.52-2.63 and
+#: 5.3-5.7x for four seeds in five (README).
 DEFAULT_HARMONICS = 6
 #: Longest default period [s] (Swevers' 0.1 Hz base frequency).
 DEFAULT_LONGEST_PERIOD = 10.0
@@ -1255,7 +1256,7 @@ def design_excitation(
     objective_points: int | None = None,
     grid_points: int = 16,
     evaluation_points: int | None = None,
-    baseline: int = 100,
+    baseline: int = 500,
     min_motion: float = DEFAULT_MIN_MOTION,
 ) -> ExcitationResult:
     r"""Design an excitation trajectory: an optimised finite Fourier series within the limits.

@@ -137,7 +137,7 @@ def register(subparsers: Any) -> None:
         help="SLSQP iterations per start and stage (default 200)",
     )
     o.add_argument(
-        "--baseline", type=int, default=100, help="random trajectories to compare with (100)"
+        "--baseline", type=int, default=500, help="random trajectories to compare with (500)"
     )
     o.add_argument(
         "--grid-points",
