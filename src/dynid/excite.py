@@ -60,8 +60,8 @@ base-parameter regressor along the trajectory is as well conditioned as the limi
   with the number of constraint rows, so redundant ones are left out: a joint whose span window
   is free gets the bound of its window's centre instead of position rows.
 
-BLAS threads are limited to one during the design: on small matrices a shared machine's threaded
-BLAS was measured 30–200× slower than one thread.
+BLAS threads are limited to one during the design (``dynid._threads.serial_blas``): on small
+matrices a shared machine's threaded BLAS was measured 30–200× slower than one thread.
 """
 
 from __future__ import annotations
@@ -74,6 +74,7 @@ from typing import Any
 
 import numpy as np
 
+from dynid._threads import serial_blas
 from dynid.exceptions import ConstraintError, InputError
 from dynid.setpoints import FourierSetpoint
 
@@ -303,6 +304,7 @@ def _figures(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ls[..., -1] - ls[..., 0], 2.0 * ls.mean(axis=-1)
 
 
+@serial_blas
 def condition_number(
     robot: Any,
     q: np.ndarray,
@@ -330,33 +332,28 @@ def condition_number(
             ``"viscous+coulomb"``).
         base: precomputed :class:`~dynid.identify.base.BaseParameters` (must match the columns).
     """
-    from dynid.identify.regressor import joint_torque_regressor
-
     base = _base(robot, armature, friction) if base is None else base
-    y = joint_torque_regressor(
-        robot.model, robot.data, q, dq, ddq, armature=armature, friction=friction
-    )
-    yb = base.columns(y).reshape(-1, base.rank)
-    with _one_blas_thread():
-        log_cond, _ = _figures(_normalised_gram(yb))
+    log_cond, _ = _motion_figures(robot, base, q, dq, ddq, armature, friction)
     return float(np.exp(log_cond))
 
 
-class _one_blas_thread:
-    """Context manager limiting BLAS to one thread (a no-op without threadpoolctl)."""
+def _motion_figures(
+    robot: Any,
+    base: Any,
+    q: np.ndarray,
+    dq: np.ndarray,
+    ddq: np.ndarray,
+    armature: bool,
+    friction: str,
+) -> tuple[float, float]:
+    """(log condition number, log det / r) of the normalised base regressor along a motion."""
+    from dynid.identify.regressor import joint_torque_regressor
 
-    def __enter__(self) -> None:
-        try:
-            from threadpoolctl import threadpool_limits
-        except ImportError:  # pragma: no cover - threadpoolctl is a dependency
-            self._ctx = None
-            return
-        self._ctx = threadpool_limits(limits=1, user_api="blas")
-        self._ctx.__enter__()
-
-    def __exit__(self, *exc: Any) -> None:
-        if self._ctx is not None:
-            self._ctx.__exit__(*exc)
+    y = joint_torque_regressor(
+        robot.model, robot.data, q, dq, ddq, armature=armature, friction=friction
+    )
+    log_cond, mean_log = _figures(_normalised_gram(base.columns(y).reshape(-1, base.rank)))
+    return float(log_cond), float(mean_log)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1226,6 +1223,7 @@ def _frequencies(
     return float(base_frequency), float(bandwidth)
 
 
+@serial_blas
 def design_excitation(
     robot: Any,
     duration: float,
@@ -1395,84 +1393,76 @@ def design_excitation(
     results: list[StartResult] = []
     best_x: np.ndarray | None = None
     best_f = np.inf
-    with _one_blas_thread():
-        constraints = problem.constraints()
-        # Screening: the landscape has many local optima, so the optimiser starts from the best
-        # of many random candidates (cheap: one batched regressor call for all of them).
-        candidates = np.array(
-            [problem.random_start(np.random.default_rng([seed, c])) for c in range(screen * starts)]
-        )
-        scores = problem._values(candidates)
-        # The condition number is minimised through its smooth bound at increasing powers p
-        # (continuation): a low p shapes the whole spectrum, a high one its ends.
-        powers = SOFT_POWERS if criterion == "cond" else SOFT_POWERS[:1]
-        for s in np.argsort(scores, kind="stable")[:starts].tolist():
-            t0 = time.perf_counter()
-            x = candidates[s]
-            iterations, message = 0, ""
-            for power in powers:
-                problem.set_power(power)
-                sol = _slsqp(problem, x, constraints, max_iterations)
-                x = np.asarray(sol.x, dtype=float)
-                iterations += int(sol.get("nit", 0))
-                message = str(sol.get("message", ""))
-            feasible = problem.violation(x) <= 1e-6
-            f = problem.objective(x)
-            log_cond = _log_cond(problem, x)
-            results.append(
-                StartResult(
-                    candidate=s,
-                    condition_number=float(np.exp(log_cond)),
-                    objective=f,
-                    feasible=feasible,
-                    iterations=iterations,
-                    seconds=time.perf_counter() - t0,
-                    message=message,
-                )
+    constraints = problem.constraints()
+    # Screening: the landscape has many local optima, so the optimiser starts from the best
+    # of many random candidates (cheap: one batched regressor call for all of them).
+    candidates = np.array(
+        [problem.random_start(np.random.default_rng([seed, c])) for c in range(screen * starts)]
+    )
+    scores = problem._values(candidates)
+    # The condition number is minimised through its smooth bound at increasing powers p
+    # (continuation): a low p shapes the whole spectrum, a high one its ends.
+    powers = SOFT_POWERS if criterion == "cond" else SOFT_POWERS[:1]
+    for s in np.argsort(scores, kind="stable")[:starts].tolist():
+        t0 = time.perf_counter()
+        x = candidates[s]
+        iterations, message = 0, ""
+        for power in powers:
+            problem.set_power(power)
+            sol = _slsqp(problem, x, constraints, max_iterations)
+            x = np.asarray(sol.x, dtype=float)
+            iterations += int(sol.get("nit", 0))
+            message = str(sol.get("message", ""))
+        feasible = problem.violation(x) <= 1e-6
+        f = problem.objective(x)
+        log_cond = _log_cond(problem, x)
+        results.append(
+            StartResult(
+                candidate=s,
+                condition_number=float(np.exp(log_cond)),
+                objective=f,
+                feasible=feasible,
+                iterations=iterations,
+                seconds=time.perf_counter() - t0,
+                message=message,
             )
-            # Starts are ranked by the figure the design is judged by: the condition number
-            # itself for "cond" (the smooth bound is only the optimiser's means).
-            rank = log_cond if criterion == "cond" else f
-            if feasible and rank < best_f:
-                best_x, best_f = x, rank
-        if best_x is None:
-            raise ConstraintError(
-                "no start of the optimiser met the limits; relax the limits (--margin, "
-                "--torque-fraction) or lower the base frequency"
-            )
-        best_x = _enforce_dense(problem, best_x, constraints, dt, max_iterations)
-        sp = problem.setpoint(best_x, names)
-        t_eval = _grid(period, evaluation_points)
-        q, dq, ddq = sp.position(t_eval), sp.velocity(t_eval), sp.acceleration(t_eval)
-        cond = condition_number(robot, q, dq, ddq, armature=armature, friction=friction, base=base)
-        from dynid.identify.regressor import joint_torque_regressor
-
-        yb = base.columns(
-            joint_torque_regressor(
-                robot.model, robot.data, q, dq, ddq, armature=armature, friction=friction
-            )
-        ).reshape(-1, base.rank)
-        _, mean_log = _figures(_normalised_gram(yb))
-        spans = q.max(0) - q.min(0)
-        mids = 0.5 * (q.max(0) + q.min(0))
-        randoms = random_fourier(
-            sp, spans, mids, count=baseline, seed=seed, rest=rest, points=evaluation_points
         )
-        base_conds = np.array(
-            [
-                condition_number(
-                    robot,
-                    r.position(t_eval),
-                    r.velocity(t_eval),
-                    r.acceleration(t_eval),
-                    armature=armature,
-                    friction=friction,
-                    base=base,
-                )
-                for r in randoms
-            ]
+        # Starts are ranked by the figure the design is judged by: the condition number
+        # itself for "cond" (the smooth bound is only the optimiser's means).
+        rank = log_cond if criterion == "cond" else f
+        if feasible and rank < best_f:
+            best_x, best_f = x, rank
+    if best_x is None:
+        raise ConstraintError(
+            "no start of the optimiser met the limits; relax the limits (--margin, "
+            "--torque-fraction) or lower the base frequency"
         )
-        usage = _usage(robot, sp, limits, period, dt)
+    best_x = _enforce_dense(problem, best_x, constraints, dt, max_iterations)
+    sp = problem.setpoint(best_x, names)
+    t_eval = _grid(period, evaluation_points)
+    q, dq, ddq = sp.position(t_eval), sp.velocity(t_eval), sp.acceleration(t_eval)
+    log_cond, mean_log = _motion_figures(robot, base, q, dq, ddq, armature, friction)
+    cond = float(np.exp(log_cond))
+    spans = q.max(0) - q.min(0)
+    mids = 0.5 * (q.max(0) + q.min(0))
+    randoms = random_fourier(
+        sp, spans, mids, count=baseline, seed=seed, rest=rest, points=evaluation_points
+    )
+    base_conds = np.array(
+        [
+            condition_number(
+                robot,
+                r.position(t_eval),
+                r.velocity(t_eval),
+                r.acceleration(t_eval),
+                armature=armature,
+                friction=friction,
+                base=base,
+            )
+            for r in randoms
+        ]
+    )
+    usage = _usage(robot, sp, limits, period, dt)
     return ExcitationResult(
         setpoint=sp,
         duration=float(duration),
