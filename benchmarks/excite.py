@@ -42,12 +42,9 @@ from dynid.setpoints import TrajectorySetpoint
 from dynid.simulate import simulate
 
 
-def base_error(robot, result, pi_true: np.ndarray, ys: np.ndarray) -> float:
+def base_error(result, pi_true: np.ndarray, ys: np.ndarray) -> float:
     """‖Y_s (β̂ - β)‖ / ‖Y_s β‖ on the structural regressor's random motions [%]."""
-    base = result.extra["base"]
-    beta = base.from_standard(pi_true)
-    yb = base.columns(ys)
-    return 100 * float(np.linalg.norm(yb @ (result.beta - beta)) / np.linalg.norm(yb @ beta))
+    return 100 * result.extra["base"].torque_error(ys, result.beta, pi_true)
 
 
 def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
@@ -150,8 +147,8 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
                 else:
                     fit = identify(robot, log, estimator=chosen, prior=prior)
                 ols = identify(robot, log, estimator=chosen, method="ols")
-                errors.setdefault("consistent", []).append(base_error(robot, fit, pi_true, ys))
-                errors.setdefault("ols", []).append(base_error(robot, ols, pi_true, ys))
+                errors.setdefault("consistent", []).append(base_error(fit, pi_true, ys))
+                errors.setdefault("ols", []).append(base_error(ols, pi_true, ys))
                 if chain is not None:
                     theta = chain.from_model(robot.model)
                     start = theta * np.array([1.1, 0.9, 1.1, 0.9, 1.05, 0.95, 1.05, 0.95])

@@ -1,6 +1,7 @@
 """Base parameters: structural rank on the bundled arm and a column of rounding noise."""
 
 import numpy as np
+import pytest
 
 from dynid import load_robot
 from dynid.identify.base import base_parameters, structural_regressor
@@ -19,3 +20,16 @@ def test_a_column_of_rounding_noise_is_not_a_base_parameter():
     assert base.rank == np.linalg.matrix_rank(y, tol=1e-8 * np.linalg.norm(y, 2)) == 22
     pi = np.random.default_rng(0).standard_normal(len(names))
     np.testing.assert_allclose(y @ pi, base.columns(y) @ base.from_standard(pi), atol=1e-9)
+
+
+def test_torque_error_of_base_parameters():
+    # ‖Y_b (β - β_true)‖ / ‖Y_b β_true‖ is the relative error of the torques Y π themselves.
+    robot = load_robot("arm4")
+    names = StandardInertial(robot).names
+    y = structural_regressor(robot.model)
+    base = base_parameters(y, names)
+    pi = StandardInertial(robot).from_model(robot.model)
+    other = pi * np.random.default_rng(1).uniform(0.9, 1.1, pi.size)
+    expected = np.linalg.norm(y @ (other - pi)) / np.linalg.norm(y @ pi)
+    assert base.torque_error(y, base.from_standard(other), pi) == pytest.approx(expected, rel=1e-9)
+    assert base.torque_error(y, base.from_standard(pi), pi) == 0.0

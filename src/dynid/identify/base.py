@@ -76,6 +76,16 @@ class BaseParameters:
         """The base regressor Y_b: the independent columns of a regressor ``y`` (..., p)."""
         return y[..., self.independent]
 
+    def torque_error(self, y: np.ndarray, beta: np.ndarray, pi_true: np.ndarray) -> float:
+        """Relative torque error ‖Y_b (β − β_true)‖ / ‖Y_b β_true‖ of base parameters ``beta``.
+
+        ``y`` is a regressor of the standard parameters (..., p), e.g. of random motions; the
+        true base parameters are those of the standard ones ``pi_true``. A fraction, not %.
+        """
+        yb = self.columns(y).reshape(-1, self.rank)
+        truth = self.from_standard(pi_true)
+        return float(np.linalg.norm(yb @ (beta - truth)) / np.linalg.norm(yb @ truth))
+
     def expressions(self, digits: int = 4) -> list[str]:
         """Each base parameter as a readable combination, e.g. ``"link2.mx + 0.8*link3.m"``."""
         out = []
