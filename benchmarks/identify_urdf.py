@@ -97,7 +97,7 @@ def main():
         )
 
         # 2. Regressor assembly on the samples the identification used.
-        samples = filter_logs([log], r.extra["filter"], stride=r.extra["stride"])
+        samples = filter_logs([log], r.filter, stride=r.stride)
         model = load_robot(urdf).model
         data = model.createData()
         q, dq, ddq = (np.ascontiguousarray(a) for a in (samples.q, samples.dq, samples.ddq))

@@ -34,7 +34,7 @@ from dynid.logs import prepare_logs, write_log
 from dynid.logs.rosbag import write_rosbag
 from dynid.measurement import Measurement
 from dynid.parametrization import StandardInertial, perturb_bodies
-from dynid.pipeline import _series
+from dynid.pipeline import series
 from dynid.simulate import default_setpoint, simulate
 from dynid.urdf_writer import write_identified_urdf
 
@@ -81,9 +81,9 @@ class Case:
         theta = StandardInertial(self.truth).from_model(self.truth.model)
         result = replace(report.result, theta=theta)
         segments = list(prepare_logs([self.logs["val"]], self.truth))
-        s = _series(self.truth, result, segments)
-        err = np.sqrt(np.mean((s["truth"] - s["predicted"]) ** 2, axis=0))
-        ref = np.sqrt(np.mean(s["truth"] ** 2, axis=0))
+        s = series(self.truth, result, segments)
+        err = np.sqrt(np.mean((s.truth - s.predicted) ** 2, axis=0))
+        ref = np.sqrt(np.mean(s.truth**2, axis=0))
         return float(np.sqrt(np.sum(err**2) / np.sum(ref**2))), err / ref
 
 
@@ -132,7 +132,7 @@ def test_ur5_from_a_ros2_mcap_bag(ur5, tmp_path):
     report = identify_robot(ur5.urdf, [bag], validate=[ur5.val], out=out)
     check(ur5, report, "UR5, ROS 2 MCAP bag of the same log", out=out)
     # The bag holds the same samples (stamps in ns, float64 values): the same estimate.
-    npz = identify_robot(ur5.urdf, [ur5.train], filter=report.result.extra["filter"])
+    npz = identify_robot(ur5.urdf, [ur5.train], filter=report.result.filter)
     np.testing.assert_allclose(report.result.theta, npz.result.theta, rtol=1e-6, atol=1e-9)
 
 

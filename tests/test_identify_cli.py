@@ -461,34 +461,6 @@ def test_joint_that_never_moves_is_a_warning(tmp_path, capsys):
     assert err < 0.01
 
 
-def test_progress_bar_only_on_a_terminal_and_after_a_second(monkeypatch):
-    import io
-    import sys
-    import time
-
-    from dynid import pipeline
-
-    class Terminal(io.StringIO):
-        def isatty(self):
-            return True
-
-    tty = Terminal()
-    monkeypatch.setattr(sys, "stderr", tty)
-    steps = pipeline._Steps(3, enabled=True)
-    with steps.step("quick"):
-        pass
-    assert tty.getvalue() == ""  # nothing shown during the first second
-    with steps.step("slow step"):
-        time.sleep(1.1)
-    with steps.step("last"):
-        pass
-    steps.close()
-    assert "dynid identify" in tty.getvalue() and "slow step" in tty.getvalue()
-    assert pipeline._Steps(3, enabled=False).bar is None
-    monkeypatch.setattr(sys, "stderr", io.StringIO())  # not a terminal: silent
-    assert pipeline._Steps(3, enabled=True).bar is None
-
-
 def test_joint_map_renames_log_joints(case, capsys):
     renamed = edit_csv(case, "renamed.csv", lambda ls: [ls[0].replace("joint", "arm_j"), *ls[1:]])
     maps = [f"arm_j{i}=joint{i}" for i in range(1, 5)]

@@ -76,7 +76,7 @@ def test_exact_derivatives_recover_ur5_base_parameters():
     )
     truth = StandardInertial(robot).from_model(robot.model)
     ols = identify(robot, log, truth=True, method="ols")
-    base = ols.extra["base"]
+    base = ols.base
     np.testing.assert_allclose(ols.beta, base.from_standard(truth), rtol=1e-6, atol=1e-9)
     assert ols.rank == 36 and ols.relative_rms < 1e-9
     # The consistent estimate starting from a perturbed URDF: physical, same torques.
@@ -106,7 +106,7 @@ def test_friction_and_armature_are_recovered_from_exact_derivatives(arm4):
     np.testing.assert_allclose(result.theta[idx], truth[idx], rtol=1e-6)
     arm = [param.names.index(f"joint{j}.armature") for j in (1, 2, 3, 4)]
     # joint4's armature is not separable from link4's Iyy (same column): compare base values.
-    base = result.extra["base"]
+    base = result.base
     np.testing.assert_allclose(result.beta, base.from_standard(truth), rtol=1e-6, atol=1e-9)
     assert len(arm) == 4
 
@@ -140,9 +140,9 @@ def test_automatic_filter_choice_beats_finite_differences(arm4, arm4_noisy):
 
 def test_predicted_torques_match_rnea_of_identified_model(arm4, arm4_exact):
     result = identify(arm4, arm4_exact, estimator="harris:20:4", method="ols")
-    samples = filter_logs([arm4_exact], result.extra["filter"], stride=50)
+    samples = filter_logs([arm4_exact], result.filter, stride=50)
     model = arm4.model.copy()
-    result.extra["parametrization"].apply(model, result.theta)
+    result.parametrization.apply(model, result.theta)
     data = model.createData()
     expect = np.array(
         [

@@ -8,6 +8,11 @@ message and exit code 2.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from dynid.report import IdentificationReport
+
 __all__ = [
     "ConstraintError",
     "DynidError",
@@ -15,6 +20,7 @@ __all__ = [
     "FilterConfigError",
     "IdentifiabilityWarning",
     "IdentificationError",
+    "IdentificationRefused",
     "InputError",
     "JointMismatchError",
     "LogFormatError",
@@ -91,6 +97,22 @@ class SimulationError(DynidError, RuntimeError):
 
 class IdentificationError(DynidError, RuntimeError):
     """An identification that could not produce an estimate."""
+
+
+class IdentificationRefused(IdentificationError):
+    """An identified model that was not written, with the report of what was found.
+
+    Raised after everything else was written (report, plots): the estimate exists but is refused
+    as an output, e.g. a non-physical OLS estimate for a URDF.
+
+    Args:
+        message: why, on one line, and what to do.
+        report: the identification report (``dynid.report.IdentificationReport``).
+    """
+
+    def __init__(self, message: str, *, report: IdentificationReport) -> None:
+        super().__init__(message)
+        self.report = report
 
 
 class VisualizationError(DynidError, RuntimeError):

@@ -383,7 +383,7 @@ def _identify_row(
         seconds=seconds,
         estimator=result.estimator,
         notes=notes,
-        evaluations=result.extra.get("solver_evaluations"),
+        evaluations=result.solver_evaluations,
     )
 
 

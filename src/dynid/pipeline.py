@@ -1,308 +1,241 @@
 """One call from a URDF and logs to identified parameters, a validated report and a new URDF.
 
-:func:`identify_robot` is what ``dynid identify`` runs: load the robot, read and prepare the logs
-(:func:`dynid.logs.prepare_logs`), identify the standard parameters
-(:func:`dynid.identify.engine.identify`, by default with the automatic filter choice and the
-physically consistent estimator), predict the torques of the training and ``validate`` logs
-filtered the same way, and write the identified URDF (:func:`dynid.urdf_writer.
-write_identified_urdf`), the JSON report and plots. Every output is checked against the inputs
-before any work starts (no output may overwrite an input), and written atomically once
-everything has succeeded: an error leaves no output file, and inputs are only read.
+:func:`identify_robot` is what ``dynid identify`` runs, as a short sequence of named steps:
+
+1. **check the files**: every output against every input and each other, before any work;
+2. **load** the robot and **read and prepare each log once** (:func:`dynid.logs.prepare_logs`:
+   joint names, values, time stamps, segments), training and held-out logs alike;
+3. **identify** (:func:`dynid.identify.identify`: the filter chosen automatically by default, the
+   physically consistent estimator);
+4. **validate**: the torques the identified model and the input URDF predict, on the training
+   samples and on every held-out log filtered the same way (:mod:`dynid.identify.predict`);
+5. **write** the identified URDF (:func:`dynid.urdf_writer.write_identified_urdf`), the plots and
+   the JSON report, each atomically, only once everything else has succeeded: an error leaves no
+   output file, and inputs are only read.
 """
 
 from __future__ import annotations
 
-import contextlib
 import os
-import sys
-import threading
 import time
 import warnings
-from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import replace
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from dynid._io import check_not_input
+from dynid._progress import Steps
 from dynid._threads import serial_blas
 from dynid.exceptions import (
     IdentifiabilityWarning,
-    IdentificationError,
+    IdentificationRefused,
     InputError,
     ModelError,
-    SignalError,
 )
+from dynid.filters.base import DerivativeEstimator
+from dynid.identify import (
+    LINEAR_METHODS,
+    MAX_SAMPLES,
+    IdentificationResult,
+    filter_logs,
+    identify,
+    predict_many,
+    resolve_filter,
+)
+from dynid.identify.samples import usable_segments
+from dynid.logs import Log, PreparedLogs, prepare_logs, read_log
+from dynid.parametrization import FRICTION_MODELS, StandardInertial
 from dynid.report import IdentificationReport, TorqueFit, torque_fit
+from dynid.robot import Robot, load_robot
 
-__all__ = ["ESTIMATORS", "FRICTION_MODELS", "identify_robot"]
+__all__ = ["ESTIMATORS", "FRICTION_MODELS", "PLOT_FILES", "identify_robot"]
 
-ESTIMATORS = ("consistent", "ols", "wls")
-FRICTION_MODELS = ("none", "viscous", "coulomb", "viscous+coulomb")
-
-
-class _Steps:
-    """A tqdm bar over the pipeline's steps, shown once a step has lasted over a second.
-
-    Silent unless ``enabled`` and stderr is a terminal (so logs and pipes stay clean). A timer
-    draws the bar one second into a step, so a long step (the automatic filter choice) shows
-    what is running while it runs.
-    """
-
-    def __init__(self, total: int, enabled: bool) -> None:
-        self.bar: Any = None
-        self._lock = threading.Lock()
-        if enabled and sys.stderr.isatty():
-            from tqdm import tqdm
-
-            self.bar = tqdm(
-                total=total,
-                desc="dynid identify",
-                unit="step",
-                leave=False,
-                file=sys.stderr,
-                bar_format="{desc}: {n}/{total}{postfix} [{elapsed}]",
-                delay=1e9,  # drawn by the timer only
-            )
-
-    def _show(self) -> None:
-        with self._lock:
-            if self.bar is not None:
-                self.bar.delay = 0
-                self.bar.refresh()
-
-    @contextlib.contextmanager
-    def step(self, what: str) -> Iterator[None]:
-        if self.bar is None:
-            yield
-            return
-        with self._lock:
-            self.bar.set_postfix_str(what, refresh=False)
-        timer = threading.Timer(1.0, self._show)
-        timer.daemon = True
-        timer.start()
-        try:
-            yield
-        finally:
-            timer.cancel()
-            with self._lock:
-                self.bar.update(1)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            with self._lock:
-                self.bar.close()
-            self.bar = None
-
-
-def _source(item: Any) -> str:
-    if isinstance(item, (str, os.PathLike)):
-        return os.fspath(item)
-    return str(getattr(item, "source", None) or "log")
-
-
-def _paths(items: Sequence[Any]) -> list[str]:
-    return [os.fspath(i) for i in items if isinstance(i, (str, os.PathLike))]
-
-
+#: The estimators ``identify_robot`` accepts (the engine's linear methods).
+ESTIMATORS = LINEAR_METHODS
+#: Files ``plots=DIR`` writes.
 PLOT_FILES = ("torque_fit.png", "parameters.png")
 
-
-def _check_outputs(
-    out: Any, report: Any, plots: Any, inputs: Sequence[str], urdf_path: str | None
-) -> None:
-    """Refuse outputs that would overwrite an input or each other, or sit in missing folders."""
-    from dynid._io import check_not_input
-
-    protected = [*inputs, *([urdf_path] if urdf_path else [])]
-    targets = [Path(p) for p in (out, report) if p is not None]
-    if plots is not None:
-        plots = Path(plots)
-        if plots.exists() and not plots.is_dir():
-            raise InputError(f"{plots}: --plots must be a directory", file=str(plots))
-        targets.extend(plots / name for name in PLOT_FILES)
-    for target in targets:
-        check_not_input(target, protected)
-    if out is not None and report is not None:
-        check_not_input(report, [out])
-    for target in [Path(p) for p in (out, report, plots) if p is not None]:
-        parent = target.parent
-        if str(parent) and not parent.is_dir():
-            raise InputError(
-                f"{target}: directory {parent} does not exist; create it first", file=str(target)
-            )
+LogItem = str | os.PathLike[str] | Log
+#: Time [s], measured and predicted torques [N·m] of a data set, for the torque-fit plot.
+Plotted = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
-def _read_all(items: Sequence[Any], topic: str | None) -> list[Any]:
-    from dynid.logs import Log, read_log
+@dataclass(frozen=True)
+class _Files:
+    """The inputs and outputs of one call, checked against each other (step 1)."""
 
-    out = []
-    for item in items:
-        if isinstance(item, Log):
-            out.append(item)
-        elif isinstance(item, (str, os.PathLike)):
-            out.append(read_log(item, topic=topic))
-        else:
+    train: tuple[LogItem, ...]
+    validate: tuple[LogItem, ...]
+    inputs: tuple[str, ...]
+    out: Path | None
+    report: Path | None
+    plots: Path | None
+
+    @classmethod
+    def check(
+        cls,
+        urdf: str | os.PathLike[str] | Robot,
+        logs: LogItem | Sequence[LogItem],
+        validate: LogItem | Sequence[LogItem],
+        out: str | os.PathLike[str] | None,
+        report: str | os.PathLike[str] | None,
+        plots: str | os.PathLike[str] | None,
+    ) -> _Files:
+        train = _items(logs)
+        if not train:
+            raise InputError("no training logs given")
+        held = _items(validate)
+        inputs = tuple(os.fspath(i) for i in (*train, *held) if not isinstance(i, Log))
+        files = cls(
+            train=train,
+            validate=held,
+            inputs=inputs,
+            out=None if out is None else Path(out),
+            report=None if report is None else Path(report),
+            plots=None if plots is None else Path(plots),
+        )
+        urdf_file = None if isinstance(urdf, Robot) else Path(os.fspath(urdf))
+        files.protect(urdf_file if urdf_file is not None and urdf_file.exists() else None)
+        for item in inputs:
+            if not Path(item).exists():
+                raise InputError(f"{item}: no such log file", file=item)
+        return files
+
+    def protect(self, urdf: Path | None) -> None:
+        """Refuse outputs that would overwrite an input or each other, or sit in missing folders."""
+        protected = [*self.inputs, *([str(urdf)] if urdf is not None else [])]
+        targets = [p for p in (self.out, self.report) if p is not None]
+        if self.plots is not None:
+            if self.plots.exists() and not self.plots.is_dir():
+                raise InputError(f"{self.plots}: --plots must be a directory", file=str(self.plots))
+            targets.extend(self.plots / name for name in PLOT_FILES)
+        for target in targets:
+            check_not_input(target, protected)
+        if self.out is not None and self.report is not None:
+            check_not_input(self.report, [self.out])
+        for target in (p for p in (self.out, self.report, self.plots) if p is not None):
+            parent = target.parent
+            if str(parent) and not parent.is_dir():
+                raise InputError(
+                    f"{target}: directory {parent} does not exist; create it first",
+                    file=str(target),
+                )
+
+
+def _items(value: LogItem | Sequence[LogItem]) -> tuple[LogItem, ...]:
+    if isinstance(value, (str, os.PathLike, Log)):
+        return (value,)
+    out = tuple(value)
+    for item in out:
+        if not isinstance(item, (str, os.PathLike, Log)):
             raise InputError(f"a log must be a file path or a dynid Log, not {type(item).__name__}")
     return out
 
 
-def _window(estimator: Any, dt: float) -> int:
-    """Fewest samples a segment needs for ``estimator`` with its edges trimmed."""
-    edge = int(estimator.with_dt(dt).edge_samples)
-    return 2 * edge + 2
+def _source(item: LogItem) -> str:
+    if isinstance(item, Log):
+        return item.source or "log"
+    return os.fspath(item)
 
 
-def _auto_window(dt: float) -> int:
-    """Fewest samples a segment needs for the automatic filter choice to have a candidate."""
-    from dynid.identify.autofilter import candidate_filters
+@dataclass(frozen=True)
+class _Series:
+    """Filtered samples of a set of segments, the measured and predicted torques (K, n) [N·m]."""
 
-    cands = candidate_filters(dt, 1 << 30)
-    if not cands:
-        return 2
-    # A candidate must leave half the shortest segment after trimming (2M <= shortest / 2).
-    return 4 * min(int(c.half_width) for c in cands)
+    t: np.ndarray
+    dt: float
+    measured: np.ndarray
+    predicted: np.ndarray
+    prior: np.ndarray
+    truth: np.ndarray | None
+    notes: tuple[str, ...]
+
+    def torque_fit(self, label: str, sources: Sequence[str], joints: Sequence[str]) -> TorqueFit:
+        return torque_fit(
+            label,
+            sources,
+            joints,
+            self.measured,
+            self.predicted,
+            prior=self.prior,
+            truth=self.truth,
+        )
+
+    @property
+    def plotted(self) -> Plotted:
+        return self.t, self.measured, self.predicted
+
+    @classmethod
+    def pooled(cls, parts: Sequence[_Series]) -> _Series:
+        times, offset = [], 0.0
+        for p in parts:
+            times.append(p.t - p.t[0] + offset)
+            offset = float(times[-1][-1]) + p.dt
+        truths = [p.truth for p in parts]
+        return cls(
+            t=np.concatenate(times),
+            dt=parts[-1].dt,
+            measured=np.concatenate([p.measured for p in parts]),
+            predicted=np.concatenate([p.predicted for p in parts]),
+            prior=np.concatenate([p.prior for p in parts]),
+            truth=None if any(t is None for t in truths) else np.concatenate(truths),  # type: ignore[arg-type]
+            notes=tuple(n for p in parts for n in p.notes),
+        )
 
 
-def _predictions(
-    robot: Any, result: Any, samples: Any, thetas: Sequence[np.ndarray]
-) -> list[np.ndarray]:
-    """Predicted torques (K, n) for each parameter vector (one regressor for all)."""
-    from dynid.identify.engine import predict_torques
-    from dynid.identify.regressor import joint_torque_regressor, regressor_options
+def series(robot: Robot, result: IdentificationResult, segments: Sequence[Log]) -> _Series:
+    """Segments filtered, trimmed and decimated as in the identification, with predictions.
 
-    param = result.extra["parametrization"]
-    if not param.linear:
-        return [predict_torques(robot, replace(result, theta=th), samples) for th in thetas]
-    model = robot.model
-    y = joint_torque_regressor(
-        model, model.createData(), samples.q, samples.dq, samples.ddq, **regressor_options(param)
+    Segments too short for the chosen filter are left out (with a note).
+    """
+    est = result.filter
+    kept, notes = usable_segments(segments, est)
+    samples = filter_logs(kept, est, stride=result.stride, truth=est is None)
+    assert result.parametrization is not None and result.prior is not None
+    predicted, prior = predict_many(
+        robot,
+        result.parametrization,
+        [result.theta, result.prior],
+        samples.q,
+        samples.dq,
+        samples.ddq,
     )
-    return [np.einsum("knp,p->kn", y, th) for th in thetas]
-
-
-def _series(robot: Any, result: Any, segments: Sequence[Any]) -> dict[str, Any]:
-    """Filtered samples of ``segments`` as in the identification, with the predictions."""
-    from dynid.identify.samples import filter_logs
-    from dynid.logs import Log
-
-    est = result.extra["filter"]
-    stride = result.extra.get("stride")
-    samples = filter_logs(segments, est, stride=stride)
-    predicted, prior = _predictions(robot, result, samples, [result.theta, result.prior])
     truth = None
-    if all(s.tau_true is not None for s in segments):
-        noise_free = [
-            Log(t=s.t, joint_names=s.joint_names, q=s.q, tau=s.tau_true, source=s.source)
-            for s in segments
-        ]
-        truth = filter_logs(noise_free, est, stride=stride).tau
+    if est is not None and all(s.tau_true is not None for s in kept):
+        noise_free = [replace(s, tau=s.tau_true) for s in kept]
+        truth = filter_logs(noise_free, est, stride=result.stride).tau
     # A continuous time axis over the stacked segments, for plots.
     t = samples.t.copy()
     offset = 0.0
-    for index, segment in enumerate(segments):
+    for index, segment in enumerate(kept):
         mask = samples.segment == index
         if np.any(mask):
             t[mask] = t[mask] - t[mask][0] + offset
             offset = float(t[mask][-1]) + float(segment.dt)
-    return {
-        "t": t,
-        "dt": float(segments[-1].dt),
-        "measured": samples.tau,
-        "predicted": predicted,
-        "prior": prior,
-        "truth": truth,
-    }
-
-
-def _pool(parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    offset = 0.0
-    times = []
-    for p in parts:
-        times.append(p["t"] - p["t"][0] + offset)
-        offset = float(times[-1][-1]) + p["dt"]
-    out["t"] = np.concatenate(times)
-    for key in ("measured", "predicted", "prior"):
-        out[key] = np.concatenate([p[key] for p in parts])
-    truths = [p["truth"] for p in parts]
-    out["truth"] = None if any(t is None for t in truths) else np.concatenate(truths)
-    return out
-
-
-def _torque_fit(label: str, sources: Sequence[str], names: Sequence[str], s: dict) -> TorqueFit:
-    return torque_fit(
-        label, sources, names, s["measured"], s["predicted"], prior=s["prior"], truth=s["truth"]
+    return _Series(
+        t=t,
+        dt=float(kept[-1].dt),
+        measured=samples.tau,
+        predicted=predicted,
+        prior=prior,
+        truth=truth,
+        notes=tuple(notes),
     )
-
-
-def _plotted(s: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return s["t"], s["measured"], s["predicted"]
-
-
-def _friction_pairs(result: Any, param: Any, n: int) -> np.ndarray | None:
-    """Identified (viscous, Coulomb) per joint for the URDF, NaN where not identified."""
-    if not (param.viscous or param.coulomb):
-        return None
-    table = np.full((n, 2), np.nan)
-    names = result.names
-    for j, joint in enumerate(param.joint_names):
-        if param.viscous:
-            table[j, 0] = result.theta[names.index(f"{joint}.fv")]
-        if param.coulomb:
-            table[j, 1] = result.theta[names.index(f"{joint}.fc")]
-    return table
-
-
-def _plot(
-    directory: Path,
-    report: IdentificationReport,
-    series: Mapping[str, tuple[np.ndarray, ...]],
-) -> list[str]:
-    from dynid.plots.identification import plot_parameters, plot_torque_fit
-
-    directory.mkdir(exist_ok=True)
-    r = report.result
-    paths = []
-    fit_path = directory / "torque_fit.png"
-    plot_torque_fit(
-        dict(series),
-        report.joint_names,
-        path=fit_path,
-        title="measured (filtered) and predicted torques, identified model",
-    )
-    paths.append(str(fit_path))
-    base = r.extra.get("base")
-    par_path = directory / "parameters.png"
-    if r.beta is not None and base is not None:
-        plot_parameters(
-            [f"β{i + 1}" for i in range(r.rank)],
-            r.beta,
-            reference=base.from_standard(r.prior),
-            std=r.beta_std,
-            path=par_path,
-            title="base parameters: identified ± 2σ (points) and input URDF (dashed); "
-            "β expressions in the report",
-        )
-    else:
-        plot_parameters(
-            r.names, r.theta, reference=r.prior, std=r.std, units=r.units, path=par_path
-        )
-    paths.append(str(par_path))
-    return paths
 
 
 @serial_blas
 def identify_robot(
-    urdf: Any,
-    logs: Any,
+    urdf: str | os.PathLike[str] | Robot,
+    logs: LogItem | Sequence[LogItem],
     *,
     out: str | os.PathLike[str] | None = None,
     report: str | os.PathLike[str] | None = None,
-    validate: Sequence[Any] = (),
+    validate: LogItem | Sequence[LogItem] = (),
     friction: str = "none",
     armature: bool = False,
-    filter: Any = "auto",
+    filter: str | DerivativeEstimator = "auto",
     estimator: str = "consistent",
     lock: Mapping[str, float] | None = None,
     joint_map: Mapping[str, str] | None = None,
@@ -348,22 +281,17 @@ def identify_robot(
 
     Returns:
         The :class:`~dynid.report.IdentificationReport` (``.result`` is the engine's
-        :class:`~dynid.identify.result.IdentificationResult`).
+        :class:`~dynid.identify.IdentificationResult`).
 
     Raises:
         InputError: every bad input (missing or malformed files, joints that do not match, bad
             time stamps, NaN/Inf, a log shorter than the filter, an output equal to an input),
             as a subclass naming the file. Nothing is written then.
-        IdentificationError: an estimate that cannot be written as a URDF (``ols``/``wls``
+        IdentificationRefused: an estimate that cannot be written as a URDF (``ols``/``wls``
             estimates that are not physical; a locked subtree heavier than the body carrying
             it). The report and plots are written all the same; the exception's ``report``
-            attribute holds the :class:`~dynid.report.IdentificationReport`.
+            holds the :class:`~dynid.report.IdentificationReport`.
     """
-    from dynid.identify.engine import MAX_SAMPLES, identify
-    from dynid.logs import Log, prepare_logs
-    from dynid.parametrization import StandardInertial
-    from dynid.robot import Robot, load_robot
-
     t_start = time.perf_counter()
     if estimator not in ESTIMATORS:
         raise InputError(f"estimator must be one of {', '.join(ESTIMATORS)}, not {estimator!r}")
@@ -371,164 +299,167 @@ def identify_robot(
         raise InputError(f"friction must be one of {', '.join(FRICTION_MODELS)}, not {friction!r}")
     if not (np.isfinite(max_gap) and max_gap > 1.0):
         raise InputError(f"max_gap must be a number of sampling periods above 1, not {max_gap}")
-    train_items = [logs] if isinstance(logs, (str, os.PathLike, Log)) else list(logs)
-    if not train_items:
-        raise InputError("no training logs given")
-    val_items = [validate] if isinstance(validate, (str, os.PathLike, Log)) else list(validate)
-    inputs = _paths(train_items) + _paths(val_items)
-    urdf_file = None if isinstance(urdf, Robot) else os.fspath(urdf)
-    if urdf_file is not None and Path(urdf_file).exists():
-        protected_urdf: str | None = urdf_file
-    else:
-        protected_urdf = None
-    _check_outputs(out, report, plots, inputs, protected_urdf)
-    for item in inputs:
-        if not Path(item).exists():
-            raise InputError(f"{item}: no such log file", file=item)
-
-    steps = _Steps(5 + len(train_items) + len(val_items) + int(bool(val_items)), progress)
+    files = _Files.check(urdf, logs, validate, out, report, plots)
+    steps = Steps(4 + len(files.train) + len(files.validate) + int(bool(files.validate)), progress)
     try:
         with steps.step("loading the URDF"):
             robot = urdf if isinstance(urdf, Robot) else load_robot(urdf, lock=dict(lock or {}))
-        urdf_path = None if robot.urdf_path is None else str(robot.urdf_path)
-        if out is not None and urdf_path is not None:
-            _check_outputs(out, report, plots, inputs, urdf_path)
-        raw_train = []
-        for item in train_items:
-            with steps.step(f"reading {_source(item)}"):
-                raw_train.extend(_read_all([item], topic))
-        raw_val = []
-        for item in val_items:
-            with steps.step(f"reading {_source(item)}"):
-                raw_val.extend(_read_all([item], topic))
-        with steps.step("preparing the logs"):
-            common = {"joint_map": joint_map, "lock": robot.locked, "max_gap": max_gap}
-            first = prepare_logs(raw_train, robot, **common)
-            if raw_val:
-                # Joints, values and stamps of held-out logs are checked now, not after the
-                # identification.
-                prepare_logs(raw_val, robot, dt=first.dt, **common)
-            if isinstance(filter, str) and filter.strip().lower() == "auto":
-                est: Any = "auto"
-                window = _auto_window(first.dt)
-            elif isinstance(filter, str):
-                from dynid.filters.spec import parse_filter
-
-                est = parse_filter(filter, dt=first.dt)
-                window = _window(est, first.dt)
-            else:
-                est = filter
-                window = _window(est, first.dt)
-            prepared = prepare_logs(raw_train, robot, min_samples=max(window, 2), **common)
-        param = StandardInertial(robot, armature=armature, friction=friction)
-        with (
-            steps.step(
-                "identifying (automatic filter choice)" if isinstance(est, str) else "identifying"
-            ),
-            warnings.catch_warnings(),
-        ):
-            # The report lists the identifiability warnings (result.warnings); don't repeat them.
-            warnings.simplefilter("ignore", IdentifiabilityWarning)
-            try:
-                result = identify(
-                    robot,
-                    list(prepared),
-                    parametrization=param,
-                    estimator=est,
-                    method=estimator,
-                    max_samples=MAX_SAMPLES if max_samples is None else max_samples,
-                )
-            except ValueError as err:
-                if isinstance(err, InputError):
-                    raise
-                # The engine's own ValueErrors (e.g. no candidate filter fits) are about the
-                # data, not a bug worth a traceback.
-                names = ", ".join(_source(i) for i in train_items)
-                raise SignalError(f"{names}: cannot identify: {err}") from err
-        names = tuple(robot.joint_names)
-        with steps.step("predicting the training torques"):
-            train_series = _series(robot, result, list(prepared))
-            training = _torque_fit(
-                "training", [_source(i) for i in train_items], names, train_series
-            )
-        validation: list[TorqueFit] = []
-        series = {"training": _plotted(train_series)}
-        val_notes: list[str] = []
-        total = None
-        if raw_val:
-            with steps.step("validating"):
-                chosen = result.extra["filter"]
-                parts = []
-                for raw in raw_val:
-                    prep = prepare_logs(
-                        [raw],
-                        robot,
-                        dt=prepared.dt,
-                        min_samples=_window(chosen, prepared.dt),
-                        **common,
-                    )
-                    val_notes.extend(prep.notes)
-                    part = _series(robot, result, list(prep))
-                    parts.append(part)
-                    validation.append(_torque_fit("validation", [_source(raw)], names, part))
-                pooled = _pool(parts)
-                total = _torque_fit("validation", [_source(i) for i in val_items], names, pooled)
-                series["validation"] = _plotted(pooled)
-        notes = list(result.warnings)
-        if armature:
-            notes.append(
-                "armature identified (see the report's parameters) but not written: a URDF has no "
-                "field for rotor inertia"
-            )
-        outputs: dict[str, Any] = {}
-        if out is not None:
-            outputs["urdf"] = os.fspath(out)
-        if report is not None:
-            outputs["report"] = os.fspath(report)
-        rep = IdentificationReport(
-            result=result,
-            urdf=urdf_path,
-            joint_names=tuple(robot.joint_names),
-            locked=dict(robot.locked),
-            logs=tuple(_source(i) for i in train_items),
-            training=training,
-            validation=tuple(validation),
-            validation_total=total,
-            notes=tuple(dict.fromkeys([*prepared.notes, *val_notes])),
-            warnings=tuple(notes),
-            outputs=outputs,
-        )
-        refused: IdentificationError | None = None
-        with steps.step("writing"):
-            if out is not None:
-                try:
-                    _write_urdf(out, robot, rep, param, inputs, estimator)
-                except IdentificationError as err:
-                    # The estimate is valid, only not as a URDF: keep the report and plots.
-                    refused = err
-                    del outputs["urdf"]
-                    rep = replace(rep, warnings=(*rep.warnings, str(err)))
-            if plots is not None:
-                outputs["plots"] = _plot(Path(plots), rep, series)
-            rep = replace(rep, outputs=outputs, seconds=time.perf_counter() - t_start)
-            if report is not None:
-                rep.write_json(report)
+        if robot.urdf_path is not None:
+            files.protect(Path(robot.urdf_path))
+        prepare = {"joint_map": joint_map, "lock": robot.locked, "max_gap": max_gap}
+        raw_train = [_read(item, topic, steps) for item in files.train]
+        raw_held = [_read(item, topic, steps) for item in files.validate]
+        train = prepare_logs(raw_train, robot, **prepare)
+        # Held-out logs are checked (joints, values, stamps) now, not after the identification.
+        held = [prepare_logs([raw], robot, dt=train.dt, **prepare) for raw in raw_held]
+        result = _identify(robot, train, friction, armature, filter, estimator, max_samples, steps)
+        rep, plotted = _validate(robot, result, train, held, files, armature, steps)
+        return _write(rep, plotted, robot, files, estimator, friction, t_start, steps)
     finally:
         steps.close()
-    if refused is not None:
-        refused.report = rep  # type: ignore[attr-defined]
-        raise refused
+
+
+def _read(item: LogItem, topic: str | None, steps: Steps) -> Log:
+    if isinstance(item, Log):
+        return item
+    with steps.step(f"reading {_source(item)}"):
+        return read_log(item, topic=topic)
+
+
+def _identify(
+    robot: Robot,
+    train: PreparedLogs,
+    friction: str,
+    armature: bool,
+    spec: str | DerivativeEstimator,
+    estimator: str,
+    max_samples: int | None,
+    steps: Steps,
+) -> IdentificationResult:
+    est = resolve_filter(spec, train.dt)
+    param = StandardInertial(robot, armature=armature, friction=friction)
+    what = "identifying (automatic filter choice)" if est is None else "identifying"
+    with steps.step(what), warnings.catch_warnings():
+        # The report lists the identifiability warnings (result.warnings); don't repeat them.
+        warnings.simplefilter("ignore", IdentifiabilityWarning)
+        return identify(
+            robot,
+            list(train),
+            parametrization=param,
+            estimator="auto" if est is None else est,
+            method=estimator,
+            max_samples=MAX_SAMPLES if max_samples is None else max_samples,
+        )
+
+
+def _validate(
+    robot: Robot,
+    result: IdentificationResult,
+    train: PreparedLogs,
+    held: Sequence[PreparedLogs],
+    files: _Files,
+    armature: bool,
+    steps: Steps,
+) -> tuple[IdentificationReport, dict[str, Plotted]]:
+    """The report's torque fits on the training and held-out logs, and the series to plot."""
+    joints = tuple(robot.joint_names)
+    with steps.step("predicting the training torques"):
+        train_series = series(robot, result, list(train))
+    training = train_series.torque_fit("training", [_source(i) for i in files.train], joints)
+    plotted = {"training": train_series.plotted}
+    validation: list[TorqueFit] = []
+    total = None
+    held_notes: list[str] = []
+    if held:
+        with steps.step("validating"):
+            parts = []
+            for item, prepared in zip(files.validate, held, strict=True):
+                held_notes.extend(prepared.notes)
+                part = series(robot, result, list(prepared))
+                held_notes.extend(part.notes)
+                parts.append(part)
+                validation.append(part.torque_fit("validation", [_source(item)], joints))
+            pooled = _Series.pooled(parts)
+            total = pooled.torque_fit("validation", [_source(i) for i in files.validate], joints)
+            plotted["validation"] = pooled.plotted
+    caveats = list(result.warnings)
+    if armature:
+        caveats.append(
+            "armature identified (see the report's parameters) but not written: a URDF has no "
+            "field for rotor inertia"
+        )
+    notes = [*train.notes, *result.notes, *train_series.notes, *held_notes]
+    rep = IdentificationReport(
+        result=result,
+        urdf=None if robot.urdf_path is None else str(robot.urdf_path),
+        joint_names=joints,
+        locked=dict(robot.locked),
+        logs=tuple(_source(i) for i in files.train),
+        training=training,
+        validation=tuple(validation),
+        validation_total=total,
+        notes=tuple(dict.fromkeys(notes)),
+        warnings=tuple(caveats),
+    )
+    return rep, plotted
+
+
+def _write(
+    rep: IdentificationReport,
+    plotted: Mapping[str, Plotted],
+    robot: Robot,
+    files: _Files,
+    estimator: str,
+    friction: str,
+    t_start: float,
+    steps: Steps,
+) -> IdentificationReport:
+    outputs: dict[str, str | list[str]] = {}
+    if files.out is not None:
+        outputs["urdf"] = os.fspath(files.out)
+    if files.report is not None:
+        outputs["report"] = os.fspath(files.report)
+    refusal: str | None = None
+    with steps.step("writing"):
+        if files.out is not None:
+            refusal = _write_urdf(files.out, robot, rep, files.inputs, estimator, friction)
+            if refusal is not None:
+                # The estimate is valid, only not as a URDF: keep the report and plots.
+                del outputs["urdf"]
+                rep = replace(rep, warnings=(*rep.warnings, refusal))
+        if files.plots is not None:
+            outputs["plots"] = _plot(files.plots, rep, plotted)
+        rep = replace(rep, outputs=outputs, seconds=time.perf_counter() - t_start)
+        if files.report is not None:
+            rep.write_json(files.report)
+    if refusal is not None:
+        raise IdentificationRefused(refusal, report=rep)
     return rep
 
 
+def _friction_pairs(result: IdentificationResult, friction: str, n: int) -> np.ndarray | None:
+    """Identified (viscous, Coulomb) per joint for the URDF, NaN where not identified."""
+    if friction == "none":
+        return None
+    table = np.full((n, 2), np.nan)
+    names = result.names
+    for j, joint in enumerate(result.joint_names):
+        if "viscous" in friction:
+            table[j, 0] = result.theta[names.index(f"{joint}.fv")]
+        if "coulomb" in friction:
+            table[j, 1] = result.theta[names.index(f"{joint}.fc")]
+    return table
+
+
 def _write_urdf(
-    out: Any,
-    robot: Any,
+    out: Path,
+    robot: Robot,
     rep: IdentificationReport,
-    param: Any,
     inputs: Sequence[str],
     estimator: str,
-) -> None:
+    friction: str,
+) -> str | None:
+    """Write the identified URDF; the reason it cannot be written, if so."""
     from dynid.urdf_writer import write_identified_urdf
 
     if robot.urdf_path is None:
@@ -539,22 +470,55 @@ def _write_urdf(
             out,
             robot,
             rep.body_parameters,
-            friction=_friction_pairs(rep.result, param, len(robot.joint_names)),
+            friction=_friction_pairs(rep.result, friction, len(robot.joint_names)),
             protect=inputs,
         )
     except ModelError as err:
         what = str(err).split("; pass allow_nonphysical")[0]
         if estimator != "consistent":
-            raise IdentificationError(
+            return (
                 f"{out}: not written: the {estimator} estimate is not physical ({what}); use the "
                 "default --estimator consistent for a URDF"
-            ) from err
+            )
         if robot.locked:
             # The writer keeps the locked links' inertials and subtracts them from the identified
             # body that carries them; the consistent estimate constrains the whole body only.
-            raise IdentificationError(
+            return (
                 f"{out}: not written: {what}, after subtracting the inertials of the locked "
                 f"links ({', '.join(robot.locked)}) that the URDF keeps; log those joints and "
                 "identify them instead of locking them, or correct their inertials"
-            ) from err
+            )
         raise
+    return None
+
+
+def _plot(
+    directory: Path, report: IdentificationReport, plotted: Mapping[str, Plotted]
+) -> list[str]:
+    from dynid.plots.identification import plot_parameters, plot_torque_fit
+
+    directory.mkdir(exist_ok=True)
+    r = report.result
+    fit_path = directory / "torque_fit.png"
+    plot_torque_fit(
+        dict(plotted),
+        report.joint_names,
+        path=fit_path,
+        title="measured (filtered) and predicted torques, identified model",
+    )
+    par_path = directory / "parameters.png"
+    if r.beta is not None and r.base is not None and r.prior is not None:
+        plot_parameters(
+            [f"β{i + 1}" for i in range(r.rank)],
+            r.beta,
+            reference=r.base.from_standard(r.prior),
+            std=r.beta_std,
+            path=par_path,
+            title="base parameters: identified ± 2σ (points) and input URDF (dashed); "
+            "β expressions in the report",
+        )
+    else:
+        plot_parameters(
+            r.names, r.theta, reference=r.prior, std=r.std, units=r.units, path=par_path
+        )
+    return [str(fit_path), str(par_path)]

@@ -37,6 +37,8 @@ from typing import Any
 import numpy as np
 
 from dynid._io import atomic_path
+from dynid.identify.fit import WARN_REL_STD
+from dynid.identify.result import IdentificationResult
 
 __all__ = ["IdentificationReport", "TorqueFit", "torque_fit"]
 
@@ -262,7 +264,7 @@ class IdentificationReport:
         seconds: wall time of the whole call [s].
     """
 
-    result: Any
+    result: IdentificationResult
     urdf: str | None
     joint_names: tuple[str, ...]
     locked: Mapping[str, float]
@@ -272,7 +274,7 @@ class IdentificationReport:
     validation_total: TorqueFit | None = None
     notes: tuple[str, ...] = ()
     warnings: tuple[str, ...] = ()
-    outputs: Mapping[str, Any] = field(default_factory=dict)
+    outputs: Mapping[str, str | list[str]] = field(default_factory=dict)
     seconds: float = 0.0
 
     @property
@@ -410,8 +412,6 @@ class IdentificationReport:
         lines.append(
             f"  {'#':>4} {label:<{_EXPR_WIDTH}} {'value':>12} {'std':>10} {'rel std %':>10}"
         )
-        from dynid.identify.engine import WARN_REL_STD
-
         for i, (name, value, std, rel) in enumerate(rows):
             if i >= max_rows:
                 lines.append(f"  ... {len(rows) - max_rows} more in the JSON report")

@@ -108,7 +108,7 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid identify``."""
-    from dynid.exceptions import IdentificationError
+    from dynid.exceptions import IdentificationRefused
     from dynid.logs import parse_joint_map, parse_lock
     from dynid.pipeline import identify_robot
 
@@ -130,10 +130,9 @@ def run(args: argparse.Namespace) -> int:
             plots=args.plots,
             progress=True,
         )
-    except IdentificationError as err:
+    except IdentificationRefused as err:
         # Identified, but the URDF was refused: show the report, then the error (exit code 2).
-        if getattr(err, "report", None) is not None:
-            print(err.report.table())  # type: ignore[attr-defined]
+        print(err.report.table())
         raise
     print(report.table())
     return 0

@@ -7,15 +7,27 @@ M = half-width [samples], n = order), ``savgol:M:n``, ``butterworth:HZ`` (cut-of
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 from dynid.exceptions import FilterConfigError
 
-__all__ = ["FILTER_SPEC_HELP", "parse_filter"]
+if TYPE_CHECKING:
+    from dynid.filters.base import DerivativeEstimator
+
+__all__ = ["AUTO", "FILTER_SPEC_HELP", "is_auto", "parse_filter"]
 
 FILTER_SPEC_HELP = (
     "auto | harris:M:n | rectangular:M:n | <window>:M:n | savgol:M:n | butterworth:HZ | finite"
 )
+
+
+#: The spec of the automatic filter choice (resolved by the identification engine).
+AUTO = "auto"
+
+
+def is_auto(spec: str) -> bool:
+    """Whether ``spec`` asks for the automatic filter choice (any case, blanks around)."""
+    return spec.strip().lower() == AUTO
 
 
 def _ints(spec: str, parts: list[str], count: int) -> list[int]:
@@ -29,7 +41,7 @@ def _ints(spec: str, parts: list[str], count: int) -> list[int]:
         ) from None
 
 
-def parse_filter(spec: str, *, dt: float = 1.0) -> Any:
+def parse_filter(spec: str, *, dt: float = 1.0) -> DerivativeEstimator:
     """Build the derivative estimator described by ``spec`` at sampling period ``dt`` [s].
 
     Raises:
@@ -61,4 +73,8 @@ def parse_filter(spec: str, *, dt: float = 1.0) -> Any:
     if kind in WINDOWS:
         m, n = _ints(spec, parts, 2)
         return RegressionFilter(m, n, window=kind, dt=dt)
+    if kind == AUTO:
+        raise FilterConfigError(
+            "filter 'auto' is the identification's automatic choice, not a filter of its own"
+        )
     raise FilterConfigError(f"unknown filter {spec!r}; expected {FILTER_SPEC_HELP}")

@@ -37,19 +37,19 @@ quantisation it reproduces.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 import scipy.interpolate
 
-from dynid.exceptions import IdentifiabilityWarning
-from dynid.identify.base import structural_regressor
-from dynid.identify.engine import predict_at
-from dynid.identify.regressor import regressor_options
+from dynid.exceptions import SignalError
+from dynid.filters.regression import RegressionFilter
+from dynid.identify.fit import fit
+from dynid.identify.predict import predict_at
 from dynid.identify.result import FilterSelection
+from dynid.identify.structure import LinearStructure
 from dynid.logs.base import Log
+from dynid.parametrization import Parametrization
 from dynid.robot import Robot
 
 __all__ = [
@@ -60,6 +60,7 @@ __all__ = [
     "noise_level",
     "quantization_step",
     "surrogate",
+    "window_bound",
 ]
 
 CRITERION = (
@@ -90,14 +91,12 @@ def candidate_filters(
     orders: Sequence[int] = DEFAULT_ORDERS,
     seconds: tuple[float, float] = DEFAULT_SECONDS,
     steps: int = DEFAULT_STEPS,
-) -> list[Any]:
+) -> list[RegressionFilter]:
     """Regressive filters to try for logs at period ``dt`` [s].
 
-    ``shortest`` is the number of samples of the shortest segment: a candidate must leave at least
-    half of it after trimming its edges (2M <= shortest / 2).
+    ``shortest`` is the number of samples of the segment that bounds the window: a candidate
+    must leave at least half of it after trimming its edges (2M <= shortest / 2).
     """
-    from dynid.filters import RegressionFilter
-
     m_max = min(round(seconds[1] / dt), max(shortest // 4, 1))
     out = []
     for n in orders:
@@ -111,6 +110,19 @@ def candidate_filters(
             except ValueError:
                 continue
     return out
+
+
+#: Share of the samples that the widest candidate filter must be able to use: the window is bound
+#: by the shortest segment among the longest ones that hold this share of the samples, so a few
+#: short pieces (left by gaps) cannot cap the filter; they are dropped when they are too short.
+WINDOW_SHARE = 0.8
+
+
+def window_bound(logs: Sequence[Log]) -> int:
+    """Samples of the segment that bounds the candidate window (see :data:`WINDOW_SHARE`)."""
+    lengths = np.sort([log.n_samples for log in logs])[::-1]
+    covered = np.cumsum(lengths) / lengths.sum()
+    return int(lengths[int(np.searchsorted(covered, WINDOW_SHARE - 1e-12))])
 
 
 def quantization_step(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -153,10 +165,10 @@ def _measure(x: np.ndarray, like: np.ndarray, draw: np.ndarray) -> np.ndarray:
     return y
 
 
-def _neighbours(candidates: Sequence[Any], best: Any, shortest: int) -> list[Any]:
+def _neighbours(
+    candidates: Sequence[RegressionFilter], best: RegressionFilter, shortest: int
+) -> list[RegressionFilter]:
     """Filters of the best one's order at the geometric midpoints to its grid neighbours."""
-    from dynid.filters import RegressionFilter
-
     same = sorted({c.half_width for c in candidates if c.order == best.order})
     i = same.index(best.half_width)
     out = []
@@ -188,8 +200,6 @@ def surrogate(log: Log, knot_samples: int) -> tuple[np.ndarray, np.ndarray, np.n
     Returns:
         s [rad], ṡ [rad/s], s̈ [rad/s²], each (K, n), at the log's sample times.
     """
-    from dynid.filters import RegressionFilter
-
     t = log.t
     k = max(int(knot_samples), 1)
     m = max(min(k, (log.n_samples - 1) // 4), 3)
@@ -202,12 +212,18 @@ def surrogate(log: Log, knot_samples: int) -> tuple[np.ndarray, np.ndarray, np.n
 class _Score:
     """Distance of an estimate from the synthetic truth (see the module docstring)."""
 
-    def __init__(self, robot: Robot, param: Any, truth: np.ndarray) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        param: Parametrization,
+        truth: np.ndarray,
+        structure: LinearStructure | None,
+    ) -> None:
         self.truth = truth
-        self.linear = param.linear
-        if self.linear:
+        self.linear = structure is not None
+        if structure is not None:
             model = robot.model
-            y = structural_regressor(model, **regressor_options(param))
+            y = structure.reference
             self.y = y.reshape(-1, model.nv, y.shape[-1])
             ref = np.einsum("knp,p->kn", self.y, truth)
             rms = np.sqrt(np.mean(ref**2, axis=0))
@@ -241,16 +257,20 @@ class Bootstrap:
         self,
         robot: Robot,
         logs: Sequence[Log],
-        param: Any,
+        param: Parametrization,
         *,
         seed: int = 0,
         knot_seconds: float = KNOT_SECONDS,
         trim_edges: bool = True,
         replicates: int = 1,
+        structure: LinearStructure | None = None,
     ) -> None:
         self.robot = robot
         self.logs = list(logs)
         self.param = param
+        self.structure = structure
+        if param.linear and structure is None:
+            self.structure = LinearStructure.of(robot.model, param)
         self.trim_edges = trim_edges
         self.method = "ols" if param.linear else None
         dt = self.logs[0].dt
@@ -301,44 +321,43 @@ class Bootstrap:
     def estimate(
         self,
         logs: Sequence[Log],
-        estimator: Any,
+        estimator: RegressionFilter,
         start: np.ndarray,
         *,
         max_samples: int | None = REHEARSAL_SAMPLES,
         max_evaluations: int | None = REHEARSAL_EVALUATIONS,
     ) -> np.ndarray:
         """θ̂ from ``logs`` with ``estimator`` (ordinary least squares for linear models)."""
-        from dynid.identify.engine import identify
-
-        with warnings.catch_warnings():
-            # Rehearsals of poor filters are expected to identify poorly.
-            warnings.simplefilter("ignore", IdentifiabilityWarning)
-            return identify(
-                self.robot,
-                logs,
-                parametrization=self.param,
-                estimator=estimator,
-                method=self.method,
-                prior=start,
-                start=start,
-                trim_edges=self.trim_edges,
-                max_samples=max_samples,
-                max_evaluations=max_evaluations,
-            ).theta
+        # Rehearsals of poor filters are expected to identify poorly: no warnings.
+        return fit(
+            self.robot,
+            logs,
+            self.param,
+            estimator,
+            method=self.method,
+            prior=start,
+            start=start,
+            trim_edges=self.trim_edges,
+            max_samples=max_samples,
+            max_evaluations=max_evaluations,
+            structure=self.structure,
+            warn=False,
+        ).theta
 
 
 def choose_filter(
     robot: Robot,
     logs: Sequence[Log],
-    param: Any,
+    param: Parametrization,
     *,
     start: np.ndarray,
-    candidates: Sequence[Any] | None = None,
+    candidates: Sequence[RegressionFilter] | None = None,
     trim_edges: bool = True,
     seed: int = 0,
     knot_seconds: float = KNOT_SECONDS,
     pilot_seconds: float = PILOT_SECONDS,
-) -> tuple[Any, FilterSelection]:
+    structure: LinearStructure | None = None,
+) -> tuple[RegressionFilter, FilterSelection]:
     """Pick the candidate filter that identifies a synthetic copy of the logs best.
 
     Args:
@@ -351,19 +370,32 @@ def choose_filter(
         seed: seed of the synthetic noise.
         knot_seconds: knot spacing of the surrogate spline [s].
         pilot_seconds: half-width of the pilot filter [s].
+        structure: the base parameters of a linear ``param`` (default: computed here).
 
     Returns:
         The chosen filter and a :class:`FilterSelection` with every candidate's score.
     """
-    from dynid.filters import RegressionFilter
-
+    if param.linear and structure is None:
+        structure = LinearStructure.of(robot.model, param)
     dt = logs[0].dt
-    shortest = min(log.n_samples for log in logs)
+    shortest = window_bound(logs)
     explicit = candidates
     if candidates is None:
         candidates = candidate_filters(dt, shortest)
     if not candidates:
-        raise ValueError(f"logs too short for any candidate filter ({shortest} samples)")
+        longest = max(logs, key=lambda log: log.n_samples)
+        need = 4 * max(round(DEFAULT_SECONDS[0] / dt), min(DEFAULT_ORDERS) + 1, 2)
+        raise SignalError(
+            f"{longest.source or 'log'}: {longest.n_samples} samples "
+            f"({longest.n_samples * dt:.3g} s at {1 / dt:.4g} Hz), too short for the automatic "
+            f"filter choice (its narrowest candidate needs {need} samples, {need * dt:.3g} s); "
+            "record a longer log or give a filter (--filter harris:M:n)",
+            file=longest.source,
+        )
+    # Segments too short for even the narrowest candidate take no part in the rehearsals (the
+    # identification leaves them out too).
+    narrowest = min(int(c.half_width) for c in candidates)
+    logs = [log for log in logs if log.n_samples > 2 * narrowest + 1] or list(logs)
     boot = Bootstrap(
         robot,
         logs,
@@ -372,13 +404,14 @@ def choose_filter(
         knot_seconds=knot_seconds,
         trim_edges=trim_edges,
         replicates=REPLICATES,
+        structure=structure,
     )
     pilot_m = int(np.clip(round(pilot_seconds / dt), 5, max(shortest // 4, 5)))
     pilot = boot.estimate(logs, RegressionFilter(pilot_m, 4, dt=dt), start, max_evaluations=None)
     synthetic = [boot.synthetic(pilot, r) for r in range(boot.replicates)]
-    score = _Score(robot, param, pilot)
+    score = _Score(robot, param, pilot, structure)
 
-    def rehearse(cand: Any, replicate: int) -> float:
+    def rehearse(cand: RegressionFilter, replicate: int) -> float:
         try:
             return score(boot.estimate(synthetic[replicate], cand, pilot))
         except ValueError:

@@ -25,18 +25,22 @@ regressor (p rows instead of K·n), so each iteration costs O(p²).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
-import scipy.linalg
 import scipy.optimize
+
+from dynid.identify.reduced import ReducedData
 
 __all__ = [
     "ConsistentFit",
     "fit_consistent",
+    "fit_consistent_reduced",
     "log_cholesky_from_standard",
     "nearest_consistent",
     "standard_from_log_cholesky",
+    "standard_from_log_cholesky_batch",
 ]
 
 _FLIP = np.eye(4)[::-1]
@@ -53,10 +57,61 @@ START_FLOOR = 1e-2
 
 def standard_from_log_cholesky(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """π (10,) and dπ/dθ (10, 10) of one body from its log-Cholesky parameters."""
-    import pinocchio as pin
+    pi, jac = standard_from_log_cholesky_batch(np.asarray(theta, dtype=float)[None, :])
+    return pi[0], jac[0]
 
-    lc = pin.LogCholeskyParameters(np.asarray(theta, dtype=float))
-    return np.asarray(lc.toDynamicParameters()), np.asarray(lc.calculateJacobian())
+
+# U's entries moved by each log-Cholesky parameter after α: (row, col) in U.
+_U_ENTRIES = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
+
+
+def _standard_from_pseudo(j: np.ndarray) -> np.ndarray:
+    """Standard parameters (..., 10) of pseudo-inertias ``j`` (..., 4, 4) (a linear map)."""
+    s = j[..., :3, :3]
+    trace = s[..., 0, 0] + s[..., 1, 1] + s[..., 2, 2]
+    return np.stack(
+        [
+            j[..., 3, 3],
+            j[..., 0, 3],
+            j[..., 1, 3],
+            j[..., 2, 3],
+            trace - s[..., 0, 0],
+            -s[..., 0, 1],
+            trace - s[..., 1, 1],
+            -s[..., 0, 2],
+            -s[..., 1, 2],
+            trace - s[..., 2, 2],
+        ],
+        axis=-1,
+    )
+
+
+def standard_from_log_cholesky_batch(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""π (B, 10) and dπ/dθ (B, 10, 10) of B bodies from their log-Cholesky parameters (B, 10).
+
+    The map of Rucker & Wensing (Pinocchio's ``LogCholeskyParameters``, same order): J = U Uᵀ
+    with U of the module docstring, then m = J₃₃, m c = J₀:₃,₃ and the rotational inertia about
+    the origin tr(Σ)·1 − Σ, Σ = J₀:₃,₀:₃. Vectorised over bodies: the consistent fit evaluates
+    it at every solver step, and one Pinocchio call per body was most of that step's cost.
+    """
+    th = np.asarray(theta, dtype=float)
+    b = th.shape[0]
+    ea = np.exp(th[:, 0])
+    u = np.zeros((b, 4, 4))
+    u[:, 0, 0], u[:, 1, 1], u[:, 2, 2] = np.exp(th[:, 1]), np.exp(th[:, 2]), np.exp(th[:, 3])
+    u[:, 0, 1], u[:, 1, 2], u[:, 0, 2] = th[:, 4], th[:, 5], th[:, 6]
+    u[:, 0, 3], u[:, 1, 3], u[:, 2, 3] = th[:, 7], th[:, 8], th[:, 9]
+    u[:, 3, 3] = 1.0
+    u *= ea[:, None, None]
+    pseudo = u @ np.swapaxes(u, 1, 2)
+    du = np.zeros((b, 10, 4, 4))
+    du[:, 0] = u  # ∂U/∂α = U
+    for k, (r, c) in enumerate(_U_ENTRIES, start=1):
+        # Diagonal entries are e^α e^{d}: their derivative is the entry itself; the others e^α.
+        du[:, k, r, c] = u[:, r, c] if k <= 3 else ea
+    half = du @ np.swapaxes(u, 1, 2)[:, None]
+    djac = half + np.swapaxes(half, 2, 3)
+    return _standard_from_pseudo(pseudo), np.swapaxes(_standard_from_pseudo(djac), 1, 2)
 
 
 def _pseudo_inertia(pi: np.ndarray) -> np.ndarray:
@@ -120,20 +175,44 @@ class ConsistentFit:
 
     Attributes:
         pi: physically consistent parameters (p,) (10 per body, then the extra columns).
-        residual: τ − Y π, unweighted (K, n) [N·m].
+        residual_rms: RMS of τ − Y π per joint, unweighted (n,) [N·m].
         iterations: function evaluations of the solver.
         success: whether the solver reported convergence.
+        weighted_cost: Σ_j w_j² ‖τ_j − Y_j π‖² of the data term.
+        residual: τ − Y π, unweighted (K, n) [N·m], when fitted from whole arrays.
     """
 
     pi: np.ndarray
-    residual: np.ndarray
+    residual_rms: np.ndarray
     iterations: int
     success: bool
+    weighted_cost: float
+    residual: np.ndarray | None = None
 
 
 def fit_consistent(
     y: np.ndarray,
     tau: np.ndarray,
+    n_bodies: int,
+    prior: np.ndarray,
+    **options: Any,
+) -> ConsistentFit:
+    """Physically consistent least squares from whole arrays (see the module docstring).
+
+    Args:
+        y: standard regressor (K, n, p) with 10 columns per body first, then extras (armature,
+            friction), which are constrained to be non-negative.
+        tau: torques (K, n) [N·m].
+        n_bodies: number of bodies (10 columns each).
+        prior: the starting model's parameters π0 (p,).
+        **options: those of :func:`fit_consistent_reduced`.
+    """
+    fit = fit_consistent_reduced(ReducedData.from_arrays(y, tau), n_bodies, prior, **options)
+    return replace(fit, residual=np.asarray(tau) - np.einsum("knp,p->kn", y, fit.pi))
+
+
+def fit_consistent_reduced(
+    data: ReducedData,
     n_bodies: int,
     prior: np.ndarray,
     *,
@@ -146,12 +225,12 @@ def fit_consistent(
     tol: float = 1e-10,
     start_floor: float = START_FLOOR,
 ) -> ConsistentFit:
-    """Physically consistent least squares (see the module docstring).
+    """Physically consistent least squares from QR-reduced data (see the module docstring).
 
     Args:
-        y: standard regressor (K, n, p) with 10 columns per body first, then extras (armature,
-            friction), which are constrained to be non-negative.
-        tau: torques (K, n) [N·m].
+        data: the regressor (K, n, p) — 10 columns per body first, then extras (armature,
+            friction), which are constrained to be non-negative — and torques, reduced by
+            :class:`~dynid.identify.reduced.ReducedData`.
         n_bodies: number of bodies (10 columns each).
         prior: the starting model's parameters π0 (p,); also the default start, after
             :func:`nearest_consistent`.
@@ -169,14 +248,11 @@ def fit_consistent(
         tol: its ``xtol``, ``ftol`` and ``gtol``.
         start_floor: smallest pseudo-inertia eigenvalue of the start, relative to the largest.
     """
-    k, n, p = y.shape
+    n, p = data.n_joints, data.n_columns
     w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
-    yw = (y * w[None, :, None]).reshape(k * n, p)
-    tw = (tau * w[None, :]).reshape(k * n)
-    # Reduce the data term: ‖A π − b‖² = ‖R π − Qᵀb‖² + const.
-    _, r = scipy.linalg.qr(np.column_stack([yw, tw]), mode="economic")
-    r_pi, z = r[:, :p], r[:, p]
-    col2 = np.sum(yw**2, axis=0)
+    # The data term, reduced: ‖W(τ − Y π)‖² = ‖R π − z‖² (R at most (p + 1) × p).
+    r_pi, z = data.stacked(w)
+    col2 = np.sum(r_pi**2, axis=0)
     lam = prior_weight**2 * (col2 + 1e-6 * col2.max())
     sqrt_lam = np.sqrt(lam)
     nb10 = 10 * n_bodies
@@ -187,13 +263,14 @@ def fit_consistent(
         sl = slice(10 * b, 10 * b + 10)
         x0[sl] = log_cholesky_from_standard(nearest_consistent(x0_pi[sl], rel_floor=start_floor))
     x0[nb10:] = np.maximum(x0_pi[nb10:], 0.0)
+    blocks = np.arange(nb10).reshape(n_bodies, 10)
 
     def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         pi = np.empty(p)
         jac = np.zeros((p, p))
-        for b in range(n_bodies):
-            sl = slice(10 * b, 10 * b + 10)
-            pi[sl], jac[sl, sl] = standard_from_log_cholesky(x[sl])
+        body_pi, body_jac = standard_from_log_cholesky_batch(x[:nb10].reshape(n_bodies, 10))
+        pi[:nb10] = body_pi.reshape(-1)
+        jac[blocks[:, :, None], blocks[:, None, :]] = body_jac
         pi[nb10:] = x[nb10:]
         jac[nb10:, nb10:] = np.eye(p - nb10)
         return pi, jac
@@ -235,5 +312,11 @@ def fit_consistent(
     for b in range(n_bodies):
         sl = slice(10 * b, 10 * b + 10)
         pi[sl] = nearest_consistent(pi[sl], rel_floor=CONSISTENCY_MARGIN)
-    resid = tau - np.einsum("knp,p->kn", y, pi)
-    return ConsistentFit(pi=pi, residual=resid, iterations=int(sol.nfev), success=bool(sol.success))
+    resid_ss = data.residual_ss(pi)
+    return ConsistentFit(
+        pi=pi,
+        residual_rms=np.sqrt(resid_ss / max(data.n_samples, 1)),
+        iterations=int(sol.nfev),
+        success=bool(sol.success),
+        weighted_cost=float(np.sum(resid_ss * w**2)),
+    )

@@ -21,8 +21,8 @@ filtered residuals are correlated over about a window, so read them as relative 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -30,9 +30,10 @@ import scipy.optimize
 
 from dynid.identify.regressor import joint_torque_regressor
 from dynid.identify.samples import Samples
+from dynid.parametrization import Parametrization, PointMassChain
 from dynid.robot import Robot
 
-__all__ = ["identify_nonlinear"]
+__all__ = ["NonlinearFit", "identify_nonlinear"]
 
 # Relative standard deviation above which a parameter is reported as poorly identified [%].
 WARN_REL_STD = 25.0
@@ -54,7 +55,12 @@ class _LengthPolynomial:
     design with twice as many points as monomials, solved by least squares).
     """
 
-    def __init__(self, evaluate: Any, center: np.ndarray, degree: int) -> None:
+    def __init__(
+        self,
+        evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+        center: np.ndarray,
+        degree: int,
+    ) -> None:
         import itertools
 
         self.center = np.asarray(center, dtype=float)
@@ -115,7 +121,9 @@ class _LengthPolynomial:
 class _MassLengthModel:
     """τ̂(θ) = Y(l) (C m + b) for a parametrization linear in ``param.masses``."""
 
-    def __init__(self, robot: Robot, samples: Samples, param: Any, theta0: np.ndarray) -> None:
+    def __init__(
+        self, robot: Robot, samples: Samples, param: PointMassChain, theta0: np.ndarray
+    ) -> None:
         self.param = param
         self.samples = samples
         self.model = robot.model.copy()
@@ -203,11 +211,11 @@ def _covariance(jac: np.ndarray, resid: np.ndarray, p: int) -> tuple[np.ndarray,
 def identify_nonlinear(
     robot: Robot,
     samples: Samples,
-    param: Any,
+    param: Parametrization,
     start: np.ndarray,
     *,
     max_nfev: int | None = None,
-) -> dict[str, Any]:
+) -> NonlinearFit:
     """Estimate a nonlinear parametrization's θ from filtered samples (see the module docstring).
 
     Args:
@@ -219,14 +227,14 @@ def identify_nonlinear(
             parameter otherwise).
     """
     start = np.clip(np.asarray(start, dtype=float), param.lower, param.upper)
-    if hasattr(param, "masses") and hasattr(param, "standard_parameters"):
+    if isinstance(param, PointMassChain):
         return _varpro(robot, samples, param, start, max_nfev or 200)
     return _generic(robot, samples, param, start, max_nfev or 100 * param.size)
 
 
 def _varpro(
-    robot: Robot, samples: Samples, param: Any, start: np.ndarray, max_nfev: int
-) -> dict[str, Any]:
+    robot: Robot, samples: Samples, param: PointMassChain, start: np.ndarray, max_nfev: int
+) -> NonlinearFit:
     mm = _MassLengthModel(robot, samples, param, start)
     lo, hi = param.lower[mm.il], param.upper[mm.il]
     x0 = np.clip(start[mm.il], lo + 1e-12, hi)
@@ -283,8 +291,8 @@ def _predict(mm: _MassLengthModel, lengths: np.ndarray, masses: np.ndarray) -> n
 
 
 def _generic(
-    robot: Robot, samples: Samples, param: Any, start: np.ndarray, max_nfev: int
-) -> dict[str, Any]:
+    robot: Robot, samples: Samples, param: Parametrization, start: np.ndarray, max_nfev: int
+) -> NonlinearFit:
     from dynid.dynamics import inverse_dynamics
 
     model = robot.model.copy()
@@ -313,6 +321,29 @@ def _generic(
     return _fields(param.names, sol.x, cov, cond, resid.reshape(s.tau.shape), notes, nfev)
 
 
+@dataclass(frozen=True)
+class NonlinearFit:
+    """Result of :func:`identify_nonlinear`.
+
+    Attributes:
+        theta: estimate (p,).
+        std: standard errors (p,) (white-residual approximation, see the module docstring).
+        residual_rms: RMS of τ^f − τ̂ per joint (n,) [N·m].
+        condition_number: of the column-scaled Jacobian at the solution.
+        rank: parameters with a finite standard error.
+        warnings: poorly identified parameters, solver notes.
+        evaluations: residual evaluations of the solver.
+    """
+
+    theta: np.ndarray
+    std: np.ndarray
+    residual_rms: np.ndarray
+    condition_number: float
+    rank: int
+    warnings: tuple[str, ...]
+    evaluations: int
+
+
 def _fields(
     names: Sequence[str],
     theta: np.ndarray,
@@ -321,18 +352,18 @@ def _fields(
     resid: np.ndarray,
     notes: list[str],
     nfev: int,
-) -> dict[str, Any]:
+) -> NonlinearFit:
     std = np.sqrt(np.clip(np.diag(cov), 0.0, np.inf))
     with np.errstate(over="ignore", divide="ignore"):
         rel = 100.0 * std / np.maximum(np.abs(theta), 1e-300)
     for i in np.flatnonzero(~np.isfinite(rel) | (rel > WARN_REL_STD)):
         notes.append(f"parameter {names[i]!r} is poorly identified (rel. std {rel[i]:.3g} %)")
-    return {
-        "theta": theta,
-        "std": std,
-        "residual_rms": np.sqrt(np.mean(resid**2, axis=0)),
-        "condition_number": cond,
-        "rank": int(np.sum(np.isfinite(std))),
-        "warnings": notes,
-        "extra": {"solver_evaluations": nfev},
-    }
+    return NonlinearFit(
+        theta=theta,
+        std=std,
+        residual_rms=np.sqrt(np.mean(resid**2, axis=0)),
+        condition_number=cond,
+        rank=int(np.sum(np.isfinite(std))),
+        warnings=tuple(notes),
+        evaluations=int(nfev),
+    )

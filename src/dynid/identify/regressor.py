@@ -11,14 +11,30 @@ Columns, in this order (the order of :class:`dynid.parametrization.StandardInert
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 
 from dynid.dynamics import coulomb_sign
-from dynid.parametrization import FRICTION_MODELS
+from dynid.parametrization import FRICTION_MODELS, Parametrization
 
-__all__ = ["FRICTION_MODELS", "joint_torque_regressor", "regressor_options", "regressor_width"]
+if TYPE_CHECKING:
+    import pinocchio as pin
+
+__all__ = [
+    "FRICTION_MODELS",
+    "RegressorOptions",
+    "joint_torque_regressor",
+    "regressor_options",
+    "regressor_width",
+]
+
+
+class RegressorOptions(TypedDict):
+    """The extra columns of the regressor: armature, and the friction model's columns."""
+
+    armature: bool
+    friction: str
 
 
 def _friction_flags(friction: str) -> tuple[bool, bool]:
@@ -27,7 +43,7 @@ def _friction_flags(friction: str) -> tuple[bool, bool]:
     return "viscous" in friction, "coulomb" in friction
 
 
-def regressor_options(param: Any) -> dict[str, Any]:
+def regressor_options(param: Parametrization) -> RegressorOptions:
     """The ``armature`` and ``friction`` arguments matching a parametrization's extra columns."""
     return {
         "armature": bool(getattr(param, "armature", False)),
@@ -35,7 +51,7 @@ def regressor_options(param: Any) -> dict[str, Any]:
     }
 
 
-def regressor_width(model: Any, *, armature: bool = False, friction: str = "none") -> int:
+def regressor_width(model: pin.Model, *, armature: bool = False, friction: str = "none") -> int:
     """Number of regressor columns for ``model`` with the given extra columns."""
     viscous, coulomb = _friction_flags(friction)
     n = model.nv
@@ -43,8 +59,8 @@ def regressor_width(model: Any, *, armature: bool = False, friction: str = "none
 
 
 def joint_torque_regressor(
-    model: Any,
-    data: Any,
+    model: pin.Model,
+    data: pin.Data,
     q: np.ndarray,
     dq: np.ndarray,
     ddq: np.ndarray,

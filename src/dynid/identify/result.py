@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any
+import warnings
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from dynid.filters.base import DerivativeEstimator
+    from dynid.identify.base import BaseParameters
+    from dynid.parametrization import Parametrization
 
 __all__ = ["FilterSelection", "IdentificationResult"]
 
@@ -65,7 +71,13 @@ class IdentificationResult:
         warnings: poorly identifiable parameters, poorly excited joints, solver notes.
         filter_selection: how the filter was chosen, if automatically.
         prior: the starting model's parameters (p,).
-        extra: anything else worth keeping (solver iterations, weights).
+        parametrization: the parametrization θ belongs to.
+        filter: the derivative filter used (``None``: the logs' ground-truth derivatives).
+        stride: decimation after filtering (every ``stride``-th sample was used).
+        base: the base parameters of a linear parametrization (``None`` for nonlinear ones).
+        weights: per-joint weights of the weighted fits (n,) [1/(N·m)], if any.
+        solver_evaluations: function evaluations of the iterative solver, if one ran.
+        notes: what was done to the data (segments too short for the filter, dropped).
     """
 
     names: tuple[str, ...]
@@ -88,7 +100,39 @@ class IdentificationResult:
     warnings: tuple[str, ...] = ()
     filter_selection: FilterSelection | None = None
     prior: np.ndarray | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
+    parametrization: Parametrization | None = None
+    filter: DerivativeEstimator | None = None
+    stride: int = 1
+    base: BaseParameters | None = None
+    weights: np.ndarray | None = None
+    solver_evaluations: int | None = None
+    notes: tuple[str, ...] = ()
+
+    @property
+    def extra(self) -> dict[str, Any]:
+        """Deprecated: the typed fields as a dict (the result's old ``extra`` field).
+
+        Use ``filter``, ``parametrization``, ``stride``, ``base``, ``weights`` and
+        ``solver_evaluations`` instead.
+        """
+        warnings.warn(
+            "IdentificationResult.extra is deprecated; use its typed fields (filter, "
+            "parametrization, stride, base, weights, solver_evaluations)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        out: dict[str, Any] = {
+            "filter": self.filter,
+            "parametrization": self.parametrization,
+            "stride": self.stride,
+        }
+        if self.base is not None:
+            out["base"] = self.base
+        if self.weights is not None:
+            out["weights"] = self.weights
+        if self.solver_evaluations is not None:
+            out["solver_evaluations"] = self.solver_evaluations
+        return out
 
     @property
     def rel_std(self) -> np.ndarray:

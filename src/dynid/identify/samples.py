@@ -9,14 +9,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dynid.exceptions import SignalError
+from dynid.filters.regression import RegressionFilter
 from dynid.logs.base import Log
 
-__all__ = ["Samples", "auto_stride", "filter_logs"]
+if TYPE_CHECKING:
+    from dynid.filters.base import DerivativeEstimator
+
+__all__ = ["Samples", "auto_stride", "filter_logs", "support", "usable_segments"]
 
 
 @dataclass(frozen=True)
@@ -49,43 +53,108 @@ class Samples:
         return Samples(*(getattr(self, f)[mask] for f in ("q", "dq", "ddq", "tau", "segment", "t")))
 
 
-def auto_stride(estimator: Any) -> int:
+def auto_stride(estimator: DerivativeEstimator) -> int:
     """Default decimation after filtering: about 8 samples per filter half-width.
 
     The filtered signals are band-limited to the filter's passband and their noise is correlated
-    over
-    the window, so consecutive samples carry almost the same information; keeping one in
+    over the window, so consecutive samples carry almost the same information; keeping one in
     ``edge_samples / 8`` loses little accuracy and divides the regressor cost accordingly.
     """
     return max(1, int(getattr(estimator, "edge_samples", 0)) // 8)
 
 
-def _decimated(est: Any, edge: int, stride: int) -> bool:
-    """Whether to evaluate only the kept samples, by direct correlation with the interior taps.
+def support(estimator: DerivativeEstimator, dt: float, *, trim_edges: bool = True) -> int:
+    """Fewest samples a segment needs to give at least one sample through ``estimator``."""
+    est = estimator.with_dt(dt)
+    edge = int(est.edge_samples) if trim_edges else 0
+    return max(2 * edge + 1, int(est.min_samples))
 
-    Only for estimators with interior ``kernels`` whose edges are trimmed (every kept sample is
-    then an interior one): the cost is (K / stride)·(2M + 1) per output instead of a full-rate
-    FFT filtering of K samples, less once the stride is a twelfth of the window or more (the
-    cap on samples makes it so for long logs).
+
+def usable_segments(
+    logs: Sequence[Log], estimator: DerivativeEstimator | None, *, trim_edges: bool = True
+) -> tuple[list[Log], list[str]]:
+    """The logs long enough for ``estimator`` and a note on those dropped (none if all fit).
+
+    Raises:
+        SignalError: no log is long enough.
     """
-    m = getattr(est, "half_width", None)
-    # Measured break-even: (2M + 1) / stride ≈ 15 taps per kept sample against the FFT path.
-    return m is not None and hasattr(est, "kernels") and edge >= m and 2 * m + 1 <= 12 * stride
+    if estimator is None:
+        return list(logs), []
+    kept, dropped = [], []
+    for log in logs:
+        (
+            kept if log.n_samples >= support(estimator, log.dt, trim_edges=trim_edges) else dropped
+        ).append(log)
+    if not kept:
+        longest = max(logs, key=lambda s: s.n_samples)
+        need = support(estimator, longest.dt, trim_edges=trim_edges)
+        raise SignalError(
+            f"{longest.source or 'log'}: {longest.n_samples} samples "
+            f"({longest.n_samples * longest.dt:.3g} s), too short for the filter {estimator.name} "
+            f"(needs more than {need - 1}, {need * longest.dt:.3g} s); record a longer log or give "
+            "a narrower --filter",
+            file=longest.source,
+        )
+    notes = []
+    if dropped:
+        total = sum(s.n_samples for s in logs)
+        lost = sum(s.n_samples for s in dropped)
+        notes.append(
+            f"{len(dropped)} of {len(logs)} segments shorter than the filter {estimator.name} "
+            f"needs ({support(estimator, dropped[0].dt, trim_edges=trim_edges)} samples) were "
+            f"left out: {lost} of {total} samples ({100.0 * lost / total:.3g} %)"
+        )
+    return kept, notes
 
 
-def _interior_at(est: Any, x: np.ndarray, keep: slice, outputs: int) -> np.ndarray:
-    """Outputs 0..outputs-1 of ``est`` at the samples ``keep`` of ``x`` (K, n) [units/s^i]."""
+def _fir(est: DerivativeEstimator) -> RegressionFilter | None:
+    """``est`` if it is a finite-support filter with interior taps (chunked evaluation)."""
+    return est if isinstance(est, RegressionFilter) else None
+
+
+# Kept samples per block of direct evaluation, and raw samples per block of full-rate filtering:
+# temporaries of a few tens of MB whatever the log's length.
+_DIRECT_DOUBLES = 1 << 22
+_BLOCK_SAMPLES = 1 << 16
+
+
+def _filter_chunked(est: RegressionFilter, x: np.ndarray, keep: slice, outputs: int) -> np.ndarray:
+    """Outputs 0..outputs-1 of ``est`` at the samples ``keep`` of ``x`` (K, n), interior only.
+
+    Every kept sample must be at least M samples from either end (the edges are trimmed). Long
+    logs are filtered block by block (each block with M samples of context on either side), so
+    no full-rate output of the whole log is ever allocated. With a stride of a twelfth of the
+    window or more, the kept samples are evaluated by direct correlation with the interior taps
+    (measured break-even against the FFT path: ~15 taps per kept sample).
+    """
     m = int(est.half_width)
-    taps = np.asarray(est.kernels)[:outputs]  # (outputs, 2M + 1)
-    windows = np.lib.stride_tricks.sliding_window_view(x, 2 * m + 1, axis=0)  # (K-2M, n, 2M+1)
-    start, stop, step = keep.indices(x.shape[0])
-    sel = windows[start - m : stop - m : step]
-    return np.moveaxis(np.tensordot(sel, taps, axes=([2], [1])), -1, 0)
+    idx = np.arange(*keep.indices(x.shape[0]))
+    n = x.shape[1]
+    out = np.empty((outputs, idx.size, n))
+    if idx.size == 0:
+        return out
+    stride = keep.step or 1
+    if 2 * m + 1 <= 12 * stride:
+        taps = np.asarray(est.kernels)[:outputs]  # (outputs, 2M + 1)
+        offsets = np.arange(-m, m + 1)
+        per = max(1, _DIRECT_DOUBLES // ((2 * m + 1) * n))
+        for a in range(0, idx.size, per):
+            sel = idx[a : a + per]
+            windows = x[sel[:, None] + offsets[None, :]]  # (c, 2M + 1, n)
+            out[:, a : a + sel.size] = np.einsum("cwn,ow->ocn", windows, taps)
+        return out
+    per = max(1, _BLOCK_SAMPLES // stride)
+    for a in range(0, idx.size, per):
+        sel = idx[a : a + per]
+        lo, hi = int(sel[0]) - m, int(sel[-1]) + m + 1
+        block = est.apply(x[lo:hi], axis=0)[:outputs]
+        out[:, a : a + sel.size] = block[:, sel - lo]
+    return out
 
 
 def filter_logs(
     logs: Sequence[Log],
-    estimator: Any,
+    estimator: DerivativeEstimator | None,
     *,
     stride: int | None = None,
     trim_edges: bool = True,
@@ -108,13 +177,13 @@ def filter_logs(
         SignalError: a log too short for the filter, or lacking the truth columns.
     """
     if stride is None:
-        stride = 1 if truth else auto_stride(estimator)
+        stride = 1 if truth or estimator is None else auto_stride(estimator)
     if stride < 1:
         raise SignalError(f"stride must be >= 1, got {stride}")
     parts: list[tuple[np.ndarray, ...]] = []
     for index, log in enumerate(logs):
         name = log.source or f"log {index}"
-        if truth:
+        if truth or estimator is None:
             if log.dq is None or log.ddq is None:
                 raise SignalError(f"{name}: no ground-truth dq_/ddq_ columns", file=log.source)
             keep = slice(0, log.n_samples, stride)
@@ -134,10 +203,11 @@ def filter_logs(
                     file=log.source,
                 )
             keep = slice(edge, log.n_samples - edge, stride)
+            fir = _fir(est)
             finite = np.isfinite(log.q).all() and np.isfinite(log.tau).all()
-            if finite and _decimated(est, edge, stride):
-                d = _interior_at(est, log.q, keep, 3)
-                tau = _interior_at(est, log.tau, keep, 1)[0]
+            if fir is not None and finite and edge >= fir.half_width:
+                d = _filter_chunked(fir, log.q, keep, 3)
+                tau = _filter_chunked(fir, log.tau, keep, 1)[0]
             else:
                 # Full-rate filtering (which also names any non-finite sample).
                 d = est.apply(log.q, axis=0)[:, keep]
