@@ -2,6 +2,7 @@
 
 import io
 import sys
+from typing import ClassVar
 
 from dynid._progress import Steps
 
@@ -14,7 +15,7 @@ class Terminal(io.StringIO):
 class ManualTimer:
     """A threading.Timer stand-in that fires only when the test says so (no sleeping)."""
 
-    made: list["ManualTimer"] = []
+    made: ClassVar[list["ManualTimer"]] = []
 
     def __init__(self, delay, callback):
         self.delay, self.callback, self.cancelled = delay, callback, False
