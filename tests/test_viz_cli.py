@@ -1,12 +1,24 @@
-"""``dynid view`` and ``dynid plot`` from the command line: outputs, messages, refusals."""
+"""``dynid view`` and ``dynid plot`` from the command line: outputs, messages, refusals.
 
-import _thread
+The live view runs in a child process that sets its signal handlers explicitly (a child of pytest
+may inherit SIGINT ignored) and reports, through a hook, where it is: each signal is sent once the
+child says it has reached the point under test, never after a sleep, and every wait is bounded.
+"""
+
+import os
+import queue
+import signal
+import subprocess
+import sys
 import threading
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from _viz_synthetic import decode_commands, meshcat_servers, sinusoid_log
+import dynid
+from _viz_synthetic import decode_commands, sinusoid_log
 from dynid import load_robot, write_log
 from dynid.cli import main
 
@@ -50,7 +62,10 @@ def test_view_html_with_a_ghost_and_options(logs, tmp_path):
     [
         (["--urdf", "ur5"], "joints missing from the log: shoulder_pan_joint"),
         (["--urdf", "arm4", "--fps", "-1"], "fps must be a positive number"),
-        (["--urdf", "arm4", "--lock", "joint4"], "expected JOINT=POSITION"),
+        (["--urdf", "arm4", "--lock", "joint4"], "'joint4' is not NAME=VALUE"),
+        (["--urdf", "arm4", "--lock", "joint4=nan"], "joint4=nan: the value must be finite"),
+        (["--urdf", "arm4", "--lock", "joint4=0", "--lock", "joint4=0.1"], "joint4 is given twice"),
+        (["--urdf", "arm4", "--lock", "joint4=0,joint4=0"], "joint4 is given twice"),
         (["--urdf", "nosuchrobot"], "not an example-robot-data robot"),
     ],
 )
@@ -72,19 +87,190 @@ def test_view_refuses_to_overwrite_its_input(logs, capsys):
     assert log.read_bytes() == before
 
 
-def test_view_live_runs_until_ctrl_c_and_shuts_the_server_down(logs, capsys):
-    before = meshcat_servers()
-    timer = threading.Timer(2.0, _thread.interrupt_main)
-    timer.start()
+# The child: `dynid` with SIGINT and SIGTERM handled as in a terminal, and a hook that reports the
+# server's pid and can hold the start-up (argv[1]): "popen", right after the server process is
+# created and before the viewer holds it; "urls", while the server starts; "" for no hold.
+CHILD = """
+import signal, sys, time
+signal.signal(signal.SIGINT, signal.default_int_handler)
+signal.signal(signal.SIGTERM, signal.SIG_DFL)
+import dynid.viz.scene as scene
+hold, start_server, read_urls = sys.argv[1], scene._start_server, scene._read_urls
+
+def say(text):
+    print("hook: " + text, flush=True)
+
+def _start_server(*args):
+    proc = start_server(*args)
+    say(f"server {proc.pid}")
+    if hold == "popen":
+        say("holding")
+        time.sleep(600)
+    return proc
+
+def _read_urls(proc, timeout):
+    if hold == "urls":
+        say("holding")
+        time.sleep(600)
+    return read_urls(proc, timeout)
+
+scene._start_server, scene._read_urls = _start_server, _read_urls
+from dynid.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+READY = "dynid view: open http://127.0.0.1:"
+
+
+class LiveView:
+    """``dynid view`` (live) in a child process, whose stdout lines are read as they come."""
+
+    def __init__(self, log: Path, hold: str, tmp_path: Path) -> None:
+        env = dict(os.environ)
+        src = str(Path(dynid.__file__).parents[1])
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (src, env.get("PYTHONPATH")) if p)
+        argv = ["view", "--urdf", "arm4", str(log), "--speed", "3"]
+        self._err = tmp_path / "stderr.txt"
+        with self._err.open("wb") as err:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-c", CHILD, hold, *argv],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=err,
+                env=env,
+            )
+        self.lines: list[str] = []
+        self._queue: queue.Queue[str | None] = queue.Queue()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+        self.server: int | None = None
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self._queue.put(line.decode())
+        self._queue.put(None)
+
+    def wait_for(self, prefix: str, timeout: float = 120.0) -> None:
+        """Read stdout up to a line starting with ``prefix`` (fail after ``timeout`` s)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                line = self._queue.get(timeout=max(deadline - time.monotonic(), 0.0))
+            except queue.Empty:
+                pytest.fail(f"no {prefix!r} line within {timeout:g} s: {self.lines}")
+            if line is None:
+                pytest.fail(f"the view exited before a {prefix!r} line: {self.lines}")
+            self.lines.append(line)
+            if line.startswith("hook: server "):
+                self.server = int(line.split()[-1])
+            if line.startswith(prefix):
+                return
+
+    def finish(self, timeout: float = 60.0) -> tuple[int, str, str]:
+        """Exit code, stdout and stderr once the child ends (killed after ``timeout`` s)."""
+        try:
+            code = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.close()
+            pytest.fail(f"the view did not stop within {timeout:g} s")
+        self._reader.join(timeout=10.0)
+        while not self._queue.empty():
+            line = self._queue.get()
+            if line is not None:
+                self.lines.append(line)
+        return code, "".join(self.lines), self._err.read_text()
+
+    def close(self) -> None:
+        """Kill the child and a server it left behind (after a failure)."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+        if self.server is not None and _server_alive(self.server):
+            os.kill(self.server, signal.SIGKILL)
+        self.proc.stdout.close()
+
+
+@pytest.fixture
+def live_view(tmp_path, logs):
+    views = []
+
+    def start(hold=""):
+        views.append(LiveView(logs / "arm4.csv", hold, tmp_path))
+        return views[-1]
+
+    yield start
+    for view in views:
+        view.close()
+
+
+def _server_alive(pid: int) -> bool:
+    """Whether process ``pid`` is a running (not zombie) meshcat server, from /proc."""
     try:
-        code = main(["view", "--urdf", "arm4", str(logs / "arm4.csv"), "--speed", "3"])
-    finally:
-        timer.cancel()
-    out = capsys.readouterr().out
-    assert code == 0
-    assert "dynid view: open http://127.0.0.1:" in out
-    assert "meshcat server shut down" in out
-    assert meshcat_servers() == before
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except (OSError, IndexError):
+        return False
+    return state not in ("Z", "X") and b"meshcat.servers.zmqserver" in cmd
+
+
+def _server_ends(pid: int, timeout: float = 30.0) -> bool:
+    """Whether server ``pid`` is gone within ``timeout`` s (it ends once its owner is gone)."""
+    deadline = time.monotonic() + timeout
+    while _server_alive(pid):
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
+
+
+@pytest.mark.parametrize(
+    ("signum", "code", "how"),
+    [(signal.SIGINT, 130, "Ctrl-C"), (signal.SIGTERM, 143, "SIGTERM")],
+)
+def test_view_live_plays_until_a_signal_and_shuts_the_server_down(live_view, signum, code, how):
+    view = live_view()
+    view.wait_for(READY)
+    assert view.server is not None and _server_alive(view.server)
+    view.proc.send_signal(signum)
+    exit_code, out, err = view.finish()
+    assert exit_code == code
+    last = out.splitlines()[-1]
+    assert last.startswith(f"dynid view: stopped by {how} after ")
+    assert last.endswith("s of log); meshcat server shut down")
+    assert "Traceback" not in err
+    assert not _server_alive(view.server)  # killed and reaped before the view exited
+
+
+@pytest.mark.parametrize(
+    ("hold", "signum", "code", "how"),
+    [
+        ("popen", signal.SIGINT, 130, "Ctrl-C"),
+        ("popen", signal.SIGTERM, 143, "SIGTERM"),
+        ("urls", signal.SIGINT, 130, "Ctrl-C"),
+        ("urls", signal.SIGTERM, 143, "SIGTERM"),
+    ],
+)
+def test_view_live_signal_during_startup_leaves_no_server(live_view, hold, signum, code, how):
+    view = live_view(hold)
+    view.wait_for("hook: holding")
+    assert view.server is not None and _server_alive(view.server)
+    view.proc.send_signal(signum)
+    exit_code, out, err = view.finish()
+    assert exit_code == code
+    assert err == f"dynid view: stopped by {how} during start-up\n"
+    assert READY not in out
+    # With "urls" the view has killed and reaped it; with "popen" the view never held it, and the
+    # server ends by itself once the pipe from its owner closes.
+    assert _server_ends(view.server, timeout=0.0 if hold == "urls" else 30.0)
+
+
+def test_view_live_killed_leaves_no_server(live_view):
+    view = live_view()
+    view.wait_for(READY)
+    view.proc.kill()  # SIGKILL: no handler, no finally
+    exit_code, _, _ = view.finish()
+    assert exit_code == -signal.SIGKILL
+    assert _server_ends(view.server)
 
 
 def test_plot_writes_waveforms(logs, tmp_path, capsys):

@@ -3,30 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import sys
+from typing import TYPE_CHECKING
 
-from dynid.exceptions import InputError
+from dynid.commands.options import add_lock_option, lock_option
+
+if TYPE_CHECKING:
+    from dynid.viz import MeshcatServer
 
 __all__ = ["register", "run"]
 
-
-def parse_locks(items: list[str] | None) -> dict[str, float]:
-    """``["joint=0.01", ...]`` → ``{"joint": 0.01}`` (positions [rad] or [m]).
-
-    Raises:
-        InputError: for an item that is not ``NAME=NUMBER``.
-    """
-    locks: dict[str, float] = {}
-    for item in items or []:
-        name, sep, value = item.partition("=")
-        try:
-            if not sep or not name:
-                raise ValueError(item)
-            locks[name] = float(value)
-        except ValueError:
-            raise InputError(
-                f"--lock {item!r}: expected JOINT=POSITION, e.g. --lock panda_finger_joint1=0"
-            ) from None
-    return locks
+#: How the live view reports the signal that stopped it (its exit code is 128 + the signal).
+_STOPPED = {signal.SIGINT: "stopped by Ctrl-C", signal.SIGTERM: "stopped by SIGTERM"}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -36,8 +25,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="play a log's joint motion in meshcat (live, or as a self-contained HTML file)",
         description="Play the joint trajectory of LOG on the robot in a meshcat viewer. Without "
         "--html: start a meshcat server, print its URL and play in real time (scaled by "
-        "--speed), looping until Ctrl-C. With --html: write one self-contained HTML file with an "
-        "animation of the whole log that plays offline in any browser.",
+        "--speed), looping until Ctrl-C (exit code 130) or SIGTERM (143). With --html: write one "
+        "self-contained HTML file with an animation of the whole log that plays offline in any "
+        "browser.",
     )
     p.add_argument("log", help="log file (.csv or .npz)")
     p.add_argument(
@@ -71,12 +61,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="embed the URDF's mesh files (keeps Collada materials; larger, and meshcat 0.3.2 "
         "drops parts of multi-material Collada meshes) instead of triangle meshes",
     )
-    p.add_argument(
-        "--lock",
-        action="append",
-        metavar="JOINT=POS",
-        help="remove a joint the log lacks, locked at POS [rad] (repeatable)",
-    )
+    add_lock_option(p)
     p.add_argument("--package-dir", action="append", help="directory for package:// URIs")
     p.add_argument("--open", action="store_true", help="open the viewer in the web browser")
     p.set_defaults(func=run)
@@ -90,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     from dynid._io import check_not_input
 
     robot = load_robot(
-        args.urdf, lock=parse_locks(args.lock), package_dirs=tuple(args.package_dir or ())
+        args.urdf, lock=lock_option(args.lock), package_dirs=tuple(args.package_dir or ())
     )
     log = read_log(args.log)
     compare = read_log(args.compare) if args.compare else None
@@ -122,25 +107,31 @@ def run(args: argparse.Namespace) -> int:
             webbrowser.open(Path(out).resolve().as_uri())
         return 0
 
-    from dynid.viz import play
+    from dynid.viz import Terminated, play
 
-    def _open(server: object) -> None:
+    def _open(server: MeshcatServer) -> None:
         if args.open:
             import webbrowser
 
-            webbrowser.open(server.url)  # type: ignore[attr-defined]
+            webbrowser.open(server.url)
 
-    result = play(
-        robot,
-        log,
-        speed=args.speed,
-        compare=compare,
-        fps=args.fps,
-        mesh_files=args.mesh_files,
-        on_start=_open,
-    )
+    try:
+        result = play(
+            robot,
+            log,
+            speed=args.speed,
+            compare=compare,
+            fps=args.fps,
+            mesh_files=args.mesh_files,
+            on_start=_open,
+        )
+    except KeyboardInterrupt as err:  # before playback started; the server is shut down
+        signum = signal.SIGTERM if isinstance(err, Terminated) else signal.SIGINT
+        print(f"dynid view: {_STOPPED[signum]} during start-up", file=sys.stderr)
+        return 128 + signum
+    how = "stopped" if result.signum is None else _STOPPED[result.signum]
     print(
-        f"dynid view: stopped after {result.wall_time:.1f} s ({result.log_time:.1f} s of log); "
+        f"dynid view: {how} after {result.wall_time:.1f} s ({result.log_time:.1f} s of log); "
         "meshcat server shut down"
     )
-    return 0
+    return 0 if result.signum is None else 128 + result.signum

@@ -5,7 +5,15 @@ is cheap; a missing meshcat is reported with its install command.
 """
 
 from dynid.viz.animation import animate, write_html
-from dynid.viz.live import Playback, play
+from dynid.viz.live import Playback, Terminated, play
 from dynid.viz.scene import GHOST_COLOR, MeshcatServer
 
-__all__ = ["GHOST_COLOR", "MeshcatServer", "Playback", "animate", "play", "write_html"]
+__all__ = [
+    "GHOST_COLOR",
+    "MeshcatServer",
+    "Playback",
+    "Terminated",
+    "animate",
+    "play",
+    "write_html",
+]

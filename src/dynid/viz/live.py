@@ -1,13 +1,15 @@
 """Live view: play a log in a meshcat viewer in real time, looping until stopped.
 
 The robot's placements are sent to a meshcat server about ``fps`` times per second; the log time
-follows the wall clock scaled by ``speed``. Playback ends on Ctrl-C, when a ``stop`` event is set,
-or after one pass with ``loop=False``; the server process is then killed and waited for, so that
-no server outlives the view (meshcat 0.3.2's ``Visualizer.close()`` does not do that).
+follows the wall clock scaled by ``speed``. Playback ends on Ctrl-C (SIGINT) or SIGTERM, when a
+``stop`` event is set, or after one pass with ``loop=False``; the server process is then killed
+and waited for, so that no server outlives the view (meshcat 0.3.2's ``Visualizer.close()`` does
+not do that). A signal during start-up stops the view the same way, before playback.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
 import threading
 import time
@@ -30,7 +32,14 @@ from dynid.viz.scene import (
     load_scene,
 )
 
-__all__ = ["Playback", "play"]
+__all__ = ["Playback", "Terminated", "play"]
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during a live view's start-up (:func:`play` catches it once the URL is shown).
+
+    A ``KeyboardInterrupt``, so that code that cleans up after Ctrl-C cleans up after SIGTERM too.
+    """
 
 
 @dataclass(frozen=True)
@@ -42,7 +51,8 @@ class Playback:
         wall_time: time from the first pose to the end [s].
         log_time: log time played, ``speed * wall_time`` (not wrapped at the end of the log) [s].
         url: the address the viewer was served at.
-        interrupted: True if playback ended on Ctrl-C.
+        interrupted: True if playback ended on a signal (Ctrl-C or SIGTERM).
+        signum: the signal that ended playback (``signal.SIGINT`` or ``signal.SIGTERM``), or None.
     """
 
     frames: int
@@ -50,6 +60,62 @@ class Playback:
     log_time: float
     url: str
     interrupted: bool
+    signum: int | None = None
+
+
+class _StopSignals:
+    """SIGINT and SIGTERM as a stop flag plus an exception, while a live view runs.
+
+    In the main thread, while active, the handlers replace Python's default ones (a SIGINT or
+    SIGTERM that is ignored, or handled by the caller, is left alone): the first signal sets
+    :attr:`received` and raises ``KeyboardInterrupt`` (SIGINT) or :class:`Terminated` (SIGTERM);
+    later ones are ignored, so that a second Ctrl-C cannot break off the shutdown. After
+    :meth:`defer`, the first signal is only recorded, and raised when the context exits.
+    """
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        self._raised = False
+        self._deferred = False
+        self._saved: dict[int, object] = {}
+
+    def __enter__(self) -> _StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            for signum, default in (
+                (signal.SIGINT, signal.default_int_handler),
+                (signal.SIGTERM, signal.SIG_DFL),
+            ):
+                if signal.getsignal(signum) is default:
+                    self._saved[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
+        for signum, handler in self._saved.items():
+            signal.signal(signum, handler)  # type: ignore[arg-type]
+        if exc_type is None and self.received is not None and not self._raised:
+            self._raised = True
+            raise _exception(self.received)
+
+    @property
+    def stopped(self) -> bool:
+        """Whether a signal has arrived."""
+        return self.received is not None
+
+    def defer(self) -> None:
+        """From now on, record the first signal without raising it (until the context exits)."""
+        self._deferred = True
+
+    def _handle(self, signum: int, frame: object) -> None:
+        if self.received is not None:
+            return
+        self.received = signum
+        if not self._deferred:
+            self._raised = True
+            raise _exception(signum)
+
+
+def _exception(signum: int) -> KeyboardInterrupt:
+    return Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
 
 
 class _Track:
@@ -97,8 +163,10 @@ def play(
 ) -> Playback:
     """Play the log's motion live in a meshcat viewer, in real time scaled by ``speed``.
 
-    Prints the viewer's URL, then loops over the log until Ctrl-C (or ``stop`` is set, or after one
-    pass with ``loop=False``) and shuts the meshcat server down.
+    Prints the viewer's URL, then loops over the log until Ctrl-C or SIGTERM (or ``stop`` is set,
+    or after one pass with ``loop=False``) and shuts the meshcat server down. Called from the main
+    thread, it handles SIGINT and SIGTERM itself while it runs (unless they are ignored or have
+    handlers of the caller's) and restores the handlers before it returns.
 
     Args:
         robot: the robot.
@@ -116,9 +184,12 @@ def play(
         out: where to print the URL (default: standard output).
 
     Returns:
-        A :class:`Playback` summary.
+        A :class:`Playback` summary; a signal from the printing of the URL on ends playback
+        (see ``signum``).
 
     Raises:
+        KeyboardInterrupt: on Ctrl-C before the URL is printed (the server is shut down).
+        Terminated: on SIGTERM before the URL is printed (the server is shut down).
         InputError: if ``speed`` or ``fps`` is not a positive number.
         JointMismatchError: if a log lacks one of the robot's joints.
         VisualizationError: if the meshcat server fails.
@@ -130,21 +201,36 @@ def play(
     if compare is not None:
         joint_positions(robot, compare)
     out = sys.stdout if out is None else out
-    with MeshcatServer() as server:
-        scene = load_scene(server, robot, "robot", mesh_files=mesh_files)
-        tracks = [_Track(server, scene, robot, log)]
-        if compare is not None:
-            ghost = load_scene(server, robot, "ghost", color=ghost_color)
-            tracks.append(_Track(server, ghost, robot, compare))
-        # Aim the camera at the reach of about 50 poses of each log.
-        sampled = [tr.q[:: max(1, len(tr.q) // 50)] for tr in tracks]
-        aim_camera(server, np.vstack([geometry_poses(robot, q)[:, :, :3, 3] for q in sampled]))
-        for track in tracks:
-            track.show(0.0)
-        print(f"dynid view: open {server.url} in a browser (Ctrl-C to stop)", file=out, flush=True)
-        if on_start is not None:
-            on_start(server)
-        return _run(server, tracks, speed, fps, loop, stop)
+    with _StopSignals() as signals:
+        server: MeshcatServer | None = None
+        try:
+            server = MeshcatServer()
+            scene = load_scene(server, robot, "robot", mesh_files=mesh_files)
+            tracks = [_Track(server, scene, robot, log)]
+            if compare is not None:
+                ghost = load_scene(server, robot, "ghost", color=ghost_color)
+                tracks.append(_Track(server, ghost, robot, compare))
+            # Aim the camera at the reach of about 50 poses of each log.
+            sampled = [tr.q[:: max(1, len(tr.q) // 50)] for tr in tracks]
+            points = np.vstack([geometry_poses(robot, q)[:, :, :3, 3] for q in sampled])
+            aim_camera(server, points)
+            for track in tracks:
+                track.show(0.0)
+
+            def announce(server: MeshcatServer = server) -> None:
+                print(f"dynid view: open {server.url} in a browser (Ctrl-C to stop)", file=out)
+                out.flush()
+                if on_start is not None:
+                    on_start(server)
+
+            return _run(server, tracks, speed, fps, loop, stop, signals, announce)
+        finally:
+            # No signal may break off the shutdown; one that arrives now is raised after it.
+            try:
+                signals.defer()
+            finally:
+                if server is not None:
+                    server.close()
 
 
 def _run(
@@ -154,14 +240,21 @@ def _run(
     fps: float,
     loop: bool,
     stop: threading.Event | None,
+    signals: _StopSignals,
+    announce: Callable[[], None],
 ) -> Playback:
+    """Play until stopped; a signal from the announcement of the URL on ends playback."""
     duration = max(track.duration for track in tracks)
     period = 1.0 / fps
     frames = 0
-    interrupted = False
+    signum: int | None = None
     start = time.monotonic()
     try:
-        while stop is None or not stop.is_set():
+        announce()
+        start = time.monotonic()
+        # The flag as well as the exception: playback cannot go on after a signal even if
+        # something on the way swallowed the exception.
+        while not signals.stopped and (stop is None or not stop.is_set()):
             played = (time.monotonic() - start) * speed
             t = played % duration if (loop and duration > 0) else min(played, duration)
             for track in tracks:
@@ -175,13 +268,16 @@ def _run(
                 stop.wait(delay)
             else:
                 time.sleep(delay)
-    except KeyboardInterrupt:
-        interrupted = True
+    except KeyboardInterrupt as err:
+        signum = signal.SIGTERM if isinstance(err, Terminated) else signal.SIGINT
+    if signum is None and signals.received is not None:
+        signum = signals.received
     wall = time.monotonic() - start
     return Playback(
         frames=frames,
         wall_time=wall,
         log_time=min(wall * speed, duration) if not loop else wall * speed,
         url=server.url,
-        interrupted=interrupted,
+        interrupted=signum is not None,
+        signum=None if signum is None else int(signum),
     )

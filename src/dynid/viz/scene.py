@@ -1,20 +1,26 @@
 """Shared machinery of the meshcat views: the server, the robot's geometry, its placements.
 
 meshcat 0.3.2 runs its viewer as a subprocess (a tornado web server fed through ZeroMQ) that even
-the HTML export needs, and its ``Visualizer.close()`` is broken: :class:`MeshcatServer` owns that
-process and kills it on :meth:`~MeshcatServer.close`. Geometry is loaded by Pinocchio's
-``MeshcatVisualizer``; placements come from Pinocchio's forward kinematics.
+the HTML export needs, and its ``Visualizer.close()`` is broken: :class:`MeshcatServer` starts that
+process itself, owns it from the moment it exists and kills it on :meth:`~MeshcatServer.close`.
+Geometry is loaded by Pinocchio's ``MeshcatVisualizer``; placements come from Pinocchio's forward
+kinematics.
 """
 
 from __future__ import annotations
 
 import contextlib
-import io
+import os
+import re
+import selectors
+import subprocess
+import sys
 import threading
+import time
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -36,8 +42,26 @@ __all__ = [
 #: RGBA colour of the translucent ghost robot of ``--compare`` (opacity 0.35).
 GHOST_COLOR: tuple[float, float, float, float] = (0.25, 0.55, 1.0, 0.35)
 
-#: How long a request to the meshcat server may take before it counts as dead [s].
+#: How long the server may take to start, and a request to answer, before it counts as dead [s].
 SERVER_TIMEOUT = 60.0
+
+#: The server process: meshcat's own server module, plus a thread that ends the process as soon as
+#: its standard input (a pipe from the process that started it) reaches end-of-file. The pipe's
+#: write end closes when that process closes the server or dies in any way (even by SIGKILL), and
+#: when a half-started ``Popen`` object is dropped, so no server can outlive its owner.
+_LAUNCHER = """\
+import os, runpy, sys, threading
+
+def _watch():
+    try:
+        while os.read(0, 4096):
+            pass
+    finally:
+        os._exit(0)
+
+threading.Thread(target=_watch, daemon=True).start()
+runpy.run_module("meshcat.servers.zmqserver", run_name="__main__", alter_sys=True)
+"""
 
 
 def import_meshcat() -> Any:
@@ -52,6 +76,7 @@ def import_meshcat() -> Any:
             warnings.filterwarnings("ignore", "zmq.eventloop.ioloop", DeprecationWarning)
             import meshcat
             import meshcat.animation
+            import meshcat.visualizer
             from pinocchio.visualize import MeshcatVisualizer  # noqa: F401
     except ImportError as err:
         raise MissingDependencyError(
@@ -65,7 +90,9 @@ class MeshcatServer:
     """A meshcat server subprocess and a ``meshcat.Visualizer`` connected to it.
 
     Use it as a context manager (or call :meth:`close`): closing kills the server process and
-    waits for it, which meshcat 0.3.2's own ``Visualizer.close()`` fails to do.
+    waits for it, which meshcat 0.3.2's own ``Visualizer.close()`` fails to do. The process is
+    owned from the moment it is started: an exception or a signal during start-up kills it too,
+    and it ends by itself when the process that started it dies (see ``_LAUNCHER``).
 
     Attributes:
         viewer: the connected ``meshcat.Visualizer``.
@@ -75,7 +102,7 @@ class MeshcatServer:
         """Start the server (it picks free ports from 6000 (ZeroMQ) and 7000 (web)).
 
         Args:
-            timeout: seconds a request may take before the server counts as dead [s].
+            timeout: seconds the server may take to start, and a request to answer [s].
 
         Raises:
             VisualizationError: if the server does not start.
@@ -83,25 +110,31 @@ class MeshcatServer:
         meshcat = import_meshcat()
         import zmq
 
-        # meshcat prints its URL on construction; the views print their own line instead.
-        with contextlib.redirect_stdout(io.StringIO()):
-            try:
-                self.viewer = meshcat.Visualizer()
-            except (RuntimeError, OSError) as err:
-                raise VisualizationError(f"the meshcat server did not start: {err}") from err
-        self._proc = self.viewer.window.server_proc
-        socket = self.viewer.window.zmq_socket
-        socket.setsockopt(zmq.RCVTIMEO, int(timeout * 1000))
-        socket.setsockopt(zmq.SNDTIMEO, int(timeout * 1000))
-        # The server logs every browser connection to its stderr pipe, which nobody reads: drain
-        # it so that a long live session cannot fill the pipe and block the server.
-        self._drains = [
-            threading.Thread(target=_drain, args=(stream,), daemon=True)
-            for stream in (self._proc.stdout, self._proc.stderr)
-            if stream is not None
-        ]
-        for thread in self._drains:
-            thread.start()
+        self._proc: subprocess.Popen[bytes] | None = None
+        self._socket: Any = None
+        self._drains: list[threading.Thread] = []
+        try:
+            self._proc = _start_server(meshcat)
+            zmq_url, web_url = _read_urls(self._proc, timeout)
+            # A window like the one meshcat.Visualizer() makes, on the server started here (its
+            # __init__ would start a server of its own).
+            window = meshcat.visualizer.ViewerWindow.__new__(meshcat.visualizer.ViewerWindow)
+            window.server_proc, window.zmq_url, window.web_url = self._proc, zmq_url, web_url
+            window.connect_zmq()
+            self._socket = window.zmq_socket
+            self._socket.setsockopt(zmq.RCVTIMEO, int(timeout * 1000))
+            self._socket.setsockopt(zmq.SNDTIMEO, int(timeout * 1000))
+            self.viewer = meshcat.Visualizer(window=window)
+            # The server logs every browser connection to its stderr pipe, which nobody reads:
+            # drain it so that a long live session cannot fill the pipe and block the server.
+            for stream in (self._proc.stdout, self._proc.stderr):
+                if stream is not None:
+                    thread = threading.Thread(target=_drain, args=(stream,), daemon=True)
+                    thread.start()
+                    self._drains.append(thread)
+        except BaseException:
+            self.close()
+            raise
 
     @property
     def url(self) -> str:
@@ -111,12 +144,13 @@ class MeshcatServer:
     @property
     def pid(self) -> int:
         """Process id of the server subprocess."""
+        assert self._proc is not None
         return int(self._proc.pid)
 
     @property
     def running(self) -> bool:
         """Whether the server process is still alive."""
-        return self._proc.poll() is None
+        return self._proc is not None and self._proc.poll() is None
 
     def request(self, func: Any, *args: Any, **kwargs: Any) -> Any:
         """Call ``func(*args, **kwargs)``, which talks to the server, turning timeouts into errors.
@@ -129,22 +163,28 @@ class MeshcatServer:
         try:
             return func(*args, **kwargs)
         except zmq.ZMQError as err:
-            state = "running" if self.running else f"exited with code {self._proc.returncode}"
+            code = None if self._proc is None else self._proc.returncode
+            state = "running" if self.running else f"exited with code {code}"
             raise VisualizationError(
                 f"the meshcat server did not answer ({err}; server {state})"
             ) from err
 
     def close(self) -> None:
         """Kill the server process, wait for it and close the connection (idempotent)."""
-        if self._proc.poll() is None:
-            self._proc.kill()
-        self._proc.wait()
+        if self._socket is not None:
+            self._socket.close(linger=0)
+        proc = self._proc
+        if proc is None:
+            return
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
         for thread in self._drains:
             thread.join(timeout=5.0)
-        for stream in (self._proc.stdout, self._proc.stderr):
+        for stream in (proc.stdin, proc.stdout, proc.stderr):
             if stream is not None:
-                stream.close()
-        self.viewer.window.zmq_socket.close(linger=0)
+                with contextlib.suppress(OSError):
+                    stream.close()
 
     def __enter__(self) -> MeshcatServer:
         return self
@@ -153,7 +193,74 @@ class MeshcatServer:
         self.close()
 
 
-def _drain(stream: Any) -> None:
+def _start_server(meshcat: Any) -> subprocess.Popen[bytes]:
+    """Start meshcat's server under ``_LAUNCHER``, in a session of its own like meshcat does.
+
+    Its own session keeps a terminal's Ctrl-C away from it: the owner decides when it ends.
+    """
+    env = dict(os.environ)
+    # Where meshcat was imported from, as meshcat itself does (it may be on a sys.path entry
+    # added at run time, as in Colab).
+    site = os.path.dirname(os.path.dirname(os.path.abspath(meshcat.__file__)))
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (site, env.get("PYTHONPATH")) if p)
+    try:
+        return subprocess.Popen(
+            [sys.executable, "-u", "-c", _LAUNCHER],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            env=env,
+            start_new_session=True,
+        )
+    except OSError as err:
+        raise VisualizationError(f"the meshcat server did not start: {err}") from err
+
+
+def _read_urls(proc: subprocess.Popen[bytes], timeout: float) -> tuple[str, str]:
+    """The ``zmq_url=`` and ``web_url=`` lines the server prints once it listens.
+
+    Raises:
+        VisualizationError: if the server exits first, or prints nothing within ``timeout``.
+    """
+    assert proc.stdout is not None
+    fd = proc.stdout.fileno()
+    text = b""
+    deadline = time.monotonic() + timeout
+    with selectors.DefaultSelector() as selector:
+        selector.register(fd, selectors.EVENT_READ)
+        while True:
+            lines = text.decode("utf-8", "replace").split("\n")[:-1]  # complete lines only
+            found = dict(m.groups() for m in map(_URL_LINE.match, lines) if m)
+            if "zmq_url" in found and "web_url" in found:
+                return found["zmq_url"].strip(), found["web_url"].strip()
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise VisualizationError(f"the meshcat server did not start within {timeout:g} s")
+            if not selector.select(left):
+                continue
+            chunk = os.read(fd, 4096)
+            if not chunk:
+                raise VisualizationError(
+                    f"the meshcat server exited during start-up ({_last_error(proc)})"
+                )
+            text += chunk
+
+
+_URL_LINE = re.compile(r"^(zmq_url|web_url)=(.*)$")
+
+
+def _last_error(proc: subprocess.Popen[bytes]) -> str:
+    """Exit code and last stderr line of a server that has closed its stdout."""
+    try:
+        code = proc.wait(timeout=10.0)
+        err = proc.stderr.read().decode("utf-8", "replace") if proc.stderr else ""
+    except subprocess.TimeoutExpired:
+        return "it closed its output but is still running"
+    last = next((line for line in reversed(err.strip().splitlines()) if line.strip()), "")
+    return f"exit code {code}" + (f": {last.strip()}" if last else "")
+
+
+def _drain(stream: IO[bytes]) -> None:
     with contextlib.suppress(ValueError, OSError):
         for _ in iter(stream.readline, b""):
             pass
