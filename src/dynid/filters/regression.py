@@ -331,6 +331,31 @@ class RegressionFilter(DerivativeEstimator):
         """
         return self._kernels
 
+    def interior(self, x: np.ndarray) -> np.ndarray:
+        """Interior outputs of ``x`` (K, C) along axis 0: shape ``(order + 1, K - 2M, C)``.
+
+        Output k is the estimate at sample M + k, whose whole window lies inside ``x`` (the same
+        values as ``apply(x)[:, M:K - M]``); the one-sided fits at the edges are not computed.
+        For callers that drop the edges anyway (the identification trims them).
+
+        Raises:
+            SignalError: fewer than 2M + 1 samples.
+        """
+        arr = np.asarray(x, dtype=np.float64)
+        if arr.ndim == 1:
+            arr = arr[:, None]
+        m_half, n_samples = self.half_width, arr.shape[0]
+        if n_samples < 2 * m_half + 1:
+            raise SignalError(
+                f"signal has {n_samples} samples, fewer than the {2 * m_half + 1} of one window "
+                f"of {self.name}",
+                row=n_samples,
+            )
+        rows = np.ascontiguousarray(arr.T)
+        out = np.empty((self.order + 1, rows.shape[0], n_samples))
+        self._apply_interior(rows, out)
+        return np.moveaxis(out[:, :, m_half : n_samples - m_half], 2, 1)
+
     def frequency_response(self, omega: Any) -> np.ndarray:
         r"""Transmittance G(ω) of eq. (18), :math:`G_i(\omega) = \sum_m h_i[m] e^{i\omega\Delta m}`.
 

@@ -53,6 +53,8 @@ CONSISTENCY_MARGIN = 1e-9
 # uses 1e-6 instead: from there trust-region reflective reaches the boundary optimum, from 1e-2
 # it stalls (arm4: 0.017 % against 0.4 % relative RMS).
 START_FLOOR = 1e-2
+# Solver evaluations per stage of the consistent fit (see ``target`` of fit_consistent_reduced).
+STAGE_EVALUATIONS = 100
 
 
 def standard_from_log_cholesky(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -224,6 +226,8 @@ def fit_consistent_reduced(
     x_scale: str | float = "jac",
     tol: float = 1e-10,
     start_floor: float = START_FLOOR,
+    target: float | None = None,
+    target_gap: float = 1e-6,
 ) -> ConsistentFit:
     """Physically consistent least squares from QR-reduced data (see the module docstring).
 
@@ -247,6 +251,9 @@ def fit_consistent_reduced(
         x_scale: its ``x_scale``.
         tol: its ``xtol``, ``ftol`` and ``gtol``.
         start_floor: smallest pseudo-inertia eigenvalue of the start, relative to the largest.
+        target: a lower bound of the weighted data term (the unconstrained least-squares
+            optimum): the solver stops once it is within ``target_gap`` (relative) of it.
+        target_gap: see ``target``.
     """
     n, p = data.n_joints, data.n_columns
     w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
@@ -292,19 +299,33 @@ def fit_consistent_reduced(
     lower = np.full(p, -np.inf)
     lower[nb10:] = 0.0
     bounded = p > nb10
-    sol = scipy.optimize.least_squares(
-        fun,
-        x0,
-        jac=jac,
-        bounds=(lower, np.full(p, np.inf)) if bounded else (-np.inf, np.inf),
-        method=method or ("trf" if bounded else "lm"),
-        x_scale=x_scale,
-        max_nfev=max_nfev,
-        xtol=tol,
-        ftol=tol,
-        gtol=tol,
-    )
-    pi, _ = unpack(sol.x)
+    # In stages of STAGE_EVALUATIONS: stop as soon as the data term is within a relative
+    # ``target_gap`` of ``target`` (the unconstrained optimum, a lower bound): on UR5 that is
+    # reached in ~100 evaluations, where the solver itself creeps on toward singular bodies for
+    # hundreds more without changing the torques.
+    x, nfev, success = x0, 0, False
+    while nfev < max_nfev:
+        sol = scipy.optimize.least_squares(
+            fun,
+            x,
+            jac=jac,
+            bounds=(lower, np.full(p, np.inf)) if bounded else (-np.inf, np.inf),
+            method=method or ("trf" if bounded else "lm"),
+            x_scale=x_scale,
+            max_nfev=min(STAGE_EVALUATIONS, max_nfev - nfev),
+            xtol=tol,
+            ftol=tol,
+            gtol=tol,
+        )
+        x, nfev, success = sol.x, nfev + int(sol.nfev), bool(sol.success)
+        if success or sol.nfev == 0:
+            break
+        if target is not None:
+            cost = float(np.sum((r_pi @ unpack(x)[0] - z) ** 2))
+            if cost <= (1.0 + target_gap) * target:
+                success = True
+                break
+    pi, _ = unpack(x)
     # Bodies whose best fit lies on the boundary of physical consistency (a point mass, an inertia
     # meeting the triangle inequality, as UR5's wrist links) are approached only asymptotically:
     # keep their pseudo-inertia a relative CONSISTENCY_MARGIN inside, so that the result stays
@@ -316,7 +337,7 @@ def fit_consistent_reduced(
     return ConsistentFit(
         pi=pi,
         residual_rms=np.sqrt(resid_ss / max(data.n_samples, 1)),
-        iterations=int(sol.nfev),
-        success=bool(sol.success),
+        iterations=nfev,
+        success=success,
         weighted_cost=float(np.sum(resid_ss * w**2)),
     )

@@ -251,7 +251,7 @@ def _fit_linear(
         evaluations = cf.iterations
     beta_std = np.sqrt(np.clip(np.diag(lin.cov), 0.0, np.inf))
     beta_std[not_identified] = np.inf
-    names = base.expressions()
+    names = structure.base_names
     warnings = [
         f"base parameter {names[i]!r} is not excited by the data: kept from prior"
         for i in not_identified
@@ -296,6 +296,8 @@ def _consistent(
     """The physically consistent estimate, from the projected unconstrained one (and a retry)."""
     n_bodies = robot.model.njoints - 1
 
+    best_free = float(np.sum((unconstrained.residual_rms * weights) ** 2) * data.n_samples)
+
     def run(
         start: np.ndarray | None, how: str | None = None, floor: float = START_FLOOR
     ) -> ConsistentFit:
@@ -308,6 +310,7 @@ def _consistent(
             start=start,
             method=how,
             start_floor=floor,
+            target=best_free,
         )
 
     # Levenberg-Marquardt from the projected unconstrained estimate reaches the optimum when it
@@ -317,7 +320,6 @@ def _consistent(
     # trust-region reflective method from the prior gets there (0.06 %), at ~20x the cost per
     # evaluation, so it runs only when the first fit is clearly worse than the unconstrained one.
     fits = [run(pi)]
-    best_free = float(np.sum((unconstrained.residual_rms * weights) ** 2) * data.n_samples)
     if fits[0].weighted_cost > CONSISTENT_RETRY * best_free:
         fits.append(run(None, "trf", 1e-6))
     best = min(fits, key=lambda f: f.weighted_cost)

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dynid.dynamics import inverse_dynamics
+from dynid.exceptions import InputError
 from dynid.identify.regressor import joint_torque_regressor, regressor_options
 
 if TYPE_CHECKING:
@@ -44,13 +45,14 @@ def predict_many(
     """
     thetas = [np.asarray(th, dtype=float) for th in thetas]
     k = np.asarray(q).shape[0]
-    if not param.linear:
-        out = []
-        for th in thetas:
-            model = robot.model.copy()
-            param.apply(model, th)
-            out.append(inverse_dynamics(model, model.createData(), q, dq, ddq))
-        return out
+    if not param.linear or len(thetas) == 1:
+        # One parameter vector: RNEA on a model holding it is ~2x cheaper than the regressor.
+        try:
+            return [_inverse_dynamics(robot, param, th, q, dq, ddq) for th in thetas]
+        except InputError:
+            if not param.linear:
+                raise
+            # Not representable in a model (a massless body with a first moment): regressor.
     model = robot.model
     data = model.createData()
     options = regressor_options(param)
@@ -61,6 +63,19 @@ def predict_many(
         for th, dest in zip(thetas, out, strict=True):
             dest[sl] = y @ th
     return out
+
+
+def _inverse_dynamics(
+    robot: Robot,
+    param: Parametrization,
+    theta: np.ndarray,
+    q: np.ndarray,
+    dq: np.ndarray,
+    ddq: np.ndarray,
+) -> np.ndarray:
+    model = robot.model.copy()
+    param.apply(model, theta)
+    return inverse_dynamics(model, model.createData(), q, dq, ddq)
 
 
 def predict_at(

@@ -141,14 +141,14 @@ def _filter_chunked(est: RegressionFilter, x: np.ndarray, keep: slice, outputs: 
         for a in range(0, idx.size, per):
             sel = idx[a : a + per]
             windows = x[sel[:, None] + offsets[None, :]]  # (c, 2M + 1, n)
-            out[:, a : a + sel.size] = np.einsum("cwn,ow->ocn", windows, taps)
+            out[:, a : a + sel.size] = np.moveaxis(np.tensordot(windows, taps, ([1], [1])), 2, 0)
         return out
     per = max(1, _BLOCK_SAMPLES // stride)
     for a in range(0, idx.size, per):
         sel = idx[a : a + per]
         lo, hi = int(sel[0]) - m, int(sel[-1]) + m + 1
-        block = est.apply(x[lo:hi], axis=0)[:outputs]
-        out[:, a : a + sel.size] = block[:, sel - lo]
+        block = est.interior(x[lo:hi])[:outputs]  # output i is the estimate at sample lo + M + i
+        out[:, a : a + sel.size] = block[:, sel - lo - m]
     return out
 
 

@@ -33,11 +33,13 @@ class LinearStructure:
         options: the regressor's extra columns (armature, friction) of the parametrization.
         reference: the structural regressor (N·n, p) at random motions.
         base: the base parameters (:class:`~dynid.identify.base.BaseParameters`).
+        base_names: the readable expression of every base parameter.
     """
 
     options: RegressorOptions
     reference: np.ndarray
     base: BaseParameters
+    base_names: tuple[str, ...]
 
     @classmethod
     def of(cls, model: pin.Model, param: Parametrization) -> LinearStructure:
@@ -49,8 +51,12 @@ class LinearStructure:
                 f"the regressor has {reference.shape[1]} columns but the parametrization "
                 f"{param.size} parameters"
             )
+        base = base_parameters(reference, param.names)
         return cls(
-            options=options, reference=reference, base=base_parameters(reference, param.names)
+            options=options,
+            reference=reference,
+            base=base,
+            base_names=tuple(base.expressions()),
         )
 
     @property
