@@ -47,12 +47,8 @@ def parse_filter(spec: str, *, dt: float = 1.0) -> DerivativeEstimator:
     Raises:
         FilterConfigError: an unknown kind or malformed numbers (the message lists the grammar).
     """
-    from dynid.filters import (
-        ButterworthDifference,
-        FiniteDifference,
-        RegressionFilter,
-        SavitzkyGolay,
-    )
+    from dynid.filters.baselines import ButterworthDifference, FiniteDifference, SavitzkyGolay
+    from dynid.filters.regression import RegressionFilter
     from dynid.filters.windows import WINDOWS
 
     text = spec.strip().lower()
