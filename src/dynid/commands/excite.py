@@ -13,59 +13,31 @@ import argparse
 import sys
 from typing import Any
 
+# The design's defaults come from dynid._excite_defaults, which imports nothing: importing any
+# module of the dynid.excite package would run its face (numpy and every module of the design),
+# and `dynid --help` imports this module to build its parser.
+from dynid._excite_defaults import (
+    CRITERIA,
+    DEFAULT_BASELINE,
+    DEFAULT_FILTER,
+    DEFAULT_GRID_POINTS,
+    DEFAULT_HARMONICS,
+    DEFAULT_MARGIN,
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_MIN_MOTION,
+    DEFAULT_STARTS,
+    DEFAULT_TORQUE_FRACTION,
+)
+from dynid.commands.options import (
+    add_lock_option,
+    joint_value,
+    lock_option,
+    per_joint,
+    per_joint_pairs,
+)
 from dynid.exceptions import InputError
 
-#: Default number of harmonics (:data:`dynid.excite.DEFAULT_HARMONICS`; not imported from there,
-#: so that ``dynid --help`` does not load numpy).
-DEFAULT_HARMONICS = 6
-
 __all__ = ["register", "run"]
-
-
-def _item(text: str) -> tuple[str | None, str]:
-    """``"JOINT=VALUE"`` → (joint, value); a bare ``"VALUE"`` → (None, value)."""
-    name, sep, value = text.partition("=")
-    if not sep:
-        return None, text
-    if not name.strip() or not value.strip():
-        raise argparse.ArgumentTypeError(f"{text!r} is not JOINT=VALUE")
-    return name.strip(), value.strip()
-
-
-def _number(option: str, text: str) -> float:
-    try:
-        return float(text)
-    except ValueError:
-        raise InputError(f"--{option}: {text!r} is not a number") from None
-
-
-def _per_joint(option: str, items: list[tuple[str | None, str]] | None, joints: Any) -> Any:
-    """Repeated ``--option [JOINT=]VALUE`` → None, or {joint: value} (bare values: every joint)."""
-    if not items:
-        return None
-    out: dict[str, float] = {}
-    for joint, value in items:
-        if joint is None:
-            out.update(dict.fromkeys(joints, _number(option, value)))
-    for joint, value in items:
-        if joint is not None:
-            out[joint] = _number(option, value)
-    return out
-
-
-def _pairs(items: list[tuple[str | None, str]] | None) -> Any:
-    if not items:
-        return None
-    out = {}
-    for joint, value in items:
-        parts = value.split(",")
-        if joint is None or len(parts) != 2:
-            raise InputError(
-                f"--position-limit {joint or ''}{'=' if joint else ''}{value}: expected "
-                "JOINT=LO,HI [rad]"
-            )
-        out[joint] = (_number("position-limit", parts[0]), _number("position-limit", parts[1]))
-    return out
 
 
 def register(subparsers: Any) -> None:
@@ -112,10 +84,10 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--filter",
-        default="harris:80:4",
+        default=DEFAULT_FILTER,
         help="derivative filter identification will use, for the passband criterion "
         "(|G_i(w) - (iw)^i| / w^i <= 1 %% for i <= 2 up to the highest harmonic; default "
-        "harris:80:4)",
+        f"{DEFAULT_FILTER})",
     )
     p.add_argument(
         "--dt", type=float, default=1e-3, help="sampling period of the output [s] (0.001)"
@@ -124,45 +96,56 @@ def register(subparsers: Any) -> None:
     o = p.add_argument_group("optimiser")
     o.add_argument(
         "--criterion",
-        choices=("cond", "logdet"),
-        default="cond",
+        choices=CRITERIA,
+        default=CRITERIA[0],
         help="condition number of the column-normalised base regressor (default), or "
         "log-det (D-optimality, rows in units of the effort limits)",
     )
-    o.add_argument("--starts", type=int, default=4, help="optimiser starts (default 4)")
+    o.add_argument(
+        "--starts",
+        type=int,
+        default=DEFAULT_STARTS,
+        help=f"optimiser starts (default {DEFAULT_STARTS})",
+    )
     o.add_argument(
         "--iterations",
         type=int,
-        default=200,
-        help="SLSQP iterations per start and stage (default 200)",
+        default=DEFAULT_MAX_ITERATIONS,
+        help=f"SLSQP iterations per start and stage (default {DEFAULT_MAX_ITERATIONS})",
     )
     o.add_argument(
-        "--baseline", type=int, default=500, help="random trajectories to compare with (500)"
+        "--baseline",
+        type=int,
+        default=DEFAULT_BASELINE,
+        help=f"random trajectories to compare with ({DEFAULT_BASELINE})",
     )
     o.add_argument(
         "--grid-points",
         type=int,
-        default=16,
-        help="constraint samples per period of the highest harmonic (default 16)",
+        default=DEFAULT_GRID_POINTS,
+        help=f"constraint samples per period of the highest harmonic (default "
+        f"{DEFAULT_GRID_POINTS})",
     )
-    c = p.add_argument_group("limits (JOINT=VALUE for one joint, a bare VALUE for all)")
+    c = p.add_argument_group(
+        "limits (JOINT=VALUE for one joint, a bare VALUE for all, V1,V2,... one per joint)"
+    )
     c.add_argument(
         "--margin",
-        type=_item,
+        type=joint_value,
         action="append",
         metavar="[JOINT=]RAD",
-        help="distance kept from the position limits [rad] (default 0.1)",
+        help=f"distance kept from the position limits [rad] (default {DEFAULT_MARGIN:g})",
     )
     c.add_argument(
         "--span",
-        type=_item,
+        type=joint_value,
         action="append",
         metavar="[JOINT=]RAD",
         help="largest peak-to-peak motion [rad] (default pi; inf: the whole range)",
     )
     c.add_argument(
         "--center",
-        type=_item,
+        type=joint_value,
         action="append",
         metavar="[JOINT=]RAD",
         help="centre of the span (default: placed by the optimiser)",
@@ -170,33 +153,34 @@ def register(subparsers: Any) -> None:
     c.add_argument(
         "--min-motion",
         type=float,
-        default=0.2,
-        help="every joint's RMS motion >= this share of half its span (default 0.2)",
+        default=DEFAULT_MIN_MOTION,
+        help="every joint's RMS motion >= this share of half its span (default "
+        f"{DEFAULT_MIN_MOTION:g})",
     )
     c.add_argument(
         "--position-limit",
-        type=_item,
+        type=joint_value,
         action="append",
         metavar="JOINT=LO,HI",
         help="position limits [rad] replacing the URDF's",
     )
     c.add_argument(
         "--velocity-limit",
-        type=_item,
+        type=joint_value,
         action="append",
         metavar="[JOINT=]RAD/S",
         help="velocity limit [rad/s] replacing the URDF's",
     )
     c.add_argument(
         "--acceleration-limit",
-        type=_item,
+        type=joint_value,
         action="append",
         metavar="[JOINT=]RAD/S2",
         help="acceleration limit [rad/s²] (default none)",
     )
     c.add_argument(
         "--torque-limit",
-        type=_item,
+        type=joint_value,
         action="append",
         metavar="[JOINT=]NM",
         help="effort limit [N·m] replacing the URDF's",
@@ -210,8 +194,9 @@ def register(subparsers: Any) -> None:
     c.add_argument(
         "--torque-fraction",
         type=float,
-        default=0.8,
-        help="share of the effort limits the RNEA torque may use (default 0.8)",
+        default=DEFAULT_TORQUE_FRACTION,
+        help="share of the effort limits the RNEA torque may use (default "
+        f"{DEFAULT_TORQUE_FRACTION:g})",
     )
     c.add_argument("--no-torque-limit", action="store_true", help="do not constrain the torques")
     m = p.add_argument_group("model")
@@ -227,13 +212,7 @@ def register(subparsers: Any) -> None:
         default="none",
         help="design for these friction columns too (default none)",
     )
-    m.add_argument(
-        "--lock",
-        action="append",
-        default=[],
-        metavar="JOINT=VALUE",
-        help="remove a joint, locked at VALUE [rad] (repeatable)",
-    )
+    add_lock_option(m)
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     p.set_defaults(func=run)
 
@@ -244,7 +223,6 @@ def run(args: argparse.Namespace) -> int:
 
     from dynid._io import atomic_path, check_not_input
     from dynid.excite import design_excitation, write_trajectory
-    from dynid.logs import parse_lock
     from dynid.robot import load_robot
 
     inputs = [args.urdf]
@@ -253,7 +231,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.out}: the trajectory is written as CSV; use a .csv file")
     if args.json:
         check_not_input(args.json, [*inputs, args.out])
-    robot = load_robot(args.urdf, lock=parse_lock(args.lock) if args.lock else None)
+    robot = load_robot(args.urdf, lock=lock_option(args.lock))
     joints = robot.joint_names
     result = design_excitation(
         robot,
@@ -268,13 +246,14 @@ def run(args: argparse.Namespace) -> int:
         starts=args.starts,
         max_iterations=args.iterations,
         rest=not args.moving_start,
-        margin=_per_joint("margin", args.margin, joints),
-        span=_per_joint("span", args.span, joints),
-        center=_per_joint("center", args.center, joints),
-        position_limits=_pairs(args.position_limit),
-        velocity_limit=_per_joint("velocity-limit", args.velocity_limit, joints),
-        acceleration_limit=_per_joint("acceleration-limit", args.acceleration_limit, joints),
-        torque_limit=_per_joint("torque-limit", args.torque_limit, joints),
+        margin=per_joint("margin", args.margin, joints),
+        # inf: the whole range.
+        span=per_joint("span", args.span, joints, allow_inf=True),
+        center=per_joint("center", args.center, joints),
+        position_limits=per_joint_pairs("position-limit", args.position_limit, joints),
+        velocity_limit=per_joint("velocity-limit", args.velocity_limit, joints),
+        acceleration_limit=per_joint("acceleration-limit", args.acceleration_limit, joints),
+        torque_limit=per_joint("torque-limit", args.torque_limit, joints),
         velocity_fraction=args.velocity_fraction,
         torque_fraction=None if args.no_torque_limit else args.torque_fraction,
         armature=args.armature,

@@ -48,13 +48,13 @@ def joint_value(text: str) -> list[tuple[str | None, str]]:
     return out
 
 
-def _number(option: str, text: str, *, joint: str | None = None) -> float:
+def _number(option: str, text: str, *, joint: str | None = None, allow_inf: bool = False) -> float:
     where = f"{joint}=" if joint else ""
     try:
         value = float(text)
     except ValueError:
         raise InputError(f"--{option} {where}{text}: {text!r} is not a number") from None
-    if not math.isfinite(value):
+    if math.isnan(value) or (math.isinf(value) and not allow_inf):
         raise InputError(f"--{option} {where}{text}: the value must be finite")
     return value
 
@@ -75,6 +75,8 @@ def per_joint(
     option: str,
     items: Iterable[Sequence[tuple[str | None, str]] | tuple[str | None, str]] | None,
     joints: Sequence[str],
+    *,
+    allow_inf: bool = False,
 ) -> dict[str, float] | None:
     """The values of a repeated per-joint option as ``{joint: value}`` (``None`` if not given).
 
@@ -83,6 +85,7 @@ def per_joint(
         items: what argparse collected with ``type=joint_value`` (``action="append"``, or a
             single value).
         joints: the robot's joint names, in order.
+        allow_inf: accept ``inf`` (for options where it means "no limit"; NaN is refused).
 
     Raises:
         InputError: a value that is not a finite number, an unknown joint, a joint given twice,
@@ -95,9 +98,12 @@ def per_joint(
     named = [(joint, value) for joint, value in flat if joint is not None]
     out: dict[str, float] = {}
     if len(bare) == 1:
-        out = dict.fromkeys(joints, _number(option, bare[0]))
+        out = dict.fromkeys(joints, _number(option, bare[0], allow_inf=allow_inf))
     elif len(bare) == len(joints):
-        out = {j: _number(option, v, joint=j) for j, v in zip(joints, bare, strict=True)}
+        out = {
+            j: _number(option, v, joint=j, allow_inf=allow_inf)
+            for j, v in zip(joints, bare, strict=True)
+        }
     elif bare:
         raise InputError(
             f"--{option} has {len(bare)} bare values; give 1 (every joint), {len(joints)} (one "
@@ -114,7 +120,7 @@ def per_joint(
         if joint in seen:
             raise InputError(f"--{option}: joint {joint} is given twice")
         seen.add(joint)
-        out[joint] = _number(option, value, joint=joint)
+        out[joint] = _number(option, value, joint=joint, allow_inf=allow_inf)
     return out
 
 

@@ -1,0 +1,115 @@
+r"""Excitation design: optimised finite Fourier series within the robot's limits (Swevers et al.).
+
+The set-point decides how well a log identifies the parameters. :func:`design_excitation` picks the
+coefficients of a finite Fourier series per joint,
+
+.. math:: q_j(t) = c_j + \sum_{k=1}^{H} a_{jk}\sin(k\omega_f t) + b_{jk}\cos(k\omega_f t),
+
+so that q, q̇ and q̈ are analytic and periodic, the spectrum holds only the harmonics kω_f — the
+paper insists that the set-point spectrum be limited for inverse-model identification — and the
+base-parameter regressor along the trajectory is as well conditioned as the limits allow.
+
+- **Period** T = 2π/ω_f equals the duration or one of its divisors, so a log of the whole duration
+  holds whole periods. By default the trajectory **starts and ends at rest** (q̇ = q̈ = 0 at t = 0,
+  hence at every multiple of T): the first harmonic's coefficients are eliminated,
+  :math:`a_{j1} = -\sum_{k\ge2} k a_{jk}`, :math:`b_{j1} = -\sum_{k\ge2} k^2 b_{jk}`
+  (``rest=False`` frees them; the trajectory then starts and ends in the same moving state).
+- **Band limit tied to the derivative filter.** The highest harmonic Hω_f must lie in the accurate
+  passband of the filter identification will use (default the Harris filter M = 80, n = 4 at
+  Δ = 1 ms): :math:`\max_{i\le 2} |G_i(\omega) - (i\omega)^i| / \omega^i \le` 1 % for every
+  ω ≤ Hω_f, with G_i the filter's transmittance (eq. (18)).
+- **Constraints at every sample.** Position (within a margin of the limits), span (peak-to-peak
+  motion at most ``span``, default π, in a window the optimiser places), velocity and, optionally,
+  acceleration limits are linear in the coefficients and are imposed on a grid of
+  ``grid_points`` samples per period of the highest harmonic, tightened by the factor
+  :math:`1 - (\omega_H \delta)^2 / 8` (δ the grid step): by Bernstein's inequality a trigonometric
+  polynomial of degree H cannot exceed its grid maximum by more between samples, so the limits hold
+  at every instant. The torque limits are checked through RNEA (friction included,
+  :func:`dynid.dynamics.inverse_dynamics`) on 8 samples per period of the highest harmonic, with
+  the analytic Jacobian of Pinocchio's ``computeRNEADerivatives``, and verified on the output grid
+  (every Δ); a violation there tightens the bound and re-polishes. Every joint must also move:
+  its RMS deviation from its mean is at least ``min_motion`` × half its span (see
+  :data:`DEFAULT_MIN_MOTION`).
+- **Objective.** ``criterion="cond"`` (default): the condition number of the base-parameter
+  regressor (:mod:`dynid.identify.base`) stacked over one period, every column scaled to unit norm
+  (so that it does not depend on the units of the parameters). ``criterion="logdet"``:
+  D-optimality, :math:`-\log\det(Y^T W^2 Y / K)/r` with the rows of joint j in units of its effort
+  limit (W = diag(1/τ_max)), which rewards large torques as well as independent columns. The
+  condition number is the default: it is the figure the design is judged by and the one that
+  bounds the error amplification of least squares; on arm4 and UR5 it reached 3.0–3.5× lower
+  condition numbers than log-det (which in turn gave lower errors when torque noise dominates;
+  README, "Excitation design"). Column normalisation makes it blind to how *much* a column is
+  excited, hence the motion floor.
+- **A smooth condition number.** σ_max/σ_min is not differentiable where the extreme singular
+  values are multiple, and its optimum is exactly such a point (the smallest ones coalesce):
+  SLSQP on log σ_max/σ_min stalled there, every start ending at its iteration limit. The
+  optimiser minimises instead the smooth upper bound
+  :math:`\frac{1}{2p}[\log\sum\lambda_i^p + \log\sum\lambda_i^{-p}]` of the eigenvalues λ = σ²
+  of the normalised information matrix, which exceeds log σ_max/σ_min by at most (log r)/p,
+  first at p = 20 (it shapes the whole spectrum), then at p = 100 (its ends): see
+  :data:`SOFT_POWERS`. Starts are ranked by the condition number itself. Column normalisation
+  and the logarithm keep the figure below ~1e2 (other tools report their condition-number
+  gradient breaking down above 1e8).
+- **Gradient.** Exact, from the eigen-decomposition (:func:`~dynid.excite.criterion.
+  criterion_gradient`) and the derivatives of
+  each sample's regressor along q_j, q̇_j, q̈_j (the regressor is linear in q̈ and quadratic in
+  q̇), chained through the Fourier basis: K (3n + 1) regressor rows per gradient instead of the
+  K (nH + 1) of finite differences along every coefficient (verified against central
+  differences in the tests).
+- **Optimiser.** scipy's SLSQP from the best ``starts`` of ``screen × starts`` seeded random
+  trajectories scaled into the limits (the criterion has many local optima). SLSQP's cost grows
+  with the number of constraint rows, so redundant ones are left out: a joint whose span window
+  is free gets the bound of its window's centre instead of position rows.
+
+BLAS threads are limited to one during the design (``dynid._threads.serial_blas``): on small
+matrices a shared machine's threaded BLAS was measured 30–200× slower than one thread.
+
+Modules, one concept each: :mod:`~dynid.excite.passband` (the filter's accurate passband),
+:mod:`~dynid.excite.frequencies` (base frequency and bandwidth), :mod:`~dynid.excite.basis`
+(the Fourier basis), :mod:`~dynid.excite.limits` (the limits and their use),
+:mod:`~dynid.excite.criterion` (the objective and its gradient on regressors),
+:mod:`~dynid.excite.conditioning` (condition number along a motion),
+:mod:`~dynid.excite.problem` (variables, constraints, starts), :mod:`~dynid.excite.optimise`
+(SLSQP from screened starts), :mod:`~dynid.excite.design` (:func:`design_excitation`),
+:mod:`~dynid.excite.result` (what it returns), :mod:`~dynid.excite.baseline` (the random
+baseline), :mod:`~dynid.excite.trajectory_csv` (the CSV). The defaults live in the numpy-free
+``dynid._excite_defaults``, which the command line reads too.
+"""
+
+from dynid._excite_defaults import (
+    CRITERIA,
+    DEFAULT_FILTER,
+    DEFAULT_HARMONICS,
+    DEFAULT_LONGEST_PERIOD,
+    DEFAULT_MARGIN,
+    DEFAULT_MIN_MOTION,
+    DEFAULT_SPAN,
+    PASSBAND_TOLERANCE,
+)
+from dynid.excite.baseline import random_fourier
+from dynid.excite.conditioning import condition_number
+from dynid.excite.criterion import SOFT_POWER, SOFT_POWERS
+from dynid.excite.design import design_excitation
+from dynid.excite.passband import passband_edge
+from dynid.excite.result import ExcitationResult, StartResult
+from dynid.excite.trajectory_csv import write_trajectory
+
+__all__ = [
+    "CRITERIA",
+    "DEFAULT_FILTER",
+    "DEFAULT_HARMONICS",
+    "DEFAULT_LONGEST_PERIOD",
+    "DEFAULT_MARGIN",
+    "DEFAULT_MIN_MOTION",
+    "DEFAULT_SPAN",
+    "PASSBAND_TOLERANCE",
+    "SOFT_POWER",
+    "SOFT_POWERS",
+    "ExcitationResult",
+    "StartResult",
+    "condition_number",
+    "design_excitation",
+    "passband_edge",
+    "random_fourier",
+    "write_trajectory",
+]

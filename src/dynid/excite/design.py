@@ -1,0 +1,280 @@
+"""The front door of the excitation design: :func:`design_excitation`."""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dynid._excite_defaults import (
+    CRITERIA,
+    DEFAULT_BASELINE,
+    DEFAULT_FILTER,
+    DEFAULT_GRID_POINTS,
+    DEFAULT_HARMONICS,
+    DEFAULT_MARGIN,
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_MIN_MOTION,
+    DEFAULT_STARTS,
+    DEFAULT_TORQUE_FRACTION,
+    PASSBAND_TOLERANCE,
+)
+from dynid._threads import serial_blas
+from dynid.dynamics import gravity_torque
+from dynid.exceptions import ConstraintError, InputError
+from dynid.excite.baseline import random_fourier
+from dynid.excite.basis import FourierBasis, period_grid
+from dynid.excite.conditioning import base_parameters_for, condition_number, motion_figures
+from dynid.excite.frequencies import design_frequencies
+from dynid.excite.limits import PerJoint, PositionLimits, design_limits, limit_usage
+from dynid.excite.optimise import enforce_dense_torque, optimise_starts
+from dynid.excite.passband import passband_edge
+from dynid.excite.problem import DesignProblem
+from dynid.excite.result import ExcitationResult
+from dynid.filters.spec import parse_filter
+
+if TYPE_CHECKING:
+    from dynid.filters.base import DerivativeEstimator
+    from dynid.robot import Robot
+
+__all__ = ["design_excitation"]
+
+
+@serial_blas
+def design_excitation(
+    robot: Robot,
+    duration: float,
+    *,
+    base_frequency: float | None = None,
+    harmonics: int = DEFAULT_HARMONICS,
+    bandwidth: float | None = None,
+    filter: DerivativeEstimator | str = DEFAULT_FILTER,
+    dt: float = 1e-3,
+    passband_tolerance: float = PASSBAND_TOLERANCE,
+    criterion: str = "cond",
+    seed: int = 0,
+    starts: int = DEFAULT_STARTS,
+    screen: int = 16,
+    max_iterations: int = DEFAULT_MAX_ITERATIONS,
+    rest: bool = True,
+    margin: PerJoint = DEFAULT_MARGIN,
+    span: PerJoint = None,
+    center: PerJoint = None,
+    position_limits: PositionLimits = None,
+    velocity_limit: PerJoint = None,
+    acceleration_limit: PerJoint = None,
+    torque_limit: PerJoint = None,
+    velocity_fraction: float = 1.0,
+    torque_fraction: float | None = DEFAULT_TORQUE_FRACTION,
+    armature: bool = False,
+    friction: str = "none",
+    objective_points: int | None = None,
+    grid_points: int = DEFAULT_GRID_POINTS,
+    evaluation_points: int | None = None,
+    baseline: int = DEFAULT_BASELINE,
+    min_motion: float = DEFAULT_MIN_MOTION,
+) -> ExcitationResult:
+    r"""Design an excitation trajectory: an optimised finite Fourier series within the limits.
+
+    See :mod:`dynid.excite` for the criterion, the constraints and the optimiser.
+
+    Args:
+        robot: the :class:`~dynid.robot.Robot` (kinematics, inertias for the torque limits, joint
+            limits from the URDF).
+        duration: length of the excitation [s]; a whole number of periods.
+        base_frequency: ω_f/2π [Hz]; its period must divide ``duration``. Default: the lowest
+            whole number of periods of at most 10 s each (0.1 Hz for 20 s) whose H-th harmonic
+            lies within the bandwidth.
+        harmonics: number of harmonics H.
+        bandwidth: highest frequency the harmonics may reach [Hz]; at most the filter's
+            accurate passband, which is the default.
+        filter: derivative estimator identification will use (an estimator or a
+            :func:`~dynid.filters.spec.parse_filter` spec at ``dt``), for the passband.
+        dt: sampling period of the logs and of the output grid [s].
+        passband_tolerance: relative error defining the accurate passband (1 %).
+        criterion: ``"cond"`` (condition number) or ``"logdet"`` (D-optimality).
+        seed: seed of the random starts and of the random baseline.
+        starts: number of optimiser starts: the best of ``screen × starts`` random
+            trajectories within the limits.
+        screen: random candidates screened per start.
+        max_iterations: SLSQP iterations per start and per power of the smooth condition
+            number (:data:`~dynid.excite.SOFT_POWERS`).
+        rest: start and end at rest (q̇ = q̈ = 0); needs H >= 2.
+        margin: distance kept from the position limits [rad], scalar, (n,) or {joint: value}.
+        span: largest peak-to-peak motion per joint [rad] (scalar, (n,) or {joint: value});
+            default π (:data:`DEFAULT_SPAN`) or the range within the margins if narrower;
+            ``inf``: the whole range.
+        center: centre of the span per joint [rad] (default: mid-range).
+        position_limits: override of the URDF's position limits, (n, 2) or {joint: (lo, hi)}.
+        velocity_limit: override of the velocity limits [rad/s].
+        acceleration_limit: acceleration limits [rad/s²] (default none).
+        torque_limit: override of the effort limits [N·m].
+        velocity_fraction: share of the velocity limits the trajectory may use.
+        torque_fraction: share of the effort limits the torque (RNEA along the trajectory) may
+            use (default 0.8, leaving room for the tracking controller); ``None``: no torque
+            constraint.
+        armature: design for a model with armature columns.
+        friction: design for a model with these friction columns.
+        objective_points: samples per period of the objective's regressor (default 12·H, at
+            least 48).
+        grid_points: constraint samples per period of the highest harmonic (torques: 8).
+        evaluation_points: samples per period of the reported condition numbers (default
+            max(400, 50·H)).
+        baseline: number of random trajectories for the comparison.
+        min_motion: every joint's RMS deviation from its mean position must be at least this
+            share of half its span (a sinusoid over the whole span has 0.71); 0 lets joints stay
+            almost still (see :data:`DEFAULT_MIN_MOTION`).
+
+    Returns:
+        An :class:`ExcitationResult`.
+
+    Raises:
+        ConstraintError: limits that cannot be met (span wider than the range, no room left by
+            the margin, duration too short for the lowest harmonic, a harmonic beyond the
+            passband, gravity alone beyond an effort limit), a robot without limits (names the
+            joint and the constraint).
+        InputError: unknown joints in per-joint options, bad numbers, unknown criterion.
+    """
+    wall0 = time.perf_counter()
+    if criterion not in CRITERIA:
+        raise InputError(f"unknown criterion {criterion!r}; use one of: {', '.join(CRITERIA)}")
+    if not (isinstance(starts, (int, np.integer)) and starts >= 1):
+        raise InputError(f"starts must be an integer >= 1, got {starts!r}")
+    if rest and harmonics < 2:
+        raise ConstraintError(
+            "a trajectory that starts and ends at rest needs at least 2 harmonics (the first "
+            "one's coefficients are fixed by q̇(0) = q̈(0) = 0); use --harmonics 2 or more"
+        )
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"dt must be > 0 [s], got {dt}")
+    if not (np.isfinite(velocity_fraction) and velocity_fraction > 0):
+        raise InputError(f"velocity fraction must be > 0, got {velocity_fraction}")
+    if torque_fraction is not None and not (np.isfinite(torque_fraction) and torque_fraction > 0):
+        raise InputError(f"torque fraction must be > 0, got {torque_fraction}")
+    if not (np.isfinite(min_motion) and 0 <= min_motion < 0.7):
+        # A sinusoid over the whole span has an RMS of 0.71 × half the span: nothing more exists.
+        raise InputError(f"min_motion must be in [0, 0.7), got {min_motion}")
+    for name, value, least in (
+        ("grid_points", grid_points, 4),
+        ("screen", screen, 1),
+        ("max_iterations", max_iterations, 1),
+        ("baseline", baseline, 0),
+    ):
+        if not (isinstance(value, (int, np.integer)) and value >= least):
+            raise InputError(f"{name} must be an integer >= {least}, got {value!r}")
+    estimator = parse_filter(filter, dt=dt) if isinstance(filter, str) else filter
+    passband = passband_edge(estimator, passband_tolerance) / (2 * np.pi)
+    filter_name = str(getattr(estimator, "name", filter))
+    f_b, bandwidth = design_frequencies(
+        duration, harmonics, base_frequency, bandwidth, passband, filter_name
+    )
+    limits = design_limits(
+        robot,
+        margin=margin,
+        span=span,
+        center=center,
+        position_limits=position_limits,
+        velocity_limit=velocity_limit,
+        acceleration_limit=acceleration_limit,
+        torque_limit=torque_limit,
+        velocity_fraction=velocity_fraction,
+        torque_fraction=torque_fraction,
+    )
+    omega = 2 * np.pi * f_b
+    period = 1.0 / f_b
+    basis = FourierBasis(harmonics, omega, rest)
+    base = base_parameters_for(robot, armature, friction)
+    if objective_points is None:
+        objective_points = max(48, 12 * harmonics)
+    if evaluation_points is None:
+        evaluation_points = max(400, 50 * harmonics)
+    problem = DesignProblem(
+        robot,
+        basis,
+        limits,
+        base,
+        armature=armature,
+        friction=friction,
+        criterion=criterion,
+        objective_points=objective_points,
+        grid_points=grid_points,
+        min_motion=min_motion,
+    )
+    _check_gravity(robot, problem)
+    constraints = problem.constraints()
+    best_x, results = optimise_starts(
+        problem,
+        constraints,
+        seed=seed,
+        starts=starts,
+        screen=screen,
+        max_iterations=max_iterations,
+    )
+    best_x = enforce_dense_torque(problem, best_x, constraints, dt, max_iterations)
+    names = tuple(robot.joint_names)
+    sp = problem.setpoint(best_x, names)
+    t_eval = period_grid(period, evaluation_points)
+    q, dq, ddq = sp.position(t_eval), sp.velocity(t_eval), sp.acceleration(t_eval)
+    log_cond, mean_log = motion_figures(robot, base, q, dq, ddq, armature, friction)
+    cond = float(np.exp(log_cond))
+    spans = q.max(0) - q.min(0)
+    mids = 0.5 * (q.max(0) + q.min(0))
+    randoms = random_fourier(
+        sp, spans, mids, count=baseline, seed=seed, rest=rest, points=evaluation_points
+    )
+    base_conds = np.array(
+        [
+            condition_number(
+                robot,
+                r.position(t_eval),
+                r.velocity(t_eval),
+                r.acceleration(t_eval),
+                armature=armature,
+                friction=friction,
+                base=base,
+            )
+            for r in randoms
+        ]
+    )
+    usage = limit_usage(robot, sp, limits, period, dt)
+    return ExcitationResult(
+        setpoint=sp,
+        duration=float(duration),
+        period=float(period),
+        harmonics=int(harmonics),
+        base_frequency=f_b,
+        bandwidth=bandwidth,
+        passband=float(passband),
+        filter_name=filter_name,
+        rest=bool(rest),
+        criterion=criterion,
+        condition_number=cond,
+        log_det=float(mean_log),
+        baseline_condition_numbers=base_conds,
+        base_names=tuple(base.names[i] for i in base.independent),
+        usage=usage,
+        span=spans,
+        center=mids,
+        starts=results,
+        seconds=time.perf_counter() - wall0,
+        evaluations=problem.evaluations,
+        dt=float(dt),
+        joint_names=names,
+        passband_tolerance=float(passband_tolerance),
+    )
+
+
+def _check_gravity(robot: Robot, problem: DesignProblem) -> None:
+    """Refuse a box whose centre already needs more torque than allowed to hold still."""
+    if not problem.has_torque():
+        return
+    g = np.abs(gravity_torque(robot.model, robot.data, problem.mid)) / problem.limits.torque
+    if np.any(g >= 1):
+        j = int(np.argmax(g))
+        raise ConstraintError(
+            f"gravity alone needs {g[j]:.0%} of the allowed torque of joint "
+            f"{robot.joint_names[j]} at the centre of its range; raise --torque-fraction or "
+            "move the centre (--center)",
+            joint=robot.joint_names[j],
+        )

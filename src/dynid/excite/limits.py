@@ -1,0 +1,269 @@
+"""The limits a design must keep, from the URDF and the user's options, and their use.
+
+Position (within a margin of the limits), span (peak-to-peak motion at most ``span``, default
+π, in a window the optimiser places), velocity and, optionally, acceleration limits; the torque
+limits are a share of the effort limits.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dynid._excite_defaults import DEFAULT_MARGIN, DEFAULT_SPAN, DEFAULT_TORQUE_FRACTION
+from dynid.dynamics import inverse_dynamics
+from dynid.exceptions import ConstraintError, InputError
+
+if TYPE_CHECKING:
+    from dynid.robot import Robot
+    from dynid.setpoints import FourierSetpoint
+
+__all__ = ["Limits", "PerJoint", "PositionLimits", "design_limits", "limit_usage"]
+
+#: A per-joint option: one value for every joint, one per joint (in the robot's order), or
+#: ``{joint: value}`` for some joints (the others keep the default; ``None``: no value).
+PerJoint = float | Sequence[float] | np.ndarray | Mapping[str, float | None] | None
+#: Position limits replacing the URDF's: (n, 2) rows of [lo, hi], or ``{joint: (lo, hi)}``.
+PositionLimits = np.ndarray | Sequence[Sequence[float]] | Mapping[str, Sequence[float]] | None
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The limits of a design, per joint (arrays (n,)).
+
+    Attributes:
+        lower: lower end of the box the motion must stay in: the range less the margins (a
+            revolute range wider than a turn cut to the turn around mid-range), or the window of
+            width ``span`` around a given centre [rad].
+        upper: upper end of that box [rad].
+        span: largest peak-to-peak motion [rad] (≤ upper − lower).
+        velocity: velocity limits, times the velocity fraction [rad/s].
+        acceleration: acceleration limits [rad/s²] (inf: not constrained).
+        torque: allowed torque, the torque fraction of the effort limits [N·m] (inf: not
+            constrained).
+        torque_range: effort limits [N·m] (the row weights of the D-criterion).
+        joint_lower: the robot's own lower position limits (or their override) [rad].
+        joint_upper: the robot's own upper position limits [rad].
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    span: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    torque: np.ndarray
+    torque_range: np.ndarray
+    joint_lower: np.ndarray
+    joint_upper: np.ndarray
+
+
+def _per_joint(
+    name: str, value: PerJoint, robot: Robot, default: np.ndarray, *, allow_none: bool = True
+) -> np.ndarray:
+    """A per-joint option: scalar, (n,) sequence or {joint: value} mapping (others: default)."""
+    names = robot.joint_names
+    n = len(names)
+    out = np.array(default, dtype=float, copy=True)
+    if value is None:
+        return out
+    if isinstance(value, Mapping):
+        for joint, v in value.items():
+            if joint not in names:
+                raise InputError(
+                    f"{name}: unknown joint {joint!r} (joints: {', '.join(names)})", joint=joint
+                )
+            out[names.index(joint)] = np.nan if (v is None and allow_none) else float(v)
+        return out
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise InputError(f"{name} has {arr.size} values; give 1 or {n} (one per joint)")
+    return arr.copy()
+
+
+def design_limits(
+    robot: Robot,
+    *,
+    margin: PerJoint = DEFAULT_MARGIN,
+    span: PerJoint = None,
+    center: PerJoint = None,
+    position_limits: PositionLimits = None,
+    velocity_limit: PerJoint = None,
+    acceleration_limit: PerJoint = None,
+    torque_limit: PerJoint = None,
+    velocity_fraction: float = 1.0,
+    torque_fraction: float | None = DEFAULT_TORQUE_FRACTION,
+) -> Limits:
+    """The limits of a design on ``robot``: the URDF's, overridden by the options, checked.
+
+    The options are those of :func:`~dynid.excite.design_excitation` (see there).
+
+    Raises:
+        ConstraintError: a joint without position, velocity or (with a torque fraction) effort
+            limits, a margin that leaves no room, a span wider than the range less the margins,
+            a centre outside it, a non-positive acceleration limit (names the joint).
+        InputError: unknown joints, the wrong number of values, a negative margin or span.
+    """
+    names = robot.joint_names
+    n = len(names)
+    lower, upper = robot.lower.copy(), robot.upper.copy()
+    if position_limits is not None:
+        if isinstance(position_limits, Mapping):
+            for joint, pair in position_limits.items():
+                j = _joint(robot, joint, "position limits")
+                lower[j], upper[j] = _pair(f"position limits of {joint}", pair)
+        else:
+            arr = np.asarray(position_limits, dtype=float)
+            if arr.shape != (n, 2):
+                raise InputError(f"position limits have shape {arr.shape}, expected ({n}, 2)")
+            lower, upper = arr[:, 0].copy(), arr[:, 1].copy()
+    for j, joint in enumerate(names):
+        if not (np.isfinite(lower[j]) and np.isfinite(upper[j]) and upper[j] > lower[j]):
+            raise ConstraintError(
+                f"joint {joint} has no position limits (lower {lower[j]:.6g}, upper "
+                f"{upper[j]:.6g}); give them, e.g. --position-limit {joint}=-1.5,1.5",
+                joint=joint,
+            )
+    margin = _per_joint("margin", margin, robot, np.full(n, DEFAULT_MARGIN))
+    vel = _per_joint("velocity limit", velocity_limit, robot, robot.velocity_limit)
+    eff = _per_joint("torque limit", torque_limit, robot, robot.effort_limit)
+    acc = _per_joint("acceleration limit", acceleration_limit, robot, np.full(n, np.inf))
+    asked = _per_joint("span", span, robot, np.full(n, np.nan))
+    center = _per_joint("center", center, robot, np.full(n, np.nan))
+    for j, joint in enumerate(names):
+        width = upper[j] - lower[j]
+        if not (np.isfinite(margin[j]) and margin[j] >= 0):
+            raise InputError(f"margin of joint {joint} must be >= 0 [rad], got {margin[j]}")
+        room = width - 2 * margin[j]
+        if room <= 0:
+            raise ConstraintError(
+                f"position margin {margin[j]:.4g} rad of joint {joint} leaves no room in its "
+                f"range [{lower[j]:.4g}, {upper[j]:.4g}]; use a smaller --margin (e.g. "
+                f"--margin {joint}={0.25 * width:.3g}), or keep the joint still with --lock "
+                f"{joint}={0.5 * (lower[j] + upper[j]):.4g}",
+                joint=joint,
+            )
+        if not (np.isfinite(vel[j]) and vel[j] > 0):
+            raise ConstraintError(
+                f"joint {joint} has no velocity limit ({vel[j]:.6g} rad/s); give one, e.g. "
+                f"--velocity-limit {joint}=2",
+                joint=joint,
+            )
+        if torque_fraction is not None and not (np.isfinite(eff[j]) and eff[j] > 0):
+            raise ConstraintError(
+                f"joint {joint} has no effort limit ({eff[j]:.6g} N·m); give one, e.g. "
+                f"--torque-limit {joint}=50",
+                joint=joint,
+            )
+        if not (acc[j] > 0):
+            raise ConstraintError(
+                f"acceleration limit of joint {joint} must be > 0 [rad/s²], got {acc[j]:.6g}",
+                joint=joint,
+            )
+        if not np.isnan(asked[j]):
+            if not asked[j] > 0:
+                raise InputError(f"span of joint {joint} must be > 0 [rad], got {asked[j]}")
+            if np.isfinite(asked[j]) and asked[j] > room * (1 + 1e-12):
+                raise ConstraintError(
+                    f"span {asked[j]:.4g} rad of joint {joint} is wider than its range "
+                    f"[{lower[j]:.4g}, {upper[j]:.4g}] less the margins ({room:.4g} rad); "
+                    f"use --span {joint}={room:.4g} or less",
+                    joint=joint,
+                )
+        if not np.isnan(center[j]) and not (
+            lower[j] + margin[j] < center[j] < upper[j] - margin[j]
+        ):
+            raise ConstraintError(
+                f"centre {center[j]:.4g} rad of joint {joint} is outside its range "
+                f"[{lower[j]:.4g}, {upper[j]:.4g}] less the margins",
+                joint=joint,
+            )
+    box_lo, box_hi = lower + margin, upper - margin
+    # A revolute joint's dynamics repeat every 2π: a range wider than that adds no configuration,
+    # so the box is the turn centred on mid-range (±π for UR5's ±2π joints, also the default
+    # range of the position A/D converter of dynid simulate).
+    mid = 0.5 * (lower + upper)
+    # An explicit wider span (inf: the whole range) keeps the whole range.
+    turn = (
+        np.array(
+            [
+                not str(robot.model.joints[j + 1].shortname()).startswith("JointModelP")
+                for j in range(n)
+            ]
+        )
+        & (box_hi - box_lo > 2 * np.pi)
+        & ~(asked > 2 * np.pi - 2 * margin)
+    )
+    box_lo = np.where(turn, np.maximum(box_lo, mid - np.pi), box_lo)
+    box_hi = np.where(turn, np.minimum(box_hi, mid + np.pi), box_hi)
+    span = np.minimum(np.where(np.isnan(asked), DEFAULT_SPAN, asked), box_hi - box_lo)
+    # With a centre the span is a fixed window (shifted inside the range if the centre is near
+    # a limit); without one the window may lie anywhere in the range (the optimiser places it).
+    fixed = ~np.isnan(center)
+    lo_w = np.clip(center - span / 2, box_lo, box_hi - span)
+    lo_s = np.where(fixed, lo_w, box_lo)
+    hi_s = np.where(fixed, lo_w + span, box_hi)
+    tq = np.full(n, np.inf) if torque_fraction is None else torque_fraction * eff
+    return Limits(
+        lower=lo_s,
+        upper=hi_s,
+        span=span,
+        velocity=velocity_fraction * vel,
+        acceleration=acc,
+        torque=tq,
+        torque_range=eff,
+        joint_lower=lower,
+        joint_upper=upper,
+    )
+
+
+def _joint(robot: Robot, joint: str, what: str) -> int:
+    if joint not in robot.joint_names:
+        raise InputError(
+            f"{what}: unknown joint {joint!r} (joints: {', '.join(robot.joint_names)})",
+            joint=joint,
+        )
+    return robot.joint_names.index(joint)
+
+
+def _pair(what: str, pair: Sequence[float]) -> tuple[float, float]:
+    arr = np.asarray(pair, dtype=float).reshape(-1)
+    if arr.size != 2 or not np.all(np.isfinite(arr)):
+        raise InputError(f"{what} must be two finite numbers LO,HI, got {pair!r}")
+    return float(arr[0]), float(arr[1])
+
+
+def limit_usage(
+    robot: Robot, setpoint: FourierSetpoint, limits: Limits, period: float, dt: float
+) -> dict[str, np.ndarray]:
+    """Peak share of each limit per joint over one period, sampled every ``dt``.
+
+    Returns:
+        ``{"position", "span", "velocity", "acceleration", "torque"}`` → (n,) arrays: the
+        peak distance from the box's centre over its half-width, the peak-to-peak motion over
+        the span, and the peaks of |q̇|, |q̈| and |τ| (RNEA with friction) over their limits
+        (0 where a limit is infinite).
+    """
+    t = dt * np.arange(int(np.ceil(period / dt)) + 1)
+    q, dq, ddq = setpoint.position(t), setpoint.velocity(t), setpoint.acceleration(t)
+    tau = inverse_dynamics(robot.model, robot.data, q, dq, ddq)
+    mid = 0.5 * (limits.lower + limits.upper)
+    half = 0.5 * (limits.upper - limits.lower)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        acc = np.where(
+            np.isfinite(limits.acceleration),
+            np.abs(ddq).max(0) / limits.acceleration,
+            0.0,
+        )
+        torque = np.where(np.isfinite(limits.torque), np.abs(tau).max(0) / limits.torque, 0.0)
+    return {
+        "position": np.abs(q - mid).max(0) / half,
+        "span": (q.max(0) - q.min(0)) / limits.span,
+        "velocity": np.abs(dq).max(0) / limits.velocity,
+        "acceleration": acc,
+        "torque": torque,
+    }

@@ -1,0 +1,170 @@
+"""The outcome of a design: the trajectory, the figures that judge it, and every start."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from dynid._excite_defaults import PASSBAND_TOLERANCE
+from dynid.setpoints import FourierSetpoint
+
+__all__ = ["ExcitationResult", "StartResult"]
+
+
+@dataclass(frozen=True)
+class StartResult:
+    """One start of the optimiser.
+
+    Attributes:
+        candidate: index c of the screened random trajectory the start came from (drawn with
+            the seed sequence [seed, c]).
+        condition_number: condition number reached (objective grid).
+        objective: the criterion's value reached.
+        feasible: whether the limits hold on the constraint grid.
+        iterations: SLSQP iterations.
+        seconds: wall time [s].
+        message: SLSQP's exit message.
+    """
+
+    candidate: int
+    condition_number: float
+    objective: float
+    feasible: bool
+    iterations: int
+    seconds: float
+    message: str
+
+
+@dataclass(frozen=True)
+class ExcitationResult:
+    """A designed excitation trajectory and the figures that judge it.
+
+    Attributes:
+        setpoint: the trajectory, a :class:`~dynid.setpoints.FourierSetpoint` with the robot's
+            joint names (``.position``, ``.velocity``, ``.acceleration`` at any time).
+        duration: length of the excitation [s] (a whole number of periods).
+        period: period T [s].
+        harmonics: number of harmonics H.
+        base_frequency: 1/T [Hz].
+        bandwidth: limit on the highest harmonic used for the design [Hz].
+        passband: edge of the filter's accurate passband [Hz] (see
+            :func:`~dynid.excite.passband.passband_edge`).
+        filter_name: the filter the passband refers to.
+        rest: whether the trajectory starts and ends at rest.
+        criterion: ``"cond"`` or ``"logdet"``.
+        condition_number: condition number of the column-normalised base regressor over one
+            period (``evaluation_points`` samples).
+        log_det: mean log eigenvalue of the normalised information matrix ŶᵀŶ (≤ 0).
+        baseline_condition_numbers: the same figure for random Fourier trajectories with the
+            same harmonics and per-joint span (see :func:`~dynid.excite.baseline.random_fourier`).
+        base_names: names of the base parameters (their leading standard parameter).
+        usage: peak share of each limit per joint on the output grid (every ``dt``):
+            ``"position"`` (of the range within the margins, or of the fixed window around
+            ``center``), ``"span"`` (peak-to-peak of the allowed span), ``"velocity"``,
+            ``"acceleration"`` (of the given limits; 0 when none), ``"torque"`` (of the allowed
+            torque, ``torque_fraction`` × effort limit).
+        span: peak-to-peak motion of every joint [rad].
+        center: middle of the motion of every joint [rad].
+        starts: one :class:`StartResult` per start.
+        seconds: wall time of the whole design [s].
+        evaluations: objective evaluations (trajectories whose regressor was built).
+        dt: sampling period of :meth:`sample` by default [s].
+        joint_names: the robot's joints, in column order.
+        passband_tolerance: relative error defining the passband.
+    """
+
+    setpoint: FourierSetpoint
+    duration: float
+    period: float
+    harmonics: int
+    base_frequency: float
+    bandwidth: float
+    passband: float
+    filter_name: str
+    rest: bool
+    criterion: str
+    condition_number: float
+    log_det: float
+    baseline_condition_numbers: np.ndarray
+    base_names: tuple[str, ...]
+    usage: dict[str, np.ndarray]
+    span: np.ndarray
+    center: np.ndarray
+    starts: tuple[StartResult, ...]
+    seconds: float
+    evaluations: int
+    dt: float
+    joint_names: tuple[str, ...] = field(default=())
+    passband_tolerance: float = PASSBAND_TOLERANCE
+
+    @property
+    def baseline_median(self) -> float:
+        """Median condition number of the random trajectories (nan without any)."""
+        b = self.baseline_condition_numbers
+        return float(np.median(b)) if b.size else float("nan")
+
+    @property
+    def improvement(self) -> float:
+        """Baseline median / achieved condition number (> 1: the design is better)."""
+        return self.baseline_median / self.condition_number
+
+    def sample(self, dt: float | None = None) -> tuple[np.ndarray, ...]:
+        """(t, q, q̇, q̈) every ``dt`` [s] from 0 to the duration inclusive; arrays (K,), (K, n)."""
+        dt = self.dt if dt is None else float(dt)
+        t = dt * np.arange(round(self.duration / dt) + 1)
+        sp = self.setpoint
+        return t, sp.position(t), sp.velocity(t), sp.acceleration(t)
+
+    def summary(self) -> str:
+        """A few lines for the terminal."""
+        best = min(self.starts, key=lambda s: s.objective) if self.starts else None
+        lines = [
+            f"{len(self.joint_names)} joints, {self.harmonics} harmonics of "
+            f"{self.base_frequency:.4g} Hz (period {self.period:.4g} s, highest "
+            f"{self.harmonics * self.base_frequency:.4g} Hz; {self.filter_name} accurate to "
+            f"{self.passband_tolerance * 100:g} % up to {self.passband:.4g} Hz), "
+            f"{self.duration:g} s" + (", starts and ends at rest" if self.rest else ""),
+            f"condition number {self.condition_number:.4g} (column-normalised base regressor, "
+            f"{len(self.base_names)} base parameters)"
+            + (
+                f"; random Fourier trajectories with the same harmonics and spans: median "
+                f"{self.baseline_median:.4g} ({self.improvement:.1f}x higher)"
+                if self.baseline_condition_numbers.size
+                else ""
+            ),
+            f"optimised by {self.criterion} from {len(self.starts)} starts in "
+            f"{self.seconds:.1f} s ({self.evaluations} trajectory evaluations)"
+            + (f"; best start: candidate {best.candidate}" if best else ""),
+            "peak use of the limits: "
+            + ", ".join(
+                f"{k} {float(np.max(v)):.0%}" for k, v in self.usage.items() if np.max(v) > 0
+            ),
+        ]
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly figures."""
+        return {
+            "joint_names": list(self.joint_names),
+            "duration": self.duration,
+            "period": self.period,
+            "harmonics": self.harmonics,
+            "base_frequency": self.base_frequency,
+            "bandwidth": self.bandwidth,
+            "passband": self.passband,
+            "filter": self.filter_name,
+            "rest": self.rest,
+            "criterion": self.criterion,
+            "condition_number": self.condition_number,
+            "log_det": self.log_det,
+            "baseline_condition_numbers": self.baseline_condition_numbers.tolist(),
+            "baseline_median": self.baseline_median,
+            "improvement": self.improvement,
+            "usage": {k: v.tolist() for k, v in self.usage.items()},
+            "span": self.span.tolist(),
+            "center": self.center.tolist(),
+            "seconds": self.seconds,
+            "setpoint": self.setpoint.describe(),
+        }

@@ -1,0 +1,173 @@
+"""Excitation design end to end: limits met, better conditioned and identified than random."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dynid.excite as ex
+from dynid import load_robot
+from dynid.dynamics import inverse_dynamics
+from dynid.exceptions import ConstraintError, InputError
+from dynid.identify.base import structural_regressor
+from dynid.identify.engine import identify
+from dynid.measurement import Measurement
+from dynid.parametrization import StandardInertial
+from dynid.simulate import simulate
+
+
+@pytest.fixture(scope="module")
+def arm4():
+    return load_robot("arm4")
+
+
+@pytest.fixture(scope="module")
+def small_design(arm4):
+    """A quick design on arm4: 3 harmonics of 0.1 Hz over 10 s, one short start."""
+    return ex.design_excitation(
+        arm4, 10.0, harmonics=3, starts=1, screen=8, max_iterations=40, baseline=8, seed=1
+    )
+
+
+def test_design_meets_every_limit_on_a_dense_grid(arm4, small_design):
+    res = small_design
+    assert res.period == pytest.approx(10.0) and res.harmonics == 3
+    t, q, dq, ddq = res.sample(1e-3)
+    assert t[-1] == pytest.approx(10.0)
+    margin = ex.DEFAULT_MARGIN
+    assert np.all(q >= arm4.lower + margin - 1e-9) and np.all(q <= arm4.upper - margin + 1e-9)
+    assert np.all(q.max(0) - q.min(0) <= ex.DEFAULT_SPAN + 1e-9)
+    assert np.all(np.abs(dq) <= arm4.velocity_limit + 1e-9)
+    tau = inverse_dynamics(arm4.model, arm4.data, q, dq, ddq)
+    assert np.all(np.abs(tau) <= 0.8 * arm4.effort_limit + 1e-9)
+    # Starts and ends at rest, at the same position.
+    np.testing.assert_allclose(dq[[0, -1]], 0.0, atol=1e-12)
+    np.testing.assert_allclose(ddq[[0, -1]], 0.0, atol=1e-12)
+    np.testing.assert_allclose(q[0], q[-1], atol=1e-12)
+    # Every joint moves: RMS motion >= 0.2 × half its span (a motion floor, not a still joint).
+    rms = np.sqrt(((q - q.mean(0)) ** 2).mean(0))
+    assert np.all(rms >= ex.DEFAULT_MIN_MOTION * ex.DEFAULT_SPAN / 2 * (1 - 1e-3))
+    assert max(float(np.max(v)) for v in res.usage.values()) <= 1.0 + 1e-9
+    assert res.joint_names == tuple(arm4.joint_names) and len(res.starts) == 1
+
+
+def test_design_beats_random_trajectories_with_the_same_spans(arm4, small_design):
+    res = small_design
+    g = np.linspace(0, res.period, 400, endpoint=False)
+    sp = res.setpoint
+    cond = ex.condition_number(arm4, sp.position(g), sp.velocity(g), sp.acceleration(g))
+    assert res.condition_number == pytest.approx(cond, rel=1e-9)
+    randoms = ex.random_fourier(sp, res.span, res.center, count=8, seed=1, points=400)
+    conds = [
+        ex.condition_number(arm4, r.position(g), r.velocity(g), r.acceleration(g)) for r in randoms
+    ]
+    np.testing.assert_allclose(np.sort(conds), np.sort(res.baseline_condition_numbers))
+    assert res.improvement > 2.0
+    assert res.baseline_median == pytest.approx(np.median(conds))
+
+
+def test_random_fourier_has_the_requested_spans_and_centres(small_design):
+    span = np.array([0.5, 1.0, 1.5, 2.0])
+    center = np.array([0.1, -0.2, 0.3, 0.0])
+    for r in ex.random_fourier(small_design.setpoint, span, center, count=4, seed=2):
+        q = r.position(np.linspace(0, 10, 400, endpoint=False))
+        np.testing.assert_allclose(q.max(0) - q.min(0), span, rtol=1e-12)
+        np.testing.assert_allclose(0.5 * (q.max(0) + q.min(0)), center, atol=1e-12)
+        np.testing.assert_allclose(r.velocity(np.array([0.0])), 0.0, atol=1e-12)
+        assert r.harmonics == 3
+        assert r.base_frequency == pytest.approx(small_design.setpoint.base_frequency, rel=1e-15)
+
+
+@pytest.fixture(scope="module", params=["arm4", "ur5"])
+def default_design(request):
+    """``dynid excite``'s defaults (20 s, 6 harmonics of 0.1 Hz, seed 0) on arm4 and UR5."""
+    robot = load_robot(request.param)
+    return robot, ex.design_excitation(robot, 20.0, seed=0)
+
+
+def test_default_design_is_five_times_better_conditioned_than_random(default_design):
+    """The issue's goal: condition number at least 5x below the random median.
+
+    The median is over 500 random Fourier trajectories with the same harmonics and the design's
+    spans and centres; measured (1000 of them) 6.3-6.9x on arm4 (seeds 0-2) and 5.3x on UR5 for
+    seed 0 (4.35-5.7x over seeds 0-4, README).
+    """
+    _, res = default_design
+    assert res.harmonics == ex.DEFAULT_HARMONICS and res.baseline_condition_numbers.size == 500
+    assert all(s.feasible for s in res.starts)
+    assert res.improvement >= 5.0, res.summary()
+
+
+def test_default_design_identifies_better_than_random(default_design):
+    """The issue's second goal: lower parameter errors from a simulated run of the design.
+
+    16-bit A/D, 1 LSB of noise on the positions and σ = 0.5 N·m on the torques, stiff PD
+    tracking; OLS on the base parameters with one fixed filter; error ‖Y_s(β̂ − β)‖/‖Y_s β‖ on
+    the structural regressor's random motions. The design must beat the median of three random
+    trajectories; measured 0.051 % vs 0.10-0.17 % (arm4), 0.14 % vs 0.36-0.45 % (UR5).
+    """
+    robot, res = default_design
+    pi_true = StandardInertial(robot).from_model(robot.model)
+    ys = structural_regressor(robot.model, seed=3)
+    randoms = ex.random_fourier(res.setpoint, res.span, res.center, count=3, seed=1)
+    errors = []
+    for sp in [res.setpoint, *randoms]:
+        log = simulate(
+            robot, sp, 20.0, seed=0, natural_frequency=25.0, gravity_feedforward=True,
+            measurement=Measurement(torque_noise=0.5),
+        )  # fmt: skip
+        fit = identify(robot, log, estimator="harris:200:4", method="ols")
+        errors.append(fit.extra["base"].torque_error(ys, fit.beta, pi_true))
+    assert errors[0] < np.median(errors[1:]), errors
+
+
+def test_logdet_design_and_fixed_centre(arm4):
+    res = ex.design_excitation(
+        arm4, 10.0, harmonics=3, starts=1, screen=4, max_iterations=15, baseline=3,
+        criterion="logdet", center={"joint2": 0.5}, span={"joint2": 1.0},
+    )  # fmt: skip
+    q = res.sample(1e-2)[1]
+    assert q[:, 1].min() >= 0.0 - 1e-9 and q[:, 1].max() <= 1.0 + 1e-9
+    # Mean log eigenvalue of a Gram matrix with unit diagonal: ≤ 0 (AM-GM, trace = r).
+    assert res.criterion == "logdet" and np.isfinite(res.log_det) and res.log_det <= 1e-12
+
+
+def test_design_for_a_model_with_friction_and_a_moving_start(arm4):
+    res = ex.design_excitation(
+        arm4, 10.0, harmonics=3, starts=1, screen=4, max_iterations=20, baseline=3,
+        armature=True, friction="viscous+coulomb", rest=False,
+    )  # fmt: skip
+    assert all(s.feasible for s in res.starts) and not res.rest
+    _, q, dq, ddq = res.sample(1e-3)
+    # Periodic: the end state is the start state, which moves.
+    np.testing.assert_allclose([q[-1], dq[-1], ddq[-1]], [q[0], dq[0], ddq[0]], atol=1e-9)
+    assert np.abs(dq[0]).max() > 1e-3
+    assert np.all(np.abs(dq) <= arm4.velocity_limit + 1e-9)
+    # Friction and armature add 4 + 4 + 4 columns to the 22 rigid-body base parameters; the
+    # armatures of joints 1 and 2 merge into the base parameters led by link1.Izz and link2's.
+    names = res.base_names
+    assert len(names) == 32 and {"joint3.armature", "joint4.fv", "joint4.fc"} <= set(names)
+    assert "joint1.armature" not in names
+    assert np.isfinite(res.condition_number)
+
+
+def test_library_errors_name_the_joint(arm4):
+    with pytest.raises(ConstraintError) as info:
+        ex.design_excitation(arm4, 10.0, span={"joint3": 5.5})
+    assert info.value.joint == "joint3"
+    with pytest.raises(InputError, match="unknown criterion"):
+        ex.design_excitation(arm4, 10.0, criterion="A-optimal")
+    with pytest.raises(InputError, match="one per joint"):
+        ex.design_excitation(arm4, 10.0, margin=[0.1, 0.2])
+
+
+def test_the_package_face_exports_the_public_names():
+    # Every name of the single module dynid.excite had before it became a package.
+    names = {
+        "CRITERIA", "DEFAULT_FILTER", "DEFAULT_HARMONICS", "DEFAULT_LONGEST_PERIOD",
+        "DEFAULT_MARGIN", "DEFAULT_MIN_MOTION", "DEFAULT_SPAN", "PASSBAND_TOLERANCE",
+        "SOFT_POWER", "SOFT_POWERS", "ExcitationResult", "StartResult", "condition_number",
+        "design_excitation", "passband_edge", "random_fourier", "write_trajectory",
+    }  # fmt: skip
+    assert names <= set(ex.__all__) and all(hasattr(ex, n) for n in ex.__all__)
+    assert ex.DEFAULT_SPAN == np.pi and ex.CRITERIA == ("cond", "logdet")
