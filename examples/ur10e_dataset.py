@@ -2,7 +2,7 @@
 
 The dataset is the GitHub repository ``shamilmamedov/dynamic_calibration`` (no licence stated, so
 nothing of it is copied into this project: this script converts a checkout at run time). Its
-``dataset_ur10e/**/ur-*.csv`` files are headerless, one row per controller sample, with the columns
+``dataset_ur10e/*/*.csv`` files are headerless, one row per controller sample, with the columns
 that its ``utils/data_processing/parseURData.m`` reads: time [s], q × 6 [rad], q̇ × 6 [rad/s],
 motor current × 6 [A], target current × 6 [A], target moment × 6 [N·m] (the oldest runs stop
 after the currents). Its ``UR10E_parameters.txt`` holds the drive gains ``drvGains`` [N·m/A] that
@@ -12,8 +12,9 @@ the authors estimated with a known 2.8 kg load; joint torque = current × drive 
 What the conversion writes into OUT_DIR:
 
 * ``ur10e.urdf`` — the checkout's ``URe/urdf/ur10e.urdf`` with its ``package://ur_e_description/``
-  mesh URIs made absolute paths into the checkout (``--strip-meshes``: ``<visual>`` and
-  ``<collision>`` elements with meshes removed instead); nothing else is changed.
+  mesh URIs made absolute paths into the checkout, so ``dynid view`` shows the arm while the
+  checkout stays where it is (``--strip-meshes``: the ``<visual>`` and ``<collision>`` elements
+  with meshes removed instead); nothing else is changed.
 * ``<run>.csv`` per run — ``t, q_<joint>, tau_<joint>, i_<joint>, qd_<joint>`` with the URDF's
   joint names: ``t`` starts at 0 s, ``tau`` = current × drive gain [N·m], ``i`` the current [A]
   and ``qd`` the robot's own velocity [rad/s] (dynid ignores the ``i_`` and ``qd_`` columns).
@@ -25,9 +26,12 @@ What the conversion writes into OUT_DIR:
   flag (``*load*`` runs carry a payload the URDF lacks: do not mix them with the others), the
   drive gains and the sampling statistics of :func:`sampling_stats`.
 
-Run: ``python examples/ur10e_dataset.py CHECKOUT_DIR OUT_DIR [--strip-meshes]``, then e.g.
-``dynid identify --urdf OUT_DIR/ur10e.urdf OUT_DIR/ur-20_02_10-30sec_12harm.csv --out x.urdf
---validate OUT_DIR/ur-20_01_17-ptp_10_points.csv``.
+Run: ``python examples/ur10e_dataset.py CHECKOUT_DIR OUT_DIR [--strip-meshes] [--only RUN ...]``
+(about 8 s for the 41 runs), then e.g. ``dynid identify --urdf OUT_DIR/ur10e.urdf
+OUT_DIR/ur-20_02_10-30sec_12harm.csv --out x.urdf --validate
+OUT_DIR/ur-20_01_17-ptp_10_points.csv --filter harris:12:4 --friction viscous+coulomb
+--armature`` (joint 1 and the wrists are mostly friction: without ``--friction`` no rigid-body
+model predicts them).
 """
 
 from __future__ import annotations
