@@ -4,8 +4,10 @@ Each log is the acceptance tests' UR5 scenario (Fourier set-point of the log's l
 2^18 counts per turn, torque noise σ = 0.05 N·m), written as a CSV with only ``t``, ``q_<joint>``,
 ``tau_<joint>`` (what a robot gives). ``dynid identify --urdf perturbed.urdf LOG.csv --out
 id.urdf`` runs on each in a subprocess (input URDF: the UR5 with ``perturb_bodies(seed=5)``), and
-on the first 60 s of each longer log. Measured per child (``os.wait4``: that child's own
-resource usage): wall time, CPU time (user + system) and peak resident memory.
+on the first 60 s of each longer log. Measured per child, by a small wrapper process that
+starts it and reads its own ``RUSAGE_CHILDREN`` (a child forked from this benchmark, which holds
+the simulated logs, would report this process's memory as its own): wall time, CPU time (user +
+system) and peak resident memory.
 
 Accuracy of each identified URDF, on one fixed held-out 30 s log (seed 2): RNEA torques along its
 ground truth (``q_true``, ``dq``, ``ddq``) against its noise-free torques ``tau_true``, relative
@@ -30,6 +32,7 @@ import argparse
 import itertools
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -67,35 +70,52 @@ class Child:
     cpu: float  # user + system [s]
     max_rss: float  # peak resident set size [bytes]
     load: float  # 1-minute load average when it started
+    stdout: Path
     stderr: Path
 
 
-def run_child(cmd: list[str], out: Path) -> Child:
-    """Run ``cmd`` with stdout/stderr to files beside ``out``; its own rusage via wait4.
+# A child forked from this process would report this process's peak memory as its own
+# (ru_maxrss: Linux records the high-water mark of the memory image that exec replaces), and this
+# process holds the simulated logs. So each command is started by this small wrapper, which
+# reports the command's own resource usage (RUSAGE_CHILDREN of a process with one child).
+_WRAPPER = """\
+import json, resource, subprocess, sys, time
+start = time.perf_counter()
+code = subprocess.call(sys.argv[2:])
+wall = time.perf_counter() - start
+u = resource.getrusage(resource.RUSAGE_CHILDREN)
+with open(sys.argv[1], "w") as f:
+    json.dump({"returncode": code, "wall": wall, "cpu": u.ru_utime + u.ru_stime,
+               "max_rss_kb": u.ru_maxrss}, f)
+"""
 
-    ``os.wait4`` returns the resource usage of that one child, so earlier children are not mixed
-    in (``RUSAGE_CHILDREN`` would give the maximum over all of them). The child is killed if this
-    process is interrupted.
+
+def run_child(cmd: list[str], out: Path, *, cwd: Path | None = None) -> Child:
+    """Run ``cmd`` with stdout/stderr to files beside ``out``; its own time and peak memory.
+
+    The command runs in its own session, killed with its wrapper if this process is interrupted.
     """
-    stdout, stderr = out.with_suffix(".stdout"), out.with_suffix(".stderr")
+    stdout, stderr, usage = (out.with_suffix(s) for s in (".stdout", ".stderr", ".usage.json"))
     load = os.getloadavg()[0]
     with stdout.open("wb") as fo, stderr.open("wb") as fe:
-        start = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdout=fo, stderr=fe)
+        wrapped = [sys.executable, "-c", _WRAPPER, str(usage), *cmd]
+        proc = subprocess.Popen(wrapped, stdout=fo, stderr=fe, cwd=cwd, start_new_session=True)
         try:
-            _, status, usage = os.wait4(proc.pid, 0)
+            proc.wait()
         except BaseException:
-            proc.kill()
+            os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
             raise
-        wall = time.perf_counter() - start
-    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise RuntimeError(f"the wrapper of {cmd[0]} failed (exit {proc.returncode}): {stderr}")
+    u = json.loads(usage.read_text())
     return Child(
-        returncode=proc.returncode,
-        wall=wall,
-        cpu=usage.ru_utime + usage.ru_stime,
-        max_rss=usage.ru_maxrss * 1024.0,  # Linux reports kB
+        returncode=u["returncode"],
+        wall=u["wall"],
+        cpu=u["cpu"],
+        max_rss=u["max_rss_kb"] * 1024.0,  # Linux reports kB
         load=load,
+        stdout=stdout,
         stderr=stderr,
     )
 

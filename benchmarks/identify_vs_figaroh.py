@@ -30,9 +30,10 @@ loaded with ``dynid.load_robot``, RNEA torques are computed along the held-out l
 (``qtrue_``, ``dq_``, ``ddq_`` columns) and compared with its noise-free torque (``tautrue_``):
 relative RMS (all joints pooled) and the worst joint's NRMSE.
 
-Printed: wall times (best of ``--repeats``, dynid and FIGAROH runs interleaved), CPU times of each
-child, the ratio dynid / FIGAROH (goal <= 1), both accuracies, the load average (2-core machine
-shared with other jobs: CPU time is the steadier figure).
+Printed: wall times (best of ``--repeats``, dynid and FIGAROH runs interleaved), CPU time and peak
+memory of each child (read by a small wrapper process that starts it: its ``RUSAGE_CHILDREN``),
+the ratio dynid / FIGAROH (goal <= 1), both accuracies, the load average (2-core machine shared
+with other jobs: CPU time is the steadier figure).
 
 FIGAROH is not a dependency of dynid. Install it to run this benchmark:
 ``pip install figaroh==1.0.2`` into this environment, or, if its requirements clash, into a
@@ -51,6 +52,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -93,30 +95,46 @@ class Child:
     stderr: Path
 
 
-def run_child(cmd: list[str], out: Path, *, cwd: Path | None = None) -> Child:
-    """Run ``cmd`` with stdout/stderr to ``out``.{stdout,stderr}; its own rusage via wait4.
+# A child forked from this process would report this process's peak memory as its own
+# (ru_maxrss: Linux records the high-water mark of the memory image that exec replaces), and this
+# process holds the simulated logs. So each command is started by this small wrapper, which
+# reports the command's own resource usage (RUSAGE_CHILDREN of a process with one child).
+_WRAPPER = """\
+import json, resource, subprocess, sys, time
+start = time.perf_counter()
+code = subprocess.call(sys.argv[2:])
+wall = time.perf_counter() - start
+u = resource.getrusage(resource.RUSAGE_CHILDREN)
+with open(sys.argv[1], "w") as f:
+    json.dump({"returncode": code, "wall": wall, "cpu": u.ru_utime + u.ru_stime,
+               "max_rss_kb": u.ru_maxrss}, f)
+"""
 
-    ``os.wait4`` returns the resource usage of that one child, so no other child of this process
-    (earlier runs, the simulator) is mixed in. The child is killed if this process is interrupted.
+
+def run_child(cmd: list[str], out: Path, *, cwd: Path | None = None) -> Child:
+    """Run ``cmd`` with stdout/stderr to files beside ``out``; its own time and peak memory.
+
+    The command runs in its own session, killed with its wrapper if this process is interrupted.
     """
-    stdout, stderr = out.with_suffix(".stdout"), out.with_suffix(".stderr")
+    stdout, stderr, usage = (out.with_suffix(s) for s in (".stdout", ".stderr", ".usage.json"))
     load = os.getloadavg()[0]
     with stdout.open("wb") as fo, stderr.open("wb") as fe:
-        start = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdout=fo, stderr=fe, cwd=cwd)
+        wrapped = [sys.executable, "-c", _WRAPPER, str(usage), *cmd]
+        proc = subprocess.Popen(wrapped, stdout=fo, stderr=fe, cwd=cwd, start_new_session=True)
         try:
-            _, status, usage = os.wait4(proc.pid, 0)
+            proc.wait()
         except BaseException:
-            proc.kill()
+            os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
             raise
-        wall = time.perf_counter() - start
-    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise RuntimeError(f"the wrapper of {cmd[0]} failed (exit {proc.returncode}): {stderr}")
+    u = json.loads(usage.read_text())
     return Child(
-        returncode=proc.returncode,
-        wall=wall,
-        cpu=usage.ru_utime + usage.ru_stime,
-        max_rss=usage.ru_maxrss * 1024.0,  # Linux reports kB
+        returncode=u["returncode"],
+        wall=u["wall"],
+        cpu=u["cpu"],
+        max_rss=u["max_rss_kb"] * 1024.0,  # Linux reports kB
         load=load,
         stdout=stdout,
         stderr=stderr,
