@@ -215,24 +215,35 @@ def _pct(x: float) -> str:
 
 @dataclass(frozen=True)
 class Run:
-    """One identification: the child's figures and the held-out accuracy of its URDF."""
+    """One identification: the child's figures, its report and the held-out accuracy."""
 
     length: float  # [s] of log identified from
     samples: int
     child: Child
     accuracy: Accuracy
+    report: dict  # the JSON report (--report)
+
+    @property
+    def summary(self) -> str:
+        r = self.report
+        return (
+            f"filter {r['filter']['name']}, {r['n_samples']} samples used, in-command "
+            f"{r['seconds']['total']:.1f} s (identification {r['seconds']['identification']:.1f} s)"
+        )
 
 
 def identify(perturbed: Path, csv: Path, length: float, held, work: Path) -> Run:
     out = work / f"{csv.stem}_identified"
     cmd = [sys.executable, "-m", "dynid", "identify", "--urdf", str(perturbed), str(csv)]
-    child = run_child([*cmd, "--out", str(out.with_suffix(".urdf"))], out)
+    cmd += ["--out", str(out.with_suffix(".urdf")), "--report", str(out.with_suffix(".json"))]
+    child = run_child(cmd, out)
     if child.returncode != 0:
         tail = "\n".join(child.stderr.read_text(errors="replace").splitlines()[-15:])
         raise SystemExit(f"dynid identify {csv.name} failed (exit {child.returncode}):\n{tail}")
     with csv.open("rb") as f:
         samples = sum(1 for _ in f) - 1
-    return Run(length, samples, child, heldout_accuracy(out.with_suffix(".urdf"), held))
+    report = json.loads(out.with_suffix(".json").read_text())
+    return Run(length, samples, child, heldout_accuracy(out.with_suffix(".urdf"), held), report)
 
 
 def main() -> int:
@@ -303,6 +314,10 @@ def main() -> int:
             f"{c.max_rss / 1e9:>10.2f} {c.load:>5.2f} {c.cpu / (length / 60):>10.2f} "
             f"{_pct(a.relative_rms):>10} {_pct(a.worst):>12} | {tail}"
         )
+    for length, (run, part) in runs.items():
+        print(f"  {_length(length):>8}: {run.summary}")
+        if part is not None:
+            print(f"  {'first ' + _length(args.part):>8}: {part.summary}")
     print(
         f"  input URDF (perturbed): held-out {_pct(prior.relative_rms)}, worst joint "
         f"{_pct(prior.worst)}"
@@ -368,6 +383,9 @@ def main() -> int:
                             "relative_rms": r.accuracy.relative_rms,
                             "worst_nrmse": r.accuracy.worst,
                             "worst_joint": r.accuracy.worst_joint,
+                            "filter": r.report["filter"]["name"],
+                            "samples_used": r.report["n_samples"],
+                            "report_seconds": r.report["seconds"],
                         }
                         for key, r in (("full", run), ("first_part", part_run))
                         if r is not None
