@@ -13,7 +13,9 @@ every body perturbed (``perturb_bodies(seed=5)``). The training CSV holds only `
 (b) FIGAROH: its headline identification recipe, run by this script in a subprocess
     (``--figaroh-worker``): a ``BaseIdentification`` subclass reads the same CSVs (pandas, as
     FIGAROH's examples do) into a ``TrajectoryData``; FIGAROH's pipeline then median- and
-    Butterworth-filters the positions (``signal_processing``: 4th order, ``--figaroh-cutoff``),
+    Butterworth-filters the positions (``signal_processing``: 4th order, ``--figaroh-cutoff``,
+    default 10 Hz: of 5, 10, 20, 30 and 50 Hz the one whose accelerations came closest to the
+    simulator's on this log, i.e. FIGAROH's one setting tuned with the truth known),
     takes velocities and accelerations by ``numpy.gradient``, builds the regressor, decimates it
     and the torques (``solve(decimate=True, decimation_factor=10)``), fits the base parameters by
     weighted least squares (``wls=True``), runs the physically consistent direct LMI fit
@@ -22,8 +24,9 @@ every body perturbed (``perturb_bodies(seed=5)``). The training CSV holds only `
     (``TrajectoryData.mask``: filtered first, rows dropped after), since the zero-phase filter's
     end transients otherwise dominate the fit and the LMI solve fails. The held-out log is given
     as ``validation_data_file``, as dynid gets ``--validate``. The time counted is FIGAROH's own
-    compute, from reading the CSV to the written URDF; importing figaroh (and the modules it loads
-    lazily: scipy.signal, picos, cvxopt, ...) is excluded, done before the clock starts.
+    compute, from loading the URDF and reading the CSVs to the written URDF; importing figaroh
+    (and the modules it loads lazily: scipy.signal, picos, cvxopt, ...) is excluded, done before
+    the clock starts.
 
 Accuracy, computed here the same way for both (and for the input URDF): each identified URDF is
 loaded with ``dynid.load_robot``, RNEA torques are computed along the held-out log's ground truth
@@ -70,7 +73,7 @@ MEASUREMENT = {"bits": 18, "noise": 0.0, "position_noise": 0.0, "torque_noise": 
 ISSUE_FIGURES = "dynid 6-7 s, FIGAROH 2.3 s; dynid held-out 0.013 % overall / 3.8 % worst joint"
 
 INSTALL_HINT = (
-    f"FIGAROH is not installed for {{python}}: install it with 'pip install "
+    f"FIGAROH is not installed for {{python}} (or it does not run): install it with 'pip install "
     f"figaroh=={FIGAROH_VERSION}' (into this environment), or into a separate venv "
     f"('python -m venv VENV && VENV/bin/pip install figaroh=={FIGAROH_VERSION} pin') and pass "
     "--figaroh-python VENV/bin/python. FIGAROH is only needed by this benchmark, not by dynid."
@@ -380,12 +383,15 @@ def package_dir(urdf_path: Path) -> str:
 
 def figaroh_available(python: str) -> str | None:
     """FIGAROH's version in ``python``'s environment, None if it is not installed."""
-    probe = subprocess.run(
-        [python, "-c", "import importlib.metadata as m; print(m.version('figaroh'))"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    try:
+        probe = subprocess.run(
+            [python, "-c", "import importlib.metadata as m; print(m.version('figaroh'))"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+    except OSError:
+        return None
     return probe.stdout.strip() if probe.returncode == 0 else None
 
 
