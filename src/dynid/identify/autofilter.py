@@ -57,8 +57,10 @@ __all__ = [
     "Bootstrap",
     "candidate_filters",
     "choose_filter",
+    "excerpt",
     "noise_level",
     "quantization_step",
+    "smallest_half_width",
     "surrogate",
     "window_bound",
 ]
@@ -81,6 +83,11 @@ REHEARSAL_EVALUATIONS = 40
 REPLICATES = 3
 # Candidates rehearsed on every noise draw (the others on the first only).
 FINALISTS = 4
+#: Raw samples of the synthetic copies: longer logs are rehearsed on this many samples, in
+#: REHEARSAL_BLOCKS blocks spread over the whole log (the synthetic copy costs time and memory
+#: in proportion to its length: an inverse-dynamics pass, three noise draws).
+REHEARSAL_BUDGET = 120_000
+REHEARSAL_BLOCKS = 8
 
 
 def candidate_filters(
@@ -100,7 +107,7 @@ def candidate_filters(
     m_max = min(round(seconds[1] / dt), max(shortest // 4, 1))
     out = []
     for n in orders:
-        m_min = max(round(seconds[0] / dt), n + 1, 2)
+        m_min = max(round(seconds[0] / dt), smallest_half_width(n, window))
         if m_max < m_min:
             continue
         grid = np.unique(np.round(np.geomspace(m_min, m_max, steps)).astype(int))
@@ -110,6 +117,22 @@ def candidate_filters(
             except ValueError:
                 continue
     return out
+
+
+def smallest_half_width(order: int, window: str = "harris") -> int:
+    """The smallest half-width M of a valid ``window`` filter of ``order`` (truncated edges).
+
+    With truncated edges the one-sided fit at the first sample has only the M + 1 samples of
+    half a window, of which the window's own end weights may be zero: at controller rates
+    (100 Hz) the ~10 ms the automatic choice starts from is a single sample, far too few.
+    """
+    for m in range(max(order, 1), 4 * order + 8):
+        try:
+            RegressionFilter(m, order, window=window)
+        except ValueError:
+            continue
+        return m
+    raise ValueError(f"no {window} filter of order {order} is valid")
 
 
 #: Share of the samples that the widest candidate filter must be able to use: the window is bound
@@ -123,6 +146,29 @@ def window_bound(logs: Sequence[Log]) -> int:
     lengths = np.sort([log.n_samples for log in logs])[::-1]
     covered = np.cumsum(lengths) / lengths.sum()
     return int(lengths[int(np.searchsorted(covered, WINDOW_SHARE - 1e-12))])
+
+
+def excerpt(logs: Sequence[Log], budget: int, blocks: int, min_block: int) -> list[Log]:
+    """At most ``budget`` samples of ``logs`` in ``blocks`` blocks spread evenly over them.
+
+    Logs within the budget are returned whole. Blocks are at least ``min_block`` samples
+    (fewer blocks then) and never cross a segment boundary.
+    """
+    total = sum(log.n_samples for log in logs)
+    if total <= budget:
+        return list(logs)
+    count = max(1, min(blocks, budget // max(min_block, 1)))
+    length = max(min_block, budget // count)
+    starts = np.cumsum([0] + [log.n_samples for log in logs])
+    out = []
+    for i in range(count):
+        centre = (i + 0.5) * total / count
+        j = int(np.searchsorted(starts, centre, side="right") - 1)
+        log = logs[j]
+        local = int(centre - starts[j])
+        a = int(np.clip(local - length // 2, 0, max(log.n_samples - length, 0)))
+        out.append(log.slice(a, min(a + length, log.n_samples)))
+    return out
 
 
 def quantization_step(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -202,7 +248,9 @@ def surrogate(log: Log, knot_samples: int) -> tuple[np.ndarray, np.ndarray, np.n
     """
     t = log.t
     k = max(int(knot_samples), 1)
-    m = max(min(k, (log.n_samples - 1) // 4), 3)
+    # At least the smallest valid order-4 window (at 100 Hz a knot every sample, smoothed over
+    # ±5 samples); at most a quarter of the log.
+    m = max(min(k, (log.n_samples - 1) // 4), smallest_half_width(4))
     smooth = RegressionFilter(m, 4, dt=log.dt).apply(log.q)[0]
     idx = np.unique(np.r_[np.arange(0, t.size, k), t.size - 1])
     spline = scipy.interpolate.make_interp_spline(t[idx], smooth[idx], k=5)
@@ -274,7 +322,7 @@ class Bootstrap:
         self.trim_edges = trim_edges
         self.method = "ols" if param.linear else None
         dt = self.logs[0].dt
-        knots = max(2, round(knot_seconds / dt))
+        knots = max(1, round(knot_seconds / dt))
         self.surrogates = [surrogate(log, knots) for log in self.logs]
         self._torques: tuple[bytes, list[np.ndarray]] = (b"", [])
         rng = np.random.default_rng(seed)
@@ -395,10 +443,12 @@ def choose_filter(
     # Segments too short for even the narrowest candidate take no part in the rehearsals (the
     # identification leaves them out too).
     narrowest = min(int(c.half_width) for c in candidates)
+    widest = max(int(c.half_width) for c in candidates)
     logs = [log for log in logs if log.n_samples > 2 * narrowest + 1] or list(logs)
+    rehearsed = excerpt(logs, REHEARSAL_BUDGET, REHEARSAL_BLOCKS, 16 * widest)
     boot = Bootstrap(
         robot,
-        logs,
+        rehearsed,
         param,
         seed=seed,
         knot_seconds=knot_seconds,
