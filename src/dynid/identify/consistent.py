@@ -25,6 +25,7 @@ regressor (p rows instead of K·n), so each iteration costs O(p²).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -53,8 +54,6 @@ CONSISTENCY_MARGIN = 1e-9
 # uses 1e-6 instead: from there trust-region reflective reaches the boundary optimum, from 1e-2
 # it stalls (arm4: 0.017 % against 0.4 % relative RMS).
 START_FLOOR = 1e-2
-# Solver evaluations per stage of the consistent fit (see ``target`` of fit_consistent_reduced).
-STAGE_EVALUATIONS = 100
 
 
 def standard_from_log_cholesky(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -192,6 +191,32 @@ class ConsistentFit:
     residual: np.ndarray | None = None
 
 
+class _Reached(Exception):
+    """Raised by the residual function once the cost target is met (see ``fit_consistent``)."""
+
+    def __init__(self, x: np.ndarray, evaluations: int) -> None:
+        super().__init__("target reached")
+        self.x = x
+        self.evaluations = evaluations
+
+
+def _stopping(
+    fun: Callable[[np.ndarray], np.ndarray], rows: int, threshold: float | None
+) -> Callable[[np.ndarray], np.ndarray]:
+    """``fun``, raising :class:`_Reached` once its first ``rows`` squares sum to ``threshold``."""
+    calls = 0
+
+    def wrapped(x: np.ndarray) -> np.ndarray:
+        nonlocal calls
+        calls += 1
+        out = fun(x)
+        if threshold is not None and float(np.sum(out[:rows] ** 2)) <= threshold:
+            raise _Reached(np.array(x, dtype=float), calls)
+        return out
+
+    return wrapped
+
+
 def fit_consistent(
     y: np.ndarray,
     tau: np.ndarray,
@@ -299,32 +324,29 @@ def fit_consistent_reduced(
     lower = np.full(p, -np.inf)
     lower[nb10:] = 0.0
     bounded = p > nb10
-    # In stages of STAGE_EVALUATIONS: stop as soon as the data term is within a relative
-    # ``target_gap`` of ``target`` (the unconstrained optimum, a lower bound): on UR5 that is
-    # reached in ~100 evaluations, where the solver itself creeps on toward singular bodies for
-    # hundreds more without changing the torques.
-    x, nfev, success = x0, 0, False
-    while nfev < max_nfev:
+    # Stop as soon as the data term is within a relative ``target_gap`` of ``target`` (the
+    # unconstrained optimum, a lower bound): on UR5 that is reached in ~100 evaluations, where
+    # the solver itself creeps on toward singular bodies for hundreds more without changing the
+    # torques. The check runs inside the residual function, so the solver is never restarted
+    # (restarting Levenberg-Marquardt in stages lost its damping and, on a 525-sample UR5 log,
+    # ended 4x further from the optimum).
+    threshold = None if target is None else (1.0 + target_gap) * target
+    try:
         sol = scipy.optimize.least_squares(
-            fun,
-            x,
+            _stopping(fun, r_pi.shape[0], threshold),
+            x0,
             jac=jac,
             bounds=(lower, np.full(p, np.inf)) if bounded else (-np.inf, np.inf),
             method=method or ("trf" if bounded else "lm"),
             x_scale=x_scale,
-            max_nfev=min(STAGE_EVALUATIONS, max_nfev - nfev),
+            max_nfev=max_nfev,
             xtol=tol,
             ftol=tol,
             gtol=tol,
         )
-        x, nfev, success = sol.x, nfev + int(sol.nfev), bool(sol.success)
-        if success or sol.nfev == 0:
-            break
-        if target is not None:
-            cost = float(np.sum((r_pi @ unpack(x)[0] - z) ** 2))
-            if cost <= (1.0 + target_gap) * target:
-                success = True
-                break
+        x, nfev, success = sol.x, int(sol.nfev), bool(sol.success)
+    except _Reached as reached:
+        x, nfev, success = reached.x, reached.evaluations, True
     pi, _ = unpack(x)
     # Bodies whose best fit lies on the boundary of physical consistency (a point mass, an inertia
     # meeting the triangle inequality, as UR5's wrist links) are approached only asymptotically:
