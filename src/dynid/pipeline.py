@@ -44,10 +44,11 @@ from dynid.identify import (
     predict_many,
     resolve_filter,
 )
-from dynid.identify.samples import usable_segments
+from dynid.identify.fit import fit
+from dynid.identify.samples import support, usable_segments
 from dynid.logs import Log, PreparedLogs, prepare_logs, read_log
 from dynid.parametrization import FRICTION_MODELS, StandardInertial
-from dynid.report import IdentificationReport, TorqueFit, torque_fit
+from dynid.report import IdentificationReport, SelfCheck, TorqueFit, torque_fit
 from dynid.robot import Robot, load_robot
 
 __all__ = ["ESTIMATORS", "FRICTION_MODELS", "PLOT_FILES", "identify_robot"]
@@ -56,6 +57,15 @@ __all__ = ["ESTIMATORS", "FRICTION_MODELS", "PLOT_FILES", "identify_robot"]
 ESTIMATORS = LINEAR_METHODS
 #: Files ``plots=DIR`` writes.
 PLOT_FILES = ("torque_fit.png", "parameters.png")
+#: The self-check refuses a model whose held-out torque error exceeds the input URDF's by more
+#: than this share of it (a model that only matches the input within noise is not an
+#: improvement worth writing, but is not refused for rounding either).
+WORSE_MARGIN = 0.01
+#: ... or whose training torque error (relative RMS) is above this: a poor fit.
+POOR_FIT = 0.2
+#: Without --validate logs, this share of the training samples (the end of the longest segment)
+#: is held out of a second fit with the chosen filter, and the self-check scores that fit there.
+HOLD_OUT_SHARE = 0.2
 
 LogItem = str | os.PathLike[str] | Log
 #: Time [s], measured and predicted torques [N·m] of a data set, for the torque-fit plot.
@@ -244,6 +254,7 @@ def identify_robot(
     plots: str | os.PathLike[str] | None = None,
     progress: bool = False,
     max_samples: int | None = None,
+    force: bool = False,
 ) -> IdentificationReport:
     """Identify a robot's dynamic parameters from logs; optionally write the identified URDF.
 
@@ -278,6 +289,8 @@ def identify_robot(
             (identified base parameters ± 2σ against the input URDF's) into this directory.
         progress: show a progress bar on stderr (only if it is a terminal).
         max_samples: cap on the samples used after decimation (default: the engine's).
+        force: write the URDF even if the self-check refuses the model (it predicts held-out
+            torques worse than the input URDF, or fits the training torques poorly).
 
     Returns:
         The :class:`~dynid.report.IdentificationReport` (``.result`` is the engine's
@@ -287,10 +300,11 @@ def identify_robot(
         InputError: every bad input (missing or malformed files, joints that do not match, bad
             time stamps, NaN/Inf, a log shorter than the filter, an output equal to an input),
             as a subclass naming the file. Nothing is written then.
-        IdentificationRefused: an estimate that cannot be written as a URDF (``ols``/``wls``
-            estimates that are not physical; a locked subtree heavier than the body carrying
-            it). The report and plots are written all the same; the exception's ``report``
-            holds the :class:`~dynid.report.IdentificationReport`.
+        IdentificationRefused: a model the self-check refuses (unless ``force``), or an
+            estimate that cannot be written as a URDF (``ols``/``wls`` estimates that are not
+            physical; a locked subtree heavier than the body carrying it). The report and plots
+            are written all the same; the exception's ``report`` holds the
+            :class:`~dynid.report.IdentificationReport`.
     """
     t_start = time.perf_counter()
     if estimator not in ESTIMATORS:
@@ -300,7 +314,7 @@ def identify_robot(
     if not (np.isfinite(max_gap) and max_gap > 1.0):
         raise InputError(f"max_gap must be a number of sampling periods above 1, not {max_gap}")
     files = _Files.check(urdf, logs, validate, out, report, plots)
-    steps = Steps(4 + len(files.train) + len(files.validate) + int(bool(files.validate)), progress)
+    steps = Steps(5 + len(files.train) + len(files.validate) + int(bool(files.validate)), progress)
     try:
         with steps.step("loading the URDF"):
             robot = urdf if isinstance(urdf, Robot) else load_robot(urdf, lock=dict(lock or {}))
@@ -314,6 +328,8 @@ def identify_robot(
         held = [prepare_logs([raw], robot, dt=train.dt, **prepare) for raw in raw_held]
         result = _identify(robot, train, friction, armature, filter, estimator, max_samples, steps)
         rep, plotted = _validate(robot, result, train, held, files, armature, steps)
+        with steps.step("self-check"):
+            rep = replace(rep, self_check=_self_check(robot, result, train, rep, force))
         return _write(rep, plotted, robot, files, estimator, friction, t_start, steps)
     finally:
         steps.close()
@@ -419,14 +435,18 @@ def _write(
         outputs["urdf"] = os.fspath(files.out)
     if files.report is not None:
         outputs["report"] = os.fspath(files.report)
-    refusal: str | None = None
+    check = rep.self_check
+    refusal = None if check is None or check.forced else check.refusal
+    if check is not None and check.forced:
+        forced = f"written despite the self-check: {check.refusal}"
+        rep = replace(rep, warnings=(*rep.warnings, forced))
     with steps.step("writing"):
-        if files.out is not None:
+        if files.out is not None and refusal is None:
             refusal = _write_urdf(files.out, robot, rep, files.inputs, estimator, friction)
-            if refusal is not None:
-                # The estimate is valid, only not as a URDF: keep the report and plots.
-                del outputs["urdf"]
-                rep = replace(rep, warnings=(*rep.warnings, refusal))
+        if refusal is not None and "urdf" in outputs:
+            # The estimate exists, only not as a URDF worth writing: keep the report and plots.
+            del outputs["urdf"]
+            rep = replace(rep, warnings=(*rep.warnings, refusal))
         if files.plots is not None:
             outputs["plots"] = _plot(files.plots, rep, plotted)
         rep = replace(rep, outputs=outputs, seconds=time.perf_counter() - t_start)
@@ -435,6 +455,86 @@ def _write(
     if refusal is not None:
         raise IdentificationRefused(refusal, report=rep)
     return rep
+
+
+def _hold_out(segments: Sequence[Log], share: float, need: int) -> tuple[list[Log], Log] | None:
+    """The segments less a held-out block, and that block.
+
+    The block is the last ``share`` of all samples, cut off the end of the longest segment
+    (at most half of it); None when either part would be shorter than ``need`` samples.
+    """
+    total = sum(s.n_samples for s in segments)
+    longest = max(range(len(segments)), key=lambda i: segments[i].n_samples)
+    seg = segments[longest]
+    size = min(int(np.ceil(share * total)), seg.n_samples // 2)
+    cut = seg.n_samples - size
+    if size < need or cut < need:
+        return None
+    rest = [*segments[:longest], seg.slice(0, cut), *segments[longest + 1 :]]
+    return rest, seg.slice(cut, seg.n_samples)
+
+
+def _self_check(
+    robot: Robot,
+    result: IdentificationResult,
+    train: PreparedLogs,
+    rep: IdentificationReport,
+    force: bool,
+) -> SelfCheck | None:
+    """Score the model on data it was not fitted on, against the input URDF (see SelfCheck)."""
+    training = rep.training.relative_rms
+    total = rep.validation_total
+    if total is not None:
+        where = "the --validate logs"
+        identified, prior = total.relative_rms, total.prior_relative_rms
+    else:
+        est = result.filter
+        need = 2 if est is None else 2 * support(est, train.dt)
+        split = _hold_out(list(train), HOLD_OUT_SHARE, need)
+        if split is None or result.parametrization is None:
+            return None
+        rest, block = split
+        check = fit(
+            robot,
+            rest,
+            result.parametrization,
+            est,
+            method=result.method,
+            stride=result.stride,
+            prior=result.prior,
+            warn=False,
+        )
+        scored = series(robot, check, [block]).torque_fit("held out", [], robot.joint_names)
+        identified, prior = scored.relative_rms, scored.prior_relative_rms
+        share = 100 * HOLD_OUT_SHARE
+        where = (
+            f"the last {share:.0f} % of the training samples ({block.source or 'log'}, "
+            f"{block.n_samples} samples from t = {block.t[0]:.4g} s, fitted without them)"
+        )
+    assert prior is not None
+    refusal = None
+    if identified > (1.0 + WORSE_MARGIN) * prior:
+        refusal = (
+            f"the identified model predicts the held-out torques worse than the input URDF "
+            f"({100 * identified:.3g} % against {100 * prior:.3g} % on {where}): not written; "
+            "check the torque units and signs and the joint map, give logs that move every "
+            "joint, or pass --force to write it anyway"
+        )
+    elif training > POOR_FIT:
+        refusal = (
+            f"the identified model leaves {100 * training:.3g} % of the training torque "
+            f"unexplained (above {100 * POOR_FIT:.0f} %): not written; likely joint friction "
+            "the model lacks (try --friction viscous+coulomb), torques in the wrong unit or "
+            "sign, or joints mixed up; --force writes it anyway"
+        )
+    return SelfCheck(
+        held_out=where,
+        identified=identified,
+        input=prior,
+        training=training,
+        refusal=refusal,
+        forced=force and refusal is not None,
+    )
 
 
 def _friction_pairs(result: IdentificationResult, friction: str, n: int) -> np.ndarray | None:

@@ -40,7 +40,7 @@ from dynid._io import atomic_path
 from dynid.identify.fit import WARN_REL_STD
 from dynid.identify.result import IdentificationResult
 
-__all__ = ["IdentificationReport", "TorqueFit", "torque_fit"]
+__all__ = ["IdentificationReport", "SelfCheck", "TorqueFit", "torque_fit"]
 
 # Width of the parameter-expression column of the terminal table.
 _EXPR_WIDTH = 52
@@ -245,6 +245,55 @@ def torque_fit(
 
 
 @dataclass(frozen=True)
+class SelfCheck:
+    """The identified model scored, before anything is written, on data it was not fitted on.
+
+    Attributes:
+        held_out: what was held out (the ``--validate`` logs, or a block of the training logs).
+        identified: relative RMS torque error of the identified model there (fraction).
+        input: the same for the input URDF's parameters (fraction).
+        training: relative RMS torque error of the identified model on its training samples.
+        refusal: why the model is not written (one line), or None when it passed.
+        forced: the model was written despite a refusal (``force``).
+    """
+
+    held_out: str
+    identified: float
+    input: float
+    training: float
+    refusal: str | None = None
+    forced: bool = False
+
+    @property
+    def passed(self) -> bool:
+        """Whether the identified model passed the check."""
+        return self.refusal is None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form (fractions as fractions)."""
+        return {
+            "held_out": self.held_out,
+            "identified_relative_rms": _json_num(self.identified),
+            "input_relative_rms": _json_num(self.input),
+            "training_relative_rms": _json_num(self.training),
+            "passed": self.passed,
+            "refusal": self.refusal,
+            "forced": self.forced,
+        }
+
+    def line(self) -> str:
+        """One line for the terminal report."""
+        verdict = "passed"
+        if not self.passed:
+            verdict = "FAILED (written anyway: --force)" if self.forced else "FAILED"
+        return (
+            f"self-check {verdict}: on {self.held_out} the identified model's torque error is "
+            f"{_pct(self.identified)} % against {_pct(self.input)} % for the input URDF "
+            f"(training {_pct(self.training)} %)"
+        )
+
+
+@dataclass(frozen=True)
 class IdentificationReport:
     """What ``dynid identify`` (and :func:`dynid.identify_robot`) produce.
 
@@ -262,6 +311,7 @@ class IdentificationReport:
         warnings: poorly excited joints, poorly identifiable parameters, other caveats.
         outputs: what was written: ``"urdf"``, ``"report"``, ``"plots"`` (paths as strings).
         seconds: wall time of the whole call [s].
+        self_check: the identified model against the input URDF on held-out data, if run.
     """
 
     result: IdentificationResult
@@ -276,6 +326,7 @@ class IdentificationReport:
     warnings: tuple[str, ...] = ()
     outputs: Mapping[str, str | list[str]] = field(default_factory=dict)
     seconds: float = 0.0
+    self_check: SelfCheck | None = None
 
     @property
     def theta(self) -> np.ndarray:
@@ -333,6 +384,7 @@ class IdentificationReport:
             "validation_total": (
                 None if self.validation_total is None else self.validation_total.to_dict()
             ),
+            "self_check": None if self.self_check is None else self.self_check.to_dict(),
             "warnings": list(self.warnings),
             "notes": list(self.notes),
             "outputs": {k: v for k, v in self.outputs.items()},
@@ -368,6 +420,9 @@ class IdentificationReport:
         lines.extend(self._parameter_lines(max_rows))
         lines.append("")
         lines.extend(self._fit_lines())
+        if self.self_check is not None:
+            lines.append("")
+            lines.append(self.self_check.line())
         notes = list(self.notes)
         if notes:
             lines.append("")

@@ -98,6 +98,12 @@ def register(subparsers: Any) -> None:
         "dropped sample; 2.5 bridges single drops by interpolation)",
     )
     p.add_argument(
+        "--force",
+        action="store_true",
+        help="write the URDF even if the self-check refuses the model (it predicts held-out "
+        "torques worse than the input URDF, or fits the training torques poorly)",
+    )
+    p.add_argument(
         "--plots",
         metavar="DIR",
         help="write torque_fit.png (training, validation, residuals) and parameters.png "
@@ -129,6 +135,7 @@ def run(args: argparse.Namespace) -> int:
             max_gap=args.max_gap,
             plots=args.plots,
             progress=True,
+            force=args.force,
         )
     except IdentificationRefused as err:
         # Identified, but the URDF was refused: show the report, then the error (exit code 2).
