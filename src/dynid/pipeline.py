@@ -329,7 +329,14 @@ def identify_robot(
         result = _identify(robot, train, friction, armature, filter, estimator, max_samples, steps)
         rep, plotted = _validate(robot, result, train, held, files, armature, steps)
         with steps.step("self-check"):
-            rep = replace(rep, self_check=_self_check(robot, result, train, rep, force))
+            check = _self_check(robot, result, train, rep, force)
+        if check is None:
+            skipped = (
+                "no self-check: the training logs are too short to hold out a block for the "
+                "chosen filter; give --validate logs to test the model before it is written"
+            )
+            rep = replace(rep, warnings=(*rep.warnings, skipped))
+        rep = replace(rep, self_check=check)
         return _write(rep, plotted, robot, files, estimator, friction, t_start, steps)
     finally:
         steps.close()
@@ -489,10 +496,10 @@ def _self_check(
         identified, prior = total.relative_rms, total.prior_relative_rms
     else:
         est = result.filter
-        need = 2 if est is None else 2 * support(est, train.dt)
+        need = 2 if est is None else support(est, train.dt) + 1
         split = _hold_out(list(train), HOLD_OUT_SHARE, need)
         if split is None or result.parametrization is None:
-            return None
+            return None  # too little data to hold a block out (the report says so)
         rest, block = split
         check = fit(
             robot,
