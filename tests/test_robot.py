@@ -42,8 +42,8 @@ def test_missing_and_malformed_files(tmp_path):
 
 
 def test_free_flyer_model_is_refused():
-    from dynid.robot import _robot_from_model
+    from dynid.robot import robot_from_model
 
     model = pin.buildModelFromUrdf(str(load_robot("arm4").urdf_path), pin.JointModelFreeFlyer())
     with pytest.raises(ModelError, match="floating base"):
-        _robot_from_model(model, None, (), {})
+        robot_from_model(model)

@@ -7,17 +7,22 @@ are supported: identification from joint logs needs one position and one torque 
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dynid.exceptions import ModelError
+from dynid.urdf_reader import check_urdf
 
-__all__ = ["Robot", "bundled_model_path", "load_robot"]
+if TYPE_CHECKING:
+    import pinocchio
+
+__all__ = ["Robot", "bundled_model_path", "load_robot", "robot_from_model"]
 
 BUNDLED_MODELS = ("arm4",)
 
@@ -41,7 +46,7 @@ class Robot:
         locked: joints removed from the model, locked at the given positions [rad] / [m].
     """
 
-    model: Any
+    model: pinocchio.Model
     joint_names: tuple[str, ...]
     urdf_path: Path | None = None
     package_dirs: tuple[str, ...] = ()
@@ -73,12 +78,12 @@ class Robot:
         return np.array(self.model.effortLimit, dtype=float)
 
     @cached_property
-    def data(self) -> Any:
+    def data(self) -> pinocchio.Data:
         """A Pinocchio ``Data`` for :attr:`model` (shared scratch space; not thread-safe)."""
         return self.model.createData()
 
     @cached_property
-    def visual_model(self) -> Any:
+    def visual_model(self) -> pinocchio.GeometryModel:
         """Pinocchio ``GeometryModel`` of the URDF's visual elements (loaded on first use)."""
         import pinocchio as pin
 
@@ -144,8 +149,6 @@ def load_robot(
         path = _erd_urdf(text)
     if not path.is_file():
         raise ModelError(f"{path}: no such URDF file", file=str(path))
-    from dynid.urdf_writer import check_urdf
-
     # urdfdom prints multi-line complaints to stderr before failing: check the XML quietly first.
     check_urdf(path)
     try:
@@ -154,7 +157,7 @@ def load_robot(
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ModelError(f"{path}: not a valid URDF ({first})", file=str(path)) from err
     dirs = (*package_dirs, *_erd_package_dirs(path), str(path.parent.resolve()))
-    return _robot_from_model(model, path, dirs, lock or {})
+    return robot_from_model(model, lock=lock, urdf_path=path, package_dirs=dirs)
 
 
 def _erd_urdf(name: str) -> Path:
@@ -177,11 +180,28 @@ def _erd_urdf(name: str) -> Path:
     return Path(getModelPath(sub)) / sub
 
 
-def _robot_from_model(
-    model: Any, path: Path | None, package_dirs: tuple[str, ...], lock: dict[str, float]
+def robot_from_model(
+    model: pinocchio.Model,
+    *,
+    lock: Mapping[str, float] | None = None,
+    urdf_path: Path | None = None,
+    package_dirs: tuple[str, ...] = (),
 ) -> Robot:
+    """A :class:`Robot` of a Pinocchio model, with joints ``lock`` removed (locked at the values).
+
+    Args:
+        model: a fixed-base model whose joints all have nq = nv = 1 (not modified).
+        lock: joints to remove, locked at the given positions [rad] / [m].
+        urdf_path: the URDF the model was built from, if any (named in messages).
+        package_dirs: directories in which ``package://`` URIs of the URDF are resolved.
+
+    Raises:
+        ModelError: a floating base or a joint with nq != 1 or nv != 1; unknown joints to lock.
+    """
     import pinocchio as pin
 
+    lock = dict(lock or {})
+    path = urdf_path
     where = f"{path}: " if path else ""
     names = [model.names[i] for i in range(1, model.njoints)]
     for i in range(1, model.njoints):

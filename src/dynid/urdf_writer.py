@@ -7,8 +7,8 @@ comments, ``package://`` mesh paths, ``<transmission>``, ``<gazebo>`` and ``<ros
 attribute order and quoting, indentation, line endings. lxml parses the file and locates the
 elements; because lxml's serializer would reorder namespace attributes, rewrite ``<x />`` and
 drop the line breaks between top-level nodes, the edits are spliced into the original text at the
-positions of those elements (a small tokenizer maps lxml's elements onto the text), and the result
-is checked by parsing it again with lxml and Pinocchio.
+positions of those elements (:func:`dynid.urdf_reader.read_urdf` maps lxml's elements onto the
+text), and the result is checked by parsing it again with lxml and Pinocchio.
 
 Parameters per body follow ``pinocchio.Inertia.toDynamicParameters()`` (the columns of
 ``computeJointTorqueRegressor``): :math:`\pi = [m, mc_x, mc_y, mc_z, I_{xx}, I_{xy}, I_{yy},
@@ -39,17 +39,31 @@ from __future__ import annotations
 import copy
 import os
 import re
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Literal, Union
 
 import numpy as np
 
 from dynid._io import atomic_path, check_not_input
 from dynid.exceptions import InputError, ModelError
+from dynid.robot import Robot, robot_from_model
+from dynid.urdf_reader import (
+    INERTIA_KEYS,
+    ElementSpan,
+    UrdfDocument,
+    check_urdf,
+    inertial_values,
+    read_urdf,
+)
+
+if TYPE_CHECKING:
+    import pinocchio
+    from lxml import etree
+    from numpy.typing import ArrayLike
 
 __all__ = [
+    "Friction",
     "body_parameters",
     "check_urdf",
     "render_identified_urdf",
@@ -57,10 +71,13 @@ __all__ = [
 ]
 
 FixedLinks = Literal["merge", "keep"]
-_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+#: Joint friction to write: an array (n, 2) of (viscous [N·m·s/rad], Coulomb [N·m]) in the
+#: robot's joint order, or a mapping joint → pair; NaN / None leaves a value as it is.
+Friction = Union["ArrayLike", Mapping[str, Sequence[float | None]]]
 
 
-def body_parameters(model: Any) -> np.ndarray:
+def body_parameters(model: pinocchio.Model) -> np.ndarray:
     """Standard parameters of every body of a Pinocchio model, shape (nbodies, 10).
 
     Rows in joint order (body of joint 1 first), columns as ``Inertia.toDynamicParameters()``.
@@ -71,59 +88,9 @@ def body_parameters(model: Any) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------
-# Text positions of the elements (lxml gives no byte offsets).
-
-_TOKEN = re.compile(
-    r"""<!--.*?-->
-    |<!\[CDATA\[.*?\]\]>
-    |<\?.*?\?>
-    |<!DOCTYPE(?:[^\[>]|\[.*?\])*>
-    |(?P<end></(?P<endname>[^\s>]+)\s*>)
-    |(?P<start><(?P<name>[^\s/>!?]+)(?:\s+[^\s=/>]+\s*=\s*(?:"[^"]*"|'[^']*'))*\s*(?P<empty>/?)>)
-    """,
-    re.S | re.X,
-)
-_ATTR = re.compile(r"""\s([^\s=/>]+)(\s*=\s*)("([^"]*)"|'([^']*)')""")
-
-
-@dataclass
-class _Span:
-    name: str
-    start: int  # offset of "<"
-    head_end: int  # offset after the start tag's ">"
-    end: int = -1  # offset after the end tag's ">" (= head_end for <x/>)
-    inner_end: int = -1  # offset of "</" (= head_end for <x/>)
-
-
-def _scan(text: str) -> list[_Span]:
-    """Element spans in document order (the order of lxml's ``iter()``)."""
-    spans: list[_Span] = []
-    stack: list[_Span] = []
-    pos = text.find("<")
-    while pos >= 0:
-        m = _TOKEN.match(text, pos)
-        if m is None:
-            raise ValueError(f"unrecognised markup at offset {pos}")
-        if m.group("start"):
-            span = _Span(m.group("name"), pos, m.end())
-            spans.append(span)
-            if m.group("empty"):
-                span.end = span.inner_end = m.end()
-            else:
-                stack.append(span)
-        elif m.group("end"):
-            if not stack or stack[-1].name != m.group("endname"):
-                raise ValueError(f"unbalanced end tag at offset {pos}")
-            span = stack.pop()
-            span.inner_end, span.end = pos, m.end()
-        pos = text.find("<", m.end())
-    if stack:
-        raise ValueError("unclosed elements")
-    return spans
-
-
-# --------------------------------------------------------------------------------------------
 # Number formatting and start-tag edits.
+
+_ATTR = re.compile(r"""\s([^\s=/>]+)(\s*=\s*)("([^"]*)"|'([^']*)')""")
 
 
 def _num(x: float) -> str:
@@ -179,18 +146,6 @@ def _set_attrs(
     return tag
 
 
-def _attr_values(value: str | None, n: int, what: str, where: str) -> np.ndarray:
-    if value is None:
-        return np.zeros(n)
-    try:
-        arr = np.array([float(v) for v in value.split()])
-    except ValueError:
-        raise ModelError(f"{where}: {what}={value!r} is not {n} numbers") from None
-    if arr.size != n:
-        raise ModelError(f"{where}: {what}={value!r} is not {n} numbers")
-    return arr
-
-
 def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
     import pinocchio as pin
 
@@ -233,110 +188,7 @@ def _check_physical(m: float, inertia_c: np.ndarray, scale: float, where: str, h
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass
-class _Urdf:
-    path: Path
-    text: str
-    raw: bytes
-    bom: bool
-    encoding: str
-    tree: Any
-    elements: list[Any]
-    spans: list[_Span]
-    links: dict[str, Any]
-    joints: dict[str, Any]
-
-
-def _parse(path: Path) -> _Urdf:
-    from lxml import etree
-
-    source = str(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise ModelError(f"{source}: no such URDF file", file=source) from None
-    except OSError as err:
-        raise ModelError(f"{source}: cannot read ({err.strerror})", file=source) from None
-    if not raw.strip():
-        raise ModelError(f"{source}: empty file, not a URDF", file=source)
-    parser = etree.XMLParser(
-        remove_blank_text=False, remove_comments=False, resolve_entities=False, no_network=True
-    )
-    try:
-        root = etree.fromstring(raw, parser)
-    except etree.XMLSyntaxError as err:
-        msg = str(err.msg or err).splitlines()[0]
-        raise ModelError(
-            f"{source}: not a valid URDF (line {err.lineno}: {msg}); truncated or not XML?",
-            file=source,
-        ) from None
-    if etree.QName(root).localname != "robot":
-        raise ModelError(
-            f"{source}: not a URDF (root element is <{root.tag}>, not <robot>)", file=source
-        )
-    tree = root.getroottree()
-    encoding = tree.docinfo.encoding or "utf-8"
-    bom = raw.startswith(b"\xef\xbb\xbf")
-    try:
-        text = raw.decode("utf-8-sig" if bom else encoding)
-    except (LookupError, UnicodeDecodeError) as err:
-        raise ModelError(f"{source}: cannot decode as {encoding} ({err})", file=source) from None
-    elements = [e for e in root.iter() if isinstance(e.tag, str)]
-    try:
-        spans = _scan(text)
-    except ValueError as err:
-        raise ModelError(f"{source}: cannot locate the XML elements ({err})", file=source) from None
-    if len(spans) != len(elements) or any(
-        etree.QName(e).localname != s.name.rpartition(":")[2]
-        for e, s in zip(elements, spans, strict=False)
-    ):
-        raise ModelError(
-            f"{source}: XML constructs (entities or DTD) that dynid cannot edit in place",
-            file=source,
-        )
-    links = {e.get("name"): e for e in root.findall("link")}
-    joints = {e.get("name"): e for e in root.findall("joint")}
-    return _Urdf(path, text, raw, bom, encoding, tree, elements, spans, links, joints)
-
-
-def check_urdf(path: str | os.PathLike[str]) -> None:
-    """Raise a one-line :class:`ModelError` unless ``path`` is a readable, well-formed URDF.
-
-    A quiet pre-check for loaders: Pinocchio's URDF parser (urdfdom) prints its own multi-line
-    complaints to stderr before failing, which a command line should not show.
-
-    Raises:
-        ModelError: missing, unreadable or empty file; malformed or truncated XML (with the
-            line); a root element other than ``<robot>``.
-    """
-    _parse(Path(path))
-
-
-def _inertial_values(link: Any, where: str) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-    """(mass, origin xyz, origin rpy, inertia matrix in the origin frame) of a link's inertial."""
-    inertial = link.find("inertial")
-    if inertial is None:
-        return 0.0, np.zeros(3), np.zeros(3), np.zeros((3, 3))
-    origin = inertial.find("origin")
-    xyz = _attr_values(None if origin is None else origin.get("xyz"), 3, "xyz", where)
-    rpy = _attr_values(None if origin is None else origin.get("rpy"), 3, "rpy", where)
-    mass_el = inertial.find("mass")
-    mass = _attr_values(None if mass_el is None else mass_el.get("value"), 1, "mass", where)[0]
-    el = inertial.find("inertia")
-    vals = {
-        k: _attr_values(None if el is None else el.get(k), 1, k, where)[0] for k in _INERTIA_KEYS
-    }
-    inertia = np.array(
-        [
-            [vals["ixx"], vals["ixy"], vals["ixz"]],
-            [vals["ixy"], vals["iyy"], vals["iyz"]],
-            [vals["ixz"], vals["iyz"], vals["izz"]],
-        ]
-    )
-    return float(mass), xyz, rpy, inertia
-
-
-def _fixed_descendants(urdf: _Urdf, link: str) -> list[str]:
+def _fixed_descendants(urdf: UrdfDocument, link: str) -> list[str]:
     children: dict[str, list[tuple[str, str]]] = {}
     for j in urdf.joints.values():
         parent, child = j.find("parent"), j.find("child")
@@ -351,7 +203,7 @@ def _fixed_descendants(urdf: _Urdf, link: str) -> list[str]:
     return out
 
 
-def _merged_links(urdf: _Urdf, moving: Iterable[str]) -> dict[str, str]:
+def _merged_links(urdf: UrdfDocument, moving: Iterable[str]) -> dict[str, str]:
     """Links fixed to a moving link whose inertial carries mass: link → the moving link."""
     merged = {}
     for link in moving:
@@ -359,7 +211,7 @@ def _merged_links(urdf: _Urdf, moving: Iterable[str]) -> dict[str, str]:
             el = urdf.links.get(child)
             if el is None or el.find("inertial") is None:
                 continue
-            mass, _, _, inertia = _inertial_values(el, f"{urdf.path}: link {child}")
+            mass, _, _, inertia = inertial_values(el, f"{urdf.path}: link {child}")
             if mass != 0 or np.any(inertia != 0):
                 merged[child] = link
     return merged
@@ -399,21 +251,19 @@ def _link_values(
     frame[np.abs(frame) < 1e-13 * scale] = 0.0
     cells = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
     values = {"xyz": list(c), "value": [m]}
-    values.update({k: [frame[a, b]] for k, (a, b) in zip(_INERTIA_KEYS, cells, strict=True)})
+    values.update({k: [frame[a, b]] for k, (a, b) in zip(INERTIA_KEYS, cells, strict=True)})
     # Recomputing c and I_C costs a few ulps: such differences keep the file's spelling.
     tols = {"xyz": 1e-12 * float(np.max(np.abs(c))), "value": 1e-12 * m}
-    tols.update(dict.fromkeys(_INERTIA_KEYS, 1e-12 * float(np.max(np.abs(frame)))))
+    tols.update(dict.fromkeys(INERTIA_KEYS, 1e-12 * float(np.max(np.abs(frame)))))
     return values, tols
 
 
-def _reduced(model: Any, lock: Mapping[str, float]) -> Any:
-    from dynid.robot import _robot_from_model
-
-    return _robot_from_model(model, None, (), dict(lock)).model
+def _reduced(model: pinocchio.Model, lock: Mapping[str, float]) -> pinocchio.Model:
+    return robot_from_model(model, lock=lock).model
 
 
 def _friction_table(
-    friction: Any, joint_names: Sequence[str]
+    friction: Friction | None, joint_names: Sequence[str]
 ) -> dict[str, tuple[float | None, float | None]]:
     """Normalize ``friction`` to {joint: (viscous or None, Coulomb or None)}."""
     if friction is None:
@@ -446,10 +296,10 @@ def _friction_table(
 
 def render_identified_urdf(
     urdf_in: str | os.PathLike[str],
-    robot: Any,
-    body_params: Any,
+    robot: Robot,
+    body_params: ArrayLike,
     *,
-    friction: Any = None,
+    friction: Friction | None = None,
     fixed_links: FixedLinks = "merge",
     allow_nonphysical: bool = False,
 ) -> str:
@@ -460,20 +310,20 @@ def render_identified_urdf(
 
 def _render(
     urdf_in: str | os.PathLike[str],
-    robot: Any,
-    body_params: Any,
-    friction: Any,
+    robot: Robot,
+    body_params: ArrayLike,
+    friction: Friction | None,
     fixed_links: FixedLinks,
     allow_nonphysical: bool,
-) -> tuple[str, _Urdf]:
+) -> tuple[str, UrdfDocument]:
     import pinocchio as pin
 
     path = Path(urdf_in)
     source = str(path)
     if fixed_links not in ("merge", "keep"):
         raise InputError(f"fixed_links must be 'merge' or 'keep', not {fixed_links!r}")
-    urdf = _parse(path)
-    lock = dict(getattr(robot, "locked", {}) or {})
+    urdf = read_urdf(path)
+    lock = dict(robot.locked)
     names = tuple(robot.joint_names)
     nb = len(names)
     params = np.asarray(body_params, dtype=float)
@@ -490,7 +340,7 @@ def _render(
         raise InputError(f"body_params row {row} ({names[row]}) has NaN or Inf values", row=row)
     table = _friction_table(friction, names)
 
-    def build(text: str) -> Any:
+    def build(text: str) -> pinocchio.Model:
         try:
             return _reduced(pin.buildModelFromXML(text), lock)
         except (RuntimeError, ValueError) as err:
@@ -533,7 +383,7 @@ def _render(
         else:
             where_hint = ""
         el = urdf.links[link]
-        _, _, rpy, _ = _inertial_values(el, where)
+        _, _, rpy, _ = inertial_values(el, where)
         values, tols = _link_values(
             params[i] - others[i], rpy, allow_nonphysical, where, where_hint
         )
@@ -572,14 +422,14 @@ Edit = tuple[int, int, str]  # replace text[a:b] by s
 class _Editor:
     """Text edits of one URDF, in the file's own newline and indentation style."""
 
-    def __init__(self, urdf: _Urdf) -> None:
+    def __init__(self, urdf: UrdfDocument) -> None:
         self.urdf = urdf
         self.text = urdf.text
         self.index = {id(e): k for k, e in enumerate(urdf.elements)}
         self.newline = "\r\n" if "\r\n" in urdf.text else "\n"
         self.unit = self._indent_unit()
 
-    def span(self, element: Any) -> _Span:
+    def span(self, element: etree._Element) -> ElementSpan:
         return self.urdf.spans[self.index[id(element)]]
 
     def _indent_unit(self) -> str:
@@ -591,7 +441,7 @@ class _Editor:
                 return inner[len(outer) :]
         return "  "
 
-    def child_indent(self, element: Any) -> str:
+    def child_indent(self, element: etree._Element) -> str:
         kids = [e for e in element if isinstance(e.tag, str)]
         if kids:
             indent = _indent_of(self.text, self.span(kids[0]).start)
@@ -599,7 +449,7 @@ class _Editor:
                 return indent
         return _indent_of(self.text, self.span(element).start) + self.unit
 
-    def insert_child(self, parent: Any, snippet: str, first: bool) -> Edit:
+    def insert_child(self, parent: etree._Element, snippet: str, first: bool) -> Edit:
         """Insert ``snippet`` (its later lines already indented) as a child of ``parent``."""
         span = self.span(parent)
         indent = self.child_indent(parent)
@@ -614,7 +464,7 @@ class _Editor:
 
     def set_child(
         self,
-        parent: Any,
+        parent: etree._Element,
         tag: str,
         values: Mapping[str, Sequence[float]],
         tols: Mapping[str, float],
@@ -630,11 +480,11 @@ class _Editor:
         return self.insert_child(parent, f"<{tag} {attrs}/>", first)
 
     def inertial(
-        self, link: Any, values: Mapping[str, Sequence[float]], tols: Mapping[str, float]
+        self, link: etree._Element, values: Mapping[str, Sequence[float]], tols: Mapping[str, float]
     ) -> list[Edit]:
         """Edits writing ``values`` (xyz, value, ixx..izz) into ``link``'s ``<inertial>``."""
         inertial = link.find("inertial")
-        inertia = {k: values[k] for k in _INERTIA_KEYS}
+        inertia = {k: values[k] for k in INERTIA_KEYS}
         empty = inertial is not None and not any(isinstance(e.tag, str) for e in inertial)
         if inertial is None or empty:
             indent = self.child_indent(link)
@@ -662,7 +512,7 @@ class _Editor:
             joined[(a, b)] = joined.get((a, b), "") + text if a == b else text
         return [(a, b, text) for (a, b), text in joined.items()]
 
-    def replace(self, element: Any, text: str) -> Edit:
+    def replace(self, element: etree._Element, text: str) -> Edit:
         span = self.span(element)
         return (span.start, span.end, text)
 
@@ -673,14 +523,14 @@ class _Editor:
         return text
 
 
-def _encode(text: str, urdf: _Urdf) -> bytes:
+def _encode(text: str, urdf: UrdfDocument) -> bytes:
     return (b"\xef\xbb\xbf" if urdf.bom else b"") + text.encode(urdf.encoding)
 
 
 def _verify(
     text: str,
-    urdf: _Urdf,
-    build: Any,
+    urdf: UrdfDocument,
+    build: Callable[[str], pinocchio.Model],
     params: np.ndarray,
     skip: np.ndarray,
     table: Mapping[str, tuple[float | None, float | None]],
@@ -716,10 +566,10 @@ def _verify(
 def write_identified_urdf(
     urdf_in: str | os.PathLike[str] | None,
     out: str | os.PathLike[str],
-    robot: Any,
-    body_params: Any,
+    robot: Robot,
+    body_params: ArrayLike,
     *,
-    friction: Any = None,
+    friction: Friction | None = None,
     fixed_links: FixedLinks = "merge",
     allow_nonphysical: bool = False,
     protect: Sequence[str | os.PathLike[str]] = (),
@@ -754,7 +604,7 @@ def write_identified_urdf(
         InputError: ``out`` equal to an input; wrong shapes; NaN values.
     """
     if urdf_in is None:
-        urdf_in = getattr(robot, "urdf_path", None)
+        urdf_in = robot.urdf_path
         if urdf_in is None:
             raise InputError("the robot has no URDF file; pass urdf_in")
     check_not_input(out, [urdf_in, *protect])
