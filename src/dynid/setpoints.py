@@ -24,11 +24,18 @@ import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from dynid.control import default_gains
+from dynid.dynamics import gravity_torque, inverse_dynamics
 from dynid.exceptions import ConstraintError, InputError, JointMismatchError, LogFormatError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from dynid.robot import Robot
 
 __all__ = [
     "DEFAULT_CUTOFF",
@@ -43,7 +50,7 @@ __all__ = [
 DEFAULT_CUTOFF = 25.0
 
 
-def _vector(name: str, value: Any, n: int | None = None) -> np.ndarray:
+def _vector(name: str, value: ArrayLike, n: int | None = None) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0 and n is not None:
         arr = np.full(n, float(arr))
@@ -83,7 +90,7 @@ class Setpoint(abc.ABC):
         """Number of joints n."""
 
     @abc.abstractmethod
-    def position(self, t: Any) -> np.ndarray:
+    def position(self, t: ArrayLike) -> np.ndarray:
         """Set-point positions at times ``t`` (K,) [s] → (K, n) [rad]."""
 
     @property
@@ -96,7 +103,7 @@ class Setpoint(abc.ABC):
         return {"type": type(self).__name__}
 
     @staticmethod
-    def _times(t: Any) -> np.ndarray:
+    def _times(t: ArrayLike) -> np.ndarray:
         arr = np.asarray(t, dtype=float).reshape(-1)
         if not np.all(np.isfinite(arr)):
             raise InputError("set-point evaluated at non-finite times")
@@ -128,10 +135,10 @@ class StepSetpoint(Setpoint):
 
     def __init__(
         self,
-        initial: Any,
-        times: Any,
-        levels: Any,
-        cutoff: Any = DEFAULT_CUTOFF,
+        initial: ArrayLike,
+        times: ArrayLike,
+        levels: ArrayLike,
+        cutoff: ArrayLike = DEFAULT_CUTOFF,
         joint_names: Sequence[str] | None = None,
     ) -> None:
         self.initial = _vector("initial", initial)
@@ -167,7 +174,7 @@ class StepSetpoint(Setpoint):
         """Number of joints n."""
         return int(self.initial.size)
 
-    def position(self, t: Any) -> np.ndarray:
+    def position(self, t: ArrayLike) -> np.ndarray:
         """Set-point at times ``t`` (K,) [s] → (K, n) [rad]."""
         t = self._times(t)
         out = np.empty((t.size, self.n_joints))
@@ -179,7 +186,7 @@ class StepSetpoint(Setpoint):
             out[a : a + chunk] = self.initial + np.einsum("kmn,mn->kn", response, self._jumps)
         return out
 
-    def velocity(self, t: Any) -> np.ndarray:
+    def velocity(self, t: ArrayLike) -> np.ndarray:
         """Set-point rate at times ``t`` (K,) [s] → (K, n) [rad/s] (right derivative at steps)."""
         t = self._times(t)
         elapsed = t[:, None, None] - self.times[None]
@@ -202,14 +209,14 @@ class StepSetpoint(Setpoint):
     @classmethod
     def default(
         cls,
-        robot: Any,
+        robot: Robot,
         duration: float,
         *,
-        center: Any = None,
-        amplitude: Any = None,
+        center: ArrayLike | None = None,
+        amplitude: ArrayLike | None = None,
         period: float | None = None,
         cutoff: float = DEFAULT_CUTOFF,
-        kp: Any = None,
+        kp: ArrayLike | None = None,
         natural_frequency: float | None = None,
         torque_fraction: float = 0.6,
         seed: int = 0,
@@ -237,7 +244,7 @@ class StepSetpoint(Setpoint):
             period: time between two steps of a joint [s].
             cutoff: limit frequency ω_g of the low-pass [rad/s].
             kp: the proportional gains the steps are meant for (n,) [N·m/rad] (default:
-                :func:`dynid.simulate.default_gains` at the centre).
+                :func:`dynid.control.default_gains` at the centre).
             natural_frequency: ω_n of those default gains [rad/s] (default: the simulator's).
             torque_fraction: share of the torque budget a step may use.
             seed: seed of the level draws.
@@ -246,8 +253,6 @@ class StepSetpoint(Setpoint):
             ConstraintError: if the centre is outside the joint limits or gravity alone exceeds
                 an effort limit there.
         """
-        from dynid.simulate import default_gains
-
         n = robot.nq
         if not duration > 0:
             raise InputError(f"duration must be > 0 [s], got {duration}")
@@ -278,10 +283,8 @@ class StepSetpoint(Setpoint):
         return cls(center, times, levels, cutoff, joint_names=robot.joint_names)
 
 
-def _torque_budget(robot: Any, q: np.ndarray) -> np.ndarray:
+def _torque_budget(robot: Robot, q: np.ndarray) -> np.ndarray:
     """Effort limit minus |gravity torque| at ``q``, per joint [N·m] (inf without a limit)."""
-    from dynid.dynamics import gravity_torque
-
     effort = np.where(robot.effort_limit > 0, robot.effort_limit, np.inf)
     budget = effort - np.abs(gravity_torque(robot.model, robot.data, q))
     if np.any(budget <= 0):
@@ -295,7 +298,10 @@ def _torque_budget(robot: Any, q: np.ndarray) -> np.ndarray:
 
 
 def _center_amplitude(
-    robot: Any, center: Any, amplitude: Any, default_amplitude: float
+    robot: Robot,
+    center: ArrayLike | None,
+    amplitude: ArrayLike | None,
+    default_amplitude: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Centre and amplitude of a default excitation, kept inside 80 % of the joint ranges."""
     n = robot.nq
@@ -345,9 +351,9 @@ class FourierSetpoint(Setpoint):
 
     def __init__(
         self,
-        center: Any,
-        sine: Any,
-        cosine: Any,
+        center: ArrayLike,
+        sine: ArrayLike,
+        cosine: ArrayLike,
         base_frequency: float,
         joint_names: Sequence[str] | None = None,
     ) -> None:
@@ -383,7 +389,7 @@ class FourierSetpoint(Setpoint):
         """Highest frequency in the set-point, Hω_f [rad/s]."""
         return self.harmonics * self.base_frequency
 
-    def derivative(self, t: Any, order: int = 0) -> np.ndarray:
+    def derivative(self, t: ArrayLike, order: int = 0) -> np.ndarray:
         r"""Derivative of the given order at times ``t`` (K,) [s] → (K, n) [rad/s^order].
 
         With :math:`a\sin\theta + b\cos\theta = \mathrm{Re}((b - ia)e^{i\theta})`, the series
@@ -405,15 +411,15 @@ class FourierSetpoint(Setpoint):
             out += self.center
         return out
 
-    def position(self, t: Any) -> np.ndarray:
+    def position(self, t: ArrayLike) -> np.ndarray:
         """Set-point at times ``t`` (K,) [s] → (K, n) [rad]."""
         return self.derivative(t, 0)
 
-    def velocity(self, t: Any) -> np.ndarray:
+    def velocity(self, t: ArrayLike) -> np.ndarray:
         """Set-point rate (K, n) [rad/s]."""
         return self.derivative(t, 1)
 
-    def acceleration(self, t: Any) -> np.ndarray:
+    def acceleration(self, t: ArrayLike) -> np.ndarray:
         """Set-point acceleration (K, n) [rad/s²]."""
         return self.derivative(t, 2)
 
@@ -430,11 +436,11 @@ class FourierSetpoint(Setpoint):
     @classmethod
     def default(
         cls,
-        robot: Any,
+        robot: Robot,
         duration: float,
         *,
-        center: Any = None,
-        amplitude: Any = None,
+        center: ArrayLike | None = None,
+        amplitude: ArrayLike | None = None,
         harmonics: int | None = None,
         max_frequency: float = 6.0,
         velocity_fraction: float = 0.5,
@@ -468,8 +474,6 @@ class FourierSetpoint(Setpoint):
             ConstraintError: no harmonic below ``max_frequency`` for this duration, or gravity
                 alone exceeds an effort limit at the centre.
         """
-        from dynid.dynamics import inverse_dynamics
-
         n = robot.nq
         if not duration > 0:
             raise InputError(f"duration must be > 0 [s], got {duration}")
@@ -547,10 +551,10 @@ class TrajectorySetpoint(Setpoint):
 
     def __init__(
         self,
-        t: Any,
-        q: Any,
-        dq: Any = None,
-        ddq: Any = None,
+        t: ArrayLike,
+        q: ArrayLike,
+        dq: ArrayLike | None = None,
+        ddq: ArrayLike | None = None,
         joint_names: Sequence[str] | None = None,
         source: str | None = None,
     ) -> None:
@@ -608,7 +612,7 @@ class TrajectorySetpoint(Setpoint):
         """Time of the last sample [s] (the simulation starts at t = 0)."""
         return float(self.t[-1])
 
-    def position(self, t: Any) -> np.ndarray:
+    def position(self, t: ArrayLike) -> np.ndarray:
         """Set-point at times ``t`` (K,) [s] → (K, n) [rad]."""
         t = np.clip(self._times(t), self.t[0], self.t[-1])
         return np.asarray(self._spline(t), dtype=float).reshape(t.size, self.n_joints)

@@ -24,16 +24,35 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any
+from collections.abc import Callable
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dynid.dynamics import COULOMB_EPS, gravity_torque, mass_matrix
-from dynid.exceptions import InputError, JointMismatchError, SimulationError
+from dynid.control import (
+    CONTROLLERS,
+    DEFAULT_DAMPING_RATIO,
+    DEFAULT_MAX_SAG,
+    DEFAULT_NATURAL_FREQUENCY,
+    check_gains,
+    default_gains,
+    static_equilibrium,
+)
+from dynid.dynamics import COULOMB_EPS, gravity_torque
+from dynid.exceptions import ConstraintError, InputError, JointMismatchError, SimulationError
 from dynid.logs import Log
 from dynid.measurement import Measurement
 from dynid.setpoints import FourierSetpoint, Setpoint, StepSetpoint, TrajectorySetpoint
 
+if TYPE_CHECKING:
+    import pinocchio
+    from numpy.typing import ArrayLike
+
+    from dynid.robot import Robot
+
+# The controller's constants, gains and rest pose live in dynid.control; they are re-exported here,
+# where they were first defined (``from dynid.simulate import default_gains`` keeps working).
 __all__ = [
     "CONTROLLERS",
     "DEFAULT_DAMPING_RATIO",
@@ -45,20 +64,6 @@ __all__ = [
     "static_equilibrium",
 ]
 
-CONTROLLERS = ("continuous", "discrete")
-
-#: Closed-loop natural frequency ω_n of the default gains [rad/s]: a step settles in about
-#: 4/(ζω_n) ≈ 1.6 s, within the default step period (4 s), while the torques of the default
-#: excitations stay inside the effort limits of arm4 and UR5 (PD torque ≈ ω_n² M_jj × step).
-DEFAULT_NATURAL_FREQUENCY = 5.0
-
-#: Damping ratio ζ of the default gains: under-damped, so that the steps excite visible
-#: oscillations (information on the inertias), but well damped.
-DEFAULT_DAMPING_RATIO = 0.5
-
-#: Largest static sag under gravity that the default gains allow [rad] (see default_gains).
-DEFAULT_MAX_SAG = 0.2
-
 #: The integration stops when a joint speed exceeds this multiple of its velocity limit (or
 #: 1e4 rad/s for joints without a usable one): no physical motion of the robot gets there.
 DIVERGENCE_FACTOR = 100.0
@@ -67,101 +72,8 @@ DIVERGENCE_FACTOR = 100.0
 _CHECK_EVERY = 200
 
 
-def default_gains(
-    robot: Any,
-    q: Any = None,
-    natural_frequency: float = DEFAULT_NATURAL_FREQUENCY,
-    damping_ratio: float = DEFAULT_DAMPING_RATIO,
-    *,
-    max_sag: float | None = DEFAULT_MAX_SAG,
-) -> tuple[np.ndarray, np.ndarray]:
-    r"""PD gains scaled to the robot from its joint-space inertia and its gravity load.
-
-    Each joint is treated as a decoupled second-order system with the diagonal inertia
-    :math:`M_{jj}(q)` at the start pose:
-
-    .. math:: K_{pj} = \omega_n^2 M_{jj} + \hat g_j / \delta, \qquad
-        K_{dj} = 2\zeta\sqrt{K_{pj} M_{jj}}
-
-    The first term of :math:`K_p` sets the bandwidth ω_n; the second keeps the static sag
-    :math:`|g_j|/K_{pj}` of eq. (24) (no gravity compensation) below δ = ``max_sag``, with
-    :math:`\hat g_j` the largest |g_j| over the start pose and 64 poses drawn (fixed seed) within
-    the joint limits. Without it a light distal joint, whose inertia is small but whose gravity
-    load is not, would hang far below its set-point. ``K_d`` gives the damping ratio ζ with the
-    full ``K_p``.
-
-    Args:
-        robot: the :class:`~dynid.robot.Robot`.
-        q: pose at which M is evaluated, (n,) [rad] (default: Pinocchio's neutral pose).
-        natural_frequency: ω_n [rad/s].
-        damping_ratio: ζ (dimensionless).
-        max_sag: δ [rad]; ``None`` drops the gravity term (e.g. with gravity feed-forward).
-
-    Returns:
-        K_p (n,) [N·m/rad] and K_d (n,) [N·m·s/rad].
-    """
-    import pinocchio as pin
-
-    if not (natural_frequency > 0 and damping_ratio >= 0):
-        raise InputError(
-            f"natural frequency must be > 0 and damping ratio >= 0, got "
-            f"{natural_frequency}, {damping_ratio}"
-        )
-    model, data = robot.model, robot.data
-    q = pin.neutral(model) if q is None else np.asarray(q, dtype=float)
-    mjj = np.diag(mass_matrix(model, data, q)).copy()
-    kp = natural_frequency**2 * mjj
-    if max_sag is not None:
-        if not max_sag > 0:
-            raise InputError(f"max_sag must be > 0 [rad], got {max_sag}")
-        lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
-        hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
-        poses = np.random.default_rng(0).uniform(lo, hi, size=(64, robot.nq))
-        load = np.abs(gravity_torque(model, data, np.vstack([q, poses]))).max(axis=0)
-        kp = kp + load / max_sag
-    return kp, 2.0 * damping_ratio * np.sqrt(kp * mjj)
-
-
-def static_equilibrium(
-    robot: Any, setpoint_q: Any, kp: Any, *, gravity_feedforward: bool = False
-) -> np.ndarray:
-    r"""Rest pose of the PD loop for a constant set-point: :math:`K_p(\varphi_r - q) = g(q)`.
-
-    With gravity feed-forward the rest pose is the set-point itself.
-
-    Args:
-        robot: the :class:`~dynid.robot.Robot`.
-        setpoint_q: constant set-point (n,) [rad].
-        kp: proportional gains (n,) [N·m/rad].
-        gravity_feedforward: whether the controller adds g(q).
-
-    Raises:
-        SimulationError: if no rest pose is found (gains too weak to hold the arm).
-    """
-    from scipy.optimize import root
-
-    r = np.asarray(setpoint_q, dtype=float)
-    if gravity_feedforward:
-        return r.copy()
-    kp = np.asarray(kp, dtype=float)
-    model, data = robot.model, robot.data
-
-    def residual(q: np.ndarray) -> np.ndarray:
-        return kp * (r - q) - gravity_torque(model, data, q)
-
-    sol = root(residual, r, method="hybr", options={"xtol": 1e-13})
-    scale = np.maximum(np.abs(kp), 1e-12)
-    # Residual expressed as a position error [rad]: 1e-9 rad is far below any sensor's LSB.
-    if not sol.success or np.max(np.abs(residual(sol.x)) / scale) > 1e-9:
-        raise SimulationError(
-            f"no rest pose of the PD loop near the set-point {r.round(4).tolist()} "
-            f"({sol.message}); raise kp or enable gravity feed-forward, or pass q0"
-        )
-    return np.asarray(sol.x, dtype=float)
-
-
 def default_setpoint(
-    robot: Any,
+    robot: Robot,
     excitation: str = "steps",
     duration: float = 20.0,
     *,
@@ -185,18 +97,7 @@ def default_setpoint(
     raise InputError(f"unknown excitation {excitation!r}; use 'steps' or 'fourier'")
 
 
-def _gain(name: str, value: Any, n: int) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 0:
-        arr = np.full(n, float(arr))
-    if arr.shape != (n,):
-        raise InputError(f"{name} has shape {np.shape(value)}, expected a scalar or ({n},)")
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise InputError(f"{name} must be finite and >= 0, got {arr.tolist()}")
-    return arr
-
-
-def _matching_setpoint(robot: Any, setpoint: Setpoint) -> Setpoint:
+def _matching_setpoint(robot: Robot, setpoint: Setpoint) -> Setpoint:
     if not isinstance(setpoint, Setpoint):
         raise InputError(f"setpoint must be a dynid Setpoint, got {type(setpoint).__name__}")
     names = setpoint.joint_names
@@ -217,7 +118,7 @@ def _matching_setpoint(robot: Any, setpoint: Setpoint) -> Setpoint:
     return setpoint
 
 
-def _check_setpoint_values(robot: Any, r: np.ndarray, t: np.ndarray) -> None:
+def _check_setpoint_values(robot: Robot, r: np.ndarray, t: np.ndarray) -> None:
     bad = np.argwhere(~np.isfinite(r))
     if bad.size:
         k, j = (int(i) for i in bad[0])
@@ -230,8 +131,6 @@ def _check_setpoint_values(robot: Any, r: np.ndarray, t: np.ndarray) -> None:
     out = (r < lower - tol) | (r > upper + tol)
     if np.any(out):
         k, j = (int(i) for i in np.argwhere(out)[0])
-        from dynid.exceptions import ConstraintError
-
         raise ConstraintError(
             f"set-point of joint {robot.joint_names[j]} is {r[k, j]:.6g} at t = {t[k]:.6g} s, "
             f"outside the joint limits [{lower[j]:.6g}, {upper[j]:.6g}]",
@@ -240,20 +139,20 @@ def _check_setpoint_values(robot: Any, r: np.ndarray, t: np.ndarray) -> None:
 
 
 def simulate(
-    robot: Any,
+    robot: Robot,
     setpoint: Setpoint,
     duration: float | None = None,
     *,
     dt: float = 1e-3,
-    kp: Any = None,
-    kd: Any = None,
+    kp: ArrayLike | None = None,
+    kd: ArrayLike | None = None,
     gravity_feedforward: bool = False,
     controller: str = "continuous",
     substeps: int = 1,
     measurement: Measurement | None = None,
     seed: int = 0,
-    q0: Any = None,
-    dq0: Any = None,
+    q0: ArrayLike | None = None,
+    dq0: ArrayLike | None = None,
     natural_frequency: float = DEFAULT_NATURAL_FREQUENCY,
     damping_ratio: float = DEFAULT_DAMPING_RATIO,
     eps: float = COULOMB_EPS,
@@ -352,8 +251,8 @@ def simulate(
         )
         kp = kp_def if kp is None else kp
         kd = kd_def if kd is None else kd
-    kp = _gain("kp", kp, n)
-    kd = _gain("kd", kd, n)
+    kp = check_gains("kp", kp, n)
+    kd = check_gains("kd", kd, n)
 
     if q0 is None:
         q0 = static_equilibrium(robot, r0, kp, gravity_feedforward=gravity_feedforward)
@@ -482,9 +381,9 @@ class _Integrator:
 
     def __init__(
         self,
-        pin: Any,
-        model: Any,
-        data: Any,
+        pin: ModuleType,
+        model: pinocchio.Model,
+        data: pinocchio.Data,
         n: int,
         h: float,
         kp: np.ndarray,
@@ -542,7 +441,7 @@ class _Integrator:
         steps: int,
         substeps: int,
         zlog: np.ndarray,
-        check: Any,
+        check: Callable[[int, int], None],
     ) -> None:
         """Integrate ``steps`` samples from x0; row k of ``zlog`` gets z at the start of sample k.
 
@@ -591,7 +490,12 @@ class _Integrator:
         check(last, steps + 1)
 
     def _run_fast(
-        self, z: np.ndarray, bz: np.ndarray, steps: int, zlog: np.ndarray, check: Any
+        self,
+        z: np.ndarray,
+        bz: np.ndarray,
+        steps: int,
+        zlog: np.ndarray,
+        check: Callable[[int, int], None],
     ) -> int:
         """The default case (continuous PD, no Coulomb friction or feed-forward, no substeps).
 
