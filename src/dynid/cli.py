@@ -15,7 +15,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from dynid import __version__
+from dynid._version import __version__
 from dynid.exceptions import DynidError, DynidWarning
 
 __all__ = ["build_parser", "main"]
