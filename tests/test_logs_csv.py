@@ -209,3 +209,67 @@ def test_latin1_text_and_trailing_delimiters_are_read(tmp_path):
     log = read_log(path)
     np.testing.assert_array_equal(log.t, [0.0, 0.001])
     assert log.meta["ignored_columns"] == ["temp", ""]
+
+
+# --------------------------------------------------------------------------------------------
+# The vectorised '%.17g' writer against Python's own formatting (correctly rounded, dtoa).
+
+
+def _python_text(values):
+    """What numpy.savetxt(fmt="%.17g", delimiter=",") writes: Python's '%' per row."""
+    row = ",".join(["%.17g"] * values.shape[1]) + "\n"
+    return "".join(row % tuple(r) for r in values.tolist()).encode()
+
+
+def _hard_values():
+    rng = np.random.default_rng(7)
+    tens = np.array([float(f"1e{k}") for k in range(-323, 309)])
+    twos = 2.0 ** np.arange(-1074, 1024)
+    edges = np.concatenate([tens, twos])
+    return np.concatenate(
+        [
+            # log-uniform over the whole double range, subnormals included, both signs
+            10 ** rng.uniform(-325, 308.2, 60_000) * rng.choice([-1.0, 1.0], 60_000),
+            edges,
+            np.nextafter(edges, 0),
+            np.nextafter(edges, np.inf),
+            # 17-digit rounding ties and near-ties: odd multiples of powers of two
+            np.array([k * 2.0**-j for k in range(1, 400, 2) for j in range(0, 70, 3)]),
+            np.arange(-2000, 2000, dtype=float),
+            np.arange(20_001) * 1e-3,  # time stamps
+            np.round(rng.normal(size=5000) * 65536 / (2 * np.pi)) * (2 * np.pi / 65536),  # LSBs
+            [0.0, -0.0, np.nan, np.inf, -np.inf, 5e-324, -1.7976931348623157e308, 1e16, 1e17],
+            [0.1, 1 / 3, 2 / 3, 1e-4, 9.99999999999999955e-5, 123456789012345678.0, 1e22, 1e23],
+        ]
+    )
+
+
+@pytest.mark.parametrize("columns", [1, 7])
+def test_vectorised_text_is_pythons_percent_17g(columns):
+    from dynid.logs._format import format_rows
+
+    values = _hard_values()
+    values = values[: values.size - values.size % columns].reshape(-1, columns)
+    assert format_rows(values) == _python_text(values)
+
+
+def test_vectorised_text_reads_back_exactly():
+    from dynid.logs._format import format_rows
+
+    values = _hard_values()
+    values = values[np.isfinite(values)]
+    text = format_rows(values[:, None]).decode().split()
+    np.testing.assert_array_equal(np.array([float(s) for s in text]), values)
+
+
+def test_written_file_is_what_numpy_savetxt_writes(tmp_path):
+    log = random_log(3, k=2000)
+    log.q[0, 0], log.tau[1, 1], log.dq[2, 2] = 0.0, -0.0, 1e-300  # zero, signed zero, tiny
+    path = write_csv(log, tmp_path / "log.csv")
+    header = ["t"] + [
+        f"{p}_{j}" for p in ("q", "tau", "dq", "ddq", "qtrue", "tautrue") for j in JOINTS
+    ]
+    rows = np.hstack([log.t[:, None], log.q, log.tau, log.dq, log.ddq, log.q_true, log.tau_true])
+    ref = tmp_path / "ref.csv"
+    np.savetxt(ref, rows, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+    assert path.read_bytes() == ref.read_bytes()

@@ -20,6 +20,7 @@ from dynid._io import atomic_path
 from dynid.exceptions import LogFormatError
 from dynid.logs._checks import check_finite, check_increasing
 from dynid.logs._columns import PREFIXES, TIME_NAMES, clean_name, plan_columns
+from dynid.logs._format import format_rows
 from dynid.logs.base import Log
 
 __all__ = ["read_csv", "write_csv"]
@@ -206,6 +207,10 @@ def read_csv(path: str | os.PathLike[str]) -> Log:
 def write_csv(log: Log, path: str | os.PathLike[str]) -> Path:
     """Write ``log`` as a comma-separated CSV file, atomically, with 17 significant digits.
 
+    The text is that of ``numpy.savetxt(fmt="%.17g")``, formatted by a vectorised writer
+    (:func:`dynid.logs._format.format_rows`, several times faster); every value reads back
+    exactly.
+
     Returns:
         The path written.
     """
@@ -217,8 +222,8 @@ def write_csv(log: Log, path: str | os.PathLike[str]) -> Path:
         if value is not None:
             header += [prefix + j for j in log.joint_names]
             blocks.append(value)
-    with atomic_path(path) as tmp:
-        np.savetxt(
-            tmp, np.hstack(blocks), delimiter=",", header=",".join(header), comments="", fmt="%.17g"
-        )
+    body = format_rows(np.hstack(blocks))
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(",".join(header).encode("utf-8") + b"\n")
+        fh.write(body)
     return path

@@ -1,0 +1,240 @@
+r"""Fast ``'%.17g'`` text of float arrays, vectorised with numpy (the CSV writer's number format).
+
+Python formats a double with 17 significant digits in about 1 µs; a simulated log of 20 s holds
+half a million numbers. Here the 17 digits of every value come from numpy arithmetic instead:
+
+1. :math:`E = \lfloor\log_{10}|x|\rfloor` (corrected by one where the logarithm rounds across a
+   power of ten), so that :math:`y = |x|\cdot 10^{16-E} \in [10^{16}, 10^{17})`;
+2. :math:`y` in double-double arithmetic: :math:`10^{16-E}` as a sum of two doubles (a table built
+   with exact fractions), the product by Dekker's error-free two-product (Veltkamp splitting; no
+   fused multiply-add needed), so that :math:`y = p + t` with an error of a few 1e-15;
+3. :math:`D = p + \mathrm{rint}(t)` (p is an even integer, as every double above 2⁵³, so
+   rounding half to even on t is rounding half to even on y): the 17 digits of ``'%.17g'``;
+4. the text laid out as ``%g`` does (fixed notation for :math:`-4 \le E < 17`, else exponential,
+   trailing zeros dropped) in a byte matrix, one row per value, and compressed.
+
+**Exactness.** ``D`` is the correctly rounded 17-digit decimal (the text equals Python's
+``'%.17g' % x``) unless the exact :math:`y` lies within a few 1e-15 of a half-integer that is not a
+tie; the exact ties (possible only when :math:`10^{16-E}` is an exact double) are rounded exactly,
+as the product error is then exact. Either way the text reads back as ``x``: the 17-digit grid
+spacing :math:`10^{E-16}` is at most 0.9 ulp(x), so the error stays below 0.46 ulp, inside the
+half-ulp that any correctly rounded parser (Python's ``float``, numpy's ``loadtxt``) maps back to
+``x``. Values outside [1e-200, 1e200] in magnitude (the double-double table's range), NaN and
+infinities are formatted by Python.
+"""
+
+from __future__ import annotations
+
+import sys
+from fractions import Fraction
+from functools import lru_cache
+
+import numpy as np
+
+__all__ = ["format_rows"]
+
+_SPLIT = 134217729.0  # 2**27 + 1 (Veltkamp)
+_K_MIN, _K_MAX = -190, 220  # exponents 16 - E of the power-of-ten table, E in [-204, 206]
+_FAST_MIN, _FAST_MAX = 1e-200, 1e200
+_TEN16, _TEN17 = 10**16, 10**17
+_CHUNK = 1 << 15  # values formatted at a time (the work arrays stay in cache)
+
+# Bytes of one value's text (0 = no character, removed at the end):
+#   0: sign, 1-5: "0." and up to 3 zeros (-4 <= E < 0), 6-7: unused,
+#   8-31: the digit block (24 bytes as 3 little-endian uint64 lanes): bytes 0-2 unused, digit i
+#         at byte 3 + i, the decimal point inserted by shifting the digits after it by one byte,
+#   32-36: "e", sign, 3 exponent digits, 37: the separator, 38-39: unused.
+_PREFIX, _BLOCK, _EXP, _SEP, _WIDTH = 1, 8, 32, 37, 40
+_LEAD = 3  # byte of the first digit in the block
+# "0000".."9999" as 4 ASCII bytes in one uint32 (one gather gives 4 digits); the leading digit
+# (1-9, or 0 for a zero value) alone in the last byte of its uint32.
+_QUADS = np.frombuffer("".join(f"{i:04d}" for i in range(10_000)).encode(), dtype=np.uint32)
+_FIRST = np.frombuffer(b"".join(b"\0\0\0" + str(i).encode() for i in range(10)), np.uint32)
+# Trailing decimal zeros of 0..9999 written with 4 digits (4 for 0).
+_TRAILING = np.array([4] + [4 - len(f"{i:04d}".rstrip("0")) for i in range(1, 10_000)])
+
+
+def _byte_masks() -> tuple[np.ndarray, np.ndarray]:
+    """Per byte count k = 0..24 of the block: the lanes keeping bytes < k; "." at byte k."""
+    keep = np.zeros((25, 24), dtype=np.uint8)
+    dot = np.zeros((25, 24), dtype=np.uint8)
+    for k in range(25):
+        keep[k, :k] = 0xFF
+        if k < 24:
+            dot[k, k] = ord(".")
+    return keep.view("<u8").T.copy(), dot.view("<u8").T.copy()
+
+
+_KEEP, _DOT = _byte_masks()  # (3 lanes, 25)
+
+
+@lru_cache(maxsize=1)
+def _powers_of_ten() -> tuple[np.ndarray, np.ndarray]:
+    """10^k = hi + lo for k in [_K_MIN, _K_MAX]: hi the nearest double, lo its rounding error."""
+    hi, lo = [], []
+    for k in range(_K_MIN, _K_MAX + 1):
+        exact = Fraction(10) ** k
+        h = float(exact)
+        hi.append(h)
+        lo.append(float(exact - Fraction(h)))
+    return np.array(hi), np.array(lo)
+
+
+def _split(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Veltkamp split: v = big + small, each with at most 26 significant bits."""
+    c = _SPLIT * v
+    big = c - (c - v)
+    return big, v - big
+
+
+def _scaled(a: np.ndarray, exp10: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The scaled value y = a·10^(16 - exp10) as p + t (p rounded, t the rest, a few 1e-15 off)."""
+    hi, lo = _powers_of_ten()
+    k = 16 - _K_MIN - exp10
+    ph, pl = hi[k], lo[k]
+    p = a * ph
+    ab, as_ = _split(a)
+    pb, ps = _split(ph)
+    err = ((ab * pb - p) + ab * ps + as_ * pb) + as_ * ps  # exact: a·ph = p + err (Dekker)
+    return p, err + a * pl
+
+
+def _digits(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """17-digit integers D and decimal exponents E with a ≈ D·10^(E-16), for 1e-200 ≤ a ≤ 1e200."""
+    exp10 = np.floor(np.log10(a)).astype(np.int64)
+    p, t = _scaled(a, exp10)
+    for _ in range(3):
+        # y must round to 17 digits at this exponent. Just below 1e16 (within 0.05) and just
+        # below 1e17 (within 0.25) both exponents give the same text; the margins keep a y
+        # within rounding error of a threshold from switching back and forth.
+        low = (p - 1e16) + t < -0.05
+        high = (p - 1e17) + t >= -0.25
+        redo = np.flatnonzero(low | high)
+        if not redo.size:
+            break
+        exp10[redo] += np.where(high[redo], 1, -1)
+        p[redo], t[redo] = _scaled(a[redo], exp10[redo])
+    else:  # pragma: no cover - log10 is never off by more than one
+        raise AssertionError("decimal exponent did not settle")
+    digits = p.astype(np.int64) + np.rint(t).astype(np.int64)
+    carry = digits == _TEN17
+    digits[carry] = _TEN16
+    exp10[carry] += 1
+    return digits, exp10
+
+
+def format_rows(values: np.ndarray, delimiter: str = ",") -> bytes:
+    """Rows of a 2-D float array as text, as ``numpy.savetxt(..., fmt="%.17g")`` writes them.
+
+    ``'%.17g'`` per value, ``delimiter`` between the values of a row, a newline after each row.
+
+    Args:
+        values: (rows, columns) array of floats.
+        delimiter: one ASCII character between the values of a row.
+
+    Returns:
+        The ASCII text, encoded.
+    """
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 2:
+        raise ValueError(f"values must be 2-D, got shape {values.shape}")
+    rows, cols = values.shape
+    if values.size == 0:
+        return b"\n" * rows if cols == 0 else b""
+    if sys.byteorder != "little":  # pragma: no cover - the digit block assumes little-endian lanes
+        line = delimiter.join(["%.17g"] * cols) + "\n"
+        return "".join(line % tuple(r) for r in values.tolist()).encode("ascii")
+    sep = np.full(cols, ord(delimiter), dtype=np.uint8)
+    sep[-1] = ord("\n")
+    step = max(1, _CHUNK // cols)
+    parts = [
+        _format_flat(values[a : a + step].ravel(), np.tile(sep, min(step, rows - a)))
+        for a in range(0, rows, step)
+    ]
+    return b"".join(parts)
+
+
+def _format_flat(x: np.ndarray, sep: np.ndarray) -> bytes:
+    """``'%.17g'`` of every value of ``x``, each followed by its byte of ``sep``."""
+    n = x.size
+    out = np.zeros((n, _WIDTH), dtype=np.uint8)
+    a = np.abs(x)
+    zero = a == 0
+    fast = (a >= _FAST_MIN) & (a <= _FAST_MAX)
+    if fast.all():
+        digits, exp10 = _digits(a)
+    else:
+        digits = np.zeros(n, dtype=np.int64)
+        exp10 = np.zeros(n, dtype=np.int64)
+        digits[fast], exp10[fast] = _digits(a[fast])
+    # The 17 digits as 1 + 4 groups of 4 (most significant first).
+    lead = digits // 10**16
+    rest = digits - lead * 10**16
+    high8 = (rest // 10**8).astype(np.int32)
+    low8 = (rest % 10**8).astype(np.int32)
+    groups = (high8 // 10_000, high8 % 10_000, low8 // 10_000, low8 % 10_000)
+    # Significant digits: up to the last non-zero one (at least one, for zero).
+    nsig = 17 - _trailing_zeros(groups)
+    nsig[zero] = 1
+    fixed = (exp10 >= 0) & (exp10 < 17)
+    small = (exp10 < 0) & (exp10 >= -4)
+    expo = ~(fixed | small)
+    # Digits written: in fixed notation the integer part is always written in full.
+    shown = np.where(fixed, np.maximum(nsig, exp10 + 1), nsig)
+    # The digit block as three little-endian uint64 lanes, digits from the fourth byte on.
+    quads = [_FIRST[lead], *(_QUADS[g] for g in groups)]
+    lanes = [
+        quads[0].astype(np.uint64) | (quads[1].astype(np.uint64) << np.uint64(32)),
+        quads[2].astype(np.uint64) | (quads[3].astype(np.uint64) << np.uint64(32)),
+        quads[4].astype(np.uint64),
+    ]
+    keep = [table[_LEAD + shown] for table in _KEEP]
+    # The decimal point goes before digit `point`: after digit E (fixed) or after the first
+    # digit (exponential), when digits follow it; the digits from there on move one byte up.
+    point = np.where(fixed, exp10 + 1, 1)
+    has_point = (fixed & (nsig > exp10 + 1)) | (expo & (nsig > 1))
+    at = np.where(has_point, _LEAD + point, 24)
+    before = [table[at] for table in _KEEP]
+    dot = [table[at] for table in _DOT]
+    kept = [lane & mask for lane, mask in zip(lanes, keep, strict=True)]
+    low = [lane & mask for lane, mask in zip(kept, before, strict=True)]
+    high = [lane & ~mask for lane, mask in zip(kept, before, strict=True)]
+    eight, carry = np.uint64(8), np.uint64(56)
+    block = out.view("<u8")[:, _BLOCK // 8 : _BLOCK // 8 + 3]
+    block[:, 0] = low[0] | (high[0] << eight) | dot[0]
+    block[:, 1] = low[1] | (high[1] << eight) | (high[0] >> carry) | dot[1]
+    block[:, 2] = low[2] | (high[2] << eight) | (high[1] >> carry) | dot[2]
+    out[:, 0] = np.signbit(x) * ord("-")
+    # "0." and the -E - 1 zeros after it for -4 <= E < 0.
+    rows = np.flatnonzero(small)
+    if rows.size:
+        out[rows, _PREFIX] = ord("0")
+        out[rows, _PREFIX + 1] = ord(".")
+        for j in range(3):
+            out[rows[exp10[rows] < -1 - j], _PREFIX + 2 + j] = ord("0")
+    rows = np.flatnonzero(expo)
+    if rows.size:
+        e = exp10[rows]
+        mag = np.abs(e)
+        out[rows, _EXP] = ord("e")
+        out[rows, _EXP + 1] = np.where(e < 0, ord("-"), ord("+"))
+        out[rows, _EXP + 2] = np.where(mag >= 100, mag // 100 + ord("0"), 0)
+        out[rows, _EXP + 3] = (mag // 10) % 10 + ord("0")
+        out[rows, _EXP + 4] = mag % 10 + ord("0")
+    # NaN, infinities, and magnitudes outside the table: Python's own formatting.
+    for i in np.flatnonzero(~(fast | zero)):
+        text = f"{x[i]:.17g}".encode("ascii")
+        out[i, :_SEP] = 0
+        out[i, : len(text)] = np.frombuffer(text, dtype=np.uint8)
+    out[:, _SEP] = sep
+    return out.tobytes().translate(None, b"\0")
+
+
+def _trailing_zeros(groups: tuple[np.ndarray, ...]) -> np.ndarray:
+    """Trailing decimal zeros of four 4-digit groups (most significant first; 16 if all zero)."""
+    count = _TRAILING[groups[3]]
+    zeros = groups[3] == 0
+    for i, g in ((1, groups[2]), (2, groups[1]), (3, groups[0])):
+        count = np.where(zeros, 4 * i + _TRAILING[g], count)
+        zeros &= g == 0
+    return count
