@@ -46,22 +46,23 @@ _CHUNK = 1 << 15  # values formatted at a time (the work arrays stay in cache)
 #   32-36: "e", sign, 3 exponent digits, 37: the separator, 38-39: unused.
 _PREFIX, _BLOCK, _EXP, _SEP, _WIDTH = 1, 8, 32, 37, 40
 _LEAD = 3  # byte of the first digit in the block
+_NUMBERS = np.arange(10_000)
 # "0000".."9999" as 4 ASCII bytes in one uint32 (one gather gives 4 digits); the leading digit
 # (1-9, or 0 for a zero value) alone in the last byte of its uint32.
-_QUADS = np.frombuffer("".join(f"{i:04d}" for i in range(10_000)).encode(), dtype=np.uint32)
-_FIRST = np.frombuffer(b"".join(b"\0\0\0" + str(i).encode() for i in range(10)), np.uint32)
+_QUADS = (
+    (_NUMBERS[:, None] // np.array([1000, 100, 10, 1]) % 10 + ord("0")).astype(np.uint8).view("<u4")
+).ravel()
+_FIRST = (np.arange(10, dtype=np.uint32) + ord("0")) << 24
 # Trailing decimal zeros of 0..9999 written with 4 digits (4 for 0).
-_TRAILING = np.array([4] + [4 - len(f"{i:04d}".rstrip("0")) for i in range(1, 10_000)])
+_TRAILING = sum((_NUMBERS % 10**k == 0).astype(np.int64) for k in range(1, 5))
 
 
 def _byte_masks() -> tuple[np.ndarray, np.ndarray]:
     """Per byte count k = 0..24 of the block: the lanes keeping bytes < k; "." at byte k."""
-    keep = np.zeros((25, 24), dtype=np.uint8)
-    dot = np.zeros((25, 24), dtype=np.uint8)
-    for k in range(25):
-        keep[k, :k] = 0xFF
-        if k < 24:
-            dot[k, k] = ord(".")
+    k = np.arange(25)[:, None]
+    byte = np.arange(24)
+    keep = np.where(byte < k, 0xFF, 0).astype(np.uint8)
+    dot = np.where(byte == k, ord("."), 0).astype(np.uint8)
     return keep.view("<u8").T.copy(), dot.view("<u8").T.copy()
 
 
