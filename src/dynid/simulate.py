@@ -503,33 +503,35 @@ class _Integrator:
         slices: the Python overhead per RK4 stage is what limits the real-time factor.
         """
         n = self.n
-        aba, model, data, dot = self.pin.aba, self.model, self.data, np.dot
-        w1, w2, w3, w4 = self.stages
-        update = self.update
+        aba, model, data = self.pin.aba, self.model, self.data
+        # Bound ndarray.dot: no __array_function__ dispatch per call.
+        dot1, dot2, dot3, dot4 = (w.dot for w in self.stages)
+        advance = self.update.dot
         # Stage products go into one buffer whose q, q̇, τ views are made once.
         y = np.empty(3 * n)
         yq, yv, yt = y[:n], y[n : 2 * n], y[2 * n :]
-        xnew = np.empty(2 * n)
         s1, s2, s3, s4 = (slice((2 + i) * n, (3 + i) * n) for i in range(4))
         sx, sb = slice(0, 2 * n), slice(6 * n, 9 * n)
+        # Row k of zlog is the work vector of step k: its set-point slots are filled beforehand
+        # and the RK4 update writes the next state straight into row k + 1.
+        zlog[:steps, sb] = bz[:steps]
+        zlog[0, sx] = z[sx]
         last = 0
-        for k in range(steps):
-            z[sb] = bz[k]
-            dot(w1, z, y)
-            z[s1] = aba(model, data, yq, yv, yt)
-            dot(w2, z, y)
-            z[s2] = aba(model, data, yq, yv, yt)
-            dot(w3, z, y)
-            z[s3] = aba(model, data, yq, yv, yt)
-            dot(w4, z, y)
-            z[s4] = aba(model, data, yq, yv, yt)
-            zlog[k] = z
-            dot(update, z, xnew)
-            z[sx] = xnew
+        for k, zk, x_next in zip(range(steps), zlog[:steps], zlog[1:, sx], strict=True):
+            dot1(zk, y)
+            zk[s1] = aba(model, data, yq, yv, yt)
+            dot2(zk, y)
+            zk[s2] = aba(model, data, yq, yv, yt)
+            dot3(zk, y)
+            zk[s3] = aba(model, data, yq, yv, yt)
+            dot4(zk, y)
+            zk[s4] = aba(model, data, yq, yv, yt)
+            advance(zk, x_next)
             if k - last >= _CHECK_EVERY:
                 check(last, k + 1)
                 last = k + 1
         check(last, steps)
+        z[sx] = zlog[steps, sx]
         return steps
 
     def _held(self, z: np.ndarray, b: np.ndarray) -> np.ndarray:
