@@ -47,3 +47,23 @@ def test_free_flyer_model_is_refused():
     model = pin.buildModelFromUrdf(str(load_robot("arm4").urdf_path), pin.JointModelFreeFlyer())
     with pytest.raises(ModelError, match="floating base"):
         robot_from_model(model)
+
+
+def test_joint_vector_takes_scalars_sequences_and_mappings():
+    from dynid.exceptions import InputError, JointMismatchError
+
+    robot = load_robot("arm4")
+    np.testing.assert_array_equal(robot.joint_vector(2.0, "kp"), [2.0] * 4)
+    np.testing.assert_array_equal(robot.joint_vector([1, 2, 3, 4], "kp"), [1.0, 2, 3, 4])
+    np.testing.assert_array_equal(
+        robot.joint_vector({"joint3": 7.0}, "kp", default=[1, 2, 3, 4]), [1.0, 2, 7, 4]
+    )
+    np.testing.assert_array_equal(
+        robot.joint_vector({"joint3": 7.0}, "kp", default=0.5), [0.5, 0.5, 7, 0.5]
+    )
+    with pytest.raises(JointMismatchError, match="kp: robot has no joint 'wrist'"):
+        robot.joint_vector({"wrist": 1.0}, "kp", default=0.0)
+    with pytest.raises(InputError, match="kp: no value for joints joint1, joint2, joint4"):
+        robot.joint_vector({"joint3": 1.0}, "kp")
+    with pytest.raises(InputError, match=r"kp has shape \(3,\); give a scalar, 4 values"):
+        robot.joint_vector([1, 2, 3], "kp")

@@ -197,3 +197,21 @@ def test_trajectory_csv_errors_name_file_row_and_column(tmp_path):
     no_t = write_csv(tmp_path / "g.csv", "time,q_joint1\n0,0\n")
     with pytest.raises(LogFormatError, match="no column 't'"):
         TrajectorySetpoint.from_csv(no_t)
+
+
+def test_default_excitations_take_per_joint_mappings():
+    from dynid import load_robot
+
+    robot = load_robot("arm4")
+    full = StepSetpoint.default(robot, 6.0)
+    part = StepSetpoint.default(robot, 6.0, center={"joint2": 0.2}, amplitude={"joint4": 0.0})
+    expected = full.initial.copy()
+    expected[1] = 0.2
+    np.testing.assert_array_equal(part.initial, expected)
+    np.testing.assert_array_equal(part.levels[:, 3], expected[3])  # no amplitude: no step
+    # Gains named for one joint: the other joints keep the default gains' step sizes.
+    kp = StepSetpoint.default(robot, 6.0, kp={"joint1": 1e9})
+    np.testing.assert_array_equal(kp.levels[:, 1:], full.levels[:, 1:])
+    assert np.all(np.abs(kp.levels[:, 0] - kp.initial[0]) < 1e-3)  # stiff: tiny steps
+    four = FourierSetpoint.default(robot, 6.0, center={"joint1": -0.1})
+    assert four.center[0] == -0.1

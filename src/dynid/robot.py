@@ -12,17 +12,22 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Union
 
 import numpy as np
 
-from dynid.exceptions import ModelError
+from dynid.exceptions import InputError, JointMismatchError, ModelError
 from dynid.urdf_reader import check_urdf
 
 if TYPE_CHECKING:
     import pinocchio
+    from numpy.typing import ArrayLike
 
-__all__ = ["Robot", "bundled_model_path", "load_robot", "robot_from_model"]
+__all__ = ["JointValues", "Robot", "bundled_model_path", "load_robot", "robot_from_model"]
+
+#: A per-joint quantity: a scalar (every joint), a sequence in joint order, or a mapping
+#: joint name → value (see :meth:`Robot.joint_vector`).
+JointValues = Union["ArrayLike", Mapping[str, float]]
 
 BUNDLED_MODELS = ("arm4",)
 
@@ -113,6 +118,48 @@ class Robot:
             raise ModelError(
                 f"robot has no joint {name!r} (joints: {', '.join(self.joint_names)})", joint=name
             ) from None
+
+    def joint_vector(
+        self, value: JointValues, name: str, default: ArrayLike | None = None
+    ) -> np.ndarray:
+        """A per-joint quantity as a vector (n,) in the robot's joint order.
+
+        Args:
+            value: a scalar (every joint), a sequence in joint order, or a mapping joint → value
+                (the joints it leaves out take ``default``).
+            name: what the value is, for messages (``"kp"``).
+            default: the values of the joints a mapping leaves out, scalar or (n,).
+
+        Raises:
+            JointMismatchError: a mapping naming a joint the robot does not have.
+            InputError: a sequence of another length; a mapping that leaves joints out without a
+                default.
+        """
+        n = self.nq
+        if isinstance(value, Mapping):
+            unknown = [j for j in value if j not in self.joint_names]
+            if unknown:
+                raise JointMismatchError(
+                    f"{name}: robot has no joint {unknown[0]!r} "
+                    f"(joints: {', '.join(self.joint_names)})",
+                    joint=unknown[0],
+                )
+            missing = [j for j in self.joint_names if j not in value]
+            if missing and default is None:
+                raise InputError(f"{name}: no value for joints {', '.join(missing)}")
+            out = np.empty(n) if default is None else np.array(np.broadcast_to(default, n), float)
+            for joint, v in value.items():
+                out[self.joint_names.index(joint)] = float(v)
+            return out
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim == 0:
+            return np.full(n, float(arr))
+        if arr.shape != (n,):
+            raise InputError(
+                f"{name} has shape {arr.shape}; give a scalar, {n} values (one per joint, in the "
+                f"order {', '.join(self.joint_names)}) or a mapping joint -> value"
+            )
+        return arr.copy()
 
 
 def _erd_package_dirs(urdf: Path) -> tuple[str, ...]:

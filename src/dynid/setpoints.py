@@ -22,7 +22,7 @@ import abc
 import csv
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -35,7 +35,7 @@ from dynid.exceptions import ConstraintError, InputError, JointMismatchError, Lo
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-    from dynid.robot import Robot
+    from dynid.robot import JointValues, Robot
 
 __all__ = [
     "DEFAULT_CUTOFF",
@@ -212,11 +212,11 @@ class StepSetpoint(Setpoint):
         robot: Robot,
         duration: float,
         *,
-        center: ArrayLike | None = None,
-        amplitude: ArrayLike | None = None,
+        center: JointValues | None = None,
+        amplitude: JointValues | None = None,
         period: float | None = None,
         cutoff: float = DEFAULT_CUTOFF,
-        kp: ArrayLike | None = None,
+        kp: JointValues | None = None,
         natural_frequency: float | None = None,
         torque_fraction: float = 0.6,
         seed: int = 0,
@@ -236,15 +236,16 @@ class StepSetpoint(Setpoint):
         Args:
             robot: the :class:`~dynid.robot.Robot` (joint and effort limits).
             duration: length of the excitation [s].
-            center: centre of the levels, (n,) [rad] (default: mid-range of each joint, limited to
-                ±π/2).
-            amplitude: largest deviation of the levels from the centre, scalar or (n,) [rad]
-                (default: 0.5 rad, within 80 % of the distance to the joint limits and the
-                torque budget).
+            center: centre of the levels, (n,) or {joint: value} [rad] (default: mid-range of
+                each joint, limited to ±π/2; a mapping sets only the joints it names).
+            amplitude: largest deviation of the levels from the centre, scalar, (n,) or
+                {joint: value} [rad] (default: 0.5 rad, within 80 % of the distance to the joint
+                limits and the torque budget).
             period: time between two steps of a joint [s].
             cutoff: limit frequency ω_g of the low-pass [rad/s].
-            kp: the proportional gains the steps are meant for (n,) [N·m/rad] (default:
-                :func:`dynid.control.default_gains` at the centre).
+            kp: the proportional gains the steps are meant for, (n,) or {joint: value}
+                [N·m/rad] (default: :func:`dynid.control.default_gains` at the centre, also for
+                the joints a mapping leaves out).
             natural_frequency: ω_n of those default gains [rad/s] (default: the simulator's).
             torque_fraction: share of the torque budget a step may use.
             seed: seed of the level draws.
@@ -257,11 +258,12 @@ class StepSetpoint(Setpoint):
         if not duration > 0:
             raise InputError(f"duration must be > 0 [s], got {duration}")
         center, amplitude = _center_amplitude(robot, center, amplitude, 0.5)
-        if kp is None:
+        if kp is None or isinstance(kp, Mapping):
             if natural_frequency is None:
-                kp, _ = default_gains(robot, center)
+                kp_default, _ = default_gains(robot, center)
             else:
-                kp, _ = default_gains(robot, center, natural_frequency)
+                kp_default, _ = default_gains(robot, center, natural_frequency)
+            kp = kp_default if kp is None else robot.joint_vector(kp, "kp", kp_default)
         kp = _vector("kp", kp, n)
         budget = _torque_budget(robot, center)
         with np.errstate(divide="ignore"):
@@ -299,17 +301,23 @@ def _torque_budget(robot: Robot, q: np.ndarray) -> np.ndarray:
 
 def _center_amplitude(
     robot: Robot,
-    center: ArrayLike | None,
-    amplitude: ArrayLike | None,
+    center: JointValues | None,
+    amplitude: JointValues | None,
     default_amplitude: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Centre and amplitude of a default excitation, kept inside 80 % of the joint ranges."""
+    """Centre and amplitude of a default excitation, kept inside 80 % of the joint ranges.
+
+    A mapping joint → value sets those joints; the others keep the default.
+    """
     n = robot.nq
     lower, upper = robot.lower, robot.upper
     finite = np.isfinite(lower) & np.isfinite(upper)
+    mid = np.where(finite, 0.5 * (lower + upper), 0.0)
+    default_center = np.clip(mid, -np.pi / 2, np.pi / 2)
     if center is None:
-        mid = np.where(finite, 0.5 * (lower + upper), 0.0)
-        center = np.clip(mid, -np.pi / 2, np.pi / 2)
+        center = default_center
+    elif isinstance(center, Mapping):
+        center = robot.joint_vector(center, "center", default_center)
     center = _vector("center", center, n)
     _check_finite("center", center, robot.joint_names)
     outside = (center <= lower) | (center >= upper)
@@ -323,6 +331,8 @@ def _center_amplitude(
     room = 0.8 * np.minimum(center - lower, upper - center)
     if amplitude is None:
         amplitude = default_amplitude
+    elif isinstance(amplitude, Mapping):
+        amplitude = robot.joint_vector(amplitude, "amplitude", default_amplitude)
     amplitude = _vector("amplitude", amplitude, n)
     if np.any(~np.isfinite(amplitude)) or np.any(amplitude < 0):
         raise InputError(f"amplitudes must be finite and >= 0 [rad], got {amplitude.tolist()}")
@@ -439,8 +449,8 @@ class FourierSetpoint(Setpoint):
         robot: Robot,
         duration: float,
         *,
-        center: ArrayLike | None = None,
-        amplitude: ArrayLike | None = None,
+        center: JointValues | None = None,
+        amplitude: JointValues | None = None,
         harmonics: int | None = None,
         max_frequency: float = 6.0,
         velocity_fraction: float = 0.5,
@@ -461,9 +471,10 @@ class FourierSetpoint(Setpoint):
         Args:
             robot: the :class:`~dynid.robot.Robot` (joint, velocity and effort limits).
             duration: period of the series [s].
-            center: centre, (n,) [rad] (default: mid-range, limited to ±π/2).
-            amplitude: peak deviation from the centre, scalar or (n,) [rad] (default 0.8 rad,
-                within 80 % of the distance to the joint limits).
+            center: centre, (n,) or {joint: value} [rad] (default: mid-range, limited to ±π/2;
+                a mapping sets only the joints it names).
+            amplitude: peak deviation from the centre, scalar, (n,) or {joint: value} [rad]
+                (default 0.8 rad, within 80 % of the distance to the joint limits).
             harmonics: number of harmonics H (default: as many as fit below ``max_frequency``).
             max_frequency: highest harmonic frequency [rad/s] when ``harmonics`` is None.
             velocity_fraction: share of the velocity limit the set-point rate may use.

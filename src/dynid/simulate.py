@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
@@ -49,7 +49,7 @@ if TYPE_CHECKING:
     import pinocchio
     from numpy.typing import ArrayLike
 
-    from dynid.robot import Robot
+    from dynid.robot import JointValues, Robot
 
 # The controller's constants, gains and rest pose live in dynid.control; they are re-exported here,
 # where they were first defined (``from dynid.simulate import default_gains`` keeps working).
@@ -95,6 +95,11 @@ def default_setpoint(
     if excitation == "fourier":
         return FourierSetpoint.default(robot, duration, seed=seed, **options)
     raise InputError(f"unknown excitation {excitation!r}; use 'steps' or 'fourier'")
+
+
+def _override(robot: Robot, value: JointValues, name: str, default: np.ndarray) -> JointValues:
+    """``value``, or for a mapping joint → value the defaults with those joints replaced."""
+    return robot.joint_vector(value, name, default) if isinstance(value, Mapping) else value
 
 
 def _matching_setpoint(robot: Robot, setpoint: Setpoint) -> Setpoint:
@@ -144,8 +149,8 @@ def simulate(
     duration: float | None = None,
     *,
     dt: float = 1e-3,
-    kp: ArrayLike | None = None,
-    kd: ArrayLike | None = None,
+    kp: JointValues | None = None,
+    kd: JointValues | None = None,
     gravity_feedforward: bool = False,
     controller: str = "continuous",
     substeps: int = 1,
@@ -167,9 +172,11 @@ def simulate(
         duration: simulated time [s]; ``None`` = the set-point's own duration (trajectories).
             The log has ``round(duration / dt) + 1`` samples, from t = 0 to the end inclusive.
         dt: sampling period Δ [s] (default 1 ms).
-        kp: proportional gains, scalar or (n,) [N·m/rad]; default :func:`default_gains` at the
-            set-point's start pose.
-        kd: derivative gains, scalar or (n,) [N·m·s/rad]; default :func:`default_gains`.
+        kp: proportional gains, scalar, (n,) or {joint: value} [N·m/rad]; default
+            :func:`default_gains` at the set-point's start pose (also for the joints a mapping
+            leaves out).
+        kd: derivative gains, scalar, (n,) or {joint: value} [N·m·s/rad]; default
+            :func:`default_gains`.
         gravity_feedforward: add g(q) to the PD torque.
         controller: ``"continuous"`` or ``"discrete"`` (torque from the noise-free state
             sampled at t_k, held over the period).
@@ -241,7 +248,7 @@ def simulate(
     _check_setpoint_values(robot, ref, grid)
 
     r0 = ref[0]
-    if kp is None or kd is None:
+    if kp is None or kd is None or isinstance(kp, Mapping) or isinstance(kd, Mapping):
         kp_def, kd_def = default_gains(
             robot,
             r0,
@@ -249,8 +256,8 @@ def simulate(
             damping_ratio,
             max_sag=None if gravity_feedforward else DEFAULT_MAX_SAG,
         )
-        kp = kp_def if kp is None else kp
-        kd = kd_def if kd is None else kd
+        kp = kp_def if kp is None else _override(robot, kp, "kp", kp_def)
+        kd = kd_def if kd is None else _override(robot, kd, "kd", kd_def)
     kp = check_gains("kp", kp, n)
     kd = check_gains("kd", kd, n)
 
