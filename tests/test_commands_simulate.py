@@ -7,6 +7,7 @@ from dynid import load_robot, read_log
 from dynid.cli import main
 from dynid.dynamics import inverse_dynamics
 from dynid.setpoints import FourierSetpoint
+from dynid.simulate import default_gains
 
 
 def run(capsys, *argv):
@@ -83,7 +84,12 @@ def test_gains_and_excitation_options(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--kp", "1,2"], "--kp has 2 values; give 1 or 4"),
+        (["--kp", "1,2"], "--kp has 2 bare values; give 1 (every joint), 4 (one per joint"),
+        (["--kp", "wrist=1"], "--kp: no joint 'wrist' in the robot (joints: joint1, joint2"),
+        (["--kd", "joint1=1", "--kd", "joint1=2"], "--kd: joint joint1 is given twice"),
+        (["--center", "nan"], "--center nan: the value must be finite"),
+        (["--amplitude", "joint2=big"], "--amplitude joint2=big: 'big' is not a number"),
+        (["--lock", "joint9=0"], "cannot lock unknown joints joint9"),
         (["--urdf", "nowhere.urdf"], "no such URDF"),
         (["--bits", "0", "--noise", "1"], "needs bits > 0"),
         (["--kp", "1e8", "--kd", "0", "--controller", "discrete"], "diverged at t = "),
@@ -112,3 +118,72 @@ def test_unknown_setpoint_joint_and_protected_input(tmp_path, capsys):
     assert traj.read_text() == before
     code, _, stderr = run(capsys, "--out", str(tmp_path / "log.txt"))
     assert code == 2 and "use a .csv or .npz" in stderr
+
+
+@pytest.fixture
+def captured(monkeypatch):
+    """The logs ``dynid simulate`` simulates (their meta holds the gains and the set-point)."""
+    import dynid.simulate
+
+    logs = []
+    real = dynid.simulate.simulate
+
+    def spy(*args, **kwargs):
+        logs.append(real(*args, **kwargs))
+        return logs[-1]
+
+    monkeypatch.setattr(dynid.simulate, "simulate", spy)
+    return logs
+
+
+@pytest.mark.parametrize(
+    ("argv", "kp"),
+    [
+        (["--kp", "3000"], [3000.0] * 4),  # a bare value: every joint
+        (["--kp", "3000,4000,900,60"], [3000.0, 4000, 900, 60]),  # a list in joint order
+        (["--kp", "joint2=5000", "--kp", "3000"], [3000.0, 5000, 3000, 3000]),  # name wins
+        (["--kp", "joint2=5000,joint4=70"], [None, 5000.0, None, 70]),  # others: default
+    ],
+)
+def test_per_joint_gains_in_every_syntax(tmp_path, capsys, captured, argv, kp):
+    code, _, stderr = run(capsys, "--out", str(tmp_path / "g.npz"), "--duration", "0.5", *argv)
+    assert code == 0, stderr
+    meta = captured[-1].meta
+    r0 = np.array(meta["setpoint"]["initial"])
+    default_kp, default_kd = default_gains(load_robot("arm4"), r0)
+    want = [default_kp[j] if v is None else v for j, v in enumerate(kp)]
+    np.testing.assert_allclose(meta["kp"], want, rtol=1e-12)
+    if None in kp:  # kd not given: the default gains' kd
+        np.testing.assert_allclose(meta["kd"], default_kd, rtol=1e-12)
+
+
+def test_per_joint_centre_and_amplitude(tmp_path, capsys, captured):
+    code, _, stderr = run(
+        capsys, "--out", str(tmp_path / "c.npz"), "--duration", "0.5", "--center", "joint1=0.3",
+        "--amplitude", "joint3=0", "--period", "0.2",
+    )  # fmt: skip
+    assert code == 0, stderr
+    sp = captured[-1].meta["setpoint"]
+    robot = load_robot("arm4")
+    mid = np.clip(0.5 * (robot.lower + robot.upper), -np.pi / 2, np.pi / 2)
+    np.testing.assert_allclose(sp["initial"], [0.3, *mid[1:]])
+    levels = np.array(sp["levels"])
+    np.testing.assert_array_equal(levels[:, 2], mid[2])  # amplitude 0: joint3 never steps
+    assert np.all(np.abs(levels[:, [0, 1, 3]] - np.array(sp["initial"])[[0, 1, 3]]) > 0)
+
+
+def test_lock_removes_a_joint(tmp_path, capsys):
+    out = tmp_path / "l.csv"
+    code, stdout, stderr = run(
+        capsys, "--out", str(out), "--duration", "0.2", "--lock", "joint4=0.1", "--kp", "joint3=500"
+    )  # fmt: skip
+    assert code == 0, stderr
+    assert "x 3 joints (joint1, joint2, joint3)" in stdout
+    assert read_log(out).joint_names == ("joint1", "joint2", "joint3")
+
+
+def test_malformed_per_joint_entry_is_a_usage_error(tmp_path, capsys):
+    with pytest.raises(SystemExit) as err:
+        main(["simulate", "--out", str(tmp_path / "x.csv"), "--kp", "=5"])
+    assert err.value.code == 2
+    assert "'=5' is not JOINT=VALUE or VALUE" in capsys.readouterr().err

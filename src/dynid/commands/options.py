@@ -18,6 +18,7 @@ from dynid.exceptions import InputError, JointMismatchError
 
 __all__ = [
     "add_lock_option",
+    "add_per_joint_option",
     "joint_value",
     "lock_option",
     "per_joint",
@@ -154,15 +155,42 @@ def per_joint_pairs(
     return out
 
 
-def add_lock_option(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
-    """The ``--lock JOINT=VALUE`` option, the same in every command."""
+def add_lock_option(
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup,
+    what: str = "the log lacks (e.g. a gripper finger)",
+) -> None:
+    """The ``--lock JOINT=VALUE`` option, the same in every command.
+
+    Args:
+        parser: the (sub)command's parser or argument group.
+        what: which joints one removes, for the help text.
+    """
     parser.add_argument(
         "--lock",
         action="append",
         default=[],
         metavar="JOINT=VALUE",
-        help="remove a joint the log lacks (e.g. a gripper finger), locked at VALUE [rad or m] "
-        "(repeatable, or comma-separated)",
+        help=f"remove a joint {what}, locked at VALUE [rad or m] (repeatable, or comma-separated)",
+    )
+
+
+def add_per_joint_option(
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup, flag: str, what: str
+) -> None:
+    """A per-joint option in the one syntax of every command (module docstring).
+
+    Args:
+        parser: the (sub)command's parser or argument group.
+        flag: the option, e.g. ``"--kp"``.
+        what: what the values are, with their unit, for the help text.
+    """
+    parser.add_argument(
+        flag,
+        type=joint_value,
+        action="append",
+        metavar="[JOINT=]VALUE",
+        help=f"{what}: VALUE for every joint, JOINT=VALUE (repeatable), or one value per joint "
+        "in the robot's order (V1,V2,...)",
     )
 
 

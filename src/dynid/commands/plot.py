@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from dynid.commands.options import add_lock_option, lock_option
+
 __all__ = ["register", "run"]
 
 
@@ -21,6 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--urdf", help="robot: a URDF file, 'arm4' or an example-robot-data name (optional)"
     )
+    add_lock_option(p)
     p.add_argument(
         "--quantities",
         default="q,tau",
@@ -42,8 +45,10 @@ def run(args: argparse.Namespace) -> int:
     out_dir = Path(args.out)
     if not out_dir.is_dir():
         raise InputError(f"{out_dir}: no such directory; create it first", file=str(out_dir))
+    if args.lock and not args.urdf:
+        raise InputError("--lock removes joints of the robot: give it with --urdf")
     log = read_log(args.log)
-    robot = load_robot(args.urdf) if args.urdf else None
+    robot = load_robot(args.urdf, lock=lock_option(args.lock)) if args.urdf else None
     path = out_dir / f"waveforms.{args.format}"
     check_not_input(path, [args.log])
     quantities = [q.strip() for q in args.quantities.split(",") if q.strip()]

@@ -11,8 +11,13 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
-from typing import Any
 
+from dynid.commands.options import (
+    add_lock_option,
+    add_per_joint_option,
+    lock_option,
+    per_joint,
+)
 from dynid.exceptions import InputError
 
 __all__ = ["register", "run"]
@@ -27,7 +32,7 @@ def _floats(text: str) -> list[float]:
         ) from None
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``simulate`` subcommand."""
     p = subparsers.add_parser(
         "simulate",
@@ -41,13 +46,7 @@ def register(subparsers: Any) -> None:
         default="arm4",
         help="URDF file, 'arm4' (bundled, default) or an example-robot-data name (e.g. ur5)",
     )
-    p.add_argument(
-        "--lock",
-        action="append",
-        default=[],
-        metavar="JOINT=VALUE",
-        help="remove a joint, locked at VALUE [rad] (repeatable)",
-    )
+    add_lock_option(p, "from the model (e.g. a gripper finger)")
     p.add_argument("--out", required=True, help="output log, .csv or .npz")
     p.add_argument(
         "--duration",
@@ -69,12 +68,8 @@ def register(subparsers: Any) -> None:
         metavar="TRAJ.csv",
         help="trajectory CSV (t, q_<joint>[, dq_, ddq_]) used as the set-point instead",
     )
-    g.add_argument(
-        "--amplitude",
-        type=_floats,
-        help="largest deviation from the centre [rad], one value or one per joint",
-    )
-    g.add_argument("--center", type=_floats, help="centre of the excitation [rad], one per joint")
+    add_per_joint_option(g, "--amplitude", "largest deviation from the centre [rad]")
+    add_per_joint_option(g, "--center", "centre of the excitation [rad] (default mid-range)")
     g.add_argument(
         "--cutoff",
         type=float,
@@ -102,8 +97,8 @@ def register(subparsers: Any) -> None:
         default="continuous",
         help="continuous PD law, or torque computed at each sample and held (ZOH)",
     )
-    c.add_argument("--kp", type=_floats, help="proportional gains [N·m/rad], one or one per joint")
-    c.add_argument("--kd", type=_floats, help="derivative gains [N·m·s/rad], one or one per joint")
+    add_per_joint_option(c, "--kp", "proportional gains [N·m/rad] (default: scaled to the robot)")
+    add_per_joint_option(c, "--kd", "derivative gains [N·m·s/rad] (default: scaled to the robot)")
     c.add_argument(
         "--natural-frequency",
         type=float,
@@ -142,32 +137,20 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _per_joint(name: str, values: list[float] | None, n: int) -> Any:
-    if values is None:
-        return None
-    if len(values) == 1:
-        return values[0]
-    if len(values) != n:
-        raise InputError(f"--{name} has {len(values)} values; give 1 or {n} (one per joint)")
-    return values
-
-
-def _pair(name: str, values: list[float] | None) -> Any:
+def _pair(name: str, values: list[float] | None) -> tuple[float, float] | None:
     if values is None:
         return None
     if len(values) != 2:
         raise InputError(f"--{name} needs two values LO,HI, got {len(values)}")
-    return tuple(values)
+    return (values[0], values[1])
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid simulate``."""
     import math
 
-    import numpy as np
-
     from dynid._io import check_not_input
-    from dynid.logs import parse_lock, write_log
+    from dynid.logs import write_log
     from dynid.measurement import Measurement
     from dynid.robot import load_robot
     from dynid.setpoints import TrajectorySetpoint
@@ -182,23 +165,25 @@ def run(args: argparse.Namespace) -> int:
     check_not_input(args.out, inputs)
     if not str(args.out).lower().endswith((".csv", ".npz")):
         raise InputError(f"{args.out}: unknown log format; use a .csv or .npz file", file=args.out)
-    robot = load_robot(args.urdf, lock=parse_lock(args.lock) if args.lock else None)
-    n = robot.nq
+    robot = load_robot(args.urdf, lock=lock_option(args.lock))
+    joints = robot.joint_names
+    kp = per_joint("kp", args.kp, joints)
+    kd = per_joint("kd", args.kd, joints)
     if args.setpoint:
         setpoint = TrajectorySetpoint.from_csv(args.setpoint, robot.joint_names)
         duration = args.duration
     else:
         duration = 20.0 if args.duration is None else args.duration
-        options: dict[str, Any] = {
-            "center": _per_joint("center", args.center, n),
-            "amplitude": _per_joint("amplitude", args.amplitude, n),
+        options: dict[str, object] = {
+            "center": per_joint("center", args.center, joints),
+            "amplitude": per_joint("amplitude", args.amplitude, joints),
         }
         if args.excitation == "steps":
             # The step sizes respect the torque budget of the gains they are simulated with.
             options.update(
                 cutoff=args.cutoff,
                 period=args.period,
-                kp=None if args.kp is None else np.broadcast_to(_per_joint("kp", args.kp, n), n),
+                kp=kp,
                 natural_frequency=args.natural_frequency,
             )
         else:
@@ -220,8 +205,8 @@ def run(args: argparse.Namespace) -> int:
             setpoint,
             duration,
             dt=args.dt,
-            kp=_per_joint("kp", args.kp, n),
-            kd=_per_joint("kd", args.kd, n),
+            kp=kp,
+            kd=kd,
             gravity_feedforward=args.gravity_feedforward,
             controller=args.controller,
             substeps=args.substeps,
