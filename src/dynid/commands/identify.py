@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from dynid.commands.options import add_lock_option, lock_option
+
 __all__ = ["register", "run"]
 
 
@@ -69,14 +71,7 @@ def register(subparsers: Any) -> None:
         help="consistent (default: every body a physical rigid body), or unconstrained ordinary "
         "/ weighted least squares of the base parameters",
     )
-    p.add_argument(
-        "--lock",
-        action="append",
-        default=[],
-        metavar="JOINT=VALUE",
-        help="remove a joint the logs lack (e.g. a gripper finger), locked at VALUE [rad] "
-        "(repeatable, or comma-separated)",
-    )
+    add_lock_option(p, "the logs lack (e.g. a gripper finger)")
     p.add_argument(
         "--joint-map",
         action="append",
@@ -109,7 +104,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid identify``."""
     from dynid.exceptions import IdentificationError
-    from dynid.logs import parse_joint_map, parse_lock
+    from dynid.logs import parse_joint_map
     from dynid.pipeline import identify_robot
 
     try:
@@ -123,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
             armature=args.armature,
             filter=args.filter,
             estimator=args.estimator,
-            lock=parse_lock(args.lock) if args.lock else None,
+            lock=lock_option(args.lock),
             joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
             topic=args.topic,
             max_gap=args.max_gap,
