@@ -1,0 +1,57 @@
+"""The package face: exports imported on first use, and a command line that starts light."""
+
+import importlib
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import dynid
+
+HEAVY = ("numpy", "scipy", "pinocchio", "lxml", "matplotlib", "meshcat")
+
+
+def test_all_is_sorted_and_every_name_resolves_to_its_definition():
+    assert dynid.__all__ == sorted(dynid.__all__)
+    for name in dynid.__all__:
+        value = getattr(dynid, name)
+        module = getattr(value, "__module__", None)
+        if module is not None and module.startswith("dynid."):
+            # Re-exported from a subpackage face, or defined in the module itself.
+            assert value is getattr(importlib.import_module(module), name, value)
+    assert set(dynid.__all__) <= set(dir(dynid))
+
+
+def test_unknown_names_raise_attribute_error():
+    with pytest.raises(AttributeError, match="module 'dynid' has no attribute 'nothing'"):
+        dynid.nothing  # noqa: B018
+    with pytest.raises(ImportError):
+        from dynid import nothing  # noqa: F401
+
+
+def test_version_is_the_projects():
+    pyproject = (Path(__file__).parents[1] / "pyproject.toml").read_text()
+    assert re.search(r'^version = "([^"]+)"', pyproject, re.M).group(1) == dynid.__version__
+
+
+def _loaded(code):
+    probe = f"import sys\n{code}\nprint(sorted(m for m in {HEAVY!r} if m in sys.modules))"
+    out = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=120
+    )
+    return out.stdout.strip().splitlines()[-1]
+
+
+def test_import_dynid_loads_no_heavy_package():
+    assert _loaded("import dynid") == "[]"
+
+
+def test_help_of_every_command_loads_no_heavy_package():
+    # `dynid --help` and `dynid <command> --help` build the parser of every command.
+    assert _loaded("import dynid.cli; dynid.cli.build_parser()") == "[]"
+
+
+def test_first_use_imports_what_the_name_needs():
+    assert "'numpy'" in _loaded("from dynid import Robot")
