@@ -54,7 +54,7 @@ _QUADS = (
 ).ravel()
 _FIRST = (np.arange(10, dtype=np.uint32) + ord("0")) << 24
 # Trailing decimal zeros of 0..9999 written with 4 digits (4 for 0).
-_TRAILING = sum((_NUMBERS % 10**k == 0).astype(np.int64) for k in range(1, 5))
+_TRAILING = sum((_NUMBERS % 10**k == 0).astype(np.int8) for k in range(1, 5))
 
 
 def _byte_masks() -> tuple[np.ndarray, np.ndarray]:
@@ -169,11 +169,9 @@ def _format_flat(x: np.ndarray, sep: np.ndarray) -> bytes:
         exp10 = np.zeros(n, dtype=np.int64)
         digits[fast], exp10[fast] = _digits(a[fast])
     # The 17 digits as 1 + 4 groups of 4 (most significant first).
-    lead = digits // 10**16
-    rest = digits - lead * 10**16
-    high8 = (rest // 10**8).astype(np.int32)
-    low8 = (rest % 10**8).astype(np.int32)
-    groups = (high8 // 10_000, high8 % 10_000, low8 // 10_000, low8 % 10_000)
+    lead, rest = np.divmod(digits, 10**16)
+    high8, low8 = (half.astype(np.int32) for half in np.divmod(rest, 10**8))
+    groups = (*np.divmod(high8, 10_000), *np.divmod(low8, 10_000))
     # Significant digits: up to the last non-zero one (at least one, for zero).
     nsig = 17 - _trailing_zeros(groups)
     nsig[zero] = 1
@@ -207,12 +205,11 @@ def _format_flat(x: np.ndarray, sep: np.ndarray) -> bytes:
     block[:, 2] = low[2] | (high[2] << eight) | (high[1] >> carry) | dot[2]
     out[:, 0] = np.signbit(x) * ord("-")
     # "0." and the -E - 1 zeros after it for -4 <= E < 0.
-    rows = np.flatnonzero(small)
-    if rows.size:
-        out[rows, _PREFIX] = ord("0")
-        out[rows, _PREFIX + 1] = ord(".")
+    if small.any():  # common (|x| in [1e-4, 1)): whole columns, no fancy indexing
+        out[:, _PREFIX] = small * np.uint8(ord("0"))
+        out[:, _PREFIX + 1] = small * np.uint8(ord("."))
         for j in range(3):
-            out[rows[exp10[rows] < -1 - j], _PREFIX + 2 + j] = ord("0")
+            out[:, _PREFIX + 2 + j] = (small & (exp10 < -1 - j)) * np.uint8(ord("0"))
     rows = np.flatnonzero(expo)
     if rows.size:
         e = exp10[rows]
@@ -233,9 +230,6 @@ def _format_flat(x: np.ndarray, sep: np.ndarray) -> bytes:
 
 def _trailing_zeros(groups: tuple[np.ndarray, ...]) -> np.ndarray:
     """Trailing decimal zeros of four 4-digit groups (most significant first; 16 if all zero)."""
-    count = _TRAILING[groups[3]]
-    zeros = groups[3] == 0
-    for i, g in ((1, groups[2]), (2, groups[1]), (3, groups[0])):
-        count = np.where(zeros, 4 * i + _TRAILING[g], count)
-        zeros &= g == 0
-    return count
+    _, g2, g3, g4 = groups
+    t1, t2, t3, t4 = (_TRAILING[g] for g in groups)
+    return t4 + (g4 == 0) * (t3 + (g3 == 0) * (t2 + (g2 == 0) * t1))
