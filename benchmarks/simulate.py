@@ -1,21 +1,35 @@
-"""Real-time factor of ``dynid.simulate.simulate``: arm4 and UR5 at 1 kHz with RK4 (issue 3, §4).
+"""Real-time factor of ``dynid.simulate.simulate`` and of the whole ``dynid simulate`` command.
 
-Real-time factor = simulated time / wall-clock time of one ``simulate`` call (set-point
-evaluation, gains, rest pose, the RK4 loop with 4 ABA calls per sample, and the 16-bit + noise
-measurement). Goals: arm4 ≥ 40× (20 s of motion in ≤ 0.5 s), UR5 ≥ 20×. For scale, the same
-closed loop written as a textbook RK4 loop (separate numpy operations for q and q̇ in every stage)
-is timed as the baseline. Best and median of several runs (the machine may be shared); the CPU
-time of the process is printed too (it depends less on the load of a shared machine, but counts
-every BLAS thread, so it can exceed the wall time).
+1. The library (issue 3, §4): arm4 and UR5 at 1 kHz with RK4.
+   Real-time factor = simulated time / wall-clock time of one ``simulate`` call (set-point
+   evaluation, gains, rest pose, the RK4 loop with 4 ABA calls per sample, and the 16-bit + noise
+   measurement). Goals: arm4 ≥ 40× (20 s of motion in ≤ 0.5 s), UR5 ≥ 20×. For scale, the same
+   closed loop written as a textbook RK4 loop (separate numpy operations for q and q̇ in every
+   stage) is timed as the baseline.
+2. The command: ``dynid simulate --urdf arm4 --out LOG.csv --duration 20`` in a subprocess, from
+   interpreter start to the written CSV (imports, URDF, set-point, simulation, CSV), against real
+   time. Goal ≥ 20× (20 s in ≤ 1 s). The phases are timed in this process as well, and the CSV
+   writer against ``numpy.savetxt(fmt="%.17g")`` (the same bytes).
 
-Run: ``PYTHONPATH=src python benchmarks/simulate.py [--repeat 5] [--duration 20]``
+Best and median of several runs (the machine may be shared: the load average is printed); the
+CPU time is printed too (it depends less on the load of a shared machine, but counts every BLAS
+thread, so it can exceed the wall time).
+
+Run: ``PYTHONPATH=src python benchmarks/simulate.py [--repeat 5] [--duration 20] [--only command]``
 """
 
 from __future__ import annotations
 
 import argparse
+import io
+import os
+import resource
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -24,6 +38,7 @@ from dynid import load_robot
 from dynid.simulate import default_gains, default_setpoint, simulate
 
 GOALS = {"arm4": 40.0, "ur5": 20.0}
+COMMAND_GOAL = 20.0  # whole `dynid simulate` command, arm4, 20 s
 
 
 def textbook_rk4(robot, setpoint, duration, kp, kd, q0, dt=1e-3):
@@ -51,11 +66,8 @@ def textbook_rk4(robot, setpoint, duration, kp, kd, q0, dt=1e-3):
     return out
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--duration", type=float, default=20.0)
-    args = parser.parse_args()
+def library(args: argparse.Namespace) -> None:
+    """Part 1: ``simulate`` alone, against the textbook RK4 loop."""
     print(f"{'robot':6} {'excitation':10} {'best [s]':>9} {'median [s]':>10} {'RTF best':>9} "
           f"{'RTF median':>10} {'RTF CPU':>8} {'goal':>5} {'best/goal':>9} "
           f"{'vs textbook':>11}")  # fmt: skip
@@ -84,6 +96,98 @@ def main() -> None:
             print(f"{name:6} {excitation:10} {best:9.3f} {med:10.3f} {rtf:9.1f} {rtf_med:10.1f} "
                   f"{rtf_cpu:8.1f} {goal:5.0f} {rtf / goal:9.2f} "
                   f"{min(base) / best:10.2f}x")  # fmt: skip
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def command(args: argparse.Namespace) -> None:
+    """Part 2: the whole ``dynid simulate`` command in a subprocess, and its phases here."""
+    from dynid.logs import write_log
+    from dynid.logs._columns import PREFIXES
+
+    duration = args.duration
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "a.csv"
+        argv = [sys.executable, "-m", "dynid", "simulate", "--urdf", "arm4", "--out", str(out)]
+        argv += ["--duration", f"{duration:g}"]
+        # As an installed package runs: with its bytecode cached (a warm-up run writes it where
+        # PYTHONDONTWRITEBYTECODE had kept Python from doing so).
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
+        walls, cpus = [], []
+        load = os.getloadavg()[0]
+        for _ in range(args.repeat):
+            c0, t0 = _children_cpu(), time.perf_counter()
+            subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
+            walls.append(time.perf_counter() - t0)
+            cpus.append(_children_cpu() - c0)
+        # Interpreter start and imports alone: `dynid simulate --help` imports no more than the
+        # parser, so time the imports `run` makes directly.
+        imports = [
+            sys.executable, "-c",
+            "import dynid.cli, dynid.logs, dynid.measurement, dynid.robot, dynid.setpoints, "
+            "dynid.simulate, pinocchio",
+        ]  # fmt: skip
+        start = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            subprocess.run(imports, check=True, env=env)
+            start.append(time.perf_counter() - t0)
+        # The phases in this process (imports already done).
+        phases: dict[str, list[float]] = {"URDF": [], "set-point": [], "simulate": [], "CSV": []}
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            robot = load_robot("arm4")
+            t1 = time.perf_counter()
+            sp = default_setpoint(robot, "steps", duration)
+            t2 = time.perf_counter()
+            log = simulate(robot, sp, duration)
+            t3 = time.perf_counter()
+            write_log(log, out)
+            t4 = time.perf_counter()
+            for key, dt in zip(phases, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
+                phases[key].append(dt)
+        rows = np.hstack(
+            [log.t[:, None]] + [getattr(log, f) for f in PREFIXES if getattr(log, f) is not None]
+        )
+        savetxt = []
+        for _ in range(args.repeat):
+            buffer = io.StringIO()
+            t0 = time.perf_counter()
+            np.savetxt(buffer, rows, delimiter=",", fmt="%.17g")
+            savetxt.append(time.perf_counter() - t0)
+        load = max(load, os.getloadavg()[0])
+    best, med = min(walls), statistics.median(walls)
+    cpus_here = os.cpu_count()
+    print(f"\ndynid simulate --urdf arm4 --duration {duration:g} --out a.csv (subprocess, "
+          f"{args.repeat} runs, load average up to {load:.1f} on {cpus_here} CPUs)")  # fmt: skip
+    print(f"  wall best {best:.3f} s, median {med:.3f} s; CPU best {min(cpus):.3f} s")
+    print(f"  real-time factor: best {duration / best:.1f}x, median {duration / med:.1f}x, "
+          f"CPU {duration / min(cpus):.1f}x; goal {COMMAND_GOAL:.0f}x: best/goal "
+          f"{duration / best / COMMAND_GOAL:.2f}")  # fmt: skip
+    print(
+        f"  of which: interpreter + imports {min(start):.3f} s, "
+        + ", ".join(f"{k} {min(v):.3f} s" for k, v in phases.items())
+    )
+    print(
+        f"  CSV writer {min(phases['CSV']):.3f} s vs numpy.savetxt {min(savetxt):.3f} s "
+        f"({rows.size} numbers): {min(savetxt) / min(phases['CSV']):.1f}x faster"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--only", choices=("library", "command"), help="run one part only")
+    args = parser.parse_args()
+    if args.only != "command":
+        library(args)
+    if args.only != "library":
+        command(args)
 
 
 if __name__ == "__main__":
