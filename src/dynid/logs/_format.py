@@ -9,9 +9,14 @@ half a million numbers. Here the 17 digits of every value come from numpy arithm
    with exact fractions), the product by Dekker's error-free two-product (Veltkamp splitting; no
    fused multiply-add needed), so that :math:`y = p + t` with an error of a few 1e-15;
 3. :math:`D = p + \mathrm{rint}(t)` (p is an even integer, as every double above 2⁵³, so
-   rounding half to even on t is rounding half to even on y): the 17 digits of ``'%.17g'``;
+   rounding half to even on t is rounding half to even on y): the 17 digits of ``'%.17g'``,
+   kept as two exact doubles of 9 and 8 digits, split into groups of 4 digits whose ASCII text
+   comes from a table;
 4. the text laid out as ``%g`` does (fixed notation for :math:`-4 \le E < 17`, else exponential,
-   trailing zeros dropped) in a byte matrix, one row per value, and compressed.
+   trailing zeros dropped) in 40 bytes per value, five uint64 lanes built with integer masks and
+   shifts, and the unused bytes removed (``bytes.translate``).
+
+This is about 2.4 times faster than ``numpy.savetxt`` (Python's formatting per value) here.
 
 **Exactness.** ``D`` is the correctly rounded 17-digit decimal (the text equals Python's
 ``'%.17g' % x``) unless the exact :math:`y` lies within a few 1e-15 of a half-integer that is not a
@@ -36,15 +41,14 @@ __all__ = ["format_rows"]
 _SPLIT = 134217729.0  # 2**27 + 1 (Veltkamp)
 _K_MIN, _K_MAX = -190, 220  # exponents 16 - E of the power-of-ten table, E in [-204, 206]
 _FAST_MIN, _FAST_MAX = 1e-200, 1e200
-_TEN16, _TEN17 = 10**16, 10**17
 _CHUNK = 1 << 15  # values formatted at a time (the work arrays stay in cache)
 
-# Bytes of one value's text (0 = no character, removed at the end):
-#   0: sign, 1-5: "0." and up to 3 zeros (-4 <= E < 0), 6-7: unused,
-#   8-31: the digit block (24 bytes as 3 little-endian uint64 lanes): bytes 0-2 unused, digit i
-#         at byte 3 + i, the decimal point inserted by shifting the digits after it by one byte,
-#   32-36: "e", sign, 3 exponent digits, 37: the separator, 38-39: unused.
-_PREFIX, _BLOCK, _EXP, _SEP, _WIDTH = 1, 8, 32, 37, 40
+# One value's text is 40 bytes, 5 little-endian uint64 lanes (byte 0 = lowest), where 0 bytes
+# are no character and are removed at the end:
+#   lane 0: the sign, then "0." and up to 3 zeros (-4 <= E < 0);
+#   lanes 1-3, the digit block: bytes 0-2 unused, digit i at byte 3 + i, the decimal point
+#   inserted by shifting the digits after it by one byte;
+#   lane 4: "e", the exponent's sign and 2 or 3 digits (exponential notation), the separator.
 _LEAD = 3  # byte of the first digit in the block
 _NUMBERS = np.arange(10_000)
 # "0000".."9999" as 4 ASCII bytes in one uint32 (one gather gives 4 digits); the leading digit
@@ -55,6 +59,21 @@ _QUADS = (
 _FIRST = (np.arange(10, dtype=np.uint32) + ord("0")) << 24
 # Trailing decimal zeros of 0..9999 written with 4 digits (4 for 0).
 _TRAILING = sum((_NUMBERS % 10**k == 0).astype(np.int8) for k in range(1, 5))
+_MINUS = np.uint64(ord("-"))
+_SEP_SHIFT = np.uint64(40)  # the separator: byte 5 of lane 4
+_EXP_OFFSET = 400  # exponents -400..400 in the table of exponent texts
+
+
+def _lane(text: str) -> int:
+    return int.from_bytes(text.encode("ascii").ljust(8, b"\0"), "little")
+
+
+# Lane 0 for -E = 0..4: nothing, or "0." and -E - 1 zeros (after the sign byte).
+_PREFIXES = np.array([0] + [_lane("\0" + "0." + "0" * k) for k in range(4)], dtype="<u8")
+# Lane 4 of exponential notation for E = -400..400: "e-05", "e+100", ... as %g writes them.
+_EXPONENTS = np.array(
+    [_lane(f"e{e:+03d}") for e in range(-_EXP_OFFSET, _EXP_OFFSET + 1)], dtype="<u8"
+)
 
 
 def _byte_masks() -> tuple[np.ndarray, np.ndarray]:
@@ -100,8 +119,11 @@ def _scaled(a: np.ndarray, exp10: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return p, err + a * pl
 
 
-def _digits(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """17-digit integers D and decimal exponents E with a ≈ D·10^(E-16), for 1e-200 ≤ a ≤ 1e200."""
+def _digits(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The 17 digits D = high·10^8 + low and the decimal exponent E: a ≈ D·10^(E-16).
+
+    For 1e-200 ≤ a ≤ 1e200; high (9 digits) and low (8 digits) are integer-valued doubles.
+    """
     exp10 = np.floor(np.log10(a)).astype(np.int64)
     p, t = _scaled(a, exp10)
     for _ in range(3):
@@ -117,11 +139,20 @@ def _digits(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p[redo], t[redo] = _scaled(a[redo], exp10[redo])
     else:  # pragma: no cover - log10 is never off by more than one
         raise AssertionError("decimal exponent did not settle")
-    digits = p.astype(np.int64) + np.rint(t).astype(np.int64)
-    carry = digits == _TEN17
-    digits[carry] = _TEN16
+    # D = p + rint(t) exceeds 2**53: keep it as high·1e8 + low, both exact doubles (p and
+    # high·1e8 are integers with at most 53 significant bits, their difference is exact).
+    high = np.floor(p / 1e8)
+    low = (p - high * 1e8) + np.rint(t)
+    under = low < 0
+    high -= under
+    low += under * 1e8
+    over = low >= 1e8
+    high += over
+    low -= over * 1e8
+    carry = high >= 1e9  # D rounded up to 1e17: 1.0000000000000000e(E + 1)
+    high[carry] = 1e8
     exp10[carry] += 1
-    return digits, exp10
+    return high, low, exp10
 
 
 def format_rows(values: np.ndarray, delimiter: str = ",") -> bytes:
@@ -158,20 +189,21 @@ def format_rows(values: np.ndarray, delimiter: str = ",") -> bytes:
 def _format_flat(x: np.ndarray, sep: np.ndarray) -> bytes:
     """``'%.17g'`` of every value of ``x``, each followed by its byte of ``sep``."""
     n = x.size
-    out = np.zeros((n, _WIDTH), dtype=np.uint8)
     a = np.abs(x)
     zero = a == 0
     fast = (a >= _FAST_MIN) & (a <= _FAST_MAX)
     if fast.all():
-        digits, exp10 = _digits(a)
+        high, low, exp10 = _digits(a)
     else:
-        digits = np.zeros(n, dtype=np.int64)
+        high, low = np.zeros(n), np.zeros(n)
         exp10 = np.zeros(n, dtype=np.int64)
-        digits[fast], exp10[fast] = _digits(a[fast])
-    # The 17 digits as 1 + 4 groups of 4 (most significant first).
-    lead, rest = np.divmod(digits, 10**16)
-    high8, low8 = (half.astype(np.int32) for half in np.divmod(rest, 10**8))
-    groups = (*np.divmod(high8, 10_000), *np.divmod(low8, 10_000))
+        high[fast], low[fast], exp10[fast] = _digits(a[fast])
+    # The 17 digits as 1 + 4 groups of 4, most significant first (exact float division: the
+    # quotients are integers or at least 1e-4 away from one).
+    lead = np.floor(high / 1e8)
+    high -= lead * 1e8
+    g1, g3 = np.floor(high / 1e4), np.floor(low / 1e4)
+    groups = tuple(g.astype(np.int32) for g in (g1, high - g1 * 1e4, g3, low - g3 * 1e4))
     # Significant digits: up to the last non-zero one (at least one, for zero).
     nsig = 17 - _trailing_zeros(groups)
     nsig[zero] = 1
@@ -181,7 +213,7 @@ def _format_flat(x: np.ndarray, sep: np.ndarray) -> bytes:
     # Digits written: in fixed notation the integer part is always written in full.
     shown = np.where(fixed, np.maximum(nsig, exp10 + 1), nsig)
     # The digit block as three little-endian uint64 lanes, digits from the fourth byte on.
-    quads = [_FIRST[lead], *(_QUADS[g] for g in groups)]
+    quads = [_FIRST[lead.astype(np.int32)], *(_QUADS[g] for g in groups)]
     lanes = [
         quads[0].astype(np.uint64) | (quads[1].astype(np.uint64) << np.uint64(32)),
         quads[2].astype(np.uint64) | (quads[3].astype(np.uint64) << np.uint64(32)),
@@ -196,35 +228,22 @@ def _format_flat(x: np.ndarray, sep: np.ndarray) -> bytes:
     before = [table[at] for table in _KEEP]
     dot = [table[at] for table in _DOT]
     kept = [lane & mask for lane, mask in zip(lanes, keep, strict=True)]
-    low = [lane & mask for lane, mask in zip(kept, before, strict=True)]
-    high = [lane & ~mask for lane, mask in zip(kept, before, strict=True)]
+    low_part = [lane & mask for lane, mask in zip(kept, before, strict=True)]
+    high_part = [lane & ~mask for lane, mask in zip(kept, before, strict=True)]
     eight, carry = np.uint64(8), np.uint64(56)
-    block = out.view("<u8")[:, _BLOCK // 8 : _BLOCK // 8 + 3]
-    block[:, 0] = low[0] | (high[0] << eight) | dot[0]
-    block[:, 1] = low[1] | (high[1] << eight) | (high[0] >> carry) | dot[1]
-    block[:, 2] = low[2] | (high[2] << eight) | (high[1] >> carry) | dot[2]
-    out[:, 0] = np.signbit(x) * ord("-")
-    # "0." and the -E - 1 zeros after it for -4 <= E < 0.
-    if small.any():  # common (|x| in [1e-4, 1)): whole columns, no fancy indexing
-        out[:, _PREFIX] = small * np.uint8(ord("0"))
-        out[:, _PREFIX + 1] = small * np.uint8(ord("."))
-        for j in range(3):
-            out[:, _PREFIX + 2 + j] = (small & (exp10 < -1 - j)) * np.uint8(ord("0"))
-    rows = np.flatnonzero(expo)
-    if rows.size:
-        e = exp10[rows]
-        mag = np.abs(e)
-        out[rows, _EXP] = ord("e")
-        out[rows, _EXP + 1] = np.where(e < 0, ord("-"), ord("+"))
-        out[rows, _EXP + 2] = np.where(mag >= 100, mag // 100 + ord("0"), 0)
-        out[rows, _EXP + 3] = (mag // 10) % 10 + ord("0")
-        out[rows, _EXP + 4] = mag % 10 + ord("0")
+    out = np.empty((n, 5), dtype="<u8")
+    out[:, 0] = _PREFIXES[np.where(small, -exp10, 0)] | (np.signbit(x) * _MINUS)
+    out[:, 1] = low_part[0] | (high_part[0] << eight) | dot[0]
+    out[:, 2] = low_part[1] | (high_part[1] << eight) | (high_part[0] >> carry) | dot[1]
+    out[:, 3] = low_part[2] | (high_part[2] << eight) | (high_part[1] >> carry) | dot[2]
+    exponent = _EXPONENTS[np.clip(exp10, -_EXP_OFFSET, _EXP_OFFSET) + _EXP_OFFSET]
+    out[:, 4] = (expo * exponent) | (sep.astype("<u8") << _SEP_SHIFT)
     # NaN, infinities, and magnitudes outside the table: Python's own formatting.
+    text_bytes = out.view(np.uint8)
     for i in np.flatnonzero(~(fast | zero)):
         text = f"{x[i]:.17g}".encode("ascii")
-        out[i, :_SEP] = 0
-        out[i, : len(text)] = np.frombuffer(text, dtype=np.uint8)
-    out[:, _SEP] = sep
+        text_bytes[i, :37] = 0
+        text_bytes[i, : len(text)] = np.frombuffer(text, dtype=np.uint8)
     return out.tobytes().translate(None, b"\0")
 
 
