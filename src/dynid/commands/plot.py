@@ -37,10 +37,11 @@ def run(args: argparse.Namespace) -> int:
     """Run ``dynid plot``."""
     from pathlib import Path
 
-    from dynid import load_robot, read_log
     from dynid._io import check_not_input
     from dynid.exceptions import InputError
+    from dynid.logs import read_log
     from dynid.plots.trajectories import plot_waveforms
+    from dynid.robot import load_robot
 
     out_dir = Path(args.out)
     if not out_dir.is_dir():
