@@ -335,3 +335,15 @@ def test_divergence_names_time_and_joint(arm4, controller):
         simulate(arm4, steps4(), 2.0, kp=1e8, kd=0.0, controller=controller, q0=np.zeros(4))
     t = float(str(err.value).split("t = ")[1].split(" s")[0])
     assert 0.0 < t < 0.5
+
+
+def test_work_rows_need_no_initialisation(arm4, monkeypatch):
+    # The integrator writes every row of its log; memory left over from elsewhere (here NaN)
+    # must not leak into the products that read the slots not yet computed.
+    import dynid.simulate
+
+    log = simulate(arm4, steps4(), 0.5, kp=KP, kd=KD, measurement=EXACT)
+    nan_empty = lambda shape, *args, **kwargs: np.full(shape, np.nan)  # noqa: E731
+    monkeypatch.setattr(dynid.simulate.np, "empty", nan_empty)
+    again = simulate(arm4, steps4(), 0.5, kp=KP, kd=KD, measurement=EXACT)
+    np.testing.assert_array_equal(again.q_true, log.q_true)

@@ -523,6 +523,9 @@ class _Integrator:
         # and the RK4 update writes the next state straight into row k + 1.
         zlog[:steps, sb] = bz[:steps]
         zlog[0, sx] = z[sx]
+        # The stage products read every slot of the row, the accelerations not computed yet with
+        # coefficient 0: they must hold numbers (0 · NaN left in reused memory is NaN).
+        zlog[:steps, sx.stop : sb.start] = 0.0
         last = 0
         for k, zk, x_next in zip(range(steps), zlog[:steps], zlog[1:, sx], strict=True):
             dot1(zk, y)
