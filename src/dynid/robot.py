@@ -7,17 +7,27 @@ are supported: identification from joint logs needs one position and one torque 
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Union
 
 import numpy as np
 
-from dynid.exceptions import ModelError
+from dynid.exceptions import InputError, JointMismatchError, ModelError
+from dynid.urdf_reader import check_urdf
 
-__all__ = ["Robot", "bundled_model_path", "load_robot"]
+if TYPE_CHECKING:
+    import pinocchio
+    from numpy.typing import ArrayLike
+
+__all__ = ["JointValues", "Robot", "bundled_model_path", "load_robot", "robot_from_model"]
+
+#: A per-joint quantity: a scalar (every joint), a sequence in joint order, or a mapping
+#: joint name → value (see :meth:`Robot.joint_vector`).
+JointValues = Union["ArrayLike", Mapping[str, float]]
 
 BUNDLED_MODELS = ("arm4",)
 
@@ -41,7 +51,7 @@ class Robot:
         locked: joints removed from the model, locked at the given positions [rad] / [m].
     """
 
-    model: Any
+    model: pinocchio.Model
     joint_names: tuple[str, ...]
     urdf_path: Path | None = None
     package_dirs: tuple[str, ...] = ()
@@ -73,12 +83,12 @@ class Robot:
         return np.array(self.model.effortLimit, dtype=float)
 
     @cached_property
-    def data(self) -> Any:
+    def data(self) -> pinocchio.Data:
         """A Pinocchio ``Data`` for :attr:`model` (shared scratch space; not thread-safe)."""
         return self.model.createData()
 
     @cached_property
-    def visual_model(self) -> Any:
+    def visual_model(self) -> pinocchio.GeometryModel:
         """Pinocchio ``GeometryModel`` of the URDF's visual elements (loaded on first use)."""
         import pinocchio as pin
 
@@ -108,6 +118,48 @@ class Robot:
             raise ModelError(
                 f"robot has no joint {name!r} (joints: {', '.join(self.joint_names)})", joint=name
             ) from None
+
+    def joint_vector(
+        self, value: JointValues, name: str, default: ArrayLike | None = None
+    ) -> np.ndarray:
+        """A per-joint quantity as a vector (n,) in the robot's joint order.
+
+        Args:
+            value: a scalar (every joint), a sequence in joint order, or a mapping joint → value
+                (the joints it leaves out take ``default``).
+            name: what the value is, for messages (``"kp"``).
+            default: the values of the joints a mapping leaves out, scalar or (n,).
+
+        Raises:
+            JointMismatchError: a mapping naming a joint the robot does not have.
+            InputError: a sequence of another length; a mapping that leaves joints out without a
+                default.
+        """
+        n = self.nq
+        if isinstance(value, Mapping):
+            unknown = [j for j in value if j not in self.joint_names]
+            if unknown:
+                raise JointMismatchError(
+                    f"{name}: robot has no joint {unknown[0]!r} "
+                    f"(joints: {', '.join(self.joint_names)})",
+                    joint=unknown[0],
+                )
+            missing = [j for j in self.joint_names if j not in value]
+            if missing and default is None:
+                raise InputError(f"{name}: no value for joints {', '.join(missing)}")
+            out = np.empty(n) if default is None else np.array(np.broadcast_to(default, n), float)
+            for joint, v in value.items():
+                out[self.joint_names.index(joint)] = float(v)
+            return out
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim == 0:
+            return np.full(n, float(arr))
+        if arr.shape != (n,):
+            raise InputError(
+                f"{name} has shape {arr.shape}; give a scalar, {n} values (one per joint, in the "
+                f"order {', '.join(self.joint_names)}) or a mapping joint -> value"
+            )
+        return arr.copy()
 
 
 def _erd_package_dirs(urdf: Path) -> tuple[str, ...]:
@@ -144,8 +196,6 @@ def load_robot(
         path = _erd_urdf(text)
     if not path.is_file():
         raise ModelError(f"{path}: no such URDF file", file=str(path))
-    from dynid.urdf_writer import check_urdf
-
     # urdfdom prints multi-line complaints to stderr before failing: check the XML quietly first.
     check_urdf(path)
     try:
@@ -154,7 +204,7 @@ def load_robot(
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ModelError(f"{path}: not a valid URDF ({first})", file=str(path)) from err
     dirs = (*package_dirs, *_erd_package_dirs(path), str(path.parent.resolve()))
-    return _robot_from_model(model, path, dirs, lock or {})
+    return robot_from_model(model, lock=lock, urdf_path=path, package_dirs=dirs)
 
 
 def _erd_urdf(name: str) -> Path:
@@ -177,11 +227,28 @@ def _erd_urdf(name: str) -> Path:
     return Path(getModelPath(sub)) / sub
 
 
-def _robot_from_model(
-    model: Any, path: Path | None, package_dirs: tuple[str, ...], lock: dict[str, float]
+def robot_from_model(
+    model: pinocchio.Model,
+    *,
+    lock: Mapping[str, float] | None = None,
+    urdf_path: Path | None = None,
+    package_dirs: tuple[str, ...] = (),
 ) -> Robot:
+    """A :class:`Robot` of a Pinocchio model, with joints ``lock`` removed (locked at the values).
+
+    Args:
+        model: a fixed-base model whose joints all have nq = nv = 1 (not modified).
+        lock: joints to remove, locked at the given positions [rad] / [m].
+        urdf_path: the URDF the model was built from, if any (named in messages).
+        package_dirs: directories in which ``package://`` URIs of the URDF are resolved.
+
+    Raises:
+        ModelError: a floating base or a joint with nq != 1 or nv != 1; unknown joints to lock.
+    """
     import pinocchio as pin
 
+    lock = dict(lock or {})
+    path = urdf_path
     where = f"{path}: " if path else ""
     names = [model.names[i] for i in range(1, model.njoints)]
     for i in range(1, model.njoints):
