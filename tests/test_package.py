@@ -4,6 +4,7 @@ import importlib
 import re
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import pytest
@@ -17,11 +18,34 @@ def test_all_is_sorted_and_every_name_resolves_to_its_definition():
     assert dynid.__all__ == sorted(dynid.__all__)
     for name in dynid.__all__:
         value = getattr(dynid, name)
+        if isinstance(value, types.ModuleType):
+            continue  # dynid.identify, the callable package (below)
         module = getattr(value, "__module__", None)
         if module is not None and module.startswith("dynid."):
             # Re-exported from a subpackage face, or defined in the module itself.
             assert value is getattr(importlib.import_module(module), name, value)
     assert set(dynid.__all__) <= set(dir(dynid))
+
+
+def test_identify_is_the_package_and_callable_as_its_front_door():
+    import dynid.identify as package
+    from dynid import identify
+    from dynid.identify.engine import identify as function
+
+    assert identify is package is sys.modules["dynid.identify"]
+    assert callable(identify) and package.identify is function
+    assert "identify" in dynid.__all__ and "IdentificationResult" in dynid.__all__
+
+
+def test_calling_the_package_identifies():
+    from dynid import identify, load_robot
+    from dynid.simulate import default_setpoint, simulate
+
+    robot = load_robot("arm4")
+    log = simulate(robot, default_setpoint(robot, "fourier", 3.0), 3.0)
+    result = identify(robot, log, estimator="harris:150:4", method="ols")
+    assert isinstance(result, dynid.IdentificationResult)
+    assert result.relative_rms < 0.01
 
 
 def test_unknown_names_raise_attribute_error():

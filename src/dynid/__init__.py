@@ -20,6 +20,8 @@ if TYPE_CHECKING:
     from dynid.dynamics import forward_dynamics, inverse_dynamics
     from dynid.exceptions import DynidError, IdentifiabilityWarning
     from dynid.filters import RegressionFilter
+    from dynid.identify import identify
+    from dynid.identify.result import IdentificationResult
     from dynid.logs import Log, read_log, write_log
     from dynid.measurement import Measurement
     from dynid.parametrization import Parametrization, PointMassChain, StandardInertial
@@ -32,7 +34,8 @@ if TYPE_CHECKING:
 # ``dynid.simulate`` module (``import dynid.simulate as sim`` would then give the function).
 # Use ``from dynid.simulate import simulate``. For the same reason no name here may be that of a
 # submodule: once the submodule is imported, the package attribute is the module and
-# ``__getattr__`` below is never asked.
+# ``__getattr__`` below is never asked. The one exception is ``identify``: the package
+# ``dynid.identify`` is itself callable as its front door, so the name is the package.
 
 #: Exported name → the module that defines it.
 _EXPORTS = {
@@ -40,6 +43,7 @@ _EXPORTS = {
     "FourierSetpoint": "dynid.setpoints",
     "IdentifiabilityWarning": "dynid.exceptions",
     "IdentificationReport": "dynid.report",
+    "IdentificationResult": "dynid.identify.result",
     "Log": "dynid.logs",
     "Measurement": "dynid.measurement",
     "Parametrization": "dynid.parametrization",
@@ -50,6 +54,7 @@ _EXPORTS = {
     "StepSetpoint": "dynid.setpoints",
     "TrajectorySetpoint": "dynid.setpoints",
     "forward_dynamics": "dynid.dynamics",
+    "identify": "dynid.identify",
     "identify_robot": "dynid.pipeline",
     "inverse_dynamics": "dynid.dynamics",
     "load_robot": "dynid.robot",
@@ -62,6 +67,7 @@ __all__ = [
     "FourierSetpoint",
     "IdentifiabilityWarning",
     "IdentificationReport",
+    "IdentificationResult",
     "Log",
     "Measurement",
     "Parametrization",
@@ -73,6 +79,7 @@ __all__ = [
     "TrajectorySetpoint",
     "__version__",
     "forward_dynamics",
+    "identify",
     "identify_robot",
     "inverse_dynamics",
     "load_robot",
@@ -86,7 +93,8 @@ def __getattr__(name: str) -> object:
     module = _EXPORTS.get(name)
     if module is None:
         raise AttributeError(f"module 'dynid' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
+    imported = importlib.import_module(module)
+    value = imported if module == f"dynid.{name}" else getattr(imported, name)
     globals()[name] = value
     return value
 

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from dynid._io import atomic_path
+from dynid._version import __version__
 from dynid.identify.fit import WARN_REL_STD
 from dynid.identify.result import IdentificationResult
 
@@ -359,8 +360,6 @@ class IdentificationReport:
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON report (see the README's "Identifying your robot" for the fields)."""
-        from dynid import __version__
-
         r = self.result
         ident = r.to_dict()
         return {

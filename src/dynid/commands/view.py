@@ -71,8 +71,9 @@ def run(args: argparse.Namespace) -> int:
     """Run ``dynid view``."""
     from pathlib import Path
 
-    from dynid import load_robot, read_log
     from dynid._io import check_not_input
+    from dynid.logs import read_log
+    from dynid.robot import load_robot
 
     robot = load_robot(
         args.urdf, lock=lock_option(args.lock), package_dirs=tuple(args.package_dir or ())

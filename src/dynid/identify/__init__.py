@@ -3,7 +3,14 @@
 The front door is :func:`identify` (:mod:`dynid.identify.engine`): it resolves the derivative
 filter (given, or chosen by :func:`choose_filter`) and runs one :func:`fit`. Predictions of any
 parameter vector along any motion: :func:`predict_at`, :func:`predict_torques`.
+
+The package itself is callable as its front door, so that ``dynid.identify(robot, logs)`` and
+``from dynid import identify`` work while ``import dynid.identify`` still gives this package (a
+function bound to the package's name in ``dynid`` would shadow it).
 """
+
+import sys
+import types
 
 from dynid.identify.autofilter import choose_filter
 from dynid.identify.base import BaseParameters, base_parameters, structural_regressor
@@ -14,6 +21,17 @@ from dynid.identify.reduced import ReducedData
 from dynid.identify.result import FilterSelection, IdentificationResult
 from dynid.identify.samples import Samples, filter_logs
 from dynid.identify.structure import LinearStructure
+
+
+class _CallableModule(types.ModuleType):
+    """This package, callable as :func:`identify`."""
+
+    def __call__(self, *args: object, **kwargs: object) -> IdentificationResult:
+        """Identify the parameters of a robot from logs: see :func:`identify`."""
+        return identify(*args, **kwargs)  # type: ignore[arg-type]
+
+
+sys.modules[__name__].__class__ = _CallableModule
 
 __all__ = [
     "LINEAR_METHODS",
