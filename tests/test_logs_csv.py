@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dynid.exceptions import DynidError, JointMismatchError, LogFormatError
-from dynid.logs import Log, read_log
+from dynid.logs import Log, read_log, write_log
 from dynid.logs.csv import read_csv, write_csv
 
 JOINTS = ("shoulder", "elbow", "wrist")
@@ -273,3 +273,26 @@ def test_written_file_is_what_numpy_savetxt_writes(tmp_path):
     ref = tmp_path / "ref.csv"
     np.savetxt(ref, rows, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
     assert path.read_bytes() == ref.read_bytes()
+
+
+def test_large_files_parse_exactly_as_small_ones(tmp_path, monkeypatch):
+    """The pyarrow path for big files gives the very numbers numpy's loadtxt gives."""
+    from dynid.logs import csv as csv_module
+
+    rng = np.random.default_rng(0)
+    t = np.arange(2000) * 1e-3
+    q = rng.normal(size=(2000, 2)) * 10.0 ** rng.integers(-8, 3, size=(2000, 2))
+    log = Log(t=t, joint_names=("a", "b"), q=q, tau=rng.normal(size=(2000, 2)))
+    path = write_log(log, tmp_path / "big.csv")
+    slow = read_log(path)
+    monkeypatch.setattr(csv_module, "FAST_PARSE_BYTES", 0)
+    fast = read_log(path)
+    assert np.array_equal(fast.q, slow.q) and np.array_equal(fast.tau, slow.tau)
+    assert np.array_equal(fast.q, q)
+    # A bad cell still gets the line-by-line message naming it.
+    lines = path.read_text().splitlines()
+    lines[7] = lines[7].replace(lines[7].split(",")[1], "oops", 1)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(LogFormatError, match="line 8, column q_a"):
+        read_log(bad)

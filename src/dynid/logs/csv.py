@@ -127,6 +127,40 @@ def _locate_bad_value(
     return None
 
 
+#: Files larger than this are parsed by pyarrow's multi-threaded CSV reader (its ~0.5 s import
+#: pays off from a few hundred thousand numbers; numpy parses ~1 µs per 17-digit value).
+FAST_PARSE_BYTES = 16 << 20
+
+
+def _parse_large(raw: bytes, skip: int, delimiter: str, n_columns: int) -> np.ndarray | None:
+    """Every data row of a large, clean CSV as floats (K, n_columns), or None.
+
+    None whenever the fast reader cannot be trusted to give what ``np.loadtxt`` would (comment
+    lines, quotes, ragged rows, text, a missing pyarrow): the caller then parses line by line,
+    which also names any bad cell.
+    """
+    if len(raw) < FAST_PARSE_BYTES or delimiter.isspace() or b"#" in raw or b'"' in raw:
+        return None
+    try:
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+    except ImportError:
+        return None
+    names = [f"c{i}" for i in range(n_columns)]
+    try:
+        table = pacsv.read_csv(
+            pa.py_buffer(raw),
+            read_options=pacsv.ReadOptions(skip_rows=skip, column_names=names),
+            parse_options=pacsv.ParseOptions(delimiter=delimiter),
+            convert_options=pacsv.ConvertOptions(column_types=dict.fromkeys(names, pa.float64())),
+        )
+    except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError):
+        return None
+    if table.num_rows == 0 or any(c.null_count for c in table.columns):
+        return None
+    return np.column_stack([c.to_numpy() for c in table.columns])
+
+
 def read_csv(path: str | os.PathLike[str]) -> Log:
     """Read a CSV log (layout in the module docstring).
 
@@ -170,16 +204,20 @@ def read_csv(path: str | os.PathLike[str]) -> Log:
         if decimal_comma:
             data = [line.replace(",", ".") for line in data]
     used = plan.used
+    fast = None if decimal_comma else _parse_large(raw, h + 1, delimiter, len(plan.names))
     try:
-        values = np.loadtxt(
-            data,
-            delimiter=delimiter,
-            usecols=used,
-            ndmin=2,
-            comments=None,
-            quotechar='"',
-            dtype=float,
-        )
+        if fast is not None and fast.shape[0] == len(data):
+            values = fast[:, used]
+        else:
+            values = np.loadtxt(
+                data,
+                delimiter=delimiter,
+                usecols=used,
+                ndmin=2,
+                comments=None,
+                quotechar='"',
+                dtype=float,
+            )
     except ValueError as err:
         located = _locate_bad_value(data, line_no, delimiter, used, plan.names, source)
         if located is not None:
