@@ -442,9 +442,13 @@ def _write(
         outputs["urdf"] = os.fspath(files.out)
     if files.report is not None:
         outputs["report"] = os.fspath(files.report)
+    # The most specific reason first: an unconstrained estimate that is no rigid body cannot be
+    # a URDF whatever the self-check says.
+    refusal = _not_physical(rep, estimator) if files.out is not None else None
     check = rep.self_check
-    refusal = None if check is None or check.forced else check.refusal
-    if check is not None and check.forced:
+    if refusal is None and check is not None and not check.forced:
+        refusal = check.refusal
+    if refusal is None and check is not None and check.forced:
         forced = f"written despite the self-check: {check.refusal}"
         rep = replace(rep, warnings=(*rep.warnings, forced))
     with steps.step("writing"):
@@ -462,6 +466,20 @@ def _write(
     if refusal is not None:
         raise IdentificationRefused(refusal, report=rep)
     return rep
+
+
+def _not_physical(rep: IdentificationReport, estimator: str) -> str | None:
+    """Why an ``ols``/``wls`` estimate cannot be a URDF (a body that is no rigid body), if so."""
+    if estimator == "consistent":
+        return None
+    bad = rep.result.nonphysical_bodies(tol=-1e-10)
+    if not bad:
+        return None
+    shown = ", ".join(bad[:3]) + (", ..." if len(bad) > 3 else "")
+    return (
+        f"not written: the {estimator} estimate is not physical (bodies {shown}: negative mass "
+        "or an inertia no rigid body has); use the default --estimator consistent for a URDF"
+    )
 
 
 def _hold_out(segments: Sequence[Log], share: float, need: int) -> tuple[list[Log], Log] | None:

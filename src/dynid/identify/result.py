@@ -167,17 +167,28 @@ class IdentificationResult:
         Only meaningful for standard inertial parametrizations (names ``<body>.m`` ...); True for
         others.
         """
+        return not self.nonphysical_bodies(tol)
+
+    def nonphysical_bodies(self, tol: float = 0.0) -> tuple[str, ...]:
+        """Bodies whose standard parameters are no rigid body (pseudo-inertia not positive).
+
+        A body passes when the smallest eigenvalue of its pseudo-inertia exceeds ``tol`` times
+        the largest (a negative ``tol`` admits rounding around singular bodies).
+        """
         import pinocchio as pin
 
-        idx = [i for i, n in enumerate(self.names) if n.endswith(".m")]
-        for i in idx:
+        out = []
+        for i, name in enumerate(self.names):
+            if not name.endswith(".m"):
+                continue
             block = self.theta[i : i + 10]
             if block.size < 10:
-                return False
+                out.append(name[:-2])
+                continue
             ev = np.linalg.eigvalsh(pin.PseudoInertia.FromDynamicParameters(block).toMatrix())
             if ev.min() <= tol * max(ev.max(), 1e-300):
-                return False
-        return True
+                out.append(name[:-2])
+        return tuple(out)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form (numbers as floats; ``inf`` as ``None``)."""
