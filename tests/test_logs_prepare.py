@@ -36,9 +36,10 @@ def test_panda_log_with_fingers_locked(panda, tmp_path):
 def test_several_logs_stay_separate_and_share_one_dt(panda):
     a = panda_log(np.arange(500) * 1e-3, source="a.csv")
     k = np.arange(400)
-    b = panda_log(10 + k[(k < 150) | (k > 160)] * 1e-3, source="b.csv")  # a gap
+    b = panda_log(10 + k[(k < 150) | (k > 160)] * 1e-3, source="b.csv")  # 10 samples missing
     c = panda_log(np.arange(200) * 2e-3, source="c.csv")  # half the rate
-    prepared = prepare_logs([a, b, c], panda)
+    # max_gap = 1.5 (the former default, now an override): any missing sample splits.
+    prepared = prepare_logs([a, b, c], panda, max_gap=1.5)
     assert [s.source for s in prepared] == ["a.csv", "b.csv", "b.csv", "c.csv"]
     assert [s.n_samples for s in prepared] == [500, 150, 239, 399]
     assert prepared.n_samples == 1288 and prepared.shortest == 150
@@ -46,6 +47,13 @@ def test_several_logs_stay_separate_and_share_one_dt(panda):
     assert prepared.dt == pytest.approx(1e-3)
     notes = " | ".join(prepared.notes)
     assert "b.csv: 1 gap longer than 1.5 Δ" in notes and "c.csv: sampled every 2 ms" in notes
+    assert [q.source for q in prepared.quality] == ["a.csv", "b.csv", "c.csv"]
+    assert [q.gaps for q in prepared.quality] == [0, 1, 0]
+    # The default decides from the motion (at most 1.4 Hz here): 11 ms are bridged.
+    auto = prepare_logs([a, b, c], panda)
+    assert [s.n_samples for s in auto] == [500, 400, 399]
+    assert auto.quality[1].gaps == 0 and auto.quality[1].dropouts == 1
+    assert auto.quality[1].gap_threshold > 0.011
 
 
 def test_the_first_error_names_the_file(panda):

@@ -1,4 +1,9 @@
-"""Timing repair: uniform Δ kept, jitter resampled (checked on analytic signals), gaps split."""
+"""Timing repair: uniform Δ kept, jitter resampled (checked on analytic signals), gaps split.
+
+The tests of splitting at every missing sample pass ``max_gap=1.5`` explicitly: that was the
+default rule, now an override (the default decides gaps from the motion, see
+tests/test_logs_prepare_real.py and the tests of gap_threshold below).
+"""
 
 import numpy as np
 import pytest
@@ -42,7 +47,7 @@ def test_gaps_split_into_segments_filtered_separately():
     t = k[keep] * DT
     log = make_log(t)
     assert find_segments(t) == [(0, 300), (300, 599), (599, 949)]
-    segments, notes = regularize(log)
+    segments, notes = regularize(log, max_gap=1.5)
     assert [s.n_samples for s in segments] == [300, 299, 350]
     assert [s.meta["segment"] for s in segments] == [0, 1, 2]
     assert all(s.meta["n_segments"] == 3 for s in segments)
@@ -147,12 +152,12 @@ def test_short_logs_and_short_segments():
         regularize(make_log(np.arange(30) * DT), min_samples=41)
     k = np.arange(200)
     t = k[(k < 20) | (k >= 40)] * DT  # a 20-sample stretch, a gap, then 160 samples
-    segments, notes = regularize(make_log(t), min_samples=41)
+    segments, notes = regularize(make_log(t), min_samples=41, max_gap=1.5)
     assert [s.n_samples for s in segments] == [160]
     assert any("dropped 1 segment shorter than 41 samples" in n for n in notes)
     t = np.concatenate([np.arange(30), 100 + np.arange(30)]) * DT
     with pytest.raises(LogFormatError, match="no stretch between gaps has the 41 samples"):
-        regularize(make_log(t), min_samples=41)
+        regularize(make_log(t), min_samples=41, max_gap=1.5)
 
 
 def test_invalid_options():

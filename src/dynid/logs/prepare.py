@@ -1,25 +1,54 @@
 """From raw logs to what the filters need: URDF joint names, one uniform Δ, gap-free segments.
 
 :func:`prepare_logs` is the single entry point of ``dynid identify``: it maps joints
-(:mod:`dynid.logs.joints`), checks values and stamps, splits at gaps and resamples jitter
-(:mod:`dynid.logs.timing`). Several logs (and the segments of one log) stay separate: the filters
-run on each segment on its own and their outputs are stacked, never filtered across a boundary.
+(:mod:`dynid.logs.joints`), checks values and stamps and refuses export mistakes
+(:mod:`dynid.logs._checks`), removes stale samples (:mod:`dynid.logs.quality`), splits at gaps and
+resamples jitter and dropouts (:mod:`dynid.logs.timing`), and measures each log's
+:class:`~dynid.logs.quality.DataQuality`. Several logs (and the segments of one log) stay separate:
+the filters run on each segment on its own and their outputs are stacked, never filtered across a
+boundary.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
-from typing import Any, overload
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, overload
 
 import numpy as np
 
-from dynid.exceptions import InputError
-from dynid.logs._checks import check_finite
+from dynid.exceptions import InputError, SignalError
+from dynid.logs._checks import (
+    check_degrees,
+    check_finite,
+    check_increasing,
+    check_motion,
+    check_time_unit,
+    check_torques,
+)
 from dynid.logs.base import SIGNALS, Log
 from dynid.logs.joints import match_joints
-from dynid.logs.timing import Interpolation, nominal_dt, regularize, require_samples
+from dynid.logs.quality import (
+    STILL_RANGE,
+    DataQuality,
+    find_stale,
+    quantization_step,
+    saturation,
+)
+from dynid.logs.timing import (
+    MAX_BRIDGE,
+    GapThreshold,
+    Interpolation,
+    TimingRepair,
+    gap_threshold,
+    nominal_dt,
+    repair_timing,
+    require_samples,
+)
+
+if TYPE_CHECKING:
+    from dynid.robot import Robot
 
 __all__ = ["PreparedLogs", "prepare_logs"]
 
@@ -35,14 +64,17 @@ class PreparedLogs(Sequence[Log]):
             ``n_segments``, ``dt``, ``resampled``, ``interpolation``, ``jitter``, ``t_range``.
         dt: the common sampling period Δ [s] of every segment.
         joint_names: the robot's joints, the column order of every segment.
-        notes: what was done to the data (resampling, splitting, dropped segments, skipped
-            messages, ignored columns), one line each, for the CLI to print.
+        notes: what was done to the data (resampling, splitting, dropped segments, stale
+            samples removed, skipped messages, ignored columns), one line each, for the CLI to
+            print.
+        quality: the :class:`~dynid.logs.quality.DataQuality` of every input log, in input order.
     """
 
     segments: tuple[Log, ...]
     dt: float
     joint_names: tuple[str, ...]
     notes: tuple[str, ...]
+    quality: tuple[DataQuality, ...] = ()
 
     @overload
     def __getitem__(self, index: int) -> Log: ...
@@ -72,23 +104,29 @@ class PreparedLogs(Sequence[Log]):
 
 def prepare_logs(
     logs: Log | Sequence[Log],
-    robot: Any,
+    robot: Robot | Sequence[str],
     *,
     joint_map: Mapping[str, str] | None = None,
     lock: Mapping[str, float] | Iterable[str] | None = None,
     ignore: Iterable[str] = (),
     dt: float | None = None,
-    max_gap: float = 1.5,
+    max_gap: float | None = None,
     uniform_tol: float = 1e-3,
     interpolation: Interpolation = "akima",
     min_samples: int = 2,
 ) -> PreparedLogs:
-    """Map joints onto the robot's, repair timing and cut the logs into uniform segments.
+    """Map joints onto the robot's, refuse export mistakes, repair samples and timing.
+
+    For every log, in this order: joints mapped; values finite, stamps strictly increasing, in
+    seconds; positions that change, in radians (if the robot's limits are known), torques that
+    are measurements (:mod:`dynid.logs._checks`); stale samples removed
+    (:func:`~dynid.logs.quality.find_stale`); the log split at gaps and resampled onto the
+    common Δ (:func:`~dynid.logs.timing.repair_timing`); its data quality measured.
 
     Args:
         logs: one log or several (e.g. from :func:`dynid.read_log`).
-        robot: a :class:`dynid.Robot` (its joint names and locked joints are used) or the robot's
-            joint names in model order.
+        robot: a :class:`dynid.Robot` (its joint names, locked joints and limits are used) or the
+            robot's joint names in model order (then positions are not checked against limits).
         joint_map: log joint name → URDF joint name.
         lock: joints locked in the model (default: ``robot.locked``); logged columns of these are
             dropped.
@@ -96,8 +134,10 @@ def prepare_logs(
         dt: the common period Δ [s]; default: the smallest nominal period among the logs (mean
             step outside gaps; logs at a coarser rate are resampled onto it, which adds no
             information but keeps one Δ).
-        max_gap: steps longer than ``max_gap`` times a log's median step split it (default 1.5:
-            any missing sample splits).
+        max_gap: None (default): a step splits a log only where its motion cannot be interpolated
+            across it (:func:`~dynid.logs.timing.gap_threshold`: 1/(8 f_m) for the motion's
+            bandwidth f_m, within [2.5 Δ, 0.25 s]); a number: steps longer than ``max_gap`` times
+            a log's median step split it (1.5: any missing sample splits).
         uniform_tol: segments whose steps all lie within ``uniform_tol``·Δ of Δ are kept as they
             are; others are resampled (see :mod:`dynid.logs.timing`).
         interpolation: ``"akima"`` (default), ``"linear"`` or ``"cubic"``.
@@ -105,12 +145,16 @@ def prepare_logs(
             passes the filter window 2M + 1.
 
     Returns:
-        The :class:`PreparedLogs`.
+        The :class:`PreparedLogs` (segments, common Δ, notes, one
+        :class:`~dynid.logs.quality.DataQuality` per log).
 
     Raises:
         JointMismatchError: joint names that do not match (all listed at once).
-        LogFormatError: NaN/Inf, time stamps that repeat or go back, a log shorter than
-            ``min_samples``, a log whose segments are all shorter.
+        LogFormatError: NaN/Inf, time stamps that repeat or go back, stamps in milliseconds,
+            positions in degrees, a log shorter than ``min_samples``, a log whose segments are
+            all shorter.
+        SignalError: positions that never change, a robot that never moved, torques all exactly
+            zero, a joint that moves while its torque stays at one value.
         InputError: no logs, or invalid options.
     """
     if isinstance(logs, Log):
@@ -120,39 +164,138 @@ def prepare_logs(
         raise InputError("no logs given")
     if isinstance(robot, (str, bytes, os.PathLike)):
         raise InputError("robot must be a dynid Robot or a sequence of joint names, not a path")
+    if max_gap is not None and not (np.isfinite(max_gap) and max_gap > 1):
+        raise InputError(f"max_gap must exceed 1 (a multiple of the period Δ), not {max_gap}")
     names = tuple(robot.joint_names) if hasattr(robot, "joint_names") else tuple(robot)
     if lock is None:
         lock = dict(getattr(robot, "locked", {}) or {})
+    limits = {
+        key: getattr(robot, key, None) for key in ("lower", "upper", "velocity_limit")
+    }
     notes: list[str] = []
-    matched = []
+    checked: list[_Checked] = []
     for log in logs:
         notes.extend(log.meta.get("notes", []))
         m = match_joints(log, names, joint_map=joint_map, lock=lock, ignore=ignore)
         notes.extend(n for n in m.meta.get("notes", []) if n not in notes)
-        source = log.source or "log"
-        present = [s for s in SIGNALS if getattr(m, s) is not None]
-        for s in present:
-            check_finite(getattr(m, s), [f"{s}[{j}]" for j in m.joint_names], source)
-        check_finite(m.t, ["t"], source)
-        require_samples(m, min_samples)
         ignored = m.meta.get("ignored_columns") or []
         if ignored:
             shown = ", ".join(ignored[:8]) + (", ..." if len(ignored) > 8 else "")
-            notes.append(f"{source}: ignored {len(ignored)} columns: {shown}")
-        matched.append(m)
-    common = float(dt) if dt is not None else min(nominal_dt(m.t, max_gap) for m in matched)
+            notes.append(f"{m.source or 'log'}: ignored {len(ignored)} columns: {shown}")
+        checked.append(_check(m, min_samples, limits, max_gap))
+    common = float(dt) if dt is not None else min(c.dt for c in checked)
     if not (np.isfinite(common) and common > 0):
         raise InputError(f"dt must be a positive number of seconds, not {dt}")
     segments: list[Log] = []
-    for m in matched:
-        segs, more = regularize(
-            m,
+    quality: list[DataQuality] = []
+    for c in checked:
+        if c.stale.any():
+            notes.append(
+                f"{c.source}: {int(c.stale.sum())} stale samples ({100 * c.stale.mean():.3g} %: "
+                "positions repeated exactly while the robot moved) removed and interpolated "
+                "over"
+            )
+        done = repair_timing(
+            c.clean,
             dt=common,
-            max_gap=max_gap,
+            gap=c.gap,
             uniform_tol=uniform_tol,
             interpolation=interpolation,
             min_samples=min_samples,
         )
-        notes.extend(more)
-        segments.extend(segs)
-    return PreparedLogs(segments=tuple(segments), dt=common, joint_names=names, notes=tuple(notes))
+        notes.extend(done.notes)
+        segments.extend(done.segments)
+        quality.append(_quality(c, done))
+    return PreparedLogs(
+        segments=tuple(segments),
+        dt=common,
+        joint_names=names,
+        notes=tuple(notes),
+        quality=tuple(quality),
+    )
+
+
+@dataclass(frozen=True)
+class _Checked:
+    """A log whose joints match and whose values passed the checks, with its stale samples."""
+
+    log: Log
+    source: str
+    stale: np.ndarray
+    clean: Log
+    gap: GapThreshold
+    dt: float
+
+
+def _check(
+    m: Log, min_samples: int, limits: Mapping[str, np.ndarray | None], max_gap: float | None
+) -> _Checked:
+    source = m.source or "log"
+    for s in SIGNALS:
+        if getattr(m, s) is not None:
+            check_finite(getattr(m, s), [f"{s}[{j}]" for j in m.joint_names], source)
+    check_finite(m.t, ["t"], source)
+    require_samples(m, min_samples)
+    check_increasing(m.t, source)
+    check_time_unit(m.t, source)
+    check_motion(m.q, m.joint_names, source)
+    check_degrees(m.t, m.q, m.joint_names, source, **limits)
+    check_torques(m.q, m.tau, m.joint_names, source)
+    stale = find_stale(m.t, m.q)
+    clean = _keep(m, ~stale)
+    if clean.n_samples < min_samples:
+        raise SignalError(
+            f"{source}: {int(stale.sum())} of {m.n_samples} samples are stale (positions "
+            f"repeated exactly while the robot moved), leaving {clean.n_samples}, fewer than the "
+            f"{min_samples} needed; check the driver's publishing rate",
+            file=m.source,
+        )
+    gap = gap_threshold(
+        clean.t, clean.q, max_gap=max_gap, dt=nominal_dt(m.t, threshold=MAX_BRIDGE)
+    )
+    own = nominal_dt(m.t, threshold=gap.seconds)
+    return _Checked(log=m, source=source, stale=stale, clean=clean, gap=gap, dt=own)
+
+
+def _keep(log: Log, mask: np.ndarray) -> Log:
+    if mask.all():
+        return log
+    cols = {s: (None if getattr(log, s) is None else getattr(log, s)[mask]) for s in SIGNALS}
+    return replace(log, t=log.t[mask], **cols)
+
+
+def _quality(c: _Checked, done: TimingRepair) -> DataQuality:
+    m = c.log
+    delta = c.dt
+    step = np.diff(m.t)
+    regular = step[step <= done.threshold.seconds]
+    periods = np.maximum(np.rint(regular / delta), 1.0)
+    dev = np.abs(regular - periods * delta) / delta
+    span = np.ptp(m.q, axis=0)
+    return DataQuality(
+        source=c.source,
+        joint_names=m.joint_names,
+        n_samples=m.n_samples,
+        duration=m.duration,
+        rate=1.0 / delta,
+        dt=delta,
+        jitter_rms=float(np.sqrt(np.mean(dev**2))) if dev.size else 0.0,
+        jitter_max=float(dev.max()) if dev.size else 0.0,
+        dropouts=int(np.sum(periods >= 2)),
+        stale=int(c.stale.sum()),
+        stale_fraction=float(c.stale.mean()),
+        gaps=done.gaps,
+        longest_gap=done.longest_gap,
+        longest_step=done.longest_step,
+        gap_threshold=done.threshold.seconds,
+        gap_rule=done.threshold.rule,
+        bandwidth=done.threshold.bandwidth,
+        segments_kept=len(done.segments),
+        segments_dropped=done.dropped,
+        samples_kept_fraction=done.kept / m.n_samples,
+        position_step=tuple(float(x) for x in quantization_step(m.q)[0]),
+        torque_step=tuple(float(x) for x in quantization_step(m.tau)[0]),
+        range=tuple(float(x) for x in span),
+        still_joints=tuple(n for n, r in zip(m.joint_names, span, strict=True) if r < STILL_RANGE),
+        saturated=tuple(float(x) for x in saturation(m.tau)),
+    )

@@ -3,27 +3,37 @@ r"""Sampling-time repair: the uniform period Δ that the regressive filters assu
 The filters of Cedro & Janecki work on samples :math:`x(\Delta k)`, :math:`k = 1..K` (eq. (2)),
 equally spaced. Real logs are not:
 
-* **Jitter** — steps that differ from Δ by more than ``uniform_tol``·Δ (default 0.1 %): the
-  segment is resampled onto :math:`t_0 + k\Delta` by interpolation (ignoring 5–40 % jitter would
-  cost about 0.2 % of q and 1–1.5 % of q̈ after filtering). The default is Akima's piecewise cubic
+* **Jitter and dropouts** — steps that differ from Δ by more than ``uniform_tol``·Δ (default
+  0.1 %), or span several periods (missing samples): the segment is resampled onto
+  :math:`t_0 + k\Delta` by interpolation (ignoring 5–40 % jitter would cost about 0.2 % of q and
+  1–1.5 % of q̈ after filtering). The default is Akima's piecewise cubic
   (``scipy.interpolate.Akima1DInterpolator``): on noise-free smooth signals its error after
   filtering is 8–57× (q) and 3–18× (q̈) below linear interpolation's, and unlike a global cubic
   spline it does not amplify noise where two stamps nearly coincide (the spline adds 20 % to the
   q̈ error at Gaussian jitter σ = 0.3 Δ with encoder noise); with encoder-level noise every method
   but the spline sits at the noise floor. ``benchmarks/log_resampling.py`` measures all of them.
   The stamps are trusted as the true sampling instants.
-* **Gaps** — a step longer than ``max_gap``·Δ (default 1.5, i.e. any missing sample) splits the log
-  into segments; each is filtered on its own, never across the gap, so no data are invented.
+* **Gaps** — a step is a gap only where the motion cannot be interpolated across it. The motion's
+  bandwidth :math:`f_m` (:func:`motion_bandwidth`: the frequency below which :math:`1 - 10^{-6}`
+  of the positions' power lies, the worst joint) sets the longest step bridged,
+  :math:`h_{max} = 1/(8 f_m)`, clamped to [2.5 Δ, 0.25 s] (:func:`gap_threshold`); longer steps
+  split the log into segments, each filtered on its own, never across the gap. Across
+  :math:`h = 1/(8 f)` a sinusoid of frequency f is interpolated by Akima within ~1 % of its
+  amplitude and by a cubic within ~0.1 % (measured with 1 kHz samples either side); at the
+  :math:`1/(4 f)` first considered, Akima's error reached 6 %, which is too much where the
+  excitation's highest harmonic is strong (a component at :math:`f_m` itself carries at most
+  :math:`10^{-3}` of the amplitude). A fixed ``max_gap`` (a multiple of the median step) can be
+  given instead, as before: 1.5 splits at every missing sample.
 * **Time going back or repeating** — an error naming the sample (never sorted or dropped silently).
 
-Δ of a log is the mean of its steps that are not gaps (the median decides what a gap is); segments
-shorter than ``min_samples`` are dropped and reported.
+Δ of a log is its mean step outside gaps, a step of several periods counting as that many
+(:func:`nominal_dt`); segments shorter than ``min_samples`` are dropped and reported.
 """
 
 from __future__ import annotations
 
 import itertools
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -31,12 +41,22 @@ import numpy as np
 from dynid.exceptions import InputError, LogFormatError
 from dynid.logs._checks import check_increasing
 from dynid.logs.base import SIGNALS, Log
+from dynid.logs.quality import STILL_RANGE, noise_floor
 
 __all__ = [
+    "BANDWIDTH_POWER",
+    "BRIDGE_CYCLES",
     "INTERPOLATIONS",
+    "MAX_BRIDGE",
+    "MIN_BRIDGE",
+    "GapThreshold",
+    "TimingRepair",
     "find_segments",
+    "gap_threshold",
+    "motion_bandwidth",
     "nominal_dt",
     "regularize",
+    "repair_timing",
     "require_samples",
     "resample",
 ]
@@ -44,23 +64,163 @@ __all__ = [
 Interpolation = Literal["akima", "linear", "cubic"]
 INTERPOLATIONS = ("akima", "linear", "cubic")
 
+#: Share of the positions' power below the motion's bandwidth f_m.
+BANDWIDTH_POWER = 1 - 1e-6
+#: h_max · f_m: the longest step bridged, in periods of the bandwidth.
+BRIDGE_CYCLES = 1 / 8
+#: Shortest automatic h_max, in periods Δ (a dropped sample or two is always bridged).
+MIN_BRIDGE = 2.5
+#: Longest automatic h_max [s].
+MAX_BRIDGE = 0.25
+# Spectral resolution aimed at by motion_bandwidth [s of samples per Welch segment].
+_SPECTRUM_SECONDS = 10.0
 
-def nominal_dt(t: np.ndarray, max_gap: float = 1.5) -> float:
+
+def nominal_dt(t: np.ndarray, max_gap: float = 1.5, *, threshold: float | None = None) -> float:
     """Nominal sampling period Δ [s] of stamps ``t``.
 
-    Steps longer than ``max_gap`` times the median step are gaps and do not count. A step of more
-    than 1.5 median steps that is not a gap (``max_gap`` > 1.5) counts as that many periods
-    (missing samples). Δ is then the total time over the number of periods: unbiased under
-    jitter, where the median is not, and under missing samples, where the plain mean is not.
+    Steps longer than ``max_gap`` times the median step (or than ``threshold`` seconds, if
+    given) are gaps and do not count. A step of more than 1.5 median steps that is not a gap
+    counts as that many periods (missing samples). Δ is then the total time over the number of
+    periods: unbiased under jitter, where the median is not, and under missing samples, where
+    the plain mean is not.
     """
     t = np.asarray(t, dtype=float)
     if t.size < 2:
         raise LogFormatError("fewer than 2 samples: no sampling period")
     step = np.diff(t)
-    ratio = step / np.median(step)
-    regular = ratio <= max_gap
+    median = np.median(step)
+    ratio = step / median
+    regular = step <= (max_gap * median if threshold is None else threshold)
+    if not regular.any():
+        regular = ratio <= 1.5
     periods = np.where(ratio > 1.5, np.rint(ratio), 1.0)[regular]
     return float(np.sum(step[regular]) / np.sum(periods))
+
+
+@dataclass(frozen=True)
+class GapThreshold:
+    """The longest step of a log bridged by interpolation; longer steps split it.
+
+    Attributes:
+        seconds: h_max [s].
+        rule: how it was decided, in a few words (for reports).
+        bandwidth: the motion's bandwidth f_m [Hz] behind an automatic threshold; None for a
+            given ``max_gap`` (or when no joint moves).
+        max_gap: the multiple of the median step given instead of the automatic rule, if any.
+    """
+
+    seconds: float
+    rule: str
+    bandwidth: float | None = None
+    max_gap: float | None = None
+
+
+def motion_bandwidth(t: np.ndarray, q: np.ndarray, *, power: float = BANDWIDTH_POWER) -> float:
+    """Bandwidth f_m [Hz] of the motion ``q`` (K, n) sampled at stamps ``t`` [s].
+
+    The positions are resampled onto their median step h by a cubic spline (across dropouts its
+    error is 4–100× below Akima's, which would show as spurious high-frequency power), in pieces
+    between steps longer than :data:`MAX_BRIDGE`; the power spectral density of every joint that
+    moves (range ≥ :data:`~dynid.logs.quality.STILL_RANGE`) is estimated by Welch's method
+    (linear detrend, Kaiser window β = 14, whose side lobes lie 1e-10 below the peak, segments of
+    about 10 s). The noise floor — the larger of the spectrum's median over the upper half band
+    and the white-noise level 2σ²h of :func:`~dynid.logs.quality.noise_floor` times 1.5 — is
+    subtracted twice over; f_m is where the remaining power reaches ``power`` of its total, the
+    largest over the joints.
+
+    Returns:
+        f_m [Hz]; NaN when no joint moves or the log is too short for a spectrum (16 samples).
+    """
+    from scipy.interpolate import CubicSpline
+    from scipy.signal import welch
+
+    t = np.asarray(t, dtype=float)
+    q = np.asarray(q, dtype=float)
+    moving = np.flatnonzero(np.ptp(q, axis=0) >= STILL_RANGE) if t.size else np.array([], int)
+    if t.size < 16 or moving.size == 0:
+        return float("nan")
+    q = q[:, moving]
+    step = np.diff(t)
+    h = float(np.median(step))
+    bounds = [0, *(np.flatnonzero(step > MAX_BRIDGE) + 1).tolist(), t.size]
+    pieces = [(a, b) for a, b in itertools.pairwise(bounds) if b - a >= 4]
+    if not pieces:
+        return float("nan")
+    sizes = [int(np.floor((t[b - 1] - t[a]) / h + 1e-9)) + 1 for a, b in pieces]
+    target = 2 ** int(np.ceil(np.log2(max(_SPECTRUM_SECONDS / h, 64))))
+    nper = min(target, max(sizes))
+    if nper < 16:
+        return float("nan")
+    total = None
+    weight = 0
+    freq = np.zeros(0)
+    for (a, b), size in zip(pieces, sizes, strict=True):
+        if size < nper:
+            continue
+        x = t[a:b] - t[a]
+        y = CubicSpline(x, q[a:b], axis=0)(np.arange(size) * h)
+        freq, p = welch(
+            y, fs=1 / h, window=("kaiser", 14.0), nperseg=nper, detrend="linear", axis=0
+        )
+        total = p * size if total is None else total + p * size
+        weight += size
+    assert total is not None  # the longest piece always qualifies
+    psd = total / weight
+    white = 2.0 * noise_floor(t, q) ** 2 * h
+    floor = np.maximum(np.median(psd[freq >= freq[-1] / 2], axis=0), 1.5 * white)
+    excess = np.maximum(psd - 2.0 * floor, 0.0)
+    cum = np.cumsum(excess, axis=0)
+    best = 0.0
+    for j in range(cum.shape[1]):
+        if cum[-1, j] <= 0:
+            continue
+        k = int(np.searchsorted(cum[:, j], power * cum[-1, j]))
+        best = max(best, float(freq[min(k, freq.size - 1)]))
+    return best if best > 0 else float("nan")
+
+
+def gap_threshold(
+    t: np.ndarray,
+    q: np.ndarray | None = None,
+    *,
+    max_gap: float | None = None,
+    dt: float | None = None,
+) -> GapThreshold:
+    r"""The longest step of a log to bridge by interpolation (see the module docstring).
+
+    Args:
+        t: stamps (K,) [s], strictly increasing.
+        q: positions (K, n) [rad]; needed by the automatic rule.
+        max_gap: None (default): automatic, :math:`h_{max} = 1/(8 f_m)` clamped to
+            [2.5 Δ, 0.25 s]; a number: ``max_gap`` times the median step (the former rule).
+        dt: the log's nominal period Δ [s] for the clamp (default :func:`nominal_dt`).
+
+    Raises:
+        InputError: ``max_gap`` not above 1, or the automatic rule without positions.
+    """
+    t = np.asarray(t, dtype=float)
+    if max_gap is not None:
+        if not (np.isfinite(max_gap) and max_gap > 1):
+            raise InputError(f"max_gap must exceed 1 (a multiple of the period Δ), not {max_gap}")
+        median = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+        return GapThreshold(
+            max_gap * median, f"max_gap = {max_gap:g} Δ, given", max_gap=float(max_gap)
+        )
+    if q is None:
+        raise InputError("the automatic gap threshold needs the positions q")
+    own = float(dt) if dt is not None else nominal_dt(t, threshold=MAX_BRIDGE)
+    lo, hi = MIN_BRIDGE * own, max(MAX_BRIDGE, MIN_BRIDGE * own)
+    f_m = motion_bandwidth(t, q)
+    if not np.isfinite(f_m):
+        return GapThreshold(lo, f"{MIN_BRIDGE:g} Δ: no motion to measure a bandwidth on")
+    h = BRIDGE_CYCLES / f_m
+    why = f"motion bandwidth {f_m:.3g} Hz: 1/({1 / BRIDGE_CYCLES:g} f_m) = {_ms(h)}"
+    if h < lo:
+        return GapThreshold(lo, f"{why}, raised to {MIN_BRIDGE:g} Δ", f_m)
+    if h > hi:
+        return GapThreshold(hi, f"{why}, capped at {hi:g} s", f_m)
+    return GapThreshold(h, why, f_m)
 
 
 def require_samples(log: Log, min_samples: int) -> None:
@@ -81,13 +241,20 @@ def require_samples(log: Log, min_samples: int) -> None:
         )
 
 
-def find_segments(t: np.ndarray, max_gap: float = 1.5) -> list[tuple[int, int]]:
-    """Index ranges ``[start, stop)`` between steps longer than ``max_gap``·Δ (Δ = median step)."""
+def find_segments(
+    t: np.ndarray, max_gap: float = 1.5, *, threshold: float | None = None
+) -> list[tuple[int, int]]:
+    """Index ranges ``[start, stop)`` between gaps.
+
+    A gap is a step longer than ``max_gap``·Δ (Δ = median step), or than ``threshold`` [s] if
+    given.
+    """
     t = np.asarray(t, dtype=float)
     if t.size < 2:
         return [(0, int(t.size))]
     step = np.diff(t)
-    cuts = np.flatnonzero(step > max_gap * np.median(step)) + 1
+    limit = max_gap * np.median(step) if threshold is None else threshold
+    cuts = np.flatnonzero(step > limit) + 1
     bounds = [0, *cuts.tolist(), int(t.size)]
     return list(itertools.pairwise(bounds))
 
@@ -131,37 +298,70 @@ def resample(log: Log, dt: float, *, method: Interpolation = "akima") -> Log:
     return replace(log, t=t[0] + xi, **fields)
 
 
-def regularize(
+@dataclass(frozen=True)
+class TimingRepair:
+    """What :func:`repair_timing` did to one log.
+
+    Attributes:
+        segments: the uniform segments kept, in time order.
+        notes: what was done, one line each, for the user.
+        threshold: the gap threshold used.
+        dt: the log's own nominal period Δ [s] (:func:`nominal_dt` outside gaps).
+        target: the period of the segments [s].
+        gaps: steps longer than the threshold (where the log was split).
+        longest_gap: the longest of them [s]; 0 without gaps.
+        longest_step: the longest step, gap or not [s].
+        kept: samples of the input log that lie in kept segments.
+        dropped: segments dropped as shorter than ``min_samples``.
+    """
+
+    segments: tuple[Log, ...]
+    notes: tuple[str, ...]
+    threshold: GapThreshold
+    dt: float
+    target: float
+    gaps: int
+    longest_gap: float
+    longest_step: float
+    kept: int
+    dropped: int
+
+
+def repair_timing(
     log: Log,
     *,
     dt: float | None = None,
-    max_gap: float = 1.5,
+    max_gap: float | None = None,
+    gap: GapThreshold | None = None,
     uniform_tol: float = 1e-3,
     interpolation: Interpolation = "akima",
     min_samples: int = 2,
-) -> tuple[list[Log], list[str]]:
+) -> TimingRepair:
     """Split ``log`` at gaps and resample jittery segments onto a uniform period.
 
     Args:
         log: the log.
         dt: the period Δ [s] of every output segment; default: this log's nominal period
             (:func:`nominal_dt`).
-        max_gap: a step longer than ``max_gap`` times the log's median step splits the log.
+        max_gap: None (default): gaps decided from the motion (:func:`gap_threshold`); a number:
+            a step longer than ``max_gap`` times the log's median step splits the log.
+        gap: a threshold already decided (overrides ``max_gap``).
         uniform_tol: a segment whose steps all lie within ``uniform_tol``·Δ of Δ is kept as it is
             (no interpolation); otherwise it is resampled.
         interpolation: ``"akima"``, ``"linear"`` or ``"cubic"``.
         min_samples: segments with fewer samples are dropped (reported in the notes).
 
     Returns:
-        The segments (each with ``meta`` keys ``segment``, ``n_segments``, ``dt``, ``resampled``,
-        ``interpolation``, ``jitter``, ``t_range``) and notes for the user.
+        The :class:`TimingRepair`; each segment's ``meta`` has the keys ``segment``,
+        ``n_segments``, ``dt``, ``resampled``, ``interpolation``, ``jitter``, ``t_range``,
+        ``gap_threshold`` [s].
 
     Raises:
         LogFormatError: time stamps that repeat or go back, or no segment of ``min_samples``.
         InputError: invalid options.
     """
     source = log.source or "log"
-    if not max_gap > 1:
+    if max_gap is not None and not max_gap > 1:
         raise InputError(f"max_gap must exceed 1 (a multiple of the period Δ), not {max_gap}")
     if not (0 <= uniform_tol < 1):
         raise InputError(f"uniform_tol must lie in [0, 1), not {uniform_tol}")
@@ -171,18 +371,24 @@ def regularize(
         )
     require_samples(log, min_samples)
     check_increasing(log.t, source)
-    own = nominal_dt(log.t, max_gap)
+    if gap is None:
+        gap = gap_threshold(log.t, log.q, max_gap=max_gap)
+    own = nominal_dt(log.t, threshold=gap.seconds)
     target = own if dt is None else float(dt)
     if not (np.isfinite(target) and target > 0):
         raise InputError(f"dt must be a positive number of seconds, not {dt}")
     notes: list[str] = []
-    ranges = find_segments(log.t, max_gap)
+    ranges = find_segments(log.t, threshold=gap.seconds)
+    step = np.diff(log.t)
+    gaps = step[step > gap.seconds]
     if len(ranges) > 1:
-        step = np.diff(log.t)
-        gaps = step[step > max_gap * np.median(step)]
         k = int(np.argmax(step))
+        if gap.max_gap is not None:
+            limit = f"{gap.max_gap:g} Δ"
+        else:
+            limit = f"{_ms(gap.seconds)} ({gap.rule})"
         notes.append(
-            f"{source}: {len(gaps)} gap{'s' if len(gaps) > 1 else ''} longer than {max_gap:g} Δ "
+            f"{source}: {len(gaps)} gap{'s' if len(gaps) > 1 else ''} longer than {limit} "
             f"(Δ = {_ms(own)}; longest {_ms(step[k])} at t = {log.t[k]:.6g} s): split into "
             f"{len(ranges)} segments, each filtered on its own"
         )
@@ -193,6 +399,7 @@ def regularize(
         )
     segments: list[Log] = []
     dropped: list[str] = []
+    kept = 0
     worst = 0.0
     for a, b in ranges:
         seg = log.slice(a, b)
@@ -205,6 +412,7 @@ def regularize(
         if seg.n_samples < min_samples:
             dropped.append(f"t = {seg.t[0]:.6g}–{seg.t[-1]:.6g} s ({seg.n_samples} samples)")
             continue
+        kept += b - a
         meta = dict(seg.meta)
         meta.update(
             dt=target,
@@ -212,6 +420,7 @@ def regularize(
             interpolation=interpolation if resampled else None,
             jitter=jitter,
             t_range=(float(seg.t[0]), float(seg.t[-1])),
+            gap_threshold=gap.seconds,
         )
         segments.append(replace(seg, meta=meta))
     if worst > 0 and abs(target - own) <= uniform_tol * target:
@@ -236,7 +445,61 @@ def regularize(
         )
     for i, seg in enumerate(segments):
         segments[i] = replace(seg, meta={**seg.meta, "segment": i, "n_segments": len(segments)})
-    return segments, notes
+    return TimingRepair(
+        segments=tuple(segments),
+        notes=tuple(notes),
+        threshold=gap,
+        dt=own,
+        target=target,
+        gaps=int(gaps.size),
+        longest_gap=float(gaps.max()) if gaps.size else 0.0,
+        longest_step=float(step.max()) if step.size else 0.0,
+        kept=kept,
+        dropped=len(dropped),
+    )
+
+
+def regularize(
+    log: Log,
+    *,
+    dt: float | None = None,
+    max_gap: float | None = None,
+    uniform_tol: float = 1e-3,
+    interpolation: Interpolation = "akima",
+    min_samples: int = 2,
+) -> tuple[list[Log], list[str]]:
+    """Split ``log`` at gaps and resample jittery segments onto a uniform period.
+
+    :func:`repair_timing`, returning only the segments and the notes.
+
+    Args:
+        log: the log.
+        dt: the period Δ [s] of every output segment; default: this log's nominal period
+            (:func:`nominal_dt`).
+        max_gap: None (default): gaps decided from the motion (:func:`gap_threshold`); a number:
+            a step longer than ``max_gap`` times the log's median step splits the log.
+        uniform_tol: a segment whose steps all lie within ``uniform_tol``·Δ of Δ is kept as it is
+            (no interpolation); otherwise it is resampled.
+        interpolation: ``"akima"``, ``"linear"`` or ``"cubic"``.
+        min_samples: segments with fewer samples are dropped (reported in the notes).
+
+    Returns:
+        The segments (each with ``meta`` keys ``segment``, ``n_segments``, ``dt``, ``resampled``,
+        ``interpolation``, ``jitter``, ``t_range``, ``gap_threshold``) and notes for the user.
+
+    Raises:
+        LogFormatError: time stamps that repeat or go back, or no segment of ``min_samples``.
+        InputError: invalid options.
+    """
+    done = repair_timing(
+        log,
+        dt=dt,
+        max_gap=max_gap,
+        uniform_tol=uniform_tol,
+        interpolation=interpolation,
+        min_samples=min_samples,
+    )
+    return list(done.segments), list(done.notes)
 
 
 def _ms(seconds: float) -> str:
