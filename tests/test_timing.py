@@ -10,7 +10,17 @@ import pytest
 
 from dynid.exceptions import InputError, LogFormatError
 from dynid.logs import Log
-from dynid.logs.timing import find_segments, nominal_dt, regularize, resample
+from dynid.logs.timing import (
+    BRIDGE_CYCLES,
+    MAX_BRIDGE,
+    MIN_BRIDGE,
+    find_segments,
+    gap_threshold,
+    motion_bandwidth,
+    nominal_dt,
+    regularize,
+    resample,
+)
 
 DT = 1e-3
 FREQS = np.array([0.3, 0.7, 1.9])  # [Hz]
@@ -173,3 +183,71 @@ def test_invalid_options():
             regularize(log, **kwargs)
     with pytest.raises(LogFormatError):
         nominal_dt(np.zeros(1))
+
+
+# --- gaps decided from the motion ---------------------------------------------------------------
+
+
+def multisine(t, top, n=3, seed=0):
+    """Sines at 0.2 Hz .. ``top`` Hz on each of n joints [rad]."""
+    rng = np.random.default_rng(seed)
+    freqs = np.linspace(0.2, top, 6)
+    phase = rng.uniform(0, 2 * np.pi, (6, n))
+    return 0.3 * np.sin(2 * np.pi * freqs[None, :, None] * t[:, None, None] + phase).sum(axis=1)
+
+
+@pytest.mark.parametrize("top", [1.0, 3.0, 8.0])
+@pytest.mark.parametrize("noise", [0.0, 1e-4])
+def test_motion_bandwidth_is_just_above_the_highest_sine(top, noise):
+    t = np.arange(30_000) * DT
+    q = multisine(t, top) + np.random.default_rng(1).normal(0, noise, (t.size, 3))
+    f_m = motion_bandwidth(t, q)
+    assert top < f_m < top + 0.7  # Welch segments of ~16 s, Kaiser main lobe ±4.6 bins
+
+
+def test_motion_bandwidth_under_ur_like_jitter_and_without_motion():
+    steps = np.where(np.random.default_rng(2).random(3000) < 1 / 3, 12e-3, 10e-3)
+    t = np.r_[0, np.cumsum(steps)]
+    assert 2.0 < motion_bandwidth(t, multisine(t, 2.0)) < 2.7
+    assert np.isnan(motion_bandwidth(t, np.full((t.size, 2), 0.3)))
+
+
+def test_gap_threshold_rules_and_clamps():
+    t = np.arange(30_000) * DT
+    auto = gap_threshold(t, multisine(t, 2.0))
+    assert auto.seconds == pytest.approx(BRIDGE_CYCLES / auto.bandwidth)
+    assert auto.rule.startswith("motion bandwidth 2.")
+    fast = gap_threshold(t, multisine(t, 80.0))
+    assert fast.seconds == pytest.approx(MIN_BRIDGE * DT) and "raised to 2.5 Δ" in fast.rule
+    slow = gap_threshold(t, multisine(t, 0.2) * np.linspace(0.5, 1, t.size)[:, None])
+    assert slow.seconds == MAX_BRIDGE and "capped at 0.25 s" in slow.rule
+    given = gap_threshold(t, max_gap=1.5)
+    assert given.seconds == pytest.approx(1.5 * DT) and given.max_gap == 1.5
+    assert given.rule == "max_gap = 1.5 Δ, given" and given.bandwidth is None
+    still = gap_threshold(t, np.zeros((t.size, 2)))
+    assert still.seconds == pytest.approx(MIN_BRIDGE * DT) and still.bandwidth is None
+    with pytest.raises(InputError, match="needs the positions"):
+        gap_threshold(t)
+    with pytest.raises(InputError, match="max_gap must exceed 1"):
+        gap_threshold(t, max_gap=0.5)
+
+
+def test_by_default_dropouts_of_slow_motion_are_bridged_and_long_gaps_split():
+    k = np.arange(20_000)
+    drop = ((k > 3000) & (k < 3009)) | ((k > 9000) & (k < 10_000))  # 9 ms, then 1 s missing
+    t = k[~drop] * DT
+    segments, notes = regularize(make_log(t))
+    assert [s.n_samples for s in segments] == [9001, 10_000]
+    assert "1 gap longer than" in notes[0] and "motion bandwidth" in notes[0]
+    # The bridged 9 ms, by Akima on a 1.9 Hz motion:
+    err = np.abs(segments[0].q - smooth(segments[0].t)).max()
+    assert err < 1e-4
+    assert len(regularize(make_log(t), max_gap=1.5)[0]) == 3
+
+
+def test_nominal_dt_counts_bridged_dropouts_as_several_periods():
+    k = np.arange(1000)
+    t = k[(k % 50) != 7] * DT  # one sample in 50 missing
+    assert nominal_dt(t) == pytest.approx(DT, rel=1e-12)  # the 2 Δ steps are gaps: left out
+    assert nominal_dt(t, max_gap=2.5) == pytest.approx(DT, rel=1e-12)  # two periods each
+    assert nominal_dt(t, threshold=0.5 * DT) == pytest.approx(DT)  # none regular: 1.5 medians

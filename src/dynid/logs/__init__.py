@@ -1,26 +1,45 @@
 """Joint logs: the :class:`Log` container, its readers and writers, and their preparation.
 
 Readers (:func:`read_log`, by content): CSV, NPZ, ROS 2 bags (sqlite3, MCAP), ROS 1 bags.
-:func:`prepare_logs` maps joint names onto the URDF's and repairs timing (uniform Δ, segments split
-at gaps) for the derivative filters.
+:func:`prepare_logs` maps joint names onto the URDF's, refuses export mistakes, removes stale
+samples (:func:`find_stale`) and repairs timing (uniform Δ; segments split only at gaps the motion
+cannot be interpolated across, :func:`gap_threshold`) for the derivative filters, and measures
+each log's :class:`DataQuality`.
 """
 
 from dynid.logs.base import Log
 from dynid.logs.io import detect_format, read_log, write_log
 from dynid.logs.joints import match_joints, parse_joint_map, parse_lock
 from dynid.logs.prepare import PreparedLogs, prepare_logs
-from dynid.logs.timing import regularize, resample
+from dynid.logs.quality import DataQuality, find_stale, quantization_step
+from dynid.logs.timing import (
+    GapThreshold,
+    TimingRepair,
+    gap_threshold,
+    motion_bandwidth,
+    regularize,
+    repair_timing,
+    resample,
+)
 
 __all__ = [
+    "DataQuality",
+    "GapThreshold",
     "Log",
     "PreparedLogs",
+    "TimingRepair",
     "detect_format",
+    "find_stale",
+    "gap_threshold",
     "match_joints",
+    "motion_bandwidth",
     "parse_joint_map",
     "parse_lock",
     "prepare_logs",
+    "quantization_step",
     "read_log",
     "regularize",
+    "repair_timing",
     "resample",
     "write_log",
 ]

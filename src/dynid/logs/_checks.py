@@ -162,9 +162,7 @@ def check_motion(q: np.ndarray, joint_names: Sequence[str], source: str) -> None
         )
 
 
-def check_torques(
-    q: np.ndarray, tau: np.ndarray, joint_names: Sequence[str], source: str
-) -> None:
+def check_torques(q: np.ndarray, tau: np.ndarray, joint_names: Sequence[str], source: str) -> None:
     """Raise on torques ``tau`` (K, n) [N·m] that cannot be measurements.
 
     Raises:

@@ -169,9 +169,7 @@ def prepare_logs(
     names = tuple(robot.joint_names) if hasattr(robot, "joint_names") else tuple(robot)
     if lock is None:
         lock = dict(getattr(robot, "locked", {}) or {})
-    limits = {
-        key: getattr(robot, key, None) for key in ("lower", "upper", "velocity_limit")
-    }
+    limits = {key: getattr(robot, key, None) for key in ("lower", "upper", "velocity_limit")}
     notes: list[str] = []
     checked: list[_Checked] = []
     for log in logs:
@@ -250,9 +248,7 @@ def _check(
             f"{min_samples} needed; check the driver's publishing rate",
             file=m.source,
         )
-    gap = gap_threshold(
-        clean.t, clean.q, max_gap=max_gap, dt=nominal_dt(m.t, threshold=MAX_BRIDGE)
-    )
+    gap = gap_threshold(clean.t, clean.q, max_gap=max_gap, dt=nominal_dt(m.t, threshold=MAX_BRIDGE))
     own = nominal_dt(m.t, threshold=gap.seconds)
     return _Checked(log=m, source=source, stale=stale, clean=clean, gap=gap, dt=own)
 

@@ -10,13 +10,14 @@ r"""Data quality of a log: what a real robot's log holds besides the motion, mea
   those of the sample before the run, the held value is compared with the straight line, in time,
   from that last genuine sample to the first different one after the run; the run is stale when in
   some joint the difference exceeds the tolerance of :func:`stale_tolerance` (3 quantisation
-  steps, 3 σ of noise, or a tenth of the joint's typical move per sample, whichever is largest).
+  steps, 3 σ of noise, or 2 % of the joint's typical move per sample, whichever is largest).
   A robot at rest repeats its positions too, but its motion leaves and resumes smoothly, so the
   line from before the stop to the first sample after it stays within the sensor's resolution:
   real stops, and quantised slow motion that repeats a value for a few samples, are left alone.
-  The relative floor (a tenth of a typical move) keeps noise-free logs (a simulator's, whose
-  resolution is that of a float) from counting a smooth restart as staleness; a held value that
-  close to the line changes nothing the derivative filters can see.
+  The relative floor (2 % of a typical move) keeps noise-free logs (a simulator's, whose
+  resolution is that of a float) from counting a smooth restart as staleness (its first move is
+  ~aΔ²/2, a fraction aΔ/(2v) of a typical move vΔ: 0.5 % at 1 kHz, a = 10 rad/s², v = 1 rad/s);
+  a held value that close to the line changes nothing the derivative filters can see.
 * **Clipping** (:func:`saturation`): the share of samples sitting exactly at a channel's extreme.
 
 :class:`DataQuality` gathers these, with the timing figures of :mod:`dynid.logs.timing`, for one
@@ -49,7 +50,7 @@ STILL_RANGE = 1e-2
 #: Stale-sample tolerance in quantisation steps and in noise standard deviations.
 STALE_STEPS = 3.0
 #: Stale-sample tolerance floor, as a fraction of the joint's median move per sample.
-STALE_MOVE = 0.1
+STALE_MOVE = 0.02
 #: A torque channel sitting at its extreme in more than this share of samples is reported.
 SATURATION_REPORTED = 0.01
 
@@ -84,9 +85,10 @@ def resolution(x: np.ndarray) -> np.ndarray:
     """Resolution of each column of ``x`` (K, n): the grid step of its sample-to-sample changes.
 
     Unlike :func:`quantization_step` this sees a grid however finely the channel moves on it (a
-    fast joint read by an encoder visits nearly a new value every sample): a column has
-    resolution δ when every non-zero change is a whole multiple of the smallest one, δ (to 1e-3 δ,
-    at least 20 changes). Otherwise 0.
+    fast joint read by an encoder visits a new value nearly every sample): a column has
+    resolution δ when every non-zero change is a whole multiple of δ (to 1e-3 δ, at least 20
+    changes), δ being the smallest change divided by the smallest m ≤ 16 that makes it so (a
+    fast channel may never move by a single step). Otherwise 0.
     """
     x = np.asarray(x, dtype=float)
     out = np.zeros(x.shape[1])
@@ -96,10 +98,12 @@ def resolution(x: np.ndarray) -> np.ndarray:
         c = c[c > 0]
         if c.size < 20:
             continue
-        d = float(c.min())
-        k = c / d
-        if np.max(np.abs(k - np.round(k))) < 1e-3:
-            out[j] = d
+        for m in range(1, 17):
+            d = float(c.min()) / m
+            k = c / d
+            if np.max(np.abs(k - np.round(k))) < 1e-3:
+                out[j] = d
+                break
     return out
 
 
@@ -151,8 +155,8 @@ def stale_tolerance(t: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Per-joint tolerance [rad] of :func:`find_stale` for positions ``q`` (K, n) at stamps ``t``.
 
     The largest of: 3 resolution steps (:func:`resolution`), 3 σ of noise (:func:`noise_floor`
-    on the samples that differ from their predecessor), a tenth of the joint's median non-zero
-    move per sample, and 1e-12 of its largest magnitude (float rounding).
+    on the samples that differ from their predecessor), 2 % of the joint's median non-zero move
+    per sample, and 1e-12 of its largest magnitude (float rounding).
     """
     t = np.asarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
@@ -298,7 +302,7 @@ class DataQuality:
         return dict(zip(self.joint_names, (float(v) for v in values), strict=True))
 
     def to_dict(self) -> dict[str, Any]:
-        """The fields as JSON-able values: per-joint fields as ``{joint: value}``, NaN/Inf → None."""
+        """The fields as JSON-able values (per-joint fields as ``{joint: value}``, NaN → None)."""
         out: dict[str, Any] = {}
         for name in self.__dataclass_fields__:
             value = getattr(self, name)
