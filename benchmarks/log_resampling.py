@@ -9,6 +9,10 @@ uniform grid: RMS error of q and of q̈ relative to the RMS of each (%). "unifor
 the same noise on truly uniform stamps (what the filter leaves of the noise alone); "none" pretends
 the jittery stamps were uniform. Without noise ("exact"), only the interpolation error remains.
 
+A second table bridges one long step (a dropout) of h seconds in a sinusoid of frequency f sampled
+at 1 kHz on either side: the largest error inside the step, relative to the amplitude, for f·h
+from 0.02 to 0.25 (the automatic gap rule of dynid.logs.timing bridges up to h = 1/(8 f_m)).
+
 Run: PYTHONPATH=src python benchmarks/log_resampling.py
 """
 
@@ -77,6 +81,19 @@ def run(jitter, kind, noise, seed=0):
     return out
 
 
+def bridge(fh, method, f=2.0):
+    """Largest error inside one step of h = fh / f [s] (1 kHz either side), over 13 phases."""
+    h = fh / f
+    t = np.r_[np.arange(-200, 1) * DT, h + np.arange(0, 200) * DT]
+    ti = np.linspace(0, h, 50)
+    worst = 0.0
+    for phase in np.linspace(0, np.pi, 13):
+        y = np.sin(2 * np.pi * f * t + phase)
+        yi = METHODS[method](t, y, ti)
+        worst = max(worst, float(np.max(np.abs(yi - np.sin(2 * np.pi * f * ti + phase)))))
+    return worst
+
+
 def main():
     print("RMS error added by resampling, % of RMS (q / ddq); K = 30000 samples at 1 kHz")
     names = ["uniform", *METHODS]
@@ -93,6 +110,12 @@ def main():
             label = f"{kind} ±{jitter:g}Δ" if kind == "uniform" else f"gauss σ={jitter:g}Δ"
             cells = " ".join(f"{res[m][0]:7.1e}/{res[m][1]:7.1e}".rjust(17) for m in names)
             print(f"{label:>16} {noise!s:>8} {cells}")
+    print()
+    print("Bridging one dropout of h s in sin(2π f t), 1 kHz either side: max error / amplitude")
+    bridged = [m for m in METHODS if METHODS[m] is not None]
+    print(f"{'f·h':>6} " + " ".join(f"{m:>9}" for m in bridged))
+    for fh in (0.02, 0.05, 0.1, 0.125, 0.25):
+        print(f"{fh:>6g} " + " ".join(f"{bridge(fh, m):9.2e}" for m in bridged))
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ from dynid.logs.quality import STILL_RANGE
 
 __all__ = [
     "MAX_PERIOD",
+    "STILL_SECONDS",
     "check_degrees",
     "check_finite",
     "check_increasing",
@@ -33,6 +34,8 @@ __all__ = [
     "sample_label",
 ]
 
+#: Logs at least this long [s] must move some joint by STILL_RANGE.
+STILL_SECONDS = 1.0
 #: The longest sampling period accepted [s]: slower logs cannot show a robot's dynamics, and a
 #: median step this long is what time stamps in milliseconds (or µs, ns) look like.
 MAX_PERIOD = 0.2
@@ -134,8 +137,13 @@ def check_time_unit(t: np.ndarray, source: str, column: str = "t") -> None:
         )
 
 
-def check_motion(q: np.ndarray, joint_names: Sequence[str], source: str) -> None:
+def check_motion(
+    q: np.ndarray, joint_names: Sequence[str], source: str, duration: float = np.inf
+) -> None:
     """Raise unless some joint of positions ``q`` (K, n) [rad] moves by :data:`STILL_RANGE`.
+
+    A log shorter than :data:`STILL_SECONDS` may be too short to move that far: it is left to the
+    checks of length (the filter's window), whose message says what to do.
 
     Raises:
         SignalError: positions that never change (all stale), or a robot that never moved.
@@ -151,7 +159,7 @@ def check_motion(q: np.ndarray, joint_names: Sequence[str], source: str) -> None
             "positions while the robot moves",
             file=source,
         )
-    if np.all(span < STILL_RANGE):
+    if duration >= STILL_SECONDS and np.all(span < STILL_RANGE):
         j = int(np.argmax(span))
         raise SignalError(
             f"{source}: the robot never moved: every joint spans less than {STILL_RANGE:g} rad "

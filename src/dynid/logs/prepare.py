@@ -236,7 +236,7 @@ def _check(
     require_samples(m, min_samples)
     check_increasing(m.t, source)
     check_time_unit(m.t, source)
-    check_motion(m.q, m.joint_names, source)
+    check_motion(m.q, m.joint_names, source, m.duration)
     check_degrees(m.t, m.q, m.joint_names, source, **limits)
     check_torques(m.q, m.tau, m.joint_names, source)
     stale = find_stale(m.t, m.q)

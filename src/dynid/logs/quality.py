@@ -98,10 +98,12 @@ def resolution(x: np.ndarray) -> np.ndarray:
         c = c[c > 0]
         if c.size < 20:
             continue
+        head = c[:200]  # a quick test first: continuous channels fail on a few changes
         for m in range(1, 17):
             d = float(c.min()) / m
-            k = c / d
-            if np.max(np.abs(k - np.round(k))) < 1e-3:
+            if np.max(np.abs(head / d - np.round(head / d))) >= 1e-3:
+                continue
+            if np.max(np.abs(c / d - np.round(c / d))) < 1e-3:
                 out[j] = d
                 break
     return out
@@ -122,18 +124,19 @@ def noise_floor(t: np.ndarray, x: np.ndarray) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     if t.size < 5:
         return np.zeros(x.shape[1])
-    i = np.arange(2, t.size - 2)
-    nodes = np.stack([i - 2, i - 1, i + 1, i + 2], axis=1)  # (m, 4)
-    tn = t[nodes]
-    ti = t[i][:, None]
-    weights = np.ones_like(tn)
-    for a in range(4):
-        for b in range(4):
+    n = t.size
+    nodes = [slice(0, n - 4), slice(1, n - 3), slice(3, n - 1), slice(4, n)]
+    ti = t[2 : n - 2]
+    pred = np.zeros((n - 4, x.shape[1]))
+    norm = np.ones(n - 4)
+    for a, node in enumerate(nodes):
+        w = np.ones(n - 4)
+        for b, other in enumerate(nodes):
             if a != b:
-                weights[:, a] *= (ti[:, 0] - tn[:, b]) / (tn[:, a] - tn[:, b])
-    pred = np.einsum("ma,man->mn", weights, x[nodes])
-    scale = np.sqrt(1.0 + np.sum(weights**2, axis=1))[:, None]
-    resid = np.abs(x[i] - pred) / scale
+                w *= (ti - t[other]) / (t[node] - t[other])
+        pred += w[:, None] * x[node]
+        norm += w**2
+    resid = np.abs(x[2 : n - 2] - pred) / np.sqrt(norm)[:, None]
     return np.median(resid, axis=0) / 0.6745
 
 

@@ -72,8 +72,9 @@ BRIDGE_CYCLES = 1 / 8
 MIN_BRIDGE = 2.5
 #: Longest automatic h_max [s].
 MAX_BRIDGE = 0.25
-# Spectral resolution aimed at by motion_bandwidth [s of samples per Welch segment].
+# motion_bandwidth: spectral windows of about this long [s], at most this many.
 _SPECTRUM_SECONDS = 10.0
+_MAX_WINDOWS = 24
 
 
 def nominal_dt(t: np.ndarray, max_gap: float = 1.5, *, threshold: float | None = None) -> float:
@@ -119,21 +120,21 @@ class GapThreshold:
 def motion_bandwidth(t: np.ndarray, q: np.ndarray, *, power: float = BANDWIDTH_POWER) -> float:
     """Bandwidth f_m [Hz] of the motion ``q`` (K, n) sampled at stamps ``t`` [s].
 
-    The positions are resampled onto their median step h by a cubic spline (across dropouts its
-    error is 4–100× below Akima's, which would show as spurious high-frequency power), in pieces
-    between steps longer than :data:`MAX_BRIDGE`; the power spectral density of every joint that
-    moves (range ≥ :data:`~dynid.logs.quality.STILL_RANGE`) is estimated by Welch's method
-    (linear detrend, Kaiser window β = 14, whose side lobes lie 1e-10 below the peak, segments of
-    about 10 s). The noise floor — the larger of the spectrum's median over the upper half band
-    and the white-noise level 2σ²h of :func:`~dynid.logs.quality.noise_floor` times 1.5 — is
-    subtracted twice over; f_m is where the remaining power reaches ``power`` of its total, the
-    largest over the joints.
+    The power spectral density of every joint that moves (range ≥
+    :data:`~dynid.logs.quality.STILL_RANGE`) is averaged over windows of about 10 s (a power of
+    two of median steps h, half-overlapping, at most 24 spread over the log, never across a step
+    longer than :data:`MAX_BRIDGE`): in each, the positions are resampled onto the step h by a
+    cubic spline (across dropouts its error is 4–100× below Akima's, which would show as spurious
+    high-frequency power), detrended (linear) and tapered by a Kaiser window (β = 14: side lobes
+    1e-10 below the main lobe). The noise floor — the larger of the spectrum's median over the
+    upper half band and 1.5 times the white-noise level 2σ²h (σ from
+    :func:`~dynid.logs.quality.noise_floor`) — is subtracted twice over; f_m is where the
+    remaining power reaches ``power`` of its total, the largest over the joints.
 
     Returns:
         f_m [Hz]; NaN when no joint moves or the log is too short for a spectrum (16 samples).
     """
     from scipy.interpolate import CubicSpline
-    from scipy.signal import welch
 
     t = np.asarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
@@ -147,27 +148,35 @@ def motion_bandwidth(t: np.ndarray, q: np.ndarray, *, power: float = BANDWIDTH_P
     pieces = [(a, b) for a, b in itertools.pairwise(bounds) if b - a >= 4]
     if not pieces:
         return float("nan")
-    sizes = [int(np.floor((t[b - 1] - t[a]) / h + 1e-9)) + 1 for a, b in pieces]
     target = 2 ** int(np.ceil(np.log2(max(_SPECTRUM_SECONDS / h, 64))))
-    nper = min(target, max(sizes))
+    nper = min(target, max(int(np.floor((t[b - 1] - t[a]) / h + 1e-9)) + 1 for a, b in pieces))
     if nper < 16:
         return float("nan")
-    total = None
-    weight = 0
-    freq = np.zeros(0)
-    for (a, b), size in zip(pieces, sizes, strict=True):
-        if size < nper:
-            continue
-        x = t[a:b] - t[a]
-        y = CubicSpline(x, q[a:b], axis=0)(np.arange(size) * h)
-        freq, p = welch(
-            y, fs=1 / h, window=("kaiser", 14.0), nperseg=nper, detrend="linear", axis=0
-        )
-        total = p * size if total is None else total + p * size
-        weight += size
-    assert total is not None  # the longest piece always qualifies
-    psd = total / weight
-    white = 2.0 * noise_floor(t, q) ** 2 * h
+    span = (nper - 1) * h
+    starts = [
+        float(start)
+        for a, b in pieces
+        for start in np.arange(t[a], t[b - 1] - span + 1e-9 * h, span / 2)
+    ]
+    if len(starts) > _MAX_WINDOWS:
+        pick = np.unique(np.round(np.linspace(0, len(starts) - 1, _MAX_WINDOWS)).astype(int))
+        starts = [starts[i] for i in pick]
+    grid = np.arange(nper) * h
+    taper = np.kaiser(nper, 14.0)
+    ramp = grid - grid.mean()
+    power_sum = np.zeros((nper // 2 + 1, q.shape[1]))
+    sigmas = []
+    for start in starts:
+        i0 = max(int(np.searchsorted(t, start)) - 3, 0)
+        i1 = min(int(np.searchsorted(t, start + span, side="right")) + 3, t.size)
+        x = t[i0:i1] - start
+        y = CubicSpline(x, q[i0:i1], axis=0)(grid)
+        y -= y.mean(axis=0) + np.outer(ramp, ramp @ y / (ramp @ ramp))  # linear detrend
+        power_sum += np.abs(np.fft.rfft(taper[:, None] * y, axis=0)) ** 2
+        sigmas.append(noise_floor(x, q[i0:i1]))
+    freq = np.fft.rfftfreq(nper, h)
+    psd = 2.0 * h * power_sum / (len(starts) * np.sum(taper**2))  # one-sided density
+    white = 2.0 * np.median(sigmas, axis=0) ** 2 * h
     floor = np.maximum(np.median(psd[freq >= freq[-1] / 2], axis=0), 1.5 * white)
     excess = np.maximum(psd - 2.0 * floor, 0.0)
     cum = np.cumsum(excess, axis=0)
