@@ -53,12 +53,25 @@ def test_a_jittered_1khz_log_with_stale_samples_is_one_accurate_segment():
     assert repair_timing(log, min_samples=201).threshold.seconds < 2.6 * DT
 
 
-def test_the_former_fixed_rule_cuts_the_same_log_into_hundreds_of_pieces():
-    log, _, _ = real_robot_log()
+def test_the_former_fixed_rule_cuts_the_same_log_at_every_dropout():
+    log, stale, _ = real_robot_log()
     prepared = prepare_logs(log, NAMES, max_gap=1.5, min_samples=201)
     (q,) = prepared.quality
-    assert q.gaps > 150 and q.segments_dropped > 100 and q.gap_rule.startswith("max_gap = 1.5")
-    assert q.samples_kept_fraction < 0.6
+    step = np.diff(log.t)
+    assert q.gaps == np.sum(step > 1.5 * np.median(step)) > 50  # the stamps as logged
+    assert q.gap_rule.startswith("max_gap = 1.5") and q.segments_dropped > 30
+    assert q.samples_kept_fraction < 0.8 and q.stale == stale.sum()
+
+
+def test_a_given_max_gap_applies_to_the_logged_stamps_stale_holes_are_bridged():
+    t = np.arange(5000) * DT
+    q = motion(t)
+    held = q.copy()
+    held[1000:1003] = held[999]  # 3 stale samples: a 4 ms hole once removed
+    log = Log(t=t, joint_names=NAMES, q=held, tau=3 * held, source="uniform.csv")
+    (seg,) = prepare_logs(log, NAMES, max_gap=1.5)
+    assert seg.n_samples == 5000 and np.abs(seg.q - q).max() < 1e-4 < np.abs(held - q).max() / 10
+    assert prepare_logs(log, NAMES, max_gap=1.5).quality[0].stale == 3
 
 
 def test_a_genuine_gap_of_one_second_splits_the_log():

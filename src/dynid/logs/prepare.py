@@ -200,6 +200,7 @@ def prepare_logs(
             uniform_tol=uniform_tol,
             interpolation=interpolation,
             min_samples=min_samples,
+            logged=c.log.t,
         )
         notes.extend(done.notes)
         segments.extend(done.segments)

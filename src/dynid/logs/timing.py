@@ -345,6 +345,7 @@ def repair_timing(
     uniform_tol: float = 1e-3,
     interpolation: Interpolation = "akima",
     min_samples: int = 2,
+    logged: np.ndarray | None = None,
 ) -> TimingRepair:
     """Split ``log`` at gaps and resample jittery segments onto a uniform period.
 
@@ -355,6 +356,10 @@ def repair_timing(
         max_gap: None (default): gaps decided from the motion (:func:`gap_threshold`); a number:
             a step longer than ``max_gap`` times the log's median step splits the log.
         gap: a threshold already decided (overrides ``max_gap``).
+        logged: the stamps as logged [s], when samples were removed from ``log`` (stale ones). A
+            given ``max_gap`` then applies to these, the stamps a device delivered: the holes
+            left by removed samples are bridged like jitter, up to :data:`MAX_BRIDGE`. (The
+            automatic threshold applies to every step alike: it is where interpolation holds.)
         uniform_tol: a segment whose steps all lie within ``uniform_tol``·Δ of Δ is kept as it is
             (no interpolation); otherwise it is resampled.
         interpolation: ``"akima"``, ``"linear"`` or ``"cubic"``.
@@ -387,11 +392,21 @@ def repair_timing(
     if not (np.isfinite(target) and target > 0):
         raise InputError(f"dt must be a positive number of seconds, not {dt}")
     notes: list[str] = []
-    ranges = find_segments(log.t, threshold=gap.seconds)
     step = np.diff(log.t)
-    gaps = step[step > gap.seconds]
+    if gap.max_gap is not None and logged is not None and logged.size > log.n_samples:
+        logged = np.asarray(logged, dtype=float)
+        long = np.flatnonzero(np.diff(logged) > gap.seconds)
+        # A logged gap lies inside the step of log ending at the first sample after it.
+        split = np.zeros(step.size, dtype=bool)
+        split[np.searchsorted(log.t, logged[long + 1]) - 1] = True
+        split |= step > max(gap.seconds, MAX_BRIDGE)
+    else:
+        split = step > gap.seconds
+    bounds = [0, *(np.flatnonzero(split) + 1).tolist(), log.n_samples]
+    ranges = list(itertools.pairwise(bounds))
+    gaps = step[split]
     if len(ranges) > 1:
-        k = int(np.argmax(step))
+        k = int(np.flatnonzero(split)[np.argmax(gaps)])
         if gap.max_gap is not None:
             limit = f"{gap.max_gap:g} Δ"
         else:
