@@ -119,7 +119,7 @@ def quality(**changes):
         "longest_gap": 0.0,
         "longest_step": 0.004,
         "gap_threshold": 0.05,
-        "gap_rule": "motion bandwidth 2.5 Hz: 1/(8 f_m) = 50 ms",
+        "gap_rule": "motion bandwidth 2.5 Hz, h_max = 1/(8 f_m)",
         "bandwidth": 2.5,
         "segments_kept": 1,
         "segments_dropped": 0,

@@ -340,13 +340,14 @@ class DataQuality:
                 f"  {self.segments_kept} segments kept, {self.segments_dropped} dropped (too "
                 f"short): {_pct(self.samples_kept_fraction)} of the samples kept"
             )
-        steps = [
-            f"{n} {s:.3g}"
-            for n, s in zip(self.joint_names, self.position_step, strict=True)
-            if s > 0
-        ]
-        if steps:
-            out.append(f"  position resolution [rad]: {', '.join(steps)}")
+        steps = {
+            n: f"{s:.3g}" for n, s in zip(self.joint_names, self.position_step, strict=True) if s
+        }
+        if len(set(steps.values())) == 1 and len(steps) == len(self.joint_names):
+            out.append(f"  position resolution {next(iter(steps.values()))} rad (every joint)")
+        elif steps:
+            listed = ", ".join(f"{n} {s}" for n, s in steps.items())
+            out.append(f"  position resolution [rad]: {listed}")
         if self.still_joints:
             out.append(
                 f"  still joints (range < {STILL_RANGE:g} rad): {', '.join(self.still_joints)}"

@@ -224,12 +224,13 @@ def gap_threshold(
     if not np.isfinite(f_m):
         return GapThreshold(lo, f"{MIN_BRIDGE:g} Δ: no motion to measure a bandwidth on")
     h = BRIDGE_CYCLES / f_m
-    why = f"motion bandwidth {f_m:.3g} Hz: 1/({1 / BRIDGE_CYCLES:g} f_m) = {_ms(h)}"
+    why = f"motion bandwidth {f_m:.3g} Hz"
+    rule = f"1/({1 / BRIDGE_CYCLES:g} f_m)"
     if h < lo:
-        return GapThreshold(lo, f"{why}, raised to {MIN_BRIDGE:g} Δ", f_m)
+        return GapThreshold(lo, f"{why}, {rule} = {_ms(h)} raised to {MIN_BRIDGE:g} Δ", f_m)
     if h > hi:
-        return GapThreshold(hi, f"{why}, capped at {hi:g} s", f_m)
-    return GapThreshold(h, why, f_m)
+        return GapThreshold(hi, f"{why}, {rule} = {_ms(h)} capped at {hi:g} s", f_m)
+    return GapThreshold(h, f"{why}, h_max = {rule}", f_m)
 
 
 def require_samples(log: Log, min_samples: int) -> None:
