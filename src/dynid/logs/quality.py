@@ -256,9 +256,11 @@ class DataQuality:
             samples, stale samples not counted).
         stale: stale samples found and removed (:func:`find_stale`).
         stale_fraction: ``stale / n_samples``.
-        gaps: steps (after removing stale samples) longer than ``gap_threshold``, where the log
-            was split.
-        longest_gap: the longest such step [s]; 0 without gaps.
+        gaps: steps where the log was split: after removing stale samples, those longer than
+            ``gap_threshold`` (a given ``max_gap`` applies to the stamps as logged, and the holes
+            of removed samples are bridged up to 0.25 s).
+        longest_gap: the longest step split at (after removing stale samples) [s]; 0 without
+            gaps.
         longest_step: the longest step after removing stale samples, gap or not [s].
         gap_threshold: the longest step bridged by interpolation [s].
         gap_rule: how ``gap_threshold`` was decided, in a few words.

@@ -154,7 +154,7 @@ def motion_bandwidth(t: np.ndarray, q: np.ndarray, *, power: float = BANDWIDTH_P
         return float("nan")
     span = (nper - 1) * h
     starts = [
-        float(start)
+        (float(start), a, b)
         for a, b in pieces
         for start in np.arange(t[a], t[b - 1] - span + 1e-9 * h, span / 2)
     ]
@@ -166,9 +166,9 @@ def motion_bandwidth(t: np.ndarray, q: np.ndarray, *, power: float = BANDWIDTH_P
     ramp = grid - grid.mean()
     power_sum = np.zeros((nper // 2 + 1, q.shape[1]))
     sigmas = []
-    for start in starts:
-        i0 = max(int(np.searchsorted(t, start)) - 3, 0)
-        i1 = min(int(np.searchsorted(t, start + span, side="right")) + 3, t.size)
+    for start, a, b in starts:
+        i0 = max(int(np.searchsorted(t, start)) - 3, a)
+        i1 = min(int(np.searchsorted(t, start + span, side="right")) + 3, b)
         x = t[i0:i1] - start
         y = CubicSpline(x, q[i0:i1], axis=0)(grid)
         y -= y.mean(axis=0) + np.outer(ramp, ramp @ y / (ramp @ ramp))  # linear detrend
