@@ -250,7 +250,7 @@ def identify_robot(
     lock: Mapping[str, float] | None = None,
     joint_map: Mapping[str, str] | None = None,
     topic: str | None = "/joint_states",
-    max_gap: float = 1.5,
+    max_gap: float | None = None,
     plots: str | os.PathLike[str] | None = None,
     progress: bool = False,
     max_samples: int | None = None,
@@ -284,7 +284,9 @@ def identify_robot(
             fingers the logs do not contain).
         joint_map: log joint name → URDF joint name.
         topic: ROS bags: the ``sensor_msgs/JointState`` topic (``None``: the only one).
-        max_gap: steps longer than ``max_gap`` sampling periods split a log into segments.
+        max_gap: steps longer than ``max_gap`` sampling periods split a log into segments;
+            ``None`` (default) decides from the motion which steps can be interpolated across
+            (:func:`dynid.logs.timing.gap_threshold`).
         plots: write ``torque_fit.png`` (training and validation) and ``parameters.png``
             (identified base parameters ± 2σ against the input URDF's) into this directory.
         progress: show a progress bar on stderr (only if it is a terminal).
@@ -311,7 +313,7 @@ def identify_robot(
         raise InputError(f"estimator must be one of {', '.join(ESTIMATORS)}, not {estimator!r}")
     if friction not in FRICTION_MODELS:
         raise InputError(f"friction must be one of {', '.join(FRICTION_MODELS)}, not {friction!r}")
-    if not (np.isfinite(max_gap) and max_gap > 1.0):
+    if max_gap is not None and not (np.isfinite(max_gap) and max_gap > 1.0):
         raise InputError(f"max_gap must be a number of sampling periods above 1, not {max_gap}")
     files = _Files.check(urdf, logs, validate, out, report, plots)
     steps = Steps(5 + len(files.train) + len(files.validate) + int(bool(files.validate)), progress)
@@ -412,6 +414,7 @@ def _validate(
             "field for rotor inertia"
         )
     notes = [*train.notes, *result.notes, *train_series.notes, *held_notes]
+    used = _share_used(result, train)
     rep = IdentificationReport(
         result=result,
         urdf=None if robot.urdf_path is None else str(robot.urdf_path),
@@ -423,8 +426,17 @@ def _validate(
         validation_total=total,
         notes=tuple(dict.fromkeys(notes)),
         warnings=tuple(caveats),
+        data_quality=(*train.quality, *(q for h in held for q in h.quality)),
+        samples_used=used,
     )
     return rep, plotted
+
+
+def _share_used(result: IdentificationResult, train: PreparedLogs) -> float:
+    """Share of the training logs' samples in segments long enough for the chosen filter."""
+    kept, _ = usable_segments(list(train), result.filter)
+    raw = sum(q.n_samples for q in train.quality) or train.n_samples
+    return sum(s.n_samples for s in kept) / max(raw, 1)
 
 
 def _write(

@@ -40,6 +40,7 @@ from dynid._io import atomic_path
 from dynid._version import __version__
 from dynid.identify.fit import WARN_REL_STD
 from dynid.identify.result import IdentificationResult
+from dynid.logs.quality import DataQuality
 
 __all__ = ["IdentificationReport", "SelfCheck", "TorqueFit", "torque_fit"]
 
@@ -313,6 +314,11 @@ class IdentificationReport:
         outputs: what was written: ``"urdf"``, ``"report"``, ``"plots"`` (paths as strings).
         seconds: wall time of the whole call [s].
         self_check: the identified model against the input URDF on held-out data, if run.
+        data_quality: rate, jitter, stale samples, gaps, segments, resolution, still joints and
+            saturation of every training and held-out log
+            (:class:`dynid.logs.quality.DataQuality`).
+        samples_used: share of the training logs' samples that went into the identification
+            (segments long enough for the chosen filter).
     """
 
     result: IdentificationResult
@@ -328,6 +334,8 @@ class IdentificationReport:
     outputs: Mapping[str, str | list[str]] = field(default_factory=dict)
     seconds: float = 0.0
     self_check: SelfCheck | None = None
+    data_quality: tuple[DataQuality, ...] = ()
+    samples_used: float | None = None
 
     @property
     def theta(self) -> np.ndarray:
@@ -384,6 +392,10 @@ class IdentificationReport:
                 None if self.validation_total is None else self.validation_total.to_dict()
             ),
             "self_check": None if self.self_check is None else self.self_check.to_dict(),
+            "data_quality": {
+                "logs": [q.to_dict() for q in self.data_quality],
+                "training_samples_used": _json_num(self.samples_used),
+            },
             "warnings": list(self.warnings),
             "notes": list(self.notes),
             "outputs": {k: v for k, v in self.outputs.items()},
@@ -414,6 +426,8 @@ class IdentificationReport:
             f"identified in {r.seconds:.2f} s ({self.seconds:.2f} s in all)"
         )
         lines.append("")
+        lines.extend(self._quality_lines())
+        lines.append("")
         lines.extend(self._filter_lines())
         lines.append("")
         lines.extend(self._parameter_lines(max_rows))
@@ -436,6 +450,17 @@ class IdentificationReport:
                 shown = ", ".join(value) if isinstance(value, (list, tuple)) else value
                 lines.append(f"wrote {key}: {shown}")
         return "\n".join(lines)
+
+    def _quality_lines(self) -> list[str]:
+        lines = ["data quality:"]
+        for q in self.data_quality:
+            lines.extend(f"  {line}" for line in q.lines())
+        if self.samples_used is not None:
+            lines.append(
+                f"  {_pct(self.samples_used)} % of the training samples used (segments long "
+                "enough for the chosen filter)"
+            )
+        return lines
 
     def _filter_lines(self) -> list[str]:
         r = self.result

@@ -87,10 +87,11 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--max-gap",
         type=float,
-        default=1.5,
+        default=None,
         metavar="PERIODS",
-        help="steps longer than this many sampling periods split a log (default 1.5: any "
-        "dropped sample; 2.5 bridges single drops by interpolation)",
+        help="steps longer than this many sampling periods split a log (default: decided from "
+        "the motion: steps it can be interpolated across are bridged, see the report's data "
+        "quality)",
     )
     p.add_argument(
         "--force",

@@ -49,6 +49,7 @@ from dynid.identify.predict import predict_at
 from dynid.identify.result import FilterSelection
 from dynid.identify.structure import LinearStructure
 from dynid.logs.base import Log
+from dynid.logs.quality import quantization_step
 from dynid.parametrization import Parametrization
 from dynid.robot import Robot
 
@@ -169,30 +170,6 @@ def excerpt(logs: Sequence[Log], budget: int, blocks: int, min_block: int) -> li
         a = int(np.clip(local - length // 2, 0, max(log.n_samples - length, 0)))
         out.append(log.slice(a, min(a + length, log.n_samples)))
     return out
-
-
-def quantization_step(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Grid step and offset of each column of ``x`` (K, n) whose values all lie on a grid.
-
-    A column is quantised with step δ when every value is offset + k·δ for integers k (to 1e-6 δ);
-    δ is the smallest difference between distinct values. Columns that are not: step 0.
-
-    Returns:
-        (step, offset), each (n,), in the units of ``x``.
-    """
-    x = np.asarray(x, dtype=float)
-    step = np.zeros(x.shape[1])
-    offset = np.zeros(x.shape[1])
-    for j in range(x.shape[1]):
-        u = np.unique(x[:, j])
-        if u.size < 3:
-            continue
-        d = float(np.min(np.diff(u)))
-        k = (u - u[0]) / d
-        if d > 0 and np.max(np.abs(k - np.round(k))) < 1e-6 and u.size < 0.9 * x.shape[0]:
-            step[j] = d
-            offset[j] = u[0] - d * np.floor(u[0] / d)
-    return step, offset
 
 
 def _measure(x: np.ndarray, like: np.ndarray, draw: np.ndarray) -> np.ndarray:
