@@ -433,10 +433,10 @@ def _validate(
 
 
 def _share_used(result: IdentificationResult, train: PreparedLogs) -> float:
-    """Share of the training logs' samples in segments long enough for the chosen filter."""
+    """Share of the training logs' time in segments long enough for the chosen filter."""
     kept, _ = usable_segments(list(train), result.filter)
-    raw = sum(q.n_samples for q in train.quality) or train.n_samples
-    return sum(s.n_samples for s in kept) / max(raw, 1)
+    total = sum(q.duration for q in train.quality) or sum(s.duration for s in train)
+    return min(1.0, sum(s.duration for s in kept) / total) if total > 0 else 1.0
 
 
 def _write(

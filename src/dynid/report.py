@@ -317,7 +317,7 @@ class IdentificationReport:
         data_quality: rate, jitter, stale samples, gaps, segments, resolution, still joints and
             saturation of every training and held-out log
             (:class:`dynid.logs.quality.DataQuality`).
-        samples_used: share of the training logs' samples that went into the identification
+        samples_used: share of the training logs' time that went into the identification
             (segments long enough for the chosen filter).
     """
 
@@ -457,7 +457,7 @@ class IdentificationReport:
             lines.extend(f"  {line}" for line in q.lines())
         if self.samples_used is not None:
             lines.append(
-                f"  {_pct(self.samples_used)} % of the training samples used (segments long "
+                f"  {_pct(self.samples_used)} % of the training logs' time used (segments long "
                 "enough for the chosen filter)"
             )
         return lines
