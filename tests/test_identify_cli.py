@@ -557,3 +557,41 @@ def test_ols_estimate_that_is_not_physical_keeps_the_report(case, capsys):
     assert not (case / "id.urdf").exists()
     report = json.loads(rep.read_text())
     assert report["method"] == "ols" and "urdf" not in report["outputs"]
+
+
+def _columns(lines, prefix, fn):
+    """Apply ``fn`` to every cell of the columns whose name starts with ``prefix``."""
+    header = lines[0].split(",")
+    cols = [i for i, h in enumerate(header) if h.startswith(prefix)]
+    out = [lines[0]]
+    for line in lines[1:]:
+        cells = line.split(",")
+        for c in cols:
+            cells[c] = fn(cells[c])
+        out.append(",".join(cells))
+    return out
+
+
+@pytest.mark.parametrize(
+    ("name", "edit", "needle"),
+    [
+        ("zero_torque.csv", lambda ls: _columns(ls, "tau_", lambda v: "0"), "torque"),
+        (
+            "degrees.csv",
+            lambda ls: _columns(ls, "q_", lambda v: repr(float(v) * 57.29578)),
+            "degree",
+        ),
+        (
+            "still.csv",
+            lambda ls: [
+                ls[0],
+                *[",".join([r.split(",")[0], *ls[1].split(",")[1:]]) for r in ls[1:]],
+            ],
+            "",
+        ),
+    ],
+)
+def test_export_mistakes_that_still_parse_are_refused(case, capsys, name, edit, needle):
+    """Torques all zero, positions in degrees, a robot that never moved: exit 2, one line."""
+    bad = edit_csv(case, name, edit)
+    expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)], name, needle)
