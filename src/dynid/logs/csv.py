@@ -12,6 +12,7 @@ default) is allowed.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,7 @@ import numpy as np
 from dynid._io import atomic_path
 from dynid.exceptions import LogFormatError
 from dynid.logs._checks import check_finite, check_increasing
-from dynid.logs._columns import PREFIXES, TIME_NAMES, clean_name, plan_columns
+from dynid.logs._columns import PREFIXES, TIME_NAMES, ColumnPlan, clean_name, plan_columns
 from dynid.logs._format import format_rows
 from dynid.logs.base import Log
 
@@ -132,33 +133,123 @@ def _locate_bad_value(
 FAST_PARSE_BYTES = 16 << 20
 
 
-def _parse_large(raw: bytes, skip: int, delimiter: str, n_columns: int) -> np.ndarray | None:
-    """Every data row of a large, clean CSV as floats (K, n_columns), or None.
+def _clean_stream(path: Path) -> int | None:
+    """Data lines of a file that the fast reader may take (see :func:`_parse_large`), or None.
 
-    None whenever the fast reader cannot be trusted to give what ``np.loadtxt`` would (comment
-    lines, quotes, ragged rows, text, a missing pyarrow): the caller then parses line by line,
-    which also names any bad cell.
+    The file is scanned in blocks, never held whole: no ``#``, quote, carriage return or blank
+    line anywhere.
     """
-    if len(raw) < FAST_PARSE_BYTES or delimiter.isspace() or b"#" in raw or b'"' in raw:
-        return None
+    lines, tail = 0, b""
+    with open(path, "rb") as fh:
+        while block := fh.read(1 << 24):
+            chunk = tail + block
+            if b"#" in chunk or b'"' in chunk or b"\r" in chunk or b"\n\n" in chunk:
+                return None
+            lines += block.count(b"\n")
+            tail = chunk[-1:]
+    return lines - (0 if tail == b"\n" else -1) - 1  # lines after the header
+
+
+def _parse_large(path: Path, n_columns: int, rows: int, targets: dict[int, np.ndarray]) -> bool:
+    """Fill ``targets`` from a large, clean comma-separated file; False if it cannot be trusted.
+
+    ``targets`` maps a file column to a (rows,) float array (a column view of a field's matrix).
+    The header must be the first line. False whenever the fast reader cannot be trusted to give
+    what the line-by-line parse would (text, ragged rows, a missing pyarrow): the caller then
+    parses line by line, which also names any bad cell. The file is streamed in blocks into
+    arrays allocated once, never decoded into Python strings (which for a 20-minute, 1 kHz log
+    took ~1.2 GB) nor held whole as a table.
+    """
     try:
         import pyarrow as pa
         import pyarrow.csv as pacsv
     except ImportError:
-        return None
+        return False
     names = [f"c{i}" for i in range(n_columns)]
+    wanted = sorted(targets)
+    filled = 0
     try:
-        table = pacsv.read_csv(
-            pa.py_buffer(raw),
-            read_options=pacsv.ReadOptions(skip_rows=skip, column_names=names),
-            parse_options=pacsv.ParseOptions(delimiter=delimiter),
-            convert_options=pacsv.ConvertOptions(column_types=dict.fromkeys(names, pa.float64())),
+        reader = pacsv.open_csv(
+            path,
+            read_options=pacsv.ReadOptions(skip_rows=1, column_names=names, block_size=1 << 24),
+            parse_options=pacsv.ParseOptions(delimiter=","),
+            convert_options=pacsv.ConvertOptions(
+                column_types=dict.fromkeys(names, pa.float64()),
+                include_columns=[names[c] for c in wanted],
+            ),
         )
-    except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError):
+        for batch in reader:
+            k = batch.num_rows
+            if filled + k > rows:
+                return False
+            for i, c in enumerate(wanted):
+                column = batch.column(i)
+                if column.null_count:
+                    return False
+                targets[c][filled : filled + k] = column.to_numpy()
+            filled += k
+    except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError, OSError):
+        return False
+    finally:
+        pa.default_memory_pool().release_unused()
+    return filled == rows and rows > 0
+
+
+def _read_large(path: Path, source: str) -> Log | None:
+    """A large CSV log read without decoding it line by line (see :func:`_parse_large`)."""
+    if path.stat().st_size < FAST_PARSE_BYTES:
         return None
-    if table.num_rows == 0 or any(c.null_count for c in table.columns):
+    with open(path, "rb") as fh:
+        head = decode_text(fh.read(65536), source).splitlines()[:2]
+    if len(head) < 2 or not head[0].strip() or _detect_delimiter(head[0]) != ",":
         return None
-    return np.column_stack([c.to_numpy() for c in table.columns])
+    if _find_header(list(head), source) != 0:
+        return None
+    rows = _clean_stream(path)
+    if rows is None:
+        return None
+    plan = plan_columns(_split(head[0].strip(), ","), source)
+    fields = {fld: np.empty((rows, len(idx))) for fld, idx in plan.fields.items()}
+    t = np.empty(rows)
+    targets = {plan.time: t}
+    for fld, idx in plan.fields.items():
+        targets.update({c: fields[fld][:, j] for j, c in enumerate(idx)})
+    if not _parse_large(path, len(plan.names), rows, targets):
+        return None
+    return _assemble((t, fields), plan, source, lambda k: f"line {k + 2}", ",", False)
+
+
+def _assemble(
+    values: np.ndarray | tuple[np.ndarray, dict[str, np.ndarray]],
+    plan: ColumnPlan,
+    source: str,
+    where: Callable[[int], str],
+    delimiter: str | None,
+    decimal_comma: bool,
+) -> Log:
+    """The :class:`Log` of parsed values, checked.
+
+    ``values`` is (K, the plan's used columns), or the time column and the field matrices.
+    """
+    used = plan.used
+    if isinstance(values, tuple):
+        t, fields = values
+    else:
+        col = {c: j for j, c in enumerate(used)}
+        t = values[:, col[plan.time]]
+        fields = {fld: values[:, [col[c] for c in idx]] for fld, idx in plan.fields.items()}
+    for fld, idx in plan.fields.items():
+        check_finite(fields[fld], [plan.names[c] for c in idx], source, where)
+    check_finite(t[:, None], [plan.names[plan.time]], source, where)
+    check_increasing(t, source, where, column=plan.names[plan.time])
+    meta = {
+        "format": "csv",
+        "delimiter": _DELIMITER_NAMES[delimiter],
+        "decimal_comma": decimal_comma,
+        "ignored_columns": list(plan.ignored),
+        "notes": list(plan.notes),
+    }
+    return Log(t=t, joint_names=plan.joints, source=source, meta=meta, **fields)
 
 
 def read_csv(path: str | os.PathLike[str]) -> Log:
@@ -180,6 +271,9 @@ def read_csv(path: str | os.PathLike[str]) -> Log:
     path = Path(path)
     source = str(path)
     try:
+        large = _read_large(path, source)
+        if large is not None:
+            return large
         raw = path.read_bytes()
     except FileNotFoundError:
         raise LogFormatError(f"{source}: no such file", file=source) from None
@@ -204,20 +298,16 @@ def read_csv(path: str | os.PathLike[str]) -> Log:
         if decimal_comma:
             data = [line.replace(",", ".") for line in data]
     used = plan.used
-    fast = None if decimal_comma else _parse_large(raw, h + 1, delimiter, len(plan.names))
     try:
-        if fast is not None and fast.shape[0] == len(data):
-            values = fast[:, used]
-        else:
-            values = np.loadtxt(
-                data,
-                delimiter=delimiter,
-                usecols=used,
-                ndmin=2,
-                comments=None,
-                quotechar='"',
-                dtype=float,
-            )
+        values = np.loadtxt(
+            data,
+            delimiter=delimiter,
+            usecols=used,
+            ndmin=2,
+            comments=None,
+            quotechar='"',
+            dtype=float,
+        )
     except ValueError as err:
         located = _locate_bad_value(data, line_no, delimiter, used, plan.names, source)
         if located is not None:
@@ -227,19 +317,7 @@ def read_csv(path: str | os.PathLike[str]) -> Log:
     def where(k: int) -> str:
         return f"line {line_no[k]}"
 
-    col = {c: j for j, c in enumerate(used)}
-    check_finite(values, [plan.names[c] for c in used], source, where)
-    t = values[:, col[plan.time]]
-    check_increasing(t, source, where, column=plan.names[plan.time])
-    fields = {fld: values[:, [col[c] for c in idx]] for fld, idx in plan.fields.items()}
-    meta = {
-        "format": "csv",
-        "delimiter": _DELIMITER_NAMES[delimiter],
-        "decimal_comma": decimal_comma,
-        "ignored_columns": list(plan.ignored),
-        "notes": list(plan.notes),
-    }
-    return Log(t=t, joint_names=plan.joints, source=source, meta=meta, **fields)
+    return _assemble(values, plan, source, where, delimiter, decimal_comma)
 
 
 def write_csv(log: Log, path: str | os.PathLike[str]) -> Path:

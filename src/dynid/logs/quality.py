@@ -51,6 +51,11 @@ STILL_RANGE = 1e-2
 STALE_STEPS = 3.0
 #: Stale-sample tolerance floor, as a fraction of the joint's median move per sample.
 STALE_MOVE = 0.02
+#: Longer logs estimate the stale-sample tolerance on this many samples (in
+#: TOLERANCE_BLOCKS blocks spread over the log): a per-joint noise level and resolution need
+#: no more, and the full-length temporaries of a 20-minute, 1 kHz log took ~0.3 GB.
+TOLERANCE_SAMPLES = 200_000
+TOLERANCE_BLOCKS = 10
 #: A torque channel sitting at its extreme in more than this share of samples is reported.
 SATURATION_REPORTED = 0.01
 
@@ -163,6 +168,12 @@ def stale_tolerance(t: np.ndarray, q: np.ndarray) -> np.ndarray:
     """
     t = np.asarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
+    if t.size > TOLERANCE_SAMPLES:
+        # Per-joint statistics need no more than this many samples: evenly spread blocks.
+        size = TOLERANCE_SAMPLES // TOLERANCE_BLOCKS
+        starts = np.linspace(0, t.size - size, TOLERANCE_BLOCKS).astype(int)
+        pick = np.concatenate([np.arange(a, a + size) for a in starts])
+        t, q = t[pick], q[pick]
     fresh = np.r_[True, np.any(q[1:] != q[:-1], axis=1)]
     change = np.abs(np.diff(q[fresh], axis=0))
     move = np.array([np.median(c[c > 0]) if np.any(c > 0) else 0.0 for c in change.T])
