@@ -186,7 +186,9 @@ def _parse_large(path: Path, n_columns: int, rows: int, targets: dict[int, np.nd
                 column = batch.column(i)
                 if column.null_count:
                     return False
-                targets[c][filled : filled + k] = column.to_numpy()
+                # The data buffer itself: Array.to_numpy would import pandas (~0.4 s).
+                data = np.frombuffer(column.buffers()[1], dtype=np.float64)
+                targets[c][filled : filled + k] = data[column.offset : column.offset + k]
             filled += k
     except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError, OSError):
         return False
