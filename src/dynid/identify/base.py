@@ -20,12 +20,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.linalg
 
 from dynid.identify.regressor import joint_torque_regressor
+
+if TYPE_CHECKING:
+    from dynid.drive import JointTerms
 
 __all__ = ["RANK_TOL", "BaseParameters", "base_parameters", "structural_regressor"]
 
@@ -109,6 +112,7 @@ def structural_regressor(
     *,
     armature: bool = False,
     friction: str = "none",
+    terms: JointTerms | None = None,
     n_samples: int = 200,
     seed: int = 0,
 ) -> np.ndarray:
@@ -124,7 +128,9 @@ def structural_regressor(
     dq = rng.standard_normal((n_samples, n))
     ddq = rng.standard_normal((n_samples, n))
     data = model.createData()
-    y = joint_torque_regressor(model, data, q, dq, ddq, armature=armature, friction=friction)
+    y = joint_torque_regressor(
+        model, data, q, dq, ddq, armature=armature, friction=friction, terms=terms
+    )
     return y.reshape(-1, y.shape[-1])
 
 

@@ -4,9 +4,9 @@ Columns, in this order (the order of :class:`dynid.parametrization.StandardInert
 
 1. 10 per body, Pinocchio's ``computeJointTorqueRegressor`` (``Inertia.toDynamicParameters()`` order
    ``[m, mcx, mcy, mcz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``, inertia about the joint frame origin);
-2. armature, one per joint (column ``diag(q̈)``; Pinocchio's regressor omits it, ``rnea`` adds it);
-3. viscous friction, one per joint (``diag(q̇)``);
-4. Coulomb friction, one per joint (``diag(coulomb_sign(q̇))``).
+2. the joint terms of :class:`dynid.drive.JointTerms`, term by term (armature, viscous, Coulomb,
+   offset, ...), each for the joints that have it (Pinocchio's regressor omits them all; ``rnea``
+   adds only the armature).
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 
-from dynid.dynamics import coulomb_sign
-from dynid.parametrization import FRICTION_MODELS, Parametrization
+from dynid.drive import FRICTION_MODELS, JointTerms, terms_from_flags
+from dynid.parametrization import Parametrization
 
 if TYPE_CHECKING:
     import pinocchio as pin
@@ -24,38 +24,62 @@ if TYPE_CHECKING:
 __all__ = [
     "FRICTION_MODELS",
     "RegressorOptions",
+    "joint_terms_of",
     "joint_torque_regressor",
     "regressor_options",
     "regressor_width",
 ]
 
 
-class RegressorOptions(TypedDict):
-    """The extra columns of the regressor: armature, and the friction model's columns."""
+class RegressorOptions(TypedDict, total=False):
+    """The regressor's columns beyond the rigid body: joint terms, or the older flags."""
 
     armature: bool
     friction: str
+    terms: JointTerms
 
 
-def _friction_flags(friction: str) -> tuple[bool, bool]:
-    if friction not in FRICTION_MODELS:
-        raise ValueError(f"friction must be one of {', '.join(FRICTION_MODELS)}, got {friction!r}")
-    return "viscous" in friction, "coulomb" in friction
+def joint_terms_of(
+    model: pin.Model,
+    *,
+    armature: bool = False,
+    friction: str = "none",
+    terms: JointTerms | None = None,
+) -> JointTerms:
+    """The joint terms of ``terms``, or of the ``armature``/``friction`` flags, for ``model``."""
+    if terms is not None:
+        if armature or friction != "none":
+            raise ValueError("give joint terms or the armature/friction flags, not both")
+        if len(terms.joints) != model.nv:
+            raise ValueError(
+                f"joint terms for {len(terms.joints)} joints, the model has {model.nv}"
+            )
+        return terms
+    joints = [str(model.names[j]) for j in range(1, model.njoints)]
+    return terms_from_flags(joints, armature, friction)
 
 
 def regressor_options(param: Parametrization) -> RegressorOptions:
-    """The ``armature`` and ``friction`` arguments matching a parametrization's extra columns."""
+    """The regressor options matching a parametrization's columns beyond the rigid body."""
+    terms = getattr(param, "terms", None)
+    if isinstance(terms, JointTerms):
+        return {"terms": terms}
     return {
         "armature": bool(getattr(param, "armature", False)),
         "friction": str(getattr(param, "friction", "none")),
     }
 
 
-def regressor_width(model: pin.Model, *, armature: bool = False, friction: str = "none") -> int:
-    """Number of regressor columns for ``model`` with the given extra columns."""
-    viscous, coulomb = _friction_flags(friction)
-    n = model.nv
-    return 10 * (model.njoints - 1) + n * (int(armature) + int(viscous) + int(coulomb))
+def regressor_width(
+    model: pin.Model,
+    *,
+    armature: bool = False,
+    friction: str = "none",
+    terms: JointTerms | None = None,
+) -> int:
+    """Number of regressor columns for ``model`` with the given joint terms."""
+    extra = joint_terms_of(model, armature=armature, friction=friction, terms=terms)
+    return 10 * (model.njoints - 1) + extra.width
 
 
 def joint_torque_regressor(
@@ -67,6 +91,7 @@ def joint_torque_regressor(
     *,
     armature: bool = False,
     friction: str = "none",
+    terms: JointTerms | None = None,
 ) -> np.ndarray:
     """Stack the joint-torque regressor over K samples.
 
@@ -76,21 +101,22 @@ def joint_torque_regressor(
         q: positions (K, n) [rad].
         dq: velocities (K, n) [rad/s].
         ddq: accelerations (K, n) [rad/s²].
-        armature: add the armature columns.
+        armature: add the armature columns (the older flags; or give ``terms``).
         friction: ``"none"``, ``"viscous"``, ``"coulomb"`` or ``"viscous+coulomb"``.
+        terms: the joint terms (:class:`dynid.drive.JointTerms`).
 
     Returns:
         Y of shape (K, n, p) with τ_k = Y[k] @ π [N·m].
     """
     import pinocchio as pin
 
-    viscous, coulomb = _friction_flags(friction)
+    extra = joint_terms_of(model, armature=armature, friction=friction, terms=terms)
     q = np.ascontiguousarray(q, dtype=float)
     dq = np.ascontiguousarray(dq, dtype=float)
     ddq = np.ascontiguousarray(ddq, dtype=float)
     k_samples, n = q.shape
     nb = 10 * (model.njoints - 1)
-    width = regressor_width(model, armature=armature, friction=friction)
+    width = nb + extra.width
     regress = pin.computeJointTorqueRegressor
     out = np.zeros((k_samples, n, width))
     rigid = out[:, :, :nb] if width > nb else out
@@ -98,13 +124,6 @@ def joint_torque_regressor(
     # (about 1.25x the bare calls; a list + np.stack was 1.6x).
     for k, (a, b, c) in enumerate(zip(q, dq, ddq, strict=True)):
         rigid[k] = regress(model, data, a, b, c)
-    if width == nb:
-        return out
-    diag = np.arange(n)
-    col = nb
-    for flag, values in ((armature, ddq), (viscous, dq), (coulomb, None)):
-        if not flag:
-            continue
-        out[:, diag, col + diag] = coulomb_sign(dq) if values is None else values
-        col += n
+    if width > nb:
+        out[:, :, nb:] = extra.columns(dq, ddq, rigid=rigid)
     return out
