@@ -1,6 +1,7 @@
-"""Robot models: a URDF (file or example-robot-data name) loaded into Pinocchio.
+"""Robot models: a URDF (file or example-robot-data name) or an MJCF file loaded into Pinocchio.
 
-Only fixed-base robots whose joints all have one position and one velocity (revolute, prismatic)
+MJCF files (MuJoCo XML, a ``<mujoco>`` root) are read by :mod:`dynid.mjcf_reader`. Only
+fixed-base robots whose joints all have one position and one velocity (revolute, prismatic)
 are supported: identification from joint logs needs one position and one torque per joint.
 """
 
@@ -12,7 +13,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Union
+from typing import TYPE_CHECKING, Literal, Union
 
 import numpy as np
 
@@ -31,6 +32,9 @@ JointValues = Union["ArrayLike", Mapping[str, float]]
 
 BUNDLED_MODELS = ("arm4",)
 
+#: Formats of the model files a :class:`Robot` comes from.
+ModelFormat = Literal["urdf", "mjcf"]
+
 
 def bundled_model_path(name: str = "arm4") -> Path:
     """Path of a URDF shipped with dynid (``"arm4"``: the paper's 4-joint manipulator)."""
@@ -46,9 +50,12 @@ class Robot:
     Attributes:
         model: the Pinocchio model (mutable: parametrizations write into it in place).
         joint_names: names of the actuated joints, in Pinocchio's order (= q and τ columns).
-        urdf_path: the URDF file the model came from, if any.
+        urdf_path: the model file the robot came from, if any: a URDF, or an MJCF file when
+            :attr:`source_format` is ``"mjcf"`` (the name predates MJCF support; see
+            :attr:`model_path`).
         package_dirs: directories in which ``package://`` URIs of the URDF are resolved.
         locked: joints removed from the model, locked at the given positions [rad] / [m].
+        source_format: format of :attr:`urdf_path`: ``"urdf"`` or ``"mjcf"``.
     """
 
     model: pinocchio.Model
@@ -56,6 +63,12 @@ class Robot:
     urdf_path: Path | None = None
     package_dirs: tuple[str, ...] = ()
     locked: dict[str, float] = field(default_factory=dict)
+    source_format: ModelFormat = "urdf"
+
+    @property
+    def model_path(self) -> Path | None:
+        """The model file the robot came from (URDF or MJCF, see :attr:`source_format`)."""
+        return self.urdf_path
 
     @property
     def nq(self) -> int:
@@ -89,15 +102,29 @@ class Robot:
 
     @cached_property
     def visual_model(self) -> pinocchio.GeometryModel:
-        """Pinocchio ``GeometryModel`` of the URDF's visual elements (loaded on first use)."""
+        """Pinocchio ``GeometryModel`` of the model's visual elements (loaded on first use).
+
+        For an MJCF model: the geoms that Pinocchio counts as visual (all but those of group
+        > 2 that collide).
+        """
         import pinocchio as pin
 
         if self.urdf_path is None:
             raise ModelError("robot has no URDF file, so no visual geometry")
-        full = pin.buildModelFromUrdf(str(self.urdf_path))
-        geom = pin.buildGeomFromUrdf(
-            full, str(self.urdf_path), pin.GeometryType.VISUAL, package_dirs=list(self.package_dirs)
-        )
+        if self.source_format == "mjcf":
+            from dynid.mjcf_reader import build_mjcf_geometry, build_mjcf_model, read_mjcf
+
+            doc = read_mjcf(self.urdf_path)
+            full = build_mjcf_model(doc)
+            geom = build_mjcf_geometry(doc, full, pin.GeometryType.VISUAL)
+        else:
+            full = pin.buildModelFromUrdf(str(self.urdf_path))
+            geom = pin.buildGeomFromUrdf(
+                full,
+                str(self.urdf_path),
+                pin.GeometryType.VISUAL,
+                package_dirs=list(self.package_dirs),
+            )
         if self.locked:
             ids = [full.getJointId(n) for n in self.locked]
             q0 = pin.neutral(full)
@@ -174,19 +201,23 @@ def load_robot(
     lock: dict[str, float] | None = None,
     package_dirs: tuple[str, ...] = (),
 ) -> Robot:
-    """Load a fixed-base robot from a URDF file, a bundled model or an example-robot-data name.
+    """Load a fixed-base robot: a URDF or MJCF file, a bundled model, an example-robot-data name.
 
     Args:
-        source: a path to a ``.urdf`` file; ``"arm4"`` (bundled); or an example-robot-data name
-            such as ``"ur5"`` or ``"panda"``.
+        source: a path to a URDF file or an MJCF file (MuJoCo XML: told by its ``<mujoco>``
+            root, see :mod:`dynid.mjcf_reader`); ``"arm4"`` (bundled); or an example-robot-data
+            name such as ``"ur5"`` or ``"panda"``.
         lock: joints to remove from the model, locked at the given positions [rad] (e.g. gripper
             fingers that the log does not contain).
         package_dirs: extra directories for resolving ``package://`` URIs.
 
     Raises:
-        ModelError: missing or malformed file, unknown name, floating base, joints with nq != nv.
+        ModelError: missing or malformed file, unknown name, floating base, joints with nq != nv,
+            MJCF constructs that dynid does not support (:mod:`dynid.mjcf_reader`).
     """
     import pinocchio as pin
+
+    from dynid.mjcf_reader import MJCF_SUFFIXES, is_mjcf
 
     text = os.fspath(source)
     path = Path(text)
@@ -195,7 +226,10 @@ def load_robot(
     elif not path.suffix and not path.exists():
         path = _erd_urdf(text)
     if not path.is_file():
-        raise ModelError(f"{path}: no such URDF file", file=str(path))
+        kind = "MJCF" if path.suffix.lower() in MJCF_SUFFIXES else "URDF"
+        raise ModelError(f"{path}: no such {kind} file", file=str(path))
+    if is_mjcf(path):
+        return _load_mjcf(path, lock)
     # urdfdom prints multi-line complaints to stderr before failing: check the XML quietly first.
     check_urdf(path)
     try:
@@ -205,6 +239,19 @@ def load_robot(
         raise ModelError(f"{path}: not a valid URDF ({first})", file=str(path)) from err
     dirs = (*package_dirs, *_erd_package_dirs(path), str(path.parent.resolve()))
     return robot_from_model(model, lock=lock, urdf_path=path, package_dirs=dirs)
+
+
+def _load_mjcf(path: Path, lock: Mapping[str, float] | None) -> Robot:
+    from dynid.mjcf_reader import build_mjcf_model, read_mjcf
+
+    model = build_mjcf_model(read_mjcf(path))
+    return robot_from_model(
+        model,
+        lock=lock,
+        urdf_path=path,
+        package_dirs=(str(path.parent.resolve()),),
+        source_format="mjcf",
+    )
 
 
 def _erd_urdf(name: str) -> Path:
@@ -233,14 +280,17 @@ def robot_from_model(
     lock: Mapping[str, float] | None = None,
     urdf_path: Path | None = None,
     package_dirs: tuple[str, ...] = (),
+    source_format: ModelFormat = "urdf",
 ) -> Robot:
     """A :class:`Robot` of a Pinocchio model, with joints ``lock`` removed (locked at the values).
 
     Args:
         model: a fixed-base model whose joints all have nq = nv = 1 (not modified).
         lock: joints to remove, locked at the given positions [rad] / [m].
-        urdf_path: the URDF the model was built from, if any (named in messages).
+        urdf_path: the model file (URDF or MJCF) the model was built from, if any (named in
+            messages).
         package_dirs: directories in which ``package://`` URIs of the URDF are resolved.
+        source_format: the format of ``urdf_path``, ``"urdf"`` or ``"mjcf"``.
 
     Raises:
         ModelError: a floating base or a joint with nq != 1 or nv != 1; unknown joints to lock.
@@ -281,4 +331,5 @@ def robot_from_model(
         urdf_path=path,
         package_dirs=package_dirs,
         locked=dict(lock),
+        source_format=source_format,
     )
