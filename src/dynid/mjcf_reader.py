@@ -12,15 +12,19 @@ MuJoCo does, but (checked against MuJoCo 3 on small files, see ``tests/test_mjcf
   with two ``<worldbody>`` sections (a menagerie ``scene.xml`` has two once its robot file is
   included), ignores ``<option gravity>``, converts the ``range`` of slide joints from degrees
   as if it were an angle, shifts joint ranges by ``ref`` although its ``q`` is MuJoCo's ``qpos``,
-  and reads effort limits from ``actuatorfrcrange`` only. dynid inlines the includes, merges the
-  sections, sets the gravity and reads joint ranges and effort limits itself (``actuatorfrcrange``,
+  reads effort limits from ``actuatorfrcrange`` only, and lets the ``childclass`` of an enclosing
+  body fill in what a joint's own ``class`` leaves unset (MuJoCo uses the class alone). dynid
+  inlines the includes, merges the sections, sets the gravity, reads ``armature``, ``damping``,
+  ``frictionloss``, joint ranges and effort limits itself (``actuatorfrcrange``,
   the ``forcerange`` of the actuators of a joint, the ``ctrlrange`` of motors, times
   their ``gear``);
 * it misreads constructs that dynid refuses with a one-line error: ``<frame>``, ``<replicate>``,
   ``<attach>`` (bodies lost), ``axisangle`` with an axis that is not a unit vector, an upper-case
-  (extrinsic) ``eulerseq``, ``settotalmass``; and, for bodies whose inertia comes from their
-  geoms, mesh geoms (no mass in Pinocchio), visual-only geoms (``contype = conaffinity = 0``:
-  no mass in Pinocchio, mass in MuJoCo) and geoms outside ``inertiagrouprange``.
+  (extrinsic) ``eulerseq``, ``settotalmass``, a joint whose ``type``, ``pos``, ``axis`` or
+  ``ref`` (a geom whose shape or mass) Pinocchio would take from the wrong class; and, for
+  bodies whose inertia comes from their geoms, mesh geoms (no mass in Pinocchio), visual-only
+  geoms (``contype = conaffinity = 0``: no mass in Pinocchio, mass in MuJoCo) and geoms outside
+  ``inertiagrouprange``.
 
 dynid also refuses what it cannot identify: free and ball joints, several joints in one body
 (Pinocchio makes them one composite joint), unnamed joints (log columns are matched by name).
@@ -94,6 +98,20 @@ _UNSUPPORTED = {
 
 _ORIENTATIONS = ("quat", "axisangle", "euler", "xyaxes", "zaxis")
 
+#: Geom attributes that its mass and inertia depend on.
+_GEOM_INERTIA_ATTRS = (
+    "type",
+    "size",
+    "fromto",
+    "pos",
+    *_ORIENTATIONS,
+    "mass",
+    "density",
+    "contype",
+    "conaffinity",
+    "group",
+)
+
 
 @dataclass(frozen=True)
 class MjcfJoint:
@@ -107,6 +125,9 @@ class MjcfJoint:
         lower: lower position limit [rad] / [m] (-inf if not limited).
         upper: upper position limit [rad] / [m] (+inf if not limited).
         effort: largest torque [N·m] / force [N] its drives give (inf if not limited).
+        armature: rotor inertia [kg·m²] / [kg] (``armature``).
+        damping: viscous friction [N·m·s/rad] / [N·s/m] (``damping``).
+        frictionloss: dry friction [N·m] / [N] (``frictionloss``).
     """
 
     name: str
@@ -116,6 +137,9 @@ class MjcfJoint:
     lower: float
     upper: float
     effort: float
+    armature: float = 0.0
+    damping: float = 0.0
+    frictionloss: float = 0.0
 
 
 @dataclass
@@ -172,6 +196,24 @@ class MjcfDocument:
         """Value of ``attr`` of ``element`` after MJCF default classes (None if unset)."""
         assert self._defaults is not None
         return self._defaults.get(element, attr)
+
+    def agree(self, element: etree._Element, attrs: tuple[str, ...], where: str) -> None:
+        """Refuse an element whose ``attrs`` Pinocchio takes from another default class.
+
+        Raises:
+            ModelError: naming the attribute and what to do (set it on the element itself).
+        """
+        assert self._defaults is not None
+        for attr in attrs:
+            ours = self._defaults.get(element, attr)
+            theirs = self._defaults.get_pinocchio(element, attr)
+            if ours != theirs:
+                raise ModelError(
+                    f"{where}: Pinocchio takes {attr}={theirs!r} from the enclosing childclass "
+                    f"where MuJoCo's class {self._defaults.class_of(element)!r} gives {ours!r}; "
+                    f"set {attr} on the <{element.tag}> itself",
+                    file=str(self.path),
+                )
 
     def span(self, element: etree._Element) -> ElementSpan:
         """Text span of an element of :attr:`tree`."""
@@ -383,17 +425,40 @@ class _Defaults:
             yield node
             node = node.getparent()
 
-    def get(self, element: etree._Element, attr: str) -> str | None:
+    def _lookup(self, element: etree._Element, attr: str, classes: list[str]) -> str | None:
         own = element.get(attr)
         if own is not None:
             return str(own)
         tags = ACTUATOR_TAGS if element.tag in ACTUATOR_TAGS else (element.tag,)
-        for d in self.chain(self.class_of(element), element):
-            for child in reversed([c for c in d if c.tag in tags]):
-                value = child.get(attr)
-                if value is not None:
-                    return str(value)
+        for name in classes:
+            for d in self.chain(name, element):
+                for child in reversed([c for c in d if c.tag in tags]):
+                    value = child.get(attr)
+                    if value is not None:
+                        return str(value)
         return None
+
+    def get(self, element: etree._Element, attr: str) -> str | None:
+        """MuJoCo's value: the element's own, else that of its one class and its parents."""
+        return self._lookup(element, attr, [self.class_of(element)])
+
+    def get_pinocchio(self, element: etree._Element, attr: str) -> str | None:
+        """Pinocchio 4.1's value: own, else its class's, else the childclass's, else main's.
+
+        MuJoCo uses the element's class *instead of* the enclosing ``childclass``; Pinocchio
+        falls back to the childclass for what the class leaves unset.
+        """
+        classes = []
+        if element.get("class") is not None:
+            classes.append(str(element.get("class")))
+        node = element.getparent()
+        while node is not None and node.tag not in ("worldbody", "mujoco"):
+            if node.get("childclass") is not None:
+                classes.append(str(node.get("childclass")))
+                break
+            node = node.getparent()
+        classes.append("main")
+        return self._lookup(element, attr, classes)
 
 
 def _numbers(value: str, n: int, where: str, what: str) -> np.ndarray:
@@ -534,6 +599,7 @@ def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
                 file=source,
                 joint=name,
             )
+        doc.agree(joint, ("type", "pos", "axis", "ref"), jwhere)
         rng = doc.attribute(joint, "range")
         limited = _limited(
             doc.attribute(joint, "limited"), rng is not None, autolimits, jwhere, "limited"
@@ -551,6 +617,10 @@ def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
                 DynidWarning,
                 stacklevel=4,
             )
+        drive = {
+            attr: float(_numbers(doc.attribute(joint, attr) or "0", 1, jwhere, attr)[0])
+            for attr in ("armature", "damping", "frictionloss")
+        }
         yield MjcfJoint(
             name=name,
             kind=kind,
@@ -559,6 +629,9 @@ def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
             lower=float(lower),
             upper=float(upper),
             effort=effort.get(name, _joint_effort(doc, joint, jwhere, autolimits)),
+            armature=drive["armature"],
+            damping=drive["damping"],
+            frictionloss=drive["frictionloss"],
         )
 
 
@@ -605,6 +678,7 @@ def _check_inertia_source(
             doc.attribute(geom, "conaffinity") or "1"
         ) == "0"
         gwhere = _where(doc.path, geom, f"geom {geom.get('name')}" if geom.get("name") else None)
+        doc.agree(geom, _GEOM_INERTIA_ATTRS, gwhere)
         if not group_range[0] <= group <= group_range[1]:
             reason = f"is in group {group}, outside inertiagrouprange (no mass in MuJoCo, mass "
             reason += "in Pinocchio)"
@@ -679,11 +753,11 @@ def _efforts(doc: MjcfDocument, autolimits: bool) -> dict[str, float]:
 # Pinocchio.
 
 
-def _for_pinocchio(doc: MjcfDocument) -> bytes:
+def _for_pinocchio(doc: MjcfDocument, expanded: etree._Element | None = None) -> bytes:
     """The expanded model as bytes, asset directories absolute (it is read from elsewhere)."""
     from lxml import etree
 
-    root = copy.deepcopy(doc.expanded)
+    root = copy.deepcopy(doc.expanded if expanded is None else expanded)
     base = doc.path.parent.resolve()
     compiler = root.find("compiler")
     if compiler is None:
@@ -704,11 +778,16 @@ def _pinocchio_error(doc: MjcfDocument, err: Exception) -> ModelError:
     return ModelError(f"{doc.path}: Pinocchio cannot read this MJCF ({first})", file=str(doc.path))
 
 
-def build_mjcf_model(doc: MjcfDocument) -> pinocchio.Model:
+def build_mjcf_model(doc: MjcfDocument, expanded: etree._Element | None = None) -> pinocchio.Model:
     """Pinocchio's model of an MJCF document, completed by dynid (module docstring).
 
     Joint limits and effort limits are those of :attr:`MjcfDocument.joints`; the gravity is that
     of ``<option gravity>`` (zero with ``<flag gravity="disable">``).
+
+    Args:
+        doc: the document.
+        expanded: a variant of ``doc.expanded`` to build instead, with the same bodies and joints
+            (:mod:`dynid.mjcf_writer` builds one with other inertials).
 
     Raises:
         ModelError: Pinocchio fails to read it, or reads other joints than dynid does.
@@ -717,7 +796,7 @@ def build_mjcf_model(doc: MjcfDocument) -> pinocchio.Model:
 
     with tempfile.TemporaryDirectory(prefix="dynid-mjcf-") as tmp:
         file = Path(tmp) / "model.xml"
-        file.write_bytes(_for_pinocchio(doc))
+        file.write_bytes(_for_pinocchio(doc, expanded))
         try:
             model = pin.buildModelFromMJCF(str(file))
         except (RuntimeError, ValueError, IndexError, KeyError) as err:
@@ -758,12 +837,19 @@ def _complete(doc: MjcfDocument, model: pinocchio.Model) -> None:
     lower = np.array(model.lowerPositionLimit)
     upper = np.array(model.upperPositionLimit)
     effort = np.array(model.effortLimit)
+    armature = np.array(model.armature)
+    damping = np.array(model.damping)
+    friction = np.array(model.friction)
     for i, joint in enumerate(doc.joints, start=1):
         q, v = model.joints[i].idx_q, model.joints[i].idx_v
         lower[q], upper[q], effort[v] = joint.lower, joint.upper, joint.effort
+        armature[v], damping[v], friction[v] = joint.armature, joint.damping, joint.frictionloss
     model.lowerPositionLimit = lower
     model.upperPositionLimit = upper
     model.effortLimit = effort
+    model.armature = armature
+    model.damping = damping
+    model.friction = friction
     gravity = np.array([0.0, 0.0, -9.81])
     for option in doc.expanded.iter("option"):
         if option.get("gravity") is not None:

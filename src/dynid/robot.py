@@ -217,7 +217,7 @@ def load_robot(
     """
     import pinocchio as pin
 
-    from dynid.mjcf_reader import MJCF_SUFFIXES, is_mjcf
+    from dynid.mjcf_reader import MJCF_SUFFIXES, is_mjcf, xml_root_name
 
     text = os.fspath(source)
     path = Path(text)
@@ -228,6 +228,13 @@ def load_robot(
     if not path.is_file():
         kind = "MJCF" if path.suffix.lower() in MJCF_SUFFIXES else "URDF"
         raise ModelError(f"{path}: no such {kind} file", file=str(path))
+    root = xml_root_name(path)
+    if root not in (None, "robot", "mujoco"):
+        raise ModelError(
+            f"{path}: root element is <{root}>: neither a URDF (<robot>) nor an MJCF model "
+            "(<mujoco>)",
+            file=str(path),
+        )
     if is_mjcf(path):
         return _load_mjcf(path, lock)
     # urdfdom prints multi-line complaints to stderr before failing: check the XML quietly first.

@@ -1,0 +1,611 @@
+"""MJCF both ways: dynid reads MJCF models as MuJoCo does and writes identified ones MuJoCo reads.
+
+The reference is MuJoCo itself (``mujoco`` is in the test extra): its compiled model (joint
+ranges, dof armature/damping/frictionloss, actuator force ranges, gravity) and
+``mujoco.mj_inverse`` with constraints disabled (so ``frictionloss``, limits and equality
+constraints do not act), which must equal Pinocchio's RNEA (armature included) plus damping·q̇
+on dynid's model. Models: ``tests/data/mjcf/arm5.xml`` (written for these tests: default
+classes, degrees, a tilted gravity, a joint off its body origin, an unaligned axis, inertia from
+geoms, a welded tool, a slide joint, actuators), ``arm5_scene.xml`` (includes it, as a menagerie
+``scene.xml`` does), and MJCF files that MuJoCo generates from the bundled arm4 URDF and from
+example-robot-data's UR5.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pin = pytest.importorskip("pinocchio")
+mujoco = pytest.importorskip("mujoco")
+etree = pytest.importorskip("lxml.etree")
+
+import dynid  # noqa: E402
+from dynid.dynamics import inverse_dynamics  # noqa: E402
+from dynid.exceptions import InputError, ModelError  # noqa: E402
+from dynid.mjcf_reader import is_mjcf  # noqa: E402
+from dynid.mjcf_writer import render_identified_mjcf, write_identified_mjcf  # noqa: E402
+from dynid.model_writer import write_identified_model  # noqa: E402
+from dynid.parametrization import perturb_bodies  # noqa: E402
+from dynid.robot import bundled_model_path  # noqa: E402
+from dynid.urdf_writer import body_parameters  # noqa: E402
+
+DATA = Path(__file__).parent / "data" / "mjcf"
+ARM5 = DATA / "arm5.xml"
+SCENE = DATA / "arm5_scene.xml"
+
+
+# --------------------------------------------------------------------------------------------
+# Helpers.
+
+
+def _mjcf_from_urdf(urdf: Path, out: Path) -> Path:
+    """MuJoCo's MJCF of a URDF (meshes dropped; point masses given a small inertia)."""
+    root = etree.parse(str(urdf)).getroot()
+    for el in root.xpath("//visual|//collision"):
+        el.getparent().remove(el)
+    ext = etree.SubElement(root, "mujoco")
+    etree.SubElement(ext, "compiler", boundinertia="1e-4", fusestatic="false")
+    model = mujoco.MjModel.from_xml_string(etree.tostring(root, encoding="unicode"))
+    mujoco.mj_saveLastXML(str(out), model)
+    # The saved inertials hold the bounded values: the bound itself is no longer needed.
+    out.write_text(out.read_text().replace(' boundinertia="0.0001"', ""))
+    return out
+
+
+@pytest.fixture(scope="module")
+def arm4_mjcf(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _mjcf_from_urdf(bundled_model_path(), tmp_path_factory.mktemp("arm4") / "arm4.xml")
+
+
+@pytest.fixture(scope="module")
+def ur5_mjcf(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    pytest.importorskip("example_robot_data")
+    urdf = dynid.load_robot("ur5").urdf_path
+    return _mjcf_from_urdf(urdf, tmp_path_factory.mktemp("ur5") / "ur5.xml")
+
+
+def _mj(path: Path) -> mujoco.MjModel:
+    model = mujoco.MjModel.from_xml_path(str(path))
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    return model
+
+
+def _mj_inverse(
+    mj: mujoco.MjModel,
+    names: tuple[str, ...],
+    q: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    locked: dict[str, float] | None = None,
+) -> np.ndarray:
+    """MuJoCo's joint torques for (q, q̇, q̈) of the joints ``names`` (others still)."""
+    data = mujoco.MjData(mj)
+    data.qpos[:] = mj.qpos0
+    for joint, value in (locked or {}).items():
+        data.qpos[mj.joint(joint).qposadr[0]] = value
+    qadr = [int(mj.joint(n).qposadr[0]) for n in names]
+    vadr = [int(mj.joint(n).dofadr[0]) for n in names]
+    data.qpos[qadr], data.qvel[vadr], data.qacc[vadr] = q, v, a
+    mujoco.mj_inverse(mj, data)
+    return np.array(data.qfrc_inverse[vadr])
+
+
+def _states(n: int, count: int = 5, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1.0, 1.0, (count, 3, n))
+
+
+def _prediction(
+    robot: dynid.Robot, params: np.ndarray, armature: np.ndarray, damping: np.ndarray
+) -> pin.Model:
+    """dynid's model with the given bodies, armature and viscous friction (no Coulomb)."""
+    model = pin.Model(robot.model)
+    for i, row in enumerate(params, start=1):
+        model.inertias[i] = pin.Inertia.FromDynamicParameters(np.asarray(row))
+    model.armature = np.asarray(armature, float)
+    model.damping = np.asarray(damping, float)
+    model.friction = np.zeros(robot.nq)
+    return model
+
+
+def _rotated_perturbation(robot: dynid.Robot, seed: int) -> np.ndarray:
+    """perturb_bodies, then each inertia about its centre of mass turned by a random rotation.
+
+    Gives products of inertia to every body, also to those whose input inertia is diagonal.
+    """
+    rng = np.random.default_rng(seed)
+    out = []
+    for row in perturb_bodies(robot.model, seed=seed, inertia=0.2):
+        inertia = pin.Inertia.FromDynamicParameters(row)
+        rot = pin.exp3(rng.normal(size=3))
+        turned = pin.Inertia(inertia.mass, inertia.lever, rot @ inertia.inertia @ rot.T)
+        out.append(np.asarray(turned.toDynamicParameters()))
+    return np.array(out)
+
+
+_EDITED = {
+    "inertial": {"mass", "pos", "fullinertia", "diaginertia", "quat", "euler", "axisangle"},
+    "joint": {"armature", "damping", "frictionloss"},
+}
+
+
+def _tree_minus_edits(path: Path, drop_added_inertials: set[str] = frozenset()) -> list[tuple]:
+    """Every node of an XML file (tag, attributes, text, tail), edited attributes left out."""
+    root = etree.parse(str(path), etree.XMLParser(remove_comments=False)).getroot()
+    for body in root.iter("body"):
+        if body.get("name") in drop_added_inertials:
+            body.remove(body.find("inertial"))
+    nodes = []
+    for el in root.iter():
+        tag = el.tag if isinstance(el.tag, str) else "comment"
+        attrs = {k: v for k, v in el.attrib.items() if k not in _EDITED.get(tag, ())}
+        nodes.append((tag, attrs, el.text, el.tail))
+    return nodes
+
+
+# --------------------------------------------------------------------------------------------
+# Reading.
+
+
+@pytest.mark.parametrize("path", [ARM5, SCENE])
+def test_load_mjcf_reads_what_mujoco_compiles(path: Path) -> None:
+    robot = dynid.load_robot(path)
+    mj = mujoco.MjModel.from_xml_path(str(path))
+    names = robot.joint_names
+    assert names == ("shoulder_yaw", "shoulder_pitch", "elbow", "wrist", "gripper")
+    assert robot.source_format == "mjcf" and robot.model_path == path
+    jid = [mj.joint(n).id for n in names]
+    dof = [int(mj.joint(n).dofadr[0]) for n in names]
+    # Ranges: degrees converted for hinges, metres kept for the slide joint (Pinocchio alone
+    # converts the slide range as an angle).
+    np.testing.assert_allclose(robot.lower, mj.jnt_range[jid, 0], rtol=1e-12)
+    np.testing.assert_allclose(robot.upper, mj.jnt_range[jid, 1], rtol=1e-12)
+    np.testing.assert_allclose(robot.model.armature, mj.dof_armature[dof], rtol=1e-12)
+    np.testing.assert_allclose(robot.model.damping, mj.dof_damping[dof], rtol=1e-12)
+    np.testing.assert_allclose(robot.model.friction, mj.dof_frictionloss[dof], rtol=1e-12)
+    np.testing.assert_allclose(robot.model.gravity.linear, mj.opt.gravity, rtol=1e-12)
+    # Efforts from MuJoCo's actuators: |gear| · force range (a motor's force is its control),
+    # summed per joint, capped by the joint's actuatorfrcrange.
+    expected = np.full(len(names), np.inf)
+    for k in range(mj.nu):
+        j = jid.index(int(mj.actuator_trnid[k, 0]))
+        limit = np.inf
+        if mj.actuator_forcelimited[k]:
+            limit = np.max(np.abs(mj.actuator_forcerange[k]))
+        motor = mj.actuator_biastype[k] == 0 and mj.actuator_gainprm[k, 0] == 1
+        if motor and mj.actuator_ctrllimited[k]:
+            limit = min(limit, np.max(np.abs(mj.actuator_ctrlrange[k])))
+        gear = abs(mj.actuator_gear[k, 0]) * limit
+        expected[j] = gear if np.isinf(expected[j]) else expected[j] + gear
+    for j, joint in enumerate(jid):
+        if mj.jnt_actfrclimited[joint]:
+            expected[j] = min(expected[j], np.max(np.abs(mj.jnt_actfrcrange[joint])))
+    np.testing.assert_allclose(robot.effort_limit, expected, rtol=1e-12)
+    assert np.isfinite(expected).all()  # every source of an effort limit is exercised
+
+
+@pytest.mark.parametrize("which", ["arm5", "scene", "arm4", "ur5"])
+def test_dynamics_of_the_loaded_model_are_mujocos(
+    which: str, request: pytest.FixtureRequest
+) -> None:
+    path = {"arm5": ARM5, "scene": SCENE}.get(which) or request.getfixturevalue(f"{which}_mjcf")
+    robot = dynid.load_robot(path)
+    mj = _mj(path)
+    data = robot.model.createData()
+    for q, v, a in _states(robot.nq):
+        theirs = _mj_inverse(mj, robot.joint_names, q, v, a)
+        ours = pin.rnea(robot.model, data, q, v, a) + robot.model.damping * v
+        np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-10 * np.max(np.abs(theirs)))
+
+
+def test_body_names_are_the_mjcf_bodies_that_hold_the_joints() -> None:
+    robot = dynid.load_robot(ARM5, lock={"gripper": 0.01})
+    param = dynid.StandardInertial(robot)
+    assert param.body_names == ("link1", "link2", "link3", "link4")
+    # Pinocchio lumps the welded tool and the locked finger into the wrist's body.
+    mj = mujoco.MjModel.from_xml_path(str(ARM5))
+    lumped = sum(mj.body_mass[mj.body(b).id] for b in ("link4", "tool", "finger"))
+    assert robot.model.inertias[4].mass == pytest.approx(lumped, rel=1e-12)
+
+
+def test_format_is_told_by_content_not_suffix(tmp_path: Path) -> None:
+    mjcf = tmp_path / "model.urdf"
+    shutil.copy(ARM5, mjcf)
+    urdf = tmp_path / "model.xml"
+    shutil.copy(bundled_model_path(), urdf)
+    assert is_mjcf(mjcf) and not is_mjcf(urdf)
+    assert dynid.load_robot(mjcf).source_format == "mjcf"
+    assert dynid.load_robot(urdf).source_format == "urdf"
+
+
+def test_lock_and_visual_geometry() -> None:
+    robot = dynid.load_robot(ARM5, lock={"gripper": 0.02})
+    assert robot.joint_names[-1] == "wrist" and robot.locked == {"gripper": 0.02}
+    geom = robot.visual_model
+    assert geom.ngeoms >= 4  # the links' primitive geoms, the floor left out (world body)
+
+
+# --------------------------------------------------------------------------------------------
+# Writing.
+
+
+def _identify_free_round_trip(
+    path: Path, tmp_path: Path, lock: dict[str, float] | None = None, seed: int = 3
+) -> tuple[dynid.Robot, np.ndarray, Path]:
+    robot = dynid.load_robot(path, lock=lock)
+    n = robot.nq
+    params = _rotated_perturbation(robot, seed)
+    armature = np.full(n, 0.1)
+    damping = np.linspace(0.5, 3.0, n)
+    frictionloss = np.linspace(0.1, 0.6, n)
+    out = tmp_path / "identified.xml"
+    written = write_identified_mjcf(
+        path, out, robot, params, armature=armature, damping=damping, frictionloss=frictionloss
+    )
+    assert written == out
+    mj = _mj(out)
+    dof = [int(mj.joint(name).dofadr[0]) for name in robot.joint_names]
+    np.testing.assert_allclose(mj.dof_frictionloss[dof], frictionloss, rtol=1e-15)
+    np.testing.assert_allclose(mj.dof_armature[dof], armature, rtol=1e-15)
+    np.testing.assert_allclose(mj.dof_damping[dof], damping, rtol=1e-15)
+    model = _prediction(robot, params, armature, damping)
+    data = model.createData()
+    for q, v, a in _states(n, seed=seed):
+        theirs = _mj_inverse(mj, robot.joint_names, q, v, a, locked=robot.locked)
+        ours = inverse_dynamics(model, data, q, v, a)
+        np.testing.assert_allclose(theirs, ours, rtol=1e-9, atol=1e-9 * np.max(np.abs(ours)))
+    return robot, params, out
+
+
+@pytest.mark.parametrize("which", ["arm5", "arm4", "ur5"])
+def test_mj_inverse_of_the_written_file_is_dynids_prediction(
+    which: str, tmp_path: Path, request: pytest.FixtureRequest
+) -> None:
+    path = ARM5 if which == "arm5" else request.getfixturevalue(f"{which}_mjcf")
+    _, params, out = _identify_free_round_trip(path, tmp_path)
+    # Read back by dynid: exactly the bodies asked for.
+    again = dynid.load_robot(out)
+    np.testing.assert_allclose(body_parameters(again.model), params, rtol=1e-12, atol=1e-15)
+
+
+def test_locked_and_welded_bodies_keep_their_inertials(tmp_path: Path) -> None:
+    lock = {"gripper": 0.03}
+    _, params, out = _identify_free_round_trip(ARM5, tmp_path, lock=lock)
+    again = dynid.load_robot(out, lock=lock)
+    np.testing.assert_allclose(body_parameters(again.model), params, rtol=1e-12, atol=1e-15)
+    before = mujoco.MjModel.from_xml_path(str(ARM5))
+    after = mujoco.MjModel.from_xml_path(str(out))
+    for body in ("tool", "finger", "base"):
+        i, j = before.body(body).id, after.body(body).id
+        assert after.body_mass[j] == before.body_mass[i]
+        np.testing.assert_array_equal(after.body_inertia[j], before.body_inertia[i])
+
+
+def test_everything_else_stays_as_it_was(tmp_path: Path) -> None:
+    _, _, out = _identify_free_round_trip(ARM5, tmp_path)
+    # link3 took its inertia from its geoms: it now has an explicit <inertial>.
+    assert _tree_minus_edits(out, {"link3"}) == _tree_minus_edits(ARM5)
+    text = out.read_text()
+    assert text.startswith('<?xml version="1.0" encoding="utf-8"?>\n<!-- A small arm')
+    assert "<!-- the joint sits 3 cm above the body origin -->" in text
+    # Values given on the joints themselves, over their classes.
+    joint = etree.fromstring(out.read_bytes()).find(".//joint[@name='shoulder_yaw']")
+    assert joint.get("class") == "big" and joint.get("damping") == "0.5"
+
+
+def test_own_values_give_the_same_bytes(tmp_path: Path) -> None:
+    robot = dynid.load_robot(ARM5)
+    out = tmp_path / "same.xml"
+    m = robot.model
+    write_identified_mjcf(
+        ARM5,
+        out,
+        robot,
+        body_parameters(m),
+        armature=m.armature,
+        damping=m.damping,
+        frictionloss=m.friction,
+    )
+    assert out.read_bytes() == ARM5.read_bytes()
+
+
+def test_per_joint_values_as_mappings_nan_and_none_leave_joints(tmp_path: Path) -> None:
+    robot = dynid.load_robot(ARM5)
+    nan_rows = np.full((robot.nq, 10), np.nan)
+    out = tmp_path / "friction.xml"
+    write_identified_mjcf(
+        ARM5,
+        out,
+        robot,
+        nan_rows,
+        damping={"elbow": 1.25, "wrist": None},
+        frictionloss=[np.nan, 0.05, np.nan, np.nan, np.nan],
+    )
+    mj = mujoco.MjModel.from_xml_path(str(out))
+    ref = mujoco.MjModel.from_xml_path(str(ARM5))
+    assert mj.dof_damping[mj.joint("elbow").dofadr[0]] == 1.25
+    assert mj.dof_frictionloss[mj.joint("shoulder_pitch").dofadr[0]] == 0.05
+    for name in ("shoulder_yaw", "wrist", "gripper"):
+        d = mj.joint(name).dofadr[0]
+        assert mj.dof_damping[d] == ref.dof_damping[d]
+        assert mj.dof_frictionloss[d] == ref.dof_frictionloss[d]
+    np.testing.assert_array_equal(mj.body_mass, ref.body_mass)
+
+
+def test_output_elsewhere_keeps_relative_files_valid(tmp_path: Path) -> None:
+    model_dir = tmp_path / "model"
+    (model_dir / "meshes").mkdir(parents=True)
+    # A tetrahedron (OBJ) for a visual mesh geom (the bodies' inertials are explicit).
+    (model_dir / "meshes" / "tip.obj").write_text(
+        "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+    )
+    arm = ARM5.read_text().replace(
+        '<compiler angle="degree" autolimits="true"/>',
+        '<compiler angle="degree" autolimits="true" meshdir="meshes"/>\n'
+        '  <include file="sensors.xml"/>',
+    )
+    arm = arm.replace("<asset>", '<asset>\n    <mesh name="tip" file="tip.obj"/>')
+    arm = arm.replace(
+        '<site name="tcp" pos="0.05 0 0"/>',
+        '<site name="tcp" pos="0.05 0 0"/>\n'
+        '                <geom type="mesh" mesh="tip" contype="0" conaffinity="0"/>',
+    )
+    sensors = arm.index("  <sensor>"), arm.index("</sensor>") + len("</sensor>\n")
+    (model_dir / "sensors.xml").write_text(f"<mujoco>\n{arm[sensors[0] : sensors[1]]}</mujoco>\n")
+    (model_dir / "arm5.xml").write_text(arm[: sensors[0]] + arm[sensors[1] :])
+    robot = dynid.load_robot(model_dir / "arm5.xml")
+    (tmp_path / "results").mkdir()
+    out = tmp_path / "results" / "identified.xml"
+    write_identified_mjcf(None, out, robot, perturb_bodies(robot.model, seed=5))
+    root = etree.fromstring(out.read_bytes())
+    assert root.find("include").get("file") == "../model/sensors.xml"
+    assert root.find("compiler").get("meshdir") == "../model/meshes"
+    mj = mujoco.MjModel.from_xml_path(str(out))  # finds the included sensor and the mesh
+    assert mj.nmesh == 1 and mj.nsensor == 1 and mj.njnt == 5
+
+
+def test_write_identified_model_dispatches_on_the_format(tmp_path: Path) -> None:
+    urdf_robot = dynid.load_robot("arm4")
+    params = body_parameters(urdf_robot.model)
+    written = write_identified_model(
+        None,
+        tmp_path / "arm4.urdf",
+        urdf_robot,
+        params,
+        armature=np.full(4, 0.1),
+        viscous=np.full(4, 0.5),
+        coulomb={"joint2": 0.2},
+    )
+    assert written.format == "urdf" and "armature" in written.notes[0]
+    back = dynid.load_robot(written.path)
+    np.testing.assert_allclose(back.model.damping, 0.5)
+    assert back.model.friction[1] == 0.2
+    robot = dynid.load_robot(ARM5)
+    written = write_identified_model(
+        ARM5,
+        tmp_path / "arm5.xml",
+        robot,
+        body_parameters(robot.model),
+        armature=np.full(5, 0.05),
+        viscous={"wrist": 0.7},
+        coulomb=np.full(5, 0.2),
+    )
+    assert written.format == "mjcf" and written.notes == ()
+    mj = mujoco.MjModel.from_xml_path(str(written.path))
+    np.testing.assert_allclose(mj.dof_armature, 0.05)
+    np.testing.assert_allclose(mj.dof_frictionloss, 0.2)
+    assert mj.dof_damping[mj.joint("wrist").dofadr[0]] == 0.7
+
+
+# --------------------------------------------------------------------------------------------
+# Errors: one line, naming the file and what to do.
+
+_ARM = """<mujoco><compiler angle="radian"/>{extra}<worldbody>
+<body name="a" pos="0 0 1" {battr}>{joint}
+<inertial mass="1" pos="0.1 0 0" diaginertia="0.1 0.1 0.1"/>
+{inside}</body>{after}</worldbody></mujoco>"""
+
+
+@pytest.mark.parametrize(
+    ("xml", "match"),
+    [
+        ("<mujoco><worldbody><body name='a'><joint name='j'/>", "line 1.*truncated or not XML"),
+        ("<robot2 name='x'/>", r"root element is <robot2>: neither a URDF \(<robot>\) nor an MJCF"),
+        ("", "empty file"),
+        (
+            _ARM.format(extra="", battr="", joint="<freejoint/>", inside="", after=""),
+            "body a has a free joint.*fixed-base",
+        ),
+        (
+            _ARM.format(
+                extra="", battr="", joint='<joint name="j" type="ball"/>', inside="", after=""
+            ),
+            "joint j is a ball joint",
+        ),
+        (
+            _ARM.format(
+                extra="",
+                battr="",
+                joint='<joint name="j1"/><joint name="j2" axis="1 0 0"/>',
+                inside="",
+                after="",
+            ),
+            "body a has 2 joints .*one joint per body",
+        ),
+        (
+            _ARM.format(extra="", battr="", joint="<joint/>", inside="", after=""),
+            "has no name; dynid matches log columns by joint name",
+        ),
+        (
+            _ARM.format(
+                extra="",
+                battr="",
+                joint='<joint name="j"/>',
+                inside='<frame pos="0 0 1"><body name="b"/></frame>',
+                after="",
+            ),
+            "does not read a <frame>",
+        ),
+        (
+            _ARM.format(
+                extra="",
+                battr='axisangle="1 1 0 0.3"',
+                joint='<joint name="j"/>',
+                inside="",
+                after="",
+            ),
+            "axisangle.*not a unit vector",
+        ),
+        (
+            _ARM.format(
+                extra='<compiler eulerseq="XYZ"/>',
+                battr='euler="0.1 0.2 0.3"',
+                joint='<joint name="j"/>',
+                inside="",
+                after="",
+            ),
+            "upper-case \\(extrinsic\\)",
+        ),
+        (
+            _ARM.format(
+                extra='<compiler settotalmass="3"/>',
+                battr="",
+                joint='<joint name="j"/>',
+                inside="",
+                after="",
+            ),
+            "settotalmass",
+        ),
+        (
+            _ARM.format(
+                extra="",
+                battr="",
+                joint='<joint name="j"/>',
+                inside='<body name="b"><joint name="k"/><geom type="sphere" size="0.1" '
+                'contype="0" conaffinity="0"/></body>',
+                after="",
+            ),
+            "body b takes its inertia from its geoms.*contype=conaffinity=0.*explicit <inertial>",
+        ),
+        (
+            _ARM.format(
+                extra="",
+                battr="",
+                joint='<joint name="j"/>',
+                inside="",
+                after='<body name="c"><joint name="k"/><geom size="0.1"/></body>',
+            ),
+            "body c is a second tree of moving bodies",
+        ),
+        (
+            _ARM.format(
+                extra="", battr="", joint='<joint name="j" class="nope"/>', inside="", after=""
+            ),
+            "unknown default class 'nope'",
+        ),
+        (
+            _ARM.format(
+                extra="",
+                battr="",
+                joint='<joint name="j"/>',
+                inside='<include file="x.xml"/>',
+                after="",
+            ),
+            "included file .*x.xml not found",
+        ),
+        (
+            _ARM.format(
+                extra='<compiler autolimits="false"/>',
+                battr="",
+                joint='<joint name="j" range="-1 1"/>',
+                inside="",
+                after="",
+            ),
+            'a range without limited while <compiler autolimits="false">',
+        ),
+    ],
+)
+def test_bad_mjcf_is_refused_in_one_line(tmp_path: Path, xml: str, match: str) -> None:
+    path = tmp_path / "bad.xml"
+    path.write_text(xml)
+    with pytest.raises(ModelError, match=match) as err:
+        dynid.load_robot(path)
+    assert "\n" not in str(err.value)
+    assert str(path) in str(err.value)
+
+
+def test_springs_and_gravity_compensation_are_warned_about(tmp_path: Path) -> None:
+    path = tmp_path / "spring.xml"
+    path.write_text(
+        _ARM.format(
+            extra="",
+            battr='gravcomp="1"',
+            joint='<joint name="j" stiffness="3"/>',
+            inside="",
+            after="",
+        )
+    )
+    with pytest.warns(dynid.exceptions.DynidWarning) as record:
+        dynid.load_robot(path)
+    text = " ".join(str(w.message) for w in record)
+    assert "stiffness=3" in text and "gravcomp=1" in text
+
+
+def test_writer_refuses_bad_requests(tmp_path: Path) -> None:
+    robot = dynid.load_robot(ARM5)
+    params = body_parameters(robot.model)
+    out = tmp_path / "out.xml"
+    with pytest.raises(InputError, match="would overwrite the input"):
+        write_identified_mjcf(ARM5, ARM5, robot, params)
+    scene_robot = dynid.load_robot(SCENE)
+    with pytest.raises(InputError, match="would overwrite the input"):
+        write_identified_mjcf(SCENE, ARM5, scene_robot, params)
+    with pytest.raises(InputError, match=r"shape \(5, 10\)"):
+        write_identified_mjcf(ARM5, out, robot, params[:3])
+    bad = params.copy()
+    bad[1, 4] = np.nan
+    with pytest.raises(InputError, match=r"row 1 \(shoulder_pitch\) has NaN"):
+        write_identified_mjcf(ARM5, out, robot, bad)
+    with pytest.raises(InputError, match=r"joint elbow: damping .* -1 must be a non-negative"):
+        write_identified_mjcf(ARM5, out, robot, params, damping={"elbow": -1.0})
+    with pytest.raises(InputError, match="unknown joints nope"):
+        write_identified_mjcf(ARM5, out, robot, params, armature={"nope": 1.0})
+    light = params.copy()
+    light[0, 0] = -1.0
+    with pytest.raises(ModelError, match=r"body link1 \(body of joint shoulder_yaw\): mass -1 kg"):
+        write_identified_mjcf(ARM5, out, robot, light)
+    flat = params.copy()
+    flat[0, 4:] = [1.0, 0.0, 0.0, 0.0, 0.0, 10.0]  # Izz > Ixx + Iyy about the COM
+    with pytest.raises(ModelError, match="not those of a rigid body"):
+        write_identified_mjcf(ARM5, out, robot, flat)
+    other = dynid.load_robot("arm4")
+    with pytest.raises(ModelError, match="are not those of this MJCF"):
+        write_identified_mjcf(ARM5, out, other, body_parameters(other.model))
+    with pytest.raises(ModelError, match="defined in an included file"):
+        write_identified_mjcf(SCENE, out, scene_robot, perturb_bodies(scene_robot.model))
+    assert not out.exists()  # nothing half-written
+    tool = dynid.load_robot(ARM5)
+    heavy = params.copy()
+    heavy[3, 0] = 0.12  # the wrist's body lighter than its welded tool (0.1 kg) and finger
+    with pytest.raises(ModelError, match="after subtracting the bodies welded to it or locked"):
+        write_identified_mjcf(ARM5, out, tool, heavy)
+
+
+def test_inertia_from_geoms_everywhere_is_refused_for_writing(tmp_path: Path) -> None:
+    path = tmp_path / "geoms.xml"
+    path.write_text(
+        ARM5.read_text().replace('autolimits="true"', 'autolimits="true" inertiafromgeom="true"')
+    )
+    robot = dynid.load_robot(path)
+    with pytest.raises(ModelError, match='inertiafromgeom="true"> makes MuJoCo ignore'):
+        write_identified_mjcf(path, tmp_path / "out.xml", robot, perturb_bodies(robot.model))
+
+
+def test_render_writes_nothing(tmp_path: Path) -> None:
+    robot = dynid.load_robot(ARM5)
+    text = render_identified_mjcf(ARM5, robot, body_parameters(robot.model), damping=np.ones(5))
+    assert text.count('damping="1"') == 5
+    assert list(tmp_path.iterdir()) == []
