@@ -82,16 +82,23 @@ def _mj_inverse(
     a: np.ndarray,
     locked: dict[str, float] | None = None,
 ) -> np.ndarray:
-    """MuJoCo's joint torques for (q, q̇, q̈) of the joints ``names`` (others still)."""
+    """MuJoCo's joint torques for (q, q̇, q̈) of the joints ``names``, shape (n,) or (K, n).
+
+    The other joints stay still (at ``locked`` or their reference position).
+    """
     data = mujoco.MjData(mj)
     data.qpos[:] = mj.qpos0
     for joint, value in (locked or {}).items():
         data.qpos[mj.joint(joint).qposadr[0]] = value
     qadr = [int(mj.joint(n).qposadr[0]) for n in names]
     vadr = [int(mj.joint(n).dofadr[0]) for n in names]
-    data.qpos[qadr], data.qvel[vadr], data.qacc[vadr] = q, v, a
-    mujoco.mj_inverse(mj, data)
-    return np.array(data.qfrc_inverse[vadr])
+    q2, v2, a2 = (np.atleast_2d(x) for x in (q, v, a))
+    out = np.empty_like(q2)
+    for k in range(q2.shape[0]):
+        data.qpos[qadr], data.qvel[vadr], data.qacc[vadr] = q2[k], v2[k], a2[k]
+        mujoco.mj_inverse(mj, data)
+        out[k] = data.qfrc_inverse[vadr]
+    return out[0] if np.ndim(q) == 1 else out
 
 
 def _states(n: int, count: int = 5, seed: int = 0) -> np.ndarray:
@@ -133,11 +140,21 @@ _EDITED = {
 
 
 def _tree_minus_edits(path: Path, drop_added_inertials: set[str] = frozenset()) -> list[tuple]:
-    """Every node of an XML file (tag, attributes, text, tail), edited attributes left out."""
+    """Every node of an XML file (tag, attributes, text, tail), edited attributes left out.
+
+    The <inertial> elements added to the bodies ``drop_added_inertials`` and dynid's comments after
+    merged inertials are dropped too (with the whitespace they came with).
+    """
     root = etree.parse(str(path), etree.XMLParser(remove_comments=False)).getroot()
     for body in root.iter("body"):
         if body.get("name") in drop_added_inertials:
+            body.text = body.find("inertial").tail
             body.remove(body.find("inertial"))
+    for comment in list(root.iter(etree.Comment)):
+        if comment.text.startswith(" dynid:"):
+            previous = comment.getprevious()
+            previous.tail = comment.tail
+            comment.getparent().remove(comment)
     nodes = []
     for el in root.iter():
         tag = el.tag if isinstance(el.tag, str) else "comment"
@@ -233,7 +250,11 @@ def test_lock_and_visual_geometry() -> None:
 
 
 def _identify_free_round_trip(
-    path: Path, tmp_path: Path, lock: dict[str, float] | None = None, seed: int = 3
+    path: Path,
+    tmp_path: Path,
+    lock: dict[str, float] | None = None,
+    seed: int = 3,
+    welded: str = "merge",
 ) -> tuple[dynid.Robot, np.ndarray, Path]:
     robot = dynid.load_robot(path, lock=lock)
     n = robot.nq
@@ -243,7 +264,14 @@ def _identify_free_round_trip(
     frictionloss = np.linspace(0.1, 0.6, n)
     out = tmp_path / "identified.xml"
     written = write_identified_mjcf(
-        path, out, robot, params, armature=armature, damping=damping, frictionloss=frictionloss
+        path,
+        out,
+        robot,
+        params,
+        armature=armature,
+        damping=damping,
+        frictionloss=frictionloss,
+        welded=welded,
     )
     assert written == out
     mj = _mj(out)
@@ -271,17 +299,27 @@ def test_mj_inverse_of_the_written_file_is_dynids_prediction(
     np.testing.assert_allclose(body_parameters(again.model), params, rtol=1e-12, atol=1e-15)
 
 
-def test_locked_and_welded_bodies_keep_their_inertials(tmp_path: Path) -> None:
+@pytest.mark.parametrize("welded", ["merge", "keep"])
+def test_locked_and_welded_bodies(tmp_path: Path, welded: str) -> None:
     lock = {"gripper": 0.03}
-    _, params, out = _identify_free_round_trip(ARM5, tmp_path, lock=lock)
+    _, params, out = _identify_free_round_trip(ARM5, tmp_path, lock=lock, welded=welded)
     again = dynid.load_robot(out, lock=lock)
     np.testing.assert_allclose(body_parameters(again.model), params, rtol=1e-12, atol=1e-15)
     before = mujoco.MjModel.from_xml_path(str(ARM5))
     after = mujoco.MjModel.from_xml_path(str(out))
-    for body in ("tool", "finger", "base"):
+    # The locked finger always keeps its inertial; the welded tool only with welded="keep".
+    kept = ("finger", "base", "tool") if welded == "keep" else ("finger", "base")
+    for body in kept:
         i, j = before.body(body).id, after.body(body).id
         assert after.body_mass[j] == before.body_mass[i]
         np.testing.assert_array_equal(after.body_inertia[j], before.body_inertia[i])
+    tool = after.body("tool").id
+    if welded == "merge":
+        assert after.body_mass[tool] == 0.0 and not after.body_inertia[tool].any()
+        assert "<!-- dynid: inertial merged into body link4 -->" in out.read_text()
+        # The wrist's own body is the identified one minus the locked finger only.
+        finger = before.body_mass[before.body("finger").id]
+        assert after.body_mass[after.body("link4").id] == pytest.approx(params[3, 0] - finger)
 
 
 def test_everything_else_stays_as_it_was(tmp_path: Path) -> None:
@@ -590,8 +628,10 @@ def test_writer_refuses_bad_requests(tmp_path: Path) -> None:
     tool = dynid.load_robot(ARM5)
     heavy = params.copy()
     heavy[3, 0] = 0.12  # the wrist's body lighter than its welded tool (0.1 kg) and finger
-    with pytest.raises(ModelError, match="after subtracting the bodies welded to it or locked"):
-        write_identified_mjcf(ARM5, out, tool, heavy)
+    with pytest.raises(ModelError, match="after subtracting the bodies welded or locked to it"):
+        write_identified_mjcf(ARM5, out, tool, heavy, welded="keep")
+    with pytest.raises(InputError, match="welded must be 'merge' or 'keep'"):
+        write_identified_mjcf(ARM5, out, tool, heavy, welded="fuse")
 
 
 def test_inertia_from_geoms_everywhere_is_refused_for_writing(tmp_path: Path) -> None:
@@ -609,3 +649,69 @@ def test_render_writes_nothing(tmp_path: Path) -> None:
     text = render_identified_mjcf(ARM5, robot, body_parameters(robot.model), damping=np.ones(5))
     assert text.count('damping="1"') == 5
     assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------------------------
+# Both ways, end to end.
+
+
+def _mj_log(mj: mujoco.MjModel, names: tuple[str, ...], lock: dict[str, float], seed: int):
+    """MuJoCo's torques along a smooth Fourier trajectory (exact q̇, q̈), as a dynid Log."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, 10.0, 0.004)
+    k = np.arange(1, 6)
+    wt = np.outer(k, 2 * np.pi * 0.1 * t)
+    a, b = rng.normal(0.0, 0.3, (2, len(names), k.size)) / k
+    w = 2 * np.pi * 0.1 * k
+    q = (a @ np.sin(wt) + b @ np.cos(wt)).T
+    dq = ((a * w) @ np.cos(wt) - (b * w) @ np.sin(wt)).T
+    ddq = (-(a * w**2) @ np.sin(wt) - (b * w**2) @ np.cos(wt)).T
+    tau = _mj_inverse(mj, names, q, dq, ddq, locked=lock)
+    return dynid.Log(t=t, joint_names=names, q=q, tau=tau, dq=dq, ddq=ddq, source=f"mujoco{seed}")
+
+
+def test_mujoco_logs_identified_into_an_mjcf_that_mujoco_runs(tmp_path: Path) -> None:
+    """MuJoCo's torques → dynid (from a wrong model) → written MJCF → MuJoCo predicts held-out."""
+    from dynid.pipeline import identify_robot
+
+    # Every joint logged: a locked gripper would be subtracted from the identified wrist body,
+    # which the consistent estimate does not constrain to leave a rigid body.
+    lock: dict[str, float] = {}
+    truth = _mj(ARM5)
+    names = dynid.load_robot(ARM5).joint_names
+    train, held = _mj_log(truth, names, lock, 1), _mj_log(truth, names, lock, 2)
+    # The starting model: every body perturbed, wrong armature and damping.
+    start = dynid.load_robot(ARM5, lock=lock)
+    wrong = tmp_path / "wrong.xml"
+    write_identified_mjcf(
+        ARM5,
+        wrong,
+        start,
+        _rotated_perturbation(start, 7),
+        armature=np.full(5, 0.5),
+        damping=np.full(5, 0.05),
+    )
+    robot = dynid.load_robot(wrong, lock=lock)
+    rep = identify_robot(robot, [train], friction="viscous", armature=True, filter="harris:10:3")
+    r = rep.result
+    armature = [r.theta[r.names.index(f"{j}.armature")] for j in names]
+    viscous = [r.theta[r.names.index(f"{j}.fv")] for j in names]
+    written = write_identified_model(
+        None,
+        tmp_path / "identified.xml",
+        robot,
+        rep.body_parameters,
+        armature=armature,
+        viscous=viscous,
+        protect=[wrong],
+    )
+
+    def rms_error(path: Path) -> np.ndarray:
+        mj = _mj(path)
+        pred = _mj_inverse(mj, names, held.q, held.dq, held.ddq, locked=lock)
+        return np.sqrt(np.mean((pred - held.tau) ** 2, 0) / np.mean(held.tau**2, 0))
+
+    before, after = rms_error(wrong), rms_error(written.path)
+    # Measured: 0.11-0.96 for the wrong start, 3.2e-4 at most identified.
+    assert np.all(after < 2e-3), after
+    assert np.all(after < 0.05 * before), (before, after)

@@ -19,9 +19,13 @@ Parameters per body follow ``pinocchio.Inertia.toDynamicParameters()``: :math:`\
 mc_y, mc_z, I_{xx}, I_{xy}, I_{yy}, I_{xz}, I_{yz}, I_{zz}]` about the origin of the joint frame,
 which is the MJCF body frame moved to the joint's ``pos``. Pinocchio lumps the bodies welded to
 a moving body (no joint of their own) into its body, and ``load_robot(lock=...)`` lumps locked
-subtrees too; these keep their own inertials in the copy, and the identified body gets the
-identified parameters minus theirs (which fails if the remainder is no rigid body, e.g. a tool
-heavier than the identified whole). Values equal to those of the input keep its text.
+subtrees too. By default (``welded="merge"``, as the URDF writer's ``fixed_links="merge"``) the
+jointed body gets the whole identified body and the welded bodies that carried mass a zero
+``<inertial>`` with a comment ``<!-- dynid: inertial merged into body ... -->``; with
+``welded="keep"`` they keep their inertials and are subtracted. Locked subtrees always keep
+theirs (the full model moves them) and are subtracted, which fails if the remainder is no rigid
+body (a gripper heavier than the identified whole). Values equal to those of the input keep
+its text.
 
 The text is checked before it is written: Pinocchio reads it back with the identified bodies,
 armatures, damping and frictionloss, and, when ``mujoco`` is installed, MuJoCo compiles it with
@@ -37,7 +41,7 @@ import os
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Union
+from typing import TYPE_CHECKING, Literal, Union
 
 import numpy as np
 
@@ -52,11 +56,14 @@ if TYPE_CHECKING:
     from lxml import etree
     from numpy.typing import ArrayLike
 
-__all__ = ["JointParameter", "render_identified_mjcf", "write_identified_mjcf"]
+__all__ = ["JointParameter", "Welded", "render_identified_mjcf", "write_identified_mjcf"]
 
 #: A per-joint value to write: an array (n,) in the robot's joint order (NaN leaves a joint as
 #: it is) or a mapping joint → value (None leaves it).
 JointParameter = Union["ArrayLike", Mapping[str, float | None]]
+
+#: What happens to the bodies welded to an identified body (see the module docstring).
+Welded = Literal["merge", "keep"]
 
 #: Joint attributes written, with what they are for messages.
 _JOINT_ATTRS = {
@@ -296,6 +303,45 @@ def _full_inertia(inertia: np.ndarray) -> list[float]:
     ]
 
 
+_REFERENCE = {"mass": "1", "pos": "0 0 0", "diaginertia": "1 1 1"}
+_ZERO = {"mass": "0", "pos": "0 0 0", "diaginertia": "0 0 0"}
+
+
+def _set_inertial(body: etree._Element, values: Mapping[str, str]) -> None:
+    """Give ``body`` (of a scratch tree) exactly this ``<inertial>``."""
+    from lxml import etree
+
+    for old in body.findall("inertial"):
+        body.remove(old)
+    body.insert(0, etree.Element("inertial", dict(values)))
+
+
+def _welded(body: etree._Element) -> list[etree._Element]:
+    """Bodies below ``body`` reached without crossing a joint: Pinocchio lumps them into it."""
+    out, todo = [], [body]
+    while todo:
+        for child in todo.pop():
+            if child.tag == "body" and not any(c.tag in ("joint", "freejoint") for c in child):
+                out.append(child)
+                todo.append(child)
+    return out
+
+
+def _has_mass(doc: MjcfDocument, body: etree._Element) -> bool:
+    """Whether a body carries mass or inertia: its ``<inertial>``, else any geom of mass."""
+    inertial = body.find("inertial")
+    if inertial is not None:
+        numbers = " ".join(
+            inertial.get(k, "0") for k in ("mass", "diaginertia", "fullinertia")
+        ).split()
+        return any(float(v) != 0 for v in numbers)
+    return any(doc.attribute(g, "mass") not in ("0", "0.0") for g in body.iter("geom"))
+
+
+def _label(body: etree._Element) -> str:
+    return body.get("name") or f"on line {body.sourceline}"
+
+
 def _reduced(model: pinocchio.Model, lock: Mapping[str, float]) -> pinocchio.Model:
     return robot_from_model(model, lock=lock).model
 
@@ -383,6 +429,7 @@ def render_identified_mjcf(
     armature: JointParameter | None = None,
     damping: JointParameter | None = None,
     frictionloss: JointParameter | None = None,
+    welded: Welded = "merge",
     out_dir: str | os.PathLike[str] | None = None,
 ) -> str:
     """The text of the identified MJCF (see :func:`write_identified_mjcf`); nothing is written.
@@ -395,6 +442,7 @@ def render_identified_mjcf(
         armature: rotor inertia per joint [kg·m²].
         damping: viscous friction per joint [N·m·s/rad].
         frictionloss: Coulomb friction per joint [N·m].
+        welded: ``"merge"`` or ``"keep"`` (see :func:`write_identified_mjcf`).
         out_dir: the directory the text is meant for (relative paths are rebased to it;
             default: that of the input).
     """
@@ -406,6 +454,7 @@ def render_identified_mjcf(
         body_params,
         {"armature": armature, "damping": damping, "frictionloss": frictionloss},
         Path(out_dir) if out_dir is not None else path.parent,
+        welded,
     )
     return text
 
@@ -424,11 +473,12 @@ def _render(
     body_params: ArrayLike,
     joint_values: Mapping[str, JointParameter | None],
     out_dir: Path,
+    welded: Welded,
 ) -> tuple[str, pinocchio.Model]:
     """(text, Pinocchio's reduced model of it)."""
-    from lxml import etree
-
     source = str(doc.path)
+    if welded not in ("merge", "keep"):
+        raise InputError(f"welded must be 'merge' or 'keep', not {welded!r}")
     lock = dict(robot.locked)
     names = tuple(robot.joint_names)
     params, skip = _body_table(body_params, names)
@@ -462,24 +512,35 @@ def _render(
             )
         return el
 
-    # What else each body holds (welded bodies, locked subtrees): the model with the edited
-    # bodies' inertials set to a known reference, minus that reference.
+    current = body_parameters(model)
+    rewritten = [
+        i
+        for i in range(len(names))
+        if not skip[i]
+        and not np.allclose(
+            params[i], current[i], rtol=1e-12, atol=1e-12 * np.max(np.abs(params[i]))
+        )
+    ]  # the others are the file's own values: keep their text
+    merged = {
+        names[i]: [b for b in _welded(joints[names[i]].body) if _has_mass(doc, b)]
+        for i in rewritten
+    }
+    if welded == "keep":
+        merged = {}
+    # What else each body holds (welded bodies kept, locked subtrees): the model with the
+    # rewritten bodies' inertials set to a known reference and the merged ones to zero, minus
+    # that reference.
     variant = copy.deepcopy(doc.expanded)
     twin = {
         id(a): b
         for a, b in zip(doc.expanded.iter(), variant.iter(), strict=True)
         if isinstance(a.tag, str)
     }
-    reference = {"mass": "1", "pos": "0 0 0", "diaginertia": "1 1 1"}
-    for i, name in enumerate(names):
-        if skip[i]:
-            continue
-        body = twin[id(joints[name].body)]
-        for old in body.findall("inertial"):
-            body.remove(old)
-        body.insert(0, etree.Element("inertial", reference))
+    for i in rewritten:
+        _set_inertial(twin[id(joints[names[i]].body)], _REFERENCE)
+        for body in merged.get(names[i], []):
+            _set_inertial(twin[id(body)], _ZERO)
     others = body_parameters(_reduced(build_mjcf_model(doc, variant), lock))
-    current = body_parameters(model)
 
     import pinocchio as pin
 
@@ -488,20 +549,20 @@ def _render(
         float(doc.compiler("boundmass", "0") or 0),
         float(doc.compiler("boundinertia", "0") or 0),
     )
-    for i, name in enumerate(names):
-        if skip[i]:
-            continue
+    for i in rewritten:
+        name = names[i]
         joint = joints[name]
         placement = _body_placement(full, full.getJointId(name))
         others[i] -= np.asarray(placement.act(ref_inertia).toDynamicParameters())
-        if np.allclose(params[i], current[i], rtol=1e-12, atol=1e-12 * np.max(np.abs(params[i]))):
-            continue  # the file's own values: keep its text
-        label = joint.body.get("name") or f"on line {joint.body.sourceline}"
+        label = _label(joint.body)
         where = f"{source}: body {label} (body of joint {name})"
         hint = ""
         if not np.allclose(others[i], 0.0, atol=1e-12):
             hint = (
-                " after subtracting the bodies welded to it or locked, which keep their inertials"
+                " after subtracting the bodies locked to it, which keep their inertials"
+                if welded == "merge"
+                else " after subtracting the bodies welded or locked to it, which keep their "
+                "inertials (welded='merge' puts the welded ones on it)"
             )
         mass, com, inertia = _inertial_values(params[i] - others[i], placement, where, hint)
         smallest = float(np.min(np.linalg.eigvalsh(inertia)))
@@ -529,6 +590,20 @@ def _render(
             remove = ("diaginertia", *_ORIENTATIONS)
             rename = {"fullinertia": "diaginertia"}
             edits.append(editor.set_attrs(inertial, values, remove, rename))
+        note = f"<!-- dynid: inertial merged into body {label} -->"
+        for welded_body in merged.get(name, []):
+            child = original(welded_body, f"body {_label(welded_body)}")
+            inertial = child.find("inertial")
+            if inertial is None:
+                attrs = " ".join(f'{k}="{v}"' for k, v in _ZERO.items())
+                edits.append(editor.insert_first_child(child, f"<inertial {attrs}/> {note}"))
+            else:
+                remove = ("fullinertia", *_ORIENTATIONS)
+                edits.append(
+                    editor.set_attrs(inertial, _ZERO, remove, {"diaginertia": "fullinertia"})
+                )
+                end = doc.span(inertial).end
+                edits.append((end, end, f" {note}"))
     effective = {
         "armature": np.asarray(full.armature),
         "damping": np.asarray(full.damping),
@@ -672,6 +747,7 @@ def write_identified_mjcf(
     armature: JointParameter | None = None,
     damping: JointParameter | None = None,
     frictionloss: JointParameter | None = None,
+    welded: Welded = "merge",
     protect: Sequence[str | os.PathLike[str]] = (),
 ) -> Path:
     r"""Write a copy of ``mjcf_in`` whose bodies and joints carry the identified parameters.
@@ -691,6 +767,11 @@ def write_identified_mjcf(
         damping: viscous friction per joint [N·m·s/rad] (``damping``), given the same way.
         frictionloss: Coulomb friction per joint [N·m] (``frictionloss``, which MuJoCo applies as
             a stick–slip constraint, not as dynid's smooth tanh), given the same way.
+        welded: what becomes of the bodies welded to an identified body (no joint between
+            them; Pinocchio lumps them into it): ``"merge"`` (default) puts the whole identified
+            body on the jointed one and gives the welded ones a zero ``<inertial>`` (with a
+            comment); ``"keep"`` leaves them as they are and subtracts them (fails if the
+            remainder is no rigid body).
         protect: other input files (the logs) that ``out`` must not overwrite.
 
     Returns:
@@ -709,7 +790,7 @@ def write_identified_mjcf(
     check_not_input(out_path, [path, *doc.includes, *protect])
     joint_values = {"armature": armature, "damping": damping, "frictionloss": frictionloss}
     out_dir = out_path.parent if str(out_path.parent) else Path(".")
-    text, model = _render(doc, robot, body_params, joint_values, out_dir)
+    text, model = _render(doc, robot, body_params, joint_values, out_dir, welded)
     with atomic_path(out_path) as tmp:
         tmp.write_bytes(_encode(text, doc))
         _check_with_mujoco(tmp, path, out_path, model, robot.locked, robot.joint_names)

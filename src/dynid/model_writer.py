@@ -89,6 +89,7 @@ def write_identified_model(
     armature: JointParameter | None = None,
     viscous: JointParameter | None = None,
     coulomb: JointParameter | None = None,
+    fixed_links: Literal["merge", "keep"] = "merge",
     protect: Sequence[str | os.PathLike[str]] = (),
 ) -> WrittenModel:
     """Write a copy of ``model_in`` (URDF or MJCF) carrying the identified parameters.
@@ -104,6 +105,9 @@ def write_identified_model(
             mapping joint → value. MJCF only (a note for a URDF).
         viscous: viscous friction per joint [N·m·s/rad], given the same way.
         coulomb: Coulomb friction per joint [N·m], given the same way.
+        fixed_links: what becomes of the links fixed (URDF) or bodies welded (MJCF) to an
+            identified one: ``"merge"`` (the whole body on the moving link) or ``"keep"``
+            (subtracted; see the two writers).
         protect: other input files (the logs) that ``out`` must not overwrite.
 
     Returns:
@@ -129,6 +133,7 @@ def write_identified_model(
             armature=armature,
             damping=viscous,
             frictionloss=coulomb,
+            welded=fixed_links,
             protect=protect,
         )
         return WrittenModel(path, "mjcf")
@@ -140,6 +145,7 @@ def write_identified_model(
         robot,
         body_params,
         friction=_pairs(robot, viscous, coulomb),
+        fixed_links=fixed_links,
         protect=protect,
     )
     notes = ()

@@ -33,8 +33,11 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--urdf",
+        "--model",
+        dest="urdf",
         required=True,
-        help="robot: a URDF file, 'arm4' (bundled) or an example-robot-data name (e.g. ur5)",
+        help="robot: a URDF or MJCF file, 'arm4' (bundled) or an example-robot-data name (e.g. "
+        "ur5); --model is the same option",
     )
     p.add_argument("logs", nargs="+", metavar="LOG", help="training logs (.csv, .npz, ROS bags)")
     p.add_argument("--out", required=True, metavar="IDENTIFIED.urdf", help="URDF to write")
