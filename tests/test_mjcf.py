@@ -715,3 +715,19 @@ def test_mujoco_logs_identified_into_an_mjcf_that_mujoco_runs(tmp_path: Path) ->
     # Measured: 0.11-0.96 for the wrong start, 3.2e-4 at most identified.
     assert np.all(after < 2e-3), after
     assert np.all(after < 0.05 * before), (before, after)
+
+
+def test_a_doctype_is_kept_and_entities_are_refused(tmp_path: Path) -> None:
+    head = '<?xml version="1.0" encoding="utf-8"?>\n'
+    body = ARM5.read_text()[len(head) :]
+    dtd = tmp_path / "dtd.xml"
+    dtd.write_text(head + '<!DOCTYPE mujoco [<!ENTITY m "5">]>\n' + body)
+    robot = dynid.load_robot(dtd)
+    out = tmp_path / "out.xml"
+    write_identified_mjcf(dtd, out, robot, perturb_bodies(robot.model))
+    assert '<!DOCTYPE mujoco [<!ENTITY m "5">]>' in out.read_text()
+    used = tmp_path / "entity.xml"
+    used.write_text(dtd.read_text().replace('<inertial mass="5"', '<inertial mass="&m;"'))
+    with pytest.raises(ModelError) as err:
+        dynid.load_robot(used)
+    assert str(used) in str(err.value) and "\n" not in str(err.value)

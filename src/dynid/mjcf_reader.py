@@ -62,6 +62,7 @@ __all__ = [
     "build_mjcf_geometry",
     "build_mjcf_model",
     "is_mjcf",
+    "number",
     "parse_mjcf",
     "read_mjcf",
     "xml_root_name",
@@ -155,7 +156,7 @@ class MjcfDocument:
         tree: lxml's tree of the file itself.
         elements: every element of :attr:`tree` in document order, ``elements[k]`` at
             ``spans[k]`` in the text.
-        spans: text positions of the elements.
+        spans: text positions of the elements (empty if they cannot be found, see :meth:`span`).
         expanded: the whole model: a copy of :attr:`tree` with includes inlined and
             repeated sections merged (what Pinocchio is given).
         includes: the included files, resolved.
@@ -177,6 +178,7 @@ class MjcfDocument:
     _keep: list[etree._Element] = field(default_factory=list, repr=False)
     _defaults: _Defaults | None = field(default=None, repr=False)
     _index: dict[int, int] = field(default_factory=dict, repr=False)
+    _uneditable: str | None = field(default=None, repr=False)
 
     def original(self, element: etree._Element) -> etree._Element | None:
         """The element of :attr:`tree` that ``element`` of :attr:`expanded` copies.
@@ -216,7 +218,13 @@ class MjcfDocument:
                 )
 
     def span(self, element: etree._Element) -> ElementSpan:
-        """Text span of an element of :attr:`tree`."""
+        """Text span of an element of :attr:`tree`.
+
+        Raises:
+            ModelError: the file has constructs (a DTD, entities) that hide the positions.
+        """
+        if self._uneditable is not None:
+            raise ModelError(f"{self.path}: {self._uneditable}", file=str(self.path))
         if not self._index:
             self._index = {id(e): k for k, e in enumerate(self.elements)}
         return self.spans[self._index[id(element)]]
@@ -292,18 +300,21 @@ def parse_mjcf(raw: bytes, path: Path) -> MjcfDocument:
     except (LookupError, UnicodeDecodeError) as err:
         raise ModelError(f"{source}: cannot decode as {encoding} ({err})", file=source) from None
     elements = [e for e in root.iter() if isinstance(e.tag, str)]
+    # Reading needs no text positions, editing does: a file they cannot be found in is refused
+    # by MjcfDocument.span (the writer), not here.
+    uneditable = None
     try:
         spans = scan_elements(text)
     except ValueError as err:
-        raise ModelError(f"{source}: cannot locate the XML elements ({err})", file=source) from None
-    if len(spans) != len(elements) or any(
-        etree.QName(e).localname != s.name.rpartition(":")[2]
-        for e, s in zip(elements, spans, strict=False)
-    ):
-        raise ModelError(
-            f"{source}: XML constructs (entities or DTD) that dynid cannot edit in place",
-            file=source,
+        spans, uneditable = [], f"cannot locate the XML elements ({err})"
+    if uneditable is None and (
+        len(spans) != len(elements)
+        or any(
+            etree.QName(e).localname != s.name.rpartition(":")[2]
+            for e, s in zip(elements, spans, strict=False)
         )
+    ):
+        spans, uneditable = [], "XML constructs (entities or DTD) that dynid cannot edit in place"
     expanded = copy.deepcopy(root)
     copies = [e for e in expanded.iter() if isinstance(e.tag, str)]
     origin = {id(c): e for c, e in zip(copies, elements, strict=True)}
@@ -314,6 +325,7 @@ def parse_mjcf(raw: bytes, path: Path) -> MjcfDocument:
     )
     doc._origin = origin
     doc._keep = copies
+    doc._uneditable = uneditable
     doc._defaults = _Defaults(expanded, source)
     doc.joints = tuple(_joints(doc))
     return doc
@@ -471,6 +483,15 @@ def _numbers(value: str, n: int, where: str, what: str) -> np.ndarray:
     return arr
 
 
+def number(value: str | None, default: float, where: str, what: str) -> float:
+    """One number of an attribute (``default`` if absent).
+
+    Raises:
+        ModelError: a value that is not one finite number (``where``: file and element).
+    """
+    return default if value is None else float(_numbers(value, 1, where, what)[0])
+
+
 def _limited(flag: str | None, given: bool, autolimits: bool, where: str, what: str) -> bool:
     """MuJoCo's rule for ``limited`` / ``forcelimited`` / ``ctrllimited``."""
     if flag in ("true", "false"):
@@ -576,7 +597,7 @@ def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
         if moving:
             _check_inertia_source(doc, body, where, from_geoms, group_range, eulerseq)
             gravcomp = body.get("gravcomp")
-            if gravcomp is not None and float(gravcomp) != 0:
+            if gravcomp is not None and _numbers(gravcomp, 1, where, "gravcomp")[0] != 0:
                 warnings.warn(
                     f"{where}: gravcomp={gravcomp} is a MuJoCo force that dynid's model does "
                     "not have: torques logged in MuJoCo lack that share of gravity",
@@ -610,7 +631,7 @@ def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
             if kind == "hinge" and not radian:
                 lower, upper = math.radians(lower), math.radians(upper)
         stiffness = doc.attribute(joint, "stiffness")
-        if stiffness is not None and float(stiffness) != 0:
+        if stiffness is not None and _numbers(stiffness, 1, jwhere, "stiffness")[0] != 0:
             warnings.warn(
                 f"{jwhere}: stiffness={stiffness} is a spring that dynid's model does not have: "
                 "torques logged in MuJoCo include its force",
@@ -669,18 +690,18 @@ def _check_inertia_source(
     if from_geoms == "false" or (from_geoms != "true" and explicit):
         return
     for geom in (c for c in body if c.tag == "geom"):
+        gwhere = _where(doc.path, geom, f"geom {geom.get('name')}" if geom.get("name") else None)
         mass = doc.attribute(geom, "mass")
-        if mass is not None and float(mass) == 0:
+        if mass is not None and _numbers(mass, 1, gwhere, "mass")[0] == 0:
             continue
         kind = doc.attribute(geom, "type") or "sphere"
-        group = int(doc.attribute(geom, "group") or 0)
+        group = _numbers(doc.attribute(geom, "group") or "0", 1, gwhere, "group")[0]
         visual = (doc.attribute(geom, "contype") or "1") == "0" and (
             doc.attribute(geom, "conaffinity") or "1"
         ) == "0"
-        gwhere = _where(doc.path, geom, f"geom {geom.get('name')}" if geom.get("name") else None)
         doc.agree(geom, _GEOM_INERTIA_ATTRS, gwhere)
         if not group_range[0] <= group <= group_range[1]:
-            reason = f"is in group {group}, outside inertiagrouprange (no mass in MuJoCo, mass "
+            reason = f"is in group {group:g}, outside inertiagrouprange (no mass in MuJoCo, mass "
             reason += "in Pinocchio)"
         elif kind == "mesh":
             reason = "is a mesh (no mass in Pinocchio, mass in MuJoCo)"

@@ -47,7 +47,7 @@ import numpy as np
 
 from dynid._io import atomic_path, check_not_input
 from dynid.exceptions import InputError, ModelError
-from dynid.mjcf_reader import MjcfDocument, build_mjcf_model, parse_mjcf, read_mjcf
+from dynid.mjcf_reader import MjcfDocument, build_mjcf_model, number, parse_mjcf, read_mjcf
 from dynid.robot import Robot, robot_from_model
 from dynid.urdf_writer import body_parameters
 
@@ -334,7 +334,7 @@ def _has_mass(doc: MjcfDocument, body: etree._Element) -> bool:
         numbers = " ".join(
             inertial.get(k, "0") for k in ("mass", "diaginertia", "fullinertia")
         ).split()
-        return any(float(v) != 0 for v in numbers)
+        return any(v != "0" and number(v, 0.0, str(doc.path), "inertial") != 0 for v in numbers)
     return any(doc.attribute(g, "mass") not in ("0", "0.0") for g in body.iter("geom"))
 
 
@@ -546,8 +546,8 @@ def _render(
 
     ref_inertia = pin.Inertia(1.0, np.zeros(3), np.eye(3))
     bounds = (
-        float(doc.compiler("boundmass", "0") or 0),
-        float(doc.compiler("boundinertia", "0") or 0),
+        number(doc.compiler("boundmass"), 0.0, f"{source}: <compiler>", "boundmass"),
+        number(doc.compiler("boundinertia"), 0.0, f"{source}: <compiler>", "boundinertia"),
     )
     for i in rewritten:
         name = names[i]
