@@ -451,7 +451,10 @@ _ARM = """<mujoco><compiler angle="radian"/>{extra}<worldbody>
     ("xml", "match"),
     [
         ("<mujoco><worldbody><body name='a'><joint name='j'/>", "line 1.*truncated or not XML"),
-        ("<robot2 name='x'/>", r"root element is <robot2>: neither a URDF \(<robot>\) nor an MJCF"),
+        (
+            "<robot2 name='x'/>",
+            r"not a URDF or MJCF model \(root element is <robot2>, not <robot> or <mujoco>\)",
+        ),
         ("", "empty file"),
         (
             _ARM.format(extra="", battr="", joint="<freejoint/>", inside="", after=""),

@@ -231,8 +231,7 @@ def load_robot(
     root = xml_root_name(path)
     if root not in (None, "robot", "mujoco"):
         raise ModelError(
-            f"{path}: root element is <{root}>: neither a URDF (<robot>) nor an MJCF model "
-            "(<mujoco>)",
+            f"{path}: not a URDF or MJCF model (root element is <{root}>, not <robot> or <mujoco>)",
             file=str(path),
         )
     if is_mjcf(path):
