@@ -82,7 +82,7 @@ def run_identify(case: ml.Case, label: str, args: list[str], out_dir: Path) -> d
         "training": rep["training"]["relative_rms"],
         "self_check": None if rep["self_check"] is None else rep["self_check"].get("passed"),
         "params": params,
-        "base": {b["expression"]: b["value"] for b in rep.get("base_parameters", [])},
+        "base": {b["expression"]: (b["value"], b["std"]) for b in rep.get("base_parameters", [])},
     }
 
 
@@ -171,7 +171,7 @@ def bench_robot(robot: str, args: argparse.Namespace, cache: Path) -> dict:
     )
     print(
         f"{'run':<18} {'filter':<28} {'held-out %':>10} {'train %':>8} {'/ best':>7} "
-        f"{'moving %':>8} {'stuck':>6} {'wall s':>7} {'exit':>4}"
+        f"{'moving %':>8} {'stuck':>6} {'truth %':>8} {'wall s':>7} {'exit':>4}"
     )
 
     def row(r: dict) -> None:
@@ -181,10 +181,11 @@ def bench_robot(robot: str, args: argparse.Namespace, cache: Path) -> dict:
         ratio = r["held_out"] / best["held_out"] if best else float("nan")
         fig = r.get("figures", {})
         stuck = np.mean(fig.get("stuck_residual_share", [np.nan]))
+        true = r.get("truth", {}).get("truth (effective armature)", {}).get("relative_rms")
         print(
             f"{r['label']:<18} {r['filter']:<28} {_pct(r['held_out'], 10)} {_pct(r['training'])} "
             f"{ratio:>7.3g} {_pct(fig.get('moving_relative_rms'))} {100 * stuck:>5.0f}% "
-            f"{r['wall']:>7.1f} {r['exit']:>4}"
+            f"{_pct(true)} {r['wall']:>7.1f} {r['exit']:>4}"
         )
 
     for r in [*runs, *sweep]:
@@ -214,7 +215,8 @@ def bench_robot(robot: str, args: argparse.Namespace, cache: Path) -> dict:
                     f"{'PASS' if ratio <= GOAL else 'FAIL'}"
                 )
     print(
-        "('moving %': the error over samples with filtered |q̇| ≥ 0.03 rad/s; 'stuck': share of the"
+        "('truth %': the true parameters (effective armature) through the run's filter; "
+        "'moving %': the error over samples with filtered |q̇| ≥ 0.03 rad/s; 'stuck': share of the"
         " squared residual on the others, mean over joints)"
     )
 
@@ -267,9 +269,12 @@ def bench_robot(robot: str, args: argparse.Namespace, cache: Path) -> dict:
                 "armatures regrouped with body inertias (not identifiable on their own); their "
                 "base parameters, best fit vs truth (effective armature):"
             )
-        for expr, value in grouped:
-            short = expr if len(expr) < 70 else expr[:40] + " ... " + expr[-25:]
-            print(f"  {short:<72} {value:>9.4g} {base_value(expr, eff):>9.4g}")
+        for expr, (value, std) in grouped:
+            short = expr if len(expr) < 62 else expr[:32] + " ... " + expr[-25:]
+            print(
+                f"  {short:<62} {value:>9.4g} ± {_num(std, 7).strip():<7} "
+                f"{base_value(expr, eff):>9.4g}"
+            )
     return {
         "robot": robot,
         "case": str(case.root),
