@@ -20,10 +20,13 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
+from dynid.drive import FRICTION_MODELS, JointTerms, terms_from_flags
+from dynid.dynamics import COULOMB_EPS
 from dynid.exceptions import InputError, ModelError
 
 __all__ = [
@@ -37,8 +40,6 @@ __all__ = [
 #: Order of :meth:`pinocchio.Inertia.toDynamicParameters` (inertia about the joint frame origin).
 DYNAMIC_PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 
-#: Friction models of :class:`StandardInertial`.
-FRICTION_MODELS = ("none", "viscous", "coulomb", "viscous+coulomb")
 
 #: Smallest link length of :class:`PointMassChain` [m] (lengths must stay > 0: a zero length puts
 #: the point mass on its joint axis, where the joint-space inertia becomes singular).
@@ -283,42 +284,69 @@ class PointMassChain(Parametrization):
 
 
 class StandardInertial(Parametrization):
-    """Standard inertial parameters of every body, plus optional armature and friction per joint.
+    """Standard inertial parameters of every body, plus joint terms (armature, friction, ...).
 
     θ = [10 per body in ``Inertia.toDynamicParameters()`` order ``m, mx, my, mz, Ixx, Ixy, Iyy,
-    Ixz, Iyz, Izz`` (first moments and inertia about the joint frame origin), then the armature
-    of every joint if ``armature``, then the viscous coefficients f_v, then the Coulomb levels f_c
-    (as chosen by ``friction``)]. Bodies are Pinocchio's (links fixed to each other are merged into
-    one body), in joint order; each is named after its URDF child link (the first BODY frame of
-    the joint), e.g. ``"link2.Ixx"``; joint parameters are named ``"<joint>.armature"``,
-    ``"<joint>.fv"``, ``"<joint>.fc"``. f_v is stored in ``model.damping`` and f_c in
-    ``model.friction``, where :func:`dynid.dynamics.inverse_dynamics` reads them.
+    Ixz, Iyz, Izz`` (first moments and inertia about the joint frame origin), then the joint
+    terms of :class:`dynid.drive.JointTerms` term by term (armature, viscous f_v, Coulomb f_c,
+    offset, ...), each for the joints that have it]. Bodies are Pinocchio's (links fixed to each
+    other are merged into one body), in joint order; each is named after its URDF child link (the
+    first BODY frame of the joint), e.g. ``"link2.Ixx"``; joint parameters are named
+    ``"<joint>.armature"``, ``"<joint>.fv"``, ``"<joint>.fc"``, ``"<joint>.offset"``, ... The
+    armature is stored in ``model.armature``, f_v in ``model.damping`` and f_c in
+    ``model.friction``, where :func:`dynid.dynamics.inverse_dynamics` reads them; the other terms
+    have no field in a Pinocchio model (predict with :func:`dynid.identify.predict_at`).
 
     Args:
         robot: a :class:`~dynid.robot.Robot` (or anything with ``.model``).
         armature: include the rotor inertia of every joint (``model.armature``).
-        friction: ``"none"``, ``"viscous"``, ``"coulomb"`` or ``"viscous+coulomb"``.
+        friction: ``"none"``, ``"viscous"``, ``"coulomb"`` or ``"viscous+coulomb"`` per joint.
+        terms: the joint terms instead of the two flags (per joint, any of
+            :data:`dynid.drive.TERMS`).
 
     Raises:
-        InputError: unknown friction model.
+        InputError: an unknown friction model, terms for other joints, or both flags and terms.
     """
 
     linear = True
 
-    def __init__(self, robot: Any, armature: bool = False, friction: str = "none") -> None:
+    def __init__(
+        self,
+        robot: Any,
+        armature: bool = False,
+        friction: str = "none",
+        *,
+        terms: JointTerms | None = None,
+    ) -> None:
         model = getattr(robot, "model", robot)
-        if friction not in FRICTION_MODELS:
-            raise InputError(
-                f"unknown friction model {friction!r}; use one of: {', '.join(FRICTION_MODELS)}"
-            )
-        self.armature = bool(armature)
-        self.friction = friction
-        self.viscous = "viscous" in friction
-        self.coulomb = "coulomb" in friction
         self.nbodies = int(model.njoints) - 1
         self.body_names = tuple(_body_name(model, j) for j in range(1, model.njoints))
         self.joint_names = tuple(str(model.names[j]) for j in range(1, model.njoints))
-        prismatic = [_is_prismatic(model, j) for j in range(1, model.njoints)]
+        prismatic = tuple(_is_prismatic(model, j) for j in range(1, model.njoints))
+        if terms is None:
+            terms = terms_from_flags(self.joint_names, armature, friction, prismatic)
+        elif armature or friction != "none":
+            raise InputError("give the joint terms or the armature/friction flags, not both")
+        elif terms.joints != self.joint_names:
+            raise InputError(
+                f"joint terms for joints {', '.join(terms.joints)}; the model has "
+                f"{', '.join(self.joint_names)}"
+            )
+        else:
+            terms = replace(terms, prismatic=prismatic)
+        self.terms = terms
+        self.armature = terms.has("armature")
+        self.viscous = terms.has("viscous")
+        self.coulomb = terms.has("coulomb")
+        self.friction = (
+            "viscous+coulomb"
+            if self.viscous and self.coulomb
+            else "viscous"
+            if self.viscous
+            else "coulomb"
+            if self.coulomb
+            else "none"
+        )
         names: list[str] = []
         units: list[str] = []
         lower: list[float] = []
@@ -327,39 +355,33 @@ class StandardInertial(Parametrization):
             names += [f"{body}.{p}" for p in DYNAMIC_PARAMETER_NAMES]
             units += body_units
             lower += [0.0] + [-np.inf] * 9
-        blocks = []
-        if self.armature:
-            blocks.append(("armature", ("kg", "kg·m²")))
-        if self.viscous:
-            blocks.append(("fv", ("N·s/m", "N·m·s/rad")))
-        if self.coulomb:
-            blocks.append(("fc", ("N", "N·m")))
-        for suffix, (unit_p, unit_r) in blocks:
-            names += [f"{j}.{suffix}" for j in self.joint_names]
-            units += [unit_p if p else unit_r for p in prismatic]
-            lower += [0.0] * len(self.joint_names)
-        self.names = tuple(names)
-        self.units = tuple(units)
-        self.lower = np.array(lower)
-        self.upper = np.full(len(names), np.inf)
+        self.names = (*names, *terms.names)
+        self.units = (*units, *terms.units)
+        self.lower = np.concatenate([lower, terms.lower])
+        self.upper = np.full(len(self.names), np.inf)
+
+    #: Joint terms stored in a Pinocchio model field.
+    _FIELDS = (("armature", "armature"), ("viscous", "damping"), ("coulomb", "friction"))
 
     def from_model(self, model: Any) -> np.ndarray:
-        """Read θ from ``model`` (inertias, then armature, damping, friction as configured)."""
-        parts = [
-            np.concatenate(
-                [model.inertias[j].toDynamicParameters() for j in range(1, self.nbodies + 1)]
-            )
+        """Read θ from ``model``: inertias, then the joint terms (0 for those without a field)."""
+        rigid = np.concatenate(
+            [model.inertias[j].toDynamicParameters() for j in range(1, self.nbodies + 1)]
+        )
+        fields = {
+            term: np.asarray(getattr(model, name), dtype=float) for term, name in self._FIELDS
+        }
+        extra = [
+            float(fields[term][j]) if term in fields else 0.0 for j, term in self.terms.columns_of
         ]
-        if self.armature:
-            parts.append(np.asarray(model.armature, dtype=float))
-        if self.viscous:
-            parts.append(np.asarray(model.damping, dtype=float))
-        if self.coulomb:
-            parts.append(np.asarray(model.friction, dtype=float))
-        return np.concatenate(parts)
+        return np.concatenate([rigid, np.asarray(extra, dtype=float)])
 
     def apply(self, model: Any, theta: Any) -> None:
         """Write θ into ``model`` in place.
+
+        The model's armature, damping and friction become exactly θ's (zero for a joint without
+        that term), so that the model's inverse dynamics equal the regressor's torques for every
+        term with a field; the terms without one (offset, ...) are not written.
 
         Raises:
             InputError: wrong shape, non-finite values, or a body with zero mass but a non-zero
@@ -382,16 +404,19 @@ class StandardInertial(Parametrization):
                 # FromDynamicParameters divides by the mass; a massless body keeps its inertia.
                 inertia = np.array([[p[4], p[5], p[7]], [p[5], p[6], p[8]], [p[7], p[8], p[9]]])
                 model.inertias[j] = pin.Inertia(0.0, np.zeros(3), inertia)
-        k = 10 * self.nbodies
-        n = self.nbodies
-        if self.armature:
-            model.armature = theta[k : k + n].copy()
-            k += n
-        if self.viscous:
-            model.damping = theta[k : k + n].copy()
-            k += n
-        if self.coulomb:
-            model.friction = theta[k : k + n].copy()
+        values = {term: np.zeros(model.nv) for term, _ in self._FIELDS}
+        for value, (j, term) in zip(theta[10 * self.nbodies :], self.terms.columns_of, strict=True):
+            if term in values:
+                values[term][j] = value
+        for term, name in self._FIELDS:
+            setattr(model, name, values[term])
+
+    @property
+    def stored_in_model(self) -> bool:
+        """Whether every joint term has a field in a Pinocchio model (armature, f_v, f_c)."""
+        fields = {term for term, _ in self._FIELDS}
+        same_sign = self.terms.eps == COULOMB_EPS  # inverse_dynamics' smooth sign
+        return same_sign and all(term in fields for _, term in self.terms.columns_of)
 
 
 def perturb_bodies(

@@ -253,6 +253,7 @@ def fit_consistent_reduced(
     start_floor: float = START_FLOOR,
     target: float | None = None,
     target_gap: float = 1e-6,
+    extra_lower: np.ndarray | None = None,
 ) -> ConsistentFit:
     """Physically consistent least squares from QR-reduced data (see the module docstring).
 
@@ -279,6 +280,8 @@ def fit_consistent_reduced(
         target: a lower bound of the weighted data term (the unconstrained least-squares
             optimum): the solver stops once it is within ``target_gap`` (relative) of it.
         target_gap: see ``target``.
+        extra_lower: lower bounds of the columns after the bodies' (default 0: armature and
+            friction are non-negative; -inf for a free term such as a torque offset).
     """
     n, p = data.n_joints, data.n_columns
     w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
@@ -294,7 +297,8 @@ def fit_consistent_reduced(
     for b in range(n_bodies):
         sl = slice(10 * b, 10 * b + 10)
         x0[sl] = log_cholesky_from_standard(nearest_consistent(x0_pi[sl], rel_floor=start_floor))
-    x0[nb10:] = np.maximum(x0_pi[nb10:], 0.0)
+    lower_extra = np.zeros(p - nb10) if extra_lower is None else np.asarray(extra_lower, float)
+    x0[nb10:] = np.maximum(x0_pi[nb10:], lower_extra)
     blocks = np.arange(nb10).reshape(n_bodies, 10)
 
     def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -322,8 +326,8 @@ def fit_consistent_reduced(
         return np.clip(np.nan_to_num(out, nan=0.0), -1e50, 1e50)
 
     lower = np.full(p, -np.inf)
-    lower[nb10:] = 0.0
-    bounded = p > nb10
+    lower[nb10:] = lower_extra
+    bounded = bool(np.isfinite(lower_extra).any())
     # Stop as soon as the data term is within a relative ``target_gap`` of ``target`` (the
     # unconstrained optimum, a lower bound): on UR5 that is reached in ~100 evaluations, where
     # the solver itself creeps on toward singular bodies for hundreds more without changing the

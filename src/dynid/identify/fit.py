@@ -245,7 +245,7 @@ def _fit_linear(
     evaluations = None
     if method == "consistent":
         assert weights is not None
-        cf = _consistent(robot, data, pi, pi0, weights, prior_weight, lin)
+        cf = _consistent(robot, data, pi, pi0, weights, prior_weight, lin, param.lower)
         pi = cf.pi
         beta = base.from_standard(pi)
         evaluations = cf.iterations
@@ -292,11 +292,13 @@ def _consistent(
     weights: np.ndarray,
     prior_weight: float,
     unconstrained: LinearFit,
+    lower: np.ndarray,
 ) -> ConsistentFit:
     """The physically consistent estimate, from the projected unconstrained one (and a retry)."""
     n_bodies = robot.model.njoints - 1
 
     best_free = float(np.sum((unconstrained.residual_rms * weights) ** 2) * data.n_samples)
+    extra_lower = lower[10 * n_bodies :]
 
     def run(
         start: np.ndarray | None, how: str | None = None, floor: float = START_FLOOR
@@ -311,6 +313,7 @@ def _consistent(
             method=how,
             start_floor=floor,
             target=best_free,
+            extra_lower=extra_lower,
         )
 
     # Levenberg-Marquardt from the projected unconstrained estimate reaches the optimum when it

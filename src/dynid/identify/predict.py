@@ -45,7 +45,8 @@ def predict_many(
     """
     thetas = [np.asarray(th, dtype=float) for th in thetas]
     k = np.asarray(q).shape[0]
-    if not param.linear or len(thetas) == 1:
+    in_model = bool(getattr(param, "stored_in_model", True))
+    if not param.linear or (len(thetas) == 1 and in_model):
         # One parameter vector: RNEA on a model holding it is ~2x cheaper than the regressor.
         try:
             return [_inverse_dynamics(robot, param, th, q, dq, ddq) for th in thetas]
