@@ -10,17 +10,21 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
 from dynid._threads import serial_blas
+from dynid.drive import JointTerms
 from dynid.exceptions import InputError
 from dynid.filters.base import DerivativeEstimator
+from dynid.filters.regression import RegressionFilter
 from dynid.filters.spec import is_auto, parse_filter
-from dynid.identify.autofilter import choose_filter
+from dynid.identify.autofilter import PILOT_SECONDS, choose_filter, smallest_half_width
 from dynid.identify.fit import LINEAR_METHODS, MAX_SAMPLES, fit
 from dynid.identify.predict import predict_at, predict_torques
 from dynid.identify.result import FilterSelection, IdentificationResult
+from dynid.identify.select import TermSelection, select_joint_terms
 from dynid.identify.structure import LinearStructure
 from dynid.logs.base import Log
 from dynid.parametrization import Parametrization, StandardInertial
@@ -80,6 +84,7 @@ def identify(
     truth: bool = False,
     prior_weight: float = 1e-3,
     max_evaluations: int | None = None,
+    terms: str | JointTerms | None = None,
 ) -> IdentificationResult:
     """Identify the parameters of ``robot`` from ``logs``.
 
@@ -104,9 +109,29 @@ def identify(
         truth: use the simulated logs' ground truth instead of filtering (sanity checks).
         prior_weight: ε of the consistent estimator's prior term.
         max_evaluations: cap on the nonlinear solver's function evaluations (default: its own).
+        terms: joint terms of the default parametrization (standard inertial parameters):
+            ``"auto"`` chooses each joint's terms from the data
+            (:func:`dynid.identify.select.select_joint_terms`, with a pilot filter), a
+            :class:`dynid.drive.JointTerms` fixes them; ``None`` (default): the rigid body only.
+            Not with ``parametrization``.
     """
     t0 = time.perf_counter()
     segments = _as_logs(robot, logs)
+    chosen_terms: TermSelection | None = None
+    if terms is not None and parametrization is not None:
+        raise InputError("give a parametrization or joint terms, not both")
+    if isinstance(terms, str):
+        if terms != "auto":
+            raise InputError(f"terms must be 'auto' or dynid.drive.JointTerms, not {terms!r}")
+        dt = segments[0].dt
+        pilot = RegressionFilter(max(round(PILOT_SECONDS / dt), smallest_half_width(4)), 4, dt=dt)
+        rigid = StandardInertial(robot).from_model(robot.model)
+        chosen_terms = select_joint_terms(
+            robot, segments, pilot, trim_edges=trim_edges, prior=rigid if prior is None else prior
+        )
+        parametrization = StandardInertial(robot, terms=chosen_terms.terms)
+    elif terms is not None:
+        parametrization = StandardInertial(robot, terms=terms)
     param = parametrization if parametrization is not None else StandardInertial(robot)
     pi0 = np.asarray(param.from_model(robot.model) if prior is None else prior, dtype=float)
     structure = LinearStructure.of(robot.model, param) if param.linear else None
@@ -123,20 +148,22 @@ def identify(
                 trim_edges=trim_edges,
                 structure=structure,
             )
-    return fit(
-        robot,
-        segments,
-        param,
-        est,
-        method=method,
-        stride=stride,
-        max_samples=max_samples,
-        trim_edges=trim_edges,
-        prior=pi0,
-        start=start,
-        prior_weight=prior_weight,
-        max_evaluations=max_evaluations,
-        structure=structure,
-        selection=selection,
-        started=t0,
-    )
+    options = {
+        "method": method,
+        "stride": stride,
+        "max_samples": max_samples,
+        "trim_edges": trim_edges,
+        "start": start,
+        "prior_weight": prior_weight,
+        "max_evaluations": max_evaluations,
+        "selection": selection,
+        "started": t0,
+    }
+    result = fit(robot, segments, param, est, prior=pi0, structure=structure, **options)
+    if isinstance(param, StandardInertial) and param.terms.has("load"):
+        # The load of the load-dependent friction is the rigid-body torque: refit once with
+        # the identified rigid body as its reference instead of the input model's.
+        nb10 = 10 * param.nbodies
+        param = StandardInertial(robot, terms=param.terms.with_load_reference(result.theta[:nb10]))
+        result = fit(robot, segments, param, est, prior=pi0, **options)
+    return replace(result, term_selection=chosen_terms)

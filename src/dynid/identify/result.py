@@ -11,6 +11,7 @@ import numpy as np
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeEstimator
     from dynid.identify.base import BaseParameters
+    from dynid.identify.select import TermSelection
     from dynid.parametrization import Parametrization
 
 __all__ = ["FilterSelection", "IdentificationResult"]
@@ -78,6 +79,7 @@ class IdentificationResult:
         weights: per-joint weights of the weighted fits (n,) [1/(N·m)], if any.
         solver_evaluations: function evaluations of the iterative solver, if one ran.
         notes: what was done to the data (segments too short for the filter, dropped).
+        term_selection: how the joint terms were chosen, if automatically.
     """
 
     names: tuple[str, ...]
@@ -107,6 +109,7 @@ class IdentificationResult:
     weights: np.ndarray | None = None
     solver_evaluations: int | None = None
     notes: tuple[str, ...] = ()
+    term_selection: TermSelection | None = None
 
     @property
     def extra(self) -> dict[str, Any]:
@@ -243,6 +246,8 @@ class IdentificationResult:
             ]
         if self.filter_selection is not None:
             d["filter_selection"] = self.filter_selection.to_dict()
+        if self.term_selection is not None:
+            d["joint_terms"] = self.term_selection.to_dict()
         return d
 
     def summary(self, max_rows: int = 60) -> str:
