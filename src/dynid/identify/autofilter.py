@@ -49,7 +49,7 @@ from dynid.identify.predict import predict_at
 from dynid.identify.result import FilterSelection
 from dynid.identify.structure import LinearStructure
 from dynid.logs.base import Log
-from dynid.logs.quality import quantization_step
+from dynid.logs.quality import noise_floor, quantization_step
 from dynid.parametrization import Parametrization
 from dynid.robot import Robot
 
@@ -82,6 +82,9 @@ REHEARSAL_SAMPLES = 1500
 # solver converges, and its score only needs to be poor.
 REHEARSAL_EVALUATIONS = 40
 REPLICATES = 3
+#: A joint whose pilot residual exceeds its measured noise level this many times carries its own
+#: residual into the synthetic copies (see Bootstrap.keep_residuals).
+MISMATCH = 3.0
 # Candidates rehearsed on every noise draw (the others on the first only).
 FINALISTS = 4
 #: Raw samples of the synthetic copies: longer logs are rehearsed on this many samples, in
@@ -302,6 +305,8 @@ class Bootstrap:
         knots = max(1, round(knot_seconds / dt))
         self.surrogates = [surrogate(log, knots) for log in self.logs]
         self._torques: tuple[bytes, list[np.ndarray]] = (b"", [])
+        self.residuals: list[np.ndarray] | None = None
+        self.mismatch: np.ndarray | None = None
         rng = np.random.default_rng(seed)
         self.replicates = int(replicates)
         self.q_draws = [
@@ -324,24 +329,53 @@ class Bootstrap:
                 [predict_at(self.robot, self.param, theta, *s) for s in self.surrogates],
             )
         out = []
-        for log, s, tau, dq_, dt_ in zip(
-            self.logs,
-            self.surrogates,
-            self._torques[1],
-            self.q_draws[replicate],
-            self.tau_draws[replicate],
-            strict=True,
+        for i, (log, s, tau, dq_, dt_) in enumerate(
+            zip(
+                self.logs,
+                self.surrogates,
+                self._torques[1],
+                self.q_draws[replicate],
+                self.tau_draws[replicate],
+                strict=True,
+            )
         ):
+            measured = _measure(tau, log.tau, dt_)
+            if self.residuals is not None and self.mismatch is not None:
+                # Joints the model cannot explain: their own residual, not white noise.
+                mis = self.mismatch
+                measured[:, mis] = tau[:, mis] + self.residuals[i][:, mis]
             out.append(
                 Log(
                     t=log.t,
                     joint_names=log.joint_names,
                     q=_measure(s[0], log.q, dq_),
-                    tau=_measure(tau, log.tau, dt_),
+                    tau=measured,
                     source=f"synthetic copy of {log.source or 'log'}",
                 )
             )
         return out
+
+    def keep_residuals(self, theta: np.ndarray) -> np.ndarray:
+        """Carry the logs' residual into the synthetic torques where the model misses effects.
+
+        The residual of ``theta`` on the logs (measured torque minus the torque of the
+        surrogate motion) is white noise of the measured level where the model class is right;
+        where it is not (stick-slip, unmodelled drive effects), it is larger and structured,
+        and a white-noise copy would hide from the rehearsals what the filter must cope with:
+        spikes that a narrow filter passes into the estimate. Joints whose residual RMS exceeds
+        MISMATCH times their measured noise level get their own residual instead of noise.
+
+        Returns:
+            The per-joint ratio of residual RMS to noise level.
+        """
+        self._torques = (b"", [])
+        tau = [predict_at(self.robot, self.param, theta, *s) for s in self.surrogates]
+        self.residuals = [log.tau - t for log, t in zip(self.logs, tau, strict=True)]
+        stacked = np.vstack(self.residuals)
+        noise = np.sqrt(np.mean([noise_floor(log.t, log.tau) ** 2 for log in self.logs], axis=0))
+        ratio = np.sqrt(np.mean(stacked**2, axis=0)) / np.where(noise > 0, noise, np.inf)
+        self.mismatch = np.flatnonzero(ratio > MISMATCH)
+        return ratio
 
     def estimate(
         self,
@@ -435,6 +469,7 @@ def choose_filter(
     )
     pilot_m = int(np.clip(round(pilot_seconds / dt), 5, max(shortest // 4, 5)))
     pilot = boot.estimate(logs, RegressionFilter(pilot_m, 4, dt=dt), start, max_evaluations=None)
+    boot.keep_residuals(pilot)
     synthetic = [boot.synthetic(pilot, r) for r in range(boot.replicates)]
     score = _Score(robot, param, pilot, structure)
 
