@@ -11,19 +11,20 @@ from __future__ import annotations
 import functools
 import threading
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import ParamSpec, TypeVar
 
 __all__ = ["serial_blas"]
 
-_F = TypeVar("_F", bound=Callable[..., Any])
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
 _state = threading.local()
 
 
-def serial_blas(func: _F) -> _F:
+def serial_blas(func: Callable[_P, _R]) -> Callable[_P, _R]:
     """Decorate ``func`` so that BLAS/LAPACK run on one thread while it runs (re-entrant)."""
 
     @functools.wraps(func)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
+    def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> _R:
         if getattr(_state, "depth", 0):
             return func(*args, **kwargs)
         from threadpoolctl import threadpool_limits
@@ -35,4 +36,4 @@ def serial_blas(func: _F) -> _F:
         finally:
             _state.depth = 0
 
-    return wrapper  # type: ignore[return-value]
+    return wrapper

@@ -16,11 +16,15 @@ simulated log is consistent with the model that identification fits.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dynid.exceptions import InputError
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "COULOMB_EPS",
@@ -65,7 +69,7 @@ def coulomb_sign(dq: np.ndarray, eps: float = COULOMB_EPS) -> np.ndarray:
     return np.tanh(dq / eps)
 
 
-def friction_torque(model: Any, dq: np.ndarray, eps: float = COULOMB_EPS) -> np.ndarray:
+def friction_torque(model: pin.Model, dq: np.ndarray, eps: float = COULOMB_EPS) -> np.ndarray:
     r"""Joint friction torque :math:`f_v \dot q + f_c \tanh(\dot q/\varepsilon)` [N·m].
 
     Args:
@@ -82,7 +86,7 @@ def friction_torque(model: Any, dq: np.ndarray, eps: float = COULOMB_EPS) -> np.
     return out
 
 
-def _batch(model: Any, **arrays: Any) -> tuple[list[np.ndarray], bool]:
+def _batch(model: pin.Model, **arrays: ArrayLike) -> tuple[list[np.ndarray], bool]:
     """Validate (n,) or (K, n) arrays of equal shape; return them as (K, n) and a 'was 1-D' flag."""
     n = int(model.nv)
     out = []
@@ -110,8 +114,8 @@ def _batch(model: Any, **arrays: Any) -> tuple[list[np.ndarray], bool]:
 
 
 def inverse_dynamics(
-    model: Any,
-    data: Any,
+    model: pin.Model,
+    data: pin.Data,
     q: np.ndarray,
     dq: np.ndarray,
     ddq: np.ndarray,
@@ -152,8 +156,8 @@ def inverse_dynamics(
 
 
 def forward_dynamics(
-    model: Any,
-    data: Any,
+    model: pin.Model,
+    data: pin.Data,
     q: np.ndarray,
     dq: np.ndarray,
     tau: np.ndarray,
@@ -190,7 +194,7 @@ def forward_dynamics(
     return ddq[0] if single else ddq
 
 
-def mass_matrix(model: Any, data: Any, q: np.ndarray) -> np.ndarray:
+def mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
     """Joint-space inertia matrix M(q) (armature included), shape (n, n) [kg·m²].
 
     Pinocchio's ``crba`` fills only the upper triangle; this returns the full symmetric matrix.
@@ -204,7 +208,7 @@ def mass_matrix(model: Any, data: Any, q: np.ndarray) -> np.ndarray:
     return np.triu(upper) + np.triu(upper, 1).T
 
 
-def gravity_torque(model: Any, data: Any, q: np.ndarray) -> np.ndarray:
+def gravity_torque(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
     """Gravity torques g(q), shape of ``q``: (n,) or (K, n) [N·m]."""
     import pinocchio as pin
 

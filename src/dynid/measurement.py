@@ -19,16 +19,21 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from dynid.exceptions import DynidWarning, InputError
 
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from dynid.robot import Robot
+
 __all__ = ["Measurement"]
 
 
-def _ranges(name: str, value: Any, n: int) -> np.ndarray:
+def _ranges(name: str, value: ArrayLike, n: int) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape == (2,):
         arr = np.tile(arr, (n, 1))
@@ -59,8 +64,8 @@ class Measurement:
     """
 
     bits: int = 16
-    position_range: Any = (-math.pi, math.pi)
-    torque_range: Any = None
+    position_range: ArrayLike | None = (-math.pi, math.pi)
+    torque_range: ArrayLike | None = None
     noise: float = 1.0
     position_noise: float | None = None
     torque_noise: float | None = None
@@ -96,7 +101,7 @@ class Measurement:
             and (self.torque_noise or 0.0) == 0.0
         )
 
-    def resolve(self, robot: Any, tau: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    def resolve(self, robot: Robot, tau: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Converter ranges, LSBs and noise σ per joint for ``robot``.
 
         Args:
@@ -144,7 +149,7 @@ class Measurement:
 
     def apply(
         self,
-        robot: Any,
+        robot: Robot,
         q: np.ndarray,
         tau: np.ndarray,
         rng: np.random.Generator | int | None = 0,
@@ -166,7 +171,7 @@ class Measurement:
         """
         rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         res = self.resolve(robot, tau)
-        info: dict[str, Any] = {
+        info: dict[str, Any] = {  # JSON-able
             "bits": int(self.bits),
             **{k: v.tolist() for k, v in res.items()},
         }

@@ -38,17 +38,27 @@ Setup, chosen to be fair to every method (the README's "Reproducing the paper" g
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
 from dynid.exceptions import InputError
-from dynid.experiments.differentiation import PAPER_APPROXIMATION_ERRORS
+from dynid.experiments.differentiation import (
+    PAPER_APPROXIMATION_ERRORS,
+    DifferentiationExperiment,
+)
 from dynid.logs.base import Log
+
+if TYPE_CHECKING:
+    from dynid.filters.base import DerivativeEstimator
+    from dynid.parametrization import PointMassChain
+    from dynid.robot import JointValues, Robot
+    from dynid.setpoints import Setpoint
 
 __all__ = [
     "BUTTERWORTH_HZ",
@@ -65,6 +75,7 @@ __all__ = [
     "ExcitationSpec",
     "PaperResult",
     "PaperRow",
+    "PaperSettings",
     "TuningRow",
     "excitation_spec",
     "make_logs",
@@ -133,7 +144,7 @@ class ExcitationSpec:
 
     name: str
     duration: float
-    options: Mapping[str, Any]
+    options: Mapping[str, JointValues | None]
     description: str
 
 
@@ -219,6 +230,32 @@ class PaperRow:
         }
 
 
+class PaperSettings(TypedDict):
+    """What :func:`run_paper` held fixed (:attr:`PaperResult.settings`).
+
+    Attributes:
+        seed: seed of the set-points and of the measurement noise.
+        start_factor: the solver started at ``start_factor`` × θ.
+        quick: half-length logs.
+        max_samples: :data:`MAX_SAMPLES`.
+        max_evaluations: :data:`MAX_EVALUATIONS`.
+        rectangular: ``{"half_width": M, "order": n}`` of :data:`RECTANGULAR`.
+        savgol: per excitation, ``{"half_width": M, "order": n}`` of :data:`SAVGOL`.
+        butterworth_hz: per excitation, the cut-off of :data:`BUTTERWORTH_HZ` [Hz].
+        jobs: worker processes.
+    """
+
+    seed: int
+    start_factor: float
+    quick: bool
+    max_samples: int
+    max_evaluations: int
+    rectangular: dict[str, int]
+    savgol: dict[str, dict[str, int]]
+    butterworth_hz: dict[str, float]
+    jobs: int
+
+
 @dataclass(frozen=True)
 class PaperResult:
     """Everything ``dynid paper`` reports.
@@ -239,11 +276,11 @@ class PaperResult:
     theta_true: tuple[float, ...]
     names: tuple[str, ...]
     filter_errors: tuple[float, ...]
-    differentiation: Any
+    differentiation: DifferentiationExperiment
     rows: tuple[PaperRow, ...]
     excitations: Mapping[str, ExcitationSpec]
     logs: Mapping[str, Log] = field(repr=False)
-    settings: Mapping[str, Any]
+    settings: PaperSettings
     seconds: float
 
     def row(self, log: str, excitation: str, method: str) -> PaperRow:
@@ -261,14 +298,18 @@ class PaperResult:
             "rows": [r.to_dict() for r in self.rows],
         }
 
+    def to_json(self) -> str:
+        """:meth:`to_dict` as the text of ``dynid paper --json`` (indented, ending in a newline)."""
+        return json.dumps(self.to_dict(), indent=2) + "\n"
 
-def _load_arm4() -> Any:
+
+def _load_arm4() -> Robot:
     from dynid.robot import load_robot
 
     return load_robot("arm4")
 
 
-def setpoint(robot: Any, spec: ExcitationSpec, *, seed: int = 0) -> Any:
+def setpoint(robot: Robot, spec: ExcitationSpec, *, seed: int = 0) -> Setpoint:
     """The set-point of excitation ``spec`` for ``robot`` (seeded levels / phases)."""
     from dynid.simulate import default_setpoint
 
@@ -276,7 +317,7 @@ def setpoint(robot: Any, spec: ExcitationSpec, *, seed: int = 0) -> Any:
 
 
 def make_logs(
-    robot: Any, spec: ExcitationSpec, *, seed: int = 0, logs: Sequence[str] = LOGS
+    robot: Robot, spec: ExcitationSpec, *, seed: int = 0, logs: Sequence[str] = LOGS
 ) -> dict[str, Log]:
     """Simulate ``spec`` once on ``robot`` and measure it three ways.
 
@@ -324,7 +365,7 @@ def make_logs(
     return out
 
 
-def _estimator(method: str, excitation: str, dt: float) -> Any:
+def _estimator(method: str, excitation: str, dt: float) -> DerivativeEstimator | str:
     from dynid.filters import (
         ButterworthDifference,
         FiniteDifference,
@@ -346,13 +387,13 @@ def _estimator(method: str, excitation: str, dt: float) -> Any:
 
 
 def _identify_row(
-    robot: Any,
-    param: Any,
+    robot: Robot,
+    param: PointMassChain,
     log: Log,
     log_name: str,
     excitation: str,
     method: str,
-    estimator: Any,
+    estimator: DerivativeEstimator | str | None,
     start: np.ndarray,
     truth: np.ndarray,
 ) -> PaperRow:
@@ -365,9 +406,10 @@ def _identify_row(
             robot,
             log,
             parametrization=param,
-            estimator=estimator,
+            # None: the exact derivatives (truth=True), where no filter is used.
+            estimator="auto" if estimator is None else estimator,
             start=start,
-            truth=method == "exact-derivatives",
+            truth=estimator is None,
             max_samples=MAX_SAMPLES,
             max_evaluations=MAX_EVALUATIONS,
         )
@@ -387,7 +429,7 @@ def _identify_row(
     )
 
 
-def _identification_robot(start: np.ndarray) -> tuple[Any, Any]:
+def _identification_robot(start: np.ndarray) -> tuple[Robot, PointMassChain]:
     """A fresh arm4 whose model holds ``start``, and its parametrization."""
     from dynid.parametrization import PointMassChain
 
@@ -421,7 +463,7 @@ def _run_excitation(
                 # The log's ground truth: identical for the three logs, so shown once.
                 if log_name != "exact":
                     continue
-                estimator: Any = None
+                estimator: DerivativeEstimator | str | None = None
             else:
                 estimator = _estimator(method, name, log.dt)
             row = _identify_row(robot, param, log, log_name, name, method, estimator, start, truth)
@@ -442,7 +484,7 @@ def run_paper(
     quick: bool = False,
     jobs: int = 1,
     progress: Callable[[PaperRow], None] | None = None,
-    on_filters: Callable[[tuple[float, ...], Any], None] | None = None,
+    on_filters: Callable[[tuple[float, ...], DifferentiationExperiment], None] | None = None,
 ) -> PaperResult:
     """Reproduce the paper's results (see the module docstring).
 
@@ -518,7 +560,7 @@ def run_paper(
     from dynid.parametrization import PointMassChain
 
     names = tuple(PointMassChain(_load_arm4()).names)
-    settings = {
+    settings: PaperSettings = {
         "seed": seed,
         "start_factor": start_factor,
         "quick": quick,
@@ -591,7 +633,7 @@ def tune_baselines(
         log = simulate(
             truth_robot, setpoint, spec.duration, measurement=Measurement(), seed=seed + 1
         )
-        trials: list[tuple[str, float, Any]] = [
+        trials: list[tuple[str, float, DerivativeEstimator]] = [
             ("savgol", m, SavitzkyGolay(m, 3, log.dt)) for m in SAVGOL_GRID
         ] + [("butterworth", hz, ButterworthDifference(hz, log.dt)) for hz in BUTTERWORTH_GRID]
         for method, setting, est in trials:

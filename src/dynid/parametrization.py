@@ -20,11 +20,17 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dynid.exceptions import InputError, ModelError
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+    from numpy.typing import ArrayLike
+
+    from dynid.robot import Robot
 
 __all__ = [
     "FRICTION_MODELS",
@@ -68,14 +74,14 @@ class Parametrization(abc.ABC):
         return len(self.names)
 
     @abc.abstractmethod
-    def from_model(self, model: Any) -> np.ndarray:
+    def from_model(self, model: pin.Model) -> np.ndarray:
         """Read θ from ``model``, shape (size,)."""
 
     @abc.abstractmethod
-    def apply(self, model: Any, theta: np.ndarray) -> None:
+    def apply(self, model: pin.Model, theta: np.ndarray) -> None:
         """Write θ into ``model`` in place (no URDF rebuild)."""
 
-    def check(self, theta: Any) -> np.ndarray:
+    def check(self, theta: ArrayLike) -> np.ndarray:
         """Return θ as a float array of shape (size,).
 
         Raises:
@@ -93,12 +99,12 @@ class Parametrization(abc.ABC):
             raise InputError(f"theta[{self.names[bad[0]]}] = {arr[bad[0]]} is not finite")
         return arr
 
-    def as_dict(self, theta: Any) -> dict[str, float]:
+    def as_dict(self, theta: ArrayLike) -> dict[str, float]:
         """θ as ``{name: value}``."""
         return dict(zip(self.names, self.check(theta).tolist(), strict=True))
 
 
-def _joint_ids(model: Any, joints: Sequence[str | int] | None) -> list[int]:
+def _joint_ids(model: pin.Model, joints: Sequence[str | int] | None) -> list[int]:
     """Pinocchio joint ids (1..njoints-1) of ``joints`` (names or ids); all joints if None."""
     if joints is None:
         return list(range(1, model.njoints))
@@ -118,7 +124,7 @@ def _joint_ids(model: Any, joints: Sequence[str | int] | None) -> list[int]:
     return ids
 
 
-def _body_name(model: Any, joint_id: int) -> str:
+def _body_name(model: pin.Model, joint_id: int) -> str:
     """Name of the body moved by joint ``joint_id``: its URDF child link (first BODY frame)."""
     import pinocchio as pin
 
@@ -128,7 +134,7 @@ def _body_name(model: Any, joint_id: int) -> str:
     return str(model.names[joint_id])
 
 
-def _is_prismatic(model: Any, joint_id: int) -> bool:
+def _is_prismatic(model: pin.Model, joint_id: int) -> bool:
     # Pinocchio's 1-DoF prismatic joints: JointModelPX/PY/PZ and JointModelPrismaticUnaligned.
     return str(model.joints[joint_id].shortname()).startswith("JointModelP")
 
@@ -162,7 +168,7 @@ class PointMassChain(Parametrization):
 
     def __init__(
         self,
-        robot: Any,
+        robot: Robot | pin.Model,
         bodies: Sequence[str | int] | None = None,
         axis: Sequence[float] = (1.0, 0.0, 0.0),
     ) -> None:
@@ -190,7 +196,7 @@ class PointMassChain(Parametrization):
             [model.inertias[j].toDynamicParameters() for j in range(1, model.njoints)]
         )
 
-    def _check_structure(self, model: Any) -> None:
+    def _check_structure(self, model: pin.Model) -> None:
         for j, children in zip(self.joint_ids, self._children, strict=True):
             inertia = model.inertias[j]
             c = np.asarray(inertia.lever, dtype=float)
@@ -225,13 +231,13 @@ class PointMassChain(Parametrization):
         """Slice of θ holding the lengths [m]."""
         return slice(len(self.joint_ids), 2 * len(self.joint_ids))
 
-    def from_model(self, model: Any) -> np.ndarray:
+    def from_model(self, model: pin.Model) -> np.ndarray:
         """Read θ = [masses [kg], lengths [m]] from ``model``."""
         masses = [model.inertias[j].mass for j in self.joint_ids]
         lengths = [float(np.asarray(model.inertias[j].lever) @ self.axis) for j in self.joint_ids]
         return np.array(masses + lengths, dtype=float)
 
-    def apply(self, model: Any, theta: Any) -> None:
+    def apply(self, model: pin.Model, theta: ArrayLike) -> None:
         """Write masses and lengths into ``model`` in place (inertias and child placements)."""
         import pinocchio as pin
 
@@ -244,7 +250,7 @@ class PointMassChain(Parametrization):
             for ch in children:
                 model.jointPlacements[ch].translation = lever
 
-    def standard_parameters(self, theta: Any) -> np.ndarray:
+    def standard_parameters(self, theta: ArrayLike) -> np.ndarray:
         r"""Standard inertial parameters of every body of the model for this θ.
 
         For a point mass m at c = l·a (about the joint frame origin):
@@ -305,7 +311,9 @@ class StandardInertial(Parametrization):
 
     linear = True
 
-    def __init__(self, robot: Any, armature: bool = False, friction: str = "none") -> None:
+    def __init__(
+        self, robot: Robot | pin.Model, armature: bool = False, friction: str = "none"
+    ) -> None:
         model = getattr(robot, "model", robot)
         if friction not in FRICTION_MODELS:
             raise InputError(
@@ -343,7 +351,7 @@ class StandardInertial(Parametrization):
         self.lower = np.array(lower)
         self.upper = np.full(len(names), np.inf)
 
-    def from_model(self, model: Any) -> np.ndarray:
+    def from_model(self, model: pin.Model) -> np.ndarray:
         """Read θ from ``model`` (inertias, then armature, damping, friction as configured)."""
         parts = [
             np.concatenate(
@@ -358,7 +366,7 @@ class StandardInertial(Parametrization):
             parts.append(np.asarray(model.friction, dtype=float))
         return np.concatenate(parts)
 
-    def apply(self, model: Any, theta: Any) -> None:
+    def apply(self, model: pin.Model, theta: ArrayLike) -> None:
         """Write θ into ``model`` in place.
 
         Raises:
@@ -395,7 +403,7 @@ class StandardInertial(Parametrization):
 
 
 def perturb_bodies(
-    model: Any,
+    model: pin.Model,
     *,
     seed: int = 0,
     mass: float = 0.3,

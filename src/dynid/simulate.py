@@ -78,7 +78,7 @@ def default_setpoint(
     duration: float = 20.0,
     *,
     seed: int = 0,
-    **options: Any,
+    **options: JointValues | None,
 ) -> Setpoint:
     """The default excitation of ``dynid simulate``: ``"steps"`` or ``"fourier"``.
 
@@ -302,7 +302,7 @@ def simulate(
     t = np.arange(samples) * dt
     if measurement.is_exact:
         q_meas, tau_meas = q_true.copy(), tau_true.copy()
-        minfo: dict[str, Any] = {"bits": 0, "exact": True}
+        minfo: dict[str, Any] = {"bits": 0, "exact": True}  # JSON-able
     else:
         q_meas, tau_meas, minfo = measurement.apply(robot, q_true, tau_true, seed)
     wall_sim = time.perf_counter() - wall0

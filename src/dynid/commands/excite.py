@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
 
 # The design's defaults come from dynid._excite_defaults, which imports nothing: importing any
 # module of the dynid.excite package would run its face (numpy and every module of the design),
@@ -40,7 +39,7 @@ from dynid.exceptions import InputError
 __all__ = ["register", "run"]
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``excite`` subcommand."""
     p = subparsers.add_parser(
         "excite",

@@ -12,10 +12,16 @@ import argparse
 import json
 import math
 import textwrap
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from dynid.exceptions import InputError
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from dynid.experiments.differentiation import DifferentiationExperiment
 
 __all__ = ["register", "run"]
 
@@ -23,7 +29,7 @@ FIG1 = "fig1_frequency_response.png"
 FIG2 = "fig2_boundary_effect.png"
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``filters`` subcommand to the ``dynid`` parser."""
     parser = subparsers.add_parser(
         "filters",
@@ -50,7 +56,9 @@ def _pct(value: float) -> str:
     return f"{100 * value:.3g} %"
 
 
-def format_report(errors: Any, experiment: Any) -> str:
+def format_report(
+    errors: Sequence[float] | np.ndarray, experiment: DifferentiationExperiment
+) -> str:
     """The text printed by ``dynid filters``."""
     from dynid.experiments.differentiation import PAPER_APPROXIMATION_ERRORS
 

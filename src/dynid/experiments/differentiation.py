@@ -24,6 +24,7 @@ from dynid.exceptions import FilterConfigError
 from dynid.filters.base import DerivativeEstimator
 from dynid.filters.baselines import ButterworthDifference, FiniteDifference
 from dynid.filters.regression import RegressionFilter
+from dynid.filters.windows import WindowSpec
 
 __all__ = [
     "PAPER_APPROXIMATION_ERRORS",
@@ -51,7 +52,7 @@ ERROR_DEFINITION = (
 def approximation_errors(
     half_width: int = 100,
     order: int = 3,
-    window: Any = "harris",
+    window: WindowSpec = "harris",
     dt: float = 1e-3,
     omega: float = 10.0,
 ) -> np.ndarray:

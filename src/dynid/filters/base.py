@@ -11,18 +11,21 @@ from __future__ import annotations
 import abc
 import math
 import numbers
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
 from dynid.exceptions import FilterConfigError, SignalError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["DerivativeEstimator", "check_dt", "check_order"]
 
 _E = TypeVar("_E", bound="DerivativeEstimator")
 
 
-def check_order(order: Any, *, name: str = "order", minimum: int = 0) -> int:
+def check_order(order: int, *, name: str = "order", minimum: int = 0) -> int:
     """Return ``order`` as an int; raise :class:`FilterConfigError` unless an int >= minimum."""
     if isinstance(order, bool) or not isinstance(order, numbers.Integral):
         raise FilterConfigError(f"{name} must be an integer >= {minimum}, got {order!r}")
@@ -31,7 +34,7 @@ def check_order(order: Any, *, name: str = "order", minimum: int = 0) -> int:
     return int(order)
 
 
-def check_dt(dt: Any) -> float:
+def check_dt(dt: float) -> float:
     """Return the sampling period ``dt`` [s] as a float, or raise if it is not finite and > 0."""
     try:
         value = float(dt)
@@ -87,7 +90,7 @@ class DerivativeEstimator(abc.ABC):
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name}, dt={self.dt:g} s>"
 
-    def apply(self, x: Any, axis: int = 0) -> np.ndarray:
+    def apply(self, x: ArrayLike, axis: int = 0) -> np.ndarray:
         """Estimate the derivatives 0..order of ``x`` along ``axis``.
 
         Args:
@@ -127,7 +130,7 @@ class DerivativeEstimator(abc.ABC):
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
         """Filter float64 ``rows`` (C × N, any strides) into ``out`` (order + 1, C, N), a view."""
 
-    def _check_signal(self, x: Any, axis: Any) -> tuple[np.ndarray, int]:
+    def _check_signal(self, x: ArrayLike, axis: int) -> tuple[np.ndarray, int]:
         if np.iscomplexobj(x):
             raise SignalError("signal is complex; pass real samples (filter .real and .imag apart)")
         try:

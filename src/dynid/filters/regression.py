@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.fft as sfft
@@ -37,6 +37,9 @@ from numpy.polynomial import legendre as npleg
 from dynid.exceptions import FilterConfigError, SignalError
 from dynid.filters.base import DerivativeEstimator, check_dt, check_order
 from dynid.filters.windows import WindowSpec, window_name, window_weights
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["EDGE_MODES", "METHODS", "RegressionFilter"]
 
@@ -219,7 +222,9 @@ class RegressionFilter(DerivativeEstimator):
         dt: float,
         window: WindowSpec = "harris",
         edges: str = "truncated",
-        **kwargs: Any,
+        *,
+        method: str = "auto",
+        workers: int | None = None,
     ) -> RegressionFilter:
         """Filter whose window spans ``seconds`` [s]: 2T = 2MΔ, so M = round(seconds / (2 dt)).
 
@@ -229,7 +234,8 @@ class RegressionFilter(DerivativeEstimator):
             dt: sampling period Δ [s].
             window: weighting function (see the class).
             edges: edge treatment (see the class).
-            **kwargs: ``method``, ``workers``.
+            method: as in the class.
+            workers: as in the class.
 
         Raises:
             FilterConfigError: ``seconds`` not positive or shorter than two sampling periods.
@@ -247,7 +253,9 @@ class RegressionFilter(DerivativeEstimator):
                 f"window of {span:g} s is shorter than 2 sampling periods ({2 * dt:g} s); "
                 "use a longer window"
             )
-        return cls(half_width, order, window=window, dt=dt, edges=edges, **kwargs)
+        return cls(
+            half_width, order, window=window, dt=dt, edges=edges, method=method, workers=workers
+        )
 
     def with_dt(self, dt: float) -> RegressionFilter:
         """The same filter (half-width in samples, window, order) for another period ``dt`` [s].
@@ -356,7 +364,7 @@ class RegressionFilter(DerivativeEstimator):
         self._apply_interior(rows, out)
         return np.moveaxis(out[:, :, m_half : n_samples - m_half], 2, 1)
 
-    def frequency_response(self, omega: Any) -> np.ndarray:
+    def frequency_response(self, omega: ArrayLike) -> np.ndarray:
         r"""Transmittance G(ω) of eq. (18), :math:`G_i(\omega) = \sum_m h_i[m] e^{i\omega\Delta m}`.
 
         For :math:`x(t) = e^{i\omega t}` the interior output is :math:`a_i[k] = G_i(\omega)
@@ -373,7 +381,7 @@ class RegressionFilter(DerivativeEstimator):
         phase = np.exp(1j * self.dt * np.outer(m, w))
         return self._kernels @ phase
 
-    def ideal_response(self, omega: Any) -> np.ndarray:
+    def ideal_response(self, omega: ArrayLike) -> np.ndarray:
         r"""Ideal differentiators :math:`(i\omega)^i`, i = 0..order (shape as frequency_response).
 
         Args:

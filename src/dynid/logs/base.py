@@ -4,11 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from dynid.exceptions import JointMismatchError, LogFormatError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["SIGNALS", "Log"]
 
@@ -16,7 +19,9 @@ __all__ = ["SIGNALS", "Log"]
 SIGNALS = ("q", "tau", "dq", "ddq", "q_true", "tau_true")
 
 
-def _as_matrix(name: str, value: Any, shape: tuple[int, int], source: str | None) -> np.ndarray:
+def _as_matrix(
+    name: str, value: ArrayLike, shape: tuple[int, int], source: str | None
+) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 1 and shape[1] == 1:
         arr = arr[:, None]
@@ -55,7 +60,7 @@ class Log:
     q_true: np.ndarray | None = None
     tau_true: np.ndarray | None = None
     source: str | None = None
-    meta: dict[str, Any] = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)  # JSON-able, free-form
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=float).reshape(-1)

@@ -13,7 +13,6 @@ from __future__ import annotations
 import os
 import zipfile
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -38,7 +37,7 @@ def _numeric(name: str, arr: np.ndarray, source: str) -> np.ndarray:
 
 def _load(path: Path, source: str) -> dict[str, np.ndarray]:
     try:
-        archive: Any = np.load(path, allow_pickle=False)
+        archive: np.lib.npyio.NpzFile | np.ndarray = np.load(path, allow_pickle=False)
     except FileNotFoundError:
         raise LogFormatError(f"{source}: no such file", file=source) from None
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:

@@ -27,7 +27,7 @@ import tempfile
 from collections import Counter
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -35,12 +35,20 @@ from dynid.exceptions import DynidError, InputError, JointMismatchError, LogForm
 from dynid.logs._checks import check_finite, check_increasing
 from dynid.logs.base import Log
 
+if TYPE_CHECKING:
+    from rosbags.highlevel import AnyReader
+    from rosbags.interfaces import Connection
+
 __all__ = ["JOINT_STATE", "read_rosbag", "write_rosbag"]
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 Stamps = Literal["auto", "header", "bag"]
 
-Row = tuple[int, int, tuple[str, ...], Any, Any, Any]  # stamp, bag time, names, pos, vel, eff
+# A message's position, velocity or effort array: a tuple from the fast decoder, a numpy array
+# from rosbags.
+Values = Sequence[float] | np.ndarray
+# header stamp [ns], bag time [ns], joint names, positions, velocities, efforts
+Row = tuple[int, int, tuple[str, ...], Values, Values, Values]
 _U32 = struct.Struct("<I")
 _STAMP2 = struct.Struct("<iI")
 _STAMP1 = struct.Struct("<III")
@@ -52,7 +60,7 @@ def _magic(path: Path) -> bytes:
 
 
 @contextlib.contextmanager
-def _open(path: Path, source: str) -> Iterator[Any]:
+def _open(path: Path, source: str) -> Iterator[AnyReader]:
     """Open ``path`` with AnyReader, turning any failure into a one-line LogFormatError."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
@@ -152,7 +160,7 @@ def read_rosbag(
     return _assemble(rows, source, kind, topic, joints, stamps)
 
 
-def _fast_decoder(reader: Any) -> Any:
+def _fast_decoder(reader: AnyReader) -> _Decoder | None:
     """A decoder of raw JointState messages, faster than rosbags' generic one, or None.
 
     Used only when the bag's JointState, Header and Time definitions are the standard ones; the
@@ -198,7 +206,9 @@ class _Decoder:
             fmt = self.doubles.setdefault(count, struct.Struct(f"<{count}d"))
         return fmt.unpack_from(buf, off), off + 8 * count
 
-    def __call__(self, raw: bytes, bag_ns: int, names_cache: dict) -> Row:
+    def __call__(
+        self, raw: bytes, bag_ns: int, names_cache: dict[tuple[str, ...], tuple[str, ...]]
+    ) -> Row:
         if self.ros2:
             if raw[:2] != b"\x00\x01":
                 raise ValueError("not little-endian CDR")
@@ -243,7 +253,7 @@ def _same(a: Row, b: Row) -> bool:
     )
 
 
-def _connections(reader: Any, topic: str | None, source: str) -> list[Any]:
+def _connections(reader: AnyReader, topic: str | None, source: str) -> list[Connection]:
     states = sorted({c.topic for c in reader.connections if c.msgtype == JOINT_STATE})
     if topic is None:
         if len(states) != 1:
@@ -466,7 +476,7 @@ def write_rosbag(
     try:
         target = tmpdir / path.name
         if storage == "ros1":
-            writer: Any = Writer1(target)
+            writer: Writer1 | Writer = Writer1(target)
         else:
             plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
             writer = Writer(target, version=9, storage_plugin=plugin)

@@ -8,10 +8,13 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from dynid._io import atomic_path
 from dynid.exceptions import InputError, MissingDependencyError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["FORMATS", "new_figure", "save_figure"]
 
@@ -19,7 +22,7 @@ __all__ = ["FORMATS", "new_figure", "save_figure"]
 FORMATS = (".png", ".svg", ".pdf")
 
 
-def new_figure(width: float, height: float) -> Any:
+def new_figure(width: float, height: float) -> Figure:
     """A matplotlib ``Figure`` of ``width`` × ``height`` inches with constrained layout.
 
     Raises:
@@ -34,7 +37,7 @@ def new_figure(width: float, height: float) -> Any:
     return Figure(figsize=(width, height), layout="constrained")
 
 
-def save_figure(fig: Any, path: str | os.PathLike[str] | None) -> Path | None:
+def save_figure(fig: Figure, path: str | os.PathLike[str] | None) -> Path | None:
     """Write ``fig`` to ``path`` (PNG, SVG or PDF by suffix), atomically; do nothing for None.
 
     Raises:

@@ -15,12 +15,17 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dynid.exceptions import InputError
 from dynid.plots._figure import new_figure, save_figure
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from numpy.typing import ArrayLike
 
 __all__ = ["plot_method_errors", "plot_parameters", "plot_torque_fit"]
 
@@ -30,13 +35,13 @@ def _rms(x: np.ndarray) -> float:
 
 
 def plot_torque_fit(
-    fits: Mapping[str, tuple[Any, Any, Any]],
+    fits: Mapping[str, tuple[ArrayLike, ArrayLike, ArrayLike]],
     joint_names: Sequence[str],
     *,
     units: Sequence[str] | str = "N·m",
     path: str | os.PathLike[str] | None = None,
     title: str | None = None,
-) -> Any:
+) -> Figure:
     """Measured and predicted torques of every joint, with residuals, for each data set.
 
     One column per data set (e.g. ``"training"``, ``"validation"``); per joint a torque axes
@@ -80,10 +85,10 @@ def plot_torque_fit(
     cols = len(data)
     fig = new_figure(4.6 * cols + 0.6, 2.3 * n + 0.6)
     grid = fig.add_gridspec(2 * n, cols, height_ratios=[3, 1] * n)
-    first_torque: list[Any] = [None] * n
+    first_torque: list[Axes | None] = [None] * n
     for c, (label, (t, meas, pred)) in enumerate(data.items()):
         res = meas - pred
-        above: Any = None
+        above: Axes | None = None
         for j in range(n):
             ax = fig.add_subplot(grid[2 * j, c], sharex=above, sharey=first_torque[j])
             first_torque[j] = first_torque[j] or ax
@@ -120,15 +125,15 @@ def plot_torque_fit(
 
 def plot_parameters(
     names: Sequence[str],
-    identified: Any,
+    identified: ArrayLike,
     *,
-    reference: Any | None = None,
-    std: Any | None = None,
+    reference: ArrayLike | None = None,
+    std: ArrayLike | None = None,
     units: Sequence[str] | None = None,
     sigma: float = 2.0,
     path: str | os.PathLike[str] | None = None,
     title: str | None = None,
-) -> Any:
+) -> Figure:
     """Identified parameters with error bars against reference values, one small panel each.
 
     Parameters differ in unit and magnitude (kg, m, kg·m²) and may be zero, so each gets its own
@@ -197,13 +202,13 @@ def plot_parameters(
 
 
 def plot_method_errors(
-    errors: Mapping[str, Any],
+    errors: Mapping[str, ArrayLike],
     parameter_names: Sequence[str],
     *,
     log_scale: bool = True,
     path: str | os.PathLike[str] | None = None,
     title: str | None = None,
-) -> Any:
+) -> Figure:
     """Relative parameter errors per derivative method, as grouped bars.
 
     Args:
@@ -244,7 +249,7 @@ def plot_method_errors(
     return fig
 
 
-def _vector(name: str, values: Any, length: int) -> np.ndarray:
+def _vector(name: str, values: ArrayLike, length: int) -> np.ndarray:
     arr = np.asarray(values, dtype=float).reshape(-1)
     if arr.size != length:
         raise InputError(f"{name}: {arr.size} values for {length} parameters")

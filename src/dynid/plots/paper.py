@@ -11,11 +11,16 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dynid.exceptions import InputError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from dynid.paper import PaperResult
 
 __all__ = [
     "ERRORS",
@@ -33,7 +38,7 @@ ERRORS = "parameter_errors_{excitation}.png"
 PAPER_NOISY = ("filters, noise", "finite differences, noise")
 
 
-def method_errors(result: Any, excitation: str) -> tuple[str, dict[str, np.ndarray]]:
+def method_errors(result: PaperResult, excitation: str) -> tuple[str, dict[str, np.ndarray]]:
     """Relative parameter errors (θ̂ − θ)/θ per method on the noisiest log of ``excitation``.
 
     Args:
@@ -69,8 +74,8 @@ def method_errors(result: Any, excitation: str) -> tuple[str, dict[str, np.ndarr
 
 
 def plot_paper_errors(
-    result: Any, excitation: str, path: str | os.PathLike[str] | None = None
-) -> Any:
+    result: PaperResult, excitation: str, path: str | os.PathLike[str] | None = None
+) -> Figure:
     """Bars of |relative parameter error| [%] per method (see :func:`method_errors`).
 
     Returns:
@@ -91,7 +96,7 @@ def plot_paper_errors(
     return fig
 
 
-def write_paper_figures(result: Any, directory: str | os.PathLike[str]) -> list[Path]:
+def write_paper_figures(result: PaperResult, directory: str | os.PathLike[str]) -> list[Path]:
     """Write Fig. 1, and Fig. 4 and the parameter errors of every excitation, into ``directory``.
 
     The directory is created if missing (its parent must exist). Files are PNG, written

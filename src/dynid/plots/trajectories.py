@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,6 +16,10 @@ from dynid.exceptions import InputError
 from dynid.logs.base import Log
 from dynid.plots._figure import new_figure, save_figure
 from dynid.robot import Robot
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 __all__ = ["QUANTITIES", "plot_waveforms"]
 
@@ -58,7 +62,7 @@ def plot_waveforms(
     limits: bool = True,
     path: str | os.PathLike[str] | None = None,
     title: str | None = None,
-) -> Any:
+) -> Figure:
     """Plot the log's joint signals against time: one axes per quantity, one line per joint.
 
     With the default ``quantities=("q",)`` this is the paper's Fig. 4 (waveforms of the joint
@@ -119,7 +123,7 @@ def plot_waveforms(
     return fig
 
 
-def _draw_limits(ax: Any, robot: Robot, values: np.ndarray) -> None:
+def _draw_limits(ax: Axes, robot: Robot, values: np.ndarray) -> None:
     """Dotted limit lines in each joint's colour, without widening the data's y-range."""
     finite = values[np.isfinite(values)]
     if finite.size == 0:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -36,6 +36,10 @@ from dynid.viz.scene import (
     load_scene,
     quaternions_from_rotations,
 )
+
+if TYPE_CHECKING:
+    import meshcat.animation
+    import meshcat.visualizer
 
 __all__ = ["animate", "frame_indices", "thin_keyframes", "write_html"]
 
@@ -156,8 +160,8 @@ def _continuous(quat: np.ndarray) -> np.ndarray:
 
 
 def _add_tracks(
-    anim: Any,
-    viewer: Any,
+    anim: meshcat.animation.Animation,
+    viewer: meshcat.visualizer.Visualizer,
     scene: RobotScene,
     robot: Robot,
     log: Log,
@@ -260,7 +264,13 @@ def write_html(
     path: str | os.PathLike[str],
     *,
     inputs: Sequence[str | os.PathLike[str]] = (),
-    **kwargs: Any,
+    fps: float = 30.0,
+    compare: Log | None = None,
+    thin: float = DEFAULT_THIN,
+    ghost_color: Sequence[float] = GHOST_COLOR,
+    play: bool = True,
+    title: str | None = None,
+    mesh_files: bool = False,
 ) -> Path:
     """Write :func:`animate`'s page to ``path``, atomically.
 
@@ -269,14 +279,30 @@ def write_html(
         log: the log to play.
         path: the ``.html`` file to write.
         inputs: input files that ``path`` must not overwrite.
-        **kwargs: passed to :func:`animate` (``fps``, ``compare``, ``thin``, ...).
+        fps: as in :func:`animate`.
+        compare: as in :func:`animate`.
+        thin: as in :func:`animate`.
+        ghost_color: as in :func:`animate`.
+        play: as in :func:`animate`.
+        title: as in :func:`animate`.
+        mesh_files: as in :func:`animate`.
 
     Returns:
         The path written.
     """
     path = Path(path)
     check_not_input(path, inputs)
-    html = animate(robot, log, **kwargs)
+    html = animate(
+        robot,
+        log,
+        fps=fps,
+        compare=compare,
+        thin=thin,
+        ghost_color=ghost_color,
+        play=play,
+        title=title,
+        mesh_files=mesh_files,
+    )
     with atomic_path(path) as tmp:
         tmp.write_text(html, encoding="utf-8")
     return path

@@ -18,15 +18,24 @@ import sys
 import threading
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import IO, Any
+from types import ModuleType
+from typing import IO, TYPE_CHECKING, ParamSpec, TypeVar
 
 import numpy as np
 
 from dynid.exceptions import MissingDependencyError, ModelError, SignalError, VisualizationError
 from dynid.logs.base import Log
 from dynid.robot import Robot
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+    import zmq
+    from pinocchio.visualize import MeshcatVisualizer
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
 
 __all__ = [
     "GHOST_COLOR",
@@ -64,7 +73,7 @@ runpy.run_module("meshcat.servers.zmqserver", run_name="__main__", alter_sys=Tru
 """
 
 
-def import_meshcat() -> Any:
+def import_meshcat() -> ModuleType:
     """Import meshcat, or say how to install it.
 
     Raises:
@@ -111,7 +120,7 @@ class MeshcatServer:
         import zmq
 
         self._proc: subprocess.Popen[bytes] | None = None
-        self._socket: Any = None
+        self._socket: zmq.Socket | None = None
         self._drains: list[threading.Thread] = []
         try:
             self._proc = _start_server(meshcat)
@@ -152,7 +161,7 @@ class MeshcatServer:
         """Whether the server process is still alive."""
         return self._proc is not None and self._proc.poll() is None
 
-    def request(self, func: Any, *args: Any, **kwargs: Any) -> Any:
+    def request(self, func: Callable[_P, _R], *args: _P.args, **kwargs: _P.kwargs) -> _R:
         """Call ``func(*args, **kwargs)``, which talks to the server, turning timeouts into errors.
 
         Raises:
@@ -193,7 +202,7 @@ class MeshcatServer:
         self.close()
 
 
-def _start_server(meshcat: Any) -> subprocess.Popen[bytes]:
+def _start_server(meshcat: ModuleType) -> subprocess.Popen[bytes]:
     """Start meshcat's server under ``_LAUNCHER``, in a session of its own like meshcat does.
 
     Its own session keeps a terminal's Ctrl-C away from it: the owner decides when it ends.
@@ -292,7 +301,7 @@ def joint_positions(robot: Robot, log: Log) -> np.ndarray:
     return q
 
 
-def visual_model(robot: Robot) -> Any:
+def visual_model(robot: Robot) -> pin.GeometryModel:
     """The robot's visual ``GeometryModel``, with loading failures as :class:`ModelError`."""
     try:
         return robot.visual_model
@@ -352,7 +361,9 @@ def quaternions_from_rotations(rot: np.ndarray) -> np.ndarray:
     return q.reshape(*rot.shape[:-2], 4)
 
 
-def geometry_poses(robot: Robot, q: np.ndarray, geometry: Any | None = None) -> np.ndarray:
+def geometry_poses(
+    robot: Robot, q: np.ndarray, geometry: pin.GeometryModel | None = None
+) -> np.ndarray:
     """Unscaled world placements ``oMg`` of every visual geometry, by forward kinematics.
 
     Args:
@@ -392,8 +403,8 @@ class RobotScene:
         scales: scale set on each node, shape (G, 3) (1 where the mesh vertices include it).
     """
 
-    visualizer: Any
-    geometry: Any
+    visualizer: MeshcatVisualizer
+    geometry: pin.GeometryModel
     nodes: tuple[str, ...]
     root: str
     scales: np.ndarray
@@ -453,7 +464,7 @@ def load_scene(
     return RobotScene(visualizer=viz, geometry=geom, nodes=nodes, root=root, scales=scales)
 
 
-def _visual_type() -> Any:
+def _visual_type() -> pin.GeometryType:
     import pinocchio as pin
 
     return pin.GeometryType.VISUAL
