@@ -342,8 +342,8 @@ def test_worker_processes_give_the_serial_rows():
 
 
 def test_markdown_table_lists_every_row(tmp_path):
-    from dynid.commands.paper import markdown_table
     from dynid.paper import run_paper
+    from dynid.paper_tables import markdown_table
 
     result = run_paper(
         quick=True, excitations=("fourier",), logs=("exact",), methods=("exact-derivatives",)
