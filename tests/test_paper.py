@@ -332,13 +332,15 @@ def test_worker_processes_give_the_serial_rows():
         "quick": True,
     }
     serial = run_paper(**kwargs)
-    parallel = run_paper(jobs=2, **kwargs)
+    streamed = []
+    parallel = run_paper(jobs=2, progress=streamed.append, **kwargs)
+    assert streamed == list(parallel.rows)  # in table order, each once
     assert [(r.excitation, r.method) for r in parallel.rows] == [
         (e, m) for e in ("steps", "fourier") for m in ("exact-derivatives", "butterworth")
     ]
     for a, b in zip(serial.rows, parallel.rows, strict=True):
         np.testing.assert_array_equal(a.theta, b.theta)
-    assert set(parallel.logs) == {"steps", "fourier"}
+    assert list(parallel.logs) == ["steps", "fourier"]
 
 
 def test_markdown_table_lists_every_row(tmp_path):
@@ -353,3 +355,12 @@ def test_markdown_table_lists_every_row(tmp_path):
     assert lines[0].startswith("| excitation | log | method (setting) | m1")
     assert len(lines) == 2 + 1 + 3 + len(result.rows)
     assert "exact-derivatives" in lines[-1] and "fourier" in lines[-1]
+
+
+def test_default_jobs_are_the_usable_cpus_capped():
+    import os
+
+    from dynid.commands.paper import MAX_DEFAULT_JOBS, default_jobs
+
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    assert default_jobs() == max(1, min(cpus or 1, MAX_DEFAULT_JOBS))

@@ -439,39 +439,156 @@ def _identification_robot(start: np.ndarray) -> tuple[Robot, PointMassChain]:
     return robot, param
 
 
-def _run_excitation(
-    name: str,
+def _plan(logs: Sequence[str], methods: Sequence[str]) -> list[tuple[str, str]]:
+    """The (log, method) rows of one excitation, in table order."""
+    # The exact derivatives are the logs' ground truth, identical for the three logs: shown once.
+    return [
+        (log, method)
+        for log in logs
+        for method in methods
+        if method != "exact-derivatives" or log == "exact"
+    ]
+
+
+def _simulate(name: str, quick: bool, seed: int, logs: Sequence[str]) -> dict[str, Log]:
+    return make_logs(_load_arm4(), excitation_spec(name, quick), seed=seed, logs=logs)
+
+
+def _row(start_factor: float, log: Log, log_name: str, excitation: str, method: str) -> PaperRow:
+    """One row of the table, identified from ``start_factor`` × θ."""
+    truth = np.asarray(THETA_TRUE)
+    start = start_factor * truth
+    robot, param = _identification_robot(start)
+    estimator = None if method == "exact-derivatives" else _estimator(method, excitation, log.dt)
+    return _identify_row(robot, param, log, log_name, excitation, method, estimator, start, truth)
+
+
+def _start_worker() -> None:
+    """Ignore Ctrl-C in the workers: the parent process stops them (see :func:`_run_parallel`)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _shown(measured: Mapping[str, Log]) -> Log:
+    """The log of an excitation that Fig. 4 shows: the noisy one if it was made."""
+    return measured.get("quantized+noise") or next(iter(measured.values()))
+
+
+def _run_serial(
+    excitations: Sequence[str],
     *,
     quick: bool,
     seed: int,
     logs: Sequence[str],
     methods: Sequence[str],
     start_factor: float,
-    progress: Callable[[PaperRow], None] | None = None,
-) -> tuple[list[PaperRow], Log]:
-    truth_robot = _load_arm4()
-    spec = excitation_spec(name, quick)
-    measured = make_logs(truth_robot, spec, seed=seed, logs=logs)
-    truth = np.asarray(THETA_TRUE)
-    start = start_factor * truth
-    robot, param = _identification_robot(start)
-    rows = []
-    for log_name in logs:
-        log = measured[log_name]
-        for method in methods:
-            if method == "exact-derivatives":
-                # The log's ground truth: identical for the three logs, so shown once.
-                if log_name != "exact":
-                    continue
-                estimator: DerivativeEstimator | str | None = None
-            else:
-                estimator = _estimator(method, name, log.dt)
-            row = _identify_row(robot, param, log, log_name, name, method, estimator, start, truth)
-            rows.append(row)
+    progress: Callable[[PaperRow], None] | None,
+) -> tuple[list[PaperRow], dict[str, Log]]:
+    rows, shown = [], {}
+    for name in excitations:
+        measured = _simulate(name, quick, seed, logs)
+        shown[name] = _shown(measured)
+        for log_name, method in _plan(logs, methods):
+            rows.append(_row(start_factor, measured[log_name], log_name, name, method))
             if progress is not None:
-                progress(row)
-    shown = measured.get("quantized+noise") or next(iter(measured.values()))
+                progress(rows[-1])
     return rows, shown
+
+
+def _run_parallel(
+    excitations: Sequence[str],
+    *,
+    jobs: int,
+    quick: bool,
+    seed: int,
+    logs: Sequence[str],
+    methods: Sequence[str],
+    start_factor: float,
+    progress: Callable[[PaperRow], None] | None,
+    before_rows: Callable[[], None],
+) -> tuple[list[PaperRow], dict[str, Log]]:
+    """The simulations and rows on this process and ``jobs - 1`` spawned workers.
+
+    Tasks are taken in order of cost: the simulations, then the rows of the automatic filter
+    choice (each several times the cost of any other row), then the rest, so that the cheap rows
+    fill in at the end. This process works too (it has imported everything already; a worker
+    costs about 2.7 s of CPU in imports): it runs ``before_rows`` while the first worker starts,
+    then takes the next task itself whenever every worker has one, queueing a second one for
+    each worker before it starts (none waits for this process). Rows are reported to
+    ``progress`` in table order. On any error or Ctrl-C the workers are killed before it
+    propagates (no process outlives the call).
+    """
+    import concurrent.futures
+    import multiprocessing
+
+    plan = [(e, log, m) for e in excitations for log, m in _plan(logs, methods)]
+    # Row indices by priority; a task is an excitation to simulate or the index of a row.
+    priority = sorted(range(len(plan)), key=lambda i: plan[i][2] != "regressive-harris")
+    ready: list[str | int] = list(excitations)
+    measured: dict[str, dict[str, Log]] = {}
+    rows: dict[int, PaperRow] = {}
+    shown: list[PaperRow] = []
+
+    def call(task: str | int) -> tuple[Callable[..., dict[str, Log] | PaperRow], tuple]:
+        if isinstance(task, str):
+            return _simulate, (task, quick, seed, logs)
+        e, log_name, method = plan[task]
+        return _row, (start_factor, measured[e][log_name], log_name, e, method)
+
+    def done(task: str | int, value: dict[str, Log] | PaperRow) -> None:
+        if isinstance(value, PaperRow):
+            rows[int(task)] = value
+        else:
+            measured[str(task)] = value
+            ready.extend(i for i in priority if plan[i][0] == task)
+            ready.sort(key=lambda t: -1 if isinstance(t, str) else priority.index(t))
+        while len(shown) in rows:
+            shown.append(rows[len(shown)])
+            if progress is not None:
+                progress(shown[-1])
+
+    workers = min(jobs - 1, len(plan) + len(excitations))
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_start_worker
+    ) as pool:
+        flight: dict[concurrent.futures.Future[dict[str, Log] | PaperRow], str | int] = {}
+
+        def fill(depth: int) -> None:
+            while ready and len(flight) < depth * workers:
+                task = ready.pop(0)
+                func, arguments = call(task)
+                flight[pool.submit(func, *arguments)] = task
+
+        def collect(block: bool) -> None:
+            finished, _ = concurrent.futures.wait(
+                list(flight), timeout=None if block else 0, return_when="FIRST_COMPLETED"
+            )
+            for future in finished:
+                done(flight.pop(future), future.result())
+
+        try:
+            fill(1)
+            before_rows()
+            while len(shown) < len(plan):
+                collect(block=False)
+                fill(1)
+                if ready:
+                    task = ready.pop(0)
+                    fill(2)  # the workers' next tasks, while this process is busy
+                    func, arguments = call(task)
+                    done(task, func(*arguments))
+                elif flight:
+                    collect(block=True)
+        except BaseException:
+            # Rows already running would otherwise be waited for (several seconds each).
+            procs = getattr(pool, "_processes", None) or {}
+            for proc in list(procs.values()):
+                proc.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+    return shown, {e: _shown(measured[e]) for e in excitations}
 
 
 def run_paper(
@@ -495,8 +612,10 @@ def run_paper(
         seed: seed of the set-point and of the measurement noise.
         start_factor: the solver starts at ``start_factor`` × θ on every parameter (> 0).
         quick: half-length logs (for tests; the README reports the full run).
-        jobs: worker processes (one excitation each); 1 runs everything in this process.
-        progress: called with every row as soon as it is computed (serial runs only).
+        jobs: worker processes sharing out the simulations and the rows; 1 runs everything in
+            this process. The rows are the same either way (each is computed alone).
+        progress: called with every row in table order, as soon as it and the rows before it
+            are computed.
         on_filters: called with the filter errors [%] and the sin(10 t) experiment as soon as
             they are computed, before the identifications.
 
@@ -537,26 +656,25 @@ def run_paper(
         "logs": logs,
         "methods": methods,
         "start_factor": start_factor,
+        "progress": progress,
     }
-    filter_errors = tuple(100.0 * float(v) for v in approximation_errors())
-    experiment = run_differentiation_experiment(duration=5.0 if quick else 10.0)
-    if on_filters is not None:
-        on_filters(filter_errors, experiment)
-    outputs: dict[str, tuple[list[PaperRow], Log]] = {}
-    if jobs > 1 and len(excitations) > 1:
-        import concurrent.futures
-        import multiprocessing
+    filter_errors: tuple[float, ...] = ()
+    experiment: DifferentiationExperiment | None = None
 
-        ctx = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(
-            max_workers=min(jobs, len(excitations)), mp_context=ctx
-        ) as pool:
-            futures = {e: pool.submit(_run_excitation, e, **options) for e in excitations}
-            outputs = {e: f.result() for e, f in futures.items()}
+    def filters() -> None:
+        nonlocal filter_errors, experiment
+        filter_errors = tuple(100.0 * float(v) for v in approximation_errors())
+        experiment = run_differentiation_experiment(duration=5.0 if quick else 10.0)
+        if on_filters is not None:
+            on_filters(filter_errors, experiment)
+
+    if jobs > 1:
+        found, shown = _run_parallel(excitations, jobs=jobs, before_rows=filters, **options)
     else:
-        for e in excitations:
-            outputs[e] = _run_excitation(e, progress=progress, **options)
-    rows = tuple(r for e in excitations for r in outputs[e][0])
+        filters()
+        found, shown = _run_serial(excitations, **options)
+    assert experiment is not None
+    rows = tuple(found)
     from dynid.parametrization import PointMassChain
 
     names = tuple(PointMassChain(_load_arm4()).names)
@@ -578,7 +696,7 @@ def run_paper(
         differentiation=experiment,
         rows=rows,
         excitations={e: excitation_spec(e, quick) for e in excitations},
-        logs={e: outputs[e][1] for e in excitations},
+        logs=shown,
         settings=settings,
         seconds=time.perf_counter() - t0,
     )

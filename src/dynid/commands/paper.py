@@ -31,6 +31,21 @@ if TYPE_CHECKING:
 
 __all__ = ["register", "run"]
 
+#: Most worker processes by default: the rows of the automatic filter choice (six in the full
+#: table) take most of the time, and each worker costs its own imports.
+MAX_DEFAULT_JOBS = 6
+
+
+def default_jobs() -> int:
+    """Worker processes of ``dynid paper`` without ``--jobs``: one per usable CPU, at most 6."""
+    import os
+
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cpus = os.cpu_count() or 1
+    return max(1, min(cpus, MAX_DEFAULT_JOBS))
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``paper`` subcommand to the ``dynid`` parser."""
@@ -82,9 +97,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--jobs",
         type=int,
-        default=1,
+        default=None,
         metavar="N",
-        help="worker processes, one excitation each (default: 1)",
+        help=f"worker processes sharing out the rows; 1: none (default: one per CPU, at most "
+        f"{MAX_DEFAULT_JOBS})",
     )
     parser.add_argument(
         "--tune-baselines",
@@ -155,8 +171,9 @@ def run(args: argparse.Namespace) -> int:
 
     if not (math.isfinite(args.start) and args.start > 0):
         raise InputError(f"--start must be > 0, got {args.start:g}")
-    if args.jobs < 1:
-        raise InputError(f"--jobs must be at least 1, got {args.jobs}")
+    jobs = default_jobs() if args.jobs is None else args.jobs
+    if jobs < 1:
+        raise InputError(f"--jobs must be at least 1, got {jobs}")
     excitations = ("steps", "fourier") if args.excitation == "both" else (args.excitation,)
     logs = _parse_list(args.logs, LOGS, "logs")
     methods = _parse_list(args.methods, METHODS, "methods")
@@ -174,7 +191,6 @@ def run(args: argparse.Namespace) -> int:
     def show_row(row: PaperRow) -> None:
         print("\n".join(stream.lines(row)), flush=True)
 
-    streamed = args.jobs == 1 or len(excitations) == 1
     result = run_paper(
         excitations=excitations,
         logs=logs,
@@ -182,13 +198,10 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         start_factor=args.start,
         quick=args.quick,
-        jobs=args.jobs,
-        progress=show_row if streamed else None,
+        jobs=jobs,
+        progress=show_row,
         on_filters=show_filters,
     )
-    if not streamed:
-        for row in result.rows:
-            show_row(row)
     print(format_summary(result))
     if plots_dir is not None:
         from dynid.plots.paper import write_paper_figures
