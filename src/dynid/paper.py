@@ -37,11 +37,12 @@ Setup, chosen to be fair to every method (the README's "Reproducing the paper" g
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import time
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, TypedDict
 
@@ -464,10 +465,25 @@ def _row(start_factor: float, log: Log, log_name: str, excitation: str, method: 
 
 
 def _start_worker() -> None:
-    """Ignore Ctrl-C in the workers: the parent process stops them (see :func:`_run_parallel`)."""
+    """Set up a worker process: no worker outlives the run.
+
+    Ctrl-C is the parent's to handle (it kills the workers, see :func:`_run_parallel`), and the
+    worker ends as soon as its parent is gone (killed without a chance to stop it).
+    """
+    import os
     import signal
+    import threading
+    import time
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="dynid-parent-watch", daemon=True).start()
 
 
 def _shown(measured: Mapping[str, Log]) -> Log:
@@ -550,9 +566,12 @@ def _run_parallel(
 
     workers = min(jobs - 1, len(plan) + len(excitations))
     ctx = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers, mp_context=ctx, initializer=_start_worker
-    ) as pool:
+    with (
+        _sigterm_as_exit(),
+        concurrent.futures.ProcessPoolExecutor(
+            max_workers=workers, mp_context=ctx, initializer=_start_worker
+        ) as pool,
+    ):
         flight: dict[concurrent.futures.Future[dict[str, Log] | PaperRow], str | int] = {}
 
         def fill(depth: int) -> None:
@@ -589,6 +608,30 @@ def _run_parallel(
             pool.shutdown(wait=True, cancel_futures=True)
             raise
     return shown, {e: _shown(measured[e]) for e in excitations}
+
+
+@contextlib.contextmanager
+def _sigterm_as_exit() -> Iterator[None]:
+    """Inside the block, SIGTERM raises ``SystemExit(143)`` (main thread only).
+
+    So that a terminated run stops its workers as on Ctrl-C, instead of leaving them to notice
+    that their parent is gone.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 def run_paper(
