@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
+from dynid._threads import serial_blas
 from dynid.exceptions import InputError
 from dynid.experiments.differentiation import (
     PAPER_APPROXIMATION_ERRORS,
@@ -468,13 +469,18 @@ def _start_worker() -> None:
     """Set up a worker process: no worker outlives the run.
 
     Ctrl-C is the parent's to handle (it kills the workers, see :func:`_run_parallel`), and the
-    worker ends as soon as its parent is gone (killed without a chance to stop it).
+    worker ends as soon as its parent is gone (killed without a chance to stop it). BLAS runs
+    on one thread, as in the identification (:mod:`dynid._threads`): the processes already
+    fill the cores, and idle BLAS threads spinning beside them cost ~15 % more CPU.
     """
     import os
     import signal
     import threading
     import time
 
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = os.getppid()
 
@@ -512,6 +518,7 @@ def _run_serial(
     return rows, shown
 
 
+@serial_blas
 def _run_parallel(
     excitations: Sequence[str],
     *,
