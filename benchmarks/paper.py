@@ -2,10 +2,10 @@
 
 Each run is a subprocess (``python -m dynid paper ...``, output discarded), from interpreter start
 to exit: imports, the filter experiment, the simulations, every identification and the printing.
-The CPU time (user + system, the subprocess and its workers) is printed too, and the load average
-before and after: the machine may be shared, and on a busy machine the wall time says more about
-the neighbours than about dynid. Extra arguments go to the command (e.g. ``--jobs 2``,
-``--quick``).
+The CPU time (user + system, the subprocess and its workers) is printed too, with the CPU time
+the machine's other processes used meanwhile (from ``/proc/stat``) and the load average: the
+machine may be shared, and on a busy machine the wall time says more about the neighbours than
+about dynid. Extra arguments go to the command (e.g. ``--jobs 1``, ``--quick``).
 
 Run: ``PYTHONPATH=src python benchmarks/paper.py [--repeat 3] [-- --jobs 2]``
 """
@@ -23,15 +23,30 @@ import time
 GOAL = 15.0  # [s], the whole command
 
 
-def timed(argv: list[str]) -> tuple[float, float]:
-    """Wall and CPU time (user + system of the process and its children) [s] of a subprocess."""
+def machine_cpu() -> float | None:
+    """CPU seconds every process of the machine has used since boot (Linux), or None."""
+    try:
+        with open("/proc/stat", encoding="ascii") as fh:
+            fields = fh.readline().split()[1:]
+    except OSError:
+        return None
+    user, nice, system, _idle, _iowait, irq, softirq, steal = (int(v) for v in fields[:8])
+    return (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
+
+
+def timed(argv: list[str]) -> tuple[float, float, float | None]:
+    """Wall and CPU time [s] of a subprocess (user + system, its children included), and the CPU
+    time other processes of the machine used meanwhile [s] (None where unknown)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    machine0 = machine_cpu()
     t0 = time.perf_counter()
     subprocess.run(argv, check=True, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
+    machine1 = machine_cpu()
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu
+    others = None if machine0 is None or machine1 is None else max(machine1 - machine0 - cpu, 0.0)
+    return wall, cpu, others
 
 
 def main() -> None:
@@ -43,10 +58,11 @@ def main() -> None:
     load0 = os.getloadavg()[0]
     walls, cpus = [], []
     for _ in range(args.repeat):
-        wall, cpu = timed(argv)
+        wall, cpu, others = timed(argv)
         walls.append(wall)
         cpus.append(cpu)
-        print(f"  run: {wall:6.1f} s wall, {cpu:6.1f} s CPU", flush=True)
+        busy = "" if others is None else f", other processes {others:5.1f} s CPU meanwhile"
+        print(f"  run: {wall:6.1f} s wall, {cpu:6.1f} s CPU{busy}", flush=True)
     load1 = os.getloadavg()[0]
     best, med = min(walls), statistics.median(walls)
     label = " ".join(["dynid paper", *args.extra])

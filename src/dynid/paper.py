@@ -37,18 +37,17 @@ Setup, chosen to be fair to every method (the README's "Reproducing the paper" g
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import time
 import warnings
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
-from dynid._threads import serial_blas
+from dynid._workers import Workers
 from dynid.exceptions import InputError
 from dynid.experiments.differentiation import (
     PAPER_APPROXIMATION_ERRORS,
@@ -465,180 +464,9 @@ def _row(start_factor: float, log: Log, log_name: str, excitation: str, method: 
     return _identify_row(robot, param, log, log_name, excitation, method, estimator, start, truth)
 
 
-def _start_worker() -> None:
-    """Set up a worker process: no worker outlives the run.
-
-    Ctrl-C is the parent's to handle (it kills the workers, see :func:`_run_parallel`), and the
-    worker ends as soon as its parent is gone (killed without a chance to stop it). BLAS runs
-    on one thread, as in the identification (:mod:`dynid._threads`): the processes already
-    fill the cores, and idle BLAS threads spinning beside them cost ~15 % more CPU.
-    """
-    import os
-    import signal
-    import threading
-    import time
-
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(limits=1, user_api="blas")
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parent = os.getppid()
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(0.5)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="dynid-parent-watch", daemon=True).start()
-
-
 def _shown(measured: Mapping[str, Log]) -> Log:
     """The log of an excitation that Fig. 4 shows: the noisy one if it was made."""
     return measured.get("quantized+noise") or next(iter(measured.values()))
-
-
-def _run_serial(
-    excitations: Sequence[str],
-    *,
-    quick: bool,
-    seed: int,
-    logs: Sequence[str],
-    methods: Sequence[str],
-    start_factor: float,
-    progress: Callable[[PaperRow], None] | None,
-) -> tuple[list[PaperRow], dict[str, Log]]:
-    rows, shown = [], {}
-    for name in excitations:
-        measured = _simulate(name, quick, seed, logs)
-        shown[name] = _shown(measured)
-        for log_name, method in _plan(logs, methods):
-            rows.append(_row(start_factor, measured[log_name], log_name, name, method))
-            if progress is not None:
-                progress(rows[-1])
-    return rows, shown
-
-
-@serial_blas
-def _run_parallel(
-    excitations: Sequence[str],
-    *,
-    jobs: int,
-    quick: bool,
-    seed: int,
-    logs: Sequence[str],
-    methods: Sequence[str],
-    start_factor: float,
-    progress: Callable[[PaperRow], None] | None,
-    before_rows: Callable[[], None],
-) -> tuple[list[PaperRow], dict[str, Log]]:
-    """The simulations and rows on this process and ``jobs - 1`` spawned workers.
-
-    Tasks are taken in order of cost: the simulations, then the rows of the automatic filter
-    choice (each several times the cost of any other row), then the rest, so that the cheap rows
-    fill in at the end. This process works too (it has imported everything already; a worker
-    costs about 2.7 s of CPU in imports): it runs ``before_rows`` while the first worker starts,
-    then takes the next task itself whenever every worker has one, queueing a second one for
-    each worker before it starts (none waits for this process). Rows are reported to
-    ``progress`` in table order. On any error or Ctrl-C the workers are killed before it
-    propagates (no process outlives the call).
-    """
-    import concurrent.futures
-    import multiprocessing
-
-    plan = [(e, log, m) for e in excitations for log, m in _plan(logs, methods)]
-    # Row indices by priority; a task is an excitation to simulate or the index of a row.
-    priority = sorted(range(len(plan)), key=lambda i: plan[i][2] != "regressive-harris")
-    ready: list[str | int] = list(excitations)
-    measured: dict[str, dict[str, Log]] = {}
-    rows: dict[int, PaperRow] = {}
-    shown: list[PaperRow] = []
-
-    def call(task: str | int) -> tuple[Callable[..., dict[str, Log] | PaperRow], tuple]:
-        if isinstance(task, str):
-            return _simulate, (task, quick, seed, logs)
-        e, log_name, method = plan[task]
-        return _row, (start_factor, measured[e][log_name], log_name, e, method)
-
-    def done(task: str | int, value: dict[str, Log] | PaperRow) -> None:
-        if isinstance(value, PaperRow):
-            rows[int(task)] = value
-        else:
-            measured[str(task)] = value
-            ready.extend(i for i in priority if plan[i][0] == task)
-            ready.sort(key=lambda t: -1 if isinstance(t, str) else priority.index(t))
-        while len(shown) in rows:
-            shown.append(rows[len(shown)])
-            if progress is not None:
-                progress(shown[-1])
-
-    workers = min(jobs - 1, len(plan) + len(excitations))
-    ctx = multiprocessing.get_context("spawn")
-    with (
-        _sigterm_as_exit(),
-        concurrent.futures.ProcessPoolExecutor(
-            max_workers=workers, mp_context=ctx, initializer=_start_worker
-        ) as pool,
-    ):
-        flight: dict[concurrent.futures.Future[dict[str, Log] | PaperRow], str | int] = {}
-
-        def fill(depth: int) -> None:
-            while ready and len(flight) < depth * workers:
-                task = ready.pop(0)
-                func, arguments = call(task)
-                flight[pool.submit(func, *arguments)] = task
-
-        def collect(block: bool) -> None:
-            finished, _ = concurrent.futures.wait(
-                list(flight), timeout=None if block else 0, return_when="FIRST_COMPLETED"
-            )
-            for future in finished:
-                done(flight.pop(future), future.result())
-
-        try:
-            fill(1)
-            before_rows()
-            while len(shown) < len(plan):
-                collect(block=False)
-                fill(1)
-                if ready:
-                    task = ready.pop(0)
-                    fill(2)  # the workers' next tasks, while this process is busy
-                    func, arguments = call(task)
-                    done(task, func(*arguments))
-                elif flight:
-                    collect(block=True)
-        except BaseException:
-            # Rows already running would otherwise be waited for (several seconds each).
-            procs = getattr(pool, "_processes", None) or {}
-            for proc in list(procs.values()):
-                proc.terminate()
-            pool.shutdown(wait=True, cancel_futures=True)
-            raise
-    return shown, {e: _shown(measured[e]) for e in excitations}
-
-
-@contextlib.contextmanager
-def _sigterm_as_exit() -> Iterator[None]:
-    """Inside the block, SIGTERM raises ``SystemExit(143)`` (main thread only).
-
-    So that a terminated run stops its workers as on Ctrl-C, instead of leaving them to notice
-    that their parent is gone.
-    """
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def stop(signum: int, frame: object) -> None:
-        raise SystemExit(128 + signum)
-
-    previous = signal.signal(signal.SIGTERM, stop)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 def run_paper(
@@ -662,8 +490,9 @@ def run_paper(
         seed: seed of the set-point and of the measurement noise.
         start_factor: the solver starts at ``start_factor`` × θ on every parameter (> 0).
         quick: half-length logs (for tests; the README reports the full run).
-        jobs: worker processes sharing out the simulations and the rows; 1 runs everything in
-            this process. The rows are the same either way (each is computed alone).
+        jobs: processes sharing out the simulations and the rows, this one included
+            (:class:`dynid._workers.Workers`; the rows of the automatic filter choice first); 1
+            runs everything here. The rows are the same either way (each is computed alone).
         progress: called with every row in table order, as soon as it and the rows before it
             are computed.
         on_filters: called with the filter errors [%] and the sin(10 t) experiment as soon as
@@ -700,14 +529,6 @@ def run_paper(
     excitations = tuple(e for e in EXCITATIONS if e in excitations)
     logs = tuple(name for name in LOGS if name in logs)
     methods = tuple(m for m in METHODS if m in methods)
-    options = {
-        "quick": quick,
-        "seed": seed,
-        "logs": logs,
-        "methods": methods,
-        "start_factor": start_factor,
-        "progress": progress,
-    }
     filter_errors: tuple[float, ...] = ()
     experiment: DifferentiationExperiment | None = None
 
@@ -718,13 +539,22 @@ def run_paper(
         if on_filters is not None:
             on_filters(filter_errors, experiment)
 
-    if jobs > 1:
-        found, shown = _run_parallel(excitations, jobs=jobs, before_rows=filters, **options)
-    else:
-        filters()
-        found, shown = _run_serial(excitations, **options)
+    plan = [(e, log, m) for e in excitations for log, m in _plan(logs, methods)]
+    with Workers(jobs) as workers:
+        sims = [(e, quick, seed, logs) for e in excitations]
+        measured = dict(zip(excitations, workers.map(_simulate, sims, before=filters), strict=True))
+        calls = [(start_factor, measured[e][log], log, e, m) for e, log, m in plan]
+        # The rows of the automatic filter choice cost several times any other: first.
+        costly = sorted(range(len(plan)), key=lambda i: plan[i][2] != "regressive-harris")
+        rows = tuple(
+            workers.map(
+                _row,
+                calls,
+                order=costly,
+                on_result=None if progress is None else lambda _, row: progress(row),
+            )
+        )
     assert experiment is not None
-    rows = tuple(found)
     from dynid.parametrization import PointMassChain
 
     names = tuple(PointMassChain(_load_arm4()).names)
@@ -746,7 +576,7 @@ def run_paper(
         differentiation=experiment,
         rows=rows,
         excitations={e: excitation_spec(e, quick) for e in excitations},
-        logs=shown,
+        logs={e: _shown(measured[e]) for e in excitations},
         settings=settings,
         seconds=time.perf_counter() - t0,
     )
