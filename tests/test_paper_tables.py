@@ -152,7 +152,7 @@ def test_summary_states_whether_the_goals_are_met():
     text = format_summary(missed)
     assert "(goal ≤ 1 %): NOT met" in text
     assert "finite differences" not in text
-    assert "whole run: 12.3 s (goal < 60 s)" in text
+    assert "whole run: 12.3 s (goal ≤ 15 s)" in text
 
 
 def test_markdown_table_has_the_papers_rows_then_ours():

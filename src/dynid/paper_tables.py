@@ -55,8 +55,8 @@ __all__ = [
     "markdown_table",
 ]
 
-#: The goal of the whole run [s] printed by :func:`format_summary`.
-GOAL_SECONDS = 60.0
+#: The issue's goal for the whole ``dynid paper`` [s] (2 cores), printed by :func:`format_summary`.
+GOAL_SECONDS = 15.0
 #: The goal on the worst parameter error of the automatic filter on the noisy multisine log.
 GOAL_ERROR = 0.01
 #: The first line ``dynid paper`` prints.
@@ -255,7 +255,7 @@ def format_summary(result: PaperResult) -> str:
     full = not result.settings["quick"]
     lines.append(
         f"  whole run: {result.seconds:.1f} s"
-        + (f" (goal < {GOAL_SECONDS:g} s)" if full else " (--quick)")
+        + (f" (goal ≤ {GOAL_SECONDS:g} s)" if full else " (--quick)")
     )
     return "\n".join(lines)
 
