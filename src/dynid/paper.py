@@ -38,17 +38,28 @@ Setup, chosen to be fair to every method (the README's "Reproducing the paper" g
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
+from dynid._workers import Workers
 from dynid.exceptions import InputError
-from dynid.experiments.differentiation import PAPER_APPROXIMATION_ERRORS
+from dynid.experiments.differentiation import (
+    PAPER_APPROXIMATION_ERRORS,
+    DifferentiationExperiment,
+)
 from dynid.logs.base import Log
+
+if TYPE_CHECKING:
+    from dynid.filters.base import DerivativeEstimator
+    from dynid.parametrization import PointMassChain
+    from dynid.robot import JointValues, Robot
+    from dynid.setpoints import Setpoint
 
 __all__ = [
     "BUTTERWORTH_HZ",
@@ -65,6 +76,7 @@ __all__ = [
     "ExcitationSpec",
     "PaperResult",
     "PaperRow",
+    "PaperSettings",
     "TuningRow",
     "excitation_spec",
     "make_logs",
@@ -133,7 +145,7 @@ class ExcitationSpec:
 
     name: str
     duration: float
-    options: Mapping[str, Any]
+    options: Mapping[str, JointValues | None]
     description: str
 
 
@@ -219,6 +231,32 @@ class PaperRow:
         }
 
 
+class PaperSettings(TypedDict):
+    """What :func:`run_paper` held fixed (:attr:`PaperResult.settings`).
+
+    Attributes:
+        seed: seed of the set-points and of the measurement noise.
+        start_factor: the solver started at ``start_factor`` × θ.
+        quick: half-length logs.
+        max_samples: :data:`MAX_SAMPLES`.
+        max_evaluations: :data:`MAX_EVALUATIONS`.
+        rectangular: ``{"half_width": M, "order": n}`` of :data:`RECTANGULAR`.
+        savgol: per excitation, ``{"half_width": M, "order": n}`` of :data:`SAVGOL`.
+        butterworth_hz: per excitation, the cut-off of :data:`BUTTERWORTH_HZ` [Hz].
+        jobs: worker processes.
+    """
+
+    seed: int
+    start_factor: float
+    quick: bool
+    max_samples: int
+    max_evaluations: int
+    rectangular: dict[str, int]
+    savgol: dict[str, dict[str, int]]
+    butterworth_hz: dict[str, float]
+    jobs: int
+
+
 @dataclass(frozen=True)
 class PaperResult:
     """Everything ``dynid paper`` reports.
@@ -239,11 +277,11 @@ class PaperResult:
     theta_true: tuple[float, ...]
     names: tuple[str, ...]
     filter_errors: tuple[float, ...]
-    differentiation: Any
+    differentiation: DifferentiationExperiment
     rows: tuple[PaperRow, ...]
     excitations: Mapping[str, ExcitationSpec]
     logs: Mapping[str, Log] = field(repr=False)
-    settings: Mapping[str, Any]
+    settings: PaperSettings
     seconds: float
 
     def row(self, log: str, excitation: str, method: str) -> PaperRow:
@@ -261,14 +299,18 @@ class PaperResult:
             "rows": [r.to_dict() for r in self.rows],
         }
 
+    def to_json(self) -> str:
+        """:meth:`to_dict` as the text of ``dynid paper --json`` (indented, ending in a newline)."""
+        return json.dumps(self.to_dict(), indent=2) + "\n"
 
-def _load_arm4() -> Any:
+
+def _load_arm4() -> Robot:
     from dynid.robot import load_robot
 
     return load_robot("arm4")
 
 
-def setpoint(robot: Any, spec: ExcitationSpec, *, seed: int = 0) -> Any:
+def setpoint(robot: Robot, spec: ExcitationSpec, *, seed: int = 0) -> Setpoint:
     """The set-point of excitation ``spec`` for ``robot`` (seeded levels / phases)."""
     from dynid.simulate import default_setpoint
 
@@ -276,7 +318,7 @@ def setpoint(robot: Any, spec: ExcitationSpec, *, seed: int = 0) -> Any:
 
 
 def make_logs(
-    robot: Any, spec: ExcitationSpec, *, seed: int = 0, logs: Sequence[str] = LOGS
+    robot: Robot, spec: ExcitationSpec, *, seed: int = 0, logs: Sequence[str] = LOGS
 ) -> dict[str, Log]:
     """Simulate ``spec`` once on ``robot`` and measure it three ways.
 
@@ -324,7 +366,7 @@ def make_logs(
     return out
 
 
-def _estimator(method: str, excitation: str, dt: float) -> Any:
+def _estimator(method: str, excitation: str, dt: float) -> DerivativeEstimator | str:
     from dynid.filters import (
         ButterworthDifference,
         FiniteDifference,
@@ -346,13 +388,13 @@ def _estimator(method: str, excitation: str, dt: float) -> Any:
 
 
 def _identify_row(
-    robot: Any,
-    param: Any,
+    robot: Robot,
+    param: PointMassChain,
     log: Log,
     log_name: str,
     excitation: str,
     method: str,
-    estimator: Any,
+    estimator: DerivativeEstimator | str | None,
     start: np.ndarray,
     truth: np.ndarray,
 ) -> PaperRow:
@@ -365,9 +407,10 @@ def _identify_row(
             robot,
             log,
             parametrization=param,
-            estimator=estimator,
+            # None: the exact derivatives (truth=True), where no filter is used.
+            estimator="auto" if estimator is None else estimator,
             start=start,
-            truth=method == "exact-derivatives",
+            truth=estimator is None,
             max_samples=MAX_SAMPLES,
             max_evaluations=MAX_EVALUATIONS,
         )
@@ -387,7 +430,7 @@ def _identify_row(
     )
 
 
-def _identification_robot(start: np.ndarray) -> tuple[Any, Any]:
+def _identification_robot(start: np.ndarray) -> tuple[Robot, PointMassChain]:
     """A fresh arm4 whose model holds ``start``, and its parametrization."""
     from dynid.parametrization import PointMassChain
 
@@ -397,39 +440,33 @@ def _identification_robot(start: np.ndarray) -> tuple[Any, Any]:
     return robot, param
 
 
-def _run_excitation(
-    name: str,
-    *,
-    quick: bool,
-    seed: int,
-    logs: Sequence[str],
-    methods: Sequence[str],
-    start_factor: float,
-    progress: Callable[[PaperRow], None] | None = None,
-) -> tuple[list[PaperRow], Log]:
-    truth_robot = _load_arm4()
-    spec = excitation_spec(name, quick)
-    measured = make_logs(truth_robot, spec, seed=seed, logs=logs)
+def _plan(logs: Sequence[str], methods: Sequence[str]) -> list[tuple[str, str]]:
+    """The (log, method) rows of one excitation, in table order."""
+    # The exact derivatives are the logs' ground truth, identical for the three logs: shown once.
+    return [
+        (log, method)
+        for log in logs
+        for method in methods
+        if method != "exact-derivatives" or log == "exact"
+    ]
+
+
+def _simulate(name: str, quick: bool, seed: int, logs: Sequence[str]) -> dict[str, Log]:
+    return make_logs(_load_arm4(), excitation_spec(name, quick), seed=seed, logs=logs)
+
+
+def _row(start_factor: float, log: Log, log_name: str, excitation: str, method: str) -> PaperRow:
+    """One row of the table, identified from ``start_factor`` × θ."""
     truth = np.asarray(THETA_TRUE)
     start = start_factor * truth
     robot, param = _identification_robot(start)
-    rows = []
-    for log_name in logs:
-        log = measured[log_name]
-        for method in methods:
-            if method == "exact-derivatives":
-                # The log's ground truth: identical for the three logs, so shown once.
-                if log_name != "exact":
-                    continue
-                estimator: Any = None
-            else:
-                estimator = _estimator(method, name, log.dt)
-            row = _identify_row(robot, param, log, log_name, name, method, estimator, start, truth)
-            rows.append(row)
-            if progress is not None:
-                progress(row)
-    shown = measured.get("quantized+noise") or next(iter(measured.values()))
-    return rows, shown
+    estimator = None if method == "exact-derivatives" else _estimator(method, excitation, log.dt)
+    return _identify_row(robot, param, log, log_name, excitation, method, estimator, start, truth)
+
+
+def _shown(measured: Mapping[str, Log]) -> Log:
+    """The log of an excitation that Fig. 4 shows: the noisy one if it was made."""
+    return measured.get("quantized+noise") or next(iter(measured.values()))
 
 
 def run_paper(
@@ -442,7 +479,7 @@ def run_paper(
     quick: bool = False,
     jobs: int = 1,
     progress: Callable[[PaperRow], None] | None = None,
-    on_filters: Callable[[tuple[float, ...], Any], None] | None = None,
+    on_filters: Callable[[tuple[float, ...], DifferentiationExperiment], None] | None = None,
 ) -> PaperResult:
     """Reproduce the paper's results (see the module docstring).
 
@@ -453,8 +490,11 @@ def run_paper(
         seed: seed of the set-point and of the measurement noise.
         start_factor: the solver starts at ``start_factor`` × θ on every parameter (> 0).
         quick: half-length logs (for tests; the README reports the full run).
-        jobs: worker processes (one excitation each); 1 runs everything in this process.
-        progress: called with every row as soon as it is computed (serial runs only).
+        jobs: processes sharing out the simulations and the rows, this one included
+            (:class:`dynid._workers.Workers`; the rows of the automatic filter choice first); 1
+            runs everything here. The rows are the same either way (each is computed alone).
+        progress: called with every row in table order, as soon as it and the rows before it
+            are computed.
         on_filters: called with the filter errors [%] and the sin(10 t) experiment as soon as
             they are computed, before the identifications.
 
@@ -489,36 +529,36 @@ def run_paper(
     excitations = tuple(e for e in EXCITATIONS if e in excitations)
     logs = tuple(name for name in LOGS if name in logs)
     methods = tuple(m for m in METHODS if m in methods)
-    options = {
-        "quick": quick,
-        "seed": seed,
-        "logs": logs,
-        "methods": methods,
-        "start_factor": start_factor,
-    }
-    filter_errors = tuple(100.0 * float(v) for v in approximation_errors())
-    experiment = run_differentiation_experiment(duration=5.0 if quick else 10.0)
-    if on_filters is not None:
-        on_filters(filter_errors, experiment)
-    outputs: dict[str, tuple[list[PaperRow], Log]] = {}
-    if jobs > 1 and len(excitations) > 1:
-        import concurrent.futures
-        import multiprocessing
+    filter_errors: tuple[float, ...] = ()
+    experiment: DifferentiationExperiment | None = None
 
-        ctx = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(
-            max_workers=min(jobs, len(excitations)), mp_context=ctx
-        ) as pool:
-            futures = {e: pool.submit(_run_excitation, e, **options) for e in excitations}
-            outputs = {e: f.result() for e, f in futures.items()}
-    else:
-        for e in excitations:
-            outputs[e] = _run_excitation(e, progress=progress, **options)
-    rows = tuple(r for e in excitations for r in outputs[e][0])
+    def filters() -> None:
+        nonlocal filter_errors, experiment
+        filter_errors = tuple(100.0 * float(v) for v in approximation_errors())
+        experiment = run_differentiation_experiment(duration=5.0 if quick else 10.0)
+        if on_filters is not None:
+            on_filters(filter_errors, experiment)
+
+    plan = [(e, log, m) for e in excitations for log, m in _plan(logs, methods)]
+    with Workers(jobs) as workers:
+        sims = [(e, quick, seed, logs) for e in excitations]
+        measured = dict(zip(excitations, workers.map(_simulate, sims, before=filters), strict=True))
+        calls = [(start_factor, measured[e][log], log, e, m) for e, log, m in plan]
+        # The rows of the automatic filter choice cost several times any other: first.
+        costly = sorted(range(len(plan)), key=lambda i: plan[i][2] != "regressive-harris")
+        rows = tuple(
+            workers.map(
+                _row,
+                calls,
+                order=costly,
+                on_result=None if progress is None else lambda _, row: progress(row),
+            )
+        )
+    assert experiment is not None
     from dynid.parametrization import PointMassChain
 
     names = tuple(PointMassChain(_load_arm4()).names)
-    settings = {
+    settings: PaperSettings = {
         "seed": seed,
         "start_factor": start_factor,
         "quick": quick,
@@ -536,7 +576,7 @@ def run_paper(
         differentiation=experiment,
         rows=rows,
         excitations={e: excitation_spec(e, quick) for e in excitations},
-        logs={e: outputs[e][1] for e in excitations},
+        logs={e: _shown(measured[e]) for e in excitations},
         settings=settings,
         seconds=time.perf_counter() - t0,
     )
@@ -591,7 +631,7 @@ def tune_baselines(
         log = simulate(
             truth_robot, setpoint, spec.duration, measurement=Measurement(), seed=seed + 1
         )
-        trials: list[tuple[str, float, Any]] = [
+        trials: list[tuple[str, float, DerivativeEstimator]] = [
             ("savgol", m, SavitzkyGolay(m, 3, log.dt)) for m in SAVGOL_GRID
         ] + [("butterworth", hz, ButterworthDifference(hz, log.dt)) for hz in BUTTERWORTH_GRID]
         for method, setting, est in trials:
