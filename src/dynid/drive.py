@@ -16,14 +16,18 @@ coulomb_dir   :math:`f_d |s_j|`: Coulomb friction differing by     ``fc_dir``   
               direction (:math:`f_c \pm f_d`), vanishing at rest
 stribeck      :math:`f_s s_j e^{-(\dot q_j/v_s)^2}`: the excess    ``fs``        ≥ 0
               of static friction at low speed (:math:`v_s` fixed)
-load          :math:`\mu\, s_j |\tau^{ref}_j|`: Coulomb friction   ``fc_load``   ≥ 0
-              growing with the torque the joint carries (harmonic
-              drives), :math:`\tau^{ref}` the rigid-body torque of a
-              reference model
+load_motoring :math:`\mu_m s_j |\tau^{ref}_j|` where the drive      ``fc_load_``  ≥ 0
+              delivers power (:math:`\tau^{ref}_j \dot q_j > 0`):   ``motoring``
+              Coulomb friction growing with the torque the joint
+              carries (harmonic drives), :math:`\tau^{ref}` the
+              rigid-body torque of a reference model
+load_braking  the same where the load drives the joint             ``fc_load_``  ≥ 0
+              (:math:`\tau^{ref}_j \dot q_j \le 0`): gear friction   ``braking``
+              differs between the two (gear efficiency)
 ============  ==================================================  ==========  ============
 
 Every term is a column of the regressor, so the torques stay linear in the parameters and every
-estimator of :mod:`dynid.identify` applies. The load term's reference model is part of the term
+estimator of :mod:`dynid.identify` applies. The load terms' reference model is part of the terms
 (:attr:`JointTerms.load_reference`): the identification fits with the input model's rigid body
 and refits once with the identified one.
 """
@@ -41,13 +45,26 @@ from dynid.exceptions import InputError
 __all__ = [
     "DEFAULT_STRIBECK_VELOCITY",
     "FRICTION_MODELS",
+    "LOAD_TERMS",
+    "SUFFIX",
     "TERMS",
     "JointTerms",
     "terms_from_flags",
 ]
 
 #: Every joint term, in column order.
-TERMS = ("armature", "viscous", "coulomb", "offset", "coulomb_dir", "stribeck", "load")
+TERMS = (
+    "armature",
+    "viscous",
+    "coulomb",
+    "offset",
+    "coulomb_dir",
+    "stribeck",
+    "load_motoring",
+    "load_braking",
+)
+#: The terms whose column needs the rigid-body torque of a reference model.
+LOAD_TERMS = ("load_motoring", "load_braking")
 #: Parameter suffix of each term (``"<joint>.<suffix>"``).
 SUFFIX = {
     "armature": "armature",
@@ -56,7 +73,8 @@ SUFFIX = {
     "offset": "offset",
     "coulomb_dir": "fc_dir",
     "stribeck": "fs",
-    "load": "fc_load",
+    "load_motoring": "fc_load_motoring",
+    "load_braking": "fc_load_braking",
 }
 #: Units per term for a revolute joint, and for a prismatic one.
 UNITS = {
@@ -66,10 +84,13 @@ UNITS = {
     "offset": ("N·m", "N"),
     "coulomb_dir": ("N·m", "N"),
     "stribeck": ("N·m", "N"),
-    "load": ("1", "1"),
+    "load_motoring": ("1", "1"),
+    "load_braking": ("1", "1"),
 }
 #: Terms whose parameter must be non-negative (physical validity).
-NONNEGATIVE = frozenset({"armature", "viscous", "coulomb", "stribeck", "load"})
+NONNEGATIVE = frozenset(
+    {"armature", "viscous", "coulomb", "stribeck", "load_motoring", "load_braking"}
+)
 #: The friction models of the ``friction`` flag.
 FRICTION_MODELS = ("none", "viscous", "coulomb", "viscous+coulomb")
 #: Stribeck velocity v_s [rad/s].
@@ -164,6 +185,11 @@ class JointTerms:
         """Whether any joint has ``term``."""
         return any(term in t for t in self.terms)
 
+    @property
+    def needs_load(self) -> bool:
+        """Whether a load term needs the rigid-body torque of :attr:`load_reference`."""
+        return any(self.has(t) for t in LOAD_TERMS)
+
     def with_load_reference(self, reference: np.ndarray) -> JointTerms:
         """A copy whose load term uses the rigid-body parameters ``reference`` (10 per body)."""
         return replace(self, load_reference=np.asarray(reference, dtype=float).copy())
@@ -184,10 +210,10 @@ class JointTerms:
             return out
         sign = coulomb_sign(dq, self.eps)
         load = None
-        if self.has("load"):
+        if any(self.has(t) for t in LOAD_TERMS):
             if rigid is None or self.load_reference is None:
-                raise InputError("the load term needs the rigid-body regressor and a reference")
-            load = np.abs(rigid @ self.load_reference[: rigid.shape[-1]])
+                raise InputError("the load terms need the rigid-body regressor and a reference")
+            load = rigid @ self.load_reference[: rigid.shape[-1]]
         for c, (j, term) in enumerate(self.columns_of):
             if term == "armature":
                 value = ddq[:, j]
@@ -201,9 +227,11 @@ class JointTerms:
                 value = np.abs(sign[:, j])
             elif term == "stribeck":
                 value = sign[:, j] * np.exp(-((dq[:, j] / self.stribeck_velocity) ** 2))
-            else:  # load
+            else:  # load_motoring, load_braking
                 assert load is not None
-                value = sign[:, j] * load[:, j]
+                motoring = load[:, j] * dq[:, j] > 0
+                value = sign[:, j] * np.abs(load[:, j])
+                value = np.where(motoring if term == "load_motoring" else ~motoring, value, 0.0)
             out[:, j, c] = value
         return out
 

@@ -28,6 +28,8 @@ import numpy as np
 from dynid._io import check_not_input
 from dynid._progress import Steps
 from dynid._threads import serial_blas
+from dynid.drive import SUFFIX
+from dynid.dynamics import inverse_dynamics
 from dynid.exceptions import (
     IdentifiabilityWarning,
     IdentificationRefused,
@@ -203,15 +205,14 @@ def series(robot: Robot, result: IdentificationResult, segments: Sequence[Log]) 
     est = result.filter
     kept, notes = usable_segments(segments, est)
     samples = filter_logs(kept, est, stride=result.stride, truth=est is None)
-    assert result.parametrization is not None and result.prior is not None
-    predicted, prior = predict_many(
-        robot,
-        result.parametrization,
-        [result.theta, result.prior],
-        samples.q,
-        samples.dq,
-        samples.ddq,
+    assert result.parametrization is not None
+    (predicted,) = predict_many(
+        robot, result.parametrization, [result.theta], samples.q, samples.dq, samples.ddq
     )
+    # The input model's own prediction: its rigid body with every armature, damping and friction
+    # it holds, whatever the identified parametrization includes.
+    model = robot.model
+    prior = inverse_dynamics(model, model.createData(), samples.q, samples.dq, samples.ddq)
     truth = None
     if est is not None and all(s.tau_true is not None for s in kept):
         noise_free = [replace(s, tau=s.tau_true) for s in kept]
@@ -243,8 +244,8 @@ def identify_robot(
     out: str | os.PathLike[str] | None = None,
     report: str | os.PathLike[str] | None = None,
     validate: LogItem | Sequence[LogItem] = (),
-    friction: str = "none",
-    armature: bool = False,
+    friction: str = "auto",
+    armature: bool | None = None,
     filter: str | DerivativeEstimator = "auto",
     estimator: str = "consistent",
     lock: Mapping[str, float] | None = None,
@@ -269,9 +270,14 @@ def identify_robot(
         report: write the JSON report there.
         validate: held-out logs: the identified model predicts their torques, filtered with the
             same filter (the honest test of the model).
-        friction: ``"none"``, ``"viscous"``, ``"coulomb"`` or ``"viscous+coulomb"`` per joint.
-        armature: identify the rotor inertia of every joint too (reported; a URDF has no field
-            for it).
+        friction: ``"auto"`` (default, with ``armature=None``: each joint's terms — armature,
+            viscous and Coulomb friction, torque offset, direction- and load-dependent
+            friction, Stribeck — chosen from the data, see :mod:`dynid.identify.select`), or a
+            fixed model for every joint: ``"none"``, ``"viscous"``, ``"coulomb"``,
+            ``"viscous+coulomb"``.
+        armature: ``None`` (default): chosen with the friction; ``True``/``False`` fixes the
+            model (then ``friction="auto"`` means ``"none"``). Written to MJCF; a URDF has no
+            field for it.
         filter: ``"auto"`` (the regressive filter's half-width and order chosen by rehearsing
             the identification on a synthetic copy of the logs), a spec such as
             ``"harris:80:4"``, ``"rectangular:M:n"``, ``"butterworth:HZ"``, ``"finite"``, or a
@@ -311,8 +317,10 @@ def identify_robot(
     t_start = time.perf_counter()
     if estimator not in ESTIMATORS:
         raise InputError(f"estimator must be one of {', '.join(ESTIMATORS)}, not {estimator!r}")
-    if friction not in FRICTION_MODELS:
-        raise InputError(f"friction must be one of {', '.join(FRICTION_MODELS)}, not {friction!r}")
+    if friction != "auto" and friction not in FRICTION_MODELS:
+        raise InputError(
+            f"friction must be auto or one of {', '.join(FRICTION_MODELS)}, not {friction!r}"
+        )
     if max_gap is not None and not (np.isfinite(max_gap) and max_gap > 1.0):
         raise InputError(f"max_gap must be a number of sampling periods above 1, not {max_gap}")
     files = _Files.check(urdf, logs, validate, out, report, plots)
@@ -355,14 +363,18 @@ def _identify(
     robot: Robot,
     train: PreparedLogs,
     friction: str,
-    armature: bool,
+    armature: bool | None,
     spec: str | DerivativeEstimator,
     estimator: str,
     max_samples: int | None,
     steps: Steps,
 ) -> IdentificationResult:
     est = resolve_filter(spec, train.dt)
-    param = StandardInertial(robot, armature=armature, friction=friction)
+    automatic = friction == "auto" and armature is None
+    param = None
+    if not automatic:
+        fixed = "none" if friction == "auto" else friction
+        param = StandardInertial(robot, armature=bool(armature), friction=fixed)
     what = "identifying (automatic filter choice)" if est is None else "identifying"
     with steps.step(what), warnings.catch_warnings():
         # The report lists the identifiability warnings (result.warnings); don't repeat them.
@@ -374,6 +386,7 @@ def _identify(
             estimator="auto" if est is None else est,
             method=estimator,
             max_samples=MAX_SAMPLES if max_samples is None else max_samples,
+            terms="auto" if automatic else None,
         )
 
 
@@ -408,11 +421,6 @@ def _validate(
             total = pooled.torque_fit("validation", [_source(i) for i in files.validate], joints)
             plotted["validation"] = pooled.plotted
     caveats = list(result.warnings)
-    if armature:
-        caveats.append(
-            "armature identified (see the report's parameters) but not written: a URDF has no "
-            "field for rotor inertia"
-        )
     notes = [*train.notes, *result.notes, *train_series.notes, *held_notes]
     used = _share_used(result, train)
     rep = IdentificationReport(
@@ -465,7 +473,9 @@ def _write(
         rep = replace(rep, warnings=(*rep.warnings, forced))
     with steps.step("writing"):
         if files.out is not None and refusal is None:
-            refusal = _write_urdf(files.out, robot, rep, files.inputs, estimator, friction)
+            refusal, written_notes = _write_urdf(files.out, robot, rep, files.inputs, estimator)
+            if written_notes:
+                rep = replace(rep, warnings=(*rep.warnings, *written_notes))
         if refusal is not None and "urdf" in outputs:
             # The estimate exists, only not as a URDF worth writing: keep the report and plots.
             del outputs["urdf"]
@@ -574,18 +584,41 @@ def _self_check(
     )
 
 
-def _friction_pairs(result: IdentificationResult, friction: str, n: int) -> np.ndarray | None:
-    """Identified (viscous, Coulomb) per joint for the URDF, NaN where not identified."""
-    if friction == "none":
-        return None
-    table = np.full((n, 2), np.nan)
-    names = result.names
-    for j, joint in enumerate(result.joint_names):
-        if "viscous" in friction:
-            table[j, 0] = result.theta[names.index(f"{joint}.fv")]
-        if "coulomb" in friction:
-            table[j, 1] = result.theta[names.index(f"{joint}.fc")]
-    return table
+#: Identified joint values smaller than this (relative to the largest of their kind, or
+#: absolutely tiny) are the round-off of a bound the solver approached (3e-37): written as 0.
+ROUNDOFF = 1e-9
+
+
+def _joint_values(result: IdentificationResult, robot: Robot) -> dict[str, np.ndarray]:
+    """Armature, viscous and Coulomb friction per joint to write; NaN keeps the file's value.
+
+    A joint whose parametrization has the term gets its identified value (round-off of zero
+    snapped to 0); one without it gets 0 where the input model holds a non-zero value (the
+    identified model has none), NaN otherwise (nothing to change).
+    """
+    suffix = {"armature": "armature", "viscous": "fv", "coulomb": "fc"}
+    field = {"armature": "armature", "viscous": "damping", "coulomb": "friction"}
+    out = {}
+    for term, tag in suffix.items():
+        values = np.full(len(robot.joint_names), np.nan)
+        current = np.asarray(getattr(robot.model, field[term]), dtype=float)
+        for j, joint in enumerate(robot.joint_names):
+            name = f"{joint}.{tag}"
+            if name in result.names:
+                values[j] = float(result.theta[result.names.index(name)])
+            elif current[j] != 0.0:
+                values[j] = 0.0
+        scale = np.nanmax(np.abs(values), initial=0.0)
+        tiny = np.abs(values) <= max(ROUNDOFF * scale, 1e-15)
+        values[tiny] = 0.0
+        out[term] = values
+    return out
+
+
+def _unwritable(result: IdentificationResult) -> list[str]:
+    """Identified joint terms no model file has a field for (offsets, load friction, ...)."""
+    terms = set(SUFFIX.values()) - {"armature", "fv", "fc"}
+    return [n for n in result.names if "." in n and n.split(".", 1)[1] in terms]
 
 
 def _write_urdf(
@@ -594,20 +627,22 @@ def _write_urdf(
     rep: IdentificationReport,
     inputs: Sequence[str],
     estimator: str,
-    friction: str,
-) -> str | None:
-    """Write the identified URDF; the reason it cannot be written, if so."""
-    from dynid.urdf_writer import write_identified_urdf
+) -> tuple[str | None, list[str]]:
+    """Write the identified model (URDF or MJCF, as the input); why it cannot be, and notes."""
+    from dynid.model_writer import write_identified_model
 
     if robot.urdf_path is None:
-        raise InputError(f"{out}: the robot was not loaded from a URDF file, so none is written")
+        raise InputError(f"{out}: the robot was not loaded from a model file, so none is written")
+    values = _joint_values(rep.result, robot)
     try:
-        write_identified_urdf(
+        written = write_identified_model(
             robot.urdf_path,
             out,
             robot,
             rep.body_parameters,
-            friction=_friction_pairs(rep.result, friction, len(robot.joint_names)),
+            armature=values["armature"],
+            viscous=values["viscous"],
+            coulomb=values["coulomb"],
             protect=inputs,
         )
     except ModelError as err:
@@ -615,18 +650,25 @@ def _write_urdf(
         if estimator != "consistent":
             return (
                 f"{out}: not written: the {estimator} estimate is not physical ({what}); use the "
-                "default --estimator consistent for a URDF"
-            )
+                "default --estimator consistent for a model file"
+            ), []
         if robot.locked:
             # The writer keeps the locked links' inertials and subtracts them from the identified
             # body that carries them; the consistent estimate constrains the whole body only.
             return (
                 f"{out}: not written: {what}, after subtracting the inertials of the locked "
-                f"links ({', '.join(robot.locked)}) that the URDF keeps; log those joints and "
+                f"links ({', '.join(robot.locked)}) that the file keeps; log those joints and "
                 "identify them instead of locking them, or correct their inertials"
-            )
+            ), []
         raise
-    return None
+    notes = list(written.notes)
+    lost = _unwritable(rep.result)
+    if lost:
+        notes.append(
+            f"identified but not written ({written.format.upper()} has no field for them; see "
+            f"the report's parameters): {', '.join(lost)}"
+        )
+    return None, notes
 
 
 def _plot(

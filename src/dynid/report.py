@@ -380,6 +380,7 @@ class IdentificationReport:
             "logs": list(self.logs),
             "method": r.method,
             "filter": self.filter_dict(),
+            "joint_terms": ident.get("joint_terms"),
             "n_samples": r.n_samples,
             "rank": r.rank,
             "condition_number": ident["condition_number"],
@@ -429,6 +430,9 @@ class IdentificationReport:
         lines.extend(self._quality_lines())
         lines.append("")
         lines.extend(self._filter_lines())
+        if r.term_selection is not None:
+            lines.append("")
+            lines.extend(r.term_selection.lines())
         lines.append("")
         lines.extend(self._parameter_lines(max_rows))
         lines.append("")

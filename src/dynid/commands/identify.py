@@ -51,14 +51,20 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--friction",
-        choices=("none", "viscous", "coulomb", "viscous+coulomb"),
-        default="none",
-        help="joint friction to identify (default none)",
+        choices=("auto", "none", "viscous", "coulomb", "viscous+coulomb"),
+        default="auto",
+        help="joint friction: auto (default: each joint's terms - armature, viscous and "
+        "Coulomb friction, offset, direction- and load-dependent friction, Stribeck - chosen "
+        "from the data by cross-validation, reported with the reason), or a fixed model for "
+        "every joint",
     )
     p.add_argument(
         "--armature",
-        action="store_true",
-        help="identify rotor inertias too (reported only: URDF has no field for them)",
+        action="store_const",
+        const=True,
+        default=None,
+        help="identify the rotor inertia of every joint (fixes the model: with it, --friction "
+        "auto means none); written to MJCF, reported only for a URDF",
     )
     p.add_argument(
         "--filter",

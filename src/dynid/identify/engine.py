@@ -160,7 +160,7 @@ def identify(
         "started": t0,
     }
     result = fit(robot, segments, param, est, prior=pi0, structure=structure, **options)
-    if isinstance(param, StandardInertial) and param.terms.has("load"):
+    if isinstance(param, StandardInertial) and param.terms.needs_load:
         # The load of the load-dependent friction is the rigid-body torque: refit once with
         # the identified rigid body as its reference instead of the input model's.
         nb10 = 10 * param.nbodies

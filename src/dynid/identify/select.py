@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dynid.drive import JointTerms
+from dynid.drive import TERMS, JointTerms
 from dynid.identify.fit import reduce_samples
 from dynid.identify.linear import fit_reduced, joint_weights
 from dynid.identify.reduced import ReducedData
@@ -45,7 +45,7 @@ if TYPE_CHECKING:
 __all__ = ["CANDIDATES", "FOLDS", "MIN_GAIN", "TermSelection", "select_joint_terms"]
 
 #: The terms the selection may give a joint.
-CANDIDATES = ("armature", "viscous", "coulomb", "offset", "coulomb_dir", "stribeck", "load")
+CANDIDATES = TERMS
 #: Contiguous blocks of time for the cross-validation.
 FOLDS = 5
 #: A term is added only if it lowers the cross-validated error by this share of its value.
@@ -104,10 +104,16 @@ class TermSelection:
         for joint, terms in chosen.items():
             out.append(f"  {joint}: {', '.join(terms) if terms else 'rigid body only'}")
         if self.steps:
-            first, last = self.steps[0][2], self.steps[-1][3]
+            last = self.steps[-1][3]
             out.append(
-                f"  error {100 * first:.3g} % of the rigid body's → {100 * last:.3g} % with "
-                f"{len(self.steps)} terms"
+                f"  held-out torque error (RMS) {100 * np.sqrt(last):.3g} % of the rigid body's "
+                f"with {len(self.steps)} terms"
+            )
+        if self.rejected is not None:
+            joint, term, before, after = self.rejected
+            out.append(
+                f"  stopped: the best next term ({joint} {term}) would gain only "
+                f"{100 * (1 - after / before):.2g} %"
             )
         if self.not_separable:
             shown = ", ".join(f"{j} {t}" for j, t in self.not_separable)
@@ -221,7 +227,7 @@ def select_joint_terms(
     picked = {joints[j]: [t for (jj, t) in groups if jj == j and (jj, t) not in remaining]
               for j in range(len(joints))}  # fmt: skip
     terms = JointTerms.per_joint(joints, picked, prismatic=full.prismatic)
-    if terms.has("load"):
+    if terms.needs_load:
         terms = terms.with_load_reference(full.load_reference)
     return TermSelection(
         terms=terms,
