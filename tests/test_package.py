@@ -79,3 +79,16 @@ def test_help_of_every_command_loads_no_heavy_package():
 
 def test_first_use_imports_what_the_name_needs():
     assert "'numpy'" in _loaded("from dynid import Robot")
+
+
+def test_no_face_name_shadows_a_submodule():
+    """``import dynid.x.y as m`` must give the module: no package face exports a name ``y``."""
+    import pkgutil
+
+    for info in pkgutil.walk_packages(dynid.__path__, "dynid."):
+        if not info.ispkg:
+            continue
+        package = importlib.import_module(info.name)
+        subs = {m.name for m in pkgutil.iter_modules(package.__path__)}
+        clash = subs & set(getattr(package, "__all__", ()))
+        assert not clash, f"{info.name} exports {clash}, the names of its submodules"

@@ -46,7 +46,7 @@ from dynid.identify import (
     predict_many,
     resolve_filter,
 )
-from dynid.identify.fit import fit
+from dynid.identify.fitting import fit
 from dynid.identify.samples import support, usable_segments
 from dynid.logs import Log, PreparedLogs, prepare_logs, read_log
 from dynid.parametrization import FRICTION_MODELS, StandardInertial

@@ -38,7 +38,7 @@ import numpy as np
 
 from dynid._io import atomic_path
 from dynid._version import __version__
-from dynid.identify.fit import WARN_REL_STD
+from dynid.identify.fitting import WARN_REL_STD
 from dynid.identify.result import IdentificationResult
 from dynid.logs.quality import DataQuality
 

@@ -15,7 +15,7 @@ import types
 from dynid.identify.autofilter import choose_filter
 from dynid.identify.base import BaseParameters, base_parameters, structural_regressor
 from dynid.identify.engine import identify, resolve_filter
-from dynid.identify.fit import LINEAR_METHODS, MAX_SAMPLES, fit
+from dynid.identify.fitting import LINEAR_METHODS, MAX_SAMPLES, fit
 from dynid.identify.predict import predict_at, predict_many, predict_torques
 from dynid.identify.reduced import ReducedData
 from dynid.identify.result import FilterSelection, IdentificationResult

@@ -44,7 +44,7 @@ import scipy.interpolate
 
 from dynid.exceptions import SignalError
 from dynid.filters.regression import RegressionFilter
-from dynid.identify.fit import fit
+from dynid.identify.fitting import fit
 from dynid.identify.predict import predict_at
 from dynid.identify.result import FilterSelection
 from dynid.identify.structure import LinearStructure

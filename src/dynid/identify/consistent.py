@@ -298,7 +298,16 @@ def fit_consistent_reduced(
         sl = slice(10 * b, 10 * b + 10)
         x0[sl] = log_cholesky_from_standard(nearest_consistent(x0_pi[sl], rel_floor=start_floor))
     lower_extra = np.zeros(p - nb10) if extra_lower is None else np.asarray(extra_lower, float)
-    x0[nb10:] = np.maximum(x0_pi[nb10:], lower_extra)
+    # A bounded extra (armature, friction: v >= L) is v = L + e^u, so that the problem has no
+    # bounds and Levenberg-Marquardt applies (trust-region reflective with bounds was ~10x
+    # slower per step). Its start is the given value, or where it would move the torques by
+    # 1e-6 of the data if that is at the bound.
+    pos = nb10 + np.flatnonzero(np.isfinite(lower_extra))
+    low = lower_extra[pos - nb10]
+    col = np.maximum(np.sqrt(col2[pos]), 1e-300)
+    floor = 1e-6 * max(float(np.linalg.norm(z)), 1e-300) / col
+    x0[nb10:] = x0_pi[nb10:]
+    x0[pos] = np.log(np.maximum(x0_pi[pos] - low, floor))
     blocks = np.arange(nb10).reshape(n_bodies, 10)
 
     def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -309,6 +318,9 @@ def fit_consistent_reduced(
         jac[blocks[:, :, None], blocks[:, None, :]] = body_jac
         pi[nb10:] = x[nb10:]
         jac[nb10:, nb10:] = np.eye(p - nb10)
+        grown = np.exp(x[pos])
+        pi[pos] = low + grown
+        jac[pos, pos] = grown
         return pi, jac
 
     def fun(x: np.ndarray) -> np.ndarray:
@@ -325,9 +337,6 @@ def fit_consistent_reduced(
             out = np.vstack([r_pi @ d, sqrt_lam[:, None] * d])
         return np.clip(np.nan_to_num(out, nan=0.0), -1e50, 1e50)
 
-    lower = np.full(p, -np.inf)
-    lower[nb10:] = lower_extra
-    bounded = bool(np.isfinite(lower_extra).any())
     # Stop as soon as the data term is within a relative ``target_gap`` of ``target`` (the
     # unconstrained optimum, a lower bound): on UR5 that is reached in ~100 evaluations, where
     # the solver itself creeps on toward singular bodies for hundreds more without changing the
@@ -340,8 +349,7 @@ def fit_consistent_reduced(
             _stopping(fun, r_pi.shape[0], threshold),
             x0,
             jac=jac,
-            bounds=(lower, np.full(p, np.inf)) if bounded else (-np.inf, np.inf),
-            method=method or ("trf" if bounded else "lm"),
+            method=method or "lm",
             x_scale=x_scale,
             max_nfev=max_nfev,
             xtol=tol,

@@ -3,7 +3,7 @@ r"""Inverse-model identification (the paper's eq. 25 in discrete form): the fron
 :func:`identify` checks the logs against the robot, resolves the derivative filter once — an
 estimator object, a spec string (``"harris:80:4"``, :mod:`dynid.filters.spec`) or ``"auto"``,
 the automatic choice of :mod:`dynid.identify.autofilter` — and hands everything to
-:func:`dynid.identify.fit.fit`, which knows nothing of how the filter was chosen.
+:func:`dynid.identify.fitting.fit`, which knows nothing of how the filter was chosen.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from dynid.filters.base import DerivativeEstimator
 from dynid.filters.regression import RegressionFilter
 from dynid.filters.spec import is_auto, parse_filter
 from dynid.identify.autofilter import PILOT_SECONDS, choose_filter, smallest_half_width
-from dynid.identify.fit import LINEAR_METHODS, MAX_SAMPLES, fit
+from dynid.identify.fitting import LINEAR_METHODS, MAX_SAMPLES, fit
 from dynid.identify.predict import predict_at, predict_torques
 from dynid.identify.result import FilterSelection, IdentificationResult
 from dynid.identify.select import TermSelection, select_joint_terms

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from dynid.drive import TERMS, JointTerms
-from dynid.identify.fit import reduce_samples
+from dynid.identify.fitting import reduce_samples
 from dynid.identify.linear import fit_reduced, joint_weights
 from dynid.identify.reduced import ReducedData
 from dynid.identify.samples import Samples, auto_stride, filter_logs, usable_segments
