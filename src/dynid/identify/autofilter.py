@@ -46,10 +46,10 @@ from dynid.exceptions import SignalError
 from dynid.filters.regression import RegressionFilter
 from dynid.identify.fitting import fit
 from dynid.identify.predict import predict_at
-from dynid.identify.result import FilterSelection
+from dynid.identify.result import FilterSelection, IdentificationResult
 from dynid.identify.structure import LinearStructure
 from dynid.logs.base import Log
-from dynid.logs.quality import noise_floor, quantization_step
+from dynid.logs.quality import quantization_step
 from dynid.parametrization import Parametrization
 from dynid.robot import Robot
 
@@ -82,8 +82,9 @@ REHEARSAL_SAMPLES = 1500
 # solver converges, and its score only needs to be poor.
 REHEARSAL_EVALUATIONS = 40
 REPLICATES = 3
-#: A joint whose pilot residual exceeds its measured noise level this many times carries its own
-#: residual into the synthetic copies (see Bootstrap.keep_residuals).
+#: A joint whose pilot residual on the logs exceeds that on a synthetic copy (where the model is
+#: right) this many times carries its own residual into the synthetic copies
+#: (Bootstrap.keep_residuals).
 MISMATCH = 3.0
 # Candidates rehearsed on every noise draw (the others on the first only).
 FINALISTS = 4
@@ -355,29 +356,21 @@ class Bootstrap:
             )
         return out
 
-    def keep_residuals(self, theta: np.ndarray) -> np.ndarray:
-        """Carry the logs' residual into the synthetic torques where the model misses effects.
+    def keep_residuals(self, theta: np.ndarray, joints: np.ndarray) -> None:
+        """Carry the logs' own residual into the synthetic torques of ``joints``.
 
-        The residual of ``theta`` on the logs (measured torque minus the torque of the
-        surrogate motion) is white noise of the measured level where the model class is right;
-        where it is not (stick-slip, unmodelled drive effects), it is larger and structured,
-        and a white-noise copy would hide from the rehearsals what the filter must cope with:
-        spikes that a narrow filter passes into the estimate. Joints whose residual RMS exceeds
-        MISMATCH times their measured noise level get their own residual instead of noise.
-
-        Returns:
-            The per-joint ratio of residual RMS to noise level.
+        Where the model class misses effects (stick-slip, unmodelled drive effects) the
+        residual of ``theta`` on the logs (measured torque minus the torque of the surrogate
+        motion) is larger than white noise and structured, and a white-noise copy would hide
+        from the rehearsals what the filter must cope with: spikes that a narrow filter passes
+        into the estimate. :func:`choose_filter` decides which joints (see MISMATCH).
         """
         self._torques = (b"", [])
         tau = [predict_at(self.robot, self.param, theta, *s) for s in self.surrogates]
         self.residuals = [log.tau - t for log, t in zip(self.logs, tau, strict=True)]
-        stacked = np.vstack(self.residuals)
-        noise = np.sqrt(np.mean([noise_floor(log.t, log.tau) ** 2 for log in self.logs], axis=0))
-        ratio = np.sqrt(np.mean(stacked**2, axis=0)) / np.where(noise > 0, noise, np.inf)
-        self.mismatch = np.flatnonzero(ratio > MISMATCH)
-        return ratio
+        self.mismatch = np.asarray(joints, dtype=int)
 
-    def estimate(
+    def fit(
         self,
         logs: Sequence[Log],
         estimator: RegressionFilter,
@@ -385,8 +378,8 @@ class Bootstrap:
         *,
         max_samples: int | None = REHEARSAL_SAMPLES,
         max_evaluations: int | None = REHEARSAL_EVALUATIONS,
-    ) -> np.ndarray:
-        """θ̂ from ``logs`` with ``estimator`` (ordinary least squares for linear models)."""
+    ) -> IdentificationResult:
+        """The identification of ``logs`` with ``estimator`` (OLS for linear models)."""
         # Rehearsals of poor filters are expected to identify poorly: no warnings.
         return fit(
             self.robot,
@@ -401,7 +394,20 @@ class Bootstrap:
             max_evaluations=max_evaluations,
             structure=self.structure,
             warn=False,
-        ).theta
+        )
+
+    def estimate(
+        self,
+        logs: Sequence[Log],
+        estimator: RegressionFilter,
+        start: np.ndarray,
+        *,
+        max_samples: int | None = REHEARSAL_SAMPLES,
+        max_evaluations: int | None = REHEARSAL_EVALUATIONS,
+    ) -> np.ndarray:
+        """θ̂ from ``logs`` with ``estimator`` (ordinary least squares for linear models)."""
+        options = {"max_samples": max_samples, "max_evaluations": max_evaluations}
+        return self.fit(logs, estimator, start, **options).theta
 
 
 def choose_filter(
@@ -468,8 +474,16 @@ def choose_filter(
         structure=structure,
     )
     pilot_m = int(np.clip(round(pilot_seconds / dt), 5, max(shortest // 4, 5)))
-    pilot = boot.estimate(logs, RegressionFilter(pilot_m, 4, dt=dt), start, max_evaluations=None)
-    boot.keep_residuals(pilot)
+    pilot_filter = RegressionFilter(pilot_m, 4, dt=dt)
+    real = boot.fit(logs, pilot_filter, start, max_evaluations=None)
+    pilot = real.theta
+    # Model mismatch: the pilot's residual on the real logs against its residual on a synthetic
+    # copy where the model is right by construction (white noise, the same filter's distortion).
+    copy = boot.fit(boot.synthetic(pilot, 0), pilot_filter, pilot, max_evaluations=None)
+    floor = np.where(copy.residual_rms > 0, copy.residual_rms, np.inf)
+    mismatch = np.flatnonzero(real.residual_rms > MISMATCH * floor)
+    if mismatch.size:
+        boot.keep_residuals(pilot, mismatch)
     synthetic = [boot.synthetic(pilot, r) for r in range(boot.replicates)]
     score = _Score(robot, param, pilot, structure)
 

@@ -200,18 +200,40 @@ class _Reached(Exception):
         self.evaluations = evaluations
 
 
+#: The solver stops once the best cost has improved by less than this (relative) over the last
+#: PLATEAU_EVALUATIONS evaluations: creeping toward a singular body or a zero friction term
+#: (a UR10e fit crept 2.6e-4 of its cost in 400 evaluations, 1.3e-4 of its torque error).
+PLATEAU_GAIN = 1e-4
+PLATEAU_EVALUATIONS = 40
+
+
 def _stopping(
     fun: Callable[[np.ndarray], np.ndarray], rows: int, threshold: float | None
 ) -> Callable[[np.ndarray], np.ndarray]:
-    """``fun``, raising :class:`_Reached` once its first ``rows`` squares sum to ``threshold``."""
+    """``fun``, raising :class:`_Reached` when the fit is good enough.
+
+    That is: once its first ``rows`` squares sum to ``threshold``, or once its best total cost
+    has stopped improving (see :data:`PLATEAU_GAIN`).
+    """
     calls = 0
+    best = np.inf
+    best_x: np.ndarray | None = None
+    history: list[float] = []
 
     def wrapped(x: np.ndarray) -> np.ndarray:
-        nonlocal calls
+        nonlocal calls, best, best_x
         calls += 1
         out = fun(x)
         if threshold is not None and float(np.sum(out[:rows] ** 2)) <= threshold:
             raise _Reached(np.array(x, dtype=float), calls)
+        cost = float(np.sum(out**2))
+        if cost < best:
+            best, best_x = cost, np.array(x, dtype=float)
+        history.append(best)
+        if len(history) > PLATEAU_EVALUATIONS:
+            before = history[-PLATEAU_EVALUATIONS - 1]
+            if before - best <= PLATEAU_GAIN * before and best_x is not None:
+                raise _Reached(best_x, calls)
         return out
 
     return wrapped
