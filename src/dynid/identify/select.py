@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import scipy.linalg
 
 from dynid.drive import TERMS, JointTerms
 from dynid.identify.fitting import reduce_samples
@@ -148,7 +149,11 @@ class _CrossValidation:
             a = a_tr[:, cols]
             scale = np.linalg.norm(a, axis=0)
             scale = np.where(scale > 0, scale, 1.0)
-            beta = np.linalg.lstsq(a / scale, b_tr, rcond=1e-10)[0] / scale
+            # QR with column pivoting (LAPACK gelsy): 4x faster than the SVD of np.linalg.lstsq.
+            beta = scipy.linalg.lstsq(
+                a / scale, b_tr, cond=1e-10, lapack_driver="gelsy", check_finite=False
+            )[0]
+            beta = beta / scale
             out += float(np.sum((a_ho[:, cols] @ beta - b_ho) ** 2))
         return out
 
