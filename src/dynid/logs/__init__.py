@@ -4,10 +4,12 @@ Readers (:func:`read_log`, by content): CSV, NPZ, ROS 2 bags (sqlite3, MCAP), RO
 :func:`prepare_logs` maps joint names onto the URDF's, refuses export mistakes, removes stale
 samples (:func:`find_stale`) and repairs timing (uniform Δ; segments split only at gaps the motion
 cannot be interpolated across, :func:`gap_threshold`) for the derivative filters, and measures
-each log's :class:`DataQuality`.
+each log's :class:`DataQuality`. Logs of motor currents become torques with drive gains
+(:func:`apply_drive_gains`, ``prepare_logs(drive_gains=...)``).
 """
 
 from dynid.logs.base import Log
+from dynid.logs.drive_gains import apply_drive_gains, motor_gains
 from dynid.logs.io import detect_format, read_log, write_log
 from dynid.logs.joints import match_joints, parse_joint_map, parse_lock
 from dynid.logs.prepare import PreparedLogs, prepare_logs
@@ -28,11 +30,13 @@ __all__ = [
     "Log",
     "PreparedLogs",
     "TimingRepair",
+    "apply_drive_gains",
     "detect_format",
     "find_stale",
     "gap_threshold",
     "match_joints",
     "motion_bandwidth",
+    "motor_gains",
     "parse_joint_map",
     "parse_lock",
     "prepare_logs",

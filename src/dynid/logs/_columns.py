@@ -1,8 +1,10 @@
 """Column layout shared by CSV files and column-style NPZ archives (DESIGN.md's log contract).
 
 A header names the columns: ``t`` (or ``time``) [s]; for every joint ``q_<joint>`` [rad] and
-``tau_<joint>`` [N·m]; optional ``dq_<joint>`` [rad/s], ``ddq_<joint>`` [rad/s²] and, in
-simulated logs, ``qtrue_<joint>`` and ``tautrue_<joint>`` (noise-free values). Other columns are
+``tau_<joint>`` [N·m] or the motor current ``i_<joint>`` [A] (or both); optional ``dq_<joint>``
+[rad/s], ``ddq_<joint>`` [rad/s²] and, in simulated logs, ``qtrue_<joint>`` and
+``tautrue_<joint>`` (noise-free values). A log of currents without torques needs drive gains
+[N·m/A] before identification (:func:`dynid.logs.apply_drive_gains`). Other columns are
 ignored. Names are stripped of surrounding quotes and blanks and of a trailing unit in brackets
 (``q_elbow [rad]``).
 """
@@ -25,6 +27,7 @@ PREFIXES: dict[str, str] = {
     "ddq": "ddq_",
     "q_true": "qtrue_",
     "tau_true": "tautrue_",
+    "current": "i_",
 }
 TIME_NAMES = ("t", "time")
 _UNIT = re.compile(r"\s*[\[(][^\[\]()]*[\])]\s*$")
@@ -82,8 +85,8 @@ def plan_columns(raw_names: Sequence[str], source: str) -> ColumnPlan:
         source: the file, for messages.
 
     Raises:
-        LogFormatError: no time column, no position or no torque columns, a joint with a position
-            but no torque column (or the reverse).
+        LogFormatError: no time column, no position columns, neither torque nor current columns,
+            a joint with a position but no torque (current) column, or the reverse.
         JointMismatchError: a column of the layout that appears twice.
     """
     names = [clean_name(n) for n in raw_names]
@@ -132,25 +135,35 @@ def plan_columns(raw_names: Sequence[str], source: str) -> ColumnPlan:
         raise LogFormatError(
             f"{source}: no position columns q_<joint> [rad] (found: {found})", file=source
         )
-    if not groups["tau"]:
+    # The torque-carrying signal every joint needs: the torques, else the motor currents.
+    effort = "tau" if groups["tau"] else "current"
+    if not groups[effort]:
         raise LogFormatError(
-            f"{source}: no torque columns tau_<joint> [N·m] (found: {found})", file=source
-        )
-    joints = tuple(sorted(groups["q"], key=groups["q"].__getitem__))
-    no_tau = [j for j in joints if j not in groups["tau"]]
-    no_q = [j for j in groups["tau"] if j not in groups["q"]]
-    if no_tau or no_q:
-        parts = []
-        if no_tau:
-            parts.append("no torque column for " + ", ".join(f"q_{j}" for j in no_tau))
-        if no_q:
-            parts.append("no position column for " + ", ".join(f"tau_{j}" for j in no_q))
-        raise LogFormatError(
-            f"{source}: {'; '.join(parts)} (every joint needs q_<joint> and tau_<joint>)",
+            f"{source}: no torque columns tau_<joint> [N·m] nor motor currents i_<joint> [A] "
+            f"(found: {found})",
             file=source,
-            joint=(no_tau + no_q)[0],
         )
-    fields = {"q": [groups["q"][j] for j in joints], "tau": [groups["tau"][j] for j in joints]}
+    effort_prefix = PREFIXES[effort]
+    what = "torque" if effort == "tau" else "current"
+    joints = tuple(sorted(groups["q"], key=groups["q"].__getitem__))
+    no_effort = [j for j in joints if j not in groups[effort]]
+    no_q = [j for j in groups[effort] if j not in groups["q"]]
+    if no_effort or no_q:
+        parts = []
+        if no_effort:
+            parts.append(f"no {what} column for " + ", ".join(f"q_{j}" for j in no_effort))
+        if no_q:
+            parts.append("no position column for " + ", ".join(f"{effort_prefix}{j}" for j in no_q))
+        raise LogFormatError(
+            f"{source}: {'; '.join(parts)} (every joint needs q_<joint> and "
+            f"{effort_prefix}<joint>)",
+            file=source,
+            joint=(no_effort + no_q)[0],
+        )
+    fields = {
+        "q": [groups["q"][j] for j in joints],
+        effort: [groups[effort][j] for j in joints],
+    }
     notes = []
     for fld, prefix in PREFIXES.items():
         if fld in fields or not groups[fld]:

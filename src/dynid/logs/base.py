@@ -1,4 +1,4 @@
-"""The :class:`Log` container: sampled joint positions and torques, optionally with ground truth."""
+"""The :class:`Log` container: joint positions and torques or motor currents, and ground truth."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ if TYPE_CHECKING:
 
 __all__ = ["SIGNALS", "Log"]
 
-# The per-joint signals of a Log, (K, n) arrays each; "q" and "tau" are required.
-SIGNALS = ("q", "tau", "dq", "ddq", "q_true", "tau_true")
+# The per-joint signals of a Log, (K, n) arrays each; "q" is required, and "tau" or "current".
+SIGNALS = ("q", "tau", "dq", "ddq", "q_true", "tau_true", "current")
 
 
 def _as_matrix(
@@ -41,12 +41,16 @@ class Log:
         t: sample times, shape (K,) [s], strictly increasing.
         joint_names: names of the n joints, in column order (as in the URDF).
         q: measured joint positions, shape (K, n) [rad] (or [m] for prismatic joints).
-        tau: measured joint torques, shape (K, n) [N·m] (or [N]).
+        tau: measured joint torques, shape (K, n) [N·m] (or [N]); ``None`` in a log that carries
+            motor currents only (torque = drive gain × current, see
+            :func:`dynid.logs.apply_drive_gains`).
         dq: joint velocities if the log has them (simulated logs: ground truth), (K, n) [rad/s].
         ddq: joint accelerations if the log has them (simulated logs: ground truth), (K, n)
             [rad/s²].
         q_true: noise-free positions of a simulated log, (K, n) [rad].
         tau_true: noise-free torques of a simulated log, (K, n) [N·m].
+        current: measured motor currents if the log has them, (K, n) [A] (robots without torque
+            sensors, such as UR arms, log these).
         source: where the log came from (a file name), used in error messages.
         meta: free-form information (simulation settings, resampling notes).
     """
@@ -54,13 +58,14 @@ class Log:
     t: np.ndarray
     joint_names: tuple[str, ...]
     q: np.ndarray
-    tau: np.ndarray
+    tau: np.ndarray | None = None
     dq: np.ndarray | None = None
     ddq: np.ndarray | None = None
     q_true: np.ndarray | None = None
     tau_true: np.ndarray | None = None
     source: str | None = None
     meta: dict[str, Any] = field(default_factory=dict)  # JSON-able, free-form
+    current: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=float).reshape(-1)
@@ -73,6 +78,12 @@ class Log:
         shape = (t.size, len(names))
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "joint_names", names)
+        if self.tau is None and self.current is None:
+            raise LogFormatError(
+                f"{self.source or 'log'}: no torques (tau) and no motor currents (current); a "
+                "log needs one of them",
+                file=self.source,
+            )
         for name in SIGNALS:
             value = getattr(self, name)
             if value is not None:

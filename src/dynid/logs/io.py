@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Literal
 
 from dynid.exceptions import LogFormatError
 from dynid.logs.base import Log
@@ -67,6 +68,7 @@ def read_log(
     topic: str | None = "/joint_states",
     joints: Sequence[str] | None = None,
     stamps: str = "auto",
+    effort: Literal["torque", "current"] = "torque",
 ) -> Log:
     """Read a log from a CSV, NPZ or ROS bag; the file is only read, never modified.
 
@@ -75,6 +77,9 @@ def read_log(
         topic: ROS bags: the ``sensor_msgs/JointState`` topic (``None``: the only one).
         joints: ROS bags: joints to extract (default: the topic's most frequent name set).
         stamps: ROS bags: ``"auto"``, ``"header"`` or ``"bag"`` time stamps.
+        effort: ROS bags: ``JointState.effort`` holds joint torques (``"torque"``, [N·m]) or motor
+            currents (``"current"``, [A]: ``Log.current``, which needs drive gains). CSV and NPZ
+            logs say it by their columns (``tau_<joint>``, ``i_<joint>``).
 
     Returns:
         The :class:`Log`, with joint names as the file spells them (map them onto the URDF's with
@@ -85,6 +90,8 @@ def read_log(
             missing columns, NaN/Inf, bad time stamps), naming the file, row and column.
         JointMismatchError: duplicated joint columns.
     """
+    if effort not in ("torque", "current"):
+        raise LogFormatError(f"effort must be 'torque' or 'current', not {effort!r}")
     kind = detect_format(path)
     if kind == "npz":
         from dynid.logs.npz import read_npz
@@ -93,7 +100,7 @@ def read_log(
     if kind in ("rosbag1", "rosbag2"):
         from dynid.logs.rosbag import read_rosbag
 
-        return read_rosbag(path, topic=topic, joints=joints, stamps=stamps)  # type: ignore[arg-type]
+        return read_rosbag(path, topic=topic, joints=joints, stamps=stamps, effort=effort)  # type: ignore[arg-type]
     from dynid.logs.csv import read_csv
 
     return read_csv(path)

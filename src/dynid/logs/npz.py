@@ -1,9 +1,10 @@
 """NPZ logs: numpy archives, in one of two layouts.
 
 * Matrix layout (what :func:`write_npz` writes): ``t`` (K,) [s], ``joint_names`` (n,) strings,
-  ``q`` and ``tau`` (K, n) [rad], [N·m], optional ``dq``, ``ddq``, ``q_true``, ``tau_true`` (K, n).
-* Column layout: one 1-D array per CSV column (``t``, ``q_<joint>``, ``tau_<joint>``, ...), as
-  ``np.savez(path, **columns)`` of a CSV would give.
+  ``q`` and ``tau`` (K, n) [rad], [N·m], optional ``dq``, ``ddq``, ``q_true``, ``tau_true`` and
+  ``current`` (K, n) [A]; a log of motor currents may have ``current`` instead of ``tau``.
+* Column layout: one 1-D array per CSV column (``t``, ``q_<joint>``, ``tau_<joint>``,
+  ``i_<joint>``, ...), as ``np.savez(path, **columns)`` of a CSV would give.
 
 Archives are opened with ``allow_pickle=False``: object arrays are refused, never unpickled.
 """
@@ -78,9 +79,12 @@ def read_npz(path: str | os.PathLike[str]) -> Log:
 
 
 def _read_matrix(arrays: dict[str, np.ndarray], source: str) -> Log:
-    for key in ("t", "joint_names", "q", "tau"):
+    required = ("t", "joint_names", "q", "tau" if "current" not in arrays else "current")
+    for key in required:
         if key not in arrays:
-            label = {"q": "positions", "tau": "torques", "t": "times"}.get(key, "joint names")
+            label = {"q": "positions", "tau": "torques (or 'current', motor currents [A])"}.get(
+                key, "times" if key == "t" else "joint names"
+            )
             raise LogFormatError(
                 f"{source}: no array {key!r} ({label}); found: {', '.join(arrays)}",
                 file=source,

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, overload
 
 import numpy as np
 
-from dynid.exceptions import InputError, SignalError
+from dynid.exceptions import InputError, JointMismatchError, LogFormatError, SignalError
 from dynid.logs._checks import (
     check_degrees,
     check_finite,
@@ -28,6 +28,7 @@ from dynid.logs._checks import (
     check_torques,
 )
 from dynid.logs.base import SIGNALS, Log
+from dynid.logs.drive_gains import DRIVE_GAIN_HINT, apply_drive_gains, check_gains
 from dynid.logs.joints import match_joints
 from dynid.logs.quality import (
     STILL_RANGE,
@@ -114,6 +115,7 @@ def prepare_logs(
     uniform_tol: float = 1e-3,
     interpolation: Interpolation = "akima",
     min_samples: int = 2,
+    drive_gains: Mapping[str, float] | None = None,
 ) -> PreparedLogs:
     """Map joints onto the robot's, refuse export mistakes, repair samples and timing.
 
@@ -143,14 +145,19 @@ def prepare_logs(
         interpolation: ``"akima"`` (default), ``"linear"`` or ``"cubic"``.
         min_samples: the fewest samples a log (and a kept segment) must have; ``dynid identify``
             passes the filter window 2M + 1.
+        drive_gains: URDF joint name → drive gain K [N·m/A]: the torques are K × the logs' motor
+            currents (:func:`~dynid.logs.drive_gains.apply_drive_gains`; a log of currents only
+            needs a gain for every joint, and the given gains override a log's own torques).
 
     Returns:
         The :class:`PreparedLogs` (segments, common Δ, notes, one
         :class:`~dynid.logs.quality.DataQuality` per log).
 
     Raises:
-        JointMismatchError: joint names that do not match (all listed at once).
-        LogFormatError: NaN/Inf, time stamps that repeat or go back, stamps in milliseconds,
+        JointMismatchError: joint names that do not match (all listed at once), drive gains for
+            joints the robot does not have.
+        LogFormatError: a log of motor currents without drive gains (or drive gains for a log
+            without currents), NaN/Inf, time stamps that repeat or go back, stamps in milliseconds,
             positions in degrees, a log shorter than ``min_samples``, a log whose segments are
             all shorter.
         SignalError: positions that never change, a robot that never moved, torques all exactly
@@ -170,11 +177,28 @@ def prepare_logs(
     if lock is None:
         lock = dict(getattr(robot, "locked", {}) or {})
     limits = {key: getattr(robot, key, None) for key in ("lower", "upper", "velocity_limit")}
+    gains = None if drive_gains is None else check_gains(drive_gains)
+    if gains is not None:
+        unknown = [j for j in gains if j not in names]
+        if unknown:
+            raise JointMismatchError(
+                f"drive gain for joint {unknown[0]}, which the robot does not have (joints: "
+                f"{', '.join(names)})",
+                joint=unknown[0],
+            )
     notes: list[str] = []
     checked: list[_Checked] = []
     for log in logs:
         notes.extend(log.meta.get("notes", []))
         m = match_joints(log, names, joint_map=joint_map, lock=lock, ignore=ignore)
+        if gains is not None:
+            m = apply_drive_gains(m, gains)
+        elif m.tau is None:
+            raise LogFormatError(
+                f"{m.source or 'log'}: motor currents i_<joint> [A] but no torques; "
+                f"{DRIVE_GAIN_HINT}",
+                file=m.source,
+            )
         notes.extend(n for n in m.meta.get("notes", []) if n not in notes)
         ignored = m.meta.get("ignored_columns") or []
         if ignored:

@@ -12,6 +12,9 @@ What the reader does with each message (every choice is recorded in ``Log.meta["
   sample: it is **skipped** and counted; the timing step then sees a longer step there (a gap if it
   exceeds ``max_gap``). Arrays whose length differs from the names are an error.
 * Velocities are kept (``Log.dq``) only if every kept message has them; otherwise dropped.
+* ``effort`` is the joint torque [N·m] by default; with ``effort="current"`` it is the motor
+  current [A] (``Log.current``; drives without torque sensors publish that), which needs drive
+  gains before identification (:func:`dynid.logs.apply_drive_gains`).
 * Time: ``header.stamp`` of each message; if any stamp is zero (publishers that do not stamp), the
   bag's receive time is used for all messages. ``t`` starts at 0 s; the absolute start is
   ``meta["t0_ns"]`` [ns] (float seconds since 1970 could not hold nanoseconds).
@@ -43,6 +46,9 @@ __all__ = ["JOINT_STATE", "read_rosbag", "write_rosbag"]
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 Stamps = Literal["auto", "header", "bag"]
+#: What ``JointState.effort`` holds: joint torques [N·m] or motor currents [A].
+Effort = Literal["torque", "current"]
+EFFORTS = ("torque", "current")
 
 # A message's position, velocity or effort array: a tuple from the fast decoder, a numpy array
 # from rosbags.
@@ -97,6 +103,7 @@ def read_rosbag(
     topic: str | None = "/joint_states",
     joints: Sequence[str] | None = None,
     stamps: Stamps = "auto",
+    effort: Effort = "torque",
 ) -> Log:
     """Read the ``sensor_msgs/JointState`` messages of one topic into a :class:`Log`.
 
@@ -107,11 +114,14 @@ def read_rosbag(
             frequent name set of the topic.
         stamps: ``"header"`` (``header.stamp``), ``"bag"`` (receive time) or ``"auto"`` (header
             stamps unless some are zero).
+        effort: what ``effort`` holds: ``"torque"`` [N·m] (``Log.tau``) or ``"current"``, the
+            motor current [A] (``Log.current``; no torques then).
 
     Returns:
-        The log: ``q`` [rad] from ``position``, ``tau`` [N·m] from ``effort``, ``dq`` [rad/s]
-        from ``velocity`` when every kept message has it; ``meta`` holds ``format``, ``topic``,
-        ``stamps``, ``t0_ns``, ``skipped`` (message counts by reason) and ``notes``.
+        The log: ``q`` [rad] from ``position``, ``tau`` [N·m] (or ``current`` [A]) from
+        ``effort``, ``dq`` [rad/s] from ``velocity`` when every kept message has it; ``meta``
+        holds ``format``, ``topic``, ``stamps``, ``t0_ns``, ``skipped`` (message counts by
+        reason) and ``notes``.
 
     Raises:
         LogFormatError: unreadable bag, topic missing or not JointState, no usable message,
@@ -124,6 +134,8 @@ def read_rosbag(
         raise LogFormatError(f"{source}: no such file or directory", file=source)
     if stamps not in ("auto", "header", "bag"):
         raise LogFormatError(f"stamps must be 'auto', 'header' or 'bag', not {stamps!r}")
+    if effort not in EFFORTS:
+        raise LogFormatError(f"effort must be 'torque' or 'current', not {effort!r}")
     try:
         with _open(path, source) as reader:
             kind = "rosbag2" if reader.is2 else "rosbag1"
@@ -157,7 +169,7 @@ def read_rosbag(
         raise LogFormatError(f"{source}: damaged ROS bag ({first})", file=source) from err
     if not rows:
         raise LogFormatError(f"{source}: topic {topic} has no messages", file=source)
-    return _assemble(rows, source, kind, topic, joints, stamps)
+    return _assemble(rows, source, kind, topic, joints, stamps, effort)
 
 
 def _fast_decoder(reader: AnyReader) -> _Decoder | None:
@@ -283,6 +295,7 @@ def _assemble(
     topic: str,
     joints: Sequence[str] | None,
     stamps: Stamps,
+    effort: Effort = "torque",
 ) -> Log:
     bag_all = [r[1] for r in rows]
     notes: list[str] = []
@@ -422,6 +435,9 @@ def _assemble(
         "skipped": dict(skipped),
         "notes": notes,
     }
+    if effort == "current":
+        notes.append(f"{source}: JointState.effort read as motor currents [A]")
+        return Log(t=t, joint_names=names, q=q, current=tau, dq=dq, source=source, meta=meta)
     return Log(t=t, joint_names=names, q=q, tau=tau, dq=dq, source=source, meta=meta)
 
 
@@ -432,11 +448,14 @@ def write_rosbag(
     storage: Literal["mcap", "sqlite3", "ros1"] = "mcap",
     topic: str = "/joint_states",
     start_ns: int | None = None,
+    effort: Effort | None = None,
 ) -> Path:
     """Write ``log`` as ``sensor_msgs/JointState`` messages, one per sample (for tests, examples).
 
     Header stamps and bag times are ``start_ns + round(t·1e9)``; ``start_ns`` defaults to
     ``log.meta["t0_ns"]`` or 1 s. Velocities are written when ``log.dq`` exists (else empty).
+    ``effort`` carries the torques, or the motor currents with ``effort="current"`` (default: the
+    torques if the log has them, else its currents).
 
     Args:
         log: the log.
@@ -445,6 +464,8 @@ def write_rosbag(
         storage: the bag format.
         topic: the topic name.
         start_ns: time of the first sample [ns].
+        effort: what to write as ``effort``: ``"torque"`` (``log.tau``) or ``"current"``
+            (``log.current``).
 
     Raises:
         LogFormatError: ``path`` exists already, or unknown storage.
@@ -456,6 +477,12 @@ def write_rosbag(
     path = Path(path)
     if storage not in ("mcap", "sqlite3", "ros1"):
         raise LogFormatError(f"unknown bag storage {storage!r}; use mcap, sqlite3 or ros1")
+    if effort is None:
+        effort = "torque" if log.tau is not None else "current"
+    efforts = log.tau if effort == "torque" else log.current
+    if effort not in EFFORTS or efforts is None:
+        field = "tau" if effort == "torque" else "current"
+        raise LogFormatError(f"cannot write effort={effort!r}: the log has no {field}")
     if path.exists():
         raise LogFormatError(f"{path}: exists already; bags are never overwritten", file=str(path))
     if not path.parent.is_dir():
@@ -494,7 +521,7 @@ def write_rosbag(
                     name=names,
                     position=log.q[k],
                     velocity=empty if log.dq is None else log.dq[k],
-                    effort=log.tau[k],
+                    effort=efforts[k],
                 )
                 writer.write(conn, int(ns[k]), serialize(msg, JOINT_STATE))
         os.replace(target, path)
