@@ -256,6 +256,8 @@ def identify_robot(
     progress: bool = False,
     max_samples: int | None = None,
     force: bool = False,
+    drive_gains: Mapping[str, float] | None = None,
+    effort: str = "torque",
 ) -> IdentificationReport:
     """Identify a robot's dynamic parameters from logs; optionally write the identified URDF.
 
@@ -299,6 +301,9 @@ def identify_robot(
         max_samples: cap on the samples used after decimation (default: the engine's).
         force: write the URDF even if the self-check refuses the model (it predicts held-out
             torques worse than the input URDF, or fits the training torques poorly).
+        drive_gains: URDF joint → drive gain [N·m/A]: the torques of every log (training and
+            held-out) are the gain × its motor currents (:func:`dynid.logs.apply_drive_gains`).
+        effort: ROS bags: ``JointState.effort`` holds ``"torque"`` [N·m] or ``"current"`` [A].
 
     Returns:
         The :class:`~dynid.report.IdentificationReport` (``.result`` is the engine's
@@ -331,8 +336,9 @@ def identify_robot(
         if robot.urdf_path is not None:
             files.protect(Path(robot.urdf_path))
         prepare = {"joint_map": joint_map, "lock": robot.locked, "max_gap": max_gap}
-        raw_train = [_read(item, topic, steps) for item in files.train]
-        raw_held = [_read(item, topic, steps) for item in files.validate]
+        prepare["drive_gains"] = drive_gains
+        raw_train = [_read(item, topic, steps, effort) for item in files.train]
+        raw_held = [_read(item, topic, steps, effort) for item in files.validate]
         train = prepare_logs(raw_train, robot, **prepare)
         # Held-out logs are checked (joints, values, stamps) now, not after the identification.
         held = [prepare_logs([raw], robot, dt=train.dt, **prepare) for raw in raw_held]
@@ -352,11 +358,11 @@ def identify_robot(
         steps.close()
 
 
-def _read(item: LogItem, topic: str | None, steps: Steps) -> Log:
+def _read(item: LogItem, topic: str | None, steps: Steps, effort: str = "torque") -> Log:
     if isinstance(item, Log):
         return item
     with steps.step(f"reading {_source(item)}"):
-        return read_log(item, topic=topic)
+        return read_log(item, topic=topic, effort=effort)  # type: ignore[arg-type]
 
 
 def _identify(

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from dynid.commands.gains import add_drive_gain_options, drive_gain_values
 from dynid.commands.options import add_lock_option, lock_option
 
 __all__ = ["register", "run"]
@@ -81,6 +82,7 @@ def register(subparsers: Any) -> None:
         "/ weighted least squares of the base parameters",
     )
     add_lock_option(p, "the logs lack (e.g. a gripper finger)")
+    add_drive_gain_options(p)
     p.add_argument(
         "--joint-map",
         action="append",
@@ -141,6 +143,8 @@ def run(args: argparse.Namespace) -> int:
             plots=args.plots,
             progress=True,
             force=args.force,
+            drive_gains=drive_gain_values(args, urdf=args.urdf),
+            effort=args.effort,
         )
     except IdentificationRefused as err:
         # Identified, but the URDF was refused: show the report, then the error (exit code 2).
