@@ -17,7 +17,7 @@ What the conversion writes into OUT_DIR:
   with meshes removed instead); nothing else is changed.
 * ``<run>.csv`` per run — ``t, q_<joint>, tau_<joint>, i_<joint>, qd_<joint>`` with the URDF's
   joint names: ``t`` starts at 0 s, ``tau`` = current × drive gain [N·m], ``i`` the current [A]
-  and ``qd`` the robot's own velocity [rad/s] (dynid ignores the ``i_`` and ``qd_`` columns).
+  (``Log.current``) and ``qd`` the robot's own velocity [rad/s] (dynid ignores ``qd_``).
   Rows are those the authors' ``.m`` scripts name for the run (``main.m``,
   ``estimate_drive_gains.m``: MATLAB's 1-based, inclusive indices), else the whole run;
   malformed rows (wrong field count, non-finite or absurd values, time out of sequence) are

@@ -157,9 +157,10 @@ def test_converted_logs_read_back(converted):
         # UR controllers log at ~94 Hz here: steps of 5 or 6 ticks of 2 ms.
         assert 90.0 < info.stats["rate"] < 97.0
         assert 90.0 < 1.0 / np.mean(np.diff(log.t)) < 97.0
-        assert f"i_{JOINTS[0]}" in log.meta["ignored_columns"]
+        assert f"i_{JOINTS[0]}" not in log.meta["ignored_columns"]  # read as Log.current
         table = np.genfromtxt(out / f"{name}.csv", delimiter=",", names=True)
         current = np.column_stack([table[f"i_{j}"] for j in JOINTS])
+        assert np.array_equal(log.current, current)
         assert np.allclose(log.tau, current * gains, rtol=1e-9, atol=1e-9)
         assert np.all(np.abs(log.q) < 2 * np.pi)
     assert infos[TRAIN].rows == (635, 3510) and infos[TRAIN].rows_from == "main.m"

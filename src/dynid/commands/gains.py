@@ -19,10 +19,19 @@ from typing import Any
 
 from dynid.commands.options import add_lock_option, add_per_joint_option, lock_option, per_joint
 
-__all__ = ["add_drive_gain_options", "drive_gain_values", "register", "run"]
+__all__ = [
+    "DEFAULT_TERMS",
+    "add_drive_gain_options",
+    "add_effort_option",
+    "drive_gain_values",
+    "register",
+    "run",
+]
 
 #: Joint terms ``--terms`` accepts (the load-dependent ones need a reference model).
 _TERMS = ("armature", "viscous", "coulomb", "offset", "coulomb_dir", "stribeck")
+#: ``dynid.identify.gains.DEFAULT_TERMS``, spelled out: ``--help`` must not import numpy.
+DEFAULT_TERMS = ("viscous", "coulomb", "offset")
 
 
 def add_drive_gain_options(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
@@ -123,8 +132,6 @@ def _terms(text: str) -> tuple[str, ...]:
 
 def register(subparsers: Any) -> None:
     """Add the ``gains`` subcommand."""
-    from dynid.identify.gains import DEFAULT_TERMS
-
     p = subparsers.add_parser(
         "gains",
         help="identify drive gains [N·m/A] from logs with and without a known payload",

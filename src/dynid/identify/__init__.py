@@ -1,7 +1,9 @@
 """Inverse-model identification: from logs and a robot to identified parameters.
 
 The front door is :func:`identify` (:mod:`dynid.identify.engine`): it resolves the derivative
-filter (given, or chosen by :func:`choose_filter`) and runs one :func:`fit`. Predictions of any
+filter (given, or chosen by :func:`choose_filter`) and runs one :func:`fit`. Drive gains of
+current-logging arms, from motions with and without a known payload:
+:func:`identify_drive_gains`. Predictions of any
 parameter vector along any motion: :func:`predict_at`, :func:`predict_torques`.
 
 The package itself is callable as its front door, so that ``dynid.identify(robot, logs)`` and
@@ -16,6 +18,7 @@ from dynid.identify.autofilter import choose_filter
 from dynid.identify.base import BaseParameters, base_parameters, structural_regressor
 from dynid.identify.engine import identify, resolve_filter
 from dynid.identify.fitting import LINEAR_METHODS, MAX_SAMPLES, fit
+from dynid.identify.gains import DriveGains, identify_drive_gains
 from dynid.identify.predict import predict_at, predict_many, predict_torques
 from dynid.identify.reduced import ReducedData
 from dynid.identify.result import FilterSelection, IdentificationResult
@@ -37,6 +40,7 @@ __all__ = [
     "LINEAR_METHODS",
     "MAX_SAMPLES",
     "BaseParameters",
+    "DriveGains",
     "FilterSelection",
     "IdentificationResult",
     "LinearStructure",
@@ -47,6 +51,7 @@ __all__ = [
     "filter_logs",
     "fit",
     "identify",
+    "identify_drive_gains",
     "predict_at",
     "predict_many",
     "predict_torques",

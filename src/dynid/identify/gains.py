@@ -334,13 +334,13 @@ def _signal_logs(logs: Sequence[Log], group: str) -> tuple[list[Log], str]:
     """Each log with its current (else its torque) as the ``tau`` the pipeline filters."""
     if not logs:
         raise InputError(f"no {group} logs given")
-    kinds = {log.source or "log": log.current is not None for log in logs}
-    if all(kinds.values()):
+    has = [log.current is not None for log in logs]
+    if all(has):
         return [replace(log, tau=log.current, tau_true=None, current=None) for log in logs], (
             "current"
         )
-    if any(kinds.values()):
-        without = next(s for s, has in kinds.items() if not has)
+    if any(has):
+        without = next(log.source or "log" for log, h in zip(logs, has, strict=True) if not h)
         raise LogFormatError(
             f"{without}: no motor currents (i_<joint>), while other logs have them; give logs "
             "that all carry currents, or all torques",
