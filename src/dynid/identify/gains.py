@@ -41,7 +41,13 @@ squares of the authors' code). Standard deviations come from the covariance of t
 problem (:math:`\sigma_K = \sigma_u / u^2`, delta method); they assume white residuals, so on
 real data, where the model error dominates, they are lower bounds. A gain whose relative standard
 deviation exceeds :data:`POOR` is reported as poorly determined, one above :data:`UNDETERMINED`
-as not determined.
+as not determined; the variances are inflated by the residuals' lag-1 correlation
+(:func:`_correlation_factor`).
+
+Limits: friction is modelled by the joint terms (a smooth Coulomb sign); a joint that mostly
+sticks (its velocity within a few ε of zero, as a wrist with heavy friction under a weak
+controller) is not described by them, and its gain is then biased whatever its standard
+deviation says (seen in simulation: 20 % on such a wrist).
 """
 
 from __future__ import annotations
@@ -205,11 +211,10 @@ class DriveGains:
     def lines(self) -> list[str]:
         """The report as text lines (a table of the gains, then the notes)."""
         unit = "A" if self.signal == "current" else "signal"
-        total = sum(self.n_samples)
         head = (
             f"drive gains with a {self.payload_mass:g} kg payload on {self.payload_link} "
-            f"({self.n_samples[0]} unloaded + {self.n_samples[1]} loaded samples of {total}; "
-            f"filter {self.filter})"
+            f"({self.n_samples[0]} unloaded + {self.n_samples[1]} loaded samples, filter "
+            f"{self.filter})"
         )
         width = max(len("joint"), *(len(n) for n in self.names))
         out = [head, self.method, ""]
@@ -354,9 +359,9 @@ def _rows(group: _Group, robot: Robot, terms: JointTerms) -> np.ndarray:
     model = robot.model
     s = group.samples
     y = joint_torque_regressor(model, model.createData(), s.q, s.dq, s.ddq, terms=terms)
-    nb = 10 * (model.njoints - 1)
-    for c, (j, _) in enumerate(terms.columns_of):
-        if not terms.needs_load:
+    if group.terms is not None:
+        nb = 10 * (model.njoints - 1)
+        for c, (j, _) in enumerate(terms.columns_of):
             y[:, j, nb + c] = group.terms[:, c]
     return y
 
@@ -374,8 +379,6 @@ class _Design:
     c: np.ndarray  # (K, n) filtered currents
     names: tuple[str, ...]  # the P columns
     payload_columns: np.ndarray  # indices (into P) of the payload's columns
-    per_joint: tuple[np.ndarray, ...]  # per joint: the columns independent on its own rows
-    per_joint_known: tuple[bool, ...]  # per joint: known term independent of those columns
 
 
 def _structure(
@@ -452,7 +455,7 @@ class _Group:
     """The filtered samples of one group of logs, with its joint-term columns."""
 
     samples: Samples
-    terms: np.ndarray  # (K, width): each joint-term column, filtered like the currents
+    terms: np.ndarray | None  # (K, width): each joint-term column, filtered like the currents
     notes: list[str]
 
 
@@ -461,9 +464,9 @@ def _group(prepared: PreparedLogs, est: DerivativeEstimator, cap: int, terms: Jo
 
     The joint terms are evaluated at full rate from the filter's velocity and acceleration and
     then passed through the filter's output 0, like the currents: the Coulomb friction in the
-    currents switches sign within a few ms, which the filter smooths over its whole window, and a
-    sign evaluated at the filtered samples alone would not be (the mismatch is what a wrist,
-    whose torque is mostly friction, sees most: 20 % of its gain in a simulated UR5).
+    currents switches sign within a few ms, which the filter smooths over its window, while a
+    sign evaluated at the filtered samples alone stays sharp. On the simulated UR5 of the tests
+    (noise-free currents) this halved the residual of the shoulder joints (7.5 vs 16 mA RMS).
     """
     kept, notes = usable_segments(list(prepared), est)
     at_dt = est.with_dt(prepared.dt)
@@ -472,11 +475,8 @@ def _group(prepared: PreparedLogs, est: DerivativeEstimator, cap: int, terms: Jo
     stride = max(auto_stride(at_dt), int(np.ceil(usable / cap)))
     samples = filter_logs(kept, est, stride=stride)
     columns = terms.columns_of
-    if not columns or terms.needs_load:
-        rows = terms.columns(samples.dq, samples.ddq) if columns and not terms.needs_load else None
-        width = terms.width
-        flat = np.zeros((samples.n_samples, width)) if rows is None else _flat(rows, columns)
-        return _Group(samples=samples, terms=flat, notes=notes)
+    if not columns or terms.needs_load:  # load terms need the rigid-body torque: left as they are
+        return _Group(samples=samples, terms=None, notes=notes)
     names = tuple(f"c{c}" for c in range(len(columns)))
     full = []
     for seg in kept:
@@ -626,8 +626,8 @@ def identify_drive_gains(
         elif rel > POOR:
             status.append("poor")
             notes.append(
-                f"{name}: drive gain poorly determined (σ/K = {100 * rel:.2g} %): the payload "
-                "changes its torque little along these motions"
+                f"{name}: drive gain poorly determined (σ/K = {100 * rel:.2g} %: the payload "
+                "changes its torque little along these motions, or the model misses part of it)"
             )
         else:
             status.append("ok")
@@ -657,7 +657,7 @@ def identify_drive_gains(
         method=method,
         residuals=residual,
         signal_rms=np.sqrt(np.mean(design.c**2, axis=0)),
-        per_joint=np.where(np.isfinite(std_pj) & (np.abs(std_pj) < np.inf), gains_pj, np.nan),
+        per_joint=np.where(np.isfinite(std_pj), gains_pj, np.nan),
         per_joint_std=std_pj,
         payload_mass=float(payload.known[0]),
         payload_link=payload.link,
@@ -701,8 +701,6 @@ def _data(
         c=c,
         names=names,
         payload_columns=np.arange(r, r + pay.shape[-1]),
-        per_joint=(),
-        per_joint_known=(),
     )
 
 
