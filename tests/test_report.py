@@ -107,7 +107,14 @@ def test_json_report(report, tmp_path):
     r = report.result
     assert d["rank"] == r.rank and len(d["base_parameters"]) == r.rank
     first = d["base_parameters"][0]
-    assert set(first) == {"expression", "value", "std", "rel_std_percent"}
+    assert set(first) == {
+        "expression",
+        "value",
+        "std",
+        "rel_std_percent",
+        "poorly_identified",
+        "excited",
+    }
     assert first["expression"] == r.base_names[0]
     assert d["filter"]["name"] == "regressive-harris(M=200,n=6)"
     assert d["robot"]["joints"] == ["joint1", "joint2", "joint3", "joint4"]
@@ -154,3 +161,12 @@ def test_poorly_identified_warnings_collapse_in_the_table(report):
     text = replace(report, warnings=warnings).table()
     assert "warning: 2 base parameters poorly identified" in text
     assert "warning: joint joint4 barely moves" in text
+
+
+def test_honest_parameter_report():
+    """Relative stds beyond REL_STD_CAP are 'indistinguishable from zero', not 1e35 %."""
+    from dynid.identify.result import REL_STD_CAP, _rel
+
+    rel = _rel(np.array([1e-3, 1e-3, 1.0]), np.array([1e-30, 0.0, 4.0]))
+    assert np.isinf(rel[0]) and np.isinf(rel[1]) and rel[2] == pytest.approx(25.0)
+    assert REL_STD_CAP >= 1e3

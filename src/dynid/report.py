@@ -495,16 +495,24 @@ class IdentificationReport:
         lines.append(
             f"  {'#':>4} {label:<{_EXPR_WIDTH}} {'value':>12} {'std':>10} {'rel std %':>10}"
         )
+        marked = set(r.poorly_identified) if r.beta is not None else set()
         for i, (name, value, std, rel) in enumerate(rows):
             if i >= max_rows:
                 lines.append(f"  ... {len(rows) - max_rows} more in the JSON report")
                 break
             shown = name if len(name) <= _EXPR_WIDTH else name[: _EXPR_WIDTH - 3] + "..."
-            flag = " !" if not np.isfinite(rel) or rel > WARN_REL_STD else ""
+            if r.beta is not None:
+                flag = " !" if i in marked else " -" if i in r.not_excited else ""
+            else:
+                flag = " !" if not np.isfinite(rel) or rel > WARN_REL_STD else ""
             tag = f"β{i + 1}" if r.beta is not None else str(i + 1)
+            # A relative std beyond REL_STD_CAP (a value indistinguishable from zero) is "-".
+            rel_text = (
+                f"{'-':>10}" if np.isfinite(std) and not np.isfinite(rel) else _fmt(rel, "10.3g")
+            )
             lines.append(
                 f"  {tag:>4} {shown:<{_EXPR_WIDTH}} {value:>12.5g} {_fmt(std, '10.3g')} "
-                f"{_fmt(rel, '10.3g')}{flag}"
+                f"{rel_text}{flag}"
             )
         return lines
 
@@ -568,9 +576,9 @@ class IdentificationReport:
         lines = [f"warning: {w}" for w in others]
         if poorly:
             lines.append(
-                f"warning: {len(poorly)} base parameters poorly identified (relative std above "
-                "the threshold, marked !); values near zero or weakly excited: see the JSON "
-                "report"
+                f"warning: {len(poorly)} base parameters poorly identified (marked !: relative "
+                f"std above {WARN_REL_STD:g} % and an uncertainty that shows in the torques); "
+                "see the JSON report"
             )
         return lines
 

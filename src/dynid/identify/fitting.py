@@ -177,6 +177,8 @@ def fit(
         weights=solved.weights,
         solver_evaluations=solved.evaluations,
         notes=tuple(notes),
+        poorly_identified=solved.poorly,
+        not_excited=solved.unexcited,
     )
 
 
@@ -196,6 +198,8 @@ class _Solved:
     base: BaseParameters | None = None
     weights: np.ndarray | None = None
     evaluations: int | None = None
+    poorly: tuple[int, ...] = ()
+    unexcited: tuple[int, ...] = ()
 
 
 def _fit_nonlinear(
@@ -262,7 +266,8 @@ def _fit_linear(
     # not matter; warn when the uncertainty shows in the torques.
     tau_rms = float(np.sqrt(np.mean(data.torque_rms**2)))
     visible = beta_std * based.column_rms > WARN_TORQUE_SHARE * tau_rms
-    for i in np.flatnonzero(np.isfinite(rel) & (rel > WARN_REL_STD) & visible):
+    poorly = np.flatnonzero(np.isfinite(rel) & (rel > WARN_REL_STD) & visible)
+    for i in poorly:
         warnings.append(
             f"base parameter {names[i]!r} is poorly identified (rel. std {rel[i]:.3g} %)"
         )
@@ -281,6 +286,8 @@ def _fit_linear(
         base=base,
         weights=lin.weights,
         evaluations=evaluations,
+        poorly=tuple(int(i) for i in poorly),
+        unexcited=tuple(int(i) for i in not_identified),
     )
 
 

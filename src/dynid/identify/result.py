@@ -80,6 +80,9 @@ class IdentificationResult:
         solver_evaluations: function evaluations of the iterative solver, if one ran.
         notes: what was done to the data (segments too short for the filter, dropped).
         term_selection: how the joint terms were chosen, if automatically.
+        poorly_identified: indices of the base parameters whose uncertainty is large and shows
+            in the torques (the one list behind the warnings and the report's ``!`` marks).
+        not_excited: indices of the base parameters the data do not excite (kept at the prior).
     """
 
     names: tuple[str, ...]
@@ -110,6 +113,8 @@ class IdentificationResult:
     solver_evaluations: int | None = None
     notes: tuple[str, ...] = ()
     term_selection: TermSelection | None = None
+    poorly_identified: tuple[int, ...] = ()
+    not_excited: tuple[int, ...] = ()
 
     @property
     def extra(self) -> dict[str, Any]:
@@ -141,6 +146,16 @@ class IdentificationResult:
     def rel_std(self) -> np.ndarray:
         """Relative standard deviation of each parameter [%] (``inf`` where not identified)."""
         return _rel(self.std, self.theta)
+
+    @property
+    def separable(self) -> np.ndarray:
+        """Whether each standard parameter is identified on its own (p,).
+
+        False for the parameters that only act in combination with others (the dependent
+        columns of the base parameters, e.g. the first joint's rotor inertia, which adds to its
+        link's), whose value is the prior's, and for those the data do not excite.
+        """
+        return np.isfinite(self.std)
 
     @property
     def beta_rel_std(self) -> np.ndarray | None:
@@ -210,13 +225,14 @@ class IdentificationResult:
             "condition_number": _finite_or_none(self.condition_number),
             "rank": self.rank,
             "parameters": [
-                {"name": n, "unit": u, "value": v, "std": s, "rel_std_percent": r}
-                for n, u, v, s, r in zip(
+                {"name": n, "unit": u, "value": v, "std": s, "rel_std_percent": r, "separable": k}
+                for n, u, v, s, r, k in zip(
                     self.names,
                     self.units,
                     num(self.theta),
                     num(self.std),
                     num(self.rel_std),
+                    self.separable.tolist(),
                     strict=True,
                 )
             ],
@@ -235,13 +251,22 @@ class IdentificationResult:
         }
         if self.beta is not None:
             d["base_parameters"] = [
-                {"expression": e, "value": v, "std": s, "rel_std_percent": r}
-                for e, v, s, r in zip(
-                    self.base_names,
-                    num(self.beta),
-                    num(self.beta_std),
-                    num(self.beta_rel_std),
-                    strict=True,
+                {
+                    "expression": e,
+                    "value": v,
+                    "std": s,
+                    "rel_std_percent": r,
+                    "poorly_identified": i in self.poorly_identified,
+                    "excited": i not in self.not_excited,
+                }
+                for i, (e, v, s, r) in enumerate(
+                    zip(
+                        self.base_names,
+                        num(self.beta),
+                        num(self.beta_std),
+                        num(self.beta_rel_std),
+                        strict=True,
+                    )
                 )
             ]
         if self.filter_selection is not None:
@@ -284,9 +309,15 @@ class IdentificationResult:
         return "\n".join(lines)
 
 
+#: A relative standard deviation above this [%] says only that the value is indistinguishable
+#: from zero; it is reported as such (inf), not as a number like 1.7e+35 %.
+REL_STD_CAP = 1e4
+
+
 def _rel(std: np.ndarray, value: np.ndarray) -> np.ndarray:
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(np.abs(value) > 0, 100.0 * np.asarray(std) / np.abs(value), np.inf)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        rel = np.where(np.abs(value) > 0, 100.0 * np.asarray(std) / np.abs(value), np.inf)
+    return np.where(rel > REL_STD_CAP, np.inf, rel)
 
 
 def _finite_or_none(x: float) -> float | None:
