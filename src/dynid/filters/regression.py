@@ -339,12 +339,13 @@ class RegressionFilter(DerivativeEstimator):
         """
         return self._kernels
 
-    def interior(self, x: np.ndarray) -> np.ndarray:
-        """Interior outputs of ``x`` (K, C) along axis 0: shape ``(order + 1, K - 2M, C)``.
+    def interior(self, x: np.ndarray, outputs: int | None = None) -> np.ndarray:
+        """Interior outputs of ``x`` (K, C) along axis 0: shape ``(outputs, K - 2M, C)``.
 
         Output k is the estimate at sample M + k, whose whole window lies inside ``x`` (the same
         values as ``apply(x)[:, M:K - M]``); the one-sided fits at the edges are not computed.
-        For callers that drop the edges anyway (the identification trims them).
+        For callers that drop the edges anyway (the identification trims them). ``outputs``
+        (default order + 1) computes only the derivatives 0..outputs-1.
 
         Raises:
             SignalError: fewer than 2M + 1 samples.
@@ -360,8 +361,9 @@ class RegressionFilter(DerivativeEstimator):
                 row=n_samples,
             )
         rows = np.ascontiguousarray(arr.T)
-        out = np.empty((self.order + 1, rows.shape[0], n_samples))
-        self._apply_interior(rows, out)
+        n_out = self.order + 1 if outputs is None else min(int(outputs), self.order + 1)
+        out = np.empty((n_out, rows.shape[0], n_samples))
+        self._apply_interior(rows, out, n_out)
         return np.moveaxis(out[:, :, m_half : n_samples - m_half], 2, 1)
 
     def frequency_response(self, omega: ArrayLike) -> np.ndarray:
@@ -482,24 +484,27 @@ class RegressionFilter(DerivativeEstimator):
         block = 1 << max(10, math.ceil(math.log2(16 * width)))
         return min(block, sfft.next_fast_len(n_valid + width - 1, real=True))
 
-    def _apply_interior(self, rows: np.ndarray, out: np.ndarray) -> None:
+    def _apply_interior(
+        self, rows: np.ndarray, out: np.ndarray, outputs: int | None = None
+    ) -> None:
+        """Interior of outputs 0..outputs-1 (default all) of ``rows`` into ``out``."""
         n_samples = rows.shape[1]
         m_half, width = self.half_width, 2 * self.half_width + 1
         n_valid = n_samples - width + 1
+        n_out = self.order + 1 if outputs is None else int(outputs)
         if n_valid <= 0:
             return
         if not self._use_fft():
             for c in range(rows.shape[0]):
-                for i in range(self.order + 1):
+                for i in range(n_out):
                     out[i, c, m_half : m_half + n_valid] = np.correlate(
                         rows[c], self._kernels[i], mode="valid"
                     )
             return
         size = self._fft_size(n_valid)
         step = size - width + 1  # valid outputs per block
-        n_out = self.order + 1
         # Correlation = product with the conjugate spectrum of the zero-padded taps.
-        spectra = np.conj(sfft.rfft(self._kernels, n=size, axis=-1))[:, None, :]
+        spectra = np.conj(sfft.rfft(self._kernels[:n_out], n=size, axis=-1))[:, None, :]
         n_chan = rows.shape[0]
         # Channels inside the chunk loop: the strided output lines of all channels of a chunk
         # are written while they are in cache.

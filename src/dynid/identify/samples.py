@@ -147,7 +147,7 @@ def _filter_chunked(est: RegressionFilter, x: np.ndarray, keep: slice, outputs: 
     for a in range(0, idx.size, per):
         sel = idx[a : a + per]
         lo, hi = int(sel[0]) - m, int(sel[-1]) + m + 1
-        block = est.interior(x[lo:hi])[:outputs]  # output i is the estimate at sample lo + M + i
+        block = est.interior(x[lo:hi], outputs)  # output i is the estimate at sample lo + M + i
         out[:, a : a + sel.size] = block[:, sel - lo - m]
     return out
 
