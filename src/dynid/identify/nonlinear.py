@@ -8,8 +8,14 @@ mass and b those of bodies outside the chain. Variable projection (Golub & Perey
 masses: for each trial l they are the bounded linear least-squares solution (m ≥ 0), and
 ``scipy.optimize.least_squares`` (trust-region reflective, bounds l > 0) minimises the projected
 residual over the lengths alone — 4 unknowns instead of 8 for arm4, and no starting guess is needed
-for the masses. Its Jacobian is by finite differences of the projected residual (one regressor pass
-per length), which is exact for the reduced problem up to the difference step.
+for the masses. Its Jacobian is by finite differences of the projected residual.
+
+The columns come, in order of preference, from the closed form of :mod:`dynid.identify.chain`
+(serial chains of revolute joints whose every body carries one of the masses: one vectorised
+kinematics pass per sample set, then a small product per trial length), from the exact length
+polynomial of :class:`_LengthPolynomial` (fitted to 15 Pinocchio regressor passes for arm4; other
+chains), or from a regressor pass per trial. Both known forms also reduce the least-squares
+problem by one QR to a few dozen rows, on which the solver iterates.
 
 Other nonlinear parametrizations fall back to ``least_squares`` over all of θ with finite-difference
 Jacobians through :func:`dynid.dynamics.inverse_dynamics`.
@@ -28,6 +34,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
+from dynid.identify.chain import PointMassColumns
 from dynid.identify.regressor import joint_torque_regressor
 from dynid.identify.samples import Samples
 from dynid.parametrization import Parametrization, PointMassChain
@@ -99,7 +106,8 @@ class _LengthPolynomial:
         t = len(self.terms)
         c = self.coef.shape[-1]
         mat = np.moveaxis(self.coef.reshape(t, -1, c), 0, 1).reshape(-1, t * c)
-        _, r = scipy.linalg.qr(np.column_stack([mat, target.reshape(-1)]), mode="economic")
+        # R only (mode "r": the same R as "economic", without forming the unused Q).
+        r = scipy.linalg.qr(np.column_stack([mat, target.reshape(-1)]), mode="r")[0][: t * c + 1]
         self.r_blocks = np.moveaxis(r[:, : t * c].reshape(-1, t, c), 1, 0)
         self.r_target = r[:, -1]
 
@@ -132,6 +140,9 @@ class _MassLengthModel:
         self.im = np.arange(param.size)[param.masses]
         self.il = np.arange(param.size)[param.lengths]
         self._poly: _LengthPolynomial | None = None
+        # The closed form of serial revolute chains whose bodies all carry the masses (one
+        # kinematics pass here); None: Pinocchio regressor passes (or their length polynomial).
+        self._chain = PointMassColumns.of(self.model, param, samples)
 
     def theta(self, lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
         th = self.theta0.copy()
@@ -141,6 +152,8 @@ class _MassLengthModel:
 
     def columns(self, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Mass columns Y C (K, n, nm) and the constant part Y b (K, n) at these lengths."""
+        if self._chain is not None:
+            return self._chain.columns(lengths), np.zeros(self.samples.tau.shape)
         degree = getattr(self.param, "length_degree", None)
         if degree is None:
             return self._columns(lengths)
@@ -163,15 +176,58 @@ class _MassLengthModel:
         c = np.column_stack(cols)
         return y @ c, y @ b
 
+    def reduce(self, target: np.ndarray) -> bool:
+        """Precompute the QR-reduced least-squares problem against ``target`` (K, n).
+
+        Only where the torques have a known form in the lengths: the chain's closed form, or the
+        length polynomial (built here at ``theta0``'s lengths). Returns False where they have
+        none.
+        """
+        if self._chain is not None:
+            self._chain.reduce(target)
+            return True
+        if getattr(self.param, "length_degree", None) is None:
+            return False
+        self.columns(self.theta0[self.il])  # builds the length polynomial
+        assert self._poly is not None
+        self._poly.reduce(target)
+        return True
+
+    def length_jacobian(self, lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
+        """∂τ̂/∂l (K·n, lengths) at these lengths and masses.
+
+        Exact for the chain's closed form, by central differences otherwise (exact up to rounding
+        for a quadratic).
+        """
+        if self._chain is not None:
+            return self._chain.jacobian(lengths, masses)
+        jl = []
+        for i in range(lengths.size):
+            h = _STEP * max(abs(lengths[i]), 1e-3)
+            up, dn = lengths.copy(), lengths.copy()
+            up[i] += h
+            dn[i] -= h
+            jl.append(((self.predict(up, masses) - self.predict(dn, masses)) / (2 * h)).reshape(-1))
+        return np.column_stack(jl)
+
+    def predict(self, lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
+        """τ̂ (K, n) at these lengths and masses."""
+        ym, y0 = self.columns(lengths)
+        return ym @ masses + y0
+
     def masses(
         self, lengths: np.ndarray, *, reduced: bool = False
     ) -> tuple[np.ndarray, np.ndarray]:
         """Best masses for these lengths (bounded linear LS) and the residual vector.
 
-        With ``reduced`` (and a length polynomial) the residual is the QR-reduced one of
-        :meth:`_LengthPolynomial.reduce`: same norm up to a constant, a few dozen entries.
+        With ``reduced`` (after :meth:`reduce` returned True) the residual is the QR-reduced
+        one (:meth:`PointMassColumns.reduce`, :meth:`_LengthPolynomial.reduce`): the same norm,
+        a few dozen entries.
         """
-        if reduced and self._poly is not None:
+        if reduced and self._chain is not None:
+            a = self._chain.reduced(lengths)
+            rhs = self._chain.r_target
+        elif reduced and self._poly is not None:
             b = self._poly.reduced(lengths)
             a = b[:, :-1]
             rhs = self._poly.r_target - b[:, -1]
@@ -184,6 +240,7 @@ class _MassLengthModel:
         scale = np.linalg.norm(a, axis=0)
         scale = np.where(scale > 0, scale, 1.0)
         m = np.linalg.lstsq(a / scale, rhs, rcond=None)[0] / scale
+        free = np.ones(m.size, dtype=bool)
         if np.any(m < lo) or np.any(m > hi):
             # Only when the unconstrained optimum leaves the bounds (e.g. m ≥ 0 violated).
             if np.all(lo == 0) and np.all(np.isinf(hi)):
@@ -192,7 +249,38 @@ class _MassLengthModel:
                 with np.errstate(invalid="ignore", over="ignore"):
                     sol = scipy.optimize.lsq_linear(a / scale, rhs, bounds=(lo * scale, hi * scale))
                 m = sol.x / scale
-        return m, a @ m - rhs
+            free = (m > lo) & (m < hi)
+        resid = a @ m - rhs
+        if reduced:
+            self._solved = (np.array(lengths, dtype=float), a, scale, m, free, resid)
+        return m, resid
+
+    def reduced_jacobian(self, lengths: np.ndarray) -> np.ndarray:
+        r"""Exact Jacobian (rows, lengths) of the reduced residual of :meth:`masses` (chain form).
+
+        Variable projection (Golub & Pereyra): with the masses at their bounds held there and
+        :math:`A_F` the columns of the free ones,
+        :math:`\partial r = P^\perp (\partial A\, m) - (A_F^+)^T (\partial A_F)^T r`,
+        :math:`P^\perp = 1 - A_F A_F^+`, the pseudo-inverse truncated as ``lstsq`` truncates
+        (column-scaled, relative cut-off ε · max(rows, columns)).
+        """
+        if self._chain is None:
+            raise RuntimeError("the reduced Jacobian needs the chain's closed form")
+        cached = getattr(self, "_solved", None)
+        if cached is None or not np.array_equal(cached[0], lengths):
+            self.masses(lengths, reduced=True)
+            cached = self._solved
+        _, a, scale, m, free, resid = cached
+        da = self._chain.reduced_derivatives(lengths)  # (rows, masses, lengths)
+        out = np.einsum("rml,m->rl", da, m)
+        if np.any(free):
+            u, sv, vt = np.linalg.svd(a[:, free] / scale[free], full_matrices=False)
+            keep = sv > np.finfo(float).eps * max(a.shape[0], int(np.sum(free))) * sv[0]
+            u, sv, vt = u[:, keep], sv[keep], vt[keep]
+            out -= u @ (u.T @ out)
+            back = np.einsum("rml,r->ml", da[:, free], resid)  # (∂A_F)^T r
+            out -= u @ ((vt / sv[:, None]) @ (back / scale[free, None]))
+        return out
 
 
 def _covariance(jac: np.ndarray, resid: np.ndarray, p: int) -> tuple[np.ndarray, float]:
@@ -239,19 +327,24 @@ def _varpro(
     lo, hi = param.lower[mm.il], param.upper[mm.il]
     x0 = np.clip(start[mm.il], lo + 1e-12, hi)
     nfev = 0
-    mm.columns(x0)  # builds the length polynomial where the parametrization has one
-    reduced = mm._poly is not None
-    if reduced:
-        mm._poly.reduce(samples.tau)
+    reduced = mm.reduce(samples.tau)
 
     def fun(x: np.ndarray) -> np.ndarray:
         nonlocal nfev
         nfev += 1
         return mm.masses(x, reduced=reduced)[1]
 
+    def jac(x: np.ndarray) -> np.ndarray:
+        nonlocal nfev
+        nfev += 1
+        return mm.reduced_jacobian(x)
+
     sol = scipy.optimize.least_squares(
         fun,
         x0,
+        # Exact for the chain's closed form (one pass instead of one per length); finite
+        # differences otherwise.
+        jac=jac if mm._chain is not None else "2-point",
         bounds=(lo, hi),
         method="trf",
         x_scale=np.maximum(np.abs(x0), 1e-3),
@@ -268,26 +361,13 @@ def _varpro(
     theta = mm.theta(lengths, masses)
     # Full Jacobian [∂τ̂/∂m, ∂τ̂/∂l] at the solution for the covariance.
     ym, _ = mm.columns(lengths)
-    jl = []
-    for i in range(lengths.size):
-        h = _STEP * max(abs(lengths[i]), 1e-3)
-        up, dn = lengths.copy(), lengths.copy()
-        up[i] += h
-        dn[i] -= h
-        f_up = _predict(mm, up, masses)
-        f_dn = _predict(mm, dn, masses)
-        jl.append(((f_up - f_dn) / (2 * h)).reshape(-1))
+    jl = mm.length_jacobian(lengths, masses)
     jac = np.zeros((resid.size, param.size))
     jac[:, mm.im] = ym.reshape(resid.size, -1)
-    jac[:, mm.il] = np.column_stack(jl)
+    jac[:, mm.il] = jl
     cov, cond = _covariance(jac, resid, param.size)
     notes = [] if sol.success else [f"nonlinear solver stopped: {sol.message}"]
     return _fields(param.names, theta, cov, cond, resid.reshape(samples.tau.shape), notes, nfev)
-
-
-def _predict(mm: _MassLengthModel, lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
-    ym, y0 = mm.columns(lengths)
-    return ym @ masses + y0
 
 
 def _generic(
