@@ -8,7 +8,8 @@ mass and b those of bodies outside the chain. Variable projection (Golub & Perey
 masses: for each trial l they are the bounded linear least-squares solution (m ≥ 0), and
 ``scipy.optimize.least_squares`` (trust-region reflective, bounds l > 0) minimises the projected
 residual over the lengths alone — 4 unknowns instead of 8 for arm4, and no starting guess is needed
-for the masses. Its Jacobian is by finite differences of the projected residual.
+for the masses. Its Jacobian is Golub & Pereyra's exact one of the projected residual where the
+columns have a closed form (below), by finite differences otherwise.
 
 The columns come, in order of preference, from the closed form of :mod:`dynid.identify.chain`
 (serial chains of revolute joints whose every body carries one of the masses: one vectorised
@@ -311,8 +312,8 @@ def identify_nonlinear(
         samples: filtered samples.
         param: the parametrization.
         start: initial guess (clipped into the bounds).
-        max_nfev: cap on residual evaluations (default 200 for variable projection, 100 per
-            parameter otherwise).
+        max_nfev: cap on residual evaluations, Jacobians not counted (scipy's ``max_nfev``;
+            default 200 for variable projection, 100 per parameter otherwise).
     """
     start = np.clip(np.asarray(start, dtype=float), param.lower, param.upper)
     if isinstance(param, PointMassChain):
@@ -412,7 +413,8 @@ class NonlinearFit:
         condition_number: of the column-scaled Jacobian at the solution.
         rank: parameters with a finite standard error.
         warnings: poorly identified parameters, solver notes.
-        evaluations: residual evaluations of the solver.
+        evaluations: residual passes of the solver, its Jacobians included (one pass each where
+            exact, one per parameter by finite differences).
     """
 
     theta: np.ndarray
