@@ -181,16 +181,23 @@ class PointMassColumns:
         _, n, k = z.shape
         self.shape = (k, n)
         self.order = np.asarray(order, dtype=int)
-        above = np.triu(np.ones((n, n)))[:, :, None]  # [j, k]: j ≤ k
-        # (z_j × u_k) · ü_k' = z_j · (u_k × ü_k'): D[j, k, k', K].
-        w = _cross(u[:, :, None, :], ddu[:, None, :, :])  # (3, k, k', K)
-        d = sum(z[x][:, None, None, :] * w[x][None] for x in range(3)) * above[..., None]
+        # (z_j × u_k) · ü_k' = z_j · (u_k × ü_k') = D[j, k, k'] and (z_j × u_k) · g = G[j, k],
+        # both zero unless j ≤ k; joint by joint (temporaries of n² K, not n³ K, values).
+        w = _cross(u[:, :, None, :], ddu[:, None, :, :])  # u_k × ü_k' (3, k, k', K)
         ug = _cross(u, np.asarray(gravity, dtype=float)[:, None, None])  # u_k × g (3, k, K)
-        g = sum(z[x][:, None, :] * ug[x][None] for x in range(3)) * above  # G[j, k, K]
         self.pairs = np.array([(a, b) for a in range(n) for b in range(a, n)])
         a, b = self.pairs.T
-        sym = d[:, a, b] + np.where(a == b, 0.0, 1.0)[:, None] * d[:, b, a]  # (j, pairs, K)
-        basis = np.concatenate([sym, g], axis=1)  # (j, basis, K)
+        off = np.where(a == b, 0.0, 1.0)[:, None]
+        npairs = a.size
+        basis = np.zeros((n, npairs + n, k))  # (j, basis, K)
+        d = np.zeros((n, n, k))  # D[j] for the current j
+        for j in range(n):
+            zj = z[:, j]
+            if j:
+                d[j - 1] = 0.0
+            d[j:] = zj[0] * w[0, j:] + zj[1] * w[1, j:] + zj[2] * w[2, j:]
+            basis[j, :npairs] = d[a, b] + off * d[b, a]
+            basis[j, npairs + j :] = zj[0] * ug[0, j:] + zj[1] * ug[1, j:] + zj[2] * ug[2, j:]
         self.basis = np.ascontiguousarray(basis.transpose(2, 0, 1)).reshape(k * n, -1)
         # The basis coefficients of mass o are mask[o] ⊙ [l_a l_b (pairs), −l_k]: a product
         # l_a l_b (a ≤ b) belongs to the masses beyond b, a length l_k to those beyond k.
