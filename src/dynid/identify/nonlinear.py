@@ -287,7 +287,11 @@ class _MassLengthModel:
 def _covariance(jac: np.ndarray, resid: np.ndarray, p: int) -> tuple[np.ndarray, float]:
     norms = np.linalg.norm(jac, axis=0)
     scale = np.where(norms > 0, norms, 1.0)
-    _u, s, vt = np.linalg.svd(jac / scale, full_matrices=False)
+    scaled = jac / scale
+    if scaled.shape[0] > scaled.shape[1]:
+        # R has the singular values and right singular vectors of the tall Jacobian.
+        scaled = np.linalg.qr(scaled, mode="r")
+    _u, s, vt = np.linalg.svd(scaled, full_matrices=False)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
     dof = max(resid.size - p, 1)
     sigma2 = float(resid @ resid) / dof
@@ -358,10 +362,12 @@ def _varpro(
         max_nfev=max_nfev,
     )
     lengths = sol.x
-    masses, resid = mm.masses(lengths)
+    # The masses of the (reduced) problem the solver saw; the residual on every sample.
+    masses, _ = mm.masses(lengths, reduced=reduced)
     theta = mm.theta(lengths, masses)
+    ym, y0 = mm.columns(lengths)
+    resid = (ym @ masses + y0 - samples.tau).reshape(-1)
     # Full Jacobian [∂τ̂/∂m, ∂τ̂/∂l] at the solution for the covariance.
-    ym, _ = mm.columns(lengths)
     jl = mm.length_jacobian(lengths, masses)
     jac = np.zeros((resid.size, param.size))
     jac[:, mm.im] = ym.reshape(resid.size, -1)
