@@ -189,6 +189,9 @@ def test_closed_form_does_not_apply_beyond_serial_revolute_chains():
     kinds = [pin.JointModelRZ(), pin.JointModelPX(), pin.JointModelRY()]
     prismatic, _, _ = skewed_chain(kinds=kinds)
     assert revolute_axes(prismatic) is None
+    # An unaligned axis that is not a unit vector (Pinocchio does not normalise a vector).
+    kinds = [pin.JointModelRZ(), pin.JointModelRevoluteUnaligned(np.array([1.0, 2.0, 2.0]))]
+    assert revolute_axes(skewed_chain(kinds=kinds)[0]) is None
     # A tree: the last joint hangs from the first body.
     tree, _, _ = skewed_chain(branch=True)
     assert revolute_axes(tree) is None

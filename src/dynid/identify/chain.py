@@ -58,7 +58,8 @@ def revolute_axes(model: pin.Model) -> np.ndarray | None:
     Returns:
         The unit axes, row j-1 for joint j, or None unless joint j's parent is joint j-1 for every
         joint and every joint is a one-degree-of-freedom revolute joint with a fixed axis
-        (``RX``, ``RY``, ``RZ`` or ``RevoluteUnaligned``; not the unbounded ones).
+        (``RX``, ``RY``, ``RZ`` or ``RevoluteUnaligned`` with a unit axis; not the unbounded
+        ones).
     """
     n = int(model.njoints) - 1
     if n < 1 or int(model.nq) != n or int(model.nv) != n:
@@ -73,7 +74,9 @@ def revolute_axes(model: pin.Model) -> np.ndarray | None:
             axes.append(np.array(_FRAME_AXES[kind]))
         elif kind == "JointModelRevoluteUnaligned":
             axis = np.asarray(joint.extract().axis, dtype=float)
-            axes.append(axis / np.linalg.norm(axis))
+            if abs(np.linalg.norm(axis) - 1.0) > 1e-12:
+                return None  # Pinocchio does not normalise it: not a rotation then
+            axes.append(axis)
         else:
             return None
     return np.array(axes)
