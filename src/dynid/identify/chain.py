@@ -213,7 +213,7 @@ class PointMassColumns:
     def of(
         cls, model: pin.Model, param: PointMassChain, samples: Samples
     ) -> PointMassColumns | None:
-        """The closed form for ``param`` on ``model`` at ``samples``, or None where it fails.
+        """The closed form for ``param`` on ``model`` at ``samples`` (None where it does not apply).
 
         It does not apply to a model that is not a serial chain of revolute joints
         (:func:`revolute_axes`), nor to bodies outside the chain (their inertia would need the
