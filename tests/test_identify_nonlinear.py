@@ -244,3 +244,15 @@ def test_sub_chain_fit_falls_back_to_pinocchio_and_recovers_the_masses():
     assert mm._chain is None
     fit = identify_nonlinear(robot, samples, param, 1.2 * truth)
     np.testing.assert_allclose(fit.theta, truth, rtol=1e-7)
+
+
+def test_blocks_of_samples_give_the_same_basis(monkeypatch):
+    from dynid.identify import chain
+
+    model, _, _ = skewed_chain(seed=4)
+    param = PointMassChain(model, axis=LINK_AXIS)
+    samples = random_samples(model.nv, 50, 9)
+    whole = PointMassColumns.of(model, param, samples).basis
+    monkeypatch.setattr(chain, "_BLOCK_SAMPLES", 7)
+    blocked = PointMassColumns.of(model, param, samples).basis
+    np.testing.assert_allclose(blocked, whole, rtol=0, atol=1e-13 * np.abs(whole).max())

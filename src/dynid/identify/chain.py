@@ -39,7 +39,10 @@ if TYPE_CHECKING:
 
     from dynid.identify.samples import Samples
 
-__all__ = ["PointMassColumns", "chain_kinematics", "revolute_axes"]
+__all__ = ["PointMassColumns", "chain_basis", "chain_kinematics", "revolute_axes"]
+
+# Samples per block of the kinematics and the basis: temporaries of a few tens of MB at most.
+_BLOCK_SAMPLES = 1 << 15
 
 # Pinocchio's revolute joints about a frame axis.
 _FRAME_AXES = {
@@ -159,52 +162,66 @@ def chain_kinematics(
     return z, u, ddu
 
 
+def chain_basis(z: np.ndarray, u: np.ndarray, ddu: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+    r"""The basis [D symmetrised over the pairs k ≤ k', G] (K·n, n(n+1)/2 + n) of the columns.
+
+    Rows are sample-major (sample s, joint j at row s·n + j, as ``tau.reshape(-1)``); the first
+    n(n+1)/2 columns are :math:`D_{jkk'} + D_{jk'k}` for the pairs k < k' (:math:`D_{jkk}` for
+    k = k'), in the order (0, 0), (0, 1), …, (n−1, n−1), the last n are :math:`G_{jk}`.
+
+    Args:
+        z: joint axes (3, n, K), from :func:`chain_kinematics`.
+        u: link axes (3, n, K).
+        ddu: their second derivatives (3, n, K) [1/s²].
+        gravity: the gravity vector (3,) [m/s²].
+    """
+    _, n, k = z.shape
+    # (z_j × u_k) · ü_k' = z_j · (u_k × ü_k') = D[j, k, k'] and (z_j × u_k) · g = G[j, k], both
+    # zero unless j ≤ k; joint by joint (temporaries of n² K, not n³ K, values).
+    w = _cross(u[:, :, None, :], ddu[:, None, :, :])  # u_k × ü_k' (3, k, k', K)
+    ug = _cross(u, np.asarray(gravity, dtype=float)[:, None, None])  # u_k × g (3, k, K)
+    a, b = _pairs(n).T
+    off = np.where(a == b, 0.0, 1.0)[:, None]
+    npairs = a.size
+    basis = np.zeros((n, npairs + n, k))  # (j, basis, K)
+    d = np.zeros((n, n, k))  # D[j] for the current j
+    for j in range(n):
+        zj = z[:, j]
+        if j:
+            d[j - 1] = 0.0
+        d[j:] = zj[0] * w[0, j:] + zj[1] * w[1, j:] + zj[2] * w[2, j:]
+        basis[j, :npairs] = d[a, b] + off * d[b, a]
+        basis[j, npairs + j :] = zj[0] * ug[0, j:] + zj[1] * ug[1, j:] + zj[2] * ug[2, j:]
+    return np.ascontiguousarray(basis.transpose(2, 0, 1)).reshape(k * n, -1)
+
+
+def _pairs(n: int) -> np.ndarray:
+    return np.array([(a, b) for a in range(n) for b in range(a, n)], dtype=int).reshape(-1, 2)
+
+
 class PointMassColumns:
     r"""The mass columns of a point-mass chain's regressor, quadratic in the lengths.
 
-    Build with :meth:`of` (None where the closed form does not apply). In the basis
-    ``self.basis`` = [D symmetrised over the pairs k ≤ k', G] (K·n, n(n+1)/2 + n) of the module
-    docstring, the column of mass o at lengths l has the coefficients
+    Build with :meth:`of` (None where the closed form does not apply). In the basis of
+    :func:`chain_basis`, the column of mass o at lengths l has the coefficients
     :math:`[\lambda_k \lambda_{k'}]_{k \le k'}` and :math:`[-\lambda_k]_k` with
     :math:`\lambda_k = l_k` for k ≤ o, 0 otherwise.
+
+    Args:
+        basis: the basis (K·n, n(n+1)/2 + n) of :func:`chain_basis`.
+        order: the chain position (0-based) of every mass in θ order (n,).
     """
 
-    def __init__(
-        self, z: np.ndarray, u: np.ndarray, ddu: np.ndarray, gravity: np.ndarray, order: np.ndarray
-    ) -> None:
-        """From the kinematics of :func:`chain_kinematics`.
-
-        Args:
-            z: joint axes (3, n, K).
-            u: link axes (3, n, K).
-            ddu: their second derivatives (3, n, K) [1/s²].
-            gravity: the gravity vector (3,) [m/s²].
-            order: the chain position (0-based) of every mass in θ order.
-        """
-        _, n, k = z.shape
-        self.shape = (k, n)
+    def __init__(self, basis: np.ndarray, order: np.ndarray) -> None:
         self.order = np.asarray(order, dtype=int)
-        # (z_j × u_k) · ü_k' = z_j · (u_k × ü_k') = D[j, k, k'] and (z_j × u_k) · g = G[j, k],
-        # both zero unless j ≤ k; joint by joint (temporaries of n² K, not n³ K, values).
-        w = _cross(u[:, :, None, :], ddu[:, None, :, :])  # u_k × ü_k' (3, k, k', K)
-        ug = _cross(u, np.asarray(gravity, dtype=float)[:, None, None])  # u_k × g (3, k, K)
-        self.pairs = np.array([(a, b) for a in range(n) for b in range(a, n)])
-        a, b = self.pairs.T
-        off = np.where(a == b, 0.0, 1.0)[:, None]
-        npairs = a.size
-        basis = np.zeros((n, npairs + n, k))  # (j, basis, K)
-        d = np.zeros((n, n, k))  # D[j] for the current j
-        for j in range(n):
-            zj = z[:, j]
-            if j:
-                d[j - 1] = 0.0
-            d[j:] = zj[0] * w[0, j:] + zj[1] * w[1, j:] + zj[2] * w[2, j:]
-            basis[j, :npairs] = d[a, b] + off * d[b, a]
-            basis[j, npairs + j :] = zj[0] * ug[0, j:] + zj[1] * ug[1, j:] + zj[2] * ug[2, j:]
-        self.basis = np.ascontiguousarray(basis.transpose(2, 0, 1)).reshape(k * n, -1)
+        n = self.order.size
+        self.basis = np.asarray(basis, dtype=float)
+        self.shape = (self.basis.shape[0] // n, n)
+        self.pairs = _pairs(n)
         # The basis coefficients of mass o are mask[o] ⊙ [l_a l_b (pairs), −l_k]: a product
         # l_a l_b (a ≤ b) belongs to the masses beyond b, a length l_k to those beyond k.
-        below = np.arange(n)[:, None] >= np.concatenate([b, np.arange(n)])[None, :]
+        ends = np.concatenate([self.pairs[:, 1], np.arange(n)])
+        below = np.arange(n)[:, None] >= ends[None, :]
         self._mask = below[self.order].T.astype(float)  # (basis, masses in θ order)
         self.r_basis: np.ndarray | None = None
         self.r_target: np.ndarray | None = None
@@ -217,15 +234,20 @@ class PointMassColumns:
 
         It does not apply to a model that is not a serial chain of revolute joints
         (:func:`revolute_axes`), nor to bodies outside the chain (their inertia would need the
-        full dynamics).
+        full dynamics). Long sample sets are processed in blocks (bounded temporaries).
         """
         axes = revolute_axes(model)
         ids = sorted(param.joint_ids)
         if axes is None or ids != list(range(1, int(model.njoints))):
             return None
-        z, u, ddu = chain_kinematics(model, axes, param.axis, samples.q, samples.dq, samples.ddq)
         gravity = np.asarray(model.gravity.linear, dtype=float)
-        return cls(z, u, ddu, gravity, np.array(param.joint_ids) - 1)
+        q, dq, ddq = samples.q, samples.dq, samples.ddq
+        blocks = []
+        for a in range(0, max(q.shape[0], 1), _BLOCK_SAMPLES):
+            sel = slice(a, a + _BLOCK_SAMPLES)
+            kin = chain_kinematics(model, axes, param.axis, q[sel], dq[sel], ddq[sel])
+            blocks.append(chain_basis(*kin, gravity))
+        return cls(np.concatenate(blocks), np.array(param.joint_ids) - 1)
 
     def _chain_lengths(self, lengths: np.ndarray) -> np.ndarray:
         chain = np.empty(self.shape[1])
