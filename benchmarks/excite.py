@@ -44,7 +44,7 @@ from dynid.simulate import simulate
 
 def base_error(result, pi_true: np.ndarray, ys: np.ndarray) -> float:
     """‖Y_s (β̂ - β)‖ / ‖Y_s β‖ on the structural regressor's random motions [%]."""
-    return 100 * result.extra["base"].torque_error(ys, result.beta, pi_true)
+    return 100 * result.base.torque_error(ys, result.beta, pi_true)
 
 
 def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
@@ -142,7 +142,7 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
                     fit = identify(robot, log, estimator=est, prior=prior)
                     # The filter chosen on the first noise draw serves every fit of this
                     # trajectory and noise level (the automatic choice costs ~15 fits).
-                    chosen = fit.extra["filter"]
+                    chosen = fit.filter
                     row[f"{level}_filter"] = fit.estimator
                 else:
                     fit = identify(robot, log, estimator=chosen, prior=prior)

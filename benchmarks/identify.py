@@ -55,7 +55,7 @@ def inverse_model(log, start, estimator="auto"):
         max_samples=MAX_SAMPLES,
         max_evaluations=MAX_EVALUATIONS,
     )
-    return result.theta, result.extra.get("solver_evaluations"), result
+    return result.theta, result.solver_evaluations, result
 
 
 def output_error(log, setpoint, start, max_nfev):
@@ -160,7 +160,7 @@ def main() -> None:
     )
 
     (theta_i, nfev_i, res_i), wall_i, cpu_i = _timed(inverse_model, log, start)
-    chosen = res_i.extra["filter"]
+    chosen = res_i.filter
     (theta_f, nfev_f, _), wall_f, cpu_f = _timed(inverse_model, log, start, estimator=chosen)
     (theta_o, nfev_o, failed, sol, trace), wall_o, cpu_o = _timed(
         output_error, log, setpoint, start, args.max_simulations

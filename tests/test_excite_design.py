@@ -117,7 +117,7 @@ def test_default_design_identifies_better_than_random(default_design):
             measurement=Measurement(torque_noise=0.5),
         )  # fmt: skip
         fit = identify(robot, log, estimator="harris:200:4", method="ols")
-        errors.append(fit.extra["base"].torque_error(ys, fit.beta, pi_true))
+        errors.append(fit.base.torque_error(ys, fit.beta, pi_true))
     assert errors[0] < np.median(errors[1:]), errors
 
 
