@@ -10,7 +10,12 @@ from dynid.payload.estimate import MAX_COM_STD, MAX_MASS_STD, identify_payload
 from dynid.payload.frame import PayloadFrame, payload_frame, rigid_body, standard_parameters
 from dynid.payload.known import KnownRobot, known_robot
 from dynid.payload.result import PayloadResult
-from dynid.payload.urdf import PayloadInertia, render_payload_urdf, write_payload_urdf
+from dynid.payload.urdf import (
+    PayloadInertia,
+    check_payload_link,
+    render_payload_urdf,
+    write_payload_urdf,
+)
 
 __all__ = [
     "MAX_COM_STD",
@@ -19,6 +24,7 @@ __all__ = [
     "PayloadFrame",
     "PayloadInertia",
     "PayloadResult",
+    "check_payload_link",
     "identify_payload",
     "known_robot",
     "payload_frame",

@@ -236,6 +236,32 @@ def _check_excitation(fit: LinearFit, frame: PayloadFrame, sources: Sequence[str
         )
 
 
+def _warnings(found: _Estimate, inertia: np.ndarray, frame: PayloadFrame) -> list[str]:
+    """A poorly determined inertia, an estimate on the physical-consistency bound."""
+    out = []
+    largest = float(np.max(np.linalg.eigvalsh(inertia)))
+    worst = float(np.max(found.inertia_std))
+    if worst > POOR_INERTIA * max(largest, 1e-300):
+        how = (
+            f"standard errors up to {worst:.2g} kg·m², its largest principal moment "
+            f"{largest:.2g} kg·m²"
+            if worst < 1e3 * largest
+            else "the logs hardly excite some of its directions"
+        )
+        out.append(
+            f"the payload's inertia is poorly determined ({how}; directions the logs do not "
+            f"excite stay near a solid sphere of {100 * PRIOR_RADIUS:.0f} cm radius): its mass "
+            f"and centre of mass are good; a motion with faster rotations of {frame.link} in "
+            "every direction would determine it"
+        )
+    if found.constrained:
+        out.append(
+            "the least-squares estimate was no rigid body: the payload given is the closest "
+            "physical one (on the physical-consistency bound)"
+        )
+    return out
+
+
 def _propagate(cov: np.ndarray, jac: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(cov)):
         return np.full(jac.shape[0], np.inf)
@@ -247,13 +273,23 @@ def _fit(
     sources: Sequence[str],
     joints: Sequence[str],
     along: _Along,
-    robot: np.ndarray,
+    known: KnownRobot,
     payload: np.ndarray,
 ) -> TorqueFit:
-    """Torque fit with the payload; the ``prior`` is the robot without it."""
-    predicted = robot + along.y @ payload
+    """Torque fit with the payload; the ``prior`` is the robot without it.
+
+    With load-dependent friction the robot's own terms carry the payload's load as well: the
+    prediction with the payload includes that, the one without does not.
+    """
+    predicted = along.robot_torque(known, payload) + along.y @ payload
     return torque_fit(
-        label, sources, joints, along.samples.tau, predicted, prior=robot, truth=along.truth
+        label,
+        sources,
+        joints,
+        along.samples.tau,
+        predicted,
+        prior=along.robot_torque(known),
+        truth=along.truth,
     )
 
 
@@ -341,34 +377,11 @@ def identify_payload(
         tau_robot = along.robot_torque(known, found.pi)
         data = ReducedData.from_arrays(along.y, samples.tau - tau_robot)
         found = _estimate(data, frame, sources)
-    pi, wls, constrained = found.pi, found.fit, found.constrained
+    pi, wls = found.pi, found.fit
     mass, com, inertia, _ = rigid_body(frame, pi)
-    cov = wls.cov
-    std10 = np.sqrt(np.maximum(np.diag(cov), 0.0)) if np.all(np.isfinite(cov)) else None
-    com_std, inertia_std = found.com_std, found.inertia_std
-    warnings = list(known.warnings)
-    largest = float(np.max(np.linalg.eigvalsh(inertia)))
-    if float(np.max(inertia_std)) > POOR_INERTIA * max(largest, 1e-300):
-        worst = float(np.max(inertia_std))
-        how = (
-            f"standard errors up to {worst:.2g} kg·m², its largest principal moment "
-            f"{largest:.2g} kg·m²"
-            if worst < 1e3 * largest
-            else "the logs hardly excite some of its directions"
-        )
-        warnings.append(
-            f"the payload's inertia is poorly determined ({how}; directions the logs do not "
-            "excite stay near a solid sphere of "
-            f"{100 * PRIOR_RADIUS:.0f} cm radius): its mass and centre of mass are good; a motion "
-            f"with faster rotations of {frame.link} in every direction would determine it"
-        )
-    if constrained:
-        warnings.append(
-            "the least-squares estimate was no rigid body: the payload given is the closest "
-            "physical one (on the physical-consistency bound)"
-        )
+    std10 = np.sqrt(np.maximum(np.diag(wls.cov), 0.0))
     joints = tuple(model_robot.joint_names)
-    training = _fit("training", sources, joints, along, tau_robot, pi)
+    training = _fit("training", sources, joints, along, known, pi)
     validation = None
     if held:
         parts = []
@@ -376,13 +389,9 @@ def identify_payload(
             segs = [s.select(joints) for s in prepared]
             held_samples, held_truth, _, held_notes = _samples(segs, est, None)
             notes.extend(held_notes)
-            held_along = _Along.of(model_robot, known, frame, held_samples, held_truth)
-            parts.append((held_along, held_along.robot_torque(known, pi)))
-        pooled = _pool([p[0] for p in parts])
-        held_robot = np.concatenate([p[1] for p in parts])
-        validation = _fit(
-            "validation", [_source(i) for i in held_items], joints, pooled, held_robot, pi
-        )
+            parts.append(_Along.of(model_robot, known, frame, held_samples, held_truth))
+        sources_held = [_source(i) for i in held_items]
+        validation = _fit("validation", sources_held, joints, _pool(parts), known, pi)
     notes = [*train.notes, *(n for h in held for n in h.notes), *notes]
     return PayloadResult(
         link=frame.link,
@@ -390,12 +399,12 @@ def identify_payload(
         mass=mass,
         com=com,
         inertia=inertia,
-        mass_std=float(std10[0]) if std10 is not None else float("inf"),
-        com_std=com_std,
-        inertia_std=inertia_std,
+        mass_std=float(std10[0]),
+        com_std=found.com_std,
+        inertia_std=found.inertia_std,
         parameters=np.asarray(pi, dtype=float),
-        parameters_std=std10 if std10 is not None else np.full(10, np.inf),
-        constrained=constrained,
+        parameters_std=std10,
+        constrained=found.constrained,
         filter=est.name,
         filter_selection=selection,
         n_samples=samples.n_samples,
@@ -406,7 +415,7 @@ def identify_payload(
         urdf=None if model_robot.urdf_path is None else str(model_robot.urdf_path),
         logs=tuple(sources),
         validate=tuple(_source(i) for i in held_items),
-        warnings=tuple(warnings),
+        warnings=(*known.warnings, *_warnings(found, inertia, frame)),
         notes=tuple(dict.fromkeys(notes)),
         seconds=time.perf_counter() - t0,
     )

@@ -107,8 +107,16 @@ def _read_report(path: Path) -> Mapping[str, object]:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError(f"{source}: no such robot report", file=source) from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"{source}: cannot read the robot report ({err})", file=source) from None
+    except UnicodeDecodeError:
+        raise InputError(
+            f"{source}: not a JSON report (not UTF-8 text); give the file `dynid identify "
+            "--report` wrote",
+            file=source,
+        ) from None
+    except OSError as err:
+        raise InputError(
+            f"{source}: cannot read the robot report ({err.strerror})", file=source
+        ) from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as err:

@@ -40,7 +40,7 @@ if TYPE_CHECKING:
     import pinocchio
     from numpy.typing import ArrayLike
 
-__all__ = ["PayloadInertia", "render_payload_urdf", "write_payload_urdf"]
+__all__ = ["PayloadInertia", "check_payload_link", "render_payload_urdf", "write_payload_urdf"]
 
 #: Inertia elements written, in the order of ``<inertia>``'s attributes.
 _CELLS = (("ixx", 0, 0), ("ixy", 0, 1), ("ixz", 0, 2), ("iyy", 1, 1), ("iyz", 1, 2), ("izz", 2, 2))
@@ -164,6 +164,33 @@ def render_payload_urdf(
     return text
 
 
+def check_payload_link(urdf_in: str | os.PathLike[str], link: str, name: str = "payload") -> None:
+    """Check that a payload ``name`` can be fixed to ``link`` of the URDF (before any work).
+
+    Raises:
+        ModelError: a missing or malformed URDF.
+        InputError: no such link (the message lists them), or the URDF already has a link
+            ``name`` or a joint ``<name>_joint``.
+    """
+    _names(read_urdf(urdf_in), os.fspath(urdf_in), link, name)
+
+
+def _names(urdf: UrdfDocument, source: str, link: str, name: str) -> str:
+    """The payload joint's name, after checking ``link`` and ``name`` against the URDF."""
+    if link not in urdf.links:
+        links = ", ".join(urdf.links)
+        raise InputError(f"{source}: no link {link!r} (links: {links})", file=source)
+    joint = f"{name}_joint"
+    for kind, taken, what in (("link", urdf.links, name), ("joint", urdf.joints, joint)):
+        if what in taken:
+            raise InputError(
+                f"{source}: it already has a {kind} {what!r}; choose another name for the "
+                "payload (--name)",
+                file=source,
+            )
+    return joint
+
+
 def _render(
     urdf_in: str | os.PathLike[str], link: str, payload: PayloadInertia, name: str
 ) -> tuple[str, UrdfDocument]:
@@ -172,16 +199,7 @@ def _render(
 
     source = os.fspath(urdf_in)
     urdf = read_urdf(urdf_in)
-    if link not in urdf.links:
-        links = ", ".join(urdf.links)
-        raise InputError(f"{source}: no link {link!r} (links: {links})", file=source)
-    joint = f"{name}_joint"
-    for kind, taken, what in (("link", urdf.links, name), ("joint", urdf.joints, joint)):
-        if what in taken:
-            raise InputError(
-                f"{source}: it already has a {kind} {what!r}; choose another name for the payload",
-                file=source,
-            )
+    joint = _names(urdf, source, link, name)
     m, c, inertia = _checked(payload)
     at, snippet = _snippet(urdf, link, name, joint, m, c, inertia)
     text = urdf.text[:at] + snippet + urdf.text[at:]
