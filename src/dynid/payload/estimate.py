@@ -137,7 +137,7 @@ def _read(item: LogItem, topic: str | None) -> Log:
 
 def _samples(
     segments: Sequence[Log], est: DerivativeEstimator, max_samples: int | None
-) -> tuple[Samples, np.ndarray | None, int, list[str]]:
+) -> tuple[Samples, np.ndarray | None, list[str]]:
     """Filtered samples of the usable segments, their filtered noise-free torques if simulated."""
     kept, notes = usable_segments(segments, est)
     stride = auto_stride(est)
@@ -148,7 +148,7 @@ def _samples(
     truth = None
     if all(s.tau_true is not None for s in kept):
         truth = filter_logs([replace(s, tau=s.tau_true) for s in kept], est, stride=stride).tau
-    return samples, truth, stride, notes
+    return samples, truth, notes
 
 
 def _consistent(pi: np.ndarray) -> bool:
@@ -169,7 +169,7 @@ class _Estimate:
     inertia_std: np.ndarray  # (3, 3) [kg·m²] in the link's frame
 
 
-def _prior(frame: PayloadFrame, pi: np.ndarray) -> np.ndarray:
+def _prior(pi: np.ndarray) -> np.ndarray:
     """A solid sphere of radius :data:`PRIOR_RADIUS` with the mass and COM of ``pi``."""
     import pinocchio as pin
 
@@ -187,8 +187,10 @@ def _estimate(data: ReducedData, frame: PayloadFrame, sources: Sequence[str]) ->
     m = float(wls.beta[0])
     # Standard errors of the COM and the inertia about it, in the link's frame (first order).
     _, _, _, jac = rigid_body(frame, wls.beta)
-    derived = _propagate(wls.cov, jac)
-    com_std, inertia_std = derived[:3], derived[3:].reshape(3, 3)
+    # The COM depends on the mass and first moment only: an inertia direction the logs do not
+    # excite at all (infinite variance) leaves it determined.
+    com_std = _propagate(wls.cov[:4, :4], jac[:3, :4])
+    inertia_std = _propagate(wls.cov, jac[3:]).reshape(3, 3)
     if float(np.max(com_std)) > MAX_COM_STD:
         raise SignalError(
             f"{', '.join(sources)}: the logs do not determine the centre of mass of the payload "
@@ -197,11 +199,13 @@ def _estimate(data: ReducedData, frame: PayloadFrame, sources: Sequence[str]) ->
             f"through a motion that turns {frame.link} in every direction (e.g. `dynid excite`)"
         )
     # Inertia directions the logs barely excite would take any value (the least-squares
-    # solution in them is noise): a weak prior, a solid sphere at the estimated COM with
-    # standard deviation m·PRIOR_SIZE² per element, holds them; excited ones move by a
-    # relative (data std / prior std)², about 1e-3 on a UR5.
+    # solution in them is noise, 1e9 kg·m² seen with one joint moving): a weak prior, a solid
+    # sphere at the estimated COM with a standard deviation of m·PRIOR_SIZE² per element,
+    # holds them. Excited directions move by (their std / the prior's)² of their distance from
+    # the prior: on the UR5 of tests/test_payload.py the inertia moved by 6e-5 (relative), the
+    # mass and COM by 1e-9.
     a, b = data.stacked(weights)
-    prior = _prior(frame, wls.beta)
+    prior = _prior(wls.beta)
     scale = 1.0 / (m * PRIOR_SIZE**2)
     rows = np.zeros((6, 10))
     rows[:, 4:] = scale * np.eye(6)
@@ -364,7 +368,7 @@ def identify_payload(
         param = StandardInertial(model_robot, terms=known.terms)
         start = np.concatenate([known.rigid, known.values])
         est, selection = choose_filter(model_robot, segments, param, start=start)
-    samples, truth, _, notes = _samples(segments, est, max_samples)
+    samples, truth, notes = _samples(segments, est, max_samples)
     if samples.n_samples < 2:
         raise SignalError("too few samples left after trimming the filter's edges")
     along = _Along.of(model_robot, known, frame, samples, truth)
@@ -387,7 +391,7 @@ def identify_payload(
         parts = []
         for prepared in held:
             segs = [s.select(joints) for s in prepared]
-            held_samples, held_truth, _, held_notes = _samples(segs, est, None)
+            held_samples, held_truth, held_notes = _samples(segs, est, None)
             notes.extend(held_notes)
             parts.append(_Along.of(model_robot, known, frame, held_samples, held_truth))
         sources_held = [_source(i) for i in held_items]
