@@ -21,7 +21,16 @@ from dynid.exceptions import DynidError, DynidWarning
 __all__ = ["build_parser", "main"]
 
 # Subcommand modules, in the order ``dynid --help`` lists them.
-COMMANDS: tuple[str, ...] = ("paper", "identify", "simulate", "excite", "filters", "view", "plot")
+COMMANDS: tuple[str, ...] = (
+    "paper",
+    "identify",
+    "payload",
+    "simulate",
+    "excite",
+    "filters",
+    "view",
+    "plot",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
