@@ -25,6 +25,7 @@ COMMANDS: tuple[str, ...] = (
     "paper",
     "identify",
     "gains",
+    "payload",
     "simulate",
     "excite",
     "filters",
