@@ -24,6 +24,7 @@ __all__ = ["build_parser", "main"]
 COMMANDS: tuple[str, ...] = (
     "paper",
     "identify",
+    "gains",
     "payload",
     "simulate",
     "excite",
