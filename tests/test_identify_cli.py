@@ -595,3 +595,42 @@ def test_export_mistakes_that_still_parse_are_refused(case, capsys, name, edit, 
     """Torques all zero, positions in degrees, a robot that never moved: exit 2, one line."""
     bad = edit_csv(case, name, edit)
     expect_error(capsys, case, ["--urdf", str(case / "arm4.urdf"), str(bad)], name, needle)
+
+
+def test_repeated_validate_options_add_up():
+    # `--validate A --validate B` uses both logs (argparse's default would keep only B).
+    from dynid.cli import build_parser
+
+    args = build_parser().parse_args(
+        [
+            "identify",
+            "--urdf",
+            "arm4",
+            "x.csv",
+            "--out",
+            "o.urdf",
+            "--validate",
+            "a.csv",
+            "--validate",
+            "b.csv",
+            "c.csv",
+        ]
+    )
+    assert args.validate == ["a.csv", "b.csv", "c.csv"]
+    payload = build_parser().parse_args(
+        [
+            "payload",
+            "--urdf",
+            "ur5",
+            "x.csv",
+            "--link",
+            "tool0",
+            "--out",
+            "o.urdf",
+            "--validate",
+            "a.csv",
+            "--validate",
+            "b.csv",
+        ]
+    )
+    assert payload.validate == ["a.csv", "b.csv"]

@@ -149,8 +149,8 @@ def register(subparsers: Any) -> None:
         required=True,
         help="robot: a URDF or MJCF file, 'arm4' or an example-robot-data name",
     )
-    p.add_argument("--unloaded", nargs="+", required=True, metavar="LOG", help="logs without it")
-    p.add_argument("--loaded", nargs="+", required=True, metavar="LOG", help="logs with it")
+    p.add_argument("--unloaded", action="extend", nargs="+", required=True, metavar="LOG", help="logs without it")
+    p.add_argument("--loaded", action="extend", nargs="+", required=True, metavar="LOG", help="logs with it")
     p.add_argument(
         "--payload-mass", type=float, required=True, metavar="KG", help="payload mass [kg]"
     )

@@ -45,6 +45,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--report", metavar="REPORT.json", help="also write the report as JSON")
     p.add_argument(
         "--validate",
+        action="extend",
         nargs="+",
         default=[],
         metavar="LOG",

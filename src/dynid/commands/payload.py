@@ -43,6 +43,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--report", metavar="PAYLOAD.json", help="also write the result as JSON")
     p.add_argument(
         "--validate",
+        action="extend",
         nargs="+",
         default=[],
         metavar="LOG",
