@@ -29,7 +29,15 @@ __all__ = [
 ]
 
 #: Joint terms ``--terms`` accepts (the load-dependent ones need a reference model).
-_TERMS = ("armature", "viscous", "coulomb", "offset", "coulomb_dir", "stribeck")
+_TERMS = (
+    "armature",
+    "viscous",
+    "coulomb",
+    "offset",
+    "coulomb_dir",
+    "stribeck",
+    "viscous_quadratic",
+)
 #: ``dynid.identify.gains.DEFAULT_TERMS``, spelled out: ``--help`` must not import numpy.
 DEFAULT_TERMS = ("viscous", "coulomb", "offset")
 
@@ -149,8 +157,17 @@ def register(subparsers: Any) -> None:
         required=True,
         help="robot: a URDF or MJCF file, 'arm4' or an example-robot-data name",
     )
-    p.add_argument("--unloaded", action="extend", nargs="+", required=True, metavar="LOG", help="logs without it")
-    p.add_argument("--loaded", action="extend", nargs="+", required=True, metavar="LOG", help="logs with it")
+    p.add_argument(
+        "--unloaded",
+        action="extend",
+        nargs="+",
+        required=True,
+        metavar="LOG",
+        help="logs without it",
+    )
+    p.add_argument(
+        "--loaded", action="extend", nargs="+", required=True, metavar="LOG", help="logs with it"
+    )
     p.add_argument(
         "--payload-mass", type=float, required=True, metavar="KG", help="payload mass [kg]"
     )
