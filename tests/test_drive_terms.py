@@ -77,7 +77,6 @@ def test_columns_are_the_documented_torques():
         "stribeck",
         "load_motoring",
         "load_braking",
-        "viscous_quadratic",
     )
     terms = JointTerms.uniform(("a", "b"), every, eps=0.02, stribeck_velocity=0.07)
     cols = terms.with_load_reference(reference).columns(dq, ddq, rigid)
@@ -93,17 +92,15 @@ def test_columns_are_the_documented_torques():
         "stribeck": s * np.exp(-((dq / 0.07) ** 2)),
         "load_motoring": np.where(motoring, s * np.abs(load), 0.0),
         "load_braking": np.where(~motoring, s * np.abs(load), 0.0),
-        "viscous_quadratic": dq * np.abs(dq),
     }
     for c, (j, term) in enumerate(terms.columns_of):
         np.testing.assert_allclose(cols[:, j, c], expected[term][:, j], rtol=1e-12, atol=1e-15)
         other = 1 - j
         assert np.all(cols[:, other, c] == 0.0)  # a joint's term acts on that joint only
     names = terms.names
-    assert names[every.index("viscous_quadratic") * 2] == "a.fv2"
     bounds = dict(zip(names, terms.lower, strict=True))
     assert bounds["a.fv"] == 0.0 and bounds["a.armature"] == 0.0 and bounds["a.fc"] == 0.0
-    assert bounds["a.offset"] == -np.inf and bounds["a.fv2"] == -np.inf
+    assert bounds["a.offset"] == -np.inf
 
 
 def test_regressor_with_terms_is_rnea_plus_the_drive(motion):
@@ -132,7 +129,7 @@ def test_selection_gives_each_joint_its_terms_and_recovers_them(motion):
     for joint, drive in DRIVE.items():
         assert set(drive) <= set(chosen[joint]), (joint, chosen[joint])
     # The frictionless joint gets no friction.
-    assert not {"viscous", "coulomb", "viscous_quadratic"} & set(chosen["joint4"])
+    assert not {"viscous", "coulomb"} & set(chosen["joint4"])
     # Joints 1 and 3: each term's value, within 5 % or 3 standard errors.
     for joint in ("joint1", "joint3"):
         for term, value in DRIVE[joint].items():
@@ -177,10 +174,25 @@ def test_forced_friction_stays_physical(motion):
     assert result.is_physically_consistent()
 
 
-def test_friction_that_turns_against_the_motion_is_reported():
-    terms = JointTerms.uniform(("a", "b"), ("viscous", "viscous_quadratic"))
-    # a: f(v) = v - v² opposes the motion only up to 1 rad/s; b: f(v) = v + 0.1 v|v| always.
-    warn = terms.friction_warnings(np.array([1.0, 1.0, -1.0, 0.1]), np.array([3.0, 3.0]))
-    assert len(warn) == 1 and warn[0].startswith("joint a:")
-    assert "above 1.0" in warn[0] and "rad/s" in warn[0]
-    assert terms.friction_warnings(np.array([1.0, 1.0, -1.0, 0.1]), np.array([0.9, 3.0])) == []
+def test_defaults_match_the_forced_friction_model_on_a_ur5_with_friction(tmp_path):
+    """Every UR5 joint with viscous 0.8 and Coulomb 1.5 (wrist 3 mostly sticks under the default
+    gains): the automatic terms predict a held-out log as well as `--friction viscous+coulomb`
+    (measured 0.558 % and 0.557 %; a candidate term fitted to wrist 3's creep once made the
+    defaults 3.2 %)."""
+    from dynid.logs import write_log
+    from dynid.pipeline import identify_robot
+
+    robot = load_robot("ur5")
+    robot.model.damping[:] = 0.8
+    robot.model.friction[:] = 1.5
+    for seed in (1, 2):
+        log = simulate(robot, default_setpoint(robot, "fourier", 20.0, seed=seed), 20.0, seed=seed)
+        write_log(log, tmp_path / f"l{seed}.csv")
+    runs = {
+        friction: identify_robot(
+            "ur5", [tmp_path / "l1.csv"], validate=[tmp_path / "l2.csv"], friction=friction
+        ).validation_total.relative_rms
+        for friction in ("auto", "viscous+coulomb")
+    }
+    assert runs["auto"] <= 1.15 * runs["viscous+coulomb"], runs
+    assert runs["viscous+coulomb"] < 0.01

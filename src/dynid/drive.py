@@ -24,9 +24,6 @@ load_motoring :math:`\mu_m s_j |\tau^{ref}_j|` where the drive      ``fc_load_``
 load_braking  the same where the load drives the joint             ``fc_load_``  ≥ 0
               (:math:`\tau^{ref}_j \dot q_j \le 0`): gear friction   ``braking``
               differs between the two (gear efficiency)
-viscous_      :math:`f_{v2} \dot q_j |\dot q_j|`: viscous friction   ``fv2``       free
-quadratic     that is not linear in the speed (lubricated gears:
-              the friction–speed curve bends, up or down)
 ============  ==================================================  ==========  ============
 
 Every term is a column of the regressor, so the torques stay linear in the parameters and every
@@ -65,7 +62,6 @@ TERMS = (
     "stribeck",
     "load_motoring",
     "load_braking",
-    "viscous_quadratic",
 )
 #: The terms whose column needs the rigid-body torque of a reference model.
 LOAD_TERMS = ("load_motoring", "load_braking")
@@ -79,7 +75,6 @@ SUFFIX = {
     "stribeck": "fs",
     "load_motoring": "fc_load_motoring",
     "load_braking": "fc_load_braking",
-    "viscous_quadratic": "fv2",
 }
 #: Units per term for a revolute joint, and for a prismatic one.
 UNITS = {
@@ -91,7 +86,6 @@ UNITS = {
     "stribeck": ("N·m", "N"),
     "load_motoring": ("1", "1"),
     "load_braking": ("1", "1"),
-    "viscous_quadratic": ("N·m·s²/rad²", "N·s²/m²"),
 }
 #: Terms whose parameter must be non-negative (physical validity).
 NONNEGATIVE = frozenset(
@@ -231,8 +225,6 @@ class JointTerms:
                 value = np.ones(k)
             elif term == "coulomb_dir":
                 value = np.abs(sign[:, j])
-            elif term == "viscous_quadratic":
-                value = dq[:, j] * np.abs(dq[:, j])
             elif term == "stribeck":
                 value = sign[:, j] * np.exp(-((dq[:, j] / self.stribeck_velocity) ** 2))
             else:  # load_motoring, load_braking
@@ -241,47 +233,6 @@ class JointTerms:
                 value = sign[:, j] * np.abs(load[:, j])
                 value = np.where(motoring if term == "load_motoring" else ~motoring, value, 0.0)
             out[:, j, c] = value
-        return out
-
-    def friction_warnings(self, values: np.ndarray, speeds: np.ndarray) -> list[str]:
-        """Joints whose identified friction stops opposing the motion below ``speeds``.
-
-        A free ``viscous_quadratic`` coefficient can bend the friction–speed curve down; fitted
-        within the logged speeds it may still turn negative (energy from nowhere) before the
-        joint's speed limit. Only the speed-dependent terms are evaluated (the load terms depend
-        on the load, which is at least zero).
-
-        Args:
-            values: the term parameters, in :attr:`columns_of` order.
-            speeds: per joint, the highest speed to check [rad/s or m/s].
-        """
-        if not self.has("viscous_quadratic"):
-            return []
-        par = {key: float(v) for key, v in zip(self.columns_of, values, strict=True)}
-        out = []
-        for j, joint in enumerate(self.joints):
-            if "viscous_quadratic" not in self.terms[j] or not np.isfinite(speeds[j]):
-                continue
-            v = np.linspace(0.0, float(speeds[j]), 400)[1:]
-            low = np.exp(-((v / self.stribeck_velocity) ** 2))
-            for sign in (1.0, -1.0):
-                s = coulomb_sign(sign * v, self.eps)
-                f = (
-                    par.get((j, "viscous"), 0.0) * sign * v
-                    + par.get((j, "coulomb"), 0.0) * s
-                    + par.get((j, "coulomb_dir"), 0.0) * np.abs(s)
-                    + par.get((j, "stribeck"), 0.0) * s * low
-                    + par[(j, "viscous_quadratic")] * sign * v * v
-                )
-                bad = np.flatnonzero(f * sign < 0)
-                if bad.size:
-                    out.append(
-                        f"joint {joint}: the identified friction stops opposing the motion above "
-                        f"{v[bad[0]]:.3g} {'m/s' if self.prismatic[j] else 'rad/s'} (its quadratic "
-                        "term extrapolates beyond the logged speeds); use --friction "
-                        "viscous+coulomb for a linear friction model"
-                    )
-                    break
         return out
 
     def describe(self) -> dict[str, list[str]]:

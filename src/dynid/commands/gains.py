@@ -36,7 +36,6 @@ _TERMS = (
     "offset",
     "coulomb_dir",
     "stribeck",
-    "viscous_quadratic",
 )
 #: ``dynid.identify.gains.DEFAULT_TERMS``, spelled out: ``--help`` must not import numpy.
 DEFAULT_TERMS = ("viscous", "coulomb", "offset")

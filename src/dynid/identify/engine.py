@@ -166,16 +166,4 @@ def identify(
         nb10 = 10 * param.nbodies
         param = StandardInertial(robot, terms=param.terms.with_load_reference(result.theta[:nb10]))
         result = fit(robot, segments, param, est, prior=pi0, **options)
-    if isinstance(param, StandardInertial) and param.terms.has("viscous_quadratic"):
-        nb10 = 10 * param.nbodies
-        checks = param.terms.friction_warnings(result.theta[nb10:], _check_speeds(robot, segments))
-        if checks:
-            result = replace(result, warnings=(*result.warnings, *checks))
     return replace(result, term_selection=chosen_terms)
-
-
-def _check_speeds(robot: Robot, segments: Sequence[Log]) -> np.ndarray:
-    """Per joint, the speed up to which the friction must hold: the limit, else 2× the logs'."""
-    logged = np.max([np.max(np.abs(np.diff(s.q, axis=0)), axis=0) / s.dt for s in segments], axis=0)
-    limit = np.asarray(robot.velocity_limit, dtype=float)
-    return np.where(np.isfinite(limit) & (limit > 0), limit, 2.0 * logged)
