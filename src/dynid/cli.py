@@ -25,6 +25,8 @@ COMMANDS: tuple[str, ...] = (
     "paper",
     "identify",
     "payload",
+    "fleet",
+    "benchmark",
     "simulate",
     "excite",
     "filters",

@@ -79,6 +79,7 @@ __all__ = [
     "PaperSettings",
     "TuningRow",
     "excitation_spec",
+    "identify_log",
     "make_logs",
     "run_paper",
     "tune_baselines",
@@ -462,6 +463,39 @@ def _row(start_factor: float, log: Log, log_name: str, excitation: str, method: 
     robot, param = _identification_robot(start)
     estimator = None if method == "exact-derivatives" else _estimator(method, excitation, log.dt)
     return _identify_row(robot, param, log, log_name, excitation, method, estimator, start, truth)
+
+
+def identify_log(
+    log: Log,
+    method: str | DerivativeEstimator,
+    excitation: str = "steps",
+    *,
+    start_factor: float = 1.3,
+    truth: Sequence[float] = THETA_TRUE,
+    label: str = "log",
+) -> PaperRow:
+    """One identification as in the table: arm4's θ from ``log``, started at ``start_factor`` θ.
+
+    Args:
+        log: a log of the arm4 (e.g. a noise draw of :func:`make_logs`).
+        method: one of :data:`METHODS` (its setting for ``excitation``), or a derivative
+            estimator (the row's ``method`` is then its name).
+        excitation: which excitation's baseline settings to use (``"steps"``, ``"fourier"``).
+        start_factor: the solver starts at ``start_factor`` × ``truth``.
+        truth: the true θ of the arm that made the log (errors are relative to it).
+        label: the row's ``log``.
+    """
+    t = np.asarray(truth, dtype=float)
+    start = start_factor * t
+    robot, param = _identification_robot(start)
+    if isinstance(method, str):
+        name = method
+        estimator = (
+            None if method == "exact-derivatives" else _estimator(method, excitation, log.dt)
+        )
+    else:
+        name, estimator = type(method).__name__, method
+    return _identify_row(robot, param, log, label, excitation, name, estimator, start, t)
 
 
 def _shown(measured: Mapping[str, Log]) -> Log:

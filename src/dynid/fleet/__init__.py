@@ -14,6 +14,7 @@ Dask, pandas and matplotlib are imported only when work starts (``pip install "d
 from dynid.fleet.drift import Drift, detect_drift
 from dynid.fleet.item import ItemRecord, identify_item
 from dynid.fleet.manifest import FleetItem, ItemOptions, Manifest, read_manifest
+from dynid.fleet.montecarlo import MonteCarloResult, run_montecarlo
 from dynid.fleet.run import FleetResult, run_fleet
 
 __all__ = [
@@ -23,8 +24,10 @@ __all__ = [
     "ItemOptions",
     "ItemRecord",
     "Manifest",
+    "MonteCarloResult",
     "detect_drift",
     "identify_item",
     "read_manifest",
     "run_fleet",
+    "run_montecarlo",
 ]

@@ -1,0 +1,214 @@
+"""``dynid fleet`` and ``run_fleet`` on a real ``distributed.LocalCluster`` (no mocks).
+
+One small fleet, simulated once per module: arm A identified on three dates (the third after
+its friction was raised by half), arm B from a corrupt log. Run with 2 workers and with 1, the
+tables must be identical but for the wall times; the corrupt log is an error row and the batch
+goes on; a rerun skips what is done; the raised friction is flagged as drift, the unchanged
+dates are not. Bad manifests give exit code 2 and one line.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from dynid.cli import main
+from dynid.fleet import read_manifest, run_fleet
+from dynid.fleet.item import ItemRecord
+from dynid.logs import write_log
+from dynid.robot import load_robot
+from dynid.simulate import default_setpoint, simulate
+
+pytest.importorskip("distributed")
+
+DURATION = 5.0  # [s]
+#: (seed, friction scale, date) of arm A's logs: the third after its friction was raised.
+ARM_A = ((1, 1.0, "2026-01-01"), (2, 1.0, "2026-02-01"), (3, 1.5, "2026-03-01"))
+VISCOUS, COULOMB = 0.8, 1.5  # [N·m·s/rad], [N·m]
+# Per-row options that keep the items fast (0.15 s each against 1-6 s with the automatic filter
+# and the consistent estimator); the defaults are exercised by benchmarks/fleet.py.
+FILTER = "harris:50:3"
+
+
+@pytest.fixture(scope="module")
+def fleet_dir(tmp_path_factory):
+    """Logs and a manifest: arm A on three dates, arm B from a corrupt log."""
+    root = tmp_path_factory.mktemp("fleet")
+    (root / "logs").mkdir()
+    rows = ["robot,urdf,log,date,friction,filter,estimator"]
+    for k, (seed, scale, date) in enumerate(ARM_A):
+        robot = load_robot("ur5")
+        robot.model.damping[:] = VISCOUS * scale
+        robot.model.friction[:] = COULOMB * scale
+        sp = default_setpoint(robot, "fourier", DURATION, seed=seed)
+        write_log(simulate(robot, sp, DURATION, seed=seed), root / "logs" / f"a{k}.csv")
+        rows.append(f"armA,ur5,logs/a{k}.csv,{date},viscous+coulomb,{FILTER},ols")
+    (root / "logs" / "corrupt.csv").write_text("t,q_shoulder_pan_joint\n0.0,abc\n")
+    rows.append("armB,ur5,logs/corrupt.csv,2026-01-15,,,")
+    (root / "manifest.csv").write_text("\n".join(rows) + "\n")
+    return root
+
+
+@pytest.fixture(scope="module")
+def two_workers(fleet_dir):
+    return run_fleet(fleet_dir / "manifest.csv", fleet_dir / "out2", workers=2)
+
+
+def test_every_item_is_a_row_in_manifest_order_and_the_error_row_does_not_stop_the_batch(
+    fleet_dir, two_workers
+):
+    frame = pd.read_csv(fleet_dir / "out2" / "results.csv")
+    assert list(frame["robot"]) == ["armA"] * 3 + ["armB"]
+    assert list(frame["date"]) == [d for _, _, d in ARM_A] + ["2026-01-15"]
+    assert list(frame["status"]) == ["ok", "ok", "ok", "error"]
+    error = frame["error"].iloc[3]
+    assert "corrupt.csv" in error and "\n" not in error
+    assert list(frame.columns[:7]) == [
+        "robot",
+        "date",
+        "log",
+        "status",
+        "error",
+        "seconds",
+        "estimator",
+    ]
+    assert "shoulder_pan_joint.fv" in frame.columns and "std:shoulder_pan_joint.fv" in frame.columns
+    assert frame.loc[3, "shoulder_pan_joint.fv"] != frame.loc[3, "shoulder_pan_joint.fv"]  # NaN
+    parquet = pd.read_parquet(fleet_dir / "out2" / "results.parquet")
+    text = ["robot", "date", "log", "status", "error", "estimator"]
+    frame[text] = frame[text].fillna("")  # CSV reads empty cells as NaN
+    pd.testing.assert_frame_equal(parquet, frame, check_dtype=False)
+    # The viscous friction identified on the unchanged dates is near the simulated one.
+    assert abs(frame.loc[0, "elbow_joint.fv"] - VISCOUS) < 0.2 * VISCOUS
+    assert (fleet_dir / "out2" / "drift_armA.png").stat().st_size > 10_000
+    assert not list((fleet_dir / "out2").glob(".*"))  # no temporary file left
+
+
+def test_results_do_not_depend_on_the_number_of_workers(fleet_dir, two_workers):
+    run_fleet(fleet_dir / "manifest.csv", fleet_dir / "out1", workers=1, plots=False)
+    one = pd.read_parquet(fleet_dir / "out1" / "results.parquet").drop(columns="seconds")
+    two = pd.read_parquet(fleet_dir / "out2" / "results.parquet").drop(columns="seconds")
+    pd.testing.assert_frame_equal(one, two, check_exact=True)
+
+
+def test_the_raised_friction_is_flagged_and_the_unchanged_dates_are_not(fleet_dir, two_workers):
+    drift = pd.read_csv(fleet_dir / "out2" / "drift.csv")
+    assert set(drift["robot"]) == {"armA"}
+    same = drift[drift["date_to"] == "2026-02-01"]
+    changed = drift[drift["date_to"] == "2026-03-01"]
+    assert len(same) > 0 and not same["flagged"].any(), same.sort_values("z").tail()
+    flagged = set(changed.loc[changed["flagged"], "parameter"])
+    assert {"shoulder_pan_joint.fv", "elbow_joint.fc"} <= flagged, changed
+    assert all(changed.loc[changed["flagged"], "change"] > 0)  # friction went up
+    summary = two_workers.summary()
+    assert "armA" in summary and "armB" in summary and "corrupt.csv" in summary
+
+
+def test_a_rerun_skips_the_items_done_and_redoes_only_a_missing_one(fleet_dir, two_workers, capsys):
+    out = fleet_dir / "out2"
+    before = (out / "results.csv").read_text()
+    # Through the command line: nothing to do, no cluster started.
+    t0 = time.perf_counter()
+    assert (
+        main(["fleet", str(fleet_dir / "manifest.csv"), "--out", str(out), "--workers", "1"]) == 0
+    )
+    assert time.perf_counter() - t0 < 10
+    assert "0 identified now, 4 done before" in capsys.readouterr().out
+    assert (out / "results.csv").read_text() == before
+    # The corrupt item's record removed: only it is identified again.
+    manifest = read_manifest(fleet_dir / "manifest.csv")
+    (out / "items" / f"{manifest.items[3].key}.json").unlink()
+    again = run_fleet(manifest, out, workers=1)
+    assert (again.computed, again.skipped) == (1, 3)
+    assert (out / "results.csv").read_text().splitlines()[:4] == before.splitlines()[:4]
+    assert ItemRecord.read(out / "items" / f"{manifest.items[0].key}.json").status == "ok"
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("robot,urdf,log\narmA,ur5,logs/a0.csv\n", "column date missing"),
+        (
+            "robot,urdf,log,date\narmA,ur5,logs/nope.csv,2026-01-01\n",
+            "row 2, column log: no such file",
+        ),
+        (
+            "robot,urdf,log,date\narmA,ur5,logs/a0.csv,2026-01-01\narmA,ur5,logs/a1.csv,01/02/26\n",
+            "row 3, column date",
+        ),
+        (
+            "robot,urdf,log,date,friction\narmA,ur5,logs/a0.csv,2026-01-01,sticky\n",
+            "row 2, column friction",
+        ),
+        ("robot,urdf,log,date,frction\narmA,ur5,logs/a0.csv,2026-01-01,none\n", "unknown column"),
+    ],
+)
+def test_a_bad_manifest_is_one_line_and_exit_code_2(fleet_dir, tmp_path, capsys, text, expected):
+    bad = fleet_dir / f"bad_{abs(hash(text))}.csv"
+    bad.write_text(text)
+    assert main(["fleet", str(bad), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("dynid fleet: error: ") and expected in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def _descendants(pid: int) -> list[int]:
+    import psutil
+
+    try:
+        return [p.pid for p in psutil.Process(pid).children(recursive=True)]
+    except psutil.NoSuchProcess:
+        return []
+
+
+def test_ctrl_c_shuts_the_cluster_down_and_leaves_no_worker(fleet_dir, tmp_path):
+    import psutil
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dynid",
+            "fleet",
+            str(fleet_dir / "manifest.csv"),
+            "--out",
+            str(tmp_path / "out"),
+            "--workers",
+            "2",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        children: list[int] = []
+        while time.monotonic() < deadline and len(children) < 2:
+            time.sleep(0.2)
+            children = _descendants(proc.pid)
+        assert len(children) >= 2, "the workers never started"
+        time.sleep(1.0)  # the workers are importing or identifying
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err.decode()
+    assert b"interrupted" in err
+    time.sleep(0.5)
+    alive = [
+        pid
+        for pid in children
+        if psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+    ]
+    assert not alive, alive
+    assert not (tmp_path / "out" / "results.csv").exists()
