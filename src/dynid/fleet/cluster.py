@@ -29,7 +29,7 @@ from dynid.exceptions import InputError, MissingDependencyError
 if TYPE_CHECKING:
     from distributed import Client
 
-__all__ = ["THREAD_ENV", "dask_client", "run_tasks"]
+__all__ = ["LOCAL_CONFIG", "THREAD_ENV", "dask_client", "run_tasks"]
 
 _R = TypeVar("_R")
 
@@ -42,6 +42,12 @@ THREAD_ENV = {
     "NUMEXPR_NUM_THREADS": "1",
 }
 INSTALL = 'pip install "dynid[fleet]"'
+#: Dask settings of a local cluster: no statistical profiler in the workers and a slower system
+#: monitor (idle, each worker then used 2.5 % of a core instead of 4.5 %, measured here).
+LOCAL_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.interval": "2s",
+}
 
 
 def _distributed() -> None:
@@ -67,10 +73,12 @@ def dask_client(workers: int = 2, scheduler: str | None = None) -> Iterator[Clie
         MissingDependencyError: Dask distributed is not installed.
     """
     _distributed()
+    import dask
     from distributed import Client, LocalCluster
 
     with contextlib.ExitStack() as stack:
         stack.enter_context(_sigterm_as_exit())
+        stack.enter_context(dask.config.set(LOCAL_CONFIG))
         if scheduler is not None:
             try:
                 client = stack.enter_context(Client(scheduler, timeout="10s"))

@@ -8,11 +8,19 @@ manifest order). For every parameter two consecutive ones share, the change is s
 σ the standard errors of the two estimates, and flagged when z > K (``--drift-sigma``, default 3).
 
 By default only the joint terms (armature, friction, offsets: :data:`dynid.drive.SUFFIX`) are
-compared: they are what wear changes, and their standard errors are calibrated (on two 6 s UR5
-logs of the same arm, z ≤ 1.9 for every joint term). The standard inertial parameters of the
-consistent estimator are not: each trajectory excites a different part of them and the prior
-holds the rest, so unchanged arms differed by up to 21 σ there. ``parameters="all"`` compares
-them too, for a payload change, say; parameters with an infinite or zero σ are never scored.
+compared: they are what wear changes. The standard inertial parameters of the consistent
+estimator are held by the prior where a trajectory does not excite them, so two trajectories of
+the same arm moved some by up to 21 σ (6 s UR5 logs); ``parameters="all"`` compares them too
+(for a payload change, say). Parameters with an infinite or zero σ are never scored.
+
+How far the σ can be trusted, measured on simulated 5 s UR5 logs (fixed filter harris:50:3,
+viscous + Coulomb friction, 12 joint terms, three pairs of logs of the same arm, then one pair
+with the friction raised by half): with ``ols`` no unchanged term exceeded 2.8 σ (0 of 36 above
+3), with ``consistent`` 3 of 36 did (up to 3.9 σ; with harris:100:3, 3 of 36 up to 4.2 σ), with
+``wls`` 6 of 36 (up to 4.9 σ); the raised friction put 10 of 12 terms above 3 σ with ``ols`` (up
+to 35 σ) and 12 of 12 with ``consistent`` and ``wls`` (4.6–50 σ). The engine's standard errors
+count filtered residual samples as independent, which they are not quite: K = 3 is a screening
+threshold, to be raised for the consistent and WLS estimates if false alarms matter.
 """
 
 from __future__ import annotations
