@@ -42,16 +42,17 @@ def fleet_dir(tmp_path_factory):
     """Logs and a manifest: arm A on three dates, arm B from a corrupt log."""
     root = tmp_path_factory.mktemp("fleet")
     (root / "logs").mkdir()
-    rows = ["robot,urdf,log,date,friction,filter,estimator"]
+    rows = ["robot,urdf,log,date,friction,filter,estimator,validate"]
     for k, (seed, scale, date) in enumerate(ARM_A):
         robot = load_robot("ur5")
         robot.model.damping[:] = VISCOUS * scale
         robot.model.friction[:] = COULOMB * scale
         sp = default_setpoint(robot, "fourier", DURATION, seed=seed)
         write_log(simulate(robot, sp, DURATION, seed=seed), root / "logs" / f"a{k}.csv")
-        rows.append(f"armA,ur5,logs/a{k}.csv,{date},viscous+coulomb,{FILTER},ols")
+        held = "logs/a1.csv" if k == 0 else ""  # one row with a held-out log
+        rows.append(f"armA,ur5,logs/a{k}.csv,{date},viscous+coulomb,{FILTER},ols,{held}")
     (root / "logs" / "corrupt.csv").write_text("t,q_shoulder_pan_joint\n0.0,abc\n")
-    rows.append("armB,ur5,logs/corrupt.csv,2026-01-15,,,")
+    rows.append("armB,ur5,logs/corrupt.csv,2026-01-15,,,,")
     (root / "manifest.csv").write_text("\n".join(rows) + "\n")
     return root
 
@@ -85,6 +86,10 @@ def test_every_item_is_a_row_in_manifest_order_and_the_error_row_does_not_stop_t
     text = ["robot", "date", "log", "status", "error", "estimator"]
     frame[text] = frame[text].fillna("")  # CSV reads empty cells as NaN
     pd.testing.assert_frame_equal(parquet, frame, check_dtype=False)
+    # Validation figures: on the held-out log where one is given, the self-check everywhere.
+    assert 0 < frame.loc[0, "validate_rel_rms"] < 0.05
+    assert frame["validate_rel_rms"].iloc[1:].isna().all()
+    assert (frame["selfcheck_rel_rms"].iloc[:3] < 0.05).all()
     # The viscous friction identified on the unchanged dates is near the simulated one.
     assert abs(frame.loc[0, "elbow_joint.fv"] - VISCOUS) < 0.2 * VISCOUS
     assert (fleet_dir / "out2" / "drift_armA.png").stat().st_size > 10_000
@@ -96,6 +101,24 @@ def test_results_do_not_depend_on_the_number_of_workers(fleet_dir, two_workers):
     one = pd.read_parquet(fleet_dir / "out1" / "results.parquet").drop(columns="seconds")
     two = pd.read_parquet(fleet_dir / "out2" / "results.parquet").drop(columns="seconds")
     pd.testing.assert_frame_equal(one, two, check_exact=True)
+
+
+def test_an_existing_cluster_gives_the_same_results(fleet_dir, two_workers):
+    from distributed import LocalCluster
+
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        result = run_fleet(
+            fleet_dir / "manifest.csv",
+            fleet_dir / "out_scheduler",
+            scheduler=cluster.scheduler_address,
+            plots=False,
+        )
+    assert [r.status for r in result.records] == ["ok", "ok", "ok", "error"]
+    there = pd.read_parquet(fleet_dir / "out_scheduler" / "results.parquet").drop(columns="seconds")
+    here = pd.read_parquet(fleet_dir / "out2" / "results.parquet").drop(columns="seconds")
+    pd.testing.assert_frame_equal(there, here, check_exact=True)
 
 
 def test_the_raised_friction_is_flagged_and_the_unchanged_dates_are_not(fleet_dir, two_workers):

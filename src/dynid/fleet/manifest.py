@@ -8,7 +8,8 @@ A manifest is a CSV file with the header ``robot,urdf,log,date`` and optional co
 
 ``log`` and ``validate`` may list several files separated by ``;``. Paths are relative to the
 manifest's directory; ``urdf`` may also be a bundled or example-robot-data name (``arm4``,
-``ur5``). ``date`` is an ISO date or date-time (``2026-03-01``, ``2026-03-01T08:30``).
+``ur5``). ``date`` is an ISO date or date-time (``2026-03-01``, ``2026-03-01T08:30``; one with a
+time zone is converted to UTC).
 
 Every problem (a missing column, an unknown column, a missing file, a bad date or option value,
 a repeated row) is an :class:`~dynid.exceptions.InputError` naming the manifest, the row (its
@@ -187,6 +188,8 @@ def _date(cell: str, path: Path, line: int) -> _dt.datetime:
             row=line,
             column="date",
         ) from None
+    if value.tzinfo is not None:  # one time line for the drift's ordering
+        value = value.astimezone(_dt.timezone.utc).replace(tzinfo=None)
     return value
 
 
