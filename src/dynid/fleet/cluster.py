@@ -94,7 +94,9 @@ def dask_client(workers: int = 2, scheduler: str | None = None) -> Iterator[Clie
                     processes=True,
                     dashboard_address=None,
                     worker_dashboard_address=None,
-                    silence_logs=logging.ERROR,
+                    # Shutdown races (a heartbeat to a closed scheduler) log tracebacks at ERROR;
+                    # task failures still reach the caller through their futures.
+                    silence_logs=logging.CRITICAL,
                     env=dict(THREAD_ENV),
                 )
             )
