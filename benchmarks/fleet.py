@@ -74,9 +74,10 @@ def fleet(root: Path, repeat: int) -> None:
             result = run_fleet(manifest, out, workers=workers)
             times[workers].append(time.perf_counter() - t0)
             busy = sum(r.seconds for r in result.records)
+            cpu = sum(r.cpu_seconds for r in result.records)
             print(
-                f"{workers} worker(s): {times[workers][-1]:.1f} s wall, {busy:.1f} s in "
-                "identifications"
+                f"{workers} worker(s): {times[workers][-1]:.1f} s wall; identifications: "
+                f"{busy:.1f} s wall summed over items, {cpu:.1f} s CPU"
             )
             frames[workers] = pd.read_parquet(out / "results.parquet")
     print(result.summary())

@@ -35,6 +35,7 @@ VISCOUS, COULOMB = 0.8, 1.5  # [N·m·s/rad], [N·m]
 # Per-row options that keep the items fast (0.15 s each against 1-6 s with the automatic filter
 # and the consistent estimator); the defaults are exercised by benchmarks/fleet.py.
 FILTER = "harris:50:3"
+TIMES = ["seconds", "cpu_seconds"]  # the only columns that may differ between runs
 
 
 @pytest.fixture(scope="module")
@@ -71,13 +72,14 @@ def test_every_item_is_a_row_in_manifest_order_and_the_error_row_does_not_stop_t
     assert list(frame["status"]) == ["ok", "ok", "ok", "error"]
     error = frame["error"].iloc[3]
     assert "corrupt.csv" in error and "\n" not in error
-    assert list(frame.columns[:7]) == [
+    assert list(frame.columns[:8]) == [
         "robot",
         "date",
         "log",
         "status",
         "error",
         "seconds",
+        "cpu_seconds",
         "estimator",
     ]
     assert "shoulder_pan_joint.fv" in frame.columns and "std:shoulder_pan_joint.fv" in frame.columns
@@ -98,8 +100,8 @@ def test_every_item_is_a_row_in_manifest_order_and_the_error_row_does_not_stop_t
 
 def test_results_do_not_depend_on_the_number_of_workers(fleet_dir, two_workers):
     run_fleet(fleet_dir / "manifest.csv", fleet_dir / "out1", workers=1, plots=False)
-    one = pd.read_parquet(fleet_dir / "out1" / "results.parquet").drop(columns="seconds")
-    two = pd.read_parquet(fleet_dir / "out2" / "results.parquet").drop(columns="seconds")
+    one = pd.read_parquet(fleet_dir / "out1" / "results.parquet").drop(columns=TIMES)
+    two = pd.read_parquet(fleet_dir / "out2" / "results.parquet").drop(columns=TIMES)
     pd.testing.assert_frame_equal(one, two, check_exact=True)
 
 
@@ -116,8 +118,8 @@ def test_an_existing_cluster_gives_the_same_results(fleet_dir, two_workers):
             plots=False,
         )
     assert [r.status for r in result.records] == ["ok", "ok", "ok", "error"]
-    there = pd.read_parquet(fleet_dir / "out_scheduler" / "results.parquet").drop(columns="seconds")
-    here = pd.read_parquet(fleet_dir / "out2" / "results.parquet").drop(columns="seconds")
+    there = pd.read_parquet(fleet_dir / "out_scheduler" / "results.parquet").drop(columns=TIMES)
+    here = pd.read_parquet(fleet_dir / "out2" / "results.parquet").drop(columns=TIMES)
     pd.testing.assert_frame_equal(there, here, check_exact=True)
 
 

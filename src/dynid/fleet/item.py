@@ -71,6 +71,8 @@ class ItemRecord:
         status: one of :data:`STATUSES`.
         error: one line: why it failed or was refused ("" when ok).
         seconds: wall time of the identification [s].
+        cpu_seconds: CPU time of the worker process meanwhile [s] (all its threads: on a busy
+            machine, the wall time grows and this does not).
         metrics: :data:`METRICS` → value (relative RMS errors as fractions).
         estimator: the derivative filter used (e.g. the one the automatic choice picked).
         names: identified parameter names (``link.m``, ``joint.fv``, ...).
@@ -86,6 +88,7 @@ class ItemRecord:
     status: str
     error: str = ""
     seconds: float = 0.0
+    cpu_seconds: float = 0.0
     metrics: dict[str, float] = field(default_factory=dict)
     estimator: str = ""
     names: tuple[str, ...] = ()
@@ -145,7 +148,11 @@ def _metrics(report: IdentificationReport) -> dict[str, float]:
 
 
 def _from_report(
-    item: FleetItem, report: IdentificationReport, status: str, error: str, seconds: float
+    item: FleetItem,
+    report: IdentificationReport,
+    status: str,
+    error: str,
+    seconds: tuple[float, float],
 ) -> ItemRecord:
     result = report.result
     return ItemRecord(
@@ -155,7 +162,8 @@ def _from_report(
         log=item.log,
         status=status,
         error=error,
-        seconds=seconds,
+        seconds=seconds[0],
+        cpu_seconds=seconds[1],
         metrics=_metrics(report),
         estimator=str(result.estimator),
         names=tuple(result.names),
@@ -174,7 +182,11 @@ def identify_item(item: FleetItem) -> ItemRecord:
     from dynid.exceptions import IdentificationRefused
     from dynid.pipeline import identify_robot
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
+
+    def spent() -> tuple[float, float]:
+        return time.perf_counter() - t0, time.process_time() - c0
+
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the report holds the warnings that matter
@@ -186,10 +198,9 @@ def identify_item(item: FleetItem) -> ItemRecord:
                 **item.options.as_dict(),  # type: ignore[arg-type]
             )
     except IdentificationRefused as err:
-        seconds = time.perf_counter() - t0
-        return _from_report(item, err.report, "refused", one_line(err), seconds)
-    except Exception as err:
-        seconds = time.perf_counter() - t0
+        return _from_report(item, err.report, "refused", one_line(err), spent())
+    except Exception as err:  # one item must never stop the batch
+        seconds, cpu = spent()
         message = one_line(err)
         from dynid.exceptions import DynidError
 
@@ -203,8 +214,9 @@ def identify_item(item: FleetItem) -> ItemRecord:
             status="error",
             error=message,
             seconds=seconds,
+            cpu_seconds=cpu,
         )
-    return _from_report(item, report, "ok", "", time.perf_counter() - t0)
+    return _from_report(item, report, "ok", "", spent())
 
 
 def error_record(item: FleetItem, message: str) -> ItemRecord:

@@ -1,10 +1,10 @@
 """The fleet's results table: a row per manifest item, written as CSV and Parquet atomically.
 
-Columns, in this order: ``robot, date, log, status, error, seconds, estimator``, the validation
-figures (:data:`dynid.fleet.item.METRICS`), every identified parameter (names in order of first
-appearance over the items in manifest order, so the order does not depend on which item finished
-first), then the standard error of each (``std:<name>``). An item without a parameter (an error
-row, or a robot with other joints) has NaN there.
+Columns, in this order: ``robot, date, log, status, error, seconds, cpu_seconds, estimator``,
+the validation figures (:data:`dynid.fleet.item.METRICS`), every identified parameter (names in
+order of first appearance over the items in manifest order, so the order does not depend on
+which item finished first), then the standard error of each (``std:<name>``). An item without a
+parameter (an error row, or a robot with other joints) has NaN there.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 
 __all__ = ["FIXED_COLUMNS", "STD_PREFIX", "results_frame", "write_results"]
 
-FIXED_COLUMNS = ("robot", "date", "log", "status", "error", "seconds", "estimator")
+FIXED_COLUMNS = ("robot", "date", "log", "status", "error", "seconds", "cpu_seconds", "estimator")
 STD_PREFIX = "std:"
 
 
@@ -55,6 +55,7 @@ def results_frame(records: Sequence[ItemRecord]) -> pd.DataFrame:
             "status": r.status,
             "error": r.error,
             "seconds": r.seconds,
+            "cpu_seconds": r.cpu_seconds,
             "estimator": r.estimator,
         }
         row.update({m: r.metrics.get(m, nan) for m in METRICS})
@@ -65,10 +66,8 @@ def results_frame(records: Sequence[ItemRecord]) -> pd.DataFrame:
         rows.append(row)
     columns = [*FIXED_COLUMNS, *METRICS, *names, *(STD_PREFIX + n for n in names)]
     frame = pd.DataFrame(rows, columns=columns)
-    for column in columns[len(FIXED_COLUMNS) - 1 :]:
-        if column != "estimator":
-            frame[column] = frame[column].astype(float)
-    frame["seconds"] = frame["seconds"].astype(float)
+    for column in ("seconds", "cpu_seconds", *columns[len(FIXED_COLUMNS) :]):
+        frame[column] = frame[column].astype(float)
     return frame
 
 
