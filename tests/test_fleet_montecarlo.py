@@ -16,8 +16,8 @@ from dynid.paper import METHODS, THETA_TRUE
 
 pytest.importorskip("distributed")
 
-# Half the paper's 20 s steps keeps the test fast; both methods are fixed (no automatic choice).
-DURATION = 10.0  # [s]
+# 6 s of the paper's 20 s steps keep the test fast; both methods are fixed (no automatic choice).
+DURATION = 6.0  # [s]
 RUN = {"methods": ("regressive-rectangular", "butterworth"), "duration": DURATION, "seed": 3}
 
 
