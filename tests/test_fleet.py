@@ -237,3 +237,26 @@ def test_ctrl_c_shuts_the_cluster_down_and_leaves_no_worker(fleet_dir, tmp_path)
     ]
     assert not alive, alive
     assert not (tmp_path / "out" / "results.csv").exists()
+
+
+def test_a_refused_model_is_a_refused_row_that_keeps_the_estimate(fleet_dir):
+    from dataclasses import replace
+
+    import numpy as np
+
+    from dynid.fleet import identify_item
+    from dynid.logs import read_log
+
+    log = read_log(fleet_dir / "logs" / "a0.csv")
+    # Torques drowned in noise: most of them unexplained, so the self-check refuses the model.
+    noise = np.random.default_rng(0).standard_normal(log.tau.shape) * 3 * np.std(log.tau, axis=0)
+    write_log(replace(log, tau=log.tau + noise), fleet_dir / "logs" / "noisy.csv")
+    path = fleet_dir / "noisy.csv"
+    path.write_text(
+        f"robot,urdf,log,date,friction,filter,estimator\n"
+        f"armF,ur5,logs/noisy.csv,2026-01-01,viscous+coulomb,{FILTER},ols\n"
+    )
+    record = identify_item(read_manifest(path).items[0])
+    assert record.status == "refused", record.error
+    assert "not written" in record.error and "\n" not in record.error
+    assert record.names and len(record.theta) == len(record.names)
