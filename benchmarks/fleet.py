@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -62,13 +63,19 @@ def fleet(root: Path, repeat: int) -> None:
     from dynid.fleet import run_fleet
 
     t0 = time.perf_counter()
-    manifest = make_fleet(root)
-    print(f"simulated 8 UR5 logs of {DURATION:g} s in {time.perf_counter() - t0:.1f} s")
+    manifest = root / "manifest.csv"
+    if manifest.exists():  # --keep DIR of an earlier run: the same logs
+        print(f"reusing the logs of {manifest}")
+    else:
+        manifest = make_fleet(root)
+        print(f"simulated 8 UR5 logs of {DURATION:g} s in {time.perf_counter() - t0:.1f} s")
     times: dict[int, list[float]] = {1: [], 2: []}
     frames = {}
     for k in range(repeat):
         for workers in (1, 2):
             out = root / f"out{workers}_{k}"
+            if out.exists():
+                shutil.rmtree(out)  # a fresh run, nothing to resume
             print(f"load average before {workers} worker(s): {os.getloadavg()[0]:.2f}")
             t0 = time.perf_counter()
             result = run_fleet(manifest, out, workers=workers)
