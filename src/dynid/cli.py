@@ -26,6 +26,8 @@ COMMANDS: tuple[str, ...] = (
     "identify",
     "gains",
     "payload",
+    "fleet",
+    "benchmark",
     "simulate",
     "excite",
     "filters",
