@@ -23,13 +23,19 @@ __all__ = [
     "DEFAULT_MAX_ITERATIONS",
     "DEFAULT_MIN_MOTION",
     "DEFAULT_SPAN",
+    "DEFAULT_TORQUE_NOISE",
     "DEFAULT_STARTS",
     "DEFAULT_TORQUE_FRACTION",
     "PASSBAND_TOLERANCE",
 ]
 
-#: Objectives of the design: the condition number, or D-optimality (log-det).
-CRITERIA = ("cond", "logdet")
+#: Objectives of the design, the default first: D-optimality with rows weighted by the torque
+#: noise, I-optimality (mean torque-prediction variance over the working region), the condition
+#: number of the column-normalised base regressor, D-optimality with rows in units of the effort
+#: limits (the older "logdet"). See :mod:`dynid.excite.criterion`.
+CRITERIA = ("dopt", "iopt", "cond", "logdet")
+#: σ of the torque noise the D- and I-criteria weight each joint's rows with [N·m].
+DEFAULT_TORQUE_NOISE = 0.05
 #: The filter the passband criterion assumes by default: the Harris filter M = 80, n = 4 (at
 #: Δ = 1 ms, 80 ms of half-width: the pilot filter of the automatic filter choice).
 DEFAULT_FILTER = "harris:80:4"

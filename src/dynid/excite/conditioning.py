@@ -8,19 +8,24 @@ import numpy as np
 
 from dynid._threads import serial_blas
 from dynid.excite.criterion import conditioning_figures, normalised_gram
-from dynid.identify.base import base_parameters, structural_regressor
+from dynid.identify.base import BaseParameters, base_parameters, structural_regressor
 from dynid.identify.regressor import joint_torque_regressor
 from dynid.parametrization import StandardInertial
 
 if TYPE_CHECKING:
-    from dynid.identify.base import BaseParameters
+    from dynid.drive import JointTerms
     from dynid.robot import Robot
 
 __all__ = ["base_parameters_for", "condition_number", "motion_figures"]
 
 
 def base_parameters_for(
-    robot: Robot, armature: bool = False, friction: str = "none"
+    robot: Robot,
+    armature: bool = False,
+    friction: str = "none",
+    *,
+    terms: JointTerms | None = None,
+    columns: np.ndarray | None = None,
 ) -> BaseParameters:
     """The base parameters whose regressor the design conditions.
 
@@ -32,10 +37,22 @@ def base_parameters_for(
         armature: include the armature columns.
         friction: friction columns (``"none"``, ``"viscous"``, ``"coulomb"``,
             ``"viscous+coulomb"``).
+        terms: the joint terms instead of the two flags.
+        columns: only these standard columns are unknown (a payload's 10): the base of their
+            regressor, with indices into the whole regressor.
     """
-    param = StandardInertial(robot, armature=armature, friction=friction)
-    y = structural_regressor(robot.model, armature=armature, friction=friction)
-    return base_parameters(y, param.names)
+    param = StandardInertial(robot, armature=armature, friction=friction, terms=terms)
+    y = structural_regressor(robot.model, armature=armature, friction=friction, terms=terms)
+    if columns is None:
+        return base_parameters(y, param.names)
+    cols = np.asarray(columns, dtype=int)
+    part = base_parameters(y[:, cols], [param.names[c] for c in cols])
+    return BaseParameters(
+        independent=cols[part.independent],
+        dependent=cols[part.dependent],
+        K=part.K,
+        names=tuple(param.names),
+    )
 
 
 def motion_figures(
@@ -46,6 +63,7 @@ def motion_figures(
     ddq: np.ndarray,
     armature: bool,
     friction: str,
+    terms: JointTerms | None = None,
 ) -> tuple[float, float]:
     """(log condition number, log det / r) of the normalised base regressor along a motion.
 
@@ -57,9 +75,10 @@ def motion_figures(
         ddq: accelerations (K, n) [rad/s²].
         armature: include the armature columns.
         friction: friction columns.
+        terms: the joint terms instead of the two flags.
     """
     y = joint_torque_regressor(
-        robot.model, robot.data, q, dq, ddq, armature=armature, friction=friction
+        robot.model, robot.data, q, dq, ddq, armature=armature, friction=friction, terms=terms
     )
     log_cond, mean_log = conditioning_figures(
         normalised_gram(base.columns(y).reshape(-1, base.rank))
@@ -77,6 +96,7 @@ def condition_number(
     armature: bool = False,
     friction: str = "none",
     base: BaseParameters | None = None,
+    terms: JointTerms | None = None,
 ) -> float:
     """Condition number of the column-normalised base-parameter regressor along a motion.
 
@@ -94,7 +114,8 @@ def condition_number(
         friction: friction columns (``"none"``, ``"viscous"``, ``"coulomb"``,
             ``"viscous+coulomb"``).
         base: precomputed :class:`~dynid.identify.base.BaseParameters` (must match the columns).
+        terms: the joint terms instead of the two flags.
     """
-    base = base_parameters_for(robot, armature, friction) if base is None else base
-    log_cond, _ = motion_figures(robot, base, q, dq, ddq, armature, friction)
+    base = base_parameters_for(robot, armature, friction, terms=terms) if base is None else base
+    log_cond, _ = motion_figures(robot, base, q, dq, ddq, armature, friction, terms)
     return float(np.exp(log_cond))

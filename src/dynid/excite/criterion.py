@@ -7,8 +7,13 @@ is exactly such a point (the smallest ones coalesce): SLSQP on log σ_max/σ_min
 every start ending at its iteration limit. The optimiser minimises instead the smooth upper bound
 :math:`\frac{1}{2p}[\log\sum\lambda_i^p + \log\sum\lambda_i^{-p}]` of the eigenvalues λ = σ² of
 the normalised information matrix (:func:`soft_log_cond`), which exceeds log σ_max/σ_min by at
-most (log r)/p. ``"logdet"``: D-optimality, :math:`-\log\det(Y^T W^2 Y / K)/r` with the rows of
-joint j in units of its effort limit (W = diag(1/τ_max)).
+most (log r)/p. ``"dopt"``: D-optimality, :math:`-\log\det(Y^T W^2 Y / K)/r` with the rows of
+joint j weighted by its torque noise (W = diag(1/σ_j)); ``"logdet"`` (the older variant): the same
+with the rows in units of the effort limits (W = diag(1/τ_max)). ``"iopt"``: I-optimality, the log
+of the mean torque-prediction variance :math:`\operatorname{tr}(Y_t M^{-1} Y_t^T)/N_t` over test
+states of the working region, :math:`M = Y^T W^2 Y / K`. ``dopt`` and ``iopt`` do not depend on
+which base parameters are chosen (:mod:`dynid.excite.information`): D up to a constant, I
+outright.
 
 Pure array code: the regressors come from :mod:`dynid.excite.conditioning` and
 :class:`~dynid.excite.problem.DesignProblem`.
@@ -26,8 +31,12 @@ __all__ = [
     "criterion_value",
     "log_singular_values",
     "normalised_gram",
+    "prediction_variance",
     "soft_log_cond",
 ]
+
+#: Criteria whose rows are weighted and whose value is -(1/r) log det of the information.
+_LOGDET = ("dopt", "logdet")
 
 #: Powers p of the smooth condition number the optimiser minimises (see :func:`soft_log_cond`),
 #: in turn for every start (continuation): within (log r)/p of log σ_max/σ_min, a factor ≤ 1.2
@@ -75,7 +84,12 @@ def soft_log_cond(lam: np.ndarray, power: float) -> tuple[np.ndarray, np.ndarray
 
 
 def criterion_value(
-    yb: np.ndarray, criterion: str, weight: np.ndarray, *, power: float = SOFT_POWER
+    yb: np.ndarray,
+    criterion: str,
+    weight: np.ndarray,
+    *,
+    power: float = SOFT_POWER,
+    test: np.ndarray | None = None,
 ) -> np.ndarray:
     r"""The objective of stacked base regressors ``yb`` (..., K, n, r).
 
@@ -86,17 +100,29 @@ def criterion_value(
             :math:`-\frac1r \log\det(Y^T W^2 Y / K)`, rows weighted by ``weight``, computed as
             the log column norms plus the log-determinant of the normalised matrix, which keeps
             it accurate whatever the units of the columns.
-        weight: row weight of every joint (n,) [1/(N·m)] (``"logdet"`` only).
+            ``"dopt"``: the same, rows weighted by 1/σ_j. ``"iopt"``: log of the mean
+            prediction variance (:func:`prediction_variance`) at the rows of ``test``.
+        weight: row weight of every joint (n,) [1/(N·m)] (not ``"cond"``).
         power: p of the smooth condition number.
+        test: weighted test regressor (N_t, r) in the base of ``yb`` (``"iopt"`` only).
 
     Returns:
         The objective of every trajectory, shape ``yb.shape[:-3]``.
     """
+    if criterion == "iopt":
+        if yb.ndim == 3:
+            return np.asarray(prediction_variance(yb, weight, _need(test))[0])
+        return np.array([prediction_variance(y, weight, _need(test))[0] for y in yb])
     return _Spectrum(yb, criterion, weight, power).value
 
 
 def criterion_gradient(
-    yb: np.ndarray, criterion: str, weight: np.ndarray, *, power: float = SOFT_POWER
+    yb: np.ndarray,
+    criterion: str,
+    weight: np.ndarray,
+    *,
+    power: float = SOFT_POWER,
+    test: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     r"""The objective of :func:`criterion_value` and its gradient ∂f/∂Y (same shape as ``yb``).
 
@@ -109,7 +135,7 @@ def criterion_gradient(
     phi = (s.vec * s.slope[..., None, :]) @ np.swapaxes(s.vec, -1, -2)
     psi = phi / (d[..., :, None] * d[..., None, :])
     diag = np.einsum("...ij,...ji->...i", phi, s.a) / d2
-    if criterion == "logdet":
+    if criterion in _LOGDET:
         # The column norms enter f directly as well: ∂(-(1/r) Σ log S_cc)/∂S_cc = -1/(r S_cc).
         diag = diag + 1.0 / (r * d2)
     psi = psi - diag[..., :, None] * np.eye(r)
@@ -117,6 +143,42 @@ def criterion_gradient(
     if criterion != "cond":
         grad = grad * weight[:, None]
     return s.value, grad
+
+
+def _need(test: np.ndarray | None) -> np.ndarray:
+    if test is None:
+        raise ValueError("the I-criterion needs the test regressor")
+    return test
+
+
+def prediction_variance(
+    yb: np.ndarray, weight: np.ndarray, test: np.ndarray
+) -> tuple[float, np.ndarray]:
+    r"""I-criterion f = log(tr(Y_t M⁻¹ Y_tᵀ)/N_t) of one trajectory (K, n, r), and ∂f/∂Y.
+
+    M = Yᵀ W² Y / K (W = diag of ``weight`` per joint row); ``test`` (N_t, r) is weighted
+    already. With g = tr(A M⁻¹), A = Y_tᵀ Y_t / N_t: dg = −tr(M⁻¹ A M⁻¹ dM), so
+    :math:`\partial g/\partial Y = -rac{2}{K} W^2 Y M^{-1} A M^{-1}`; computed with the
+    columns scaled to unit norm (D) and a Cholesky factor of the scaled M.
+    """
+    import scipy.linalg
+
+    k, n, r = yb.shape
+    y = (yb * weight[:, None]).reshape(k * n, r)
+    m = y.T @ y / k
+    d = np.sqrt(np.maximum(np.diag(m), np.finfo(float).tiny))
+    a = m / np.outer(d, d)
+    ts = test / d
+    try:
+        factor = scipy.linalg.cho_factor(a)
+    except np.linalg.LinAlgError:
+        return float("inf"), np.zeros_like(yb)
+    x = scipy.linalg.cho_solve(factor, ts.T)  # a⁻¹ tsᵀ (r, N_t)
+    nt = test.shape[0]
+    g = float(np.sum(ts.T * x) / nt)
+    b = (x @ x.T / nt) / np.outer(d, d)  # M⁻¹ A M⁻¹
+    grad = (-(2.0 / k) * (y @ b)).reshape(k, n, r) * weight[:, None]
+    return float(np.log(g)), grad / g
 
 
 class _Spectrum:

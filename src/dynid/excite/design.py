@@ -18,6 +18,7 @@ from dynid._excite_defaults import (
     DEFAULT_MIN_MOTION,
     DEFAULT_STARTS,
     DEFAULT_TORQUE_FRACTION,
+    DEFAULT_TORQUE_NOISE,
     PASSBAND_TOLERANCE,
 )
 from dynid._threads import serial_blas
@@ -25,16 +26,28 @@ from dynid.dynamics import gravity_torque
 from dynid.exceptions import ConstraintError, InputError
 from dynid.excite.baseline import random_fourier
 from dynid.excite.basis import FourierBasis, period_grid
-from dynid.excite.conditioning import base_parameters_for, condition_number, motion_figures
+from dynid.excite.conditioning import base_parameters_for
+from dynid.excite.criterion import conditioning_figures, normalised_gram
 from dynid.excite.frequencies import design_frequencies
-from dynid.excite.limits import PerJoint, PositionLimits, design_limits, limit_usage
+from dynid.excite.information import InformationReference
+from dynid.excite.limits import (
+    PerJoint,
+    PositionLimits,
+    design_limits,
+    limit_usage,
+    per_joint_values,
+)
 from dynid.excite.optimise import enforce_dense_torque, optimise_starts
 from dynid.excite.passband import passband_edge
 from dynid.excite.problem import DesignProblem
 from dynid.excite.result import ExcitationResult
+from dynid.excite.terms import design_terms, payload_columns
 from dynid.filters.spec import parse_filter
+from dynid.identify.regressor import joint_torque_regressor
 
 if TYPE_CHECKING:
+    from dynid.drive import JointTerms
+    from dynid.identify.base import BaseParameters
     from dynid.filters.base import DerivativeEstimator
     from dynid.robot import Robot
 
@@ -52,7 +65,7 @@ def design_excitation(
     filter: DerivativeEstimator | str = DEFAULT_FILTER,
     dt: float = 1e-3,
     passband_tolerance: float = PASSBAND_TOLERANCE,
-    criterion: str = "cond",
+    criterion: str = CRITERIA[0],
     seed: int = 0,
     starts: int = DEFAULT_STARTS,
     screen: int = 16,
@@ -69,6 +82,9 @@ def design_excitation(
     torque_fraction: float | None = DEFAULT_TORQUE_FRACTION,
     armature: bool = False,
     friction: str = "none",
+    terms: str | JointTerms | None = None,
+    payload: str | None = None,
+    torque_noise: PerJoint = DEFAULT_TORQUE_NOISE,
     objective_points: int | None = None,
     grid_points: int = DEFAULT_GRID_POINTS,
     evaluation_points: int | None = None,
@@ -93,7 +109,10 @@ def design_excitation(
             :func:`~dynid.filters.spec.parse_filter` spec at ``dt``), for the passband.
         dt: sampling period of the logs and of the output grid [s].
         passband_tolerance: relative error defining the accurate passband (1 %).
-        criterion: ``"cond"`` (condition number) or ``"logdet"`` (D-optimality).
+        criterion: ``"dopt"`` (default: D-optimality, rows weighted by the torque noise),
+            ``"iopt"`` (I-optimality: mean torque-prediction variance over the working region),
+            ``"cond"`` (condition number of the column-normalised base regressor) or
+            ``"logdet"`` (D-optimality, rows in units of the effort limits).
         seed: seed of the random starts and of the random baseline.
         starts: number of optimiser starts: the best of ``screen × starts`` random
             trajectories within the limits.
@@ -116,6 +135,14 @@ def design_excitation(
             constraint.
         armature: design for a model with armature columns.
         friction: design for a model with these friction columns.
+        terms: joint terms to design for instead of the two flags: a
+            :class:`~dynid.drive.JointTerms`, or a comma-separated list of terms every joint has
+            (``"armature,viscous,coulomb,offset"``).
+        payload: design for the 10 parameters of a payload fixed to this link, the robot
+            known (:mod:`dynid.payload`): only the columns of the link's body are unknown.
+        torque_noise: σ of the torque noise per joint [N·m] (scalar, (n,) or {joint: value}):
+            the rows of joint j weigh 1/σ_j in the D- and I-criteria and in the reported
+            information figures.
         objective_points: samples per period of the objective's regressor (default 12·H, at
             least 48).
         grid_points: constraint samples per period of the highest harmonic (torques: 8).
@@ -184,7 +211,21 @@ def design_excitation(
     omega = 2 * np.pi * f_b
     period = 1.0 / f_b
     basis = FourierBasis(harmonics, omega, rest)
-    base = base_parameters_for(robot, armature, friction)
+    jt = design_terms(robot, armature, friction, terms)
+    columns = payload_columns(robot, payload, jt)
+    base = base_parameters_for(robot, terms=jt, columns=columns)
+    sigma = per_joint_values("torque noise", torque_noise, robot, DEFAULT_TORQUE_NOISE)
+    if not np.all(np.isfinite(sigma) & (sigma > 0)):
+        raise InputError(f"torque noise must be > 0 [N·m] for every joint, got {sigma.tolist()}")
+    weight = 1.0 / sigma
+    # The working region of the prediction variance: the box, the velocity limits, and the
+    # accelerations a harmonic at the velocity limit reaches (or the acceleration limits).
+    highest = 2 * np.pi * f_b * harmonics
+    reach = np.where(
+        np.isfinite(limits.acceleration), limits.acceleration, highest * limits.velocity
+    )
+    region = (limits.lower, limits.upper, limits.velocity, reach)
+    reference = InformationReference.build(robot, base.rank, weight, region, terms=jt, columns=columns)
     if objective_points is None:
         objective_points = max(48, 12 * harmonics)
     if evaluation_points is None:
@@ -194,12 +235,13 @@ def design_excitation(
         basis,
         limits,
         base,
-        armature=armature,
-        friction=friction,
+        terms=jt,
         criterion=criterion,
         objective_points=objective_points,
         grid_points=grid_points,
         min_motion=min_motion,
+        weight=None if criterion == "logdet" else weight,
+        test=_base_test(reference, base, columns),
     )
     _check_gravity(robot, problem)
     constraints = problem.constraints()
@@ -216,27 +258,36 @@ def design_excitation(
     sp = problem.setpoint(best_x, names)
     t_eval = period_grid(period, evaluation_points)
     q, dq, ddq = sp.position(t_eval), sp.velocity(t_eval), sp.acceleration(t_eval)
-    log_cond, mean_log = motion_figures(robot, base, q, dq, ddq, armature, friction)
+    log_cond, mean_log, info, var = _figures(robot, base, reference, columns, jt, q, dq, ddq)
     cond = float(np.exp(log_cond))
     spans = q.max(0) - q.min(0)
     mids = 0.5 * (q.max(0) + q.min(0))
     randoms = random_fourier(
-        sp, spans, mids, count=baseline, seed=seed, rest=rest, points=evaluation_points
+        sp,
+        spans,
+        mids,
+        count=baseline,
+        seed=seed,
+        rest=rest,
+        points=evaluation_points,
+        velocity_limit=limits.velocity,
+        acceleration_limit=limits.acceleration,
     )
-    base_conds = np.array(
+    rand = np.array(
         [
-            condition_number(
+            _figures(
                 robot,
+                base,
+                reference,
+                columns,
+                jt,
                 r.position(t_eval),
                 r.velocity(t_eval),
                 r.acceleration(t_eval),
-                armature=armature,
-                friction=friction,
-                base=base,
             )
             for r in randoms
         ]
-    )
+    ).reshape(-1, 4)
     usage = limit_usage(robot, sp, limits, period, dt)
     return ExcitationResult(
         setpoint=sp,
@@ -251,7 +302,11 @@ def design_excitation(
         criterion=criterion,
         condition_number=cond,
         log_det=float(mean_log),
-        baseline_condition_numbers=base_conds,
+        baseline_condition_numbers=np.exp(rand[:, 0]),
+        information=info,
+        prediction_variance=var,
+        baseline_information=rand[:, 2],
+        baseline_prediction_variance=rand[:, 3],
         base_names=tuple(base.names[i] for i in base.independent),
         usage=usage,
         span=spans,
@@ -263,6 +318,33 @@ def design_excitation(
         joint_names=names,
         passband_tolerance=float(passband_tolerance),
     )
+
+
+def _base_test(
+    reference: InformationReference, base: BaseParameters, columns: np.ndarray | None
+) -> np.ndarray:
+    """The reference's test regressor in the base columns of the design's problem."""
+    if columns is None:
+        return reference.standard_test[:, base.independent]
+    local = np.searchsorted(columns, base.independent)
+    return reference.standard_test[:, local]
+
+
+def _figures(
+    robot: Robot,
+    base: BaseParameters,
+    reference: InformationReference,
+    columns: np.ndarray | None,
+    terms: JointTerms,
+    q: np.ndarray,
+    dq: np.ndarray,
+    ddq: np.ndarray,
+) -> tuple[float, float, float, float]:
+    """(log cond, mean log eigenvalue, information det^(1/r), prediction variance) of a motion."""
+    y = joint_torque_regressor(robot.model, robot.data, q, dq, ddq, terms=terms)
+    log_cond, mean_log = conditioning_figures(normalised_gram(base.columns(y).reshape(-1, base.rank)))
+    info, var = reference.figures(y if columns is None else y[..., columns])
+    return float(log_cond), float(mean_log), float(info), float(var)
 
 
 def _check_gravity(robot: Robot, problem: DesignProblem) -> None:

@@ -21,7 +21,14 @@ if TYPE_CHECKING:
     from dynid.robot import Robot
     from dynid.setpoints import FourierSetpoint
 
-__all__ = ["Limits", "PerJoint", "PositionLimits", "design_limits", "limit_usage"]
+__all__ = [
+    "Limits",
+    "PerJoint",
+    "PositionLimits",
+    "design_limits",
+    "limit_usage",
+    "per_joint_values",
+]
 
 #: A per-joint option: one value for every joint, one per joint (in the robot's order), or
 #: ``{joint: value}`` for some joints (the others keep the default; ``None``: no value).
@@ -83,6 +90,15 @@ def _per_joint(
     if arr.shape != (n,):
         raise InputError(f"{name} has {arr.size} values; give 1 or {n} (one per joint)")
     return arr.copy()
+
+
+def per_joint_values(name: str, value: PerJoint, robot: Robot, default: float) -> np.ndarray:
+    """A per-joint option as an (n,) array: scalar, (n,) or {joint: value} (others: default).
+
+    Raises:
+        InputError: unknown joints, the wrong number of values.
+    """
+    return _per_joint(name, value, robot, np.full(robot.nq, float(default)), allow_none=False)
 
 
 def design_limits(

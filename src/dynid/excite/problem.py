@@ -30,9 +30,10 @@ from dynid.excite.criterion import (
     criterion_value,
     normalised_gram,
 )
-from dynid.identify.regressor import joint_torque_regressor
+from dynid.identify.regressor import joint_terms_of, joint_torque_regressor
 
 if TYPE_CHECKING:
+    from dynid.drive import JointTerms
     from dynid.excite.limits import Limits
     from dynid.identify.base import BaseParameters
     from dynid.robot import Robot
@@ -63,11 +64,15 @@ class DesignProblem:
             the same columns).
         armature: regressor with the armature columns.
         friction: regressor with these friction columns.
-        criterion: ``"cond"`` or ``"logdet"`` (:func:`~dynid.excite.criterion.criterion_value`).
+        criterion: ``"dopt"``, ``"iopt"``, ``"cond"`` or ``"logdet"``
+            (:func:`~dynid.excite.criterion.criterion_value`).
         objective_points: samples per period of the objective's regressor.
         grid_points: samples per period of the highest harmonic of the linear constraints.
         torque_points: samples per period of the highest harmonic of the torque constraints.
         min_motion: floor on every joint's RMS motion, as a share of half its span.
+        terms: the joint terms of the regressor instead of ``armature`` and ``friction``.
+        weight: row weight of every joint (n,) [1/(N·m)] (default: 1 / effort limit).
+        test: weighted test regressor (N_t, r) in the base's columns (``"iopt"``).
 
     Attributes:
         n: number of joints.
@@ -96,16 +101,21 @@ class DesignProblem:
         limits: Limits,
         base: BaseParameters,
         *,
-        armature: bool,
-        friction: str,
+        armature: bool = False,
+        friction: str = "none",
         criterion: str,
         objective_points: int,
         grid_points: int,
         torque_points: int = 8,
         min_motion: float = 0.0,
+        terms: JointTerms | None = None,
+        weight: np.ndarray | None = None,
+        test: np.ndarray | None = None,
     ) -> None:
         self.robot, self.basis, self.limits, self.base = robot, basis, limits, base
         self.armature, self.friction, self.criterion = armature, friction, criterion
+        self.terms = joint_terms_of(robot.model, armature=armature, friction=friction, terms=terms)
+        self.test = test
         self.n = robot.nq
         self.m = basis.m
         self.nx = self.n * self.m
@@ -134,7 +144,11 @@ class DesignProblem:
         # Rows of the D-criterion in units of each joint's torque range: the torque sensors'
         # resolution (and noise) scales with it.
         ref = limits.torque_range
-        self.weight = 1.0 / np.where(np.isfinite(ref) & (ref > 0), ref, 1.0)
+        self.weight = (
+            1.0 / np.where(np.isfinite(ref) & (ref > 0), ref, 1.0)
+            if weight is None
+            else np.asarray(weight, dtype=float)
+        )
         self._linear = self._linear_matrix()
         self._cache: tuple[bytes, float] | None = None
         self._torque_cache: tuple[bytes, np.ndarray, np.ndarray] | None = None
@@ -179,8 +193,7 @@ class DesignProblem:
             np.concatenate([s[0] for s in states]),
             np.concatenate([s[1] for s in states]),
             np.concatenate([s[2] for s in states]),
-            armature=self.armature,
-            friction=self.friction,
+            terms=self.terms,
         )
         yb = self.base.columns(y).reshape(b, k, self.n, self.base.rank)
         self.evaluations += b
@@ -188,7 +201,9 @@ class DesignProblem:
             return conditioning_figures(normalised_gram(yb.reshape(b, k * self.n, self.base.rank)))[
                 0
             ]
-        return criterion_value(yb, criterion or self.criterion, self.weight, power=self.power)
+        return criterion_value(
+            yb, criterion or self.criterion, self.weight, power=self.power, test=self.test
+        )
 
     def log_condition_number(self, z: np.ndarray) -> float:
         """Log of the condition number itself at z (objective grid), not its smooth bound."""
@@ -226,12 +241,13 @@ class DesignProblem:
             qs.reshape(-1, n),
             dqs.reshape(-1, n),
             ddqs.reshape(-1, n),
-            armature=self.armature,
-            friction=self.friction,
+            terms=self.terms,
         )
         yb = self.base.columns(y).reshape(k, 3 * n + 1, n, self.base.rank)
         y0 = yb[:, 0]
-        value, dfdy = criterion_gradient(y0, self.criterion, self.weight, power=self.power)
+        value, dfdy = criterion_gradient(
+            y0, self.criterion, self.weight, power=self.power, test=self.test
+        )
         self.evaluations += 1
         # ⟨∂f/∂Y_k, ∂Y_k/∂s⟩ for s = q_j, q̇_j, q̈_j: (K, 3n).
         diff = yb[:, 1:] - y0[:, None]

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from dynid._excite_defaults import PASSBAND_TOLERANCE
 from dynid.setpoints import FourierSetpoint
+
+if TYPE_CHECKING:
+    from dynid.excite.collision import CollisionReport
 
 __all__ = ["ExcitationResult", "StartResult"]
 
@@ -53,13 +56,24 @@ class ExcitationResult:
             :func:`~dynid.excite.passband.passband_edge`).
         filter_name: the filter the passband refers to.
         rest: whether the trajectory starts and ends at rest.
-        criterion: ``"cond"`` or ``"logdet"``.
+        criterion: ``"dopt"``, ``"iopt"``, ``"cond"`` or ``"logdet"``.
         condition_number: condition number of the column-normalised base regressor over one
             period (``evaluation_points`` samples).
         log_det: mean log eigenvalue of the normalised information matrix ŶᵀŶ (≤ 0).
         baseline_condition_numbers: the same figure for random Fourier trajectories with the
             same harmonics and per-joint span (see :func:`~dynid.excite.baseline.random_fourier`).
         base_names: names of the base parameters (their leading standard parameter).
+        information: det(M)^(1/r) of the information per sample M = YᵀΣ⁻¹Y/K over one period,
+            rows weighted by the torque noise, in the orthonormal basis of the identifiable
+            parameters (:mod:`dynid.excite.information`): independent of the base chosen.
+        prediction_variance: mean variance of the predicted torque tr(Y_t M⁻¹ Y_tᵀ)/N_t at
+            test states of the working region (units of σ²; independent of the base).
+        baseline_information: ``information`` of every random trajectory.
+        baseline_prediction_variance: ``prediction_variance`` of every random trajectory.
+        notes: what the user should know (collision checks skipped or pairs excluded, ...).
+        collision: the collision check of the design (``None``: not checked).
+        terms: the joint terms designed for (``{joint: [terms]}``).
+        payload: the link of the payload designed for (``None``: the whole robot).
         usage: peak share of each limit per joint on the output grid (every ``dt``):
             ``"position"`` (of the range within the margins, or of the fixed window around
             ``center``), ``"span"`` (peak-to-peak of the allowed span), ``"velocity"``,
@@ -98,6 +112,26 @@ class ExcitationResult:
     dt: float
     joint_names: tuple[str, ...] = field(default=())
     passband_tolerance: float = PASSBAND_TOLERANCE
+    information: float = float("nan")
+    prediction_variance: float = float("nan")
+    baseline_information: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    baseline_prediction_variance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    notes: tuple[str, ...] = ()
+    collision: CollisionReport | None = None
+    terms: dict[str, list[str]] = field(default_factory=dict)
+    payload: str | None = None
+
+    @property
+    def information_ratio(self) -> float:
+        """det^(1/r) of the design over the random median (> 1: more information)."""
+        b = self.baseline_information
+        return self.information / float(np.median(b)) if b.size else float("nan")
+
+    @property
+    def variance_ratio(self) -> float:
+        """Prediction variance of the design over the random median (< 1: better)."""
+        b = self.baseline_prediction_variance
+        return self.prediction_variance / float(np.median(b)) if b.size else float("nan")
 
     @property
     def baseline_median(self) -> float:
@@ -126,6 +160,17 @@ class ExcitationResult:
             f"{self.harmonics * self.base_frequency:.4g} Hz; {self.filter_name} accurate to "
             f"{self.passband_tolerance * 100:g} % up to {self.passband:.4g} Hz), "
             f"{self.duration:g} s" + (", starts and ends at rest" if self.rest else ""),
+            f"information det^(1/r) {self.information:.4g}, torque-prediction variance "
+            f"{self.prediction_variance:.4g} σ² (independent of the base)"
+            + (
+                f"; random multisines with the same harmonics, spans and limits: median "
+                f"{np.median(self.baseline_information):.4g} and "
+                f"{np.median(self.baseline_prediction_variance):.4g} "
+                f"({self.information_ratio:.2f}x the information, {self.variance_ratio:.2f}x "
+                "the variance)"
+                if self.baseline_information.size
+                else ""
+            ),
             f"condition number {self.condition_number:.4g} (column-normalised base regressor, "
             f"{len(self.base_names)} base parameters)"
             + (
@@ -142,6 +187,9 @@ class ExcitationResult:
                 f"{k} {float(np.max(v)):.0%}" for k, v in self.usage.items() if np.max(v) > 0
             ),
         ]
+        if self.collision is not None:
+            lines.append(self.collision.summary())
+        lines += [f"note: {n}" for n in self.notes]
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
@@ -162,9 +210,23 @@ class ExcitationResult:
             "baseline_condition_numbers": self.baseline_condition_numbers.tolist(),
             "baseline_median": self.baseline_median,
             "improvement": self.improvement,
+            "information": self.information,
+            "prediction_variance": self.prediction_variance,
+            "baseline_information_median": _median(self.baseline_information),
+            "baseline_prediction_variance_median": _median(self.baseline_prediction_variance),
+            "information_ratio": self.information_ratio,
+            "variance_ratio": self.variance_ratio,
+            "terms": self.terms,
+            "payload": self.payload,
+            "collision": None if self.collision is None else self.collision.to_dict(),
+            "notes": list(self.notes),
             "usage": {k: v.tolist() for k, v in self.usage.items()},
             "span": self.span.tolist(),
             "center": self.center.tolist(),
             "seconds": self.seconds,
             "setpoint": self.setpoint.describe(),
         }
+
+
+def _median(values: np.ndarray) -> float | None:
+    return float(np.median(values)) if values.size else None
