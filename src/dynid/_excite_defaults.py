@@ -64,7 +64,7 @@ DEFAULT_LONGEST_PERIOD = 10.0
 #: tracking controller).
 DEFAULT_TORQUE_FRACTION = 0.8
 #: Default number of optimiser starts.
-DEFAULT_STARTS = 4
+DEFAULT_STARTS = 2
 #: Default SLSQP iterations per start and per power of the smooth condition number.
 DEFAULT_MAX_ITERATIONS = 200
 #: Default number of random trajectories the design is rated against.

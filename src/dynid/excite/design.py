@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -26,6 +28,14 @@ from dynid.dynamics import gravity_torque
 from dynid.exceptions import ConstraintError, InputError
 from dynid.excite.baseline import random_fourier
 from dynid.excite.basis import FourierBasis, period_grid
+from dynid.excite.collision import (
+    DEFAULT_COLLISION_MARGIN,
+    Box,
+    CollisionChecker,
+    CollisionReport,
+    Environment,
+    dense_times,
+)
 from dynid.excite.conditioning import base_parameters_for
 from dynid.excite.criterion import conditioning_figures, normalised_gram
 from dynid.excite.frequencies import design_frequencies
@@ -42,6 +52,7 @@ from dynid.excite.passband import passband_edge
 from dynid.excite.problem import DesignProblem
 from dynid.excite.result import ExcitationResult
 from dynid.excite.terms import design_terms, payload_columns
+from dynid.excite.transition import Transition, plan_transition
 from dynid.filters.spec import parse_filter
 from dynid.identify.regressor import joint_torque_regressor
 
@@ -85,6 +96,11 @@ def design_excitation(
     terms: str | JointTerms | None = None,
     payload: str | None = None,
     torque_noise: PerJoint = DEFAULT_TORQUE_NOISE,
+    start: PerJoint = None,
+    floor: float | None = None,
+    obstacles: Sequence[Box] = (),
+    collision: bool = True,
+    collision_margin: float = DEFAULT_COLLISION_MARGIN,
     objective_points: int | None = None,
     grid_points: int = DEFAULT_GRID_POINTS,
     evaluation_points: int | None = None,
@@ -143,6 +159,15 @@ def design_excitation(
         torque_noise: σ of the torque noise per joint [N·m] (scalar, (n,) or {joint: value}):
             the rows of joint j weigh 1/σ_j in the D- and I-criteria and in the reported
             information figures.
+        start: the pose the executed trajectory starts and ends at, at rest (n,) or
+            {joint: value} for every joint [rad]: quintic moves to the excitation's first pose
+            and back are added (:mod:`dynid.excite.transition`; ``result.execution``).
+        floor: height of a floor plane in the base frame [m] (z ≤ floor is solid).
+        obstacles: box obstacles (:class:`~dynid.excite.collision.Box`, centre and size in the
+            base frame).
+        collision: check self-collision (and the floor and obstacles) with the model's
+            collision geometry (:mod:`dynid.excite.collision`); a robot without any gets a note.
+        collision_margin: security margin of the collision checks [m].
         objective_points: samples per period of the objective's regressor (default 12·H, at
             least 48).
         grid_points: constraint samples per period of the highest harmonic (torques: 8).
@@ -244,7 +269,25 @@ def design_excitation(
         test=_base_test(reference, base, columns),
     )
     _check_gravity(robot, problem)
+    pose = _start_pose(robot, start)
+    notes: list[str] = []
+    checker = None
+    if collision:
+        environment = Environment(
+            floor=floor, obstacles=tuple(obstacles), margin=float(collision_margin)
+        )
+        checker = CollisionChecker(robot, environment, problem.mid if pose is None else pose)
+        notes += checker.notes
+        if not checker.available:
+            checker = None
+    elif floor is not None or obstacles:
+        raise InputError("a floor or obstacles need the collision checks; drop --no-collision")
     constraints = problem.constraints()
+    free = dense_free = None
+    if checker is not None:
+        coarse = period_grid(period, COARSE_COLLISION_POINTS)
+        free = _free(problem, checker, coarse)
+        dense_free = _dense_free(problem, checker, period)
     best_x, results = optimise_starts(
         problem,
         constraints,
@@ -252,9 +295,30 @@ def design_excitation(
         starts=starts,
         screen=screen,
         max_iterations=max_iterations,
+        free=free,
+        dense_free=dense_free,
     )
     best_x = enforce_dense_torque(problem, best_x, constraints, dt, max_iterations)
     names = tuple(robot.joint_names)
+    report = None
+    moves: tuple[Transition, Transition] | None = None
+    if pose is not None:
+        first = problem.setpoint(best_x, names).position(np.zeros(1))[0]
+        move = plan_transition(robot, pose, first, limits, dt)
+        moves = (move, move.reversed())
+    if checker is not None:
+        if dense_free is not None and not dense_free(best_x):
+            raise ConstraintError(
+                "no collision-free design found: the design collides after the torque repair; "
+                "narrow the motion (--span) or raise --grid-points"
+            )
+        report = _final_report(problem, checker, best_x, period, moves, dt)
+        if not report.free:
+            where = "the move from the start pose" if moves is not None else "the design"
+            raise ConstraintError(
+                f"no collision-free design found: {where} touches {report.collisions[0][1]} at "
+                f"t = {report.collisions[0][0]:.3f} s; choose another --start or narrow the motion"
+            )
     sp = problem.setpoint(best_x, names)
     t_eval = period_grid(period, evaluation_points)
     q, dq, ddq = sp.position(t_eval), sp.velocity(t_eval), sp.acceleration(t_eval)
@@ -303,6 +367,11 @@ def design_excitation(
         condition_number=cond,
         log_det=float(mean_log),
         baseline_condition_numbers=np.exp(rand[:, 0]),
+        notes=tuple(notes),
+        collision=report,
+        terms=jt.describe() if jt.width else {},
+        payload=payload,
+        transitions=moves,
         information=info,
         prediction_variance=var,
         baseline_information=rand[:, 2],
@@ -318,6 +387,81 @@ def design_excitation(
         joint_names=names,
         passband_tolerance=float(passband_tolerance),
     )
+
+
+#: Samples per period of the coarse collision check of candidates.
+COARSE_COLLISION_POINTS = 400
+
+
+def _start_pose(robot: Robot, start: PerJoint) -> np.ndarray | None:
+    """The start pose (n,) [rad], every joint given and within its limits, or None."""
+    if start is None:
+        return None
+    pose = per_joint_values("start pose", start, robot, np.nan)
+    missing = [j for j, v in zip(robot.joint_names, pose, strict=True) if not np.isfinite(v)]
+    if missing:
+        raise InputError(
+            f"start pose: give every joint (missing: {', '.join(missing)}), e.g. --start "
+            + ",".join("0" for _ in robot.joint_names)
+        )
+    for j, joint in enumerate(robot.joint_names):
+        if not robot.lower[j] <= pose[j] <= robot.upper[j]:
+            raise ConstraintError(
+                f"start pose {pose[j]:.4g} rad of joint {joint} is outside its limits "
+                f"[{robot.lower[j]:.4g}, {robot.upper[j]:.4g}]",
+                joint=joint,
+            )
+    return pose
+
+
+def _free(
+    problem: DesignProblem, checker: CollisionChecker, times: np.ndarray
+) -> Callable[[np.ndarray], bool]:
+    """Collision check of variables z on the given times."""
+    mats = problem.basis.matrices(times)
+
+    def check(z: np.ndarray) -> bool:
+        return checker.first_collision(problem.states(z, mats)[0]) is None
+
+    return check
+
+
+def _dense_free(
+    problem: DesignProblem, checker: CollisionChecker, period: float
+) -> Callable[[np.ndarray], bool]:
+    """Collision check of variables z on the dense grid of their own velocities."""
+    probe = problem.basis.matrices(period_grid(period, COARSE_COLLISION_POINTS))
+
+    def check(z: np.ndarray) -> bool:
+        step = checker.step(problem.states(z, probe)[1])
+        times = dense_times(period, step)
+        return checker.first_collision(problem.states(z, problem.basis.matrices(times))[0]) is None
+
+    return check
+
+
+def _final_report(
+    problem: DesignProblem,
+    checker: CollisionChecker,
+    z: np.ndarray,
+    period: float,
+    moves: tuple[Transition, Transition] | None,
+    dt: float,
+) -> CollisionReport:
+    """Dense check of the design over one period, then of the moves (times after the excitation)."""
+    probe = problem.basis.matrices(period_grid(period, COARSE_COLLISION_POINTS))
+    step = checker.step(problem.states(z, probe)[1])
+    times = dense_times(period, step)
+    report = checker.report(times, problem.states(z, problem.basis.matrices(times))[0])
+    if moves is None or not report.free:
+        return report
+    move = moves[0]
+    tm = move.states(dt * np.arange(round(move.duration / dt) + 1))[1]
+    tt = dense_times(move.duration, checker.step(tm))
+    extra = checker.report(tt, move.states(tt)[0], distances=False)
+    if extra.free:
+        return report
+    return replace(report, collisions=extra.collisions)
 
 
 def _base_test(

@@ -11,6 +11,7 @@ ends. Starts are ranked by the condition number itself.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -25,23 +26,96 @@ if TYPE_CHECKING:
 
     from dynid.excite.problem import Constraint, DesignProblem
 
-__all__ = ["dense_torque_usage", "enforce_dense_torque", "optimise_starts", "slsqp"]
+__all__ = [
+    "FEASIBLE",
+    "dense_torque_usage",
+    "enforce_dense_torque",
+    "optimise_starts",
+    "retreat",
+    "slsqp",
+]
+
+#: Largest constraint violation (units of the limits) of a feasible point.
+FEASIBLE = 1e-6
+#: Iterates in a row far outside the limits after which an SLSQP run is stopped.
+LOST = 5
 
 
 def slsqp(
     problem: DesignProblem, x: np.ndarray, constraints: list[Constraint], iterations: int
 ) -> OptimizeResult:
-    """One SLSQP run on the problem's objective from x (scipy's ``OptimizeResult``)."""
+    """One SLSQP run on the problem's objective from x (scipy's ``OptimizeResult``).
+
+    SLSQP may leave the feasible set for good when the linearised torque limits contradict
+    the linear ones ("Inequality constraints incompatible"; seen on UR5 with the D-criterion,
+    where the iterate then ran far outside every limit): the best feasible iterate is kept, and
+    returned in ``x`` when the last one is infeasible (``message`` says so). Such a run is
+    stopped after :data:`LOST` iterates in a row beyond the limits by more than 0.1 %: it did not
+    come back in the cases seen, and its iterations were the most expensive.
+    """
     import scipy.optimize
 
-    return scipy.optimize.minimize(
+    best: list[tuple[float, np.ndarray]] = []
+    lost = [0]
+    if problem.violation(x) <= FEASIBLE:
+        best.append((problem.objective(x), x.copy()))
+
+    def watch(xk: np.ndarray) -> None:
+        v = problem.violation(xk)
+        if v <= FEASIBLE:
+            f = problem.objective(xk)
+            if not best or f < best[0][0]:
+                best[:] = [(f, xk.copy())]
+        lost[0] = lost[0] + 1 if v > 1e-3 else 0
+        if best and lost[0] >= LOST:
+            raise StopIteration
+
+    sol = scipy.optimize.minimize(
         problem.objective,
         x,
         jac=problem.gradient,
         constraints=constraints,
         method="SLSQP",
+        callback=watch,
         options={"maxiter": iterations, "ftol": 1e-9},
     )
+    if best and problem.violation(sol.x) > FEASIBLE:
+        sol.x = best[0][1]
+        sol.message = f"{sol.message} (best feasible iterate kept)"
+    return sol
+
+
+def retreat(
+    problem: DesignProblem,
+    safe: np.ndarray,
+    goal: np.ndarray,
+    free: Callable[[np.ndarray], bool],
+    steps: int = 7,
+) -> np.ndarray | None:
+    """The point of the segment from ``safe`` to ``goal`` nearest ``goal`` that is free.
+
+    ``free(z)``: whether z is collision-free. Bisection on z(α) = safe + α (goal − safe), every
+    point also within the limits (the linear ones hold on the whole segment; the torque and
+    motion floor are checked). ``None`` if nothing beyond α = 0 is (then ``safe`` itself is the
+    answer only if it is free).
+    """
+    def ok(z: np.ndarray) -> bool:
+        return problem.violation(z) <= FEASIBLE and free(z)
+
+    if ok(goal):
+        return goal.copy()
+    lo, hi = 0.0, 1.0
+    found: np.ndarray | None = None
+    for _ in range(steps):
+        alpha = 0.5 * (lo + hi)
+        z = safe + alpha * (goal - safe)
+        if ok(z):
+            lo, found = alpha, z
+        else:
+            hi = alpha
+    if found is None and ok(safe):
+        return safe.copy()
+    return found
 
 
 def optimise_starts(
@@ -52,8 +126,16 @@ def optimise_starts(
     starts: int,
     screen: int,
     max_iterations: int,
+    free: Callable[[np.ndarray], bool] | None = None,
+    dense_free: Callable[[np.ndarray], bool] | None = None,
 ) -> tuple[np.ndarray, tuple[StartResult, ...]]:
     """The best feasible variables over the starts, and every start's outcome.
+
+    With collision checks, the starts are the best-scored candidates that are collision-free
+    (``free``, a check on a coarse grid), and the optimum of each start that collides on the
+    dense grid (``dense_free``) is pulled back along the segment to its start until it does not
+    (:func:`retreat`): reject and re-seed rather than a penalty inside SLSQP, whose collision
+    distances would cost ~0.2 ms per sample and pair set at every iteration.
 
     Args:
         problem: the design problem.
@@ -62,9 +144,11 @@ def optimise_starts(
         starts: number of SLSQP starts.
         screen: random candidates screened per start.
         max_iterations: SLSQP iterations per start and per power.
+        free: coarse collision check of variables z (None: no collision checks).
+        dense_free: the dense check of z (default ``free``).
 
     Raises:
-        ConstraintError: if no start met the limits.
+        ConstraintError: if no start met the limits, or no collision-free design was found.
     """
     results: list[StartResult] = []
     best_x: np.ndarray | None = None
@@ -75,10 +159,27 @@ def optimise_starts(
         [problem.random_start(np.random.default_rng([seed, c])) for c in range(screen * starts)]
     )
     scores = problem.values(candidates)
+    order = np.argsort(scores, kind="stable").tolist()
+    collided = 0
+    if free is not None:
+        chosen = []
+        for c in order:
+            if free(candidates[c]):
+                chosen.append(c)
+                if len(chosen) == starts:
+                    break
+        collided = len(order) - len(chosen) if len(chosen) < starts else 0
+        if not chosen:
+            raise ConstraintError(
+                f"no collision-free design found: all {len(order)} random starts collide; "
+                "narrow the motion (--span, --center) or move the obstacles"
+            )
+        order = chosen
+    dense_free = dense_free or free
     # The condition number is minimised through its smooth bound at increasing powers p
     # (continuation): a low p shapes the whole spectrum, a high one its ends.
     powers = SOFT_POWERS if problem.criterion == "cond" else SOFT_POWERS[:1]
-    for s in np.argsort(scores, kind="stable")[:starts].tolist():
+    for s in order[:starts]:
         t0 = time.perf_counter()
         x = candidates[s]
         iterations, message = 0, ""
@@ -88,7 +189,21 @@ def optimise_starts(
             x = np.asarray(sol.x, dtype=float)
             iterations += int(sol.get("nit", 0))
             message = str(sol.get("message", ""))
-        feasible = problem.violation(x) <= 1e-6
+        if dense_free is not None and not dense_free(x):
+            back = retreat(problem, candidates[s], x, free or dense_free)
+            if back is not None and not dense_free(back):
+                back = retreat(problem, candidates[s], back, dense_free)
+            message += "; collided, pulled back towards the start" if back is not None else (
+                "; collided"
+            )
+            if back is None:
+                results.append(
+                    StartResult(s, float("nan"), float("inf"), False, iterations,
+                                time.perf_counter() - t0, message)
+                )  # fmt: skip
+                continue
+            x = back
+        feasible = problem.violation(x) <= FEASIBLE
         f = problem.objective(x)
         log_cond = problem.log_condition_number(x)
         results.append(
@@ -107,6 +222,12 @@ def optimise_starts(
         rank = log_cond if problem.criterion == "cond" else f
         if feasible and rank < best_f:
             best_x, best_f = x, rank
+    if best_x is None and free is not None:
+        raise ConstraintError(
+            "no collision-free design found: every start collided on the dense grid"
+            + (f" ({collided} of the random candidates collided already)" if collided else "")
+            + "; narrow the motion (--span, --center) or move the obstacles"
+        )
     if best_x is None:
         raise ConstraintError(
             "no start of the optimiser met the limits; relax the limits (--margin, "

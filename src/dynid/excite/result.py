@@ -12,6 +12,7 @@ from dynid.setpoints import FourierSetpoint
 
 if TYPE_CHECKING:
     from dynid.excite.collision import CollisionReport
+    from dynid.excite.transition import Transition
 
 __all__ = ["ExcitationResult", "StartResult"]
 
@@ -74,6 +75,8 @@ class ExcitationResult:
         collision: the collision check of the design (``None``: not checked).
         terms: the joint terms designed for (``{joint: [terms]}``).
         payload: the link of the payload designed for (``None``: the whole robot).
+        transitions: the moves (to the excitation's first pose, back to the start pose) that
+            :meth:`execution` puts around the excitation (``None``: no start pose given).
         usage: peak share of each limit per joint on the output grid (every ``dt``):
             ``"position"`` (of the range within the margins, or of the fixed window around
             ``center``), ``"span"`` (peak-to-peak of the allowed span), ``"velocity"``,
@@ -120,6 +123,7 @@ class ExcitationResult:
     collision: CollisionReport | None = None
     terms: dict[str, list[str]] = field(default_factory=dict)
     payload: str | None = None
+    transitions: tuple[Transition, Transition] | None = None
 
     @property
     def information_ratio(self) -> float:
@@ -151,9 +155,34 @@ class ExcitationResult:
         sp = self.setpoint
         return t, sp.position(t), sp.velocity(t), sp.acceleration(t)
 
+    def execution(self, dt: float | None = None) -> tuple[np.ndarray, ...]:
+        """(t, q, q̇, q̈) of the whole executed trajectory every ``dt`` [s].
+
+        The move from the start pose, the excitation (:meth:`sample`), the move back; without a
+        start pose, the excitation alone. Every sample of the moves is at the same ``dt``, so a
+        move's duration is a whole number of samples.
+        """
+        t, q, dq, ddq = self.sample(dt)
+        if self.transitions is None:
+            return t, q, dq, ddq
+        dt = self.dt if dt is None else float(dt)
+        move_in, move_out = self.transitions
+        ti = dt * np.arange(round(move_in.duration / dt))
+        qi, dqi, ddqi = move_in.states(ti)
+        to = dt * np.arange(1, round(move_out.duration / dt) + 1)
+        qo, dqo, ddqo = move_out.states(to)
+        shift = ti.size * dt
+        return (
+            np.concatenate([ti, t + shift, t[-1] + shift + to]),
+            np.vstack([qi, q, qo]),
+            np.vstack([dqi, dq, dqo]),
+            np.vstack([ddqi, ddq, ddqo]),
+        )
+
     def summary(self) -> str:
         """A few lines for the terminal."""
-        best = min(self.starts, key=lambda s: s.objective) if self.starts else None
+        feasible = [s for s in self.starts if s.feasible]
+        best = min(feasible, key=lambda s: s.objective) if feasible else None
         lines = [
             f"{len(self.joint_names)} joints, {self.harmonics} harmonics of "
             f"{self.base_frequency:.4g} Hz (period {self.period:.4g} s, highest "
@@ -220,6 +249,10 @@ class ExcitationResult:
             "payload": self.payload,
             "collision": None if self.collision is None else self.collision.to_dict(),
             "notes": list(self.notes),
+            "start": None if self.transitions is None else self.transitions[0].start.tolist(),
+            "transition_seconds": None
+            if self.transitions is None
+            else self.transitions[0].duration,
             "usage": {k: v.tolist() for k, v in self.usage.items()},
             "span": self.span.tolist(),
             "center": self.center.tolist(),

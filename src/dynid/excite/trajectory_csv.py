@@ -26,15 +26,17 @@ def write_trajectory(
 ) -> Path:
     """Write the trajectory as CSV ``t, q_<joint>, dq_<joint>, ddq_<joint>[, tau_<joint>]``.
 
-    Samples every ``dt`` (default the design's) from 0 to the duration inclusive; 12 significant
-    digits. With ``robot``, ``tau_<joint>`` holds the torque that follows the trajectory exactly
+    Samples every ``dt`` (default the design's; ``1 / rate`` for a controller's rate) from 0 to
+    the end inclusive; with a start pose (``result.transitions``) the moves from and back to it
+    come first and last (:meth:`~dynid.excite.result.ExcitationResult.execution`); 12
+    significant digits. With ``robot``, ``tau_<joint>`` holds the torque that follows the trajectory exactly
     (RNEA with friction, the torque the limits were checked against), which makes the file a
     valid dynid log as well, so ``dynid view`` and ``dynid plot`` read it. ``dynid simulate
     --setpoint`` reads ``t``, ``q_``, ``dq_``, ``ddq_`` (quintic Hermite interpolation, exact at
     the samples) and ignores ``tau_``. Written atomically.
     """
     path = Path(path)
-    t, q, dq, ddq = result.sample(dt)
+    t, q, dq, ddq = result.execution(dt)
     names = result.joint_names
     header = ["t"] + [f"{p}{j}" for p in ("q_", "dq_", "ddq_") for j in names]
     blocks = [t[:, None], q, dq, ddq]
