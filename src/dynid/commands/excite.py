@@ -26,6 +26,7 @@ from dynid._excite_defaults import (
     DEFAULT_MIN_MOTION,
     DEFAULT_STARTS,
     DEFAULT_TORQUE_FRACTION,
+    DEFAULT_TORQUE_NOISE,
 )
 from dynid.commands.options import (
     add_lock_option,
@@ -35,6 +36,10 @@ from dynid.commands.options import (
     per_joint_pairs,
 )
 from dynid.exceptions import InputError
+
+#: Security margin of the collision checks [m] (as :data:`dynid.excite.collision.
+#: DEFAULT_COLLISION_MARGIN`; not imported from there, which would load the design).
+DEFAULT_COLLISION_MARGIN = 0.02
 
 __all__ = ["register", "run"]
 
@@ -97,8 +102,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--criterion",
         choices=CRITERIA,
         default=CRITERIA[0],
-        help="condition number of the column-normalised base regressor (default), or "
-        "log-det (D-optimality, rows in units of the effort limits)",
+        help="dopt (default): D-optimality, log-det of the information with each joint's rows "
+        "weighted by its torque noise; iopt: mean torque-prediction variance over the working "
+        "region; cond: condition number of the column-normalised base regressor (depends on "
+        "the base chosen); logdet: D-optimality with rows in units of the effort limits",
+    )
+    o.add_argument(
+        "--torque-noise",
+        type=joint_value,
+        action="append",
+        metavar="[JOINT=]NM",
+        help=f"torque noise sigma per joint [N·m] weighting its rows (default "
+        f"{DEFAULT_TORQUE_NOISE:g})",
     )
     o.add_argument(
         "--starts",
@@ -204,6 +219,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="do not force rest at the start and end (default: q' = q'' = 0 there)",
     )
+    m.add_argument(
+        "--terms",
+        metavar="T1,T2,...",
+        help="joint terms every joint has in the design: armature, viscous, coulomb, offset, "
+        "coulomb_dir, stribeck (replaces --armature/--friction)",
+    )
+    m.add_argument(
+        "--payload",
+        metavar="LINK",
+        help="design for the 10 inertial parameters of a payload fixed to LINK (the robot "
+        "known, as `dynid payload` identifies it)",
+    )
     m.add_argument("--armature", action="store_true", help="design for armature columns too")
     m.add_argument(
         "--friction",
@@ -212,6 +239,45 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="design for these friction columns too (default none)",
     )
     add_lock_option(m)
+    e = p.add_argument_group("execution and collisions")
+    e.add_argument(
+        "--rate",
+        type=float,
+        metavar="HZ",
+        help="sample the CSV at this controller rate [Hz] (default 1/--dt)",
+    )
+    e.add_argument(
+        "--start",
+        type=joint_value,
+        action="append",
+        metavar="[JOINT=]RAD",
+        help="pose the trajectory starts and ends at, at rest (every joint: q1,q2,... or "
+        "JOINT=RAD for each): moves to and from the excitation are added",
+    )
+    e.add_argument(
+        "--floor",
+        type=float,
+        metavar="Z",
+        help="floor plane at height Z of the base frame [m]: the robot must stay above it",
+    )
+    e.add_argument(
+        "--obstacle",
+        action="append",
+        metavar="X,Y,Z,SX,SY,SZ",
+        help="box obstacle, centre and size in the base frame [m] (repeat for more)",
+    )
+    e.add_argument(
+        "--collision-margin",
+        type=float,
+        default=DEFAULT_COLLISION_MARGIN,
+        metavar="M",
+        help=f"security margin of the collision checks [m] (default {DEFAULT_COLLISION_MARGIN:g})",
+    )
+    e.add_argument(
+        "--no-collision",
+        action="store_true",
+        help="do not check self-collision (no --floor or --obstacle then)",
+    )
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     p.set_defaults(func=run)
 
@@ -230,6 +296,11 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.out}: the trajectory is written as CSV; use a .csv file")
     if args.json:
         check_not_input(args.json, [*inputs, args.out])
+    if args.rate is not None and not (args.rate > 0 and args.rate < float("inf")):
+        raise InputError(f"--rate must be > 0 [Hz], got {args.rate:g}")
+    from dynid.excite.collision import parse_box
+
+    obstacles = tuple(parse_box(o) for o in args.obstacle or ())
     robot = load_robot(args.urdf, lock=lock_option(args.lock))
     joints = robot.joint_names
     result = design_excitation(
@@ -257,18 +328,29 @@ def run(args: argparse.Namespace) -> int:
         torque_fraction=None if args.no_torque_limit else args.torque_fraction,
         armature=args.armature,
         friction=args.friction,
+        terms=args.terms,
+        payload=args.payload,
+        torque_noise=per_joint("torque-noise", args.torque_noise, joints),
+        start=per_joint("start", args.start, joints),
+        floor=args.floor,
+        obstacles=obstacles,
+        collision=not args.no_collision,
+        collision_margin=args.collision_margin,
         baseline=args.baseline,
         grid_points=args.grid_points,
         min_motion=args.min_motion,
     )
-    path = write_trajectory(result, args.out, robot)
+    rate_dt = None if args.rate is None else 1.0 / args.rate
+    path = write_trajectory(result, args.out, robot, dt=rate_dt)
     if args.json:
         with atomic_path(args.json) as tmp:
             tmp.write_text(json.dumps(result.to_dict(), indent=1), encoding="utf-8")
     print(result.summary())
-    n_samples = round(result.duration / result.dt) + 1
+    n_samples = result.execution(rate_dt)[0].size
     print(
-        f"wrote {path}: {n_samples} samples x {robot.nq} joints (t, q_, dq_, ddq_, tau_); "
+        f"wrote {path}: {n_samples} samples x {robot.nq} joints (t, q_, dq_, ddq_, tau_)"
+        + (f" at {args.rate:g} Hz" if args.rate is not None else "")
+        + "; "
         f"simulate it with: dynid simulate --urdf {args.urdf} --setpoint {path} --out LOG.csv "
         "--natural-frequency 25 --gravity-feedforward (stiff tracking keeps the design)",
         file=sys.stdout,

@@ -297,6 +297,7 @@ def design_excitation(
         max_iterations=max_iterations,
         free=free,
         dense_free=dense_free,
+        anchor=problem.resting_at(problem.mid if pose is None else pose),
     )
     best_x = enforce_dense_torque(problem, best_x, constraints, dt, max_iterations)
     names = tuple(robot.joint_names)

@@ -118,6 +118,21 @@ def retreat(
     return found
 
 
+def _shrink(
+    goal: np.ndarray, anchor: np.ndarray, free: Callable[[np.ndarray], bool], steps: int = 7
+) -> np.ndarray | None:
+    """The free point of the segment anchor → goal nearest goal (bisection; None if none)."""
+    lo, hi, found = 0.0, 1.0, None
+    for _ in range(steps):
+        alpha = 0.5 * (lo + hi)
+        z = anchor + alpha * (goal - anchor)
+        if free(z):
+            lo, found = alpha, z
+        else:
+            hi = alpha
+    return found
+
+
 def optimise_starts(
     problem: DesignProblem,
     constraints: list[Constraint],
@@ -128,6 +143,7 @@ def optimise_starts(
     max_iterations: int,
     free: Callable[[np.ndarray], bool] | None = None,
     dense_free: Callable[[np.ndarray], bool] | None = None,
+    anchor: np.ndarray | None = None,
 ) -> tuple[np.ndarray, tuple[StartResult, ...]]:
     """The best feasible variables over the starts, and every start's outcome.
 
@@ -146,6 +162,8 @@ def optimise_starts(
         max_iterations: SLSQP iterations per start and per power.
         free: coarse collision check of variables z (None: no collision checks).
         dense_free: the dense check of z (default ``free``).
+        anchor: collision-free variables (the robot at rest at the reference pose): when too
+            few candidates are free, the best colliding ones are pulled back towards it.
 
     Raises:
         ConstraintError: if no start met the limits, or no collision-free design was found.
@@ -169,6 +187,14 @@ def optimise_starts(
                 if len(chosen) == starts:
                     break
         collided = len(order) - len(chosen) if len(chosen) < starts else 0
+        if len(chosen) < starts and anchor is not None:
+            # Shrink the best colliding candidates towards the anchor until they are free (the
+            # motion floor may then fail: SLSQP restores it from there).
+            for c in [c for c in order if c not in chosen][: starts - len(chosen)]:
+                back = _shrink(candidates[c], anchor, free)
+                if back is not None:
+                    candidates[c] = back
+                    chosen.append(c)
         if not chosen:
             raise ConstraintError(
                 f"no collision-free design found: all {len(order)} random starts collide; "

@@ -397,6 +397,16 @@ class DesignProblem:
 
     # -- starts ---------------------------------------------------------------------------
 
+    def resting_at(self, pose: np.ndarray) -> np.ndarray:
+        """Variables of the trajectory that stays at ``pose`` (n,) [rad] (windows centred on it)."""
+        z = np.zeros(self.size)
+        x0 = (np.asarray(pose, dtype=float) - self.mid) / self.half
+        z[: self.nx].reshape(self.n, self.m)[:, 0] = x0
+        room = np.clip(1.0 - 0.5 * self.limits.span / self.half, 0.0, 1.0)
+        for w, j in enumerate(self.windowed.tolist()):
+            z[self.nx + w] = np.clip(x0[j], -room[j] * self.rho, room[j] * self.rho)
+        return z
+
     def random_start(self, rng: np.random.Generator, fill: float = 0.9) -> np.ndarray:
         """Random coefficients, every joint scaled to use its limits up to ``fill``.
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -166,10 +166,12 @@ class ExcitationResult:
         if self.transitions is None:
             return t, q, dq, ddq
         dt = self.dt if dt is None else float(dt)
-        move_in, move_out = self.transitions
-        ti = dt * np.arange(round(move_in.duration / dt))
+        # Each move stretched to a whole number of samples (never faster than planned).
+        steps = int(np.ceil(self.transitions[0].duration / dt - 1e-9))
+        move_in, move_out = (replace(m, duration=steps * dt) for m in self.transitions)
+        ti = dt * np.arange(steps)
         qi, dqi, ddqi = move_in.states(ti)
-        to = dt * np.arange(1, round(move_out.duration / dt) + 1)
+        to = dt * np.arange(1, steps + 1)
         qo, dqo, ddqo = move_out.states(to)
         shift = ti.size * dt
         return (
