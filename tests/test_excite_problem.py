@@ -14,6 +14,8 @@ from dynid.excite import SOFT_POWER, condition_number
 from dynid.excite.basis import FourierBasis
 from dynid.excite.conditioning import base_parameters_for
 from dynid.excite.limits import design_limits
+from dynid.drive import terms_from_flags
+from dynid.excite.information import InformationReference
 from dynid.excite.problem import DesignProblem
 from dynid.identify.regressor import joint_torque_regressor
 
@@ -26,17 +28,25 @@ def arm4():
 def _problem(
     robot, harmonics=3, frequency=0.1, rest=True, armature=False, friction="none", criterion="cond"
 ):
+    limits = design_limits(robot, margin=0.1, torque_fraction=0.8)
+    base = base_parameters_for(robot, armature, friction)
+    weight = np.linspace(10.0, 30.0, robot.nq)  # 1/σ per joint, unequal on purpose
+    terms = terms_from_flags(robot.joint_names, armature, friction)
+    region = (limits.lower, limits.upper, limits.velocity, 3.0 * limits.velocity)
+    ref = InformationReference.build(robot, base.rank, weight, region, terms=terms, count=40)
     return DesignProblem(
         robot,
         FourierBasis(harmonics, 2 * np.pi * frequency, rest),
-        design_limits(robot, margin=0.1, torque_fraction=0.8),
-        base_parameters_for(robot, armature, friction),
+        limits,
+        base,
         armature=armature,
         friction=friction,
         criterion=criterion,
         objective_points=36,
         grid_points=12,
         min_motion=0.2,
+        weight=None if criterion in ("cond", "logdet") else weight,
+        test=ref.standard_test[:, base.independent],
     )
 
 
@@ -66,7 +76,7 @@ def test_torque_jacobian_matches_finite_differences():
         model.friction[:] = 0.0
 
 
-@pytest.mark.parametrize("criterion", ["cond", "logdet"])
+@pytest.mark.parametrize("criterion", ["cond", "logdet", "dopt", "iopt"])
 @pytest.mark.parametrize(
     ("armature", "friction", "rest"),
     [(False, "none", True), (True, "viscous+coulomb", True), (False, "viscous", False)],
@@ -140,3 +150,17 @@ def test_setpoint_of_the_variables_matches_the_sampled_states(arm4):
     np.testing.assert_allclose(sp.velocity(t), dq, atol=1e-12)
     np.testing.assert_allclose(sp.acceleration(t), ddq, atol=1e-12)
     assert sp.joint_names == tuple(arm4.joint_names)
+
+
+def test_i_criterion_against_numpy(arm4):
+    # log of the mean prediction variance tr(Y_t M⁻¹ Y_tᵀ)/N_t with M = YᵀW²Y/K, by numpy's inv.
+    prob = _problem(arm4, criterion="iopt")
+    z = prob.random_start(np.random.default_rng(9))
+    q, dq, ddq = prob.states(z, prob.objective_grid)
+    y = prob.base.columns(joint_torque_regressor(arm4.model, arm4.data, q, dq, ddq))
+    w = (y * prob.weight[:, None]).reshape(-1, prob.base.rank)
+    m = w.T @ w / q.shape[0]
+    var = np.trace(prob.test @ np.linalg.inv(m) @ prob.test.T) / prob.test.shape[0]
+    assert prob.values(z[None])[0] == pytest.approx(np.log(var), rel=1e-7)
+    _, logdet = np.linalg.slogdet(m)
+    assert prob.values(z[None], "dopt")[0] == pytest.approx(-logdet / prob.base.rank, rel=1e-9)

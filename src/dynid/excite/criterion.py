@@ -128,8 +128,11 @@ def criterion_gradient(
 
     From the eigen-decomposition of the normalised Gram matrix A = D⁻¹ S D⁻¹ (S = YᵀY,
     D² = diag S): for f = Σ φ(λ_i), df = tr(Φ dA) with Φ = V diag(φ') Vᵀ, and dA's dependence on
-    D gives ∂f/∂Y = 2 Y (D⁻¹ Φ D⁻¹ − diag((ΦA)_cc / S_cc)).
+    D gives ∂f/∂Y = 2 Y (D⁻¹ Φ D⁻¹ − diag((ΦA)_cc / S_cc)). ``"iopt"``: see
+    :func:`prediction_variance` (``yb`` one trajectory, (K, n, r)).
     """
+    if criterion == "iopt":
+        return prediction_variance(yb, weight, _need(test))
     s = _Spectrum(yb, criterion, weight, power)
     d, d2, r = s.d, s.d2, s.a.shape[-1]
     phi = (s.vec * s.slope[..., None, :]) @ np.swapaxes(s.vec, -1, -2)
