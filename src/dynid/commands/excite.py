@@ -167,9 +167,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     c.add_argument(
         "--min-motion",
         type=float,
-        default=DEFAULT_MIN_MOTION,
+        default=None,
         help="every joint's RMS motion >= this share of half its span (default "
-        f"{DEFAULT_MIN_MOTION:g})",
+        f"{DEFAULT_MIN_MOTION:g} with --criterion cond or logdet, 0 with dopt and iopt)",
     )
     c.add_argument(
         "--position-limit",

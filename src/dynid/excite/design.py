@@ -105,7 +105,7 @@ def design_excitation(
     grid_points: int = DEFAULT_GRID_POINTS,
     evaluation_points: int | None = None,
     baseline: int = DEFAULT_BASELINE,
-    min_motion: float = DEFAULT_MIN_MOTION,
+    min_motion: float | None = None,
 ) -> ExcitationResult:
     r"""Design an excitation trajectory: an optimised finite Fourier series within the limits.
 
@@ -176,7 +176,10 @@ def design_excitation(
         baseline: number of random trajectories for the comparison.
         min_motion: every joint's RMS deviation from its mean position must be at least this
             share of half its span (a sinusoid over the whole span has 0.71); 0 lets joints stay
-            almost still (see :data:`DEFAULT_MIN_MOTION`).
+            almost still (see :data:`DEFAULT_MIN_MOTION`). Default: that floor for ``"cond"``
+            and ``"logdet"``, none for ``"dopt"`` and ``"iopt"``, whose unnormalised information
+            already rewards every joint's motion (and the floor, a non-convex constraint, kept
+            the collision retreat from finding feasible points).
 
     Returns:
         An :class:`ExcitationResult`.
@@ -204,6 +207,8 @@ def design_excitation(
         raise InputError(f"velocity fraction must be > 0, got {velocity_fraction}")
     if torque_fraction is not None and not (np.isfinite(torque_fraction) and torque_fraction > 0):
         raise InputError(f"torque fraction must be > 0, got {torque_fraction}")
+    if min_motion is None:
+        min_motion = DEFAULT_MIN_MOTION if criterion in ("cond", "logdet") else 0.0
     if not (np.isfinite(min_motion) and 0 <= min_motion < 0.7):
         # A sinusoid over the whole span has an RMS of 0.71 × half the span: nothing more exists.
         raise InputError(f"min_motion must be in [0, 0.7), got {min_motion}")
@@ -391,7 +396,7 @@ def design_excitation(
 
 
 #: Samples per period of the coarse collision check of candidates.
-COARSE_COLLISION_POINTS = 400
+COARSE_COLLISION_POINTS = 600
 
 
 def _start_pose(robot: Robot, start: PerJoint) -> np.ndarray | None:

@@ -42,7 +42,11 @@ LOST = 5
 
 
 def slsqp(
-    problem: DesignProblem, x: np.ndarray, constraints: list[Constraint], iterations: int
+    problem: DesignProblem,
+    x: np.ndarray,
+    constraints: list[Constraint],
+    iterations: int,
+    free: Callable[[np.ndarray], bool] | None = None,
 ) -> OptimizeResult:
     """One SLSQP run on the problem's objective from x (scipy's ``OptimizeResult``).
 
@@ -51,20 +55,21 @@ def slsqp(
     where the iterate then ran far outside every limit): the best feasible iterate is kept, and
     returned in ``x`` when the last one is infeasible (``message`` says so). Such a run is
     stopped after :data:`LOST` iterates in a row beyond the limits by more than 0.1 %: it did not
-    come back in the cases seen, and its iterations were the most expensive.
+    come back in the cases seen, and its iterations were the most expensive. With ``free`` (a
+    collision check), only collision-free iterates count as feasible.
     """
     import scipy.optimize
 
     best: list[tuple[float, np.ndarray]] = []
     lost = [0]
-    if problem.violation(x) <= FEASIBLE:
+    if problem.violation(x) <= FEASIBLE and (free is None or free(x)):
         best.append((problem.objective(x), x.copy()))
 
     def watch(xk: np.ndarray) -> None:
         v = problem.violation(xk)
         if v <= FEASIBLE:
             f = problem.objective(xk)
-            if not best or f < best[0][0]:
+            if (not best or f < best[0][0]) and (free is None or free(xk)):
                 best[:] = [(f, xk.copy())]
         lost[0] = lost[0] + 1 if v > 1e-3 else 0
         if best and lost[0] >= LOST:
@@ -79,7 +84,10 @@ def slsqp(
         callback=watch,
         options={"maxiter": iterations, "ftol": 1e-9},
     )
-    if best and problem.violation(sol.x) > FEASIBLE:
+    if best and (
+        problem.violation(sol.x) > FEASIBLE
+        or (free is not None and not np.array_equal(sol.x, best[0][1]) and not free(sol.x))
+    ):
         sol.x = best[0][1]
         sol.message = f"{sol.message} (best feasible iterate kept)"
     return sol
@@ -211,7 +219,7 @@ def optimise_starts(
         iterations, message = 0, ""
         for power in powers:
             problem.set_power(power)
-            sol = slsqp(problem, x, constraints, max_iterations)
+            sol = slsqp(problem, x, constraints, max_iterations, free)
             x = np.asarray(sol.x, dtype=float)
             iterations += int(sol.get("nit", 0))
             message = str(sol.get("message", ""))
