@@ -81,7 +81,9 @@ def test_no_point_moves_more_than_half_the_margin_between_samples(ur5):
                 (data.oMg[i].rotation @ p.T).T + data.oMg[i].translation
                 for i, p in enumerate(points) if p is not None
             ])  # fmt: skip
-        worst = max(worst, max(np.linalg.norm(a - b, axis=1).max() for a, b in zip(*moved)))
+        worst = max(
+            worst, max(np.linalg.norm(a - b, axis=1).max() for a, b in zip(*moved, strict=True))
+        )
     assert worst <= 0.01
 
 

@@ -4,16 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 import dynid.excite as ex
 from dynid import load_robot
 from dynid.dynamics import inverse_dynamics
 from dynid.exceptions import ConstraintError, InputError
 from dynid.identify.base import structural_regressor
-from dynid.identify.engine import identify
-from dynid.measurement import Measurement
-from dynid.parametrization import StandardInertial
-from dynid.simulate import simulate
+from dynid.identify.regressor import joint_torque_regressor
 
 
 @pytest.fixture(scope="module")
@@ -51,19 +49,28 @@ def test_design_meets_every_limit_on_a_dense_grid(arm4, small_design):
     assert res.joint_names == tuple(arm4.joint_names) and len(res.starts) == 1
 
 
-def test_design_beats_random_trajectories_with_the_same_spans(arm4, small_design):
+def test_design_reports_its_figures_against_random_multisines(arm4, small_design):
     res = small_design
     g = np.linspace(0, res.period, 400, endpoint=False)
     sp = res.setpoint
     cond = ex.condition_number(arm4, sp.position(g), sp.velocity(g), sp.acceleration(g))
     assert res.condition_number == pytest.approx(cond, rel=1e-9)
-    randoms = ex.random_fourier(sp, res.span, res.center, count=8, seed=1, points=400)
+    lim = ex.design_limits(arm4)
+    randoms = ex.random_fourier(
+        sp, res.span, res.center, count=8, seed=1, points=400, velocity_limit=lim.velocity,
+        acceleration_limit=lim.acceleration,
+    )  # fmt: skip
     conds = [
         ex.condition_number(arm4, r.position(g), r.velocity(g), r.acceleration(g)) for r in randoms
     ]
     np.testing.assert_allclose(np.sort(conds), np.sort(res.baseline_condition_numbers))
-    assert res.improvement > 2.0
+    for r in randoms:  # the baseline keeps the velocity limits
+        assert np.abs(r.velocity(g)).max(0).max() <= arm4.velocity_limit.max() * (1 + 1e-9)
     assert res.baseline_median == pytest.approx(np.median(conds))
+    # The default D-criterion: more information and lower prediction variance than random.
+    assert res.criterion == "dopt"
+    assert res.information_ratio > 2.0 and res.variance_ratio < 0.6, res.summary()
+    assert res.baseline_information.size == res.baseline_prediction_variance.size == 8
 
 
 def test_random_fourier_has_the_requested_spans_and_centres(small_design):
@@ -82,43 +89,62 @@ def test_random_fourier_has_the_requested_spans_and_centres(small_design):
 def default_design(request):
     """``dynid excite``'s defaults (20 s, 6 harmonics of 0.1 Hz, seed 0) on arm4 and UR5."""
     robot = load_robot(request.param)
-    return robot, ex.design_excitation(robot, 20.0, seed=0)
+    return robot, ex.design_excitation(robot, 20.0, seed=0, baseline=60)
 
 
-def test_default_design_is_five_times_better_conditioned_than_random(default_design):
-    """The issue's goal: condition number at least 5x below the random median.
-
-    The median is over 500 random Fourier trajectories with the same harmonics and the design's
-    spans and centres; measured (1000 of them) 6.3-6.9x on arm4 (seeds 0-2) and 5.3x on UR5 for
-    seed 0 (4.35-5.7x over seeds 0-4, README).
-    """
-    _, res = default_design
-    assert res.harmonics == ex.DEFAULT_HARMONICS and res.baseline_condition_numbers.size == 500
-    assert all(s.feasible for s in res.starts)
-    assert res.improvement >= 5.0, res.summary()
+def _pivoted_base(robot, rank):
+    """Another base: r standard columns by column-pivoted QR of another random regressor."""
+    y = structural_regressor(robot.model, seed=41, n_samples=150)
+    norms = np.linalg.norm(y, axis=0)
+    scaled = y / np.where(norms > 1e-9 * norms.max(), norms, np.inf)
+    _, _, piv = scipy.linalg.qr(scaled[:, ::-1], pivoting=True, mode="economic")
+    return np.sort((y.shape[1] - 1 - piv)[:rank])
 
 
-def test_default_design_identifies_better_than_random(default_design):
-    """The issue's second goal: lower parameter errors from a simulated run of the design.
+@pytest.mark.timeout(300)
+def test_default_design_beats_random_multisines_in_another_base(default_design):
+    """The issue's goals: det^(1/r) >= 2x and prediction variance <= 0.6x the random median.
 
-    16-bit A/D, 1 LSB of noise on the positions and σ = 0.5 N·m on the torques, stiff PD
-    tracking; OLS on the base parameters with one fixed filter; error ‖Y_s(β̂ − β)‖/‖Y_s β‖ on
-    the structural regressor's random motions. The design must beat the median of three random
-    trajectories; measured 0.051 % vs 0.10-0.17 % (arm4), 0.14 % vs 0.36-0.45 % (UR5).
+    Computed here independently of dynid.excite.information: numpy on the regressor restricted
+    to another base (pivoted QR), rows weighted by 1/σ = 20 /(N·m), test states uniform in the
+    joint limits (less the margins, within one turn), velocities within the limits,
+    accelerations within ±5 rad/s²; random multisines with the design's harmonics, spans and
+    centres and the velocity limits (:func:`dynid.excite.random_fourier`).
     """
     robot, res = default_design
-    pi_true = StandardInertial(robot).from_model(robot.model)
-    ys = structural_regressor(robot.model, seed=3)
-    randoms = ex.random_fourier(res.setpoint, res.span, res.center, count=3, seed=1)
-    errors = []
-    for sp in [res.setpoint, *randoms]:
-        log = simulate(
-            robot, sp, 20.0, seed=0, natural_frequency=25.0, gravity_feedforward=True,
-            measurement=Measurement(torque_noise=0.5),
-        )  # fmt: skip
-        fit = identify(robot, log, estimator="harris:200:4", method="ols")
-        errors.append(fit.base.torque_error(ys, fit.beta, pi_true))
-    assert errors[0] < np.median(errors[1:]), errors
+    assert res.collision is None or res.collision.free
+    cols = _pivoted_base(robot, len(res.base_names))
+    rng = np.random.default_rng(123)
+    lo = np.maximum(robot.lower + 0.1, -np.pi)
+    hi = np.minimum(robot.upper - 0.1, np.pi)
+    n = robot.nq
+    qt = lo + (hi - lo) * rng.random((300, n))
+    dqt = robot.velocity_limit * rng.uniform(-1, 1, (300, n))
+    ddqt = 5.0 * rng.uniform(-1, 1, (300, n))
+    yt = joint_torque_regressor(robot.model, robot.data, qt, dqt, ddqt)[..., cols]
+    yt = yt.reshape(-1, cols.size) * 20.0
+    g = np.linspace(0, res.period, 400, endpoint=False)
+
+    def figures(sp):
+        y = (
+            joint_torque_regressor(
+                robot.model, robot.data, sp.position(g), sp.velocity(g), sp.acceleration(g)
+            )[..., cols].reshape(-1, cols.size)
+            * 20.0
+        )
+        m = y.T @ y / g.size
+        return np.linalg.slogdet(m)[1] / cols.size, np.trace(yt @ np.linalg.solve(m, yt.T))
+
+    randoms = ex.random_fourier(
+        res.setpoint, res.span, res.center, count=60, seed=7, velocity_limit=robot.velocity_limit
+    )
+    design = figures(res.setpoint)
+    rand = np.array([figures(r) for r in randoms])
+    info_ratio = np.exp(design[0] - np.median(rand[:, 0]))
+    var_ratio = design[1] / np.median(rand[:, 1])
+    assert info_ratio >= 2.0 and var_ratio <= 0.6, (info_ratio, var_ratio, res.summary())
+    # The design's own report agrees in kind (its own test states and random draws).
+    assert res.information_ratio >= 2.0 and res.variance_ratio <= 0.6
 
 
 def test_logdet_design_and_fixed_centre(arm4):
@@ -170,4 +196,25 @@ def test_the_package_face_exports_the_public_names():
         "design_excitation", "passband_edge", "random_fourier", "write_trajectory",
     }  # fmt: skip
     assert names <= set(ex.__all__) and all(hasattr(ex, n) for n in ex.__all__)
-    assert ex.DEFAULT_SPAN == np.pi and ex.CRITERIA == ("cond", "logdet")
+    assert ex.DEFAULT_SPAN == np.pi and ex.CRITERIA == ("dopt", "iopt", "cond", "logdet")
+    assert {"Box", "CollisionReport", "InformationReference", "design_limits"} <= set(ex.__all__)
+
+
+def test_design_for_joint_terms_and_for_a_payload(arm4):
+    res = ex.design_excitation(
+        arm4, 10.0, harmonics=3, starts=1, screen=4, max_iterations=20, baseline=4,
+        terms="armature,viscous,coulomb,offset",
+    )  # fmt: skip
+    assert {"joint1.offset", "joint4.fc", "joint4.fv"} <= set(res.base_names)
+    assert res.terms["joint1"] == ["armature", "viscous", "coulomb", "offset"]
+    assert np.isfinite(res.information) and res.information_ratio > 1.0
+    pay = ex.design_excitation(
+        arm4, 10.0, harmonics=3, starts=1, screen=4, max_iterations=20, baseline=4, payload="link4"
+    )
+    # Only the columns of link4's body are unknown: its identifiable combinations.
+    assert pay.payload == "link4" and all(n.startswith("link4.") for n in pay.base_names)
+    assert 0 < len(pay.base_names) <= 10 and np.isfinite(pay.information)
+    with pytest.raises(InputError, match="no link"):
+        ex.design_excitation(arm4, 10.0, harmonics=3, payload="hand")
+    with pytest.raises(InputError, match="unknown joint term"):
+        ex.design_excitation(arm4, 10.0, harmonics=3, terms="armature,grease")

@@ -83,7 +83,9 @@ def test_ratios_do_not_depend_on_the_base(ur5):
     y = joint_torque_regressor(
         ur5.model, ur5.data, like[0].position(t), like[0].velocity(t), like[0].acceleration(t)
     ).reshape(-1, ys.shape[1])
-    conds = [np.linalg.cond(y[:, c] / np.linalg.norm(y[:, c], axis=0)) for c in (base.independent, other)]
+    conds = [
+        np.linalg.cond(y[:, c] / np.linalg.norm(y[:, c], axis=0)) for c in (base.independent, other)
+    ]
     assert conds[0] != pytest.approx(conds[1], rel=1e-3)
 
 

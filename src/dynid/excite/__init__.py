@@ -84,32 +84,57 @@ from dynid._excite_defaults import (
     DEFAULT_MARGIN,
     DEFAULT_MIN_MOTION,
     DEFAULT_SPAN,
+    DEFAULT_TORQUE_NOISE,
     PASSBAND_TOLERANCE,
 )
 from dynid.excite.baseline import random_fourier
+from dynid.excite.collision import (
+    DEFAULT_COLLISION_MARGIN,
+    Box,
+    CollisionChecker,
+    CollisionReport,
+    Environment,
+    parse_box,
+)
 from dynid.excite.conditioning import condition_number
 from dynid.excite.criterion import SOFT_POWER, SOFT_POWERS
 from dynid.excite.design import design_excitation
+from dynid.excite.information import InformationReference, identifiable_basis, working_states
+from dynid.excite.limits import Limits, design_limits
 from dynid.excite.passband import passband_edge
 from dynid.excite.result import ExcitationResult, StartResult
 from dynid.excite.trajectory_csv import write_trajectory
+from dynid.excite.transition import Transition
 
 __all__ = [
     "CRITERIA",
+    "DEFAULT_COLLISION_MARGIN",
     "DEFAULT_FILTER",
     "DEFAULT_HARMONICS",
     "DEFAULT_LONGEST_PERIOD",
     "DEFAULT_MARGIN",
     "DEFAULT_MIN_MOTION",
     "DEFAULT_SPAN",
+    "DEFAULT_TORQUE_NOISE",
     "PASSBAND_TOLERANCE",
     "SOFT_POWER",
     "SOFT_POWERS",
+    "Box",
+    "CollisionChecker",
+    "CollisionReport",
+    "Environment",
     "ExcitationResult",
+    "InformationReference",
+    "Limits",
     "StartResult",
+    "Transition",
     "condition_number",
     "design_excitation",
+    "design_limits",
+    "identifiable_basis",
+    "parse_box",
     "passband_edge",
     "random_fourier",
+    "working_states",
     "write_trajectory",
 ]

@@ -16,8 +16,9 @@ robot's build, not of the motion. An obstacle touching the robot at the referenc
 
 **Dense check.** Contact is tested with a security margin m (default 2 cm) on a time grid whose
 step keeps every point of the robot within m/2 of where it was at the previous sample:
-:math:`\Delta t \le (m/2) / (R \max_t \sum_j |\dot q_j(t)|)`, with R a bound of the distance of
-any geometry point from any joint axis (the sum of the joint offsets and the largest hull radius).
+:math:`\Delta t \le (m/2) / \max_t \sum_j R_j |\dot q_j(t)|`, with R_j a bound of the distance
+from joint j's axis of any geometry point it moves (the offsets of the joints after it and the
+largest hull radius).
 Two bodies then cannot close a gap of m between samples, so no contact happens in between.
 """
 
@@ -155,7 +156,11 @@ class CollisionReport:
         return (
             f"collisions: {state} ({self.pairs} pairs of convex hulls, margin "
             f"{self.margin * 100:g} cm, {self.samples} samples every {self.step * 1e3:.2f} ms"
-            + (f"; smallest distance {self.min_distance * 100:.1f} cm" if np.isfinite(self.min_distance) else "")
+            + (
+                f"; smallest distance {self.min_distance * 100:.1f} cm"
+                if np.isfinite(self.min_distance)
+                else ""
+            )
             + ")"
         )
 
@@ -233,7 +238,9 @@ class CollisionChecker:
         available: whether the robot has collision geometry.
         notes: what the user should know (no geometry, excluded pairs).
         excluded: robot pairs excluded at the reference pose.
-        reach: R, a bound of the distance of any geometry point from any joint axis [m].
+        reaches: R_j per joint, a bound of the distance from joint j's axis of any geometry
+            point it moves [m].
+        reach: the largest R_j [m].
 
     Raises:
         ConstraintError: an obstacle (or the floor) touches the robot at the reference pose.
@@ -252,7 +259,11 @@ class CollisionChecker:
         if geom is None:
             self.notes.append(
                 "the robot has no collision geometry: self-collision"
-                + (" and the obstacles are" if environment.floor is not None or environment.obstacles else " is")
+                + (
+                    " and the obstacles are"
+                    if environment.floor is not None or environment.obstacles
+                    else " is"
+                )
                 + " not checked"
             )
             return
@@ -262,8 +273,19 @@ class CollisionChecker:
             obj = geom.geometryObjects[i]
             obj.geometry, r = _hull(obj.geometry)
             radius = max(radius, r + float(np.linalg.norm(obj.placement.translation)))
-        offsets = sum(float(np.linalg.norm(model.jointPlacements[j].translation)) for j in range(1, model.njoints))
-        self.reach = offsets + radius
+        # R_j: a bound of the distance from joint j's axis to any point it moves: the offsets of
+        # the joints after it in its subtree, plus the largest geometry radius.
+        parents = [int(p) for p in model.parents]
+        offset = [
+            float(np.linalg.norm(model.jointPlacements[j].translation))
+            for j in range(model.njoints)
+        ]
+        below = np.zeros(model.njoints)
+        for j in range(model.njoints - 1, 0, -1):
+            if parents[j] > 0:
+                below[parents[j]] += below[j] + offset[j]
+        self.reaches = below[1:] + radius
+        self.reach = float(self.reaches.max())
         robot_ids = list(range(geom.ngeoms))
         joint_of = [int(geom.geometryObjects[i].parentJoint) for i in robot_ids]
         env: list[tuple[str, bool]] = []  # (name, is the floor)
@@ -281,7 +303,6 @@ class CollisionChecker:
             )  # fmt: skip
             geom.addGeometryObject(obj)
             env.append((str(obj.name), False))
-        parents = [int(p) for p in model.parents]
         pairs: list[tuple[int, int]] = []
         if environment.self_collision:
             for a in robot_ids:
@@ -356,10 +377,10 @@ class CollisionChecker:
 
     def step(self, dq: np.ndarray) -> float:
         """Time step [s] of the dense check of a motion with velocities dq (K, n) [rad/s]."""
-        speed = float(np.abs(dq).sum(axis=1).max()) if dq.size else 0.0
-        if speed <= 0 or self.reach <= 0:
+        speed = float((np.abs(dq) * self.reaches).sum(axis=1).max()) if dq.size else 0.0
+        if speed <= 0 or self.environment.margin <= 0:
             return np.inf
-        return 0.5 * self.environment.margin / (self.reach * speed) if self.environment.margin > 0 else np.inf
+        return 0.5 * self.environment.margin / speed
 
     def report(
         self, t: np.ndarray, q: np.ndarray, *, distances: bool = True, stride: int = 16
@@ -402,4 +423,3 @@ def dense_times(period: float, step: float, least: int = 64) -> np.ndarray:
     """Times of a dense check over one period [s]: at most ``step`` apart, at least ``least``."""
     count = max(least, int(np.ceil(period / step))) if np.isfinite(step) else least
     return period * np.arange(count + 1) / count
-

@@ -58,8 +58,8 @@ from dynid.identify.regressor import joint_torque_regressor
 
 if TYPE_CHECKING:
     from dynid.drive import JointTerms
-    from dynid.identify.base import BaseParameters
     from dynid.filters.base import DerivativeEstimator
+    from dynid.identify.base import BaseParameters
     from dynid.robot import Robot
 
 __all__ = ["design_excitation"]
@@ -255,7 +255,9 @@ def design_excitation(
         np.isfinite(limits.acceleration), limits.acceleration, highest * limits.velocity
     )
     region = (limits.lower, limits.upper, limits.velocity, reach)
-    reference = InformationReference.build(robot, base.rank, weight, region, terms=jt, columns=columns)
+    reference = InformationReference.build(
+        robot, base.rank, weight, region, terms=jt, columns=columns
+    )
     if objective_points is None:
         objective_points = max(48, 12 * harmonics)
     if evaluation_points is None:
@@ -313,17 +315,13 @@ def design_excitation(
         move = plan_transition(robot, pose, first, limits, dt)
         moves = (move, move.reversed())
     if checker is not None:
-        if dense_free is not None and not dense_free(best_x):
-            raise ConstraintError(
-                "no collision-free design found: the design collides after the torque repair; "
-                "narrow the motion (--span) or raise --grid-points"
-            )
         report = _final_report(problem, checker, best_x, period, moves, dt)
         if not report.free:
-            where = "the move from the start pose" if moves is not None else "the design"
             raise ConstraintError(
-                f"no collision-free design found: {where} touches {report.collisions[0][1]} at "
-                f"t = {report.collisions[0][0]:.3f} s; choose another --start or narrow the motion"
+                f"no collision-free design found: {report.collisions[0][1]} in contact at "
+                f"t = {report.collisions[0][0]:.3f} s of "
+                + ("the move from the start pose" if report.samples == -1 else "the trajectory")
+                + "; narrow the motion (--span, --center) or choose another --start"
             )
     sp = problem.setpoint(best_x, names)
     t_eval = period_grid(period, evaluation_points)
@@ -467,7 +465,8 @@ def _final_report(
     extra = checker.report(tt, move.states(tt)[0], distances=False)
     if extra.free:
         return report
-    return replace(report, collisions=extra.collisions)
+    # samples = -1 marks a contact in the move rather than in the excitation.
+    return replace(report, collisions=extra.collisions, samples=-1)
 
 
 def _base_test(
@@ -492,7 +491,9 @@ def _figures(
 ) -> tuple[float, float, float, float]:
     """(log cond, mean log eigenvalue, information det^(1/r), prediction variance) of a motion."""
     y = joint_torque_regressor(robot.model, robot.data, q, dq, ddq, terms=terms)
-    log_cond, mean_log = conditioning_figures(normalised_gram(base.columns(y).reshape(-1, base.rank)))
+    log_cond, mean_log = conditioning_figures(
+        normalised_gram(base.columns(y).reshape(-1, base.rank))
+    )
     info, var = reference.figures(y if columns is None else y[..., columns])
     return float(log_cond), float(mean_log), float(info), float(var)
 

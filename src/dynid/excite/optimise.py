@@ -107,6 +107,7 @@ def retreat(
     motion floor are checked). ``None`` if nothing beyond α = 0 is (then ``safe`` itself is the
     answer only if it is free).
     """
+
     def ok(z: np.ndarray) -> bool:
         return problem.violation(z) <= FEASIBLE and free(z)
 
@@ -227,8 +228,8 @@ def optimise_starts(
             back = retreat(problem, candidates[s], x, free or dense_free)
             if back is not None and not dense_free(back):
                 back = retreat(problem, candidates[s], back, dense_free)
-            message += "; collided, pulled back towards the start" if back is not None else (
-                "; collided"
+            message += (
+                "; collided, pulled back towards the start" if back is not None else ("; collided")
             )
             if back is None:
                 results.append(
