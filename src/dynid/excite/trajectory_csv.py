@@ -31,9 +31,9 @@ def write_trajectory(
     come first and last (:meth:`~dynid.excite.result.ExcitationResult.execution`); 12
     significant digits. With ``robot``, ``tau_<joint>`` holds the torque that follows the
     trajectory exactly (RNEA with friction, the torque the limits were checked against), which
-    makes the file a valid dynid log as well, so ``dynid view`` and ``dynid plot`` read it. ``dynid simulate
-    --setpoint`` reads ``t``, ``q_``, ``dq_``, ``ddq_`` (quintic Hermite interpolation, exact at
-    the samples) and ignores ``tau_``. Written atomically.
+    makes the file a valid dynid log as well, so ``dynid view`` and ``dynid plot`` read it.
+    ``dynid simulate --setpoint`` reads ``t``, ``q_``, ``dq_``, ``ddq_`` (quintic Hermite
+    interpolation, exact at the samples) and ignores ``tau_``. Written atomically.
     """
     path = Path(path)
     t, q, dq, ddq = result.execution(dt)
