@@ -16,9 +16,9 @@ design's report:
 2. **identification**: the design and the first ``--runs`` random multisines are simulated
    once exactly (PD tracking with gravity feed-forward, ω_n = ``--natural-frequency``, default
    25 rad/s as ``dynid excite`` suggests), then measured
-   ``--draws`` times (19-bit converters, positions over the limits within one turn and torques
-   over ±2 × the effort limits, 0.05 N·m torque noise, seeds 0..draws-1) and identified
-   (``dynid.identify`` with its defaults: filter and joint terms chosen automatically); error: the relative
+   ``--draws`` times (19-bit converters, positions over [−π, π) and torques over ±2 × the
+   effort limits, 0.05 N·m torque noise, seeds 0..draws-1) and identified (``dynid.identify``
+   with its defaults: filter and joint terms chosen automatically); error: the relative
    held-out torque error ‖Y_h(β̂ − β)‖/‖Y_h β‖ along 3 other random multisines. Ratio: median
    over the draws of design / median over the random trajectories.
 3. **design time** (wall clock, whatever else the machine is doing).
@@ -38,8 +38,8 @@ import numpy as np
 import scipy.linalg
 
 from dynid.excite import design_excitation, random_fourier
-from dynid.identify.engine import identify
 from dynid.identify.base import structural_regressor
+from dynid.identify.engine import identify
 from dynid.identify.regressor import joint_torque_regressor
 from dynid.measurement import Measurement
 from dynid.parametrization import StandardInertial
