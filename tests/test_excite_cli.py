@@ -136,6 +136,17 @@ def _cli_error(capsys, tmp_path, *argv):
         (["--filter", "harris:80:1"], "order 2"),
         (["--center", "joint1=4"], "centre 4 rad of joint joint1 is outside its range"),
         (["--torque-fraction", "0.01"], "gravity alone needs"),
+        (["--start", "joint1=0"], "start pose: give every joint (missing: joint2, joint3, joint4)"),
+        (["--start", "elbow=0"], "--start: no joint 'elbow' in the robot"),
+        (["--start", "0,0,0,3"], "start pose 3 rad of joint joint4 is outside its limits"),
+        (["--obstacle", "1,2,3"], "expected six numbers x,y,z,sx,sy,sz"),
+        (["--obstacle", "1,2,3,0.1,-1,0.1"], "sizes sx,sy,sz must be > 0"),
+        (["--rate", "0"], "--rate must be > 0"),
+        (["--floor", "0", "--no-collision"], "need the collision checks"),
+        (["--terms", "armature,grease"], "unknown joint term 'grease'"),
+        (["--terms", "viscous", "--armature"], "not both"),
+        (["--payload", "hand"], "no link 'hand'"),
+        (["--torque-noise", "0"], "torque noise must be > 0"),
     ],
 )
 def test_bad_input_is_one_line_naming_the_constraint(capsys, tmp_path, argv, expected):
@@ -167,3 +178,38 @@ def test_output_must_be_csv_and_not_the_urdf(capsys, tmp_path, arm4):
     code = main(["excite", "--urdf", str(urdf), "--out", str(urdf)])
     assert code == 2 and "would overwrite the input" in capsys.readouterr().err
     assert urdf.read_bytes() == before
+
+
+def test_obstacle_touching_the_start_pose_is_one_line(capsys, tmp_path):
+    line = _cli_error(
+        capsys, tmp_path, "--urdf", "ur5", "--start", "0,-1.57,1.57,0,1.57,0",
+        "--obstacle", "0.4,0.1,0.4,0.3,0.3,0.3",
+    )  # fmt: skip
+    assert "obstacle 1 (0.4,0.1,0.4,0.3,0.3,0.3) are in contact at the start pose" in line
+
+
+def test_cli_writes_the_execution_at_a_controller_rate(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    start = [0.3, -0.5, 0.4, 0.2]
+    code = main(
+        ["excite", "--duration", "10", "--harmonics", "3", "--starts", "1", "--iterations",
+         "10", "--baseline", "3", "--out", str(out), "--rate", "250",
+         "--start", ",".join(map(str, start)), "--json", str(tmp_path / "f.json")]
+    )  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "at 250 Hz" in captured.out and "no collision geometry" in captured.out
+    assert "information det^(1/r)" in captured.out
+    log = read_log(out)
+    np.testing.assert_allclose(np.diff(log.t), 0.004, atol=1e-9)
+    # Starts and ends at rest at the given pose; the excitation in between lasts 10 s.
+    np.testing.assert_allclose(log.q[[0, -1]], [start, start], atol=1e-9)
+    np.testing.assert_allclose(log.dq[[0, -1]], 0.0, atol=1e-9)
+    assert log.t[-1] > 10.0 + 2 * 1.0 - 1e-9  # two moves of at least a second each
+    # Continuous: no jump between samples beyond what the velocity limit allows.
+    assert np.abs(np.diff(log.q, axis=0)).max() <= 3.0 * 0.004 * (1 + 1e-6)
+    import json
+
+    fig = json.loads((tmp_path / "f.json").read_text())
+    assert fig["criterion"] == "dopt" and fig["start"] == start
+    assert fig["information_ratio"] > 0 and fig["variance_ratio"] > 0
