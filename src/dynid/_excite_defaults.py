@@ -67,7 +67,9 @@ DEFAULT_TORQUE_FRACTION = 0.8
 DEFAULT_STARTS = 2
 #: Default SLSQP iterations per start and per power of the smooth condition number.
 DEFAULT_MAX_ITERATIONS = 200
-#: Default number of random trajectories the design is rated against.
-DEFAULT_BASELINE = 500
+#: Default number of random trajectories the design is rated against (their figures took 24 s of
+#: a 69 s UR5 design, profiled on the loaded machine, with 500 at 400 samples each; the design's
+#: ratios to their median are 50x, far from any threshold a draw of 200 could cross).
+DEFAULT_BASELINE = 200
 #: Default constraint samples per period of the highest harmonic.
 DEFAULT_GRID_POINTS = 16

@@ -404,8 +404,9 @@ class CollisionChecker:
                 d = [r.min_distance for r in self.data.distanceResults]
                 if d:
                     least = min(least, float(min(d)))
-            for k in self._hits(qk):
-                first.setdefault(k, float(tk))
+            if self.collides(qk):  # the fast test first (stops at the first contact)
+                for k in self._hits(qk):
+                    first.setdefault(k, float(tk))
         collisions = tuple(sorted(((tk, self._pair_name(k)) for k, tk in first.items())))
         return CollisionReport(
             checked=True,

@@ -100,9 +100,10 @@ def information_figures(
     lam = np.linalg.eigvalsh(a)
     with np.errstate(divide="ignore", invalid="ignore"):
         log_det = (2 * np.log(d).sum(-1) + np.log(np.maximum(lam, 0.0)).sum(-1)) / r
-        ts = test / d[..., None, :]  # (..., N_t, r)
-        sol = np.linalg.solve(a, np.swapaxes(ts, -1, -2))
-        var = np.einsum("...ij,...ji->...", ts, sol) / test.shape[0]
+        # tr(Y_t M⁻¹ Y_tᵀ)/N_t = tr(M⁻¹ A), A = Y_tᵀ Y_t / N_t: one r × r solve per motion.
+        gram_t = test.T @ test / test.shape[0]
+        ts = gram_t / (d[..., :, None] * d[..., None, :])
+        var = np.einsum("...ii->...", np.linalg.solve(a, ts))
     var = np.where(lam[..., 0] > 0, var, np.inf)
     return log_det, var
 
