@@ -52,10 +52,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Design a periodic excitation trajectory for identification: a finite "
         "Fourier series per joint whose highest harmonic lies in the derivative filter's "
         "accurate passband, within the position (with a margin), velocity, acceleration and "
-        "torque (RNEA) limits at every sample, optimised with SLSQP from several seeded starts "
-        "for a low condition number of the column-normalised base-parameter regressor. Writes "
-        "a CSV t, q_<joint>, dq_<joint>, ddq_<joint>, tau_<joint> for `dynid simulate "
-        "--setpoint` and `dynid view`.",
+        "torque (RNEA) limits at every sample and free of collisions (self, --floor, "
+        "--obstacle) on a dense grid, optimised with SLSQP from seeded starts for D-optimality "
+        "(log-det of the information, rows weighted by the torque noise: independent of the "
+        "base parameters chosen), rated against random multisines. Writes a CSV t, q_<joint>, "
+        "dq_<joint>, ddq_<joint>, tau_<joint> (optionally from and back to --start, at --rate) "
+        "for a trajectory controller, `dynid simulate --setpoint` and `dynid view`.",
     )
     p.add_argument(
         "--urdf",

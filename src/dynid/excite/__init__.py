@@ -7,7 +7,8 @@ coefficients of a finite Fourier series per joint,
 
 so that q, q̇ and q̈ are analytic and periodic, the spectrum holds only the harmonics kω_f — the
 paper insists that the set-point spectrum be limited for inverse-model identification — and the
-base-parameter regressor along the trajectory is as well conditioned as the limits allow.
+information the torques carry about the identifiable parameters is as large as the limits
+allow, without collisions.
 
 - **Period** T = 2π/ω_f equals the duration or one of its divisors, so a log of the whole duration
   holds whole periods. By default the trajectory **starts and ends at rest** (q̇ = q̈ = 0 at t = 0,
@@ -30,16 +31,23 @@ base-parameter regressor along the trajectory is as well conditioned as the limi
   (every Δ); a violation there tightens the bound and re-polishes. Every joint must also move:
   its RMS deviation from its mean is at least ``min_motion`` × half its span (see
   :data:`DEFAULT_MIN_MOTION`).
-- **Objective.** ``criterion="cond"`` (default): the condition number of the base-parameter
+- **Objective.** ``criterion="dopt"`` (default, issue 14): D-optimality,
+  :math:`-\frac1r\log\det(Y^T\Sigma^{-1}Y/K)` with each joint's rows weighted by its torque
+  noise σ_j: independent of the base parameters chosen (a change of base multiplies every
+  determinant by one constant); ``"iopt"``: the mean torque-prediction variance over test states
+  of the working region (:mod:`dynid.excite.information`). Before issue 14 the default was
+  ``criterion="cond"``: the condition number of the base-parameter
   regressor (:mod:`dynid.identify.base`) stacked over one period, every column scaled to unit norm
-  (so that it does not depend on the units of the parameters). ``criterion="logdet"``:
+  (so that it does not depend on the units of the parameters), which depends on which columns
+  form the base (2.64 against 56 for the same UR5 trajectory). ``criterion="logdet"``:
   D-optimality, :math:`-\log\det(Y^T W^2 Y / K)/r` with the rows of joint j in units of its effort
   limit (W = diag(1/τ_max)), which rewards large torques as well as independent columns. The
-  condition number is the default: it is the figure the design is judged by and the one that
-  bounds the error amplification of least squares; on arm4 and UR5 it reached 3.0–3.5× lower
-  condition numbers than log-det (which in turn gave lower errors when torque noise dominates;
-  README, "Excitation design"). Column normalisation makes it blind to how *much* a column is
-  excited, hence the motion floor.
+  condition number bounds the error amplification of least squares; column normalisation makes it
+  blind to how *much* a column is excited, hence its motion floor (``min_motion``).
+- **Collisions** (:mod:`dynid.excite.collision`): self, floor and box obstacles from the model's
+  collision geometry (convex hulls), verified on a dense grid; candidates and optima that collide
+  are rejected or pulled back. **Execution** (:mod:`dynid.excite.transition`): moves from and
+  back to a start pose, any output rate.
 - **A smooth condition number.** σ_max/σ_min is not differentiable where the extreme singular
   values are multiple, and its optimum is exactly such a point (the smallest ones coalesce):
   SLSQP on log σ_max/σ_min stalled there, every start ending at its iteration limit. The
@@ -64,7 +72,9 @@ base-parameter regressor along the trajectory is as well conditioned as the limi
 BLAS threads are limited to one during the design (``dynid._threads.serial_blas``): on small
 matrices a shared machine's threaded BLAS was measured 30–200× slower than one thread.
 
-Modules, one concept each: :mod:`~dynid.excite.passband` (the filter's accurate passband),
+Modules, one concept each (see also :mod:`~dynid.excite.information`,
+:mod:`~dynid.excite.terms`, :mod:`~dynid.excite.collision`, :mod:`~dynid.excite.transition`):
+:mod:`~dynid.excite.passband` (the filter's accurate passband),
 :mod:`~dynid.excite.frequencies` (base frequency and bandwidth), :mod:`~dynid.excite.basis`
 (the Fourier basis), :mod:`~dynid.excite.limits` (the limits and their use),
 :mod:`~dynid.excite.criterion` (the objective and its gradient on regressors),
