@@ -59,6 +59,11 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
         baseline=args.random,
         criterion=args.criterion,
         min_motion=args.min_motion,
+        # The settings this benchmark's README table was measured with (before issue 14: four
+        # starts, no collision checks, evaluated on 400 samples per period).
+        starts=4,
+        collision=False,
+        evaluation_points=400,
     )
     seconds = time.perf_counter() - t0
     print(f"\n== {name}: designed in {seconds:.1f} s")
