@@ -147,15 +147,21 @@ def test_default_design_beats_random_multisines_in_another_base(default_design):
     assert res.information_ratio >= 2.0 and res.variance_ratio <= 0.6
 
 
-def test_logdet_design_and_fixed_centre(arm4):
+@pytest.mark.parametrize("criterion", ["logdet", "cond", "iopt"])
+def test_other_criteria_and_fixed_centre(arm4, criterion):
     res = ex.design_excitation(
         arm4, 10.0, harmonics=3, starts=1, screen=4, max_iterations=15, baseline=3,
-        criterion="logdet", center={"joint2": 0.5}, span={"joint2": 1.0},
+        criterion=criterion, center={"joint2": 0.5}, span={"joint2": 1.0},
     )  # fmt: skip
     q = res.sample(1e-2)[1]
     assert q[:, 1].min() >= 0.0 - 1e-9 and q[:, 1].max() <= 1.0 + 1e-9
     # Mean log eigenvalue of a Gram matrix with unit diagonal: ≤ 0 (AM-GM, trace = r).
-    assert res.criterion == "logdet" and np.isfinite(res.log_det) and res.log_det <= 1e-12
+    assert res.criterion == criterion and np.isfinite(res.log_det) and res.log_det <= 1e-12
+    assert np.isfinite(res.information) and np.isfinite(res.prediction_variance)
+    if criterion == "cond":  # the condition number keeps its motion floor
+        span = ex.design_limits(arm4, center={"joint2": 0.5}, span={"joint2": 1.0}).span
+        rms = np.sqrt(((q - q.mean(0)) ** 2).mean(0))
+        assert np.all(rms >= ex.DEFAULT_MIN_MOTION * span / 2 * (1 - 1e-3))
 
 
 def test_design_for_a_model_with_friction_and_a_moving_start(arm4):
