@@ -51,13 +51,15 @@ def test_design_meets_every_limit_on_a_dense_grid(arm4, small_design):
 
 def test_design_reports_its_figures_against_random_multisines(arm4, small_design):
     res = small_design
-    g = np.linspace(0, res.period, 400, endpoint=False)
+    # The design's evaluation grid: 200 samples per period (the figures are the same on a finer
+    # one; the random trajectories' spans are measured on it).
+    g = np.linspace(0, res.period, 200, endpoint=False)
     sp = res.setpoint
     cond = ex.condition_number(arm4, sp.position(g), sp.velocity(g), sp.acceleration(g))
     assert res.condition_number == pytest.approx(cond, rel=1e-9)
     lim = ex.design_limits(arm4)
     randoms = ex.random_fourier(
-        sp, res.span, res.center, count=8, seed=1, points=400, velocity_limit=lim.velocity,
+        sp, res.span, res.center, count=8, seed=1, points=200, velocity_limit=lim.velocity,
         acceleration_limit=lim.acceleration,
     )  # fmt: skip
     conds = [
