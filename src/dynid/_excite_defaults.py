@@ -64,10 +64,11 @@ DEFAULT_LONGEST_PERIOD = 10.0
 #: tracking controller).
 DEFAULT_TORQUE_FRACTION = 0.8
 #: Default number of optimiser starts (that succeed: a failed start is replaced by the next
-#: candidate). One: with the D-criterion, four UR5 starts ended within 1.5 % of each other in
-#: −log det^(1/r) (det^(1/r) within 16 %, against a goal 25x below what they reach), and SLSQP's
-#: subproblem makes each start cost 7-15 s on the loaded 2-core machine.
-DEFAULT_STARTS = 1
+#: candidate). Two: with the D-criterion four UR5 starts ended within 16 % of each other in
+#: det^(1/r), but the identification from a simulated run was not as steady: the best-scored
+#: start alone (UR5 and arm4, seed 0) gave held-out torque errors 0.95x and 4.6x the random median,
+#: the better of two 0.32x and 0.33x (README). Each start costs 5-15 s on the loaded machine.
+DEFAULT_STARTS = 2
 #: Default SLSQP iterations per start and per power of the smooth condition number.
 DEFAULT_MAX_ITERATIONS = 200
 #: Default number of random trajectories the design is rated against (their figures took 24 s of
