@@ -127,6 +127,8 @@ class CollisionReport:
             found (empty: collision-free).
         min_distance: smallest distance between any checked pair over the samples [m]
             (hulls; nan when not computed).
+        part: what the collisions are in: ``"excitation"`` or ``"move"`` (from or back to the
+            start pose).
     """
 
     checked: bool
@@ -137,6 +139,7 @@ class CollisionReport:
     excluded: tuple[str, ...]
     collisions: tuple[tuple[float, str], ...]
     min_distance: float = float("nan")
+    part: str = "excitation"
 
     @property
     def free(self) -> bool:
@@ -175,6 +178,7 @@ class CollisionReport:
             "excluded": list(self.excluded),
             "collisions": [list(c) for c in self.collisions],
             "min_distance": None if not np.isfinite(self.min_distance) else self.min_distance,
+            "part": self.part,
         }
 
 

@@ -320,7 +320,7 @@ def design_excitation(
             raise ConstraintError(
                 f"no collision-free design found: {report.collisions[0][1]} in contact at "
                 f"t = {report.collisions[0][0]:.3f} s of "
-                + ("the move from the start pose" if report.samples == -1 else "the trajectory")
+                + ("the move from the start pose" if report.part == "move" else "the trajectory")
                 + "; narrow the motion (--span, --center) or choose another --start"
             )
     sp = problem.setpoint(best_x, names)
@@ -465,8 +465,7 @@ def _final_report(
     extra = checker.report(tt, move.states(tt)[0], distances=False)
     if extra.free:
         return report
-    # samples = -1 marks a contact in the move rather than in the excitation.
-    return replace(report, collisions=extra.collisions, samples=-1)
+    return replace(report, collisions=extra.collisions, part="move")
 
 
 def _base_test(
