@@ -123,9 +123,22 @@ def test_an_obstacle_at_the_start_pose_is_refused(ur5):
 
 
 def test_robot_without_collision_geometry_gets_a_note():
-    checker = CollisionChecker(load_robot("arm4"), Environment(floor=0.0), np.zeros(4))
+    arm4 = load_robot("arm4")
+    checker = CollisionChecker(arm4, Environment(), np.zeros(4))
     assert not checker.available and "no collision geometry" in checker.notes[0]
     assert not checker.collides(np.zeros(4))
+    # A floor asked for but impossible to check is refused, not ignored.
+    with pytest.raises(ConstraintError, match="the floor and obstacles cannot be checked"):
+        CollisionChecker(arm4, Environment(floor=0.0), np.zeros(4))
+
+
+def test_unreadable_collision_meshes_are_a_note(tmp_path, ur5):
+    text = ur5.urdf_path.read_text()
+    broken = tmp_path / "ur5_broken.urdf"
+    broken.write_text(text.replace("collision/base.stl", "collision/missing.stl"))
+    robot = load_robot(str(broken))
+    checker = CollisionChecker(robot, Environment(), np.zeros(6))
+    assert not checker.available and "cannot be loaded" in checker.notes[0]
 
 
 @pytest.mark.parametrize(

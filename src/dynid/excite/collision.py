@@ -182,6 +182,10 @@ class CollisionReport:
         }
 
 
+class _GeometryMissing(Exception):
+    """The model file names collision meshes that cannot be read."""
+
+
 def _collision_model(robot: Robot) -> pinocchio.GeometryModel | None:
     """The robot's collision geometry (locked joints removed), or None when it has none."""
     import pinocchio as pin
@@ -202,9 +206,8 @@ def _collision_model(robot: Robot) -> pinocchio.GeometryModel | None:
                 package_dirs=list(robot.package_dirs),
             )  # fmt: skip
         except (RuntimeError, ValueError) as err:
-            raise ConstraintError(
-                f"{robot.urdf_path}: its collision geometry cannot be loaded ({err}); fix the "
-                "mesh paths or design without collision checks (--no-collision)"
+            raise _GeometryMissing(
+                f"the collision geometry of {robot.urdf_path} cannot be loaded ({err})"
             ) from err
     if robot.locked:
         ids = [full.getJointId(n) for n in robot.locked]
@@ -239,7 +242,8 @@ class CollisionChecker:
             an obstacle in contact there is an error.
 
     Attributes:
-        available: whether the robot has collision geometry.
+        available: whether the robot has collision geometry (without it, or when its meshes
+            cannot be read, a note; an error if a floor or obstacles were asked for).
         notes: what the user should know (no geometry, excluded pairs).
         excluded: robot pairs excluded at the reference pose.
         reaches: R_j per joint, a bound of the distance from joint j's axis of any geometry
@@ -257,19 +261,22 @@ class CollisionChecker:
         self.robot, self.environment = robot, environment
         self.notes: list[str] = []
         self.excluded: tuple[str, ...] = ()
-        geom = _collision_model(robot)
+        try:
+            geom = _collision_model(robot)
+            missing = "the robot has no collision geometry"
+        except _GeometryMissing as err:
+            geom, missing = None, f"{err}; fix the mesh paths"
         self.available = geom is not None
         self.reach = 0.0
         if geom is None:
-            self.notes.append(
-                "the robot has no collision geometry: self-collision"
-                + (
-                    " and the obstacles are"
-                    if environment.floor is not None or environment.obstacles
-                    else " is"
+            if environment.floor is not None or environment.obstacles:
+                # The user asked for a floor or obstacles: a trajectory that silently ignores
+                # them is worse than none.
+                raise ConstraintError(
+                    f"{missing}: the floor and obstacles cannot be checked; drop --floor and "
+                    "--obstacle, or give a model with <collision> elements"
                 )
-                + " not checked"
-            )
+            self.notes.append(f"{missing}: self-collision is not checked")
             return
         model = robot.model
         radius = 0.0
