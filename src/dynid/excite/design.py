@@ -47,7 +47,12 @@ from dynid.excite.limits import (
     limit_usage,
     per_joint_values,
 )
-from dynid.excite.optimise import enforce_dense_torque, optimise_starts
+from dynid.excite.optimise import (
+    dense_torque_usage,
+    enforce_dense_torque,
+    optimise_starts,
+    retreat,
+)
 from dynid.excite.passband import passband_edge
 from dynid.excite.problem import DesignProblem
 from dynid.excite.result import ExcitationResult
@@ -295,6 +300,7 @@ def design_excitation(
         coarse = period_grid(period, COARSE_COLLISION_POINTS)
         free = _free(problem, checker, coarse)
         dense_free = _dense_free(problem, checker, period)
+    anchor = problem.resting_at(problem.mid if pose is None else pose)
     best_x, results = optimise_starts(
         problem,
         constraints,
@@ -304,9 +310,24 @@ def design_excitation(
         max_iterations=max_iterations,
         free=free,
         dense_free=dense_free,
-        anchor=problem.resting_at(problem.mid if pose is None else pose),
+        anchor=anchor,
     )
-    best_x = enforce_dense_torque(problem, best_x, constraints, dt, max_iterations)
+    best_x = enforce_dense_torque(problem, best_x, constraints, dt, max_iterations, free)
+    if dense_free is not None and not dense_free(best_x):
+        # The torque re-polish moved the design into contact (seen on UR5, seed 2): pull it
+        # back towards the robot at rest at the reference pose, torques verified every Δ.
+        check = dense_free
+
+        def safe(z: np.ndarray) -> bool:
+            return dense_torque_usage(problem, z, dt) <= 1.0 and check(z)
+
+        back = retreat(problem, anchor, best_x, safe)
+        if back is None:
+            raise ConstraintError(
+                "no collision-free design found: the torque repair moved the design into "
+                "contact; narrow the motion (--span, --center) or raise --grid-points"
+            )
+        best_x = back
     names = tuple(robot.joint_names)
     report = None
     moves: tuple[Transition, Transition] | None = None

@@ -301,11 +301,13 @@ def enforce_dense_torque(
     constraints: list[Constraint],
     dt: float,
     iterations: int,
+    free: Callable[[np.ndarray], bool] | None = None,
 ) -> np.ndarray:
     """Re-polish with a tighter torque bound until the torque limits hold at every Δ.
 
     Torques are not band-limited, so the coarse torque grid of the problem may miss a peak: the
-    bound is lowered by the excess and SLSQP run again, up to four times.
+    bound is lowered by the excess and SLSQP run again, up to four times (with ``free``, a
+    collision check, its iterates count only when collision-free).
 
     Raises:
         ConstraintError: if the limits still fail between the constraint samples.
@@ -317,7 +319,7 @@ def enforce_dense_torque(
         if peak <= 1.0:
             return x
         problem.torque_rho *= 0.998 / peak
-        x = np.asarray(slsqp(problem, x, constraints, iterations).x, dtype=float)
+        x = np.asarray(slsqp(problem, x, constraints, iterations, free).x, dtype=float)
     peak = dense_torque_usage(problem, x, dt)
     if peak > 1.0:
         raise ConstraintError(
