@@ -25,11 +25,17 @@ __all__ = [
     "DEFAULT_SPAN",
     "DEFAULT_STARTS",
     "DEFAULT_TORQUE_FRACTION",
+    "DEFAULT_TORQUE_NOISE",
     "PASSBAND_TOLERANCE",
 ]
 
-#: Objectives of the design: the condition number, or D-optimality (log-det).
-CRITERIA = ("cond", "logdet")
+#: Objectives of the design, the default first: D-optimality with rows weighted by the torque
+#: noise, I-optimality (mean torque-prediction variance over the working region), the condition
+#: number of the column-normalised base regressor, D-optimality with rows in units of the effort
+#: limits (the older "logdet"). See :mod:`dynid.excite.criterion`.
+CRITERIA = ("dopt", "iopt", "cond", "logdet")
+#: σ of the torque noise the D- and I-criteria weight each joint's rows with [N·m].
+DEFAULT_TORQUE_NOISE = 0.05
 #: The filter the passband criterion assumes by default: the Harris filter M = 80, n = 4 (at
 #: Δ = 1 ms, 80 ms of half-width: the pilot filter of the automatic filter choice).
 DEFAULT_FILTER = "harris:80:4"
@@ -57,11 +63,17 @@ DEFAULT_LONGEST_PERIOD = 10.0
 #: Default share of the effort limits the torque along the trajectory may use (room for the
 #: tracking controller).
 DEFAULT_TORQUE_FRACTION = 0.8
-#: Default number of optimiser starts.
-DEFAULT_STARTS = 4
+#: Default number of optimiser starts (that succeed: a failed start is replaced by the next
+#: candidate). Two: with the D-criterion four UR5 starts ended within 16 % of each other in
+#: det^(1/r), but the identification from a simulated run was not as steady: the best-scored
+#: start alone (UR5 and arm4, seed 0) gave held-out torque errors 0.95x and 4.6x the random median,
+#: the better of two 0.32x and 0.33x (README). Each start costs 5-15 s on the loaded machine.
+DEFAULT_STARTS = 2
 #: Default SLSQP iterations per start and per power of the smooth condition number.
 DEFAULT_MAX_ITERATIONS = 200
-#: Default number of random trajectories the design is rated against.
-DEFAULT_BASELINE = 500
+#: Default number of random trajectories the design is rated against (their figures took 24 s of
+#: a 69 s UR5 design, profiled on the loaded machine, with 500 at 400 samples each; the design's
+#: ratios to their median are 50x, far from any threshold a draw of 200 could cross).
+DEFAULT_BASELINE = 200
 #: Default constraint samples per period of the highest harmonic.
 DEFAULT_GRID_POINTS = 16

@@ -11,6 +11,7 @@ ends. Starts are ranked by the condition number itself.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -25,23 +26,123 @@ if TYPE_CHECKING:
 
     from dynid.excite.problem import Constraint, DesignProblem
 
-__all__ = ["dense_torque_usage", "enforce_dense_torque", "optimise_starts", "slsqp"]
+__all__ = [
+    "FEASIBLE",
+    "dense_torque_usage",
+    "enforce_dense_torque",
+    "optimise_starts",
+    "retreat",
+    "slsqp",
+]
+
+#: Largest constraint violation (units of the limits) of a feasible point.
+FEASIBLE = 1e-6
+#: Iterates in a row far outside the limits after which an SLSQP run is stopped.
+LOST = 3
+#: SLSQP's tolerance on the objective. 1e-6 rather than 1e-9: on UR5 (D-criterion, whose value
+#: is −log det^(1/r) ≈ −11.5) the same optimum to 1e-3 in 30 instead of 44 iterations.
+FTOL = 1e-6
 
 
 def slsqp(
-    problem: DesignProblem, x: np.ndarray, constraints: list[Constraint], iterations: int
+    problem: DesignProblem,
+    x: np.ndarray,
+    constraints: list[Constraint],
+    iterations: int,
+    free: Callable[[np.ndarray], bool] | None = None,
 ) -> OptimizeResult:
-    """One SLSQP run on the problem's objective from x (scipy's ``OptimizeResult``)."""
+    """One SLSQP run on the problem's objective from x (scipy's ``OptimizeResult``).
+
+    SLSQP may leave the feasible set for good when the linearised torque limits contradict
+    the linear ones ("Inequality constraints incompatible"; seen on UR5 with the D-criterion,
+    where the iterate then ran far outside every limit): the best feasible iterate is kept, and
+    returned in ``x`` when the last one is infeasible (``message`` says so). Such a run is
+    stopped after :data:`LOST` iterates in a row beyond the limits by more than 0.1 %: it did not
+    come back in the cases seen, and its iterations were the most expensive. With ``free`` (a
+    collision check), only collision-free iterates count as feasible.
+    """
     import scipy.optimize
 
-    return scipy.optimize.minimize(
+    best: list[tuple[float, np.ndarray]] = []
+    lost = [0]
+    if problem.violation(x) <= FEASIBLE and (free is None or free(x)):
+        best.append((problem.objective(x), x.copy()))
+
+    def watch(xk: np.ndarray) -> None:
+        v = problem.violation(xk)
+        if v <= FEASIBLE:
+            f = problem.objective(xk)
+            if (not best or f < best[0][0]) and (free is None or free(xk)):
+                best[:] = [(f, xk.copy())]
+        lost[0] = lost[0] + 1 if v > 1e-3 else 0
+        if best and lost[0] >= LOST:
+            raise StopIteration
+
+    sol = scipy.optimize.minimize(
         problem.objective,
         x,
         jac=problem.gradient,
         constraints=constraints,
         method="SLSQP",
-        options={"maxiter": iterations, "ftol": 1e-9},
+        callback=watch,
+        options={"maxiter": iterations, "ftol": FTOL},
     )
+    if best and (
+        problem.violation(sol.x) > FEASIBLE
+        or (free is not None and not np.array_equal(sol.x, best[0][1]) and not free(sol.x))
+    ):
+        sol.x = best[0][1]
+        sol.message = f"{sol.message} (best feasible iterate kept)"
+    return sol
+
+
+def retreat(
+    problem: DesignProblem,
+    safe: np.ndarray,
+    goal: np.ndarray,
+    free: Callable[[np.ndarray], bool],
+    steps: int = 7,
+) -> np.ndarray | None:
+    """The point of the segment from ``safe`` to ``goal`` nearest ``goal`` that is free.
+
+    ``free(z)``: whether z is collision-free. Bisection on z(α) = safe + α (goal − safe), every
+    point also within the limits (the linear ones hold on the whole segment; the torque and
+    motion floor are checked). ``None`` if nothing beyond α = 0 is (then ``safe`` itself is the
+    answer only if it is free).
+    """
+
+    def ok(z: np.ndarray) -> bool:
+        return problem.violation(z) <= FEASIBLE and free(z)
+
+    if ok(goal):
+        return goal.copy()
+    lo, hi = 0.0, 1.0
+    found: np.ndarray | None = None
+    for _ in range(steps):
+        alpha = 0.5 * (lo + hi)
+        z = safe + alpha * (goal - safe)
+        if ok(z):
+            lo, found = alpha, z
+        else:
+            hi = alpha
+    if found is None and ok(safe):
+        return safe.copy()
+    return found
+
+
+def _shrink(
+    goal: np.ndarray, anchor: np.ndarray, free: Callable[[np.ndarray], bool], steps: int = 7
+) -> np.ndarray | None:
+    """The free point of the segment anchor → goal nearest goal (bisection; None if none)."""
+    lo, hi, found = 0.0, 1.0, None
+    for _ in range(steps):
+        alpha = 0.5 * (lo + hi)
+        z = anchor + alpha * (goal - anchor)
+        if free(z):
+            lo, found = alpha, z
+        else:
+            hi = alpha
+    return found
 
 
 def optimise_starts(
@@ -52,19 +153,33 @@ def optimise_starts(
     starts: int,
     screen: int,
     max_iterations: int,
+    free: Callable[[np.ndarray], bool] | None = None,
+    dense_free: Callable[[np.ndarray], bool] | None = None,
+    anchor: np.ndarray | None = None,
 ) -> tuple[np.ndarray, tuple[StartResult, ...]]:
     """The best feasible variables over the starts, and every start's outcome.
+
+    With collision checks, the starts are the best-scored candidates that are collision-free
+    (``free``, a check on a coarse grid), and the optimum of each start that collides on the
+    dense grid (``dense_free``) is pulled back along the segment to its start until it does not
+    (:func:`retreat`): reject and re-seed rather than a penalty inside SLSQP, whose collision
+    distances would cost ~0.2 ms per sample and pair set at every iteration.
 
     Args:
         problem: the design problem.
         constraints: its constraints (:meth:`~dynid.excite.problem.DesignProblem.constraints`).
         seed: seed of the random candidates (candidate c is drawn with the seeds [seed, c]).
-        starts: number of SLSQP starts.
+        starts: number of SLSQP starts that must succeed (a failed one is replaced by the next
+            candidate, up to 2 starts + 1 in all).
         screen: random candidates screened per start.
         max_iterations: SLSQP iterations per start and per power.
+        free: coarse collision check of variables z (None: no collision checks).
+        dense_free: the dense check of z (default ``free``).
+        anchor: collision-free variables (the robot at rest at the reference pose): when too
+            few candidates are free, the best colliding ones are pulled back towards it.
 
     Raises:
-        ConstraintError: if no start met the limits.
+        ConstraintError: if no start met the limits, or no collision-free design was found.
     """
     results: list[StartResult] = []
     best_x: np.ndarray | None = None
@@ -75,20 +190,65 @@ def optimise_starts(
         [problem.random_start(np.random.default_rng([seed, c])) for c in range(screen * starts)]
     )
     scores = problem.values(candidates)
+    order = np.argsort(scores, kind="stable").tolist()
+    collided = 0
+    # Starts that fail (infeasible, colliding) are replaced by the next candidates, up to
+    # ``tries`` starts in all.
+    tries = 2 * starts + 1
+    if free is not None:
+        chosen = []
+        for c in order:
+            if free(candidates[c]):
+                chosen.append(c)
+                if len(chosen) == tries:
+                    break
+        collided = len(order) - len(chosen) if len(chosen) < starts else 0
+        if len(chosen) < starts and anchor is not None:
+            # Shrink the best colliding candidates towards the anchor until they are free (the
+            # motion floor may then fail: SLSQP restores it from there).
+            for c in [c for c in order if c not in chosen][: tries - len(chosen)]:
+                back = _shrink(candidates[c], anchor, free)
+                if back is not None:
+                    candidates[c] = back
+                    chosen.append(c)
+        if not chosen:
+            raise ConstraintError(
+                f"no collision-free design found: all {len(order)} random starts collide; "
+                "narrow the motion (--span, --center) or move the obstacles"
+            )
+        order = chosen
+    dense_free = dense_free or free
     # The condition number is minimised through its smooth bound at increasing powers p
     # (continuation): a low p shapes the whole spectrum, a high one its ends.
     powers = SOFT_POWERS if problem.criterion == "cond" else SOFT_POWERS[:1]
-    for s in np.argsort(scores, kind="stable")[:starts].tolist():
+    successes = 0
+    for s in order[:tries]:
+        if successes >= starts:
+            break
         t0 = time.perf_counter()
         x = candidates[s]
         iterations, message = 0, ""
         for power in powers:
             problem.set_power(power)
-            sol = slsqp(problem, x, constraints, max_iterations)
+            sol = slsqp(problem, x, constraints, max_iterations, free)
             x = np.asarray(sol.x, dtype=float)
             iterations += int(sol.get("nit", 0))
             message = str(sol.get("message", ""))
-        feasible = problem.violation(x) <= 1e-6
+        if dense_free is not None and not dense_free(x):
+            back = retreat(problem, candidates[s], x, free or dense_free)
+            if back is not None and not dense_free(back):
+                back = retreat(problem, candidates[s], back, dense_free)
+            message += (
+                "; collided, pulled back towards the start" if back is not None else ("; collided")
+            )
+            if back is None:
+                results.append(
+                    StartResult(s, float("nan"), float("inf"), False, iterations,
+                                time.perf_counter() - t0, message)
+                )  # fmt: skip
+                continue
+            x = back
+        feasible = problem.violation(x) <= FEASIBLE
         f = problem.objective(x)
         log_cond = problem.log_condition_number(x)
         results.append(
@@ -105,8 +265,15 @@ def optimise_starts(
         # Starts are ranked by the figure the design is judged by: the condition number
         # itself for "cond" (the smooth bound is only the optimiser's means).
         rank = log_cond if problem.criterion == "cond" else f
+        successes += int(feasible)
         if feasible and rank < best_f:
             best_x, best_f = x, rank
+    if best_x is None and free is not None:
+        raise ConstraintError(
+            "no collision-free design found: every start collided on the dense grid"
+            + (f" ({collided} of the random candidates collided already)" if collided else "")
+            + "; narrow the motion (--span, --center) or move the obstacles"
+        )
     if best_x is None:
         raise ConstraintError(
             "no start of the optimiser met the limits; relax the limits (--margin, "
@@ -134,11 +301,13 @@ def enforce_dense_torque(
     constraints: list[Constraint],
     dt: float,
     iterations: int,
+    free: Callable[[np.ndarray], bool] | None = None,
 ) -> np.ndarray:
     """Re-polish with a tighter torque bound until the torque limits hold at every Δ.
 
     Torques are not band-limited, so the coarse torque grid of the problem may miss a peak: the
-    bound is lowered by the excess and SLSQP run again, up to four times.
+    bound is lowered by the excess and SLSQP run again, up to four times (with ``free``, a
+    collision check, its iterates count only when collision-free).
 
     Raises:
         ConstraintError: if the limits still fail between the constraint samples.
@@ -150,7 +319,7 @@ def enforce_dense_torque(
         if peak <= 1.0:
             return x
         problem.torque_rho *= 0.998 / peak
-        x = np.asarray(slsqp(problem, x, constraints, iterations).x, dtype=float)
+        x = np.asarray(slsqp(problem, x, constraints, iterations, free).x, dtype=float)
     peak = dense_torque_usage(problem, x, dt)
     if peak > 1.0:
         raise ConstraintError(
