@@ -2,9 +2,10 @@
 
 The import graph is built from the source (ast), not by importing: an edge a → b for every
 ``import dynid.b`` / ``from dynid.b import x`` / ``from . import b`` anywhere in module a,
-function bodies included, except under ``if TYPE_CHECKING:`` (never executed). ``from dynid.p
-import name`` points at the submodule ``dynid.p.name`` when there is one, else at the package
-``dynid.p`` (its ``__init__``).
+function bodies and ``if TYPE_CHECKING:`` blocks included: a type a module names is a dependency
+even where it is not imported at run time, and a cycle through one is a layering mistake.
+``from dynid.p import name`` points at the submodule ``dynid.p.name`` when there is one, else at
+the package ``dynid.p`` (its ``__init__``).
 """
 
 import ast
@@ -27,22 +28,11 @@ def _modules() -> dict[str, Path]:
     return {_module_name(p): p for p in SRC.rglob("*.py")}
 
 
-def _is_type_checking(node: ast.If) -> bool:
-    test = node.test
-    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
-    )
-
-
 def _imports(tree: ast.AST, module: str, is_package: bool, modules: set[str]) -> set[str]:
-    """The dynid modules that ``tree`` imports (outside TYPE_CHECKING blocks)."""
+    """The dynid modules that ``tree`` imports, anywhere in it."""
     found: set[str] = set()
 
     def visit(node: ast.AST) -> None:
-        if isinstance(node, ast.If) and _is_type_checking(node):
-            for child in node.orelse:
-                visit(child)
-            return
         if isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -101,14 +91,14 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
     return None
 
 
-def test_the_graph_sees_imports_inside_functions_and_skips_type_checking():
+def test_the_graph_sees_imports_inside_functions_and_under_type_checking():
     tree = ast.parse(
         "from typing import TYPE_CHECKING\n"
         "if TYPE_CHECKING:\n    from dynid.robot import Robot\n"
         "def f():\n    from dynid.identify import fit\n    import dynid.logs\n"
     )
     names = _imports(tree, "dynid.x", False, {"dynid.identify.fit", "dynid.logs", "dynid.robot"})
-    assert names == {"dynid.identify.fit", "dynid.logs"}
+    assert names == {"dynid.identify.fit", "dynid.logs", "dynid.robot"}
 
 
 def test_find_cycle_finds_a_planted_cycle():

@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from dynid.measurement import Measurement
     from dynid.parametrization import Parametrization, PointMassChain, StandardInertial
     from dynid.pipeline import identify_robot
-    from dynid.report import IdentificationReport
+    from dynid.report import IdentificationRefused, IdentificationReport
     from dynid.robot import Robot, load_robot
     from dynid.setpoints import FourierSetpoint, StepSetpoint, TrajectorySetpoint
 
@@ -42,6 +42,7 @@ _EXPORTS = {
     "DynidError": "dynid.exceptions",
     "FourierSetpoint": "dynid.setpoints",
     "IdentifiabilityWarning": "dynid.exceptions",
+    "IdentificationRefused": "dynid.report",
     "IdentificationReport": "dynid.report",
     "IdentificationResult": "dynid.identify.result",
     "Log": "dynid.logs",
@@ -66,6 +67,7 @@ __all__ = [
     "DynidError",
     "FourierSetpoint",
     "IdentifiabilityWarning",
+    "IdentificationRefused",
     "IdentificationReport",
     "IdentificationResult",
     "Log",

@@ -3,15 +3,11 @@
 Every error dynid raises on purpose derives from :class:`DynidError`. Errors caused by bad input
 also derive from :class:`ValueError`, so generic handlers still work, and carry what went wrong
 (file, column, row, joint) as attributes. The CLI turns any :class:`DynidError` into a one-line
-message and exit code 2.
+message and exit code 2. A refused model, which carries its report, is
+:class:`dynid.report.IdentificationRefused` (an :class:`IdentificationError`), beside the report.
 """
 
 from __future__ import annotations
-
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from dynid.report import IdentificationReport
 
 __all__ = [
     "ConstraintError",
@@ -20,7 +16,6 @@ __all__ = [
     "FilterConfigError",
     "IdentifiabilityWarning",
     "IdentificationError",
-    "IdentificationRefused",
     "InputError",
     "JointMismatchError",
     "LogFormatError",
@@ -97,22 +92,6 @@ class SimulationError(DynidError, RuntimeError):
 
 class IdentificationError(DynidError, RuntimeError):
     """An identification that could not produce an estimate."""
-
-
-class IdentificationRefused(IdentificationError):
-    """An identified model that was not written, with the report of what was found.
-
-    Raised after everything else was written (report, plots): the estimate exists but is refused
-    as an output, e.g. a non-physical OLS estimate for a URDF.
-
-    Args:
-        message: why, on one line, and what to do.
-        report: the identification report (``dynid.report.IdentificationReport``).
-    """
-
-    def __init__(self, message: str, *, report: IdentificationReport) -> None:
-        super().__init__(message)
-        self.report = report
 
 
 class VisualizationError(DynidError, RuntimeError):

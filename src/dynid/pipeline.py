@@ -30,12 +30,7 @@ from dynid._progress import Steps
 from dynid._threads import serial_blas
 from dynid.drive import SUFFIX
 from dynid.dynamics import inverse_dynamics
-from dynid.exceptions import (
-    IdentifiabilityWarning,
-    IdentificationRefused,
-    InputError,
-    ModelError,
-)
+from dynid.exceptions import IdentifiabilityWarning, InputError, ModelError
 from dynid.filters.base import DerivativeEstimator
 from dynid.identify import (
     LINEAR_METHODS,
@@ -50,7 +45,13 @@ from dynid.identify.fitting import fit
 from dynid.identify.samples import support, usable_segments
 from dynid.logs import Log, PreparedLogs, prepare_logs, read_log
 from dynid.parametrization import FRICTION_MODELS, StandardInertial
-from dynid.report import IdentificationReport, SelfCheck, TorqueFit, torque_fit
+from dynid.report import (
+    IdentificationRefused,
+    IdentificationReport,
+    SelfCheck,
+    TorqueFit,
+    torque_fit,
+)
 from dynid.robot import Robot, load_robot
 
 __all__ = ["ESTIMATORS", "FRICTION_MODELS", "PLOT_FILES", "identify_robot"]

@@ -38,11 +38,18 @@ import numpy as np
 
 from dynid._io import atomic_path
 from dynid._version import __version__
+from dynid.exceptions import IdentificationError
 from dynid.identify.fitting import WARN_REL_STD
 from dynid.identify.result import IdentificationResult
 from dynid.logs.quality import DataQuality
 
-__all__ = ["IdentificationReport", "SelfCheck", "TorqueFit", "torque_fit"]
+__all__ = [
+    "IdentificationRefused",
+    "IdentificationReport",
+    "SelfCheck",
+    "TorqueFit",
+    "torque_fit",
+]
 
 # Width of the parameter-expression column of the terminal table.
 _EXPR_WIDTH = 52
@@ -597,3 +604,21 @@ def _pct(x: float | None) -> str:
 def _fmt(x: float, spec: str) -> str:
     width = int(spec.split(".")[0])
     return f"{'inf':>{width}}" if not np.isfinite(x) else format(float(x), spec)
+
+
+class IdentificationRefused(IdentificationError):
+    """An identified model that was not written, with the report of what was found.
+
+    Raised after everything else was written (report, plots): the estimate exists but is refused
+    as an output, e.g. a model that predicts held-out torques worse than the input, or a
+    non-physical OLS estimate for a URDF. It lives here, beside the report it carries, so that
+    :mod:`dynid.exceptions` depends on nothing.
+
+    Args:
+        message: why, on one line, and what to do.
+        report: the identification report.
+    """
+
+    def __init__(self, message: str, *, report: IdentificationReport) -> None:
+        super().__init__(message)
+        self.report = report

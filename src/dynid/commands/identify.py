@@ -122,9 +122,9 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid identify``."""
-    from dynid.exceptions import IdentificationRefused
     from dynid.logs import parse_joint_map
     from dynid.pipeline import identify_robot
+    from dynid.report import IdentificationRefused
 
     try:
         report = identify_robot(

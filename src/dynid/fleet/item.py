@@ -179,8 +179,8 @@ def identify_item(item: FleetItem) -> ItemRecord:
     BLAS runs on one thread (as :func:`~dynid.pipeline.identify_robot` always does), so the
     result does not depend on the cores a worker happens to have.
     """
-    from dynid.exceptions import IdentificationRefused
     from dynid.pipeline import identify_robot
+    from dynid.report import IdentificationRefused
 
     t0, c0 = time.perf_counter(), time.process_time()
 

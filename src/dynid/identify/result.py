@@ -11,7 +11,7 @@ import numpy as np
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeEstimator
     from dynid.identify.base import BaseParameters
-    from dynid.identify.select import TermSelection
+    from dynid.identify.term_selection import TermSelection
     from dynid.parametrization import Parametrization
 
 __all__ = ["FilterSelection", "IdentificationResult"]
