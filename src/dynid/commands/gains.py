@@ -17,7 +17,7 @@ import json
 from collections.abc import Sequence
 from typing import Any
 
-from dynid.commands.options import add_lock_option, add_per_joint_option, lock_option, per_joint
+from dynid.commands.options import add_log_options, add_per_joint_option, lock_option, per_joint
 
 __all__ = [
     "DEFAULT_TERMS",
@@ -201,23 +201,8 @@ def register(subparsers: Any) -> None:
         help="joint (default: parameters shared by all joints, which ties their gains "
         "together) or per-joint (each joint on its own: only the payload scales it)",
     )
-    add_lock_option(p, "the logs lack")
-    p.add_argument(
-        "--joint-map",
-        action="append",
-        default=[],
-        metavar="LOG_NAME=URDF_NAME",
-        help="rename a log joint to the URDF's name (repeatable, or comma-separated)",
-    )
-    p.add_argument("--topic", default="/joint_states", help="ROS bags: the JointState topic")
+    add_log_options(p)
     add_effort_option(p, default="current")
-    p.add_argument(
-        "--max-gap",
-        type=float,
-        default=None,
-        metavar="PERIODS",
-        help="steps longer than this many sampling periods split a log (default: from the motion)",
-    )
     p.set_defaults(func=run)
 
 

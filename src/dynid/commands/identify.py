@@ -12,7 +12,7 @@ import argparse
 from typing import Any
 
 from dynid.commands.gains import add_drive_gain_options, drive_gain_values
-from dynid.commands.options import add_lock_option, lock_option
+from dynid.commands.options import add_log_options, lock_option
 
 __all__ = ["register", "run"]
 
@@ -82,29 +82,8 @@ def register(subparsers: Any) -> None:
         help="consistent (default: every body a physical rigid body), or unconstrained ordinary "
         "/ weighted least squares of the base parameters",
     )
-    add_lock_option(p, "the logs lack (e.g. a gripper finger)")
+    add_log_options(p)
     add_drive_gain_options(p)
-    p.add_argument(
-        "--joint-map",
-        action="append",
-        default=[],
-        metavar="LOG_NAME=URDF_NAME",
-        help="rename a log joint to the URDF's name (repeatable, or comma-separated)",
-    )
-    p.add_argument(
-        "--topic",
-        default="/joint_states",
-        help="ROS bags: the sensor_msgs/JointState topic (default /joint_states)",
-    )
-    p.add_argument(
-        "--max-gap",
-        type=float,
-        default=None,
-        metavar="PERIODS",
-        help="steps longer than this many sampling periods split a log (default: decided from "
-        "the motion: steps it can be interpolated across are bridged, see the report's data "
-        "quality)",
-    )
     p.add_argument(
         "--force",
         action="store_true",

@@ -18,6 +18,7 @@ from dynid.exceptions import InputError, JointMismatchError
 
 __all__ = [
     "add_lock_option",
+    "add_log_options",
     "add_per_joint_option",
     "joint_value",
     "lock_option",
@@ -177,6 +178,44 @@ def add_lock_option(
         default=[],
         metavar="JOINT=VALUE",
         help=f"remove a joint {what}, locked at VALUE [rad or m] (repeatable, or comma-separated)",
+    )
+
+
+def add_log_options(
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup,
+    what: str = "the logs lack (e.g. a gripper finger)",
+) -> None:
+    """How logs are read onto the robot, the same in every command that reads them.
+
+    ``--lock`` (:func:`add_lock_option`), ``--joint-map LOG_NAME=URDF_NAME``, ``--topic`` (ROS
+    bags) and ``--max-gap PERIODS``, for :func:`dynid.logs.read_log` and
+    :func:`dynid.logs.prepare_logs`.
+
+    Args:
+        parser: the (sub)command's parser or argument group.
+        what: which joints ``--lock`` removes, for the help text.
+    """
+    add_lock_option(parser, what)
+    parser.add_argument(
+        "--joint-map",
+        action="append",
+        default=[],
+        metavar="LOG_NAME=URDF_NAME",
+        help="rename a log joint to the URDF's name (repeatable, or comma-separated)",
+    )
+    parser.add_argument(
+        "--topic",
+        default="/joint_states",
+        help="ROS bags: the sensor_msgs/JointState topic (default /joint_states)",
+    )
+    parser.add_argument(
+        "--max-gap",
+        type=float,
+        default=None,
+        metavar="PERIODS",
+        help="steps longer than this many sampling periods split a log (default: decided from "
+        "the motion: steps it can be interpolated across are bridged, see the report's data "
+        "quality)",
     )
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from dynid.commands.options import add_lock_option, lock_option
+from dynid.commands.options import add_log_options, lock_option
 
 __all__ = ["register", "run"]
 
@@ -70,27 +70,7 @@ def register(subparsers: Any) -> None:
         help="name of the payload's link in the written URDF (its joint: NAME_joint; default "
         "payload)",
     )
-    add_lock_option(p, "the logs lack (e.g. a gripper finger)")
-    p.add_argument(
-        "--joint-map",
-        action="append",
-        default=[],
-        metavar="LOG_NAME=URDF_NAME",
-        help="rename a log joint to the URDF's name (repeatable, or comma-separated)",
-    )
-    p.add_argument(
-        "--topic",
-        default="/joint_states",
-        help="ROS bags: the sensor_msgs/JointState topic (default /joint_states)",
-    )
-    p.add_argument(
-        "--max-gap",
-        type=float,
-        default=None,
-        metavar="PERIODS",
-        help="steps longer than this many sampling periods split a log (default: decided from "
-        "the motion)",
-    )
+    add_log_options(p)
     p.set_defaults(func=run)
 
 
