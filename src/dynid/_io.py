@@ -1,4 +1,4 @@
-"""Small file helpers shared by every writer: atomic writes and input protection."""
+"""Small file helpers shared by every writer: atomic writes, input protection, numbers as text."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from pathlib import Path
 
 from dynid.exceptions import InputError
 
-__all__ = ["atomic_path", "check_not_input"]
+__all__ = ["atomic_path", "check_not_input", "number_text"]
 
 
 @contextlib.contextmanager
@@ -67,3 +67,15 @@ def check_not_input(out: str | os.PathLike[str], inputs: Sequence[str | os.PathL
                 f"{out}: output would overwrite the input {item}; choose another output path",
                 file=str(out),
             )
+
+
+def number_text(x: float) -> str:
+    """A number as model files write it: the shortest text that reads back the same float.
+
+    ``repr`` without a trailing ``.0``; zero (of either sign) is ``"0"``.
+    """
+    x = float(x)
+    if x == 0:
+        return "0"
+    s = repr(x)
+    return s[:-2] if s.endswith(".0") else s

@@ -178,6 +178,11 @@ class MjcfDocument:
     _keep: list[etree._Element] = field(default_factory=list, repr=False)
     _defaults: _Defaults | None = field(default=None, repr=False)
     _index: dict[int, int] = field(default_factory=dict, repr=False)
+
+    def encode(self, text: str) -> bytes:
+        """``text`` as bytes in this file's encoding, with its byte-order mark if it had one."""
+        return (b"\xef\xbb\xbf" if self.bom else b"") + text.encode(self.encoding)
+
     _uneditable: str | None = field(default=None, repr=False)
 
     def original(self, element: etree._Element) -> etree._Element | None:

@@ -45,7 +45,7 @@ from typing import TYPE_CHECKING, Literal, Union
 
 import numpy as np
 
-from dynid._io import atomic_path, check_not_input
+from dynid._io import atomic_path, check_not_input, number_text
 from dynid.exceptions import InputError, ModelError
 from dynid.mjcf_reader import MjcfDocument, build_mjcf_model, number, parse_mjcf, read_mjcf
 from dynid.robot import Robot, robot_from_model
@@ -89,16 +89,8 @@ Edit = tuple[int, int, str]  # replace text[a:b] by s
 _ATTR = re.compile(r"""(\s+)([^\s=/>]+)(\s*=\s*)("([^"]*)"|'([^']*)')""")
 
 
-def _num(x: float) -> str:
-    x = float(x)
-    if x == 0:
-        return "0"
-    s = repr(x)
-    return s[:-2] if s.endswith(".0") else s
-
-
 def _nums(values: Sequence[float]) -> str:
-    return " ".join(_num(v) for v in values)
+    return " ".join(number_text(v) for v in values)
 
 
 def _edit_tag(
@@ -181,10 +173,6 @@ class _Editor:
         for a, b, new in sorted(edits, key=lambda e: (e[0], e[1]), reverse=True):
             text = text[:a] + new + text[b:]
         return text
-
-
-def _encode(text: str, doc: MjcfDocument) -> bytes:
-    return (b"\xef\xbb\xbf" if doc.bom else b"") + text.encode(doc.encoding)
 
 
 # --------------------------------------------------------------------------------------------
@@ -577,7 +565,7 @@ def _render(
                     file=source,
                 )
         values = {
-            "mass": _num(mass),
+            "mass": number_text(mass),
             "pos": _nums(com),
             "fullinertia": _nums(_full_inertia(inertia)),
         }
@@ -615,7 +603,7 @@ def _render(
             v = full.joints[full.getJointId(name)].idx_v
             if abs(effective[attr][v] - value) <= 1e-12 * max(1.0, abs(value)):
                 continue
-            per_joint.setdefault(name, {})[attr] = _num(value)
+            per_joint.setdefault(name, {})[attr] = number_text(value)
     for name, values in per_joint.items():
         edits.append(editor.set_attrs(original(joints[name].element, f"joint {name}"), values))
     edits.extend(_rebase_edits(doc, out_dir, editor))
@@ -636,7 +624,7 @@ def _verify(
 ) -> pinocchio.Model:
     """Read the new text with Pinocchio: it must hold exactly the identified values."""
     source = str(doc.path)
-    new = parse_mjcf(_encode(text, doc), out_dir / doc.path.name)
+    new = parse_mjcf(doc.encode(text), out_dir / doc.path.name)
     model = _reduced(build_mjcf_model(new), lock)
     got = body_parameters(model)
     scale = np.maximum(np.max(np.abs(params[~skip]), axis=1, initial=1.0), 1.0)
@@ -792,6 +780,6 @@ def write_identified_mjcf(
     out_dir = out_path.parent if str(out_path.parent) else Path(".")
     text, model = _render(doc, robot, body_params, joint_values, out_dir, welded)
     with atomic_path(out_path) as tmp:
-        tmp.write_bytes(_encode(text, doc))
+        tmp.write_bytes(doc.encode(text))
         _check_with_mujoco(tmp, path, out_path, model, robot.locked, robot.joint_names)
     return out_path

@@ -121,6 +121,10 @@ class UrdfDocument:
     links: dict[str, etree._Element]
     joints: dict[str, etree._Element]
 
+    def encode(self, text: str) -> bytes:
+        """``text`` as bytes in this file's encoding, with its byte-order mark if it had one."""
+        return (b"\xef\xbb\xbf" if self.bom else b"") + text.encode(self.encoding)
+
 
 def read_urdf(path: str | os.PathLike[str]) -> UrdfDocument:
     """Read a URDF file with lxml and locate its elements in the text.

@@ -45,7 +45,7 @@ from typing import TYPE_CHECKING, Literal, Union
 
 import numpy as np
 
-from dynid._io import atomic_path, check_not_input
+from dynid._io import atomic_path, check_not_input, number_text
 from dynid.exceptions import InputError, ModelError
 from dynid.robot import Robot, robot_from_model
 from dynid.urdf_reader import (
@@ -93,14 +93,6 @@ def body_parameters(model: pinocchio.Model) -> np.ndarray:
 _ATTR = re.compile(r"""\s([^\s=/>]+)(\s*=\s*)("([^"]*)"|'([^']*)')""")
 
 
-def _num(x: float) -> str:
-    x = float(x)
-    if x == 0:
-        return "0"
-    s = repr(x)
-    return s[:-2] if s.endswith(".0") else s
-
-
 def _tokens(old: str | None, new: Sequence[float], tol: float = 0.0) -> str:
     """New attribute value; old numbers within ``tol`` of the new ones keep their spelling.
 
@@ -114,7 +106,7 @@ def _tokens(old: str | None, new: Sequence[float], tol: float = 0.0) -> str:
             same = i < len(parts) and abs(float(parts[i]) - float(value)) <= tol
         except ValueError:
             same = False
-        out.append(parts[i] if same else _num(value))
+        out.append(parts[i] if same else number_text(value))
     if old is not None and out == parts:
         return old
     return " ".join(out)
@@ -523,10 +515,6 @@ class _Editor:
         return text
 
 
-def _encode(text: str, urdf: UrdfDocument) -> bytes:
-    return (b"\xef\xbb\xbf" if urdf.bom else b"") + text.encode(urdf.encoding)
-
-
 def _verify(
     text: str,
     urdf: UrdfDocument,
@@ -541,7 +529,7 @@ def _verify(
 
     source = str(urdf.path)
     try:
-        etree.fromstring(_encode(text, urdf), etree.XMLParser(resolve_entities=False))
+        etree.fromstring(urdf.encode(text), etree.XMLParser(resolve_entities=False))
     except etree.XMLSyntaxError as err:  # pragma: no cover - a dynid bug, not a user error
         raise ModelError(f"{source}: the edited URDF is not well-formed ({err})") from err
     model = build(text)
@@ -611,5 +599,5 @@ def write_identified_urdf(
     text, urdf = _render(urdf_in, robot, body_params, friction, fixed_links, allow_nonphysical)
     out_path = Path(out)
     with atomic_path(out_path) as tmp:
-        tmp.write_bytes(_encode(text, urdf))
+        tmp.write_bytes(urdf.encode(text))
     return out_path

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from dynid._io import atomic_path, check_not_input
+from dynid._io import atomic_path, check_not_input, number_text
 from dynid.exceptions import InputError, ModelError
 from dynid.urdf_reader import UrdfDocument, read_urdf
 
@@ -63,14 +63,6 @@ class PayloadInertia(Protocol):
     def inertia(self) -> ArrayLike:
         """Inertia about the centre of mass in the link's axes (3, 3) [kg·m²]."""
         ...
-
-
-def _num(x: float) -> str:
-    x = float(x)
-    if x == 0:
-        return "0"
-    s = repr(x)
-    return s[:-2] if s.endswith(".0") else s
 
 
 def _checked(payload: PayloadInertia) -> tuple[float, np.ndarray, np.ndarray]:
@@ -123,14 +115,14 @@ def _snippet(
         if deeper.startswith(indent) and len(deeper) > len(indent):
             unit = deeper[len(indent) :]
     a, b, d = indent + unit, indent + 2 * unit, indent
-    inertia = " ".join(f'{k}="{_num(i[r, col])}"' for k, r, col in _CELLS)
-    xyz = " ".join(_num(v) for v in c)
+    inertia = " ".join(f'{k}="{number_text(i[r, col])}"' for k, r, col in _CELLS)
+    xyz = " ".join(number_text(v) for v in c)
     lines = [
         f"{d}<!-- payload identified by dynid -->",
         f'{d}<link name="{name}">',
         f"{a}<inertial>",
         f'{b}<origin xyz="{xyz}" rpy="0 0 0"/>',
-        f'{b}<mass value="{_num(m)}"/>',
+        f'{b}<mass value="{number_text(m)}"/>',
         f"{b}<inertia {inertia}/>",
         f"{a}</inertial>",
         f"{d}</link>",
@@ -204,7 +196,7 @@ def _render(
     at, snippet = _snippet(urdf, link, name, joint, m, c, inertia)
     text = urdf.text[:at] + snippet + urdf.text[at:]
     try:
-        etree.fromstring(_encode(text, urdf), etree.XMLParser(resolve_entities=False))
+        etree.fromstring(urdf.encode(text), etree.XMLParser(resolve_entities=False))
     except etree.XMLSyntaxError as err:  # pragma: no cover - a dynid bug
         raise ModelError(f"{source}: the edited URDF is not well-formed ({err})") from err
 
@@ -249,10 +241,6 @@ def _verify(
         )
 
 
-def _encode(text: str, urdf: UrdfDocument) -> bytes:
-    return (b"\xef\xbb\xbf" if urdf.bom else b"") + text.encode(urdf.encoding)
-
-
 def write_payload_urdf(
     urdf_in: str | os.PathLike[str],
     out: str | os.PathLike[str],
@@ -285,5 +273,5 @@ def write_payload_urdf(
     text, urdf = _render(urdf_in, link, payload, name)
     out_path = Path(out)
     with atomic_path(out_path) as tmp:
-        tmp.write_bytes(_encode(text, urdf))
+        tmp.write_bytes(urdf.encode(text))
     return out_path
