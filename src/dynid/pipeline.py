@@ -43,7 +43,7 @@ from dynid.identify import (
 )
 from dynid.identify.fitting import fit
 from dynid.identify.samples import support, usable_segments
-from dynid.logs import Log, PreparedLogs, prepare_logs, read_log
+from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_logs
 from dynid.parametrization import FRICTION_MODELS, StandardInertial
 from dynid.report import (
     IdentificationRefused,
@@ -70,7 +70,6 @@ POOR_FIT = 0.2
 #: is held out of a second fit with the chosen filter, and the self-check scores that fit there.
 HOLD_OUT_SHARE = 0.2
 
-LogItem = str | os.PathLike[str] | Log
 #: Time [s], measured and predicted torques [N·m] of a data set, for the torque-fit plot.
 Plotted = tuple[np.ndarray, np.ndarray, np.ndarray]
 
@@ -96,10 +95,10 @@ class _Files:
         report: str | os.PathLike[str] | None,
         plots: str | os.PathLike[str] | None,
     ) -> _Files:
-        train = _items(logs)
+        train = log_items(logs)
         if not train:
             raise InputError("no training logs given")
-        held = _items(validate)
+        held = log_items(validate)
         inputs = tuple(os.fspath(i) for i in (*train, *held) if not isinstance(i, Log))
         files = cls(
             train=train,
@@ -135,22 +134,6 @@ class _Files:
                     f"{target}: directory {parent} does not exist; create it first",
                     file=str(target),
                 )
-
-
-def _items(value: LogItem | Sequence[LogItem]) -> tuple[LogItem, ...]:
-    if isinstance(value, (str, os.PathLike, Log)):
-        return (value,)
-    out = tuple(value)
-    for item in out:
-        if not isinstance(item, (str, os.PathLike, Log)):
-            raise InputError(f"a log must be a file path or a dynid Log, not {type(item).__name__}")
-    return out
-
-
-def _source(item: LogItem) -> str:
-    if isinstance(item, Log):
-        return item.source or "log"
-    return os.fspath(item)
 
 
 @dataclass(frozen=True)
@@ -362,8 +345,8 @@ def identify_robot(
 def _read(item: LogItem, topic: str | None, steps: Steps, effort: str = "torque") -> Log:
     if isinstance(item, Log):
         return item
-    with steps.step(f"reading {_source(item)}"):
-        return read_log(item, topic=topic, effort=effort)  # type: ignore[arg-type]
+    with steps.step(f"reading {log_source(item)}"):
+        return as_log(item, topic=topic, effort=effort)  # type: ignore[arg-type]
 
 
 def _identify(
@@ -410,7 +393,7 @@ def _validate(
     joints = tuple(robot.joint_names)
     with steps.step("predicting the training torques"):
         train_series = series(robot, result, list(train))
-    training = train_series.torque_fit("training", [_source(i) for i in files.train], joints)
+    training = train_series.torque_fit("training", [log_source(i) for i in files.train], joints)
     plotted = {"training": train_series.plotted}
     validation: list[TorqueFit] = []
     total = None
@@ -423,9 +406,9 @@ def _validate(
                 part = series(robot, result, list(prepared))
                 held_notes.extend(part.notes)
                 parts.append(part)
-                validation.append(part.torque_fit("validation", [_source(item)], joints))
+                validation.append(part.torque_fit("validation", [log_source(item)], joints))
             pooled = _Series.pooled(parts)
-            total = pooled.torque_fit("validation", [_source(i) for i in files.validate], joints)
+            total = pooled.torque_fit("validation", [log_source(i) for i in files.validate], joints)
             plotted["validation"] = pooled.plotted
     caveats = list(result.warnings)
     notes = [*train.notes, *result.notes, *train_series.notes, *held_notes]
@@ -435,7 +418,7 @@ def _validate(
         urdf=None if robot.urdf_path is None else str(robot.urdf_path),
         joint_names=joints,
         locked=dict(robot.locked),
-        logs=tuple(_source(i) for i in files.train),
+        logs=tuple(log_source(i) for i in files.train),
         training=training,
         validation=tuple(validation),
         validation_total=total,

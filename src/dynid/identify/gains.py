@@ -73,7 +73,7 @@ from dynid.identify.regressor import joint_torque_regressor
 from dynid.identify.samples import Samples, auto_stride, filter_logs, usable_segments
 from dynid.identify.structure import LinearStructure
 from dynid.logs.base import Log
-from dynid.logs.io import read_log
+from dynid.logs.io import LogItem, as_log
 from dynid.logs.prepare import PreparedLogs, prepare_logs
 from dynid.parametrization import StandardInertial
 
@@ -107,7 +107,6 @@ PAYLOAD_PARAMETERS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", 
 #: motions) is structurally dependent on them.
 _DEPENDENT = 1e-7
 
-LogItem = str | os.PathLike[str] | Log
 Solve = Literal["joint", "per_joint"]
 Status = Literal["ok", "poor", "undetermined"]
 
@@ -327,14 +326,6 @@ def _terms(robot: Robot, terms: JointTerms | Sequence[str] | None) -> JointTerms
     return JointTerms.uniform(robot.joint_names, DEFAULT_TERMS if terms is None else terms)
 
 
-def _read(item: LogItem, topic: str | None, effort: str) -> Log:
-    if isinstance(item, Log):
-        return item
-    if not isinstance(item, (str, os.PathLike)):
-        raise InputError(f"a log must be a file path or a dynid Log, not {type(item).__name__}")
-    return read_log(item, topic=topic, effort=effort)  # type: ignore[arg-type]
-
-
 def _signal_logs(logs: Sequence[Log], group: str) -> tuple[list[Log], str]:
     """Each log with its current (else its torque) as the ``tau`` the pipeline filters."""
     if not logs:
@@ -438,7 +429,7 @@ def _prepare(
     options: Mapping[str, object],
 ) -> tuple[PreparedLogs, str]:
     logs = [items] if isinstance(items, (str, os.PathLike, Log)) else list(items)
-    raw = [_read(item, topic, effort) for item in logs]
+    raw = [as_log(item, topic=topic, effort=effort) for item in logs]  # type: ignore[arg-type]
     signal_logs, signal = _signal_logs(raw, group)
     return prepare_logs(signal_logs, robot, **options), signal  # type: ignore[arg-type]
 

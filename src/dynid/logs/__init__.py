@@ -10,7 +10,15 @@ each log's :class:`DataQuality`. Logs of motor currents become torques with driv
 
 from dynid.logs.base import Log
 from dynid.logs.drive_gains import apply_drive_gains, motor_gains
-from dynid.logs.io import detect_format, read_log, write_log
+from dynid.logs.io import (
+    LogItem,
+    as_log,
+    detect_format,
+    log_items,
+    log_source,
+    read_log,
+    write_log,
+)
 from dynid.logs.joints import match_joints, parse_joint_map, parse_lock
 from dynid.logs.prepare import PreparedLogs, prepare_logs
 from dynid.logs.quality import DataQuality, find_stale, quantization_step
@@ -28,12 +36,16 @@ __all__ = [
     "DataQuality",
     "GapThreshold",
     "Log",
+    "LogItem",
     "PreparedLogs",
     "TimingRepair",
     "apply_drive_gains",
+    "as_log",
     "detect_format",
     "find_stale",
     "gap_threshold",
+    "log_items",
+    "log_source",
     "match_joints",
     "motion_bandwidth",
     "motor_gains",

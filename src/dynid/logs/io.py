@@ -13,10 +13,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Literal
 
-from dynid.exceptions import LogFormatError
+from dynid.exceptions import InputError, LogFormatError
 from dynid.logs.base import Log
 
-__all__ = ["detect_format", "read_log", "write_log"]
+__all__ = ["LogItem", "as_log", "detect_format", "log_items", "log_source", "read_log", "write_log"]
+
+#: What the library's entry points take as a log: a file (or ROS 2 bag directory), or a Log.
+LogItem = str | os.PathLike[str] | Log
 
 _MAGIC = (
     (b"PK\x03\x04", "npz"),
@@ -135,3 +138,33 @@ def write_log(log: Log, path: str | os.PathLike[str]) -> Path:
     raise LogFormatError(
         f"{path}: unknown log format {suffix!r}; use .csv, .npz, .bag or .mcap", file=str(path)
     )
+
+
+def log_items(value: LogItem | Sequence[LogItem]) -> tuple[LogItem, ...]:
+    """One log or a sequence of them, as a tuple; anything else is an :class:`InputError`."""
+    if isinstance(value, (str, os.PathLike, Log)):
+        return (value,)
+    out = tuple(value)
+    for item in out:
+        if not isinstance(item, (str, os.PathLike, Log)):
+            raise InputError(f"a log must be a file path or a dynid Log, not {type(item).__name__}")
+    return out
+
+
+def log_source(item: LogItem) -> str:
+    """The name a log goes by in messages and reports: its path, or the Log's source."""
+    return (item.source or "log") if isinstance(item, Log) else os.fspath(item)
+
+
+def as_log(
+    item: LogItem,
+    *,
+    topic: str | None = "/joint_states",
+    effort: Literal["torque", "current"] = "torque",
+) -> Log:
+    """``item`` itself if it is a Log, else the log :func:`read_log` reads from it."""
+    if isinstance(item, Log):
+        return item
+    if not isinstance(item, (str, os.PathLike)):
+        raise InputError(f"a log must be a file path or a dynid Log, not {type(item).__name__}")
+    return read_log(item, topic=topic, effort=effort)

@@ -49,7 +49,7 @@ from dynid.identify.reduced import ReducedData
 from dynid.identify.regressor import joint_torque_regressor
 from dynid.identify.result import FilterSelection
 from dynid.identify.samples import Samples, auto_stride, filter_logs, usable_segments
-from dynid.logs import Log, PreparedLogs, prepare_logs, read_log
+from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_logs
 from dynid.parametrization import StandardInertial
 from dynid.payload.frame import PayloadFrame, payload_frame, rigid_body
 from dynid.payload.known import KnownRobot, known_robot
@@ -75,8 +75,6 @@ PRIOR_RADIUS = 0.05
 PRIOR_SIZE = 0.1
 #: Samples per regressor chunk.
 CHUNK = 4096
-
-LogItem = str | os.PathLike[str] | Log
 
 
 @dataclass(frozen=True)
@@ -115,24 +113,6 @@ class _Along:
         """The known robot's torque (K, n) [N·m]; ``payload`` loads its load-dependent terms."""
         load = self.rigid if payload is None else self.rigid + self.y @ payload
         return self.rigid + known.joint_torque(self.samples.dq, self.samples.ddq, load=load)
-
-
-def _items(value: LogItem | Sequence[LogItem]) -> tuple[LogItem, ...]:
-    if isinstance(value, (str, os.PathLike, Log)):
-        return (value,)
-    out = tuple(value)
-    for item in out:
-        if not isinstance(item, (str, os.PathLike, Log)):
-            raise InputError(f"a log must be a file path or a dynid Log, not {type(item).__name__}")
-    return out
-
-
-def _source(item: LogItem) -> str:
-    return (item.source or "log") if isinstance(item, Log) else os.fspath(item)
-
-
-def _read(item: LogItem, topic: str | None) -> Log:
-    return item if isinstance(item, Log) else read_log(item, topic=topic)
 
 
 def _samples(
@@ -345,7 +325,7 @@ def identify_payload(
             to determine its mass and centre of mass (:class:`~dynid.exceptions.SignalError`).
     """
     t0 = time.perf_counter()
-    train_items, held_items = _items(logs), _items(validate)
+    train_items, held_items = log_items(logs), log_items(validate)
     if not train_items:
         raise InputError("no training logs given")
     if isinstance(robot, Robot):
@@ -357,9 +337,10 @@ def identify_payload(
     frame = payload_frame(model_robot, link)
     known = known_robot(model_robot, robot_report)
     prepare = {"joint_map": joint_map, "lock": model_robot.locked, "max_gap": max_gap}
-    train = prepare_logs([_read(i, topic) for i in train_items], model_robot, **prepare)
+    train = prepare_logs([as_log(i, topic=topic) for i in train_items], model_robot, **prepare)
     held: list[PreparedLogs] = [
-        prepare_logs([_read(i, topic)], model_robot, dt=train.dt, **prepare) for i in held_items
+        prepare_logs([as_log(i, topic=topic)], model_robot, dt=train.dt, **prepare)
+        for i in held_items
     ]
     segments = [s.select(model_robot.joint_names) for s in train]
     est = resolve_filter(filter, train.dt)
@@ -374,7 +355,7 @@ def identify_payload(
     along = _Along.of(model_robot, known, frame, samples, truth)
     tau_robot = along.robot_torque(known)
     data = ReducedData.from_arrays(along.y, samples.tau - tau_robot)
-    sources = [_source(i) for i in train_items]
+    sources = [log_source(i) for i in train_items]
     found = _estimate(data, frame, sources)
     if known.terms.needs_load:
         # The load of load-dependent friction is the rigid-body torque with the payload.
@@ -394,7 +375,7 @@ def identify_payload(
             held_samples, held_truth, held_notes = _samples(segs, est, None)
             notes.extend(held_notes)
             parts.append(_Along.of(model_robot, known, frame, held_samples, held_truth))
-        sources_held = [_source(i) for i in held_items]
+        sources_held = [log_source(i) for i in held_items]
         validation = _fit("validation", sources_held, joints, _pool(parts), known, pi)
     notes = [*train.notes, *(n for h in held for n in h.notes), *notes]
     return PayloadResult(
@@ -418,7 +399,7 @@ def identify_payload(
         known=known,
         urdf=None if model_robot.urdf_path is None else str(model_robot.urdf_path),
         logs=tuple(sources),
-        validate=tuple(_source(i) for i in held_items),
+        validate=tuple(log_source(i) for i in held_items),
         warnings=(*known.warnings, *_warnings(found, inertia, frame)),
         notes=tuple(dict.fromkeys(notes)),
         seconds=time.perf_counter() - t0,
