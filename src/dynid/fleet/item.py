@@ -206,21 +206,14 @@ def identify_item(item: FleetItem) -> ItemRecord:
 
         if not isinstance(err, DynidError):
             message = f"{type(err).__name__}: {message}"
-        return ItemRecord(
-            key=item.key,
-            robot=item.robot,
-            date=item.date_text,
-            log=item.log,
-            status="error",
-            error=message,
-            seconds=seconds,
-            cpu_seconds=cpu,
-        )
+        return error_record(item, message, seconds=seconds, cpu_seconds=cpu)
     return _from_report(item, report, "ok", "", spent())
 
 
-def error_record(item: FleetItem, message: str) -> ItemRecord:
-    """An error record for an item whose worker failed outside :func:`identify_item`."""
+def error_record(
+    item: FleetItem, message: str, *, seconds: float = 0.0, cpu_seconds: float = 0.0
+) -> ItemRecord:
+    """The error record of an item (its worker's time, where it was measured)."""
     return ItemRecord(
         key=item.key,
         robot=item.robot,
@@ -228,6 +221,8 @@ def error_record(item: FleetItem, message: str) -> ItemRecord:
         log=item.log,
         status="error",
         error=message,
+        seconds=seconds,
+        cpu_seconds=cpu_seconds,
     )
 
 
