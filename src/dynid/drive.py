@@ -39,6 +39,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from dynid._drive_terms import LOAD_TERMS, TERMS
 from dynid.dynamics import COULOMB_EPS, coulomb_sign
 from dynid.exceptions import InputError
 
@@ -52,19 +53,6 @@ __all__ = [
     "terms_from_flags",
 ]
 
-#: Every joint term, in column order.
-TERMS = (
-    "armature",
-    "viscous",
-    "coulomb",
-    "offset",
-    "coulomb_dir",
-    "stribeck",
-    "load_motoring",
-    "load_braking",
-)
-#: The terms whose column needs the rigid-body torque of a reference model.
-LOAD_TERMS = ("load_motoring", "load_braking")
 #: Parameter suffix of each term (``"<joint>.<suffix>"``).
 SUFFIX = {
     "armature": "armature",

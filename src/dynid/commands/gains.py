@@ -17,6 +17,7 @@ import json
 from collections.abc import Sequence
 from typing import Any
 
+from dynid._drive_terms import DRIVE_GAIN_TERMS, LOAD_TERMS, TERMS
 from dynid.commands.options import add_log_options, add_per_joint_option, lock_option, per_joint
 
 __all__ = [
@@ -29,16 +30,10 @@ __all__ = [
 ]
 
 #: Joint terms ``--terms`` accepts (the load-dependent ones need a reference model).
-_TERMS = (
-    "armature",
-    "viscous",
-    "coulomb",
-    "offset",
-    "coulomb_dir",
-    "stribeck",
-)
-#: ``dynid.identify.gains.DEFAULT_TERMS``, spelled out: ``--help`` must not import numpy.
-DEFAULT_TERMS = ("viscous", "coulomb", "offset")
+_TERMS = tuple(t for t in TERMS if t not in LOAD_TERMS)
+#: ``dynid.identify.gains.DEFAULT_TERMS``, from a module without numpy (``--help`` must not
+#: import it).
+DEFAULT_TERMS = DRIVE_GAIN_TERMS
 
 
 def add_drive_gain_options(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:

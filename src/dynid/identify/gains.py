@@ -52,7 +52,6 @@ deviation says (seen in simulation: 20 % on such a wrist).
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Literal
@@ -61,6 +60,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
+from dynid._drive_terms import DRIVE_GAIN_TERMS
 from dynid._threads import serial_blas
 from dynid.drive import JointTerms
 from dynid.exceptions import IdentificationError, InputError, LogFormatError, ModelError
@@ -73,7 +73,7 @@ from dynid.identify.regressor import joint_torque_regressor
 from dynid.identify.samples import Samples, auto_stride, filter_logs, usable_segments
 from dynid.identify.structure import LinearStructure
 from dynid.logs.base import Log
-from dynid.logs.io import LogItem, as_log
+from dynid.logs.io import LogItem, as_log, log_items
 from dynid.logs.prepare import PreparedLogs, prepare_logs
 from dynid.parametrization import StandardInertial
 
@@ -94,7 +94,7 @@ __all__ = [
 ]
 
 #: Joint terms of every joint by default: real currents carry friction and an offset.
-DEFAULT_TERMS = ("viscous", "coulomb", "offset")
+DEFAULT_TERMS = DRIVE_GAIN_TERMS
 #: Relative standard deviation above which a gain is reported as poorly determined.
 POOR = 0.02
 #: ... and above which it is reported as not determined at all.
@@ -428,8 +428,7 @@ def _prepare(
     effort: str,
     options: Mapping[str, object],
 ) -> tuple[PreparedLogs, str]:
-    logs = [items] if isinstance(items, (str, os.PathLike, Log)) else list(items)
-    raw = [as_log(item, topic=topic, effort=effort) for item in logs]  # type: ignore[arg-type]
+    raw = [as_log(item, topic=topic, effort=effort) for item in log_items(items)]  # type: ignore[arg-type]
     signal_logs, signal = _signal_logs(raw, group)
     return prepare_logs(signal_logs, robot, **options), signal  # type: ignore[arg-type]
 
