@@ -49,7 +49,7 @@ from dynid._io import atomic_path, check_not_input, number_text
 from dynid.exceptions import InputError, ModelError
 from dynid.mjcf_reader import MjcfDocument, build_mjcf_model, number, parse_mjcf, read_mjcf
 from dynid.robot import Robot, robot_from_model
-from dynid.urdf_writer import body_parameters
+from dynid.urdf_writer import body_parameters, body_table
 
 if TYPE_CHECKING:
     import pinocchio
@@ -177,25 +177,6 @@ class _Editor:
 
 # --------------------------------------------------------------------------------------------
 # Inputs.
-
-
-def _body_table(body_params: ArrayLike, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
-    """(params (n, 10), rows to skip (all NaN))."""
-    nb = len(names)
-    params = np.asarray(body_params, dtype=float)
-    if params.shape == (10 * nb,):
-        params = params.reshape(nb, 10)
-    if params.shape != (nb, 10):
-        raise InputError(
-            f"body_params must have shape ({nb}, 10) (one row per body, in the order of "
-            f"Inertia.toDynamicParameters()), not {params.shape}"
-        )
-    skip = np.all(np.isnan(params), axis=1)
-    bad = ~skip & ~np.all(np.isfinite(params), axis=1)
-    if np.any(bad):
-        row = int(np.flatnonzero(bad)[0])
-        raise InputError(f"body_params row {row} ({names[row]}) has NaN or Inf values", row=row)
-    return params, skip
 
 
 def _joint_table(
@@ -469,7 +450,7 @@ def _render(
         raise InputError(f"welded must be 'merge' or 'keep', not {welded!r}")
     lock = dict(robot.locked)
     names = tuple(robot.joint_names)
-    params, skip = _body_table(body_params, names)
+    params, skip = body_table(body_params, names)
     tables = {attr: _joint_table(v, names, attr) for attr, v in joint_values.items()}
     full = build_mjcf_model(doc)
     model = _reduced(full, lock)

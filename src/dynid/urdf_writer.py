@@ -65,6 +65,7 @@ if TYPE_CHECKING:
 __all__ = [
     "Friction",
     "body_parameters",
+    "body_table",
     "check_urdf",
     "render_identified_urdf",
     "write_identified_urdf",
@@ -254,6 +255,33 @@ def _reduced(model: pinocchio.Model, lock: Mapping[str, float]) -> pinocchio.Mod
     return robot_from_model(model, lock=lock).model
 
 
+def body_table(body_params: ArrayLike, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """The identified bodies as rows (n, 10), and the rows to leave as they are (all NaN).
+
+    Args:
+        body_params: (n, 10) or (10 n,), in the order of ``Inertia.toDynamicParameters()``.
+        names: the bodies' joints, for messages.
+
+    Raises:
+        InputError: another shape, or a row with some NaN or Inf values.
+    """
+    nb = len(names)
+    params = np.asarray(body_params, dtype=float)
+    if params.shape == (10 * nb,):
+        params = params.reshape(nb, 10)
+    if params.shape != (nb, 10):
+        raise InputError(
+            f"body_params must have shape ({nb}, 10) (one row per body, in the order of "
+            f"Inertia.toDynamicParameters()), not {params.shape}"
+        )
+    skip = np.all(np.isnan(params), axis=1)
+    bad = ~skip & ~np.all(np.isfinite(params), axis=1)
+    if np.any(bad):
+        row = int(np.flatnonzero(bad)[0])
+        raise InputError(f"body_params row {row} ({names[row]}) has NaN or Inf values", row=row)
+    return params, skip
+
+
 def _friction_table(
     friction: Friction | None, joint_names: Sequence[str]
 ) -> dict[str, tuple[float | None, float | None]]:
@@ -317,19 +345,7 @@ def _render(
     urdf = read_urdf(path)
     lock = dict(robot.locked)
     names = tuple(robot.joint_names)
-    nb = len(names)
-    params = np.asarray(body_params, dtype=float)
-    if params.shape == (10 * nb,):
-        params = params.reshape(nb, 10)
-    if params.shape != (nb, 10):
-        raise InputError(
-            f"body_params must have shape ({nb}, 10) (one row per body, in the order of "
-            f"Inertia.toDynamicParameters()), not {params.shape}"
-        )
-    skip = np.all(np.isnan(params), axis=1)
-    if np.any(~np.isfinite(params[~skip])):
-        row = int(np.flatnonzero(~skip & ~np.all(np.isfinite(params), axis=1))[0])
-        raise InputError(f"body_params row {row} ({names[row]}) has NaN or Inf values", row=row)
+    params, skip = body_table(body_params, names)
     table = _friction_table(friction, names)
 
     def build(text: str) -> pinocchio.Model:
