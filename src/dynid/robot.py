@@ -107,23 +107,32 @@ class Robot:
         For an MJCF model: the geoms that Pinocchio counts as visual (all but those of group
         > 2 that collide).
         """
+        return self.geometry("visual")
+
+    def geometry(self, kind: Literal["visual", "collision"]) -> pinocchio.GeometryModel:
+        """Pinocchio ``GeometryModel`` of the model file's visual or collision elements.
+
+        Built from the model file (URDF meshes found through :attr:`package_dirs`), with the
+        locked joints removed as from :attr:`model`.
+
+        Raises:
+            ModelError: the robot has no model file.
+        """
         import pinocchio as pin
 
         if self.urdf_path is None:
-            raise ModelError("robot has no URDF file, so no visual geometry")
+            raise ModelError(f"robot has no URDF file, so no {kind} geometry")
+        gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
         if self.source_format == "mjcf":
             from dynid.mjcf_reader import build_mjcf_geometry, build_mjcf_model, read_mjcf
 
             doc = read_mjcf(self.urdf_path)
             full = build_mjcf_model(doc)
-            geom = build_mjcf_geometry(doc, full, pin.GeometryType.VISUAL)
+            geom = build_mjcf_geometry(doc, full, gtype)
         else:
             full = pin.buildModelFromUrdf(str(self.urdf_path))
             geom = pin.buildGeomFromUrdf(
-                full,
-                str(self.urdf_path),
-                pin.GeometryType.VISUAL,
-                package_dirs=list(self.package_dirs),
+                full, str(self.urdf_path), gtype, package_dirs=list(self.package_dirs)
             )
         if self.locked:
             ids = [full.getJointId(n) for n in self.locked]

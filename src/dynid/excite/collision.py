@@ -188,33 +188,17 @@ class _GeometryMissing(Exception):
 
 def _collision_model(robot: Robot) -> pinocchio.GeometryModel | None:
     """The robot's collision geometry (locked joints removed), or None when it has none."""
-    import pinocchio as pin
-
     if robot.urdf_path is None:
         return None
     if robot.source_format == "mjcf":
-        from dynid.mjcf_reader import build_mjcf_geometry, build_mjcf_model, read_mjcf
-
-        doc = read_mjcf(robot.urdf_path)
-        full = build_mjcf_model(doc)
-        geom = build_mjcf_geometry(doc, full, pin.GeometryType.COLLISION)
+        geom = robot.geometry("collision")
     else:
-        full = pin.buildModelFromUrdf(str(robot.urdf_path))
         try:
-            geom = pin.buildGeomFromUrdf(
-                full, str(robot.urdf_path), pin.GeometryType.COLLISION,
-                package_dirs=list(robot.package_dirs),
-            )  # fmt: skip
+            geom = robot.geometry("collision")
         except (RuntimeError, ValueError) as err:
             raise _GeometryMissing(
                 f"the collision geometry of {robot.urdf_path} cannot be loaded ({err})"
             ) from err
-    if robot.locked:
-        ids = [full.getJointId(n) for n in robot.locked]
-        q0 = pin.neutral(full)
-        for name, value in robot.locked.items():
-            q0[full.joints[full.getJointId(name)].idx_q] = value
-        _, geom = pin.buildReducedModel(full, geom, ids, q0)
     return geom if geom.ngeoms else None
 
 
