@@ -78,6 +78,7 @@ __all__ = [
     "PaperRow",
     "PaperSettings",
     "TuningRow",
+    "estimator_for",
     "excitation_spec",
     "identify_log",
     "make_logs",
@@ -367,7 +368,13 @@ def make_logs(
     return out
 
 
-def _estimator(method: str, excitation: str, dt: float) -> DerivativeEstimator | str:
+def estimator_for(method: str, excitation: str, dt: float) -> DerivativeEstimator | str:
+    """The derivative estimator of paper method ``method`` at period ``dt`` [s].
+
+    The baselines get the settings of ``excitation`` (tuned for the arm4 by
+    :func:`tune_baselines`); ``"auto"`` stands for the automatic choice. Not for the exact
+    derivatives, which use no estimator.
+    """
     from dynid.filters import (
         ButterworthDifference,
         FiniteDifference,
@@ -461,7 +468,7 @@ def _row(start_factor: float, log: Log, log_name: str, excitation: str, method: 
     truth = np.asarray(THETA_TRUE)
     start = start_factor * truth
     robot, param = _identification_robot(start)
-    estimator = None if method == "exact-derivatives" else _estimator(method, excitation, log.dt)
+    estimator = None if method == "exact-derivatives" else estimator_for(method, excitation, log.dt)
     return _identify_row(robot, param, log, log_name, excitation, method, estimator, start, truth)
 
 
@@ -491,7 +498,7 @@ def identify_log(
     if isinstance(method, str):
         name = method
         estimator = (
-            None if method == "exact-derivatives" else _estimator(method, excitation, log.dt)
+            None if method == "exact-derivatives" else estimator_for(method, excitation, log.dt)
         )
     else:
         name, estimator = type(method).__name__, method

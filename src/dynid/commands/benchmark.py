@@ -1,9 +1,10 @@
-r"""``dynid benchmark``: Monte Carlo of the paper's identification over N noise draws, on Dask.
+r"""``dynid benchmark``: Monte Carlo of an identification over N noise draws per method, on Dask.
 
-Example::
+Examples::
 
     dynid benchmark --urdf arm4 --draws 1000 --methods regressive-rectangular,butterworth \
         --out mc_results --workers 2
+    dynid benchmark --urdf ur5 --draws 100 --methods auto,butterworth:7,savgol:35:3
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ __all__ = ["register", "run"]
 #: Kept here (no import of dynid.paper at --help time); checked against dynid.paper.METHODS.
 METHOD_HELP = (
     "regressive-rectangular (the fixed regressive filter, M = 100), regressive-harris (the "
-    "automatic filter choice), butterworth, savgol, finite-difference, exact-derivatives"
+    "automatic filter choice), butterworth, savgol, finite-difference (the paper's settings), "
+    "exact-derivatives, or any --filter spec of dynid identify (auto, harris:M:n, "
+    "rectangular:M:n, savgol:M:n, butterworth:HZ, finite)"
 )
 
 
@@ -33,27 +36,39 @@ def register(subparsers: Any) -> None:
     """Add the ``benchmark`` subcommand."""
     p = subparsers.add_parser(
         "benchmark",
-        help="Monte Carlo: the paper's identification over N noise draws per method, on Dask",
-        description="Simulate the paper's arm4 once, measure it N times (16-bit A/D, noise "
-        "σ = 1 LSB, each draw its own seed; optionally a perturbed arm per draw), identify each "
-        "draw with each method on Dask (local workers or --scheduler), and report the "
-        "distribution of the max relative parameter error per method (median, IQR). Writes "
+        help="Monte Carlo: an identification over N noise draws per method, on Dask",
+        description="Simulate a robot once, measure it N times (16-bit A/D, noise σ = 1 LSB, "
+        "each draw its own seed; optionally a perturbed robot per draw), identify each draw "
+        "with each method on Dask (local workers or --scheduler), and report the distribution "
+        "of the error per method (median, IQR). For arm4, the paper's case: θ = masses and "
+        "lengths, started 30 % off, error = max relative parameter error. For any other robot "
+        "(a URDF or MJCF file, or an example-robot-data name such as ur5): standard parameters "
+        "and joint terms identified as dynid identify does by default from a model 30 % off, "
+        "error = relative error of the torques predicted on a held-out motion. Writes "
         "OUT/draws.csv and OUT/summary.csv. Needs pip install 'dynid[fleet]'.",
     )
     p.add_argument(
         "--urdf",
         default="arm4",
-        help="the robot: arm4 (the paper's case; the only one supported so far)",
+        metavar="ROBOT",
+        help="the robot: arm4 (the paper's case, default), a URDF or MJCF file, or an "
+        "example-robot-data name",
     )
     p.add_argument("--draws", type=_positive_int, default=100, metavar="N", help="noise draws")
     p.add_argument(
         "--methods",
         type=_methods,
-        default=["regressive-rectangular", "butterworth"],
+        default=None,
         metavar="M1,M2",
-        help=f"comma-separated methods: {METHOD_HELP} (default regressive-rectangular,butterworth)",
+        help=f"comma-separated methods: {METHOD_HELP} (default regressive-rectangular,butterworth "
+        "for arm4, auto,butterworth otherwise)",
     )
-    p.add_argument("--excitation", choices=("steps", "fourier"), default="steps")
+    p.add_argument(
+        "--excitation",
+        choices=("steps", "fourier"),
+        default=None,
+        help="the motion (default: steps for arm4, the paper's; fourier otherwise)",
+    )
     p.add_argument(
         "--duration", type=float, default=None, metavar="S", help="log length [s] (default 20)"
     )
@@ -63,7 +78,9 @@ def register(subparsers: Any) -> None:
         type=float,
         default=0.0,
         metavar="SIGMA",
-        help="also perturb the arm per draw: θ (1 + SIGMA·N(0,1)), simulated anew (default 0)",
+        help="also perturb the robot per draw, simulated anew (default 0): arm4's θ (1 + "
+        "SIGMA·N(0,1)); another robot's masses and inertias × (1 ± U(SIGMA)), centres of mass "
+        "± U(0.1·SIGMA) m",
     )
     p.add_argument(
         "--workers",
@@ -85,10 +102,6 @@ def run(args: argparse.Namespace) -> int:
     from dynid.exceptions import InputError
     from dynid.fleet.montecarlo import run_montecarlo
 
-    if args.urdf != "arm4":
-        raise InputError(
-            f"--urdf {args.urdf}: the Monte Carlo runs the paper's arm4 case only (--urdf arm4)"
-        )
     if args.workers is not None and args.workers < 0:
         raise InputError(f"--workers must be >= 0, not {args.workers}")
     if args.out is not None:
@@ -100,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
     result = run_montecarlo(
         args.draws,
         args.methods,
+        robot=args.urdf,
         excitation=args.excitation,
         duration=args.duration,
         seed=args.seed,
