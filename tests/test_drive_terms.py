@@ -137,7 +137,11 @@ def test_selection_gives_each_joint_its_terms_and_recovers_them(motion):
             i = result.names.index(f"{joint}.{suffix}")
             tolerance = max(0.05 * value, 3 * result.std[i])
             assert abs(result.theta[i] - value) < tolerance, (joint, term, result.theta[i])
-            assert result.std[i] < 0.05 * value
+            # The standard errors count the residuals' sample-to-sample correlation: over 8
+            # noise draws of this motion they were 0.8-4x the estimates' spread, and they
+            # cover the filter's bias on joint 3's offset (4.7 %), which the draws' spread
+            # (3 %) does not.
+            assert result.std[i] < 0.15 * value
     # Every joint: the identified model's torque along the true motion, against the noise-free
     # torque. (Joint 2's load-dependent friction is, where the drive is motoring, a multiple of
     # its rigid-body torque: how the torque splits between the two is not determined, the sum

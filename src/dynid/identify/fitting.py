@@ -29,6 +29,7 @@ from dynid.exceptions import IdentifiabilityWarning, InputError
 from dynid.filters.base import DerivativeEstimator
 from dynid.identify.base import BaseParameters
 from dynid.identify.consistent import START_FLOOR, ConsistentFit, fit_consistent_reduced
+from dynid.identify.correlation import inflation
 from dynid.identify.linear import LinearFit, fit_reduced, joint_weights
 from dynid.identify.nonlinear import identify_nonlinear
 from dynid.identify.predict import CHUNK_SAMPLES
@@ -68,7 +69,7 @@ def reduce_samples(robot: Robot, samples: Samples, structure: LinearStructure) -
             y = joint_torque_regressor(
                 model, data, samples.q[sl], samples.dq[sl], samples.ddq[sl], **structure.options
             )
-            yield y, samples.tau[sl]
+            yield y, samples.tau[sl], samples.segment[sl]
 
     return ReducedData.from_blocks(blocks())
 
@@ -242,6 +243,9 @@ def _fit_linear(
     if method in ("wls", "consistent"):
         weights = joint_weights(rms=lin.residual_rms)
         lin = fit_reduced(based, weights=weights, fixed=fixed, fixed_values=beta0)
+    # The same estimate, with standard errors for residuals correlated from sample to sample.
+    factors = inflation(based.residual_correlation(lin.beta))
+    lin = fit_reduced(based, weights=weights, fixed=fixed, fixed_values=beta0, inflation=factors)
     not_identified = sorted(set(np.flatnonzero(unexcited)) | set(lin.unidentified.tolist()))
     # Unidentified directions keep the prior's values.
     beta = np.where(np.isin(np.arange(base.rank), not_identified), beta0, lin.beta)

@@ -42,7 +42,7 @@ problem (:math:`\sigma_K = \sigma_u / u^2`, delta method); they assume white res
 real data, where the model error dominates, they are lower bounds. A gain whose relative standard
 deviation exceeds :data:`POOR` is reported as poorly determined, one above :data:`UNDETERMINED`
 as not determined; the variances are inflated by the residuals' lag-1 correlation
-(:func:`_correlation_factor`).
+(:mod:`dynid.identify.correlation`).
 
 Limits: friction is modelled by the joint terms (a smooth Coulomb sign); a joint that mostly
 sticks (its velocity within a few ε of zero, as a wrist with heavy friction under a weak
@@ -68,6 +68,7 @@ from dynid.filters.base import DerivativeEstimator
 from dynid.filters.regression import RegressionFilter
 from dynid.identify.autofilter import PILOT_SECONDS, smallest_half_width
 from dynid.identify.base import base_parameters, structural_regressor
+from dynid.identify.correlation import inflation, lag1_correlation
 from dynid.identify.engine import resolve_filter
 from dynid.identify.regressor import joint_torque_regressor
 from dynid.identify.samples import Samples, auto_stride, filter_logs, usable_segments
@@ -702,22 +703,6 @@ class _Fit:
     sigma: np.ndarray  # (n,) residual level with the degrees of freedom removed
 
 
-def _correlation_factor(residual: np.ndarray) -> float:
-    r"""Variance inflation :math:`(1 + \rho)/(1 - \rho)` for residuals with lag-1 correlation ρ.
-
-    Filtered, decimated samples and model errors leave residuals correlated from one sample to
-    the next; least squares' covariance assumes them independent. With an AR(1) residual the
-    variance of a mean grows by this factor (the effective sample size shrinks by it); it is
-    applied to the gains' variances as an estimate, never below 1.
-    """
-    r = residual - residual.mean()
-    denom = float(r @ r)
-    if r.size < 3 or denom == 0.0:
-        return 1.0
-    rho = float(np.clip(r[1:] @ r[:-1] / denom, 0.0, 0.99))
-    return (1.0 + rho) / (1.0 - rho)
-
-
 def _per_joint(design: _Design, per_joint: Sequence[np.ndarray], known_ok: Sequence[bool]) -> _Fit:
     n = design.c.shape[1]
     u = np.full(n, np.nan)
@@ -738,7 +723,7 @@ def _per_joint(design: _Design, per_joint: Sequence[np.ndarray], known_ok: Seque
         sigma[j] = np.sqrt(s2)
         if known_ok[j]:
             u[j] = x[-1]
-            var[j] = s2 * cov[-1, -1] * _correlation_factor(res)
+            var[j] = s2 * cov[-1, -1] * float(inflation(lag1_correlation(res)))
     return _Fit(u=u, cov=var, residual=rms, sigma=sigma)
 
 
@@ -791,6 +776,6 @@ def _joint(design: _Design, start: _Fit) -> tuple[np.ndarray, np.ndarray, np.nda
     info = np.linalg.norm(jac[:, :n], axis=0)
     var = np.where(info > 0, var, np.inf)
     full = design.c - u * (np.einsum("knp,p->kn", design.x, theta) + design.g)
-    var = var * np.array([_correlation_factor(full[:, j]) for j in range(n)])
+    var = var * np.array([float(inflation(lag1_correlation(full[:, j]))) for j in range(n)])
     rms = np.sqrt(np.mean(full**2, axis=0))
     return u, var, rms, theta

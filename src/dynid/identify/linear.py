@@ -7,7 +7,9 @@ Ordinary least squares uses :math:`W = I`. Weighted least squares (Gautier & Poi
 residual
 from a first OLS fit, so that every joint contributes according to its own noise level instead of
 its torque magnitude. Covariance: :math:`\hat\sigma^2 (Y_b^T W^2 Y_b)^{-1}` with
-:math:`\hat\sigma^2 = \|W r\|^2 / (N - r)`.
+:math:`\hat\sigma^2 = \|W r\|^2 / (N - r)`; with per-joint variance factors :math:`f_j` for
+residuals correlated from sample to sample (:mod:`dynid.identify.correlation`), the sandwich
+:math:`\hat\sigma^2 A^{-1} (\sum_j f_j w_j^2 Y_j^T Y_j) A^{-1}`, :math:`A = Y_b^T W^2 Y_b`.
 """
 
 from __future__ import annotations
@@ -101,11 +103,14 @@ def fit_reduced(
     weights: np.ndarray | None = None,
     fixed: np.ndarray | None = None,
     fixed_values: np.ndarray | None = None,
+    inflation: np.ndarray | None = None,
 ) -> LinearFit:
     """Solve τ ≈ Y β in the weighted least-squares sense from QR-reduced data.
 
     Same arguments as :func:`fit_linear`, with the data of Y (K, n, r) and τ reduced by
     :class:`~dynid.identify.reduced.ReducedData`; the result is the same to rounding.
+    ``inflation`` (n,): per-joint variance factors of correlated residuals for the covariance
+    (default none: independent samples); the estimate does not depend on them.
     """
     n, r = data.n_joints, data.n_columns
     w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
@@ -127,6 +132,16 @@ def fit_reduced(
     sigma2 = float(np.sum(resid_ss * w**2)) / dof
     cov = np.zeros((r, r))
     cov_free = (vt.T * inv**2) @ vt / np.outer(scale, scale) * sigma2
+    if inflation is not None:
+        # Sandwich: (AᵀA)⁺ (Σ_j f_j w_j² F_jᵀF_j) (AᵀA)⁺ σ², F_j joint j's factor (free columns).
+        f = np.asarray(inflation, dtype=float)
+        cols = np.flatnonzero(free)
+        meat = sum(
+            fj * wj**2 * (fac[:, cols].T @ fac[:, cols])
+            for fj, wj, fac in zip(f, w, data.factors, strict=True)
+        )
+        bread = cov_free / sigma2 if sigma2 > 0 else cov_free
+        cov_free = bread @ meat @ bread * sigma2
     # Directions with zero singular value: infinite variance for every parameter they touch.
     unid = np.zeros(r, dtype=bool)
     if not good.all():

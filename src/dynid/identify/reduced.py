@@ -11,6 +11,12 @@ squaring the condition number: a factor :math:`F_j` with :math:`F_j^T F_j = [Y_j
 sum of squares *exactly*. Samples are added in chunks (each chunk's rows stacked under the
 current factor and re-factorised), so the regressor of a long log is never held in memory, and
 the weights can be changed afterwards (WLS after OLS) without another regressor pass.
+
+The same pass keeps, per joint, the sum :math:`\sum_k z_k` and the lag-1 products
+:math:`\sum_k z_k z_{k+1}^T` of the rows :math:`z_k = [Y_{kj}\ \tau_{kj}]` of consecutive
+samples of one log, so that the lag-1 correlation of the residual of any θ is known too
+(:meth:`ReducedData.residual_correlation`), for standard errors that do not treat correlated
+samples as independent (:mod:`dynid.identify.correlation`).
 """
 
 from __future__ import annotations
@@ -44,34 +50,71 @@ class ReducedData:
         factors: one factor per joint, each (m_j, p + 1) with m_j <= p + 1: the regressor
             columns, then the torque column.
         n_samples: samples K reduced into the factors.
+        sums: per joint, the sum of the rows z_k = [Y_kj, τ_kj] (p + 1,); empty if not kept.
+        lag_products: per joint, Σ z_k z_{k+1}ᵀ over consecutive samples of one log
+            (p + 1, p + 1); empty if not kept.
+        pairs: the number of those consecutive pairs.
     """
 
     factors: tuple[np.ndarray, ...]
     n_samples: int
+    sums: tuple[np.ndarray, ...] = ()
+    lag_products: tuple[np.ndarray, ...] = ()
+    pairs: int = 0
 
     @classmethod
-    def from_blocks(cls, blocks: Iterable[tuple[np.ndarray, np.ndarray]]) -> ReducedData:
-        """Reduce chunks ``(y (k, n, p), tau (k, n))`` of samples, in any order."""
+    def from_blocks(
+        cls,
+        blocks: Iterable[tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, np.ndarray]],
+    ) -> ReducedData:
+        """Reduce chunks ``(y (k, n, p), tau (k, n)[, log (k,)])`` of samples, in sample order.
+
+        ``log`` labels the log each sample comes from: consecutive samples of one log, within a
+        chunk and across two chunks, make the lag-1 products (default: all samples of one log).
+        """
         factors: list[np.ndarray] | None = None
-        count = 0
-        for y, tau in blocks:
-            y = np.asarray(y, dtype=float)
-            tau = np.asarray(tau, dtype=float)
+        sums: list[np.ndarray] = []
+        lags: list[np.ndarray] = []
+        count = pairs = 0
+        last: tuple[np.ndarray, object] | None = None  # the previous chunk's last rows and log
+        for block in blocks:
+            y = np.asarray(block[0], dtype=float)
+            tau = np.asarray(block[1], dtype=float)
             if y.ndim != 3 or tau.shape != y.shape[:2]:
                 raise ValueError(f"regressor {y.shape} and torques {tau.shape} do not match")
             k, n, p = y.shape
+            log = np.zeros(k, dtype=int) if len(block) < 3 else np.asarray(block[2])
             if factors is None:
                 factors = [np.zeros((0, p + 1)) for _ in range(n)]
+                sums = [np.zeros(p + 1) for _ in range(n)]
+                lags = [np.zeros((p + 1, p + 1)) for _ in range(n)]
+            if k == 0:
+                continue
+            z = np.concatenate([y, tau[:, :, None]], axis=2)  # (k, n, p + 1)
+            same = log[1:] == log[:-1]
+            joined = last is not None and last[1] == log[0]
+            pairs += int(same.sum()) + int(joined)
             for j in range(n):
                 rows = np.empty((factors[j].shape[0] + k, p + 1))
                 rows[: factors[j].shape[0]] = factors[j]
-                rows[factors[j].shape[0] :, :p] = y[:, j, :]
-                rows[factors[j].shape[0] :, p] = tau[:, j]
+                rows[factors[j].shape[0] :] = z[:, j, :]
                 factors[j] = _r_factor(rows)
+                sums[j] += z[:, j, :].sum(axis=0)
+                lags[j] += z[:-1, j, :][same].T @ z[1:, j, :][same]
+                if joined:
+                    assert last is not None
+                    lags[j] += np.outer(last[0][j], z[0, j, :])
+            last = (z[-1], log[-1])
             count += k
         if factors is None:
             raise ValueError("no samples to reduce")
-        return cls(factors=tuple(factors), n_samples=count)
+        return cls(
+            factors=tuple(factors),
+            n_samples=count,
+            sums=tuple(sums),
+            lag_products=tuple(lags),
+            pairs=pairs,
+        )
 
     @classmethod
     def from_arrays(cls, y: np.ndarray, tau: np.ndarray) -> ReducedData:
@@ -91,7 +134,32 @@ class ReducedData:
     def columns(self, index: Sequence[int] | np.ndarray) -> ReducedData:
         """The data of the regressor columns ``index`` only (e.g. the base columns)."""
         idx = np.r_[np.asarray(index, dtype=int), self.n_columns]
-        return ReducedData(tuple(f[:, idx] for f in self.factors), self.n_samples)
+        return ReducedData(
+            tuple(f[:, idx] for f in self.factors),
+            self.n_samples,
+            tuple(s[idx] for s in self.sums),
+            tuple(g[np.ix_(idx, idx)] for g in self.lag_products),
+            self.pairs,
+        )
+
+    def residual_correlation(self, theta: np.ndarray) -> np.ndarray:
+        """Lag-1 correlation of τ − Y θ per joint (n,); zeros if the products were not kept.
+
+        ρ = (mean of e_k e_{k+1} over the P consecutive pairs − ē²) / (mean of e_k² − ē²), from
+        the kept sums: the residual of sample k is e_k = −z_k·x with x = [θ, −1], so
+        Σ e_k e_{k+1} = xᵀ (Σ z_k z_{k+1}ᵀ) x and Σ e_k = −(Σ z_k)·x.
+        """
+        if not self.lag_products or self.pairs == 0 or self.n_samples < 3:
+            return np.zeros(self.n_joints)
+        x = np.r_[np.asarray(theta, dtype=float), -1.0]
+        k = self.n_samples
+        out = np.zeros(self.n_joints)
+        for j, (f, s, g) in enumerate(zip(self.factors, self.sums, self.lag_products, strict=True)):
+            mean = float(s @ x) / k
+            var = float(np.sum((f @ x) ** 2)) / k - mean**2
+            if var > 0:
+                out[j] = (float(x @ g @ x) / self.pairs - mean**2) / var
+        return out
 
     def stacked(self, weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(A, b) with ‖A θ − b‖² = Σ_j w_j² ‖τ_j − Y_j θ‖², A at most (p + 1) × p.
