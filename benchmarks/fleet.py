@@ -101,10 +101,22 @@ def fleet(root: Path, repeat: int) -> None:
         f"best of {repeat}: 1 worker {best[1]:.1f} s, 2 workers {best[2]:.1f} s; speed-up "
         f"{speedup:.2f}x (goal >= 1.6x)"
     )
+    drift_report(pd.read_csv(root / "out2_0" / "drift.csv"))
     print(
         f"GOAL fleet: 8 ok + 1 error: {ok == 8 and errors == 1}; identical: {same}; "
         f"speed-up >= 1.6: {speedup >= 1.6}"
     )
+
+
+def drift_report(drift) -> None:  # a pandas DataFrame of drift.csv
+    """Flags on the one changed pair (arm B, dates 2 -> 3) and on the unchanged ones."""
+    changed = (drift["robot"] == "armB") & (drift["date_from"] == DATES[1])
+    for label, rows in (("raised friction", drift[changed]), ("unchanged", drift[~changed])):
+        z = rows["z"]
+        print(
+            f"drift, {label}: {int(rows['flagged'].sum())} of {len(rows)} comparisons flagged "
+            f"(z median {z.median():.2f}, max {z.max():.1f})"
+        )
 
 
 def montecarlo(draws: int, serial_draws: int) -> None:

@@ -13,14 +13,12 @@ estimator are held by the prior where a trajectory does not excite them, so two 
 the same arm moved some by up to 21 σ (6 s UR5 logs); ``parameters="all"`` compares them too
 (for a payload change, say). Parameters with an infinite or zero σ are never scored.
 
-How far the σ can be trusted, measured on simulated 5 s UR5 logs (fixed filter harris:50:3,
-viscous + Coulomb friction, 12 joint terms, three pairs of logs of the same arm, then one pair
-with the friction raised by half): with ``ols`` no unchanged term exceeded 2.8 σ (0 of 36 above
-3), with ``consistent`` 3 of 36 did (up to 3.9 σ; with harris:100:3, 3 of 36 up to 4.2 σ), with
-``wls`` 6 of 36 (up to 4.9 σ); the raised friction put 10 of 12 terms above 3 σ with ``ols`` (up
-to 35 σ) and 12 of 12 with ``consistent`` and ``wls`` (4.6–50 σ). The engine's standard errors
-count filtered residual samples as independent, which they are not quite: K = 3 is a screening
-threshold, to be raised for the consistent and WLS estimates if false alarms matter.
+How far the σ can be trusted: the engine's standard errors count the residuals' lag-1
+correlation (:mod:`dynid.identify.correlation`). On the 8 simulated 20 s UR5 logs of
+``benchmarks/fleet.py`` (two arms, default options, automatic filter and joint terms), 1 of 55
+unchanged joint-term comparisons passed 3 σ (3.1 σ) and friction raised by half put 9 of 11
+terms above it (up to 71 σ). When the σ treated samples as independent, the same run flagged
+6 of 55 unchanged comparisons (up to 16.5 σ). K = 3 is a screening threshold.
 """
 
 from __future__ import annotations
