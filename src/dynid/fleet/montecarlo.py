@@ -205,23 +205,11 @@ def make_case(
     ``excitation`` defaults to the paper's steps for the arm4 and a Fourier motion otherwise.
     """
     if robot == "arm4":
-        return PaperCase(
-            excitation=excitation or "steps",
-            duration=duration,
-            seed=seed,
-            perturb=perturb,
-            noise=noise,
-            bits=bits,
-        )
+        return PaperCase(excitation or "steps", duration, seed, perturb, noise, bits)
     return robot_case(
-        robot,
-        excitation=excitation or "fourier",
-        duration=duration,
-        seed=seed,
-        perturb=perturb,
-        noise=noise,
-        bits=bits,
-    )
+        robot, excitation=excitation or "fourier", duration=duration, seed=seed, perturb=perturb,
+        noise=noise, bits=bits,
+    )  # fmt: skip
 
 
 def run_montecarlo(
