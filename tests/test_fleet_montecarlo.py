@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from dynid.cli import main
-from dynid.fleet import robot_case, run_montecarlo
+from dynid.fleet import RobotCase, run_montecarlo
 from dynid.identify import base_parameters, structural_regressor
 from dynid.paper import METHODS, THETA_TRUE
 from dynid.parametrization import StandardInertial
@@ -138,7 +138,7 @@ def test_exact_derivatives_without_noise_recover_the_base_parameters():
     assert row.status == "ok" and row.metric < 1e-5
     truth = np.asarray(row.truth)
     assert np.max(np.abs(np.asarray(row.theta) - truth)) < 2e-5 * np.max(np.abs(truth))
-    case = robot_case(ARM4_URDF)
+    case = RobotCase.of(ARM4_URDF)
     robot = load_robot(ARM4_URDF)
     pi = StandardInertial(robot).from_model(robot.model)
     base = base_parameters(structural_regressor(robot.model), StandardInertial(robot).names)

@@ -46,3 +46,29 @@ def test_write_is_atomic_and_leaves_no_temporary_files(tmp_path):
     write_log(small_log(), tmp_path / "a.csv")
     write_log(small_log(), tmp_path / "a.npz")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "a.npz"]
+
+
+def test_an_unpickled_log_is_aligned_even_from_unaligned_buffers():
+    # Dask sends large arrays as out-of-band pickle buffers and may deliver them at odd
+    # addresses; scipy's compiled routines (splines of the automatic filter choice) refuse
+    # unaligned arrays. An unpickled Log goes through its constructor, which aligns them.
+    import pickle
+
+    import scipy.interpolate
+
+    from dynid.logs import Log
+
+    t = np.arange(2000) * 1e-3
+    log = Log(t=t, joint_names=("a",), q=np.sin(t)[:, None], tau=np.cos(t)[:, None])
+    buffers: list[pickle.PickleBuffer] = []
+    data = pickle.dumps(log, protocol=5, buffer_callback=buffers.append)
+    shifted = []
+    for b in buffers:
+        raw = bytearray(b.raw().nbytes + 3)
+        raw[3:] = b.raw()
+        shifted.append(memoryview(raw)[3:])
+    back = pickle.loads(data, buffers=shifted)
+    assert all(a.flags.aligned for a in (back.t, back.q, back.tau))
+    np.testing.assert_array_equal(back.q, log.q)
+    spline = scipy.interpolate.make_interp_spline(back.t[::100], back.q[::100, 0], k=5)
+    assert np.max(np.abs(spline(back.t) - np.sin(t))) < 1e-6

@@ -19,7 +19,7 @@ from dynid.fleet.item import ItemRecord, identify_item
 from dynid.fleet.manifest import FleetItem, ItemOptions, Manifest, read_manifest
 from dynid.fleet.montecarlo import MonteCarloResult, run_montecarlo
 from dynid.fleet.paper_case import PaperCase
-from dynid.fleet.robot_case import RobotCase, robot_case
+from dynid.fleet.robot_case import RobotCase
 from dynid.fleet.run import FleetResult, run_fleet
 
 __all__ = [
@@ -38,7 +38,6 @@ __all__ = [
     "detect_drift",
     "identify_item",
     "read_manifest",
-    "robot_case",
     "run_fleet",
     "run_montecarlo",
 ]

@@ -34,7 +34,7 @@ from dynid._threads import serial_blas
 from dynid.exceptions import InputError
 from dynid.fleet.draws import DrawRow, MethodSummary, MonteCarloCase, check_methods, summarise
 from dynid.fleet.paper_case import PaperCase
-from dynid.fleet.robot_case import robot_case
+from dynid.fleet.robot_case import RobotCase
 
 __all__ = [
     "DEFAULT_METHODS",
@@ -200,13 +200,13 @@ def make_case(
     noise: float = 1.0,
     bits: int = 16,
 ) -> MonteCarloCase:
-    """The case of ``robot``: the paper's for ``"arm4"``, :func:`robot_case` for any other.
+    """The case of ``robot``: the paper's for ``"arm4"``, :meth:`RobotCase.of` for any other.
 
     ``excitation`` defaults to the paper's steps for the arm4 and a Fourier motion otherwise.
     """
     if robot == "arm4":
         return PaperCase(excitation or "steps", duration, seed, perturb, noise, bits)
-    return robot_case(
+    return RobotCase.of(
         robot, excitation=excitation or "fourier", duration=duration, seed=seed, perturb=perturb,
         noise=noise, bits=bits,
     )  # fmt: skip

@@ -45,7 +45,7 @@ if TYPE_CHECKING:
     from dynid.logs import Log
     from dynid.robot import Robot
 
-__all__ = ["DEFAULT_DURATION", "RobotCase", "RobotLogs", "robot_case"]
+__all__ = ["DEFAULT_DURATION", "RobotCase", "RobotLogs"]
 
 #: Length of the training and held-out motions [s] when none is given.
 DEFAULT_DURATION = 20.0
@@ -97,7 +97,7 @@ def _with_bodies(robot: Robot, pi: np.ndarray, joint_factor: float = 1.0) -> Rob
 class RobotCase:
     """The case of one robot (see the module); plain settings, so that it travels to workers.
 
-    Build it with :func:`robot_case`, which loads the robot once to check it and to name the
+    Build it with :meth:`RobotCase.of`, which loads the robot once to check it and to name the
     columns.
 
     Attributes:
@@ -124,6 +124,44 @@ class RobotCase:
     bits: int = 16
 
     metric = "heldout_error"
+
+    @classmethod
+    def of(
+        cls,
+        source: str,
+        *,
+        excitation: str = "fourier",
+        duration: float | None = None,
+        seed: int = 0,
+        perturb: float = 0.0,
+        noise: float = 1.0,
+        bits: int = 16,
+    ) -> RobotCase:
+        """The case of ``source``, the robot loaded once here to check it and name the columns.
+
+        Raises:
+            ModelError: the model cannot be loaded.
+            InputError: an unknown excitation, a bad duration or perturbation.
+        """
+        if excitation not in ("fourier", "steps"):
+            raise InputError(f"unknown excitation {excitation!r}; use one of: fourier, steps")
+        length = DEFAULT_DURATION if duration is None else duration
+        if not (math.isfinite(length) and length > 0):
+            raise InputError(f"duration must be > 0 [s], not {length}")
+        if not (math.isfinite(perturb) and 0.0 <= perturb < 1.0):
+            raise InputError(f"perturb must be a relative spread in [0, 1), not {perturb}")
+        robot, base = _load(source)
+        return cls(
+            source=source,
+            joints=robot.joint_names,
+            base_names=tuple(base.names[i] for i in base.independent),
+            excitation=excitation,
+            duration=length,
+            seed=seed,
+            perturb=perturb,
+            noise=noise,
+            bits=bits,
+        )
 
     @property
     def title(self) -> str:
@@ -278,40 +316,3 @@ def _held_out_error(predicted: np.ndarray, applied: np.ndarray) -> tuple[float, 
         residual_rms=np.sqrt(np.mean((predicted - applied) ** 2, axis=0)),
     )
     return fit.relative_rms, tuple(float(v) for v in fit.nrmse)
-
-
-def robot_case(
-    source: str,
-    *,
-    excitation: str = "fourier",
-    duration: float | None = None,
-    seed: int = 0,
-    perturb: float = 0.0,
-    noise: float = 1.0,
-    bits: int = 16,
-) -> RobotCase:
-    """The :class:`RobotCase` of ``source``, the robot loaded once here to check it.
-
-    Raises:
-        ModelError: the model cannot be loaded.
-        InputError: an unknown excitation, a bad duration or perturbation.
-    """
-    if excitation not in ("fourier", "steps"):
-        raise InputError(f"unknown excitation {excitation!r}; use one of: fourier, steps")
-    length = DEFAULT_DURATION if duration is None else duration
-    if not (math.isfinite(length) and length > 0):
-        raise InputError(f"duration must be > 0 [s], not {length}")
-    if not (math.isfinite(perturb) and 0.0 <= perturb < 1.0):
-        raise InputError(f"perturb must be a relative spread in [0, 1), not {perturb}")
-    robot, base = _load(source)
-    return RobotCase(
-        source=source,
-        joints=robot.joint_names,
-        base_names=tuple(base.names[i] for i in base.independent),
-        excitation=excitation,
-        duration=length,
-        seed=seed,
-        perturb=perturb,
-        noise=noise,
-        bits=bits,
-    )

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -19,10 +19,19 @@ __all__ = ["SIGNALS", "Log"]
 SIGNALS = ("q", "tau", "dq", "ddq", "q_true", "tau_true", "current")
 
 
+def _aligned(value: ArrayLike) -> np.ndarray:
+    """``value`` as a float array in aligned memory (copied only if it is not).
+
+    Arrays received from another process may sit at odd addresses in a message buffer (Dask
+    delivers large ones so), and scipy's compiled routines refuse unaligned arrays.
+    """
+    return np.require(value, dtype=float, requirements="A")
+
+
 def _as_matrix(
     name: str, value: ArrayLike, shape: tuple[int, int], source: str | None
 ) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    arr = _aligned(value)
     if arr.ndim == 1 and shape[1] == 1:
         arr = arr[:, None]
     if arr.shape != shape:
@@ -68,7 +77,7 @@ class Log:
     current: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        t = np.asarray(self.t, dtype=float).reshape(-1)
+        t = _aligned(self.t).reshape(-1)
         names = tuple(str(n) for n in self.joint_names)
         if len(set(names)) != len(names):
             dup = sorted({n for n in names if names.count(n) > 1})
@@ -88,6 +97,10 @@ class Log:
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, _as_matrix(name, value, shape, self.source))
+
+    def __reduce__(self) -> tuple[type[Log], tuple[object, ...]]:
+        """Pickle through the constructor: an unpickled log is checked and its arrays aligned."""
+        return (type(self), tuple(getattr(self, f.name) for f in fields(self)))
 
     @property
     def n_samples(self) -> int:
