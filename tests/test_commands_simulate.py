@@ -187,3 +187,20 @@ def test_malformed_per_joint_entry_is_a_usage_error(tmp_path, capsys):
         main(["simulate", "--out", str(tmp_path / "x.csv"), "--kp", "=5"])
     assert err.value.code == 2
     assert "'=5' is not JOINT=VALUE or VALUE" in capsys.readouterr().err
+
+
+def test_samples_per_step_option(tmp_path, capsys):
+    # Two samples per RK4 step: the same log as one to well below an LSB; with the discrete
+    # controller it is an error (exit code 2), not a silent fallback.
+    logs = []
+    for n in ("1", "2"):
+        out = tmp_path / f"s{n}.npz"
+        code, _, stderr = run(capsys, "--out", str(out), "--duration", "1", "--bits", "0",
+                              "--noise", "0", "--samples-per-step", n)  # fmt: skip
+        assert code == 0, stderr
+        logs.append(read_log(out))
+    lsb = 2 * np.pi / 2**16
+    assert np.abs(logs[0].q_true - logs[1].q_true).max() < 1e-3 * lsb
+    code, _, stderr = run(capsys, "--out", str(tmp_path / "d.csv"), "--duration", "1",
+                          "--controller", "discrete", "--samples-per-step", "2")  # fmt: skip
+    assert code == 2 and "samples_per_step=2 needs the continuous controller" in stderr

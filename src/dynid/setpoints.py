@@ -102,6 +102,14 @@ class Setpoint(abc.ABC):
         """JSON-friendly description (stored in the simulated log's ``meta``)."""
         return {"type": type(self).__name__}
 
+    def kinks(self) -> np.ndarray:
+        """Sorted times [s] where the set-point's rate jumps (none here: a smooth set-point).
+
+        The simulator does not let an RK4 step of several samples straddle one
+        (``simulate(samples_per_step=N)``): Runge–Kutta's order drops there.
+        """
+        return np.empty(0)
+
     @staticmethod
     def _times(t: ArrayLike) -> np.ndarray:
         arr = np.asarray(t, dtype=float).reshape(-1)
@@ -185,6 +193,11 @@ class StepSetpoint(Setpoint):
             response = -np.expm1(-self.cutoff * elapsed)
             out[a : a + chunk] = self.initial + np.einsum("kmn,mn->kn", response, self._jumps)
         return out
+
+    def kinks(self) -> np.ndarray:
+        """The step times [s] (every joint's): the low-passed set-point's rate jumps there."""
+        t = np.sort(self.times[np.isfinite(self.times) & (self._jumps != 0)])
+        return t[np.concatenate([[True], np.diff(t) > 0])] if t.size else t
 
     def velocity(self, t: ArrayLike) -> np.ndarray:
         """Set-point rate at times ``t`` (K,) [s] → (K, n) [rad/s] (right derivative at steps)."""

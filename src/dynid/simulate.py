@@ -14,10 +14,19 @@ fourth-order Runge–Kutta method at the sampling period Δ (default 1 ms), opti
   over [t_k, t_k + Δ) (zero-order hold); the log records the held torque. The feedback uses the
   noise-free sampled state (the measurement model applies to the log only).
 
+With ``samples_per_step=N`` (continuous controller only, no gravity feed-forward, no Coulomb
+friction, no substeps) one RK4 step spans N samples: its stages need the set-point only at the
+samples (N even), the states of the samples inside the step come from quintic Hermite
+interpolation of q, q̇, q̈ at both ends, and one more ABA each gives their accelerations, so N + 3
+ABA calls cover N samples instead of 4N. A step with a kink of the set-point inside
+(:meth:`Setpoint.kinks <dynid.setpoints.Setpoint.kinks>`, e.g. a low-passed step) is split into
+one-sample steps, where RK4's order would drop.
+
 The log holds the measured q and τ (:class:`~dynid.measurement.Measurement`) and the noise-free
 truth q, q̇, q̈, τ at the sample times, which satisfies
 ``inverse_dynamics(q_true, dq, ddq) == tau_true`` to rounding: q̈ and τ of sample k are the
-first RK4 stage of step k.
+first RK4 stage of step k (with N > 1, for a sample inside a step: ABA at its interpolated state
+under the PD torque there).
 """
 
 from __future__ import annotations
@@ -25,6 +34,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping
+from itertools import pairwise
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
@@ -58,6 +68,7 @@ __all__ = [
     "DEFAULT_DAMPING_RATIO",
     "DEFAULT_MAX_SAG",
     "DEFAULT_NATURAL_FREQUENCY",
+    "DEFAULT_SAMPLES_PER_STEP",
     "default_gains",
     "default_setpoint",
     "simulate",
@@ -67,6 +78,10 @@ __all__ = [
 #: The integration stops when a joint speed exceeds this multiple of its velocity limit (or
 #: 1e4 rad/s for joints without a usable one): no physical motion of the robot gets there.
 DIVERGENCE_FACTOR = 100.0
+
+#: Samples spanned by one RK4 step by default (``samples_per_step=None``) where that applies:
+#: the continuous PD loop without gravity feed-forward, Coulomb friction or substeps.
+DEFAULT_SAMPLES_PER_STEP = 1
 
 # Samples between two divergence checks (a vectorised check of the block just logged).
 _CHECK_EVERY = 200
@@ -143,6 +158,61 @@ def _check_setpoint_values(robot: Robot, r: np.ndarray, t: np.ndarray) -> None:
         )
 
 
+def _samples_per_step(
+    value: int | None, controller: str, gravity_feedforward: bool, coulomb: bool, substeps: int
+) -> int:
+    """The samples per RK4 step to use: ``value``, or the default where it applies."""
+    why = (
+        "the discrete controller"
+        if controller != "continuous"
+        else "gravity feed-forward"
+        if gravity_feedforward
+        else "Coulomb friction"
+        if coulomb
+        else f"substeps={substeps}"
+        if substeps != 1
+        else None
+    )
+    if value is None:
+        return DEFAULT_SAMPLES_PER_STEP if why is None else 1
+    if not (isinstance(value, (int, np.integer)) and value >= 1):
+        raise InputError(f"samples_per_step must be an integer >= 1, got {value!r}")
+    if value > 1 and why is not None:
+        raise InputError(
+            f"samples_per_step={value} needs the continuous controller without gravity "
+            f"feed-forward, Coulomb friction or substeps; not with {why} (use samples_per_step=1)"
+        )
+    return int(value)
+
+
+def _span_steps(
+    steps: int, span: int, dt: float, kinks: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """First sample and length (in samples) of every RK4 step of ``samples_per_step=span``.
+
+    Steps of ``span`` samples from sample 0 (the last one shorter if ``span`` does not divide
+    ``steps``); a step with a kink of the set-point strictly inside is split into steps of one
+    sample, where RK4 is as accurate as with ``samples_per_step=1``.
+    """
+    starts = np.arange(0, steps, span)
+    lengths = np.minimum(span, steps - starts)
+    kinks = np.sort(np.asarray(kinks, dtype=float).ravel())
+    first = np.searchsorted(kinks, starts * dt, side="right")
+    last = np.searchsorted(kinks, (starts + lengths) * dt, side="left")
+    split = (last > first) & (lengths > 1)
+    if split.any():
+        starts = np.concatenate(
+            [
+                starts[~split],
+                *(s + np.arange(n) for s, n in zip(starts[split], lengths[split], strict=True)),
+            ]
+        )
+        lengths = np.concatenate([lengths[~split], np.ones(int(lengths[split].sum()), int)])
+        order = np.argsort(starts, kind="stable")
+        starts, lengths = starts[order], lengths[order]
+    return starts, lengths
+
+
 def simulate(
     robot: Robot,
     setpoint: Setpoint,
@@ -154,6 +224,7 @@ def simulate(
     gravity_feedforward: bool = False,
     controller: str = "continuous",
     substeps: int = 1,
+    samples_per_step: int | None = None,
     measurement: Measurement | None = None,
     seed: int = 0,
     q0: ArrayLike | None = None,
@@ -181,6 +252,14 @@ def simulate(
         controller: ``"continuous"`` or ``"discrete"`` (torque from the noise-free state
             sampled at t_k, held over the period).
         substeps: RK4 steps per sample (the log keeps every ``substeps``-th state).
+        samples_per_step: samples spanned by one RK4 step of the continuous PD loop (``None``
+            = :data:`DEFAULT_SAMPLES_PER_STEP` where that applies, else 1). With N ≥ 2, one
+            step of N·Δ goes from sample k to k + N; the states in between come from quintic
+            Hermite interpolation and their accelerations from one ABA each (N + 3 ABA per N
+            samples instead of 4N). Only with ``controller="continuous"``, no gravity
+            feed-forward, no Coulomb friction and ``substeps=1``: an explicit N ≥ 2 with any
+            other setting raises InputError, while ``None`` falls back to 1 (``meta`` records
+            the value used).
         measurement: sensor model of the logged q and τ; default :class:`Measurement()
             <dynid.measurement.Measurement>` (the paper's 16-bit A/D, σ = 1 LSB);
             :meth:`Measurement.exact() <dynid.measurement.Measurement.exact>` for none.
@@ -236,16 +315,34 @@ def simulate(
     if steps < 1:
         raise InputError(f"duration {duration} s is shorter than one sample (dt = {dt} s)")
     substeps = int(substeps)
+    fv = np.asarray(model.damping, dtype=float).copy()
+    fc = np.asarray(model.friction, dtype=float).copy()
+    span = _samples_per_step(
+        samples_per_step, controller, gravity_feedforward, bool(np.any(fc)), substeps
+    )
     h = dt / substeps
-    # Set-point at every half internal step: RK4 stages 1, 2-3, 4 of step i sit at grid points
-    # 2i, 2i+1, 2i+2.
-    grid = np.arange(2 * steps * substeps + 1) * (0.5 * h)
-    if controller == "discrete":
-        grid = grid[:: 2 * substeps]
+    if span > 1:
+        starts, lengths = _span_steps(steps, span, dt, setpoint.kinks())
+        # Set-point at the samples, and at the middle of each RK4 step (stages 2-3) where that
+        # is not a sample (an odd number of samples in the step).
+        halves = 2 * starts + lengths  # step midpoints in half samples
+        odd = halves % 2 == 1
+        grid = np.concatenate([np.arange(steps + 1) * dt, halves[odd] * (0.5 * dt)])
+    else:
+        # Set-point at every half internal step: RK4 stages 1, 2-3, 4 of step i sit at grid
+        # points 2i, 2i+1, 2i+2.
+        grid = np.arange(2 * steps * substeps + 1) * (0.5 * h)
+        if controller == "discrete":
+            grid = grid[:: 2 * substeps]
     ref = setpoint.position(grid)
     if ref.shape != (grid.size, n):
         raise InputError(f"set-point returned shape {ref.shape}, expected ({grid.size}, {n})")
     _check_setpoint_values(robot, ref, grid)
+    if span > 1:
+        ref, ref_extra = ref[: steps + 1], ref[steps + 1 :]
+        ref_mid = np.empty((starts.size, n))
+        ref_mid[~odd] = ref[halves[~odd] // 2]
+        ref_mid[odd] = ref_extra
 
     r0 = ref[0]
     if kp is None or kd is None or isinstance(kp, Mapping) or isinstance(kd, Mapping):
@@ -269,8 +366,6 @@ def simulate(
         if vec.shape != (n,) or not np.all(np.isfinite(vec)):
             raise InputError(f"{label} must be a finite vector of shape ({n},), got {vec.tolist()}")
 
-    fv = np.asarray(model.damping, dtype=float).copy()
-    fc = np.asarray(model.friction, dtype=float).copy()
     vlim = robot.velocity_limit
     known = np.isfinite(vlim) & (vlim > 0) & (vlim < 1e4)
     vbound = np.where(known, DIVERGENCE_FACTOR * np.where(known, vlim, 0.0), 1e4)
@@ -280,15 +375,14 @@ def simulate(
     integrator = _Integrator(
         pin, model, data, n, h, kp, kd, fv, fc, eps, gravity_feedforward, controller
     )
+    check = lambda k0, k1: _check_block(zlog, k0, k1, n, vbound, dt, names)  # noqa: E731
     with np.errstate(all="ignore"):
-        integrator.run(
-            np.concatenate([q0, dq0]),
-            kp * ref,
-            steps,
-            substeps,
-            zlog,
-            lambda k0, k1: _check_block(zlog, k0, k1, n, vbound, dt, names),
-        )
+        if span > 1:
+            integrator.run_span(
+                np.concatenate([q0, dq0]), kp * ref, kp * ref_mid, starts, lengths, zlog, check
+            )
+        else:
+            integrator.run(np.concatenate([q0, dq0]), kp * ref, steps, substeps, zlog, check)
     q_true = zlog[:, :n]
     dq_true = zlog[:, n : 2 * n]
     ddq_true = zlog[:, 2 * n : 3 * n]
@@ -313,7 +407,8 @@ def simulate(
         "duration": steps * dt,
         "dt": dt,
         "substeps": substeps,
-        "integrator": "rk4",
+        "samples_per_step": span,
+        "integrator": "rk4" if span == 1 else "rk4+hermite",
         "controller": controller,
         "gravity_feedforward": bool(gravity_feedforward),
         "kp": kp.tolist(),
@@ -407,6 +502,16 @@ class _Integrator:
         self.fc = fc
         self.coulomb = bool(np.any(fc))
         self.inv_eps = 1.0 / eps
+        self.kp, self.kd, self.fv = kp, kd, fv
+        self.stages, self.update = self._matrices(h, kp, kd, fv)
+        self.hold = np.hstack([np.diag(kp), np.diag(kd)])  # discrete: u = b - [K_p, K_d] x
+        self._y = np.empty(3 * n)  # [q_s, q̇_s, τ_s] of the current stage
+
+    def _matrices(
+        self, h: float, kp: np.ndarray, kd: np.ndarray, fv: np.ndarray
+    ) -> tuple[list[np.ndarray], np.ndarray]:
+        """The four (3n × 9n) stage matrices and the (2n × 9n) update of one RK4 step of h."""
+        n = self.n
         eye = np.eye(n)
         zero = np.zeros((n, n))
 
@@ -424,22 +529,21 @@ class _Integrator:
         ]
         kpm = np.diag(kp)
         kdm = np.diag(fv) if self.discrete else np.diag(kd + fv)
-        self.stages = []
+        stages = []
         for qrow, vrow, slot in states:
             cq = row(*qrow, 0, 0, 0)
             cv = row(*vrow, 0, 0, 0)
             cb = np.zeros((n, 9 * n))
             cb[:, n * (6 if self.discrete else slot) : n * (7 if self.discrete else slot + 1)] = eye
             tau = cb - (zero if self.discrete else kpm) @ cq - kdm @ cv
-            self.stages.append(np.vstack([cq, cv, tau]))
-        self.update = np.vstack(
+            stages.append(np.vstack([cq, cv, tau]))
+        update = np.vstack(
             [
                 row(1, h, h * h / 6, h * h / 6, h * h / 6, 0, 0, 0, 0),
                 row(0, 1, h / 6, h / 3, h / 3, h / 6, 0, 0, 0),
             ]
         )
-        self.hold = np.hstack([kpm, np.diag(kd)])  # discrete: u = b - [K_p, K_d] x
-        self._y = np.empty(3 * n)  # [q_s, q̇_s, τ_s] of the current stage
+        return stages, update
 
     def run(
         self,
@@ -503,31 +607,39 @@ class _Integrator:
         steps: int,
         zlog: np.ndarray,
         check: Callable[[int, int], None],
+        stride: int = 1,
+        matrices: tuple[list[np.ndarray], np.ndarray] | None = None,
     ) -> int:
         """The default case (continuous PD, no Coulomb friction or feed-forward, no substeps).
 
         The same computation as the general loop, inlined with local names and precomputed
         slices: the Python overhead per RK4 stage is what limits the real-time factor.
+
+        With ``stride`` > 1 (:meth:`run_span`) each of the ``steps`` RK4 steps spans ``stride``
+        samples (``matrices`` built for that step length): the work vectors are rows 0, stride,
+        2·stride, ... of ``zlog`` and the rows between them are left as they are.
         """
         n = self.n
         aba, model, data = self.pin.aba, self.model, self.data
+        stages, update = (self.stages, self.update) if matrices is None else matrices
         # Bound ndarray.dot: no __array_function__ dispatch per call.
-        dot1, dot2, dot3, dot4 = (w.dot for w in self.stages)
-        advance = self.update.dot
+        dot1, dot2, dot3, dot4 = (w.dot for w in stages)
+        advance = update.dot
         # Stage products go into one buffer whose q, q̇, τ views are made once.
         y = np.empty(3 * n)
         yq, yv, yt = y[:n], y[n : 2 * n], y[2 * n :]
         s1, s2, s3, s4 = (slice((2 + i) * n, (3 + i) * n) for i in range(4))
         sx, sb = slice(0, 2 * n), slice(6 * n, 9 * n)
-        # Row k of zlog is the work vector of step k: its set-point slots are filled beforehand
+        rows = zlog[: steps * stride + 1 : stride]
+        # Row k of rows is the work vector of step k: its set-point slots are filled beforehand
         # and the RK4 update writes the next state straight into row k + 1.
-        zlog[:steps, sb] = bz[:steps]
-        zlog[0, sx] = z[sx]
+        rows[:steps, sb] = bz[:steps]
+        rows[0, sx] = z[sx]
         # The stage products read every slot of the row, the accelerations not computed yet with
         # coefficient 0: they must hold numbers (0 · NaN left in reused memory is NaN).
-        zlog[:steps, sx.stop : sb.start] = 0.0
+        rows[:steps, sx.stop : sb.start] = 0.0
         last = 0
-        for k, zk, x_next in zip(range(steps), zlog[:steps], zlog[1:, sx], strict=True):
+        for k, zk, x_next in zip(range(steps), rows[:steps], rows[1:, sx], strict=True):
             dot1(zk, y)
             zk[s1] = aba(model, data, yq, yv, yt)
             dot2(zk, y)
@@ -538,11 +650,128 @@ class _Integrator:
             zk[s4] = aba(model, data, yq, yv, yt)
             advance(zk, x_next)
             if k - last >= _CHECK_EVERY:
-                check(last, k + 1)
+                check(last * stride, (k + 1) * stride)
                 last = k + 1
-        check(last, steps)
-        z[sx] = zlog[steps, sx]
+        check(last * stride, steps * stride)
+        z[sx] = rows[steps, sx]
         return steps
+
+    def run_span(
+        self,
+        x0: np.ndarray,
+        b: np.ndarray,
+        bmid: np.ndarray,
+        starts: np.ndarray,
+        lengths: np.ndarray,
+        zlog: np.ndarray,
+        check: Callable[[int, int], None],
+    ) -> None:
+        r"""Integrate from x0 with RK4 steps spanning several samples each.
+
+        Only for the fast case (continuous PD, no Coulomb friction, no feed-forward, one RK4
+        step per sample otherwise). RK4 step i goes from sample ``starts[i]`` to
+        ``starts[i] + lengths[i]`` (H = lengths[i]·Δ; consecutive, from sample 0). The state of
+        each sample inside a step is the quintic Hermite interpolant of q, q̇, q̈ at both ends
+        of the step (q̈ at the end is stage 1 of the next step); its acceleration is one more
+        ABA at that state, so every logged row holds ``q̈ = ABA(q, q̇, τ)`` with the PD torque
+        τ of the sample, as in :meth:`run`.
+
+        Args:
+            x0: initial state [q, q̇] (2n,).
+            b: K_p φ_r at the samples, (samples, n).
+            bmid: K_p φ_r at the middle of each RK4 step, (len(starts), n).
+            starts: first sample of each RK4 step (:func:`_span_steps`).
+            lengths: samples spanned by each RK4 step.
+            zlog: output, (samples, 9n); rows of the samples inside a step hold only
+                [q, q̇, q̈] and (slot 6) K_p φ_r.
+            check: ``check(k0, k1)`` raises on divergence in rows k0..k1-1 of ``zlog``.
+        """
+        n = self.n
+        steps = int(starts[-1] + lengths[-1])
+        # Rows inside a step are filled last; the divergence checks read them before (as zeros).
+        zlog[:] = 0.0
+        z = np.zeros(9 * n)
+        z[: 2 * n] = x0
+        bz = np.hstack([b[starts], bmid, b[starts + lengths]])
+        kp, kd, fv = self.kp, self.kd, self.fv
+        matrices = {}
+        # Runs of consecutive steps of equal length: one strided loop each.
+        cuts = np.concatenate([[0], np.flatnonzero(np.diff(lengths)) + 1, [starts.size]])
+        runs = [(int(starts[i]), int(lengths[i]), i, int(j - i)) for i, j in pairwise(cuts)]
+        for first, length, i, count in runs:
+            if length not in matrices:
+                matrices[length] = self._matrices(length * self.h, kp, kd, fv)
+
+            def shifted(k0: int, k1: int, off: int = first) -> None:
+                check(off + k0, off + k1)
+
+            self._run_fast(
+                z, bz[i : i + count], count, zlog[first:], shifted, length, matrices[length]
+            )
+        # Last sample: its acceleration is stage 1 of the step that would follow.
+        z[6 * n : 7 * n] = b[steps]
+        self._stages(z, only_first=True)
+        zlog[steps] = z
+        inside = [
+            self._interpolate(zlog, first, length, count)
+            for first, length, _, count in runs
+            if length > 1
+        ]
+        if inside:
+            rows = np.concatenate(inside)
+            q, v = zlog[rows, :n], zlog[rows, n : 2 * n]
+            tau = b[rows] - kp * q - (kd + fv) * v  # net of viscous friction, as in the stages
+            aba, model, data = self.pin.aba, self.model, self.data
+            zlog[rows, 2 * n : 3 * n] = [
+                aba(model, data, qi, vi, ti) for qi, vi, ti in zip(q, v, tau, strict=True)
+            ]
+            zlog[rows, 6 * n : 7 * n] = b[rows]
+        check(0, steps + 1)
+
+    def _interpolate(self, zlog: np.ndarray, first: int, span: int, count: int) -> np.ndarray:
+        """Fill q, q̇ of the samples inside ``count`` RK4 steps of ``span`` samples from ``first``.
+
+        Quintic Hermite interpolation on each step [t_0, t_0 + H] from q, H q̇, H² q̈ at both
+        ends (exact for quintic motions; error O(H⁶)). Returns the rows filled.
+        """
+        n = self.n
+        H = span * self.h
+        ends = first + span * np.arange(count + 1)
+        z0, z1 = zlog[ends[:-1]], zlog[ends[1:]]
+        data = [
+            z0[:, :n],
+            H * z0[:, n : 2 * n],
+            H * H * z0[:, 2 * n : 3 * n],
+            z1[:, :n],
+            H * z1[:, n : 2 * n],
+            H * H * z1[:, 2 * n : 3 * n],
+        ]
+        filled = []
+        for j in range(1, span):
+            s = j / span
+            s2, s3, s4, s5 = s * s, s**3, s**4, s**5
+            # Basis weights of q0, H q̇0, H² q̈0, q1, H q̇1, H² q̈1 for q(s) and dq/ds.
+            wq = (
+                1 - 10 * s3 + 15 * s4 - 6 * s5,
+                s - 6 * s3 + 8 * s4 - 3 * s5,
+                (s2 - 3 * s3 + 3 * s4 - s5) / 2,
+                10 * s3 - 15 * s4 + 6 * s5,
+                -4 * s3 + 7 * s4 - 3 * s5,
+                (s3 - 2 * s4 + s5) / 2,
+            )
+            wv = (
+                -30 * s2 + 60 * s3 - 30 * s4,
+                1 - 18 * s2 + 32 * s3 - 15 * s4,
+                (2 * s - 9 * s2 + 12 * s3 - 5 * s4) / 2,
+                30 * s2 - 60 * s3 + 30 * s4,
+                -12 * s2 + 28 * s3 - 15 * s4,
+                (3 * s2 - 8 * s3 + 5 * s4) / 2,
+            )
+            rows = ends[:-1] + j
+            zlog[rows, :n] = sum(w * d for w, d in zip(wq, data, strict=True))
+            zlog[rows, n : 2 * n] = sum(w * d for w, d in zip(wv, data, strict=True)) / H
+            filled.append(rows)
+        return np.concatenate(filled)
 
     def _held(self, z: np.ndarray, b: np.ndarray) -> np.ndarray:
         u = b - self.hold @ z[: 2 * self.n]

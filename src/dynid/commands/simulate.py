@@ -56,6 +56,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--dt", type=float, default=1e-3, help="sampling period [s] (default 0.001)")
     p.add_argument("--substeps", type=int, default=1, help="RK4 steps per sample (default 1)")
+    p.add_argument(
+        "--samples-per-step",
+        type=int,
+        default=None,
+        metavar="N",
+        help="samples spanned by one RK4 step, the states in between by quintic Hermite "
+        "interpolation, each with its own ABA acceleration (default 1; N > 1 needs the "
+        "continuous controller, no gravity feed-forward, no Coulomb friction and --substeps 1)",
+    )
     g = p.add_argument_group("set-point")
     g.add_argument(
         "--excitation",
@@ -210,6 +219,7 @@ def run(args: argparse.Namespace) -> int:
             gravity_feedforward=args.gravity_feedforward,
             controller=args.controller,
             substeps=args.substeps,
+            samples_per_step=args.samples_per_step,
             measurement=measurement,
             seed=args.seed,
             natural_frequency=(
