@@ -92,3 +92,19 @@ def test_no_face_name_shadows_a_submodule():
         subs = {m.name for m in pkgutil.iter_modules(package.__path__)}
         clash = subs & set(getattr(package, "__all__", ()))
         assert not clash, f"{info.name} exports {clash}, the names of its submodules"
+
+
+def test_a_named_subcommand_builds_only_its_own_parser(monkeypatch):
+    # `dynid simulate ...` registers (and imports) only dynid.commands.simulate; help, no
+    # command or an unknown one get every subcommand (their listing and error message).
+    from dynid import cli
+
+    assert cli._command_name(["simulate", "--out", "a.csv"]) == "simulate"
+    assert cli._command_name(["--debug", "paper", "--quick"]) == "paper"
+    for argv in ([], ["--help"], ["--version"], ["nosuch"], ["--deb", "simulate"]):
+        assert cli._command_name(argv) is None
+    parser = cli.build_parser("simulate")
+    sub = next(a for a in parser._actions if a.dest == "command")
+    assert list(sub.choices) == ["simulate"]
+    sub = next(a for a in cli.build_parser()._actions if a.dest == "command")
+    assert list(sub.choices) == list(cli.COMMANDS)

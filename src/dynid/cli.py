@@ -36,8 +36,8 @@ COMMANDS: tuple[str, ...] = (
 )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Build the argument parser with every subcommand."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """Build the argument parser with every subcommand, or only the subcommand ``only``."""
     parser = argparse.ArgumentParser(
         prog="dynid",
         description="Identify robot dynamic parameters from joint logs with regressive "
@@ -46,14 +46,27 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"dynid {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
+    for name in COMMANDS if only is None else (only,):
         importlib.import_module(f"dynid.commands.{name}").register(sub)
     return parser
 
 
+def _command_name(argv: Sequence[str]) -> str | None:
+    """The subcommand ``argv`` names, if its first word after the global flags is one."""
+    for arg in argv:
+        if not arg.startswith("-"):
+            return arg if arg in COMMANDS else None
+        if arg not in ("--debug",):  # --help, --version, an abbreviation: the full parser
+            return None
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``dynid`` command line; return the exit code (0 ok, 2 bad input)."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # A named subcommand needs only its own parser (the other modules' imports are skipped);
+    # anything else (help, an unknown name) gets the parser of every subcommand.
+    parser = build_parser(_command_name(argv))
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
