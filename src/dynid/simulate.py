@@ -736,8 +736,9 @@ class _Integrator:
         """
         n = self.n
         H = span * self.h
-        ends = first + span * np.arange(count + 1)
-        z0, z1 = zlog[ends[:-1]], zlog[ends[1:]]
+        stop = first + span * count
+        # The step ends are every span-th row: strided views, no gathers.
+        z0, z1 = zlog[first:stop:span], zlog[first + span : stop + 1 : span]
         data = [
             z0[:, :n],
             H * z0[:, n : 2 * n],
@@ -767,10 +768,10 @@ class _Integrator:
                 -12 * s2 + 28 * s3 - 15 * s4,
                 (3 * s2 - 8 * s3 + 5 * s4) / 2,
             )
-            rows = ends[:-1] + j
-            zlog[rows, :n] = sum(w * d for w, d in zip(wq, data, strict=True))
-            zlog[rows, n : 2 * n] = sum(w * d for w, d in zip(wv, data, strict=True)) / H
-            filled.append(rows)
+            rows = zlog[first + j : stop : span]
+            rows[:, :n] = sum(w * d for w, d in zip(wq, data, strict=True))
+            rows[:, n : 2 * n] = sum(w * d for w, d in zip(wv, data, strict=True)) / H
+            filled.append(np.arange(first + j, stop, span))
         return np.concatenate(filled)
 
     def _held(self, z: np.ndarray, b: np.ndarray) -> np.ndarray:
