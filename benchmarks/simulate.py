@@ -5,10 +5,13 @@
    evaluation, gains, rest pose, the RK4 loop with 4 ABA calls per sample, and the 16-bit + noise
    measurement). Goals: arm4 ≥ 40× (20 s of motion in ≤ 0.5 s), UR5 ≥ 20×. For scale, the same
    closed loop written as a textbook RK4 loop (separate numpy operations for q and q̇ in every
-   stage) is timed as the baseline.
+   stage) is timed as the baseline. The option ``samples_per_step=2`` (one RK4 step per two
+   samples, 5 ABA calls per 2 samples) is timed too, with its largest |q| difference from the
+   default in 16-bit LSB.
 2. The command: ``dynid simulate --urdf arm4 --out LOG.csv --duration 20`` in a subprocess, from
    interpreter start to the written CSV (imports, URDF, set-point, simulation, CSV), against real
-   time. Goal ≥ 20× (20 s in ≤ 1 s). The phases are timed in this process as well, and the CSV
+   time. Goal ≥ 20× (20 s in ≤ 1 s); the option ``--samples-per-step 2`` (one RK4 step per two
+   samples) is timed in alternation. The phases are timed in this process as well, and the CSV
    writer against ``numpy.savetxt(fmt="%.17g")`` (the same bytes).
 
 Best and median of several runs (the machine may be shared: the load average is printed); the
@@ -70,7 +73,7 @@ def library(args: argparse.Namespace) -> None:
     """Part 1: ``simulate`` alone, against the textbook RK4 loop."""
     print(f"{'robot':6} {'excitation':10} {'best [s]':>9} {'median [s]':>10} {'RTF best':>9} "
           f"{'RTF median':>10} {'RTF CPU':>8} {'goal':>5} {'best/goal':>9} "
-          f"{'vs textbook':>11}")  # fmt: skip
+          f"{'vs textbook':>11} {'RTF N=2':>8} {'N=2 dq [LSB]':>12}")  # fmt: skip
     for name in ("arm4", "ur5"):
         robot = load_robot(name)
         for excitation in ("steps", "fourier"):
@@ -81,6 +84,14 @@ def library(args: argparse.Namespace) -> None:
                 log = simulate(robot, sp, args.duration)
                 times.append(time.perf_counter() - t0)
                 cpu.append(time.process_time() - c0)
+            # The option of one RK4 step per two samples, and how far its positions are.
+            two = []
+            for _ in range(args.repeat):
+                t0 = time.perf_counter()
+                log2 = simulate(robot, sp, args.duration, samples_per_step=2)
+                two.append(time.perf_counter() - t0)
+            lsb = 2 * np.pi / 2**16
+            dq_lsb = np.abs(log2.q_true - log.q_true).max() / lsb
             kp, kd = default_gains(robot, sp.position([0.0])[0])
             base = []
             for _ in range(max(1, args.repeat // 2)):
@@ -95,7 +106,8 @@ def library(args: argparse.Namespace) -> None:
             rtf_cpu = args.duration / min(cpu)
             print(f"{name:6} {excitation:10} {best:9.3f} {med:10.3f} {rtf:9.1f} {rtf_med:10.1f} "
                   f"{rtf_cpu:8.1f} {goal:5.0f} {rtf / goal:9.2f} "
-                  f"{min(base) / best:10.2f}x")  # fmt: skip
+                  f"{min(base) / best:10.2f}x {args.duration / min(two):8.1f} "
+                  f"{dq_lsb:12.2g}")  # fmt: skip
 
 
 def _children_cpu() -> float:
@@ -118,12 +130,18 @@ def command(args: argparse.Namespace) -> None:
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
         walls, cpus = [], []
+        # The option of two samples per RK4 step, timed in alternation with the default.
+        spanned = [*argv, "--samples-per-step", "2"]
+        walls2 = []
         load = os.getloadavg()[0]
         for _ in range(args.repeat):
             c0, t0 = _children_cpu(), time.perf_counter()
             subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
             walls.append(time.perf_counter() - t0)
             cpus.append(_children_cpu() - c0)
+            t0 = time.perf_counter()
+            subprocess.run(spanned, check=True, stdout=subprocess.DEVNULL, env=env)
+            walls2.append(time.perf_counter() - t0)
         # Interpreter start and imports alone: `dynid simulate --help` imports no more than the
         # parser, so time the imports `run` makes directly.
         imports = [
@@ -168,6 +186,11 @@ def command(args: argparse.Namespace) -> None:
     print(f"  real-time factor: best {duration / best:.1f}x, median {duration / med:.1f}x, "
           f"CPU {duration / min(cpus):.1f}x; goal {COMMAND_GOAL:.0f}x: best/goal "
           f"{duration / best / COMMAND_GOAL:.2f}")  # fmt: skip
+    best2, med2 = min(walls2), statistics.median(walls2)
+    print(
+        f"  with --samples-per-step 2: wall best {best2:.3f} s, median {med2:.3f} s; real-time "
+        f"factor best {duration / best2:.1f}x, median {duration / med2:.1f}x"
+    )
     print(
         f"  of which: interpreter + imports {min(start):.3f} s, "
         + ", ".join(f"{k} {min(v):.3f} s" for k, v in phases.items())
