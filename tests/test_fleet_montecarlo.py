@@ -166,3 +166,16 @@ def test_the_command_benchmarks_any_robot(tmp_path, capsys):
     assert float(row["heldout_error"]) < 0.01 and float(row["start_heldout_error"]) > 0.29
     assert {"heldout_error_joint1", "heldout_error_joint4", "theta_link1.Izz"} <= set(row)
     assert float(row["truth_link1.Izz"]) == pytest.approx(51.4)
+
+
+def test_a_draw_whose_robot_cannot_be_simulated_is_error_rows(monkeypatch):
+    from dynid.exceptions import SimulationError
+
+    def diverge(self, truth):
+        raise SimulationError("joint2 diverged at t = 1.2 s")
+
+    monkeypatch.setattr(RobotCase, "simulate", diverge)
+    case = RobotCase.of(ARM4_URDF, duration=3.0, perturb=0.2)
+    rows = case.draw(None, 0, ["butterworth", "auto"])
+    assert [r.status for r in rows] == ["error", "error"]
+    assert all("joint2 diverged" in r.error and len(r.truth) == 22 for r in rows)

@@ -14,12 +14,13 @@ relative error of θ̂.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from dynid.exceptions import InputError
+from dynid.exceptions import DynidError, InputError
 from dynid.filters.spec import is_auto
 from dynid.fleet.draws import DrawRow, method_estimator
 from dynid.fleet.item import one_line
@@ -141,7 +142,12 @@ class PaperCase:
         truth = self.truth(draw)
         exact = shared if isinstance(shared, Log) else None
         if exact is None:
-            exact = simulate_case(self.excitation, self.duration, self.seed, truth)
+            try:
+                exact = simulate_case(self.excitation, self.duration, self.seed, truth)
+            except DynidError as err:  # a perturbed arm the PD loop cannot hold, say
+                return [
+                    DrawRow.failed(draw, m, one_line(err), truth, math.nan, 0.0) for m in methods
+                ]
         sensor = Measurement(bits=self.bits, noise=self.noise)
         assert exact.q_true is not None and exact.tau_true is not None
         q, tau, info = sensor.apply(

@@ -33,7 +33,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from dynid.exceptions import InputError
+from dynid.exceptions import DynidError, InputError
 from dynid.fleet.draws import EXACT, DrawRow, method_estimator
 from dynid.fleet.item import one_line
 from dynid.fleet.paper_case import START_FACTOR, draw_seed
@@ -234,8 +234,17 @@ class RobotCase:
 
         robot, base = _load(self.source)
         pi_true = self.truth(draw)
-        logs = shared if isinstance(shared, RobotLogs) else self.simulate(pi_true)
         truth_beta = tuple(float(v) for v in base.from_standard(pi_true))
+        if isinstance(shared, RobotLogs):
+            logs = shared
+        else:
+            try:
+                logs = self.simulate(pi_true)
+            except DynidError as err:  # a perturbed robot the PD loop cannot hold, say
+                return [
+                    DrawRow.failed(draw, m, one_line(err), truth_beta, math.nan, 0.0)
+                    for m in methods
+                ]
         train, held = logs.train, logs.held_out
         assert train.q_true is not None and train.tau_true is not None
         q, tau, info = Measurement(bits=self.bits, noise=self.noise).apply(
