@@ -8,6 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
+from _pd_reference import KD, KP, dop853_reference, steps4
 from dynid import load_robot
 from dynid.dynamics import forward_dynamics, gravity_torque, inverse_dynamics, mass_matrix
 from dynid.exceptions import (
@@ -22,17 +23,11 @@ from dynid.setpoints import FourierSetpoint, Setpoint, StepSetpoint, TrajectoryS
 from dynid.simulate import default_gains, default_setpoint, simulate, static_equilibrium
 
 EXACT = Measurement.exact()
-KP = np.array([3000.0, 4000, 900, 60])  # [N·m/rad], arm4
-KD = np.array([400.0, 500, 60, 4])  # [N·m·s/rad]
 
 
 @pytest.fixture
 def arm4():
     return load_robot("arm4")
-
-
-def steps4():
-    return StepSetpoint(np.zeros(4), [0.1, 0.2, 0.3, 0.4], [0.3, -0.2, 0.2, 0.4])
 
 
 def add_friction(robot, coulomb=True):
@@ -65,17 +60,7 @@ def test_ground_truth_satisfies_inverse_dynamics(arm4, controller, gravity_feedf
 def test_continuous_log_matches_scipy_and_rk4_order(arm4):
     # Reference: the same closed loop (set-point evaluated at every time) by scipy's DOP853.
     sp = steps4()
-
-    def rhs(t, x):
-        q, v = x[:4], x[4:]
-        return np.concatenate(
-            [v, pin.aba(arm4.model, arm4.data, q, v, KP * (sp.position([t])[0] - q) - KD * v)]
-        )
-
-    t = np.arange(1001) * 1e-3
-    ref = solve_ivp(
-        rhs, (0, 1), np.zeros(8), "DOP853", t_eval=t, rtol=1e-12, atol=1e-13, max_step=5e-3
-    ).y.T
+    ref = dop853_reference(arm4, sp)
     errors = []
     for substeps in (1, 2):
         log = simulate(

@@ -7,8 +7,8 @@ stated against one LSB of the paper's 16-bit position converter (2π / 2¹⁶ �
 import numpy as np
 import pinocchio as pin
 import pytest
-from scipy.integrate import solve_ivp
 
+from _pd_reference import KD, KP, dop853_reference, steps4
 from dynid import load_robot
 from dynid.dynamics import inverse_dynamics
 from dynid.exceptions import InputError, SimulationError
@@ -17,8 +17,6 @@ from dynid.setpoints import FourierSetpoint, StepSetpoint
 from dynid.simulate import _Integrator, _span_steps, default_setpoint, simulate
 
 EXACT = Measurement.exact()
-KP = np.array([3000.0, 4000, 900, 60])  # [N·m/rad], arm4
-KD = np.array([400.0, 500, 60, 4])  # [N·m·s/rad]
 LSB = 2 * np.pi / 2**16  # [rad], 16-bit position converter over [-π, π)
 
 
@@ -27,23 +25,9 @@ def arm4():
     return load_robot("arm4")
 
 
-def steps4():
-    return StepSetpoint(np.zeros(4), [0.1, 0.2, 0.3, 0.4], [0.3, -0.2, 0.2, 0.4])
-
-
 def test_two_sample_step_matches_scipy(arm4):
     sp = steps4()
-
-    def rhs(t, x):
-        q, v = x[:4], x[4:]
-        return np.concatenate(
-            [v, pin.aba(arm4.model, arm4.data, q, v, KP * (sp.position([t])[0] - q) - KD * v)]
-        )
-
-    t = np.arange(1001) * 1e-3
-    ref = solve_ivp(
-        rhs, (0, 1), np.zeros(8), "DOP853", t_eval=t, rtol=1e-12, atol=1e-13, max_step=5e-3
-    ).y.T
+    ref = dop853_reference(arm4, sp)
     errors = {}
     for span in (1, 2, 3):
         log = simulate(

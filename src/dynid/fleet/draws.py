@@ -70,6 +70,33 @@ class DrawRow:
     seconds: float
 
     @classmethod
+    def succeeded(
+        cls,
+        draw: int,
+        method: str,
+        estimator: str,
+        errors: tuple[float, Sequence[float], float],
+        theta: Sequence[float],
+        truth: tuple[float, ...],
+        seconds: float,
+    ) -> DrawRow:
+        """The row of an identification: ``errors`` = (metric, its parts, the start's metric)."""
+        metric, parts, start = errors
+        return cls(
+            draw=draw,
+            method=method,
+            status="ok",
+            error="",
+            estimator=estimator,
+            metric=float(metric),
+            breakdown=tuple(float(v) for v in parts),
+            start_metric=float(start),
+            theta=tuple(float(v) for v in theta),
+            truth=truth,
+            seconds=float(seconds),
+        )
+
+    @classmethod
     def failed(
         cls,
         draw: int,

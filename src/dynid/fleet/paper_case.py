@@ -186,19 +186,10 @@ class PaperCase:
                 )
                 continue
             rel = row.rel_errors(truth)
+            errors = (float(np.max(np.abs(rel))), rel, START_FACTOR - 1.0)
             rows.append(
-                DrawRow(
-                    draw=draw,
-                    method=method,
-                    status="ok",
-                    error="",
-                    estimator=row.estimator,
-                    metric=float(np.max(np.abs(rel))),
-                    breakdown=tuple(float(v) for v in rel),
-                    start_metric=START_FACTOR - 1.0,
-                    theta=tuple(float(v) for v in row.theta),
-                    truth=truth,
-                    seconds=row.seconds,
+                DrawRow.succeeded(
+                    draw, method, row.estimator, errors, row.theta, truth, row.seconds
                 )
             )
         return rows

@@ -293,18 +293,14 @@ class RobotCase:
             overall, per_joint = _held_out_error(predicted, held.tau_true)
             beta = base.from_standard(np.asarray(result.theta[:nb10], dtype=float))
             rows.append(
-                DrawRow(
-                    draw=draw,
-                    method=method,
-                    status="ok",
-                    error="",
-                    estimator=result.estimator,
-                    metric=overall,
-                    breakdown=per_joint,
-                    start_metric=start_error,
-                    theta=tuple(float(v) for v in beta),
-                    truth=truth_beta,
-                    seconds=time.perf_counter() - t0,
+                DrawRow.succeeded(
+                    draw,
+                    method,
+                    result.estimator,
+                    (overall, per_joint, start_error),
+                    beta,
+                    truth_beta,
+                    time.perf_counter() - t0,
                 )
             )
         return rows
