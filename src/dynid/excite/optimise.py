@@ -116,15 +116,7 @@ def retreat(
 
     if ok(goal):
         return goal.copy()
-    lo, hi = 0.0, 1.0
-    found: np.ndarray | None = None
-    for _ in range(steps):
-        alpha = 0.5 * (lo + hi)
-        z = safe + alpha * (goal - safe)
-        if ok(z):
-            lo, found = alpha, z
-        else:
-            hi = alpha
+    found = _shrink(goal, safe, ok, steps)
     if found is None and ok(safe):
         return safe.copy()
     return found
