@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from dynid.drive import JointTerms
+from dynid.drive import TERMS, JointTerms
 from dynid.dynamics import coulomb_sign
 from dynid.filters.regression import RegressionFilter
 from dynid.identify import identify
@@ -68,17 +68,7 @@ def test_columns_are_the_documented_torques():
     ddq = rng.uniform(-2, 2, (k, n))
     rigid = rng.standard_normal((k, n, 20))
     reference = rng.standard_normal(20)
-    every = (
-        "armature",
-        "viscous",
-        "coulomb",
-        "offset",
-        "coulomb_dir",
-        "stribeck",
-        "load_motoring",
-        "load_braking",
-    )
-    terms = JointTerms.uniform(("a", "b"), every, eps=0.02, stribeck_velocity=0.07)
+    terms = JointTerms.uniform(("a", "b"), TERMS, eps=0.02, stribeck_velocity=0.07)
     cols = terms.with_load_reference(reference).columns(dq, ddq, rigid)
     s = np.tanh(dq / 0.02)
     load = rigid @ reference
