@@ -76,7 +76,8 @@ class ReducedData:
         sums: list[np.ndarray] = []
         lags: list[np.ndarray] = []
         count = pairs = 0
-        last: tuple[np.ndarray, object] | None = None  # the previous chunk's last rows and log
+        last_log: object = None  # the log of the previous chunk's last sample
+        last_rows: list[np.ndarray] = []  # and its row z per joint
         for block in blocks:
             y = np.asarray(block[0], dtype=float)
             tau = np.asarray(block[1], dtype=float)
@@ -90,21 +91,31 @@ class ReducedData:
                 lags = [np.zeros((p + 1, p + 1)) for _ in range(n)]
             if k == 0:
                 continue
-            z = np.concatenate([y, tau[:, :, None]], axis=2)  # (k, n, p + 1)
             same = log[1:] == log[:-1]
-            joined = last is not None and last[1] == log[0]
+            whole = bool(same.all())
+            joined = bool(last_rows) and last_log == log[0]
             pairs += int(same.sum()) + int(joined)
             for j in range(n):
-                rows = np.empty((factors[j].shape[0] + k, p + 1))
-                rows[: factors[j].shape[0]] = factors[j]
-                rows[factors[j].shape[0] :] = z[:, j, :]
-                factors[j] = _r_factor(rows)
-                sums[j] += z[:, j, :].sum(axis=0)
-                lags[j] += z[:-1, j, :][same].T @ z[1:, j, :][same]
+                m = factors[j].shape[0]
+                rows = np.empty((m + k, p + 1))
+                rows[:m] = factors[j]
+                rows[m:, :p] = y[:, j, :]
+                rows[m:, p] = tau[:, j]
+                new = rows[m:]
+                sums[j] += new.sum(axis=0)
+                # Lag-1 products over the columns this chunk uses (the others are zero here:
+                # joint j's rows are zero for the bodies before j).
+                active = np.flatnonzero(np.any(new != 0.0, axis=0))
+                a, b = (new[:-1], new[1:]) if whole else (new[:-1][same], new[1:][same])
+                lags[j][np.ix_(active, active)] += a[:, active].T @ b[:, active]
                 if joined:
-                    assert last is not None
-                    lags[j] += np.outer(last[0][j], z[0, j, :])
-            last = (z[-1], log[-1])
+                    lags[j] += np.outer(last_rows[j], new[0])
+                if len(last_rows) < n:
+                    last_rows.append(new[-1].copy())
+                else:
+                    last_rows[j] = new[-1].copy()
+                factors[j] = _r_factor(rows)
+            last_log = log[-1]
             count += k
         if factors is None:
             raise ValueError("no samples to reduce")
