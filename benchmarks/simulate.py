@@ -2,17 +2,18 @@
 
 1. The library (issue 3, §4): arm4 and UR5 at 1 kHz with RK4.
    Real-time factor = simulated time / wall-clock time of one ``simulate`` call (set-point
-   evaluation, gains, rest pose, the RK4 loop with 4 ABA calls per sample, and the 16-bit + noise
-   measurement). Goals: arm4 ≥ 40× (20 s of motion in ≤ 0.5 s), UR5 ≥ 20×. For scale, the same
-   closed loop written as a textbook RK4 loop (separate numpy operations for q and q̇ in every
-   stage) is timed as the baseline. The option ``samples_per_step=2`` (one RK4 step per two
-   samples, 5 ABA calls per 2 samples) is timed too, with its largest |q| difference from the
-   default in 16-bit LSB.
+   evaluation, gains, rest pose, the RK4 loop, and the 16-bit + noise measurement) with the
+   default step length (``N`` samples per RK4 step, chosen from the closed loop's stiffest mode;
+   N + 3 ABA calls per N samples). Goals: arm4 ≥ 40× (20 s of motion in ≤ 0.5 s), UR5 ≥ 20×.
+   For scale, the same closed loop written as a textbook RK4 loop at Δ (separate numpy
+   operations for q and q̇ in every stage) is timed as the baseline. One RK4 step per sample
+   (``samples_per_step=1``, the former default, 4 ABA calls per sample: the textbook loop's
+   numbers) is timed too, with the default's largest |q| difference from it in 16-bit LSB.
 2. The command: ``dynid simulate --urdf arm4 --out LOG.csv --duration 20`` in a subprocess, from
    interpreter start to the written CSV (imports, URDF, set-point, simulation, CSV), against real
-   time. Goal ≥ 20× (20 s in ≤ 1 s); the option ``--samples-per-step 2`` (one RK4 step per two
-   samples) is timed in alternation. The phases are timed in this process as well, and the CSV
-   writer against ``numpy.savetxt(fmt="%.17g")`` (the same bytes).
+   time. Goal ≥ 20× (20 s in ≤ 1 s); ``--samples-per-step 1`` is timed in alternation. The
+   phases are timed in this process as well, and the CSV writer against
+   ``numpy.savetxt(fmt="%.17g")`` (the same bytes).
 
 Best and median of several runs (the machine may be shared: the load average is printed); the
 CPU time is printed too (it depends less on the load of a shared machine, but counts every BLAS
@@ -70,10 +71,10 @@ def textbook_rk4(robot, setpoint, duration, kp, kd, q0, dt=1e-3):
 
 
 def library(args: argparse.Namespace) -> None:
-    """Part 1: ``simulate`` alone, against the textbook RK4 loop."""
-    print(f"{'robot':6} {'excitation':10} {'best [s]':>9} {'median [s]':>10} {'RTF best':>9} "
-          f"{'RTF median':>10} {'RTF CPU':>8} {'goal':>5} {'best/goal':>9} "
-          f"{'vs textbook':>11} {'RTF N=2':>8} {'N=2 dq [LSB]':>12}")  # fmt: skip
+    """Part 1: ``simulate`` alone (default step length), against the textbook RK4 loop."""
+    print(f"{'robot':6} {'excitation':10} {'N':>2} {'best [s]':>9} {'median [s]':>10} "
+          f"{'RTF best':>9} {'RTF median':>10} {'RTF CPU':>8} {'goal':>5} {'best/goal':>9} "
+          f"{'vs textbook':>11} {'RTF N=1':>8} {'vs N=1 [LSB]':>12}")  # fmt: skip
     for name in ("arm4", "ur5"):
         robot = load_robot(name)
         for excitation in ("steps", "fourier"):
@@ -84,29 +85,32 @@ def library(args: argparse.Namespace) -> None:
                 log = simulate(robot, sp, args.duration)
                 times.append(time.perf_counter() - t0)
                 cpu.append(time.process_time() - c0)
-            # The option of one RK4 step per two samples, and how far its positions are.
-            two = []
+            # One RK4 step per sample (the former default), and how far the default's
+            # positions are from it.
+            one = []
             for _ in range(args.repeat):
                 t0 = time.perf_counter()
-                log2 = simulate(robot, sp, args.duration, samples_per_step=2)
-                two.append(time.perf_counter() - t0)
+                log1 = simulate(robot, sp, args.duration, samples_per_step=1)
+                one.append(time.perf_counter() - t0)
             lsb = 2 * np.pi / 2**16
-            dq_lsb = np.abs(log2.q_true - log.q_true).max() / lsb
+            dq_lsb = np.abs(log1.q_true - log.q_true).max() / lsb
             kp, kd = default_gains(robot, sp.position([0.0])[0])
             base = []
             for _ in range(max(1, args.repeat // 2)):
                 t0 = time.perf_counter()
                 ref = textbook_rk4(robot, sp, args.duration, kp, kd, log.q_true[0])
                 base.append(time.perf_counter() - t0)
-            # Same numbers from both loops (to rounding): the comparison is fair.
-            assert np.abs(ref - log.q_true).max() < 1e-9
+            # The same numbers from the textbook loop and from one step per sample (to
+            # rounding): the baseline computes what the default approximates.
+            assert np.abs(ref - log1.q_true).max() < 1e-9
             best, med = min(times), statistics.median(times)
             rtf, rtf_med = args.duration / best, args.duration / med
             goal = GOALS[name]
             rtf_cpu = args.duration / min(cpu)
-            print(f"{name:6} {excitation:10} {best:9.3f} {med:10.3f} {rtf:9.1f} {rtf_med:10.1f} "
-                  f"{rtf_cpu:8.1f} {goal:5.0f} {rtf / goal:9.2f} "
-                  f"{min(base) / best:10.2f}x {args.duration / min(two):8.1f} "
+            span = log.meta["samples_per_step"]
+            print(f"{name:6} {excitation:10} {span:2d} {best:9.3f} {med:10.3f} {rtf:9.1f} "
+                  f"{rtf_med:10.1f} {rtf_cpu:8.1f} {goal:5.0f} {rtf / goal:9.2f} "
+                  f"{min(base) / best:10.2f}x {args.duration / min(one):8.1f} "
                   f"{dq_lsb:12.2g}")  # fmt: skip
 
 
@@ -130,8 +134,8 @@ def command(args: argparse.Namespace) -> None:
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
         walls, cpus = [], []
-        # The option of two samples per RK4 step, timed in alternation with the default.
-        spanned = [*argv, "--samples-per-step", "2"]
+        # One RK4 step per sample (the former default), timed in alternation.
+        spanned = [*argv, "--samples-per-step", "1"]
         walls2 = []
         load = os.getloadavg()[0]
         for _ in range(args.repeat):
@@ -188,7 +192,7 @@ def command(args: argparse.Namespace) -> None:
           f"{duration / best / COMMAND_GOAL:.2f}")  # fmt: skip
     best2, med2 = min(walls2), statistics.median(walls2)
     print(
-        f"  with --samples-per-step 2: wall best {best2:.3f} s, median {med2:.3f} s; real-time "
+        f"  with --samples-per-step 1: wall best {best2:.3f} s, median {med2:.3f} s; real-time "
         f"factor best {duration / best2:.1f}x, median {duration / med2:.1f}x"
     )
     print(

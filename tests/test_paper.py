@@ -170,7 +170,8 @@ def test_unknown_excitation_is_an_argparse_error():
 
 
 def test_logs_are_the_simulators_measurements():
-    """The three logs equal ``simulate`` with the matching ``Measurement`` and seed."""
+    """The three logs equal ``simulate`` with the matching ``Measurement`` and seed (and the
+    paper's one RK4 step per sample)."""
     from dynid.measurement import Measurement
     from dynid.robot import load_robot
     from dynid.simulate import default_setpoint, simulate
@@ -179,7 +180,9 @@ def test_logs_are_the_simulators_measurements():
     spec = excitation_spec("steps", quick=True)
     logs = make_logs(robot, spec, seed=3)
     sp = default_setpoint(robot, "steps", spec.duration, seed=3)
-    direct = simulate(robot, sp, spec.duration, measurement=Measurement(), seed=3)
+    direct = simulate(
+        robot, sp, spec.duration, measurement=Measurement(), seed=3, samples_per_step=1
+    )
     np.testing.assert_array_equal(logs["quantized+noise"].q, direct.q)
     np.testing.assert_array_equal(logs["quantized+noise"].tau, direct.tau)
     np.testing.assert_array_equal(logs["exact"].q, direct.q_true)

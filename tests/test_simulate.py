@@ -64,11 +64,17 @@ def test_continuous_log_matches_scipy_and_rk4_order(arm4):
     errors = []
     for substeps in (1, 2):
         log = simulate(
-            arm4, sp, 1.0, kp=KP, kd=KD, measurement=EXACT, q0=np.zeros(4), substeps=substeps
-        )
+            arm4, sp, 1.0, kp=KP, kd=KD, measurement=EXACT, q0=np.zeros(4), substeps=substeps,
+            samples_per_step=1,
+        )  # fmt: skip
         errors.append(np.abs(log.q_true - ref[:, :4]).max())
     assert errors[0] < 1e-8  # [rad]
     assert errors[0] / errors[1] > 10  # fourth order: 16 in the limit
+    # The default step length (here 4 samples per RK4 step) stays far below a 16-bit LSB
+    # (2π / 65536 = 9.6e-5 rad).
+    log = simulate(arm4, sp, 1.0, kp=KP, kd=KD, measurement=EXACT, q0=np.zeros(4))
+    assert log.meta["samples_per_step"] > 1
+    assert np.abs(log.q_true - ref[:, :4]).max() < 1e-6
 
 
 def test_discrete_controller_holds_the_torque_and_matches_scipy(arm4):
@@ -117,8 +123,9 @@ def test_energy_is_conserved_in_free_motion(arm4):
     drift = []
     for substeps in (1, 2):
         log = simulate(
-            arm4, steps4(), 2.0, kp=0, kd=0, q0=q0, dq0=dq0, measurement=EXACT, substeps=substeps
-        )
+            arm4, steps4(), 2.0, kp=0, kd=0, q0=q0, dq0=dq0, measurement=EXACT, substeps=substeps,
+            samples_per_step=1,
+        )  # fmt: skip
         e = energy(log)
         drift.append(np.abs(e - e[0]).max())
     kinetic = pin.computeKineticEnergy(model, data, q0, dq0)
@@ -316,8 +323,12 @@ def test_bad_input_raises_clear_errors(arm4):
 @pytest.mark.parametrize("controller", ["continuous", "discrete"])
 def test_divergence_names_time_and_joint(arm4, controller):
     # Far too stiff for the step: RK4 (continuous) or the sampled loop (discrete) is unstable.
+    # (One RK4 step per sample asked for: by default the continuous loop takes substeps.)
     with pytest.raises(SimulationError, match=r"diverged at t = [0-9.]+ s: joint joint\d") as err:
-        simulate(arm4, steps4(), 2.0, kp=1e8, kd=0.0, controller=controller, q0=np.zeros(4))
+        simulate(
+            arm4, steps4(), 2.0, kp=1e8, kd=0.0, controller=controller, q0=np.zeros(4),
+            substeps=1,
+        )  # fmt: skip
     t = float(str(err.value).split("t = ")[1].split(" s")[0])
     assert 0.0 < t < 0.5
 

@@ -14,7 +14,15 @@ from dynid.dynamics import inverse_dynamics
 from dynid.exceptions import InputError, SimulationError
 from dynid.measurement import Measurement
 from dynid.setpoints import FourierSetpoint, StepSetpoint
-from dynid.simulate import _Integrator, _span_steps, default_setpoint, simulate
+from dynid.simulate import (
+    STABLE_BOUND,
+    STEP_BOUND,
+    _Integrator,
+    _span_steps,
+    default_gains,
+    default_setpoint,
+    simulate,
+)
 
 EXACT = Measurement.exact()
 LSB = 2 * np.pi / 2**16  # [rad], 16-bit position converter over [-π, π)
@@ -183,3 +191,82 @@ def test_energy_drift_in_free_motion_is_fourth_order(arm4):
     kinetic = pin.computeKineticEnergy(model, data, q0, dq0)
     assert drift[1][0] < 1e-6 * kinetic  # [J], interpolated samples included
     assert 8 < drift[1][1] / drift[0][1] < 32  # at the ends of the RK4 steps
+
+
+def _closed_loop_jacobian(robot, q, kp, kd, eps=1e-6):
+    """Central differences of x ↦ [q̇, ABA(q, q̇, K_p(q* - q) - K_d q̇)] at rest at q."""
+    n = robot.nq
+    model, data = robot.model, robot.data
+    hold = pin.computeGeneralizedGravity(model, data, q) + kp * q  # K_p q* that holds q at rest
+
+    def f(x):
+        qq, vv = x[:n], x[n:]
+        tau = hold - kp * qq - kd * vv - model.damping * vv
+        return np.concatenate([vv, pin.aba(model, data, qq, vv, tau)])
+
+    x0 = np.concatenate([q, np.zeros(n)])
+    cols = [(f(x0 + eps * e) - f(x0 - eps * e)) / (2 * eps) for e in np.eye(2 * n)]
+    return np.array(cols).T
+
+
+@pytest.mark.parametrize("name", ["arm4", "ur5"])
+def test_fastest_mode_matches_a_numerical_linearisation(name):
+    from dynid.control import fastest_mode
+
+    robot = load_robot(name)
+    robot.model.damping = np.linspace(0.5, 1.5, robot.nq)
+    q = np.linspace(-0.6, 0.9, robot.nq)
+    kp, kd = default_gains(robot, q)
+    expected = np.abs(np.linalg.eigvals(_closed_loop_jacobian(robot, q, kp, kd))).max()
+    assert fastest_mode(robot, q, kp, kd) == pytest.approx(expected, rel=1e-5)
+
+
+def test_default_step_length_follows_the_stiffest_mode(arm4):
+    # N·Δ·|λ|max ≤ 0.35 with N ≤ 4 samples per step: arm4's default gains give |λ|max ≈ 60 rad/s,
+    # so 4 samples per step at 1 kHz, 2 at 500 Hz, 1 at 200 Hz (there Δ·|λ|max = 0.3).
+    sp = default_setpoint(arm4, "steps", 1.0)
+    used = {}
+    for dt in (1e-3, 2e-3, 5e-3):
+        log = simulate(arm4, sp, 1.0, dt=dt, measurement=EXACT)
+        lam = log.meta["fastest_mode"]
+        assert 30 < lam < 120
+        assert log.meta["samples_per_step"] * dt * lam <= STEP_BOUND
+        assert log.meta["substeps"] == 1
+        used[dt] = log.meta["samples_per_step"]
+    assert used == {1e-3: 4, 2e-3: 2, 5e-3: 1}
+    # Ten times the gains: |λ|max ≈ 10× larger, one sample per step.
+    kp, kd = default_gains(arm4, sp.position(np.zeros(1))[0])
+    log = simulate(arm4, sp, 0.2, kp=100 * kp, kd=10 * kd, measurement=EXACT)
+    assert log.meta["samples_per_step"] == 1 and log.meta["substeps"] == 1
+
+
+@pytest.mark.parametrize("excitation", ["steps", "fourier"])
+def test_default_step_length_is_far_below_one_lsb(excitation):
+    # UR5 (|λ|max ≈ 80 rad/s: 4 samples per step) against RK4 at Δ/4: measured 8e-3 LSB at most
+    # over 20 s; bounded at 0.05 LSB over 4 s.
+    robot = load_robot("ur5")
+    sp = default_setpoint(robot, excitation, 4.0)
+    ref = simulate(robot, sp, 4.0, substeps=4, measurement=EXACT)
+    log = simulate(robot, sp, 4.0, measurement=EXACT)
+    assert log.meta["samples_per_step"] == 4
+    assert np.abs(log.q_true - ref.q_true).max() < 0.05 * LSB
+    tau = inverse_dynamics(robot.model, robot.data, log.q_true, log.dq, log.ddq)
+    np.testing.assert_allclose(tau, log.tau_true, atol=1e-9 * np.abs(log.tau_true).max())
+
+
+def test_default_substeps_keep_a_stiff_loop_stable(arm4):
+    # Gains 1e6 times the default: Δ·|λ|max ≈ 60 at 1 kHz, far past RK4's limit (2.78). Asked for
+    # one step per sample the loop diverges; by default it takes S substeps with
+    # (Δ/S)·|λ|max ≤ 1 and holds the set-point (the static error g/K_p is below 1e-4 rad).
+    sp = default_setpoint(arm4, "steps", 0.2)
+    r0 = sp.position(np.zeros(1))[0]
+    kp, kd = default_gains(arm4, r0)
+    kp, kd = 1e6 * kp, 1e3 * kd
+    with pytest.raises(SimulationError, match="diverged"):
+        simulate(arm4, sp, 0.2, kp=kp, kd=kd, substeps=1, measurement=EXACT)
+    log = simulate(arm4, sp, 0.2, kp=kp, kd=kd, measurement=EXACT)
+    lam = log.meta["fastest_mode"]
+    assert log.meta["substeps"] == int(np.ceil(1e-3 * lam / STABLE_BOUND)) > 1
+    assert np.all(np.isfinite(log.q_true))
+    ref = sp.position(log.t)
+    assert np.abs(log.q_true - ref).max() < 1e-3

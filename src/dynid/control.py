@@ -30,6 +30,7 @@ __all__ = [
     "DEFAULT_NATURAL_FREQUENCY",
     "check_gains",
     "default_gains",
+    "fastest_mode",
     "static_equilibrium",
 ]
 
@@ -125,6 +126,39 @@ def check_gains(name: str, value: ArrayLike, n: int) -> np.ndarray:
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
         raise InputError(f"{name} must be finite and >= 0, got {arr.tolist()}")
     return arr
+
+
+def fastest_mode(robot: Robot, q: ArrayLike, kp: ArrayLike, kd: ArrayLike) -> float:
+    r"""The largest |λ| of the closed loop linearised at rest at pose ``q`` [rad/s].
+
+    Near rest at ``q`` the loop of eq. (24) with the joints' viscous friction F_v is
+    :math:`M\ddot{\delta} + (K_d + F_v)\dot{\delta} + (K_p + \partial g/\partial q)\delta = 0`;
+    λ are the eigenvalues of
+
+    .. math:: A = \begin{bmatrix} 0 & I \\ -M^{-1}(K_p + \partial g/\partial q)
+        & -M^{-1}(K_d + F_v) \end{bmatrix}.
+
+    The product of |λ|max and an RK4 step length says how accurate and how stable the step is on
+    the stiffest mode (stable below 2.78); :func:`dynid.simulate.simulate` chooses its default
+    step length from it. Velocity terms are left out: they vanish at rest.
+
+    Args:
+        robot: the :class:`~dynid.robot.Robot` (armature included in M).
+        q: pose (n,) [rad].
+        kp: proportional gains (n,) [N·m/rad].
+        kd: derivative gains (n,) [N·m·s/rad].
+    """
+    import pinocchio as pin
+
+    n = robot.nq
+    q = np.asarray(q, dtype=float)
+    mass = mass_matrix(robot.model, robot.data, q)
+    gravity = pin.computeGeneralizedGravityDerivatives(robot.model, robot.data, q)
+    stiffness = np.diag(np.asarray(kp, dtype=float)) + gravity
+    damping = np.diag(np.asarray(kd, dtype=float) + np.asarray(robot.model.damping, dtype=float))
+    lower = -np.linalg.solve(mass, np.hstack([stiffness, damping]))
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [lower]])
+    return float(np.abs(np.linalg.eigvals(a)).max())
 
 
 def static_equilibrium(

@@ -334,7 +334,8 @@ def make_logs(
         ``{log name: Log}``; every log keeps the simulation's truth (``q_true``, ``dq``, ``ddq``,
         ``tau_true``). ``"quantized"`` is 16-bit A/D over [−π, π) for angles and ± the effort
         limits for torques; ``"quantized+noise"`` adds Gaussian noise of σ = 1 LSB before the
-        conversion — the same as ``simulate(..., measurement=Measurement(), seed=seed)``.
+        conversion — the same as ``simulate(..., measurement=Measurement(), seed=seed,
+        samples_per_step=1)``: the table keeps one RK4 step per sample.
     """
     from dynid.measurement import Measurement
     from dynid.simulate import simulate
@@ -342,12 +343,16 @@ def make_logs(
     unknown = [name for name in logs if name not in LOGS]
     if unknown:
         raise InputError(f"unknown log {unknown[0]!r}; use one of: {', '.join(LOGS)}")
+    # One RK4 step per sample, as when the table was first reproduced: its digits stay put
+    # (the default step length gives the same table to within a unit of its last digit).
     exact = simulate(
         robot,
         setpoint(robot, spec, seed=seed),
         spec.duration,
         measurement=Measurement.exact(),
         seed=seed,
+        samples_per_step=1,
+        substeps=1,
     )
     out: dict[str, Log] = {}
     sensors = {
@@ -670,7 +675,13 @@ def tune_baselines(
         spec = excitation_spec(name, quick)
         setpoint = default_setpoint(truth_robot, name, spec.duration, seed=seed, **spec.options)
         log = simulate(
-            truth_robot, setpoint, spec.duration, measurement=Measurement(), seed=seed + 1
+            truth_robot,
+            setpoint,
+            spec.duration,
+            measurement=Measurement(),
+            seed=seed + 1,
+            samples_per_step=1,
+            substeps=1,
         )
         trials: list[tuple[str, float, DerivativeEstimator]] = [
             ("savgol", m, SavitzkyGolay(m, 3, log.dt)) for m in SAVGOL_GRID

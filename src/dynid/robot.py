@@ -11,7 +11,6 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Union
 
@@ -40,7 +39,11 @@ def bundled_model_path(name: str = "arm4") -> Path:
     """Path of a URDF shipped with dynid (``"arm4"``: the paper's 4-joint manipulator)."""
     if name not in BUNDLED_MODELS:
         raise ModelError(f"unknown bundled model {name!r}; available: {', '.join(BUNDLED_MODELS)}")
-    return Path(str(resources.files("dynid.models").joinpath(f"{name}.urdf")))
+    # The package directory itself (dynid installs as files, never zipped): importlib.resources
+    # would cost the command line 14 ms of imports for the same path.
+    from dynid import models
+
+    return Path(models.__file__).with_name(f"{name}.urdf")
 
 
 @dataclass
@@ -226,7 +229,7 @@ def load_robot(
     """
     import pinocchio as pin
 
-    from dynid.mjcf_reader import MJCF_SUFFIXES, is_mjcf, xml_root_name
+    from dynid.mjcf_reader import MJCF_SUFFIXES, xml_root_name
 
     text = os.fspath(source)
     path = Path(text)
@@ -243,7 +246,9 @@ def load_robot(
             f"{path}: not a URDF or MJCF model (root element is <{root}>, not <robot> or <mujoco>)",
             file=str(path),
         )
-    if is_mjcf(path):
+    # A <mujoco> root, or a malformed file with an MJCF suffix (the MJCF reader names the fault):
+    # dynid.mjcf_reader.is_mjcf, without parsing the file a second time.
+    if root == "mujoco" or (root is None and path.suffix.lower() in MJCF_SUFFIXES):
         return _load_mjcf(path, lock)
     # urdfdom prints multi-line complaints to stderr before failing: check the XML quietly first.
     check_urdf(path)

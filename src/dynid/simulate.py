@@ -22,6 +22,10 @@ ABA calls cover N samples instead of 4N. A step with a kink of the set-point ins
 (:meth:`Setpoint.kinks <dynid.setpoints.Setpoint.kinks>`, e.g. a low-passed step) is split into
 one-sample steps, where RK4's order would drop.
 
+By default the step length follows the closed loop's stiffest mode |λ|max (:func:`fastest_mode`,
+at the start state): N samples per step while N·Δ·|λ|max ≤ :data:`STEP_BOUND` (at most
+:data:`MAX_SAMPLES_PER_STEP`), substeps where Δ·|λ|max would exceed :data:`STABLE_BOUND`.
+
 The log holds the measured q and τ (:class:`~dynid.measurement.Measurement`) and the noise-free
 truth q, q̇, q̈, τ at the sample times, which satisfies
 ``inverse_dynamics(q_true, dq, ddq) == tau_true`` to rounding: q̈ and τ of sample k are the
@@ -32,6 +36,7 @@ under the PD torque there).
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable, Mapping
 from itertools import pairwise
@@ -47,6 +52,7 @@ from dynid.control import (
     DEFAULT_NATURAL_FREQUENCY,
     check_gains,
     default_gains,
+    fastest_mode,
     static_equilibrium,
 )
 from dynid.dynamics import COULOMB_EPS, gravity_torque
@@ -69,8 +75,12 @@ __all__ = [
     "DEFAULT_MAX_SAG",
     "DEFAULT_NATURAL_FREQUENCY",
     "DEFAULT_SAMPLES_PER_STEP",
+    "MAX_SAMPLES_PER_STEP",
+    "STABLE_BOUND",
+    "STEP_BOUND",
     "default_gains",
     "default_setpoint",
+    "fastest_mode",
     "simulate",
     "static_equilibrium",
 ]
@@ -79,9 +89,27 @@ __all__ = [
 #: 1e4 rad/s for joints without a usable one): no physical motion of the robot gets there.
 DIVERGENCE_FACTOR = 100.0
 
-#: Samples spanned by one RK4 step by default (``samples_per_step=None``) where that applies:
+#: Most samples one RK4 step spans by default (``samples_per_step=None``), where spanning applies:
 #: the continuous PD loop without gravity feed-forward, Coulomb friction or substeps.
-DEFAULT_SAMPLES_PER_STEP = 1
+MAX_SAMPLES_PER_STEP = 4
+
+#: The default step length H = N·Δ keeps H·|λ|max at most this, λ the eigenvalues of the closed
+#: loop linearised at the start state (:func:`fastest_mode`). RK4's stability limit is 2.78; at
+#: 0.35 its per-step error on that mode is (Hλ)⁵/120 ≈ 4e-5 of the mode's amplitude. Measured on
+#: 20 s of arm4 and UR5 (steps and Fourier) against RK4 at Δ/4: at most 0.008 of a 16-bit LSB in q.
+STEP_BOUND = 0.35
+
+#: The default substeps S keep (Δ/S)·|λ|max at most this: 2.8 times inside RK4's stability limit
+#: (|λ| grows as the pose changes the inertia); the decay of that mode over one step is then
+#: within 2 % of exact. Only where one step per sample would exceed it (stiff light links).
+STABLE_BOUND = 1.0
+
+#: Deprecated: the default is no longer one value (``samples_per_step=None`` chooses it per
+#: simulation, up to :data:`MAX_SAMPLES_PER_STEP`). Kept so that imports of it keep working.
+DEFAULT_SAMPLES_PER_STEP = None
+
+# Fewest rows for Pinocchio's batched ABA (below, a Python loop costs less than its thread pool).
+_BATCH_MIN = 64
 
 # Samples between two divergence checks (a vectorised check of the block just logged).
 _CHECK_EVERY = 200
@@ -138,6 +166,17 @@ def _matching_setpoint(robot: Robot, setpoint: Setpoint) -> Setpoint:
     return setpoint
 
 
+def _setpoint_values(robot: Robot, setpoint: Setpoint, grid: np.ndarray) -> np.ndarray:
+    """The set-point at the times ``grid``, checked: shape, finite, within the joint limits."""
+    ref = setpoint.position(grid)
+    if ref.shape != (grid.size, robot.nq):
+        raise InputError(
+            f"set-point returned shape {ref.shape}, expected ({grid.size}, {robot.nq})"
+        )
+    _check_setpoint_values(robot, ref, grid)
+    return ref
+
+
 def _check_setpoint_values(robot: Robot, r: np.ndarray, t: np.ndarray) -> None:
     bad = np.argwhere(~np.isfinite(r))
     if bad.size:
@@ -158,10 +197,22 @@ def _check_setpoint_values(robot: Robot, r: np.ndarray, t: np.ndarray) -> None:
         )
 
 
-def _samples_per_step(
-    value: int | None, controller: str, gravity_feedforward: bool, coulomb: bool, substeps: int
-) -> int:
-    """The samples per RK4 step to use: ``value``, or the default where it applies."""
+def _step_plan(
+    samples_per_step: int | None,
+    substeps: int | None,
+    controller: str,
+    gravity_feedforward: bool,
+    coulomb: bool,
+) -> tuple[int, int]:
+    """Checked ``(samples_per_step, substeps)``; 0 for a value chosen later (:func:`_auto_steps`).
+
+    Raises:
+        InputError: a value that is not an integer ≥ 1; N ≥ 2 samples per step where spanning
+            does not apply.
+    """
+    for name, value in (("samples_per_step", samples_per_step), ("substeps", substeps)):
+        if value is not None and not (isinstance(value, (int, np.integer)) and value >= 1):
+            raise InputError(f"{name} must be an integer >= 1, got {value!r}")
     why = (
         "the discrete controller"
         if controller != "continuous"
@@ -170,19 +221,33 @@ def _samples_per_step(
         else "Coulomb friction"
         if coulomb
         else f"substeps={substeps}"
-        if substeps != 1
+        if substeps is not None and substeps != 1
         else None
     )
-    if value is None:
-        return DEFAULT_SAMPLES_PER_STEP if why is None else 1
-    if not (isinstance(value, (int, np.integer)) and value >= 1):
-        raise InputError(f"samples_per_step must be an integer >= 1, got {value!r}")
-    if value > 1 and why is not None:
+    if samples_per_step is not None and samples_per_step > 1 and why is not None:
         raise InputError(
-            f"samples_per_step={value} needs the continuous controller without gravity "
+            f"samples_per_step={samples_per_step} needs the continuous controller without gravity "
             f"feed-forward, Coulomb friction or substeps; not with {why} (use samples_per_step=1)"
         )
-    return int(value)
+    span = 1 if why is not None and samples_per_step is None else int(samples_per_step or 0)
+    sub = 1 if controller != "continuous" and substeps is None else int(substeps or 0)
+    return span, sub
+
+
+def _auto_steps(span: int, substeps: int, dt: float, fastest: float) -> tuple[int, int]:
+    """Fill in the values :func:`_step_plan` left at 0, from ``dt · fastest`` (see STEP_BOUND).
+
+    Substeps first: the fewest with (Δ/S)·|λ|max ≤ :data:`STABLE_BOUND` (1 where one RK4 step per
+    sample is stable with that margin); then, with one substep, the most samples per step
+    (up to :data:`MAX_SAMPLES_PER_STEP`) with N·Δ·|λ|max ≤ :data:`STEP_BOUND`.
+    """
+    x = dt * fastest
+    if substeps == 0:
+        substeps = 1 if span > 1 or x <= STABLE_BOUND else math.ceil(x / STABLE_BOUND)
+    if span == 0:
+        fits = math.floor(STEP_BOUND / x) if x > 0 else MAX_SAMPLES_PER_STEP
+        span = max(1, min(MAX_SAMPLES_PER_STEP, fits)) if substeps == 1 else 1
+    return span, substeps
 
 
 def _span_steps(
@@ -223,7 +288,7 @@ def simulate(
     kd: JointValues | None = None,
     gravity_feedforward: bool = False,
     controller: str = "continuous",
-    substeps: int = 1,
+    substeps: int | None = None,
     samples_per_step: int | None = None,
     measurement: Measurement | None = None,
     seed: int = 0,
@@ -251,15 +316,20 @@ def simulate(
         gravity_feedforward: add g(q) to the PD torque.
         controller: ``"continuous"`` or ``"discrete"`` (torque from the noise-free state
             sampled at t_k, held over the period).
-        substeps: RK4 steps per sample (the log keeps every ``substeps``-th state).
-        samples_per_step: samples spanned by one RK4 step of the continuous PD loop (``None``
-            = :data:`DEFAULT_SAMPLES_PER_STEP` where that applies, else 1). With N ≥ 2, one
-            step of N·Δ goes from sample k to k + N; the states in between come from quintic
-            Hermite interpolation and their accelerations from one ABA each (N + 3 ABA per N
-            samples instead of 4N). Only with ``controller="continuous"``, no gravity
-            feed-forward, no Coulomb friction and ``substeps=1``: an explicit N ≥ 2 with any
-            other setting raises InputError, while ``None`` falls back to 1 (``meta`` records
-            the value used).
+        substeps: RK4 steps per sample (the log keeps every ``substeps``-th state). ``None``
+            (default): 1, or with the continuous controller as many as keep (Δ/S)·|λ|max within
+            :data:`STABLE_BOUND`, λ the closed loop's eigenvalues at the start state
+            (:func:`fastest_mode`): a stiff light link (xArm7's, Z1's gripper) is simulated
+            instead of diverging.
+        samples_per_step: samples spanned by one RK4 step of the continuous PD loop. With
+            N ≥ 2, one step of N·Δ goes from sample k to k + N; the states in between come from
+            quintic Hermite interpolation and their accelerations from one ABA each (N + 3 ABA
+            per N samples instead of 4N). Only with ``controller="continuous"``, no gravity
+            feed-forward, no Coulomb friction and one substep: an explicit N ≥ 2 with any other
+            setting raises InputError. ``None`` (default): the largest N ≤
+            :data:`MAX_SAMPLES_PER_STEP` with N·Δ·|λ|max ≤ :data:`STEP_BOUND` where spanning
+            applies (4 for arm4 and UR5 at 1 kHz, 1 for Panda), else 1. ``meta`` records the
+            values used and |λ|max (``fastest_mode``).
         measurement: sensor model of the logged q and τ; default :class:`Measurement()
             <dynid.measurement.Measurement>` (the paper's 16-bit A/D, σ = 1 LSB);
             :meth:`Measurement.exact() <dynid.measurement.Measurement.exact>` for none.
@@ -291,8 +361,6 @@ def simulate(
     names = robot.joint_names
     if controller not in CONTROLLERS:
         raise InputError(f"unknown controller {controller!r}; use one of: {', '.join(CONTROLLERS)}")
-    if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
-        raise InputError(f"substeps must be an integer >= 1, got {substeps!r}")
     if not (np.isfinite(dt) and dt > 0):
         raise InputError(f"dt must be > 0 [s], got {dt}")
     setpoint = _matching_setpoint(robot, setpoint)
@@ -314,37 +382,14 @@ def simulate(
     steps = round(duration / dt)
     if steps < 1:
         raise InputError(f"duration {duration} s is shorter than one sample (dt = {dt} s)")
-    substeps = int(substeps)
     fv = np.asarray(model.damping, dtype=float).copy()
     fc = np.asarray(model.friction, dtype=float).copy()
-    span = _samples_per_step(
-        samples_per_step, controller, gravity_feedforward, bool(np.any(fc)), substeps
+    span, substeps = _step_plan(
+        samples_per_step, substeps, controller, gravity_feedforward, bool(np.any(fc))
     )
-    h = dt / substeps
-    if span > 1:
-        starts, lengths = _span_steps(steps, span, dt, setpoint.kinks())
-        # Set-point at the samples, and at the middle of each RK4 step (stages 2-3) where that
-        # is not a sample (an odd number of samples in the step).
-        halves = 2 * starts + lengths  # step midpoints in half samples
-        odd = halves % 2 == 1
-        grid = np.concatenate([np.arange(steps + 1) * dt, halves[odd] * (0.5 * dt)])
-    else:
-        # Set-point at every half internal step: RK4 stages 1, 2-3, 4 of step i sit at grid
-        # points 2i, 2i+1, 2i+2.
-        grid = np.arange(2 * steps * substeps + 1) * (0.5 * h)
-        if controller == "discrete":
-            grid = grid[:: 2 * substeps]
-    ref = setpoint.position(grid)
-    if ref.shape != (grid.size, n):
-        raise InputError(f"set-point returned shape {ref.shape}, expected ({grid.size}, {n})")
-    _check_setpoint_values(robot, ref, grid)
-    if span > 1:
-        ref, ref_extra = ref[: steps + 1], ref[steps + 1 :]
-        ref_mid = np.empty((starts.size, n))
-        ref_mid[~odd] = ref[halves[~odd] // 2]
-        ref_mid[odd] = ref_extra
-
-    r0 = ref[0]
+    # The gains and the start state come from the set-point at t = 0; the default RK4 step
+    # length comes from them (the closed loop's fastest mode).
+    r0 = _setpoint_values(robot, setpoint, np.zeros(1))[0]
     if kp is None or kd is None or isinstance(kp, Mapping) or isinstance(kd, Mapping):
         kp_def, kd_def = default_gains(
             robot,
@@ -365,6 +410,29 @@ def simulate(
     for label, vec in (("q0", q0), ("dq0", dq0)):
         if vec.shape != (n,) or not np.all(np.isfinite(vec)):
             raise InputError(f"{label} must be a finite vector of shape ({n},), got {vec.tolist()}")
+
+    fastest = fastest_mode(robot, q0, kp, kd)
+    span, substeps = _auto_steps(span, substeps, dt, fastest)
+    h = dt / substeps
+    if span > 1:
+        starts, lengths = _span_steps(steps, span, dt, setpoint.kinks())
+        # Set-point at the samples, and at the middle of each RK4 step (stages 2-3) where that
+        # is not a sample (an odd number of samples in the step).
+        halves = 2 * starts + lengths  # step midpoints in half samples
+        odd = halves % 2 == 1
+        grid = np.concatenate([np.arange(steps + 1) * dt, halves[odd] * (0.5 * dt)])
+    else:
+        # Set-point at every half internal step: RK4 stages 1, 2-3, 4 of step i sit at grid
+        # points 2i, 2i+1, 2i+2.
+        grid = np.arange(2 * steps * substeps + 1) * (0.5 * h)
+        if controller == "discrete":
+            grid = grid[:: 2 * substeps]
+    ref = _setpoint_values(robot, setpoint, grid)
+    if span > 1:
+        ref, ref_extra = ref[: steps + 1], ref[steps + 1 :]
+        ref_mid = np.empty((starts.size, n))
+        ref_mid[~odd] = ref[halves[~odd] // 2]
+        ref_mid[odd] = ref_extra
 
     vlim = robot.velocity_limit
     known = np.isfinite(vlim) & (vlim > 0) & (vlim < 1e4)
@@ -408,6 +476,7 @@ def simulate(
         "dt": dt,
         "substeps": substeps,
         "samples_per_step": span,
+        "fastest_mode": fastest,
         "integrator": "rk4" if span == 1 else "rk4+hermite",
         "controller": controller,
         "gravity_feedforward": bool(gravity_feedforward),
@@ -721,12 +790,25 @@ class _Integrator:
             rows = np.concatenate(inside)
             q, v = zlog[rows, :n], zlog[rows, n : 2 * n]
             tau = b[rows] - kp * q - (kd + fv) * v  # net of viscous friction, as in the stages
-            aba, model, data = self.pin.aba, self.model, self.data
-            zlog[rows, 2 * n : 3 * n] = [
-                aba(model, data, qi, vi, ti) for qi, vi, ti in zip(q, v, tau, strict=True)
-            ]
+            zlog[rows, 2 * n : 3 * n] = self._aba_batch(q, v, tau)
             zlog[rows, 6 * n : 7 * n] = b[rows]
         check(0, steps + 1)
+
+    def _aba_batch(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """ABA at every row of q, v, τ (rows, n): Pinocchio's batched ``abaInParallel``.
+
+        Its C++ loop over the rows (in up to two threads) avoids a Python call per row; it
+        agrees with ``aba`` to rounding (a few 1e-14 relative). Pinocchio builds without
+        OpenMP lack it: then one ``aba`` call per row.
+        """
+        batch = getattr(self.pin, "abaInParallel", None)
+        if batch is None or q.shape[0] < _BATCH_MIN:
+            aba, model, data = self.pin.aba, self.model, self.data
+            return np.array([aba(model, data, *x) for x in zip(q, v, tau, strict=True)])
+        threads = min(2, os.cpu_count() or 1)
+        out = np.empty(q.shape)
+        batch(threads, self.pin.ModelPool(self.model, threads), q.T, v.T, tau.T, out.T)
+        return out
 
     def _interpolate(self, zlog: np.ndarray, first: int, span: int, count: int) -> np.ndarray:
         """Fill q, q̇ of the samples inside ``count`` RK4 steps of ``span`` samples from ``first``.

@@ -55,15 +55,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="simulated time [s] (default 20, or the --setpoint file's duration)",
     )
     p.add_argument("--dt", type=float, default=1e-3, help="sampling period [s] (default 0.001)")
-    p.add_argument("--substeps", type=int, default=1, help="RK4 steps per sample (default 1)")
+    p.add_argument(
+        "--substeps",
+        type=int,
+        default=None,
+        help="RK4 steps per sample (default 1, or more where the closed loop is too stiff for "
+        "one: a light link under high gains)",
+    )
     p.add_argument(
         "--samples-per-step",
         type=int,
         default=None,
         metavar="N",
         help="samples spanned by one RK4 step, the states in between by quintic Hermite "
-        "interpolation, each with its own ABA acceleration (default 1; N > 1 needs the "
-        "continuous controller, no gravity feed-forward, no Coulomb friction and --substeps 1)",
+        "interpolation, each with its own ABA acceleration (default: up to 4, from the closed "
+        "loop's stiffest mode; N > 1 needs the continuous controller, no gravity feed-forward, "
+        "no Coulomb friction and one substep)",
     )
     g = p.add_argument_group("set-point")
     g.add_argument(
