@@ -204,3 +204,18 @@ def test_samples_per_step_option(tmp_path, capsys):
     code, _, stderr = run(capsys, "--out", str(tmp_path / "d.csv"), "--duration", "1",
                           "--controller", "discrete", "--samples-per-step", "2")  # fmt: skip
     assert code == 2 and "samples_per_step=2 needs the continuous controller" in stderr
+
+
+def test_a_stiff_robot_is_simulated_with_substeps_by_default(tmp_path, capsys):
+    # Unitree Z1's light gripper under the default gains: Δ·|λ|max ≈ 3.4 at 1 kHz, past RK4's
+    # stability limit (2.78). With one step per sample the loop diverges (exit code 2, the time and
+    # the joint named); by default the command takes substeps and says so.
+    out = tmp_path / "z1.npz"
+    code, _, stderr = run(capsys, "--urdf", "z1", "--out", str(out), "--duration", "0.3",
+                          "--substeps", "1")  # fmt: skip
+    assert code == 2 and "diverged at t = " in stderr and not out.exists()
+    code, stdout, stderr = run(capsys, "--urdf", "z1", "--out", str(out), "--duration", "0.3")
+    assert code == 0, stderr
+    log = read_log(out)
+    assert np.all(np.isfinite(log.q_true)) and np.abs(log.dq).max() < 10.0
+    assert "substeps per sample (stiffest closed-loop mode" in stdout

@@ -1,7 +1,5 @@
 """``python -m dynid`` runs the command line."""
 
-import sys
+from dynid.cli import entry
 
-from dynid.cli import main
-
-sys.exit(main())
+entry()

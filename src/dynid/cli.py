@@ -9,16 +9,20 @@ the traceback instead).
 from __future__ import annotations
 
 import argparse
+import atexit
 import functools
 import importlib
+import os
 import sys
+import threading
 import warnings
 from collections.abc import Sequence
+from typing import NoReturn
 
 from dynid._version import __version__
 from dynid.exceptions import DynidError, DynidWarning
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "entry", "main"]
 
 # Subcommand modules, in the order ``dynid --help`` lists them.
 COMMANDS: tuple[str, ...] = (
@@ -76,6 +80,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _run(args)
 
 
+def entry() -> NoReturn:
+    """The ``dynid`` console script and ``python -m dynid``: run :func:`main`, then exit.
+
+    Once a command has finished, what is left is the interpreter's own teardown: finalising
+    every module and Pinocchio's and coal's C++ libraries, about 0.1 s on this project's 2-core
+    machine (a tenth of ``dynid simulate`` for 20 s). So when no other thread is alive, the exit
+    handlers run (:mod:`atexit`: logging, temporary directories, worker pools), stdout and stderr
+    are flushed, and the process ends there (``os._exit``). With another thread still alive, or
+    output that cannot be flushed, Python exits as usual.
+    """
+    code = main()
+    run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)
+    if run_exit_handlers is None or threading.active_count() > 1:
+        sys.exit(code)
+    try:
+        run_exit_handlers()
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        sys.exit(code)
+    os._exit(code)
+
+
 def _show_warning(
     command: str, message: Warning | str, category: type[Warning], *_: object
 ) -> None:
@@ -99,11 +126,9 @@ def _run(args: argparse.Namespace) -> int:
         return 130
     except BrokenPipeError:
         # Output piped into a pager or `head` that closed early: not an error of ours.
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

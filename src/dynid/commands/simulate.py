@@ -242,10 +242,19 @@ def run(args: argparse.Namespace) -> int:
         print(f"dynid simulate: warning: {w.message}", file=sys.stderr)
     path = write_log(log, args.out)
     meta = log.meta
+    span, substeps = meta["samples_per_step"], meta["substeps"]
+    stiff = f"stiffest closed-loop mode {meta['fastest_mode']:.0f} rad/s"
+    rk4 = (
+        f"RK4 over {span} samples per step"
+        if span > 1
+        else f"RK4 with {substeps} substeps per sample ({stiff})"
+        if substeps > 1
+        else "RK4 per sample"
+    )
     print(
         f"wrote {path}: {log.n_samples} samples x {log.n_joints} joints "
         f"({', '.join(log.joint_names)}), {meta['duration']:g} s simulated in "
         f"{meta['wall_time']:.2f} s ({meta['real_time_factor']:.0f}x real time), "
-        f"{meta['controller']} PD, {args.bits}-bit, noise {args.noise:g} LSB"
+        f"{meta['controller']} PD, {rk4}, {args.bits}-bit, noise {args.noise:g} LSB"
     )
     return 0
