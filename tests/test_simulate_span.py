@@ -270,3 +270,18 @@ def test_default_substeps_keep_a_stiff_loop_stable(arm4):
     assert np.all(np.isfinite(log.q_true))
     ref = sp.position(log.t)
     assert np.abs(log.q_true - ref).max() < 1e-3
+
+
+def test_fast_loop_with_substeps_equals_the_general_loop(arm4, monkeypatch):
+    # Substeps run in the inlined loop, block by block; with it turned off (the method reports
+    # no sample done) the general loop integrates the same steps: the logs agree to rounding.
+    import dynid.simulate
+
+    sp = steps4()
+    monkeypatch.setattr(dynid.simulate, "_SUBSTEP_ROWS", 64)  # blocks of 21 samples
+    fast = simulate(arm4, sp, 0.5, kp=KP, kd=KD, measurement=EXACT, substeps=3)
+    monkeypatch.setattr(dynid.simulate._Integrator, "_run_fast_substeps", lambda *args: 0)
+    general = simulate(arm4, sp, 0.5, kp=KP, kd=KD, measurement=EXACT, substeps=3)
+    for name in ("q_true", "dq", "ddq", "tau_true"):
+        a, b = getattr(fast, name), getattr(general, name)
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())

@@ -111,6 +111,9 @@ DEFAULT_SAMPLES_PER_STEP = None
 # Fewest rows for Pinocchio's batched ABA (below, a Python loop costs less than its thread pool).
 _BATCH_MIN = 64
 
+# RK4 steps per block of the fast loop with substeps (a work array of this many rows).
+_SUBSTEP_ROWS = 4096
+
 # Samples between two divergence checks (a vectorised check of the block just logged).
 _CHECK_EVERY = 200
 
@@ -646,6 +649,8 @@ class _Integrator:
         last = 0
         if fast and substeps == 1:
             last = self._run_fast(z, bz, steps, zlog, check)
+        elif fast:
+            last = self._run_fast_substeps(z, bz, steps, substeps, zlog, check)
         for k in range(last, steps):
             for s in range(substeps):
                 if self.discrete:
@@ -679,7 +684,7 @@ class _Integrator:
         stride: int = 1,
         matrices: tuple[list[np.ndarray], np.ndarray] | None = None,
     ) -> int:
-        """The default case (continuous PD, no Coulomb friction or feed-forward, no substeps).
+        """The default case (continuous PD, no Coulomb friction or feed-forward).
 
         The same computation as the general loop, inlined with local names and precomputed
         slices: the Python overhead per RK4 stage is what limits the real-time factor.
@@ -723,6 +728,35 @@ class _Integrator:
                 last = k + 1
         check(last * stride, steps * stride)
         z[sx] = rows[steps, sx]
+        return steps
+
+    def _run_fast_substeps(
+        self,
+        z: np.ndarray,
+        bz: np.ndarray,
+        steps: int,
+        substeps: int,
+        zlog: np.ndarray,
+        check: Callable[[int, int], None],
+    ) -> int:
+        """The fast loop with ``substeps`` RK4 steps per sample (a stiff closed loop).
+
+        Blocks of samples are integrated by :meth:`_run_fast` in a work array of one row per
+        RK4 step; every ``substeps``-th row is a sample's row of ``zlog`` (the same values as
+        the general loop logs). Divergence is checked on the samples of each block.
+        """
+        block = max(1, _SUBSTEP_ROWS // substeps)  # samples per block
+        work = np.empty((block * substeps + 1, zlog.shape[1]))
+
+        def unchecked(k0: int, k1: int) -> None:
+            """The work rows are checked once they are logged."""
+
+        for k0 in range(0, steps, block):
+            m = min(block, steps - k0)
+            rows = slice(k0 * substeps, (k0 + m) * substeps)
+            self._run_fast(z, bz[rows], m * substeps, work, unchecked)
+            zlog[k0 : k0 + m] = work[: m * substeps : substeps]
+            check(k0, k0 + m)
         return steps
 
     def run_span(
