@@ -15,23 +15,27 @@ from __future__ import annotations
 
 import math
 import statistics
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Protocol, TypeVar
 
 from dynid.exceptions import FilterConfigError, InputError
 from dynid.filters.spec import FILTER_SPEC_HELP, is_auto, parse_filter
+from dynid.fleet.item import one_line
 
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeEstimator
 
 __all__ = [
     "EXACT",
+    "Attempt",
     "DrawRow",
     "MethodSummary",
     "MonteCarloCase",
     "check_methods",
     "method_estimator",
+    "method_rows",
     "summarise",
 ]
 
@@ -120,6 +124,41 @@ class DrawRow:
             truth=truth,
             seconds=seconds,
         )
+
+
+#: One method's identification of a draw: the estimator's name, (metric, its parts, the start's
+#: metric), the estimate, and its seconds (the arguments of :meth:`DrawRow.succeeded`).
+Attempt = tuple[str, tuple[float, Sequence[float], float], Sequence[float], float]
+
+_R = TypeVar("_R")
+
+
+def method_rows(
+    draw: int,
+    methods: Sequence[str],
+    identify: Callable[[str], _R],
+    score: Callable[[_R, float], Attempt],
+    truth: tuple[float, ...],
+    start_metric: float,
+) -> list[DrawRow]:
+    """One row per method: ``score(identify(method), seconds)``, or the error ``identify`` raised.
+
+    ``seconds`` is the time ``identify`` took. A failure of one method's identification (a filter
+    too long for the log, a singular fit) does not end the draw: its row carries the error and
+    the seconds until it was raised.
+    """
+    rows = []
+    for method in methods:
+        t0 = time.perf_counter()
+        try:
+            result = identify(method)
+        except Exception as err:
+            elapsed = time.perf_counter() - t0
+            rows.append(DrawRow.failed(draw, method, one_line(err), truth, start_metric, elapsed))
+            continue
+        estimator, errors, estimate, seconds = score(result, time.perf_counter() - t0)
+        rows.append(DrawRow.succeeded(draw, method, estimator, errors, estimate, truth, seconds))
+    return rows
 
 
 @dataclass(frozen=True)

@@ -15,19 +15,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from dynid.exceptions import DynidError, InputError
 from dynid.filters.spec import is_auto
-from dynid.fleet.draws import DrawRow, method_estimator
+from dynid.fleet.draws import Attempt, DrawRow, method_estimator, method_rows
 from dynid.fleet.item import one_line
 
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeEstimator
     from dynid.logs import Log
+    from dynid.paper import PaperRow
 
 __all__ = ["PARAMETERS", "START_FACTOR", "PaperCase", "draw_seed", "simulate_case"]
 
@@ -156,40 +156,26 @@ class PaperCase:
         log = dataclasses.replace(
             exact, q=q, tau=tau, meta={**exact.meta, "measurement": info}, source=f"draw {draw}"
         )
-        rows = []
-        for method in methods:
-            t0 = time.perf_counter()
-            try:
-                how: str | DerivativeEstimator
-                if is_auto(method):
-                    how = "regressive-harris"  # the paper's name of the automatic choice
-                elif method in METHODS:
-                    how = method
-                else:
-                    est = method_estimator(method, self.excitation, log.dt)
-                    assert est is not None and not isinstance(est, str)
-                    how = est
-                row = identify_log(
-                    log, how, self.excitation, start_factor=START_FACTOR, truth=truth,
-                    label=f"draw {draw}",
-                )  # fmt: skip
-            except Exception as err:
-                rows.append(
-                    DrawRow.failed(
-                        draw,
-                        method,
-                        one_line(err),
-                        truth,
-                        START_FACTOR - 1.0,
-                        time.perf_counter() - t0,
-                    )
-                )
-                continue
+
+        def identify(method: str) -> PaperRow:
+            how: str | DerivativeEstimator
+            if is_auto(method):
+                how = "regressive-harris"  # the paper's name of the automatic choice
+            elif method in METHODS:
+                how = method
+            else:
+                est = method_estimator(method, self.excitation, log.dt)
+                assert est is not None and not isinstance(est, str)
+                how = est
+            return identify_log(
+                log, how, self.excitation, start_factor=START_FACTOR, truth=truth,
+                label=f"draw {draw}",
+            )  # fmt: skip
+
+        def score(row: PaperRow, _: float) -> Attempt:
+            # The seconds of the paper's identification itself, as its table reports them.
             rel = row.rel_errors(truth)
             errors = (float(np.max(np.abs(rel))), rel, START_FACTOR - 1.0)
-            rows.append(
-                DrawRow.succeeded(
-                    draw, method, row.estimator, errors, row.theta, truth, row.seconds
-                )
-            )
-        return rows
+            return row.estimator, errors, row.theta, row.seconds
+
+        return method_rows(draw, methods, identify, score, truth, START_FACTOR - 1.0)

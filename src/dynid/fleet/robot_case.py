@@ -27,20 +27,20 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import time
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from dynid.exceptions import DynidError, InputError
-from dynid.fleet.draws import EXACT, DrawRow, method_estimator
+from dynid.fleet.draws import EXACT, Attempt, DrawRow, method_estimator, method_rows
 from dynid.fleet.item import one_line
 from dynid.fleet.paper_case import START_FACTOR, draw_seed
 
 if TYPE_CHECKING:
     import numpy as np
 
+    from dynid.identify import IdentificationResult
     from dynid.identify.base import BaseParameters
     from dynid.logs import Log
     from dynid.robot import Robot
@@ -261,49 +261,29 @@ class RobotCase:
             inverse_dynamics(start.model, start.model.createData(), *motion), held.tau_true
         )[0]
         nb10 = 10 * (robot.model.njoints - 1)
-        rows = []
-        for method in methods:
-            t0 = time.perf_counter()
-            try:
-                est = method_estimator(method, self.excitation, log.dt)
-                with warnings.catch_warnings():
-                    # Identifiability notes of every draw would flood the terminal: the rows
-                    # carry the outcome.
-                    warnings.simplefilter("ignore")
-                    result = identify(
-                        start,
-                        log,
-                        estimator="auto" if est is None else est,
-                        truth=method == EXACT,
-                        terms="auto",
-                    )
-                predicted = predict_at(start, result.parametrization, result.theta, *motion)
-            except Exception as err:
-                rows.append(
-                    DrawRow.failed(
-                        draw,
-                        method,
-                        one_line(err),
-                        truth_beta,
-                        start_error,
-                        time.perf_counter() - t0,
-                    )
+
+        def identify_one(method: str) -> tuple[IdentificationResult, np.ndarray]:
+            est = method_estimator(method, self.excitation, log.dt)
+            with warnings.catch_warnings():
+                # Identifiability notes of every draw would flood the terminal: the rows carry
+                # the outcome.
+                warnings.simplefilter("ignore")
+                result = identify(
+                    start,
+                    log,
+                    estimator="auto" if est is None else est,
+                    truth=method == EXACT,
+                    terms="auto",
                 )
-                continue
+            return result, predict_at(start, result.parametrization, result.theta, *motion)
+
+        def score(outcome: tuple[IdentificationResult, np.ndarray], seconds: float) -> Attempt:
+            result, predicted = outcome
             overall, per_joint = _held_out_error(predicted, held.tau_true)
             beta = base.from_standard(np.asarray(result.theta[:nb10], dtype=float))
-            rows.append(
-                DrawRow.succeeded(
-                    draw,
-                    method,
-                    result.estimator,
-                    (overall, per_joint, start_error),
-                    beta,
-                    truth_beta,
-                    time.perf_counter() - t0,
-                )
-            )
-        return rows
+            return result.estimator, (overall, per_joint, start_error), beta, seconds
+
+        return method_rows(draw, methods, identify_one, score, truth_beta, start_error)
 
 
 def _held_out_error(predicted: np.ndarray, applied: np.ndarray) -> tuple[float, tuple[float, ...]]:
