@@ -62,6 +62,7 @@ __all__ = [
     "build_mjcf_geometry",
     "build_mjcf_model",
     "is_mjcf",
+    "mjcf_by_root",
     "number",
     "parse_mjcf",
     "read_mjcf",
@@ -255,7 +256,11 @@ def is_mjcf(path: str | os.PathLike[str]) -> bool:
     A file that is not well-formed counts as MJCF by its suffix, so that the MJCF reader names
     what is wrong with it.
     """
-    root = xml_root_name(path)
+    return mjcf_by_root(path, xml_root_name(path))
+
+
+def mjcf_by_root(path: str | os.PathLike[str], root: str | None) -> bool:
+    """:func:`is_mjcf` for a file whose root element's name (:func:`xml_root_name`) is known."""
     if root is not None:
         return root == "mujoco"
     return Path(path).suffix.lower() in MJCF_SUFFIXES

@@ -229,7 +229,7 @@ def load_robot(
     """
     import pinocchio as pin
 
-    from dynid.mjcf_reader import MJCF_SUFFIXES, xml_root_name
+    from dynid.mjcf_reader import MJCF_SUFFIXES, mjcf_by_root, xml_root_name
 
     text = os.fspath(source)
     path = Path(text)
@@ -246,9 +246,7 @@ def load_robot(
             f"{path}: not a URDF or MJCF model (root element is <{root}>, not <robot> or <mujoco>)",
             file=str(path),
         )
-    # A <mujoco> root, or a malformed file with an MJCF suffix (the MJCF reader names the fault):
-    # dynid.mjcf_reader.is_mjcf, without parsing the file a second time.
-    if root == "mujoco" or (root is None and path.suffix.lower() in MJCF_SUFFIXES):
+    if mjcf_by_root(path, root):
         return _load_mjcf(path, lock)
     # urdfdom prints multi-line complaints to stderr before failing: check the XML quietly first.
     check_urdf(path)
