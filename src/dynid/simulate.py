@@ -176,28 +176,24 @@ def _setpoint_values(robot: Robot, setpoint: Setpoint, grid: np.ndarray) -> np.n
         raise InputError(
             f"set-point returned shape {ref.shape}, expected ({grid.size}, {robot.nq})"
         )
-    _check_setpoint_values(robot, ref, grid)
-    return ref
-
-
-def _check_setpoint_values(robot: Robot, r: np.ndarray, t: np.ndarray) -> None:
-    bad = np.argwhere(~np.isfinite(r))
+    bad = np.argwhere(~np.isfinite(ref))
     if bad.size:
         k, j = (int(i) for i in bad[0])
         raise InputError(
-            f"set-point of joint {robot.joint_names[j]} is {r[k, j]} at t = {t[k]:.6g} s",
+            f"set-point of joint {robot.joint_names[j]} is {ref[k, j]} at t = {grid[k]:.6g} s",
             joint=robot.joint_names[j],
         )
     lower, upper = robot.lower, robot.upper
     tol = 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(upper), upper, 1.0)))
-    out = (r < lower - tol) | (r > upper + tol)
+    out = (ref < lower - tol) | (ref > upper + tol)
     if np.any(out):
         k, j = (int(i) for i in np.argwhere(out)[0])
         raise ConstraintError(
-            f"set-point of joint {robot.joint_names[j]} is {r[k, j]:.6g} at t = {t[k]:.6g} s, "
-            f"outside the joint limits [{lower[j]:.6g}, {upper[j]:.6g}]",
+            f"set-point of joint {robot.joint_names[j]} is {ref[k, j]:.6g} at t = "
+            f"{grid[k]:.6g} s, outside the joint limits [{lower[j]:.6g}, {upper[j]:.6g}]",
             joint=robot.joint_names[j],
         )
+    return ref
 
 
 def _step_plan(
