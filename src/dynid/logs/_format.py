@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import os
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 
 import numpy as np
@@ -199,6 +198,9 @@ def format_rows(values: np.ndarray, delimiter: str = ",") -> bytes:
     workers = min(_MAX_THREADS, os.cpu_count() or 1, len(starts))
     if workers < 2:
         return b"".join(map(chunk, starts))
+    # Imported here: concurrent.futures brings logging (~15 ms), which reading a CSV never needs.
+    from concurrent.futures import ThreadPoolExecutor
+
     with ThreadPoolExecutor(workers, thread_name_prefix="dynid-format") as pool:
         return b"".join(pool.map(chunk, starts))
 
