@@ -194,9 +194,30 @@ def _descendants(pid: int) -> list[int]:
         return []
 
 
+def _reader_is_waiting(fifo: Path) -> bool:
+    """Whether a process has the named pipe open for reading (a writer's open then succeeds)."""
+    try:
+        fd = os.open(fifo, os.O_WRONLY | os.O_NONBLOCK)
+    except OSError:  # ENXIO: no reader yet
+        return False
+    os.close(fd)
+    return True
+
+
 def test_ctrl_c_shuts_the_cluster_down_and_leaves_no_worker(fleet_dir, tmp_path):
     import psutil
 
+    # The item's log is a named pipe nobody writes to: its worker blocks reading it, so the
+    # fleet is still running when Ctrl-C comes, on a machine of any speed. The test waits on
+    # that state (a reader on the pipe), not on a sleep.
+    (tmp_path / "logs").mkdir()
+    fifo = tmp_path / "logs" / "blocked.csv"
+    os.mkfifo(fifo)
+    manifest = tmp_path / "manifest.csv"
+    manifest.write_text(
+        "robot,urdf,log,date,friction,filter,estimator\n"
+        f"armA,ur5,logs/blocked.csv,2026-01-01,viscous+coulomb,{FILTER},ols\n"
+    )
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
     proc = subprocess.Popen(
         [
@@ -204,7 +225,7 @@ def test_ctrl_c_shuts_the_cluster_down_and_leaves_no_worker(fleet_dir, tmp_path)
             "-m",
             "dynid",
             "fleet",
-            str(fleet_dir / "manifest.csv"),
+            str(manifest),
             "--out",
             str(tmp_path / "out"),
             "--workers",
@@ -214,27 +235,39 @@ def test_ctrl_c_shuts_the_cluster_down_and_leaves_no_worker(fleet_dir, tmp_path)
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
+    writer = None
     try:
-        deadline = time.monotonic() + 60
-        children: list[int] = []
-        while time.monotonic() < deadline and len(children) < 2:
-            time.sleep(0.2)
-            children = _descendants(proc.pid)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if _reader_is_waiting(fifo):
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, proc.communicate()[1].decode()
+        # Hold the pipe open so that the worker's read blocks rather than seeing end of file.
+        writer = os.open(fifo, os.O_WRONLY | os.O_NONBLOCK)
+        children = _descendants(proc.pid)
         assert len(children) >= 2, "the workers never started"
-        time.sleep(1.0)  # the workers are importing or identifying
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
+        if writer is not None:
+            os.close(writer)
     assert proc.returncode == 130, err.decode()
     assert b"interrupted" in err
-    time.sleep(0.5)
-    alive = [
-        pid
-        for pid in children
-        if psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
-    ]
+    def running(pid: int) -> bool:
+        try:
+            return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+        except psutil.NoSuchProcess:
+            return False
+
+    # The workers are reaped after the parent exits at the latest; wait for that state.
+    deadline = time.monotonic() + 30
+    alive = children
+    while alive and time.monotonic() < deadline:
+        alive = [pid for pid in children if running(pid)]
+        time.sleep(0.1)
     assert not alive, alive
     assert not (tmp_path / "out" / "results.csv").exists()
 

@@ -341,6 +341,7 @@ def test_worker_processes_give_the_serial_rows():
     assert [(r.excitation, r.method) for r in parallel.rows] == [
         (e, m) for e in ("steps", "fourier") for m in ("exact-derivatives", "butterworth")
     ]
+    # Bitwise equal by construction: every process runs BLAS on one thread, whatever ``jobs``.
     for a, b in zip(serial.rows, parallel.rows, strict=True):
         np.testing.assert_array_equal(a.theta, b.theta)
     assert list(parallel.logs) == ["steps", "fourier"]

@@ -11,8 +11,9 @@ No worker outlives the context: on any error, Ctrl-C or SIGTERM (which raises
 ``SystemExit(143)`` inside it, main thread only) the workers are killed before the exception
 propagates; a worker whose parent is gone (killed with SIGKILL) ends within half a second.
 Workers ignore Ctrl-C (the parent handles it) and run BLAS on one thread, as does this process
-inside the context: the processes already fill the cores, and idle BLAS threads spinning beside
-them cost CPU (7 s of 60 on ``dynid paper --quick``).
+inside the context, with one job too: the processes already fill the cores, idle BLAS threads
+spinning beside them cost CPU (7 s of 60 on ``dynid paper --quick``), and a result must not
+depend on ``jobs`` (BLAS on 2 threads and on 1 differ at ~1e-15 relative).
 """
 
 from __future__ import annotations
@@ -87,13 +88,15 @@ class Workers:
         self._stack = contextlib.ExitStack()
 
     def __enter__(self) -> Workers:
+        from threadpoolctl import threadpool_limits
+
+        # One BLAS thread here whatever ``jobs`` is: the workers run one, and BLAS results depend
+        # on the thread count (~1e-15 relative), so every call gives the same bits on every path.
+        self._stack.enter_context(threadpool_limits(limits=1, user_api="blas"))
         if self.jobs > 1:
             import multiprocessing
 
-            from threadpoolctl import threadpool_limits
-
             self._stack.enter_context(_sigterm_as_exit())
-            self._stack.enter_context(threadpool_limits(limits=1, user_api="blas"))
             self._pool = self._stack.enter_context(
                 concurrent.futures.ProcessPoolExecutor(
                     max_workers=self.jobs - 1,
