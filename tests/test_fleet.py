@@ -256,6 +256,7 @@ def test_ctrl_c_shuts_the_cluster_down_and_leaves_no_worker(fleet_dir, tmp_path)
             os.close(writer)
     assert proc.returncode == 130, err.decode()
     assert b"interrupted" in err
+
     def running(pid: int) -> bool:
         try:
             return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
