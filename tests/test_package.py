@@ -72,8 +72,9 @@ def test_import_dynid_loads_no_heavy_package():
     assert _loaded("import dynid") == "[]"
 
 
-def test_help_of_every_command_loads_no_heavy_package():
-    # `dynid --help` and `dynid <command> --help` build the parser of every command.
+def test_the_command_listing_loads_no_heavy_package():
+    # `dynid --help`, `dynid` alone and an unknown command list every command without
+    # importing any command's module (`dynid <command> --help` imports what the command needs).
     assert _loaded("import dynid.cli; dynid.cli.build_parser()") == "[]"
 
 

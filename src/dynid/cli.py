@@ -1,9 +1,9 @@
 """The ``dynid`` command line: a thin layer over the library.
 
-Each subcommand lives in ``dynid.commands.<name>``, which defines ``register(subparsers)``; the
-module keeps heavy imports inside its ``run`` function so that ``dynid --help`` stays fast. Any
-:class:`~dynid.exceptions.DynidError` becomes one line on stderr and exit code 2 (``--debug`` shows
-the traceback instead).
+Each subcommand lives in ``dynid.commands.<name>``, which defines ``register(subparsers)``; it is
+imported only when its command is named, so ``dynid --help`` (which lists the commands from
+:data:`COMMANDS`) stays fast. Any :class:`~dynid.exceptions.DynidError` becomes one line on
+stderr and exit code 2 (``--debug`` shows the traceback instead).
 """
 
 from __future__ import annotations
@@ -24,24 +24,25 @@ from dynid.exceptions import DynidError, DynidWarning
 
 __all__ = ["build_parser", "entry", "main"]
 
-# Subcommand modules, in the order ``dynid --help`` lists them.
-COMMANDS: tuple[str, ...] = (
-    "paper",
-    "identify",
-    "gains",
-    "payload",
-    "fleet",
-    "benchmark",
-    "simulate",
-    "excite",
-    "filters",
-    "view",
-    "plot",
-)
+#: Subcommands (module ``dynid.commands.<name>``) in the order ``dynid --help`` lists them, with
+#: the line it shows for each.
+COMMANDS: dict[str, str] = {
+    "paper": "reproduce the paper: filter errors and the arm4 identification table",
+    "identify": "identify a URDF robot's inertial parameters (and friction) from joint logs",
+    "gains": "identify drive gains [N·m/A] from logs with and without a known payload",
+    "payload": "identify a payload's mass, centre of mass and inertia from logs of a known robot",
+    "fleet": "identify many robots over many days on Dask (local workers or a cluster); drift",
+    "benchmark": "Monte Carlo: an identification over N noise draws per method, on Dask",
+    "simulate": "simulate a robot under PD control and write a log (CSV/NPZ) with ground truth",
+    "excite": "design an excitation trajectory (optimised Fourier series within the limits)",
+    "filters": "the paper's filter results: approximation errors, the sin(10 t) experiment",
+    "view": "play a log's joint motion in meshcat (live, or as a self-contained HTML file)",
+    "plot": "plot a log's joint waveforms (positions and torques)",
+}
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
-    """Build the argument parser with every subcommand, or only the subcommand ``only``."""
+    """The argument parser: every subcommand listed, or the subcommand ``only`` with its options."""
     parser = argparse.ArgumentParser(
         prog="dynid",
         description="Identify robot dynamic parameters from joint logs with regressive "
@@ -50,8 +51,13 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"dynid {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS if only is None else (only,):
-        importlib.import_module(f"dynid.commands.{name}").register(sub)
+    if only is None:
+        # The listing (help, no command, an unknown one) needs no command's options: the
+        # library behind them is not imported, so ``dynid --help`` starts light.
+        for name, summary in COMMANDS.items():
+            sub.add_parser(name, help=summary)
+    else:
+        importlib.import_module(f"dynid.commands.{only}").register(sub)
     return parser
 
 

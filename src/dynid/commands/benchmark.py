@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from dynid.cli import COMMANDS
 from dynid.commands.fleet import _positive_int
 
 __all__ = ["register", "run"]
@@ -36,7 +37,7 @@ def register(subparsers: Any) -> None:
     """Add the ``benchmark`` subcommand."""
     p = subparsers.add_parser(
         "benchmark",
-        help="Monte Carlo: an identification over N noise draws per method, on Dask",
+        help=COMMANDS["benchmark"],
         description="Simulate a robot once, measure it N times (16-bit A/D, noise σ = 1 LSB, "
         "each draw its own seed; optionally a perturbed robot per draw), identify each draw "
         "with each method on Dask (local workers or --scheduler), and report the distribution "

@@ -12,9 +12,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-# The design's defaults come from dynid._excite_defaults, which imports nothing: importing any
-# module of the dynid.excite package would run its face (numpy and every module of the design),
-# and `dynid --help` imports this module to build its parser.
 from dynid._excite_defaults import (
     CRITERIA,
     DEFAULT_BASELINE,
@@ -28,6 +25,11 @@ from dynid._excite_defaults import (
     DEFAULT_TORQUE_FRACTION,
     DEFAULT_TORQUE_NOISE,
 )
+
+# The design's defaults come from dynid._excite_defaults, which imports nothing: importing any
+# module of the dynid.excite package would run its face (numpy and every module of the design),
+# and `dynid --help` imports this module to build its parser.
+from dynid.cli import COMMANDS
 from dynid.commands.options import (
     add_lock_option,
     joint_value,
@@ -48,7 +50,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``excite`` subcommand."""
     p = subparsers.add_parser(
         "excite",
-        help="design an excitation trajectory (optimised Fourier series within the limits)",
+        help=COMMANDS["excite"],
         description="Design a periodic excitation trajectory for identification: a finite "
         "Fourier series per joint whose highest harmonic lies in the derivative filter's "
         "accurate passband, within the position (with a margin), velocity, acceleration and "

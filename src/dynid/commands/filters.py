@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from dynid.cli import COMMANDS
 from dynid.exceptions import InputError
 
 if TYPE_CHECKING:
@@ -33,7 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``filters`` subcommand to the ``dynid`` parser."""
     parser = subparsers.add_parser(
         "filters",
-        help="the paper's filter results: approximation errors, the sin(10 t) experiment",
+        help=COMMANDS["filters"],
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

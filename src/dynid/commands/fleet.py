@@ -16,6 +16,8 @@ import argparse
 import os
 from typing import Any
 
+from dynid.cli import COMMANDS
+
 __all__ = ["default_workers", "register", "run"]
 
 
@@ -51,7 +53,7 @@ def register(subparsers: Any) -> None:
     """Add the ``fleet`` subcommand."""
     p = subparsers.add_parser(
         "fleet",
-        help="identify many robots over many days on Dask (local workers or a cluster); drift",
+        help=COMMANDS["fleet"],
         description="Identify every row of a manifest (CSV: robot,urdf,log,date[,validate]"
         "[,friction,armature,filter,estimator,max_gap]; paths relative to the manifest) on Dask "
         "distributed: a local cluster of --workers processes, or any running cluster with "

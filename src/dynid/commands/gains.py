@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from dynid._drive_terms import DRIVE_GAIN_TERMS, LOAD_TERMS, TERMS
+from dynid.cli import COMMANDS
 from dynid.commands.options import add_log_options, add_per_joint_option, lock_option, per_joint
 
 __all__ = [
@@ -136,7 +137,7 @@ def register(subparsers: Any) -> None:
     """Add the ``gains`` subcommand."""
     p = subparsers.add_parser(
         "gains",
-        help="identify drive gains [N·m/A] from logs with and without a known payload",
+        help=COMMANDS["gains"],
         description="Identify each joint's drive gain K (joint torque = K × motor current) from "
         "logs of the same robot without and with a payload of known mass fixed to a link: the "
         "robot's own parameters, its joint friction and the payload's centre of mass and "

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from dynid.cli import COMMANDS
 from dynid.commands.gains import add_drive_gain_options, drive_gain_values
 from dynid.commands.options import add_log_options, lock_option
 
@@ -23,7 +24,7 @@ def register(subparsers: Any) -> None:
 
     p = subparsers.add_parser(
         "identify",
-        help="identify a URDF robot's inertial parameters (and friction) from joint logs",
+        help=COMMANDS["identify"],
         description="Identify the dynamic parameters of a fixed-base URDF robot from logs of "
         "joint positions and torques (CSV, NPZ, ROS 1/2 bags): derivatives by the regressive "
         "differential filters, the torques passed through the same filter, physically "

@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from dynid.cli import COMMANDS
 from dynid.exceptions import InputError
 
 if TYPE_CHECKING:
@@ -51,7 +52,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``paper`` subcommand to the ``dynid`` parser."""
     parser = subparsers.add_parser(
         "paper",
-        help="reproduce the paper: filter errors and the arm4 identification table",
+        help=COMMANDS["paper"],
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

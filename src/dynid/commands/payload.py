@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from dynid.cli import COMMANDS
 from dynid.commands.options import add_log_options, lock_option
 
 __all__ = ["register", "run"]
@@ -22,7 +23,7 @@ def register(subparsers: Any) -> None:
 
     p = subparsers.add_parser(
         "payload",
-        help="identify a payload's mass, centre of mass and inertia from logs of a known robot",
+        help=COMMANDS["payload"],
         description="Identify the mass, centre of mass and inertia of a payload fixed to a link "
         "from logs of the robot carrying it, the robot's own model known (e.g. identified before "
         "by `dynid identify` without the load): the torques the model leaves unexplained are "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from dynid.cli import COMMANDS
 from dynid.commands.options import add_lock_option, lock_option
 
 __all__ = ["register", "run"]
@@ -13,7 +14,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``plot`` subcommand."""
     p = subparsers.add_parser(
         "plot",
-        help="plot a log's joint waveforms (positions and torques)",
+        help=COMMANDS["plot"],
         description="Write OUT/waveforms.<format>: the joint positions (as the paper's Fig. 4) "
         "and torques of LOG against time. With --urdf, joints follow the robot's order and its "
         "position limits are drawn where the motion comes near them.",

@@ -12,6 +12,7 @@ import argparse
 import sys
 import warnings
 
+from dynid.cli import COMMANDS
 from dynid.commands.options import (
     add_lock_option,
     add_per_joint_option,
@@ -36,7 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``simulate`` subcommand."""
     p = subparsers.add_parser(
         "simulate",
-        help="simulate a robot under PD control and write a log (CSV/NPZ) with ground truth",
+        help=COMMANDS["simulate"],
         description="Simulate a fixed-base URDF robot in closed loop under the PD law of the "
         "paper's eq. (24) (Pinocchio ABA, RK4 at --dt), sensors quantised and noisy, and write "
         "the log: t, q_<joint>, tau_<joint> and the truth columns dq_, ddq_, qtrue_, tautrue_.",

@@ -7,6 +7,7 @@ import signal
 import sys
 from typing import TYPE_CHECKING
 
+from dynid.cli import COMMANDS
 from dynid.commands.options import add_lock_option, lock_option
 
 if TYPE_CHECKING:
@@ -22,7 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``view`` subcommand."""
     p = subparsers.add_parser(
         "view",
-        help="play a log's joint motion in meshcat (live, or as a self-contained HTML file)",
+        help=COMMANDS["view"],
         description="Play the joint trajectory of LOG on the robot in a meshcat viewer. Without "
         "--html: start a meshcat server, print its URL and play in real time (scaled by "
         "--speed), looping until Ctrl-C (exit code 130) or SIGTERM (143). With --html: write one "
