@@ -19,7 +19,7 @@ What :func:`make_case` does:
 2. writes the rigid-body model as a URDF from the compiled ``MjModel`` (:func:`write_urdf`:
    bodies, joint frames and axes, limits, inertias), checked against ``mj_inverse`` with
    friction, armature and damping zeroed (:func:`check_urdf`), and a perturbed copy
-   (``dynid.parametrization.perturb_bodies``) as the identification's input;
+   (``dynid.model.parametrization.perturb_bodies``) as the identification's input;
 3. tracks a random multisine inside the joint limits (:class:`Multisine`) with a PD law plus an
    inverse-dynamics feed-forward (rigid body, armature, damping and 80 % of the friction, as a
    controller knows them), on encoder positions, at every MuJoCo step (0.5 ms), logging every
@@ -702,9 +702,9 @@ def make_case(
     import mujoco
 
     from dynid.logs import Log, write_log
-    from dynid.parametrization import perturb_bodies
-    from dynid.robot import load_robot
-    from dynid.urdf_writer import write_identified_urdf
+    from dynid.model.parametrization import perturb_bodies
+    from dynid.model.robot import load_robot
+    from dynid.model.urdf_writer import write_identified_urdf
 
     spec = ARMS[robot]
     root = Path(root)
@@ -811,8 +811,8 @@ def true_parameters(case: Case, *, effective_armature: bool = False) -> dict[str
     ``truth.json``'s ``effective_armature``), ``<joint>.fv`` its damping, ``<joint>.fc`` its
     frictionloss.
     """
-    from dynid.parametrization import StandardInertial
-    from dynid.robot import load_robot
+    from dynid.model.parametrization import StandardInertial
+    from dynid.model.robot import load_robot
 
     robot = load_robot(case.urdf)
     param = StandardInertial(robot, armature=True, friction="viscous+coulomb")
@@ -844,11 +844,11 @@ def held_out_figures(
     (share of the squared residual on them) and ``moving_relative_rms`` (the pooled error over
     the other samples only).
     """
-    from dynid.identify import filter_logs, predict_many, resolve_filter
-    from dynid.identify.samples import auto_stride, usable_segments
+    from dynid.identification import filter_logs, predict_many, resolve_filter
+    from dynid.identification.samples import auto_stride, usable_segments
     from dynid.logs import prepare_logs, read_log
-    from dynid.parametrization import StandardInertial
-    from dynid.robot import load_robot
+    from dynid.model.parametrization import StandardInertial
+    from dynid.model.robot import load_robot
 
     robot = load_robot(case.urdf)
     held = prepare_logs([read_log(log or case.held)], robot)

@@ -10,7 +10,7 @@ per-joint span and centre (:func:`dynid.excite.random_fourier`):
 2. identification: the design (written to CSV and read back as ``dynid simulate --setpoint``
    does) and the first ``--runs`` random trajectories are simulated (16-bit A/D, σ = 1 LSB, PD
    with ω_n = ``--natural-frequency`` and gravity feed-forward, so that the arm follows the
-   set-point), then identified with ``dynid.identify.engine.identify``: standard inertial
+   set-point), then identified with ``dynid.identification.engine.identify``: standard inertial
    parameters with the physically consistent estimator (error of the base parameters, as the
    relative torque error they make on random motions) and, for arm4, the paper's point-mass
    chain (largest relative error of the 8 parameters). Priors are perturbed by ±20 % per body
@@ -33,13 +33,13 @@ import numpy as np
 
 from dynid.excite import condition_number, design_excitation, random_fourier, write_trajectory
 from dynid.filters.spec import parse_filter
-from dynid.identify.base import structural_regressor
-from dynid.identify.engine import identify
-from dynid.measurement import Measurement
-from dynid.parametrization import PointMassChain, StandardInertial
-from dynid.robot import load_robot
-from dynid.setpoints import TrajectorySetpoint
-from dynid.simulate import simulate
+from dynid.identification.base import structural_regressor
+from dynid.identification.engine import identify
+from dynid.model.parametrization import PointMassChain, StandardInertial
+from dynid.model.robot import load_robot
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.setpoints import TrajectorySetpoint
+from dynid.simulation.simulator import simulate
 
 
 def base_error(result, pi_true: np.ndarray, ys: np.ndarray) -> float:

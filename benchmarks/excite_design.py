@@ -38,13 +38,13 @@ import numpy as np
 import scipy.linalg
 
 from dynid.excite import design_excitation, random_fourier
-from dynid.identify.base import structural_regressor
-from dynid.identify.engine import identify
-from dynid.identify.regressor import joint_torque_regressor
-from dynid.measurement import Measurement
-from dynid.parametrization import StandardInertial
-from dynid.robot import load_robot
-from dynid.simulate import simulate
+from dynid.identification.base import structural_regressor
+from dynid.identification.engine import identify
+from dynid.identification.regressor import joint_torque_regressor
+from dynid.model.parametrization import StandardInertial
+from dynid.model.robot import load_robot
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import simulate
 
 SIGMA = 0.05  # [N·m]
 

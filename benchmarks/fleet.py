@@ -34,8 +34,8 @@ VISCOUS, COULOMB = 0.8, 1.5  # [N·m·s/rad], [N·m]
 def make_fleet(root: Path) -> Path:
     """Simulate the 8 logs and a corrupt one; write the manifest; return its path."""
     from dynid.logs import write_log
-    from dynid.robot import load_robot
-    from dynid.simulate import default_setpoint, simulate
+    from dynid.model.robot import load_robot
+    from dynid.simulation.simulator import default_setpoint, simulate
 
     rows = ["robot,urdf,log,date"]
     seed = 0

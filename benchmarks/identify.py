@@ -6,12 +6,12 @@ identification procedure significantly". Both are run here on the same arm4 log 
 ``dynid paper`` table's quantised + noise log (16-bit A/D, σ = 1 LSB) of the chosen excitation —
 from the same start, 30 % above the truth on every parameter:
 
-- **inverse model** (eq. (25)): :func:`dynid.identify.engine.identify` with the automatic
+- **inverse model** (eq. (25)): :func:`dynid.identification.engine.identify` with the automatic
   regressive filter choice (its ~15 rehearsal identifications included in the time), and, for
   reference, the same identification with the chosen filter given directly;
 - **output error**: for every candidate θ the closed loop is simulated with
-  :func:`dynid.simulate.simulate` — the same set-point, the same PD gains and the same start pose
-  as the log, the simulator that made the log (an advantage: no model error) — and
+  :func:`dynid.simulation.simulator.simulate` — the same set-point, the same PD gains and the same
+  start pose as the log, the simulator that made the log (an advantage: no model error) — and
   ``scipy.optimize.least_squares`` (trust-region reflective, the parametrization's bounds,
   2-point finite-difference Jacobian) fits the simulated to the measured positions.
 
@@ -31,12 +31,12 @@ import numpy as np
 import scipy.optimize
 
 from dynid.exceptions import SimulationError
-from dynid.identify.engine import identify
-from dynid.measurement import Measurement
-from dynid.paper import MAX_EVALUATIONS, MAX_SAMPLES, THETA_TRUE, excitation_spec, make_logs
-from dynid.parametrization import PointMassChain
-from dynid.robot import load_robot
-from dynid.simulate import default_setpoint, simulate
+from dynid.identification.engine import identify
+from dynid.model.parametrization import PointMassChain
+from dynid.model.robot import load_robot
+from dynid.paper.run import MAX_EVALUATIONS, MAX_SAMPLES, THETA_TRUE, excitation_spec, make_logs
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
 
 GOAL = 20.0
 

@@ -46,10 +46,10 @@ import pinocchio as pin
 
 from dynid import load_robot
 from dynid.logs import read_log, write_log
-from dynid.measurement import Measurement
-from dynid.parametrization import perturb_bodies
-from dynid.simulate import default_setpoint, simulate
-from dynid.urdf_writer import write_identified_urdf
+from dynid.model.parametrization import perturb_bodies
+from dynid.model.urdf_writer import write_identified_urdf
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
 
 GOAL_MEMORY = 0.8e9  # [bytes], for the 20-minute log
 GOAL_SECONDS = 25.0  # for the 20-minute log

@@ -6,7 +6,8 @@
    scenario (Fourier set-point, 2^18 counts per turn, torque noise 0.05 N·m), 60 s long.
    Measured twice: as shipped (BLAS limited to one thread inside the engine) and with OpenBLAS's
    default threads, to show what the limit buys on this machine.
-2. Regressor assembly: ``dynid.identify.regressor.joint_torque_regressor`` over the samples the
+2. Regressor assembly: ``dynid.identification.regressor.joint_torque_regressor`` over the samples
+the
    identification used (K = ``result.n_samples``) against a bare Python loop calling
    ``pinocchio.computeJointTorqueRegressor`` once per sample (the floor any Python assembly
    pays). Goal: ratio <= 1.5. Interleaved, median of the repeats.
@@ -27,13 +28,13 @@ import pinocchio as pin
 import threadpoolctl
 
 from dynid import identify_robot, load_robot
-from dynid.identify.regressor import joint_torque_regressor
-from dynid.identify.samples import filter_logs
+from dynid.identification.regressor import joint_torque_regressor
+from dynid.identification.samples import filter_logs
 from dynid.logs import write_log
-from dynid.measurement import Measurement
-from dynid.parametrization import perturb_bodies
-from dynid.simulate import default_setpoint, simulate
-from dynid.urdf_writer import write_identified_urdf
+from dynid.model.parametrization import perturb_bodies
+from dynid.model.urdf_writer import write_identified_urdf
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
 
 GOAL_SECONDS = 3.0
 GOAL_REGRESSOR = 1.5
@@ -68,7 +69,7 @@ def main():
         out = tmp / "identified.urdf"
         times, cpu, report = end_to_end(urdf, npz, out, args.repeats)
         limited = min(times)
-        # dynid._threads.serial_blas imports threadpool_limits at each call: make it a no-op.
+        # dynid._util.threads.serial_blas imports threadpool_limits at each call: make it a no-op.
         original = threadpoolctl.threadpool_limits
         threadpoolctl.threadpool_limits = lambda *a, **k: contextlib.nullcontext()
         try:

@@ -354,8 +354,8 @@ def heldout_accuracy(urdf: Path | str, log) -> Accuracy:
 def scenario_log(robot, duration: float, seed: int, cache: Path):
     """The simulated UR5 log of one seed, from ``cache`` if it is there (NPZ, with truth)."""
     from dynid.logs import read_log, write_log
-    from dynid.measurement import Measurement
-    from dynid.simulate import default_setpoint, simulate
+    from dynid.simulation.measurement import Measurement
+    from dynid.simulation.simulator import default_setpoint, simulate
 
     path = cache / f"ur5_fourier_{duration:g}s_seed{seed}.npz"
     if path.exists():
@@ -444,8 +444,8 @@ def main() -> int:
 
     from dynid import load_robot
     from dynid.logs import write_log
-    from dynid.parametrization import perturb_bodies
-    from dynid.urdf_writer import write_identified_urdf
+    from dynid.model.parametrization import perturb_bodies
+    from dynid.model.urdf_writer import write_identified_urdf
 
     warnings.simplefilter("ignore")
     with tempfile.TemporaryDirectory(prefix="dynid-vs-figaroh-") as tmp:

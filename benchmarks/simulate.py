@@ -1,4 +1,4 @@
-"""Real-time factor of ``dynid.simulate.simulate`` and of the whole ``dynid simulate`` command.
+"""Real-time factor of ``dynid.simulate`` and of the whole ``dynid simulate`` command.
 
 1. The library (issue 3, §4): arm4 and UR5 at 1 kHz with RK4.
    Real-time factor = simulated time / wall-clock time of one ``simulate`` call (set-point
@@ -39,7 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from dynid import load_robot
-from dynid.simulate import default_gains, default_setpoint, simulate
+from dynid.simulation.simulator import default_gains, default_setpoint, simulate
 
 GOALS = {"arm4": 40.0, "ur5": 20.0}
 COMMAND_GOAL = 20.0  # whole `dynid simulate` command, arm4, 20 s
@@ -150,8 +150,8 @@ def command(args: argparse.Namespace) -> None:
         # parser, so time the imports `run` makes directly.
         imports = [
             sys.executable, "-c",
-            "import dynid.cli, dynid.logs, dynid.measurement, dynid.robot, dynid.setpoints, "
-            "dynid.simulate, pinocchio",
+            "import dynid.cli, dynid.logs, dynid.simulation.measurement, dynid.model.robot, "
+            "dynid.simulation.setpoints, dynid.simulation.simulator, pinocchio",
         ]  # fmt: skip
         start = []
         for _ in range(args.repeat):

@@ -15,11 +15,11 @@ import numpy as np
 
 from dynid import load_robot
 from dynid.exceptions import IdentifiabilityWarning
-from dynid.identify.engine import identify
-from dynid.measurement import Measurement
-from dynid.paper import THETA_TRUE, excitation_spec, setpoint
-from dynid.parametrization import PointMassChain
-from dynid.simulate import simulate
+from dynid.identification.engine import identify
+from dynid.model.parametrization import PointMassChain
+from dynid.paper.run import THETA_TRUE, excitation_spec, setpoint
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import simulate
 
 THETA = np.array(THETA_TRUE)  # [kg] x4, [m] x4 (the paper's θ)
 

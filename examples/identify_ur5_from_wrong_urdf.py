@@ -17,8 +17,8 @@ from pathlib import Path
 
 from dynid import load_robot
 from dynid.cli import main as dynid
-from dynid.parametrization import perturb_bodies
-from dynid.urdf_writer import write_identified_urdf
+from dynid.model.parametrization import perturb_bodies
+from dynid.model.urdf_writer import write_identified_urdf
 
 
 def main(out: Path) -> dict:

@@ -22,7 +22,7 @@ import pinocchio as pin
 
 import dynid
 from dynid.cli import main as dynid_main
-from dynid.paper import PAPER_ESTIMATES, THETA_TRUE
+from dynid.paper.run import PAPER_ESTIMATES, THETA_TRUE
 from dynid.plots.identification import plot_method_errors
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
-from dynid.setpoints import StepSetpoint
+from dynid.simulation.setpoints import StepSetpoint
 
 KP = np.array([3000.0, 4000, 900, 60])  # [N·m/rad], arm4
 KD = np.array([400.0, 500, 60, 4])  # [N·m·s/rad]

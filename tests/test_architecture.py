@@ -94,11 +94,13 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 def test_the_graph_sees_imports_inside_functions_and_under_type_checking():
     tree = ast.parse(
         "from typing import TYPE_CHECKING\n"
-        "if TYPE_CHECKING:\n    from dynid.robot import Robot\n"
-        "def f():\n    from dynid.identify import fit\n    import dynid.logs\n"
+        "if TYPE_CHECKING:\n    from dynid.model.robot import Robot\n"
+        "def f():\n    from dynid.identification import fit\n    import dynid.logs\n"
     )
-    names = _imports(tree, "dynid.x", False, {"dynid.identify.fit", "dynid.logs", "dynid.robot"})
-    assert names == {"dynid.identify.fit", "dynid.logs", "dynid.robot"}
+    names = _imports(
+        tree, "dynid.x", False, {"dynid.identification.fit", "dynid.logs", "dynid.model.robot"}
+    )
+    assert names == {"dynid.identification.fit", "dynid.logs", "dynid.model.robot"}
 
 
 def test_find_cycle_finds_a_planted_cycle():

@@ -5,8 +5,8 @@ import pinocchio as pin
 import pytest
 
 from dynid import load_robot
-from dynid.dynamics import gravity_torque, mass_matrix
-from dynid.parametrization import PointMassChain
+from dynid.dynamics.rigid import gravity_torque, mass_matrix
+from dynid.model.parametrization import PointMassChain
 
 # Paper, section "Identification": θ = [m1, m2, m3, m4, l1, l2, l3, l4].
 MASSES = np.array([50.0, 25.0, 15.0, 5.0])

@@ -1,4 +1,4 @@
-"""dynid.commands.options: the one per-joint syntax and --lock of every command, and its errors."""
+"""dynid.cli.options: the one per-joint syntax and --lock of every command, and its errors."""
 
 import argparse
 import math
@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from dynid.commands.options import (
+from dynid.cli.options import (
     add_lock_option,
     add_per_joint_option,
     joint_value,
@@ -136,7 +136,7 @@ def test_help_texts_state_the_syntax():
 
 def test_options_import_no_numpy():
     # Every command module imports these at `dynid --help` time.
-    code = "import sys, dynid.commands.options; print('numpy' in sys.modules)"
+    code = "import sys, dynid.cli.options; print('numpy' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 

@@ -5,9 +5,9 @@ import pytest
 
 from dynid import load_robot, read_log
 from dynid.cli import main
-from dynid.dynamics import inverse_dynamics
-from dynid.setpoints import FourierSetpoint
-from dynid.simulate import default_gains
+from dynid.dynamics.rigid import inverse_dynamics
+from dynid.simulation.setpoints import FourierSetpoint
+from dynid.simulation.simulator import default_gains
 
 
 def run(capsys, *argv):
@@ -123,16 +123,16 @@ def test_unknown_setpoint_joint_and_protected_input(tmp_path, capsys):
 @pytest.fixture
 def captured(monkeypatch):
     """The logs ``dynid simulate`` simulates (their meta holds the gains and the set-point)."""
-    import dynid.simulate
+    import dynid.simulation.simulator
 
     logs = []
-    real = dynid.simulate.simulate
+    real = dynid.simulation.simulator.simulate
 
     def spy(*args, **kwargs):
         logs.append(real(*args, **kwargs))
         return logs[-1]
 
-    monkeypatch.setattr(dynid.simulate, "simulate", spy)
+    monkeypatch.setattr(dynid.simulation.simulator, "simulate", spy)
     return logs
 
 

@@ -1,13 +1,13 @@
-"""The PD controller's rest pose and gains (dynid.control), against scipy and the definitions."""
+"""The PD controller's rest pose and gains (dynid.simulation.control) against scipy."""
 
 import numpy as np
 import pytest
 from scipy.optimize import root
 
-import dynid.control as control
-import dynid.simulate as simulate
+import dynid.simulation.control as control
+import dynid.simulation.simulator as simulate
 from dynid import load_robot
-from dynid.dynamics import gravity_torque
+from dynid.dynamics.rigid import gravity_torque
 from dynid.exceptions import InputError, SimulationError
 
 

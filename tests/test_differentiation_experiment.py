@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from dynid.exceptions import FilterConfigError
-from dynid.experiments import approximation_errors, quantize, run_differentiation_experiment
 from dynid.filters import FiniteDifference, RegressionFilter
+from dynid.paper.experiments import approximation_errors, quantize, run_differentiation_experiment
 
 
 def test_quantize_is_a_16_bit_converter_over_minus_one_one():

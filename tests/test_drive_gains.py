@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from dynid.cli import main as dynid
-from dynid.commands.gains import add_drive_gain_options, drive_gain_values
+from dynid.cli.gains import add_drive_gain_options, drive_gain_values
 from dynid.exceptions import InputError, JointMismatchError, LogFormatError
 from dynid.logs import Log, apply_drive_gains, motor_gains, prepare_logs, read_log, write_log
 from dynid.logs.rosbag import read_rosbag

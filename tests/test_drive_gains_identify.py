@@ -21,14 +21,14 @@ from lxml import etree
 
 from dynid import identify_robot, load_robot
 from dynid.cli import main as dynid
-from dynid.commands.gains import DEFAULT_TERMS as CLI_TERMS
+from dynid.cli.gains import DEFAULT_TERMS as CLI_TERMS
 from dynid.exceptions import InputError, LogFormatError, ModelError
-from dynid.identify import DriveGains, identify_drive_gains
-from dynid.identify.gains import DEFAULT_TERMS, payload_transform
-from dynid.identify.regressor import joint_torque_regressor
+from dynid.identification import DriveGains, identify_drive_gains
+from dynid.identification.gains import DEFAULT_TERMS, payload_transform
+from dynid.identification.regressor import joint_torque_regressor
 from dynid.logs import Log, write_log
-from dynid.measurement import Measurement
-from dynid.simulate import default_setpoint, simulate
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
 
 GAINS = np.array([10.0, 10.7, 8.5, 9.0, 9.5, 10.1])  # [N·m/A]
 MASS = 2.5  # [kg]

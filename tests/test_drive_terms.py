@@ -1,4 +1,4 @@
-"""Joint terms (dynid.drive) and their choice from the data (dynid.identify.select).
+"""Joint terms (dynid.dynamics.terms) and their choice from the data (dynid.identification.select).
 
 The columns are checked against the torques the module documents and Pinocchio's RNEA; the
 selection on arm4 logs whose torques are RNEA plus known drive terms (on the simulator's true
@@ -14,15 +14,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from dynid.drive import TERMS, JointTerms
-from dynid.dynamics import coulomb_sign
+from dynid.dynamics.rigid import coulomb_sign
+from dynid.dynamics.terms import TERMS, JointTerms
 from dynid.filters.regression import RegressionFilter
-from dynid.identify import identify
-from dynid.identify.regressor import joint_torque_regressor
-from dynid.measurement import Measurement
-from dynid.parametrization import StandardInertial
-from dynid.robot import load_robot
-from dynid.simulate import default_setpoint, simulate
+from dynid.identification import identify
+from dynid.identification.regressor import joint_torque_regressor
+from dynid.model.parametrization import StandardInertial
+from dynid.model.robot import load_robot
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
 
 JOINTS = ("joint1", "joint2", "joint3", "joint4")
 #: The drive of each arm4 joint in the synthetic logs: term -> value.
@@ -174,7 +174,7 @@ def test_defaults_match_the_forced_friction_model_on_a_ur5_with_friction(tmp_pat
     (measured 0.558 % and 0.557 %; a candidate term fitted to wrist 3's creep once made the
     defaults 3.2 %)."""
     from dynid.logs import write_log
-    from dynid.pipeline import identify_robot
+    from dynid.workflow.identify import identify_robot
 
     robot = load_robot("ur5")
     robot.model.damping[:] = 0.8

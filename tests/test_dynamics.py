@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from dynid import load_robot
-from dynid.dynamics import (
+from dynid.dynamics.rigid import (
     COULOMB_EPS,
     coulomb_sign,
     forward_dynamics,

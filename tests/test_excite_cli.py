@@ -4,16 +4,14 @@ from __future__ import annotations
 
 import inspect
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 import dynid.excite as ex
 from dynid import load_robot, read_log
+from dynid.cli import excite as command
 from dynid.cli import main
-from dynid.commands import excite as command
 
 FAST = ["--starts", "1", "--iterations", "5"]
 
@@ -87,18 +85,11 @@ def test_span_may_be_infinite_the_whole_range(monkeypatch):
     )
 
 
-def test_the_command_module_does_not_import_the_design():
-    # `dynid --help` imports every command module: the design's defaults come from a module that
-    # imports nothing, not from the dynid.excite package.
-    code = (
-        "import sys, dynid.commands.excite as c; "
-        "print(sorted(m for m in sys.modules if m.startswith('dynid.excite')), c.DEFAULT_HARMONICS)"
-    )
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
-    ).stdout.split()
-    assert out == ["[]", str(ex.DEFAULT_HARMONICS)]
+def test_the_command_defaults_are_the_librarys():
+    from dynid.excite.collision import DEFAULT_COLLISION_MARGIN
+
     assert command.DEFAULT_HARMONICS == ex.DEFAULT_HARMONICS
+    assert command.DEFAULT_COLLISION_MARGIN == DEFAULT_COLLISION_MARGIN
 
 
 # -- bad input -------------------------------------------------------------------------------

@@ -88,7 +88,7 @@ def test_no_point_moves_more_than_half_the_margin_between_samples(ur5):
 
 
 def _like(robot):
-    from dynid.setpoints import FourierSetpoint
+    from dynid.simulation.setpoints import FourierSetpoint
 
     n = robot.nq
     return FourierSetpoint(np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3)), 2 * np.pi * 0.1,

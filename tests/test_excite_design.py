@@ -8,10 +8,10 @@ import scipy.linalg
 
 import dynid.excite as ex
 from dynid import load_robot
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.exceptions import ConstraintError, InputError
-from dynid.identify.base import structural_regressor
-from dynid.identify.regressor import joint_torque_regressor
+from dynid.identification.base import structural_regressor
+from dynid.identification.regressor import joint_torque_regressor
 
 
 @pytest.fixture(scope="module")

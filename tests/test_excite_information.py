@@ -17,8 +17,8 @@ from dynid import load_robot
 from dynid.excite.basis import period_grid
 from dynid.excite.conditioning import base_parameters_for
 from dynid.excite.information import InformationReference, identifiable_basis, working_states
-from dynid.identify.base import structural_regressor
-from dynid.identify.regressor import joint_torque_regressor
+from dynid.identification.base import structural_regressor
+from dynid.identification.regressor import joint_torque_regressor
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +90,7 @@ def test_ratios_do_not_depend_on_the_base(ur5):
 
 
 def _like(robot):
-    from dynid.setpoints import FourierSetpoint
+    from dynid.simulation.setpoints import FourierSetpoint
 
     return FourierSetpoint(
         np.zeros(robot.nq), np.zeros((robot.nq, 3)), np.zeros((robot.nq, 3)), 2 * np.pi * 0.1,

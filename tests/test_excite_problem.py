@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 from dynid import load_robot
-from dynid.drive import terms_from_flags
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
+from dynid.dynamics.terms import terms_from_flags
 from dynid.excite import SOFT_POWER, condition_number
 from dynid.excite.basis import FourierBasis
 from dynid.excite.conditioning import base_parameters_for
 from dynid.excite.information import InformationReference
 from dynid.excite.limits import design_limits
 from dynid.excite.problem import DesignProblem
-from dynid.identify.regressor import joint_torque_regressor
+from dynid.identification.regressor import joint_torque_regressor
 
 
 @pytest.fixture(scope="module")

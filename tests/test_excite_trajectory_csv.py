@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from dynid import load_robot, read_log
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.excite import design_excitation, write_trajectory
-from dynid.setpoints import TrajectorySetpoint
-from dynid.simulate import simulate
+from dynid.simulation.setpoints import TrajectorySetpoint
+from dynid.simulation.simulator import simulate
 
 
 @pytest.fixture(scope="module")

@@ -23,8 +23,8 @@ from dynid.cli import main
 from dynid.fleet import read_manifest, run_fleet
 from dynid.fleet.item import ItemRecord
 from dynid.logs import write_log
-from dynid.robot import load_robot
-from dynid.simulate import default_setpoint, simulate
+from dynid.model.robot import load_robot
+from dynid.simulation.simulator import default_setpoint, simulate
 
 pytest.importorskip("distributed")
 

@@ -14,10 +14,10 @@ import pytest
 
 from dynid.cli import main
 from dynid.fleet import RobotCase, run_montecarlo
-from dynid.identify import base_parameters, structural_regressor
-from dynid.paper import METHODS, THETA_TRUE
-from dynid.parametrization import StandardInertial
-from dynid.robot import bundled_model_path, load_robot
+from dynid.identification import base_parameters, structural_regressor
+from dynid.model.parametrization import StandardInertial
+from dynid.model.robot import bundled_model_path, load_robot
+from dynid.paper.run import METHODS, THETA_TRUE
 
 pytest.importorskip("distributed")
 
@@ -85,7 +85,7 @@ def test_bad_methods_are_one_line_and_exit_code_2(capsys):
 
 
 def test_the_help_lists_every_method():
-    from dynid.commands.benchmark import METHOD_HELP
+    from dynid.cli.benchmark import METHOD_HELP
 
     assert all(m in METHOD_HELP for m in METHODS)
 

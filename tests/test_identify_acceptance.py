@@ -1,7 +1,7 @@
 """Acceptance of ``identify_robot`` (issue 5 §3): perturbed URDF in, held-out torques predicted.
 
-Each robot is simulated by :func:`dynid.simulate.simulate` on a Fourier set-point (default
-excitation, seed 1 for training, seed 2 for the held-out log), measured with encoder-like
+Each robot is simulated by :func:`dynid.simulation.simulator.simulate` on a Fourier set-point
+(default excitation, seed 1 for training, seed 2 for the held-out log), measured with encoder-like
 quantisation of the positions (18 bits over [−π, π): 2^18 counts per turn) and Gaussian torque
 noise σ = 0.05 N·m (then 18-bit quantisation over ± the effort limit). The input URDF has every
 body's inertial parameters perturbed: masses ±30 %, centres of mass ±2 cm, each element of the
@@ -29,14 +29,14 @@ import numpy as np
 import pytest
 
 from dynid import identify_robot, load_robot
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.logs import prepare_logs, write_log
 from dynid.logs.rosbag import write_rosbag
-from dynid.measurement import Measurement
-from dynid.parametrization import StandardInertial, perturb_bodies
-from dynid.pipeline import series
-from dynid.simulate import default_setpoint, simulate
-from dynid.urdf_writer import write_identified_urdf
+from dynid.model.parametrization import StandardInertial, perturb_bodies
+from dynid.model.urdf_writer import write_identified_urdf
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
+from dynid.workflow.identify import series
 
 GOAL_OVERALL = 0.002
 GOAL_WORST = 0.05

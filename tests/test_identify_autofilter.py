@@ -1,4 +1,4 @@
-"""The automatic filter choice at any sample rate (dynid.identify.autofilter).
+"""The automatic filter choice at any sample rate (dynid.identification.autofilter).
 
 Candidates are defined in seconds and must be valid filters at every rate from 50 Hz to 10 kHz;
 the identification with the defaults must work at controller rates (100-500 Hz) as well as at
@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 from dynid import load_robot
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.exceptions import SignalError
 from dynid.filters import RegressionFilter
-from dynid.identify import identify
-from dynid.identify.autofilter import (
+from dynid.identification import identify
+from dynid.identification.autofilter import (
     candidate_filters,
     excerpt,
     smallest_half_width,
@@ -24,9 +24,9 @@ from dynid.identify.autofilter import (
     window_bound,
 )
 from dynid.logs import Log
-from dynid.measurement import Measurement
-from dynid.parametrization import StandardInertial, perturb_bodies
-from dynid.simulate import default_setpoint, simulate
+from dynid.model.parametrization import StandardInertial, perturb_bodies
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
 
 
 @pytest.mark.parametrize("rate", [50, 100, 125, 333, 500, 1000, 8000, 10000])

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from dynid import load_robot
-from dynid.identify.base import base_parameters, structural_regressor
-from dynid.parametrization import StandardInertial
+from dynid.identification.base import base_parameters, structural_regressor
+from dynid.model.parametrization import StandardInertial
 
 
 def test_a_column_of_rounding_noise_is_not_a_base_parameter():

@@ -17,12 +17,12 @@ import pytest
 
 from dynid import load_robot, read_log
 from dynid.cli import main
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.logs import Log, write_log
-from dynid.measurement import Measurement
-from dynid.robot import bundled_model_path
-from dynid.simulate import default_setpoint, simulate
-from dynid.urdf_writer import body_parameters
+from dynid.model.robot import bundled_model_path
+from dynid.model.urdf_writer import body_parameters
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
 
 JOINTS = ("joint1", "joint2", "joint3", "joint4")
 # A fixed filter keeps these tests fast; the automatic choice is exercised by the acceptance tests.
@@ -601,7 +601,7 @@ def test_repeated_validate_options_add_up():
     # `--validate A --validate B` uses both logs (argparse's default would keep only B).
     from dynid.cli import build_parser
 
-    args = build_parser().parse_args(
+    args = build_parser("identify").parse_args(
         [
             "identify",
             "--urdf",
@@ -617,7 +617,7 @@ def test_repeated_validate_options_add_up():
         ]
     )
     assert args.validate == ["a.csv", "b.csv", "c.csv"]
-    payload = build_parser().parse_args(
+    payload = build_parser("payload").parse_args(
         [
             "payload",
             "--urdf",

@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynid.identify.correlation import inflation, lag1_correlation
-from dynid.identify.linear import fit_reduced
-from dynid.identify.reduced import ReducedData
+from dynid.identification.correlation import inflation, lag1_correlation
+from dynid.identification.linear import fit_reduced
+from dynid.identification.reduced import ReducedData
 
 
 def _ar1(rng, shape, rho):

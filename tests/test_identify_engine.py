@@ -23,13 +23,13 @@ from dynid.exceptions import (
 )
 from dynid.filters import RegressionFilter
 from dynid.filters.spec import parse_filter
-from dynid.identify.engine import identify, predict_torques
-from dynid.identify.samples import filter_logs
-from dynid.measurement import Measurement
-from dynid.paper import excitation_spec
-from dynid.paper import setpoint as paper_setpoint
-from dynid.parametrization import PointMassChain, StandardInertial
-from dynid.simulate import default_setpoint, simulate
+from dynid.identification.engine import identify, predict_torques
+from dynid.identification.samples import filter_logs
+from dynid.model.parametrization import PointMassChain, StandardInertial
+from dynid.paper.run import excitation_spec
+from dynid.paper.run import setpoint as paper_setpoint
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
 
 THETA = np.array([50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2])
 
@@ -174,7 +174,7 @@ def test_joint_that_never_moves_is_a_warning_and_the_rest_is_identified():
     ddq[:, 5] = 0.0
     from dataclasses import replace
 
-    from dynid.dynamics import inverse_dynamics
+    from dynid.dynamics.rigid import inverse_dynamics
 
     tau = inverse_dynamics(robot.model, robot.model.createData(), still, dq, ddq)
     frozen = replace(log, q=still, q_true=still, dq=dq, ddq=ddq, tau=tau, tau_true=tau)

@@ -10,16 +10,16 @@ import pinocchio as pin
 import pytest
 
 from dynid import load_robot
-from dynid.dynamics import coulomb_sign
-from dynid.identify.base import base_parameters, structural_regressor
-from dynid.identify.consistent import (
+from dynid.dynamics.rigid import coulomb_sign
+from dynid.identification.base import base_parameters, structural_regressor
+from dynid.identification.consistent import (
     fit_consistent,
     log_cholesky_from_standard,
     nearest_consistent,
     standard_from_log_cholesky,
 )
-from dynid.identify.linear import fit_linear, joint_weights
-from dynid.identify.regressor import joint_torque_regressor, regressor_width
+from dynid.identification.linear import fit_linear, joint_weights
+from dynid.identification.regressor import joint_torque_regressor, regressor_width
 
 
 def _standard(model):

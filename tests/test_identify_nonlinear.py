@@ -1,10 +1,10 @@
 """The point-mass chain's nonlinear fit: the closed-form columns against Pinocchio, and fallbacks.
 
 References: Pinocchio's ``computeJointTorqueRegressor`` (through
-:func:`dynid.identify.regressor.joint_torque_regressor`) times the standard parameters per unit
-mass of :meth:`PointMassChain.standard_parameters` is the definition the closed form of
-:mod:`dynid.identify.chain` must reproduce; derivatives are checked against central differences;
-exact torques (Pinocchio's RNEA at the true θ) must give back θ.
+:func:`dynid.identification.regressor.joint_torque_regressor`) times the standard parameters per
+unit mass of :meth:`PointMassChain.standard_parameters` is the definition the closed form of
+:mod:`dynid.identification.chain` must reproduce; derivatives are checked against central
+differences; exact torques (Pinocchio's RNEA at the true θ) must give back θ.
 """
 
 import numpy as np
@@ -12,12 +12,12 @@ import pinocchio as pin
 import pytest
 
 from dynid import load_robot
-from dynid.identify import nonlinear
-from dynid.identify.chain import PointMassColumns, revolute_axes
-from dynid.identify.nonlinear import identify_nonlinear
-from dynid.identify.regressor import joint_torque_regressor
-from dynid.identify.samples import Samples
-from dynid.parametrization import PointMassChain
+from dynid.identification import nonlinear
+from dynid.identification.chain import PointMassColumns, revolute_axes
+from dynid.identification.nonlinear import identify_nonlinear
+from dynid.identification.regressor import joint_torque_regressor
+from dynid.identification.samples import Samples
+from dynid.model.parametrization import PointMassChain
 
 LINK_AXIS = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
 
@@ -247,7 +247,7 @@ def test_sub_chain_fit_falls_back_to_pinocchio_and_recovers_the_masses():
 
 
 def test_blocks_of_samples_give_the_same_basis(monkeypatch):
-    from dynid.identify import chain
+    from dynid.identification import chain
 
     model, _, _ = skewed_chain(seed=4)
     param = PointMassChain(model, axis=LINK_AXIS)

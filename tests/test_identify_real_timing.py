@@ -12,12 +12,12 @@ import pytest
 import scipy.interpolate
 
 from dynid import identify_robot, load_robot
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.logs import Log
-from dynid.measurement import Measurement
-from dynid.parametrization import perturb_bodies
-from dynid.simulate import default_setpoint, simulate
-from dynid.urdf_writer import write_identified_urdf
+from dynid.model.parametrization import perturb_bodies
+from dynid.model.urdf_writer import write_identified_urdf
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
 
 ENCODER = 2 * np.pi / 2**19  # [rad]
 

@@ -15,11 +15,11 @@ import pytest
 
 from dynid.cli import main
 from dynid.filters import RegressionFilter
-from dynid.identify.samples import support
+from dynid.identification.samples import support
 from dynid.logs import Log, write_log
-from dynid.pipeline import HOLD_OUT_SHARE, _hold_out
-from dynid.robot import bundled_model_path, load_robot
-from dynid.simulate import default_setpoint, simulate
+from dynid.model.robot import bundled_model_path, load_robot
+from dynid.simulation.simulator import default_setpoint, simulate
+from dynid.workflow.identify import HOLD_OUT_SHARE, _hold_out
 
 FILTER = "harris:200:6"
 

@@ -9,7 +9,7 @@ import pytest
 
 from dynid import load_robot
 from dynid.exceptions import DynidWarning, InputError
-from dynid.measurement import Measurement
+from dynid.simulation.measurement import Measurement
 
 
 @pytest.fixture

@@ -24,14 +24,14 @@ mujoco = pytest.importorskip("mujoco")
 etree = pytest.importorskip("lxml.etree")
 
 import dynid  # noqa: E402
-from dynid.dynamics import inverse_dynamics  # noqa: E402
+from dynid.dynamics.rigid import inverse_dynamics  # noqa: E402
 from dynid.exceptions import InputError, ModelError  # noqa: E402
-from dynid.mjcf_reader import is_mjcf  # noqa: E402
-from dynid.mjcf_writer import render_identified_mjcf, write_identified_mjcf  # noqa: E402
-from dynid.model_writer import write_identified_model  # noqa: E402
-from dynid.parametrization import perturb_bodies  # noqa: E402
-from dynid.robot import bundled_model_path  # noqa: E402
-from dynid.urdf_writer import body_parameters  # noqa: E402
+from dynid.model.mjcf_reader import is_mjcf  # noqa: E402
+from dynid.model.mjcf_writer import render_identified_mjcf, write_identified_mjcf  # noqa: E402
+from dynid.model.parametrization import perturb_bodies  # noqa: E402
+from dynid.model.robot import bundled_model_path  # noqa: E402
+from dynid.model.urdf_writer import body_parameters  # noqa: E402
+from dynid.model.write import write_identified_model  # noqa: E402
 
 DATA = Path(__file__).parent / "data" / "mjcf"
 ARM5 = DATA / "arm5.xml"
@@ -675,7 +675,7 @@ def _mj_log(mj: mujoco.MjModel, names: tuple[str, ...], lock: dict[str, float], 
 
 def test_mujoco_logs_identified_into_an_mjcf_that_mujoco_runs(tmp_path: Path) -> None:
     """MuJoCo's torques → dynid (from a wrong model) → written MJCF → MuJoCo predicts held-out."""
-    from dynid.pipeline import identify_robot
+    from dynid.workflow.identify import identify_robot
 
     # Every joint logged: a locked gripper would be subtracted from the identified wrist body,
     # which the consistent estimate does not constrain to leave a rigid body.

@@ -18,8 +18,7 @@ def test_all_is_sorted_and_every_name_resolves_to_its_definition():
     assert dynid.__all__ == sorted(dynid.__all__)
     for name in dynid.__all__:
         value = getattr(dynid, name)
-        if isinstance(value, types.ModuleType):
-            continue  # dynid.identify, the callable package (below)
+        assert not isinstance(value, types.ModuleType), name
         module = getattr(value, "__module__", None)
         if module is not None and module.startswith("dynid."):
             # Re-exported from a subpackage face, or defined in the module itself.
@@ -27,19 +26,20 @@ def test_all_is_sorted_and_every_name_resolves_to_its_definition():
     assert set(dynid.__all__) <= set(dir(dynid))
 
 
-def test_identify_is_the_package_and_callable_as_its_front_door():
-    import dynid.identify as package
-    from dynid import identify
-    from dynid.identify.engine import identify as function
+def test_identify_and_simulate_are_the_functions():
+    import dynid.identification
+    from dynid import identify, simulate
+    from dynid.identification.engine import identify as function
+    from dynid.simulation.simulator import simulate as simulator
 
-    assert identify is package is sys.modules["dynid.identify"]
-    assert callable(identify) and package.identify is function
-    assert "identify" in dynid.__all__ and "IdentificationResult" in dynid.__all__
+    assert identify is function is dynid.identification.identify
+    assert simulate is simulator
+    assert {"identify", "simulate", "IdentificationResult"} <= set(dynid.__all__)
 
 
-def test_calling_the_package_identifies():
+def test_the_front_door_identifies():
     from dynid import identify, load_robot
-    from dynid.simulate import default_setpoint, simulate
+    from dynid.simulation.simulator import default_setpoint, simulate
 
     robot = load_robot("arm4")
     log = simulate(robot, default_setpoint(robot, "fourier", 3.0), 3.0)
@@ -96,7 +96,7 @@ def test_no_face_name_shadows_a_submodule():
 
 
 def test_a_named_subcommand_builds_only_its_own_parser(monkeypatch):
-    # `dynid simulate ...` registers (and imports) only dynid.commands.simulate; help, no
+    # `dynid simulate ...` registers (and imports) only dynid.cli.simulate; help, no
     # command or an unknown one get every subcommand (their listing and error message).
     from dynid import cli
 

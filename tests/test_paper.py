@@ -1,4 +1,4 @@
-"""``dynid paper`` and :mod:`dynid.paper`: the paper's results end to end.
+"""``dynid paper`` and :mod:`dynid.paper.run`: the paper's results end to end.
 
 Reference numbers are the paper's (Cedro & Janecki): the approximation errors of section
 "Regressive Differential Filters" (0.0533604 %, 0.0442875 %, 3.11234 %, 2.84098 %) and θ and the
@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from dynid.cli import main
-from dynid.paper import (
+from dynid.paper.run import (
     LOGS,
     METHODS,
     PAPER_ESTIMATES,
@@ -172,9 +172,9 @@ def test_unknown_excitation_is_an_argparse_error():
 def test_logs_are_the_simulators_measurements():
     """The three logs equal ``simulate`` with the matching ``Measurement`` and seed (and the
     paper's one RK4 step per sample)."""
-    from dynid.measurement import Measurement
-    from dynid.robot import load_robot
-    from dynid.simulate import default_setpoint, simulate
+    from dynid.model.robot import load_robot
+    from dynid.simulation.measurement import Measurement
+    from dynid.simulation.simulator import default_setpoint, simulate
 
     robot = load_robot("arm4")
     spec = excitation_spec("steps", quick=True)
@@ -255,14 +255,14 @@ def _result(excitation: str, log) -> PaperResult:
 
 @pytest.fixture(scope="module")
 def short_log():
-    from dynid.robot import load_robot
+    from dynid.model.robot import load_robot
 
     spec = excitation_spec("steps", quick=True)
     return make_logs(load_robot("arm4"), spec, logs=("quantized+noise",))["quantized+noise"]
 
 
 def test_error_figure_bars_are_the_rows_errors(short_log):
-    from dynid.plots.paper import method_errors, plot_paper_errors
+    from dynid.paper.plots import method_errors, plot_paper_errors
 
     result = _result("fourier", short_log)
     log, errors = method_errors(result, "fourier")
@@ -279,7 +279,7 @@ def test_error_figure_bars_are_the_rows_errors(short_log):
 
 
 def test_error_figure_adds_the_papers_noisy_estimates_for_steps(short_log):
-    from dynid.plots.paper import plot_paper_errors
+    from dynid.paper.plots import plot_paper_errors
 
     fig = plot_paper_errors(_result("steps", short_log), "steps")
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
@@ -292,9 +292,9 @@ def test_error_figure_adds_the_papers_noisy_estimates_for_steps(short_log):
 
 
 def test_written_figures_show_the_waveforms(short_log, tmp_path):
-    from dynid.plots.paper import write_paper_figures
+    from dynid.model.robot import load_robot
+    from dynid.paper.plots import write_paper_figures
     from dynid.plots.trajectories import plot_waveforms
-    from dynid.robot import load_robot
 
     result = _result("steps", short_log)
     paths = write_paper_figures(result, tmp_path / "figs")
@@ -315,7 +315,13 @@ def test_written_figures_show_the_waveforms(short_log, tmp_path):
 def test_frozen_baseline_settings_are_near_the_best_of_their_sweep():
     """SAVGOL / BUTTERWORTH_HZ come from tune_baselines: on a (quick) calibration log they stay
     within 2× of the best setting of the sweep."""
-    from dynid.paper import BUTTERWORTH_GRID, BUTTERWORTH_HZ, SAVGOL, SAVGOL_GRID, tune_baselines
+    from dynid.paper.run import (
+        BUTTERWORTH_GRID,
+        BUTTERWORTH_HZ,
+        SAVGOL,
+        SAVGOL_GRID,
+        tune_baselines,
+    )
 
     rows = tune_baselines(excitations=("fourier",), quick=True)
     for method, grid, used in (
@@ -348,8 +354,8 @@ def test_worker_processes_give_the_serial_rows():
 
 
 def test_markdown_table_lists_every_row(tmp_path):
-    from dynid.paper import run_paper
-    from dynid.paper_tables import markdown_table
+    from dynid.paper.run import run_paper
+    from dynid.paper.tables import markdown_table
 
     result = run_paper(
         quick=True, excitations=("fourier",), logs=("exact",), methods=("exact-derivatives",)
@@ -364,7 +370,7 @@ def test_markdown_table_lists_every_row(tmp_path):
 def test_default_jobs_are_the_usable_cpus_capped():
     import os
 
-    from dynid.commands.paper import MAX_DEFAULT_JOBS, default_jobs
+    from dynid.cli.paper import MAX_DEFAULT_JOBS, default_jobs
 
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     assert default_jobs() == max(1, min(cpus or 1, MAX_DEFAULT_JOBS))

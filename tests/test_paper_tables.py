@@ -1,7 +1,7 @@
-""":mod:`dynid.paper_tables`: the text of ``dynid paper``, from a :class:`~dynid.paper.PaperResult`.
+""":mod:`dynid.paper.tables`: the text of ``dynid paper``, from a :class:`~dynid.paper.PaperResult`.
 
 Hand-made results (no identification) check the layout; one small real run checks that the
-command prints exactly :func:`~dynid.paper_tables.format_report` of the result it computed. The
+command prints exactly :func:`~dynid.paper.tables.format_report` of the result it computed. The
 published estimates are the paper's (Cedro & Janecki, sections "Identification" and
 "Identification and Measurement Noise").
 """
@@ -15,7 +15,7 @@ import json
 import numpy as np
 import pytest
 
-from dynid.paper import (
+from dynid.paper.run import (
     PAPER_ESTIMATES,
     PAPER_FILTER_ERRORS,
     THETA_TRUE,
@@ -24,7 +24,7 @@ from dynid.paper import (
     TuningRow,
     excitation_spec,
 )
-from dynid.paper_tables import (
+from dynid.paper.tables import (
     PARAMETER_NAMES,
     TITLE,
     VALUE_WIDTH,
@@ -185,17 +185,17 @@ def test_tuning_sweep_names_the_best_setting_and_the_one_used():
 def test_the_command_prints_the_report_of_its_result(monkeypatch, tmp_path):
     """``dynid paper`` streams exactly format_report of the result it computed; --json and
     --markdown hold PaperResult.to_json and markdown_table."""
-    import dynid.paper
+    import dynid.paper.run
     from dynid.cli import main
 
     computed = []
-    run_paper = dynid.paper.run_paper
+    run_paper = dynid.paper.run.run_paper
 
     def spy(**kwargs):
         computed.append(run_paper(**kwargs))
         return computed[-1]
 
-    monkeypatch.setattr(dynid.paper, "run_paper", spy)
+    monkeypatch.setattr(dynid.paper.run, "run_paper", spy)
     out = io.StringIO()
     argv = ["paper", "--quick", "--excitation", "fourier", "--logs", "exact,quantized"]
     argv += ["--methods", "exact-derivatives,butterworth"]
@@ -214,9 +214,9 @@ def test_the_command_prints_the_report_of_its_result(monkeypatch, tmp_path):
 
 
 def test_the_old_command_names_still_work_but_warn():
-    import dynid.commands.paper as command
+    import dynid.cli.paper as command
 
-    with pytest.warns(DeprecationWarning, match="dynid.paper_tables.markdown_table"):
+    with pytest.warns(DeprecationWarning, match="dynid.paper.tables.markdown_table"):
         assert command.markdown_table is markdown_table
     with pytest.raises(AttributeError):
         command.no_such_name  # noqa: B018

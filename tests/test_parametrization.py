@@ -5,9 +5,9 @@ import pinocchio as pin
 import pytest
 
 from dynid import load_robot
-from dynid.dynamics import coulomb_sign, inverse_dynamics
+from dynid.dynamics.rigid import coulomb_sign, inverse_dynamics
 from dynid.exceptions import InputError, ModelError
-from dynid.parametrization import Parametrization, PointMassChain, StandardInertial
+from dynid.model.parametrization import Parametrization, PointMassChain, StandardInertial
 
 PAPER_THETA = [50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2]  # paper, section "Identification"
 

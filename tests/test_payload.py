@@ -27,11 +27,11 @@ import pytest
 
 from dynid import identify_robot, load_robot
 from dynid.cli import main
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.exceptions import InputError, JointMismatchError
 from dynid.logs import Log, write_log
-from dynid.measurement import Measurement
-from dynid.parametrization import perturb_bodies
+from dynid.model.parametrization import perturb_bodies
+from dynid.model.urdf_writer import body_parameters, write_identified_urdf
 from dynid.payload import (
     identify_payload,
     known_robot,
@@ -41,8 +41,8 @@ from dynid.payload import (
     standard_parameters,
     write_payload_urdf,
 )
-from dynid.simulate import default_setpoint, simulate
-from dynid.urdf_writer import body_parameters, write_identified_urdf
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
 
 MASS = 2.5  # [kg]
 COM = np.array([0.01, -0.02, 0.04])  # [m] in tool0's frame
@@ -51,7 +51,7 @@ LINK = "tool0"
 MEASUREMENT = Measurement(bits=18, noise=0.0, position_noise=0.0, torque_noise=0.05)
 DURATION = 20.0
 # Joint friction of the friction case: viscous [N·m·s/rad], Coulomb [N·m]. The wrist's Coulomb
-# levels stay within what RK4 integrates at 0.5 ms (f_c < 2.8 ε M_jj / Δ, dynid.dynamics).
+# levels stay within what RK4 integrates at 0.5 ms (f_c < 2.8 ε M_jj / Δ, dynid.dynamics.rigid).
 VISCOUS = np.array([1.0, 1.0, 0.8, 0.3, 0.3, 0.05])
 COULOMB = np.array([2.0, 2.0, 1.5, 0.6, 0.6, 0.2])
 # A torque-sensor bias [N·m] (a term no URDF holds: only the robot report keeps it).
@@ -402,7 +402,7 @@ def test_known_robot_torque_is_the_inverse_dynamics_with_the_models_joint_terms(
     known = known_robot(robot)
     assert {t for ts in known.terms.terms for t in ts} == {"armature", "viscous", "coulomb"}
     q, dq, ddq = (rng.uniform(-2, 2, (50, 6)) for _ in range(3))
-    from dynid.identify.regressor import joint_torque_regressor
+    from dynid.identification.regressor import joint_torque_regressor
 
     y = joint_torque_regressor(model, model.createData(), q, dq, ddq)
     got = y @ known.rigid + known.joint_torque(dq, ddq)
@@ -445,7 +445,7 @@ def test_robot_report_terms_override_the_models_and_bad_reports_are_named(tmp_pa
 
 def test_load_dependent_friction_is_loaded_by_the_payload_too(sines):
     """Friction growing with the joint's load: the load includes the payload (one refit)."""
-    from dynid.drive import JointTerms
+    from dynid.dynamics.terms import JointTerms
 
     truth, robot = ur5(payload=True), load_robot("ur5")
     model = truth.model

@@ -1,10 +1,10 @@
-"""The step progress bar of ``dynid identify`` (dynid._progress): only on a terminal, only late."""
+"""The step progress bar of ``dynid identify`` (dynid._util.progress): on a terminal, only late."""
 
 import io
 import sys
 from typing import ClassVar
 
-from dynid._progress import Steps
+from dynid._util.progress import Steps
 
 
 class Terminal(io.StringIO):

@@ -10,8 +10,8 @@ from scipy.signal import savgol_filter
 
 from dynid import RegressionFilter
 from dynid.exceptions import DynidError, FilterConfigError, SignalError
-from dynid.experiments import PAPER_APPROXIMATION_ERRORS, approximation_errors
 from dynid.filters.windows import WINDOWS, window_weights
+from dynid.paper.experiments import PAPER_APPROXIMATION_ERRORS, approximation_errors
 
 # ---------------------------------------------------------------------------------------------
 # The paper's numbers and formulas

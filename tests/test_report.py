@@ -1,4 +1,4 @@
-"""``dynid.report``: torque-fit figures against their definitions, the JSON and the table."""
+"""``dynid.workflow.report``: torque-fit figures against their definitions, the JSON, the table."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from dynid import identify_robot, load_robot
-from dynid.identify.result import FilterSelection
-from dynid.report import TorqueFit, torque_fit
-from dynid.simulate import default_setpoint, simulate
+from dynid.identification.result import FilterSelection
+from dynid.simulation.simulator import default_setpoint, simulate
+from dynid.workflow.report import TorqueFit, torque_fit
 
 NAMES = ("a", "b", "c")
 
@@ -165,7 +165,7 @@ def test_poorly_identified_warnings_collapse_in_the_table(report):
 
 def test_honest_parameter_report():
     """Relative stds beyond REL_STD_CAP are 'indistinguishable from zero', not 1e35 %."""
-    from dynid.identify.result import REL_STD_CAP, _rel
+    from dynid.identification.result import REL_STD_CAP, _rel
 
     rel = _rel(np.array([1e-3, 1e-3, 1.0]), np.array([1e-30, 0.0, 4.0]))
     assert np.isinf(rel[0]) and np.isinf(rel[1]) and rel[2] == pytest.approx(25.0)

@@ -42,7 +42,7 @@ def test_missing_and_malformed_files(tmp_path):
 
 
 def test_free_flyer_model_is_refused():
-    from dynid.robot import robot_from_model
+    from dynid.model.robot import robot_from_model
 
     model = pin.buildModelFromUrdf(str(load_robot("arm4").urdf_path), pin.JointModelFreeFlyer())
     with pytest.raises(ModelError, match="floating base"):

@@ -5,9 +5,14 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from dynid import load_robot
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.exceptions import ConstraintError, InputError, JointMismatchError, LogFormatError
-from dynid.setpoints import DEFAULT_CUTOFF, FourierSetpoint, StepSetpoint, TrajectorySetpoint
+from dynid.simulation.setpoints import (
+    DEFAULT_CUTOFF,
+    FourierSetpoint,
+    StepSetpoint,
+    TrajectorySetpoint,
+)
 
 
 def test_paper_cutoff_is_25_rad_per_s():

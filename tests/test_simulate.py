@@ -10,17 +10,17 @@ from scipy.optimize import fsolve
 
 from _pd_reference import KD, KP, dop853_reference, steps4
 from dynid import load_robot
-from dynid.dynamics import forward_dynamics, gravity_torque, inverse_dynamics, mass_matrix
+from dynid.dynamics.rigid import forward_dynamics, gravity_torque, inverse_dynamics, mass_matrix
 from dynid.exceptions import (
     ConstraintError,
     InputError,
     JointMismatchError,
     SimulationError,
 )
-from dynid.measurement import Measurement
-from dynid.parametrization import PointMassChain
-from dynid.setpoints import FourierSetpoint, Setpoint, StepSetpoint, TrajectorySetpoint
-from dynid.simulate import default_gains, default_setpoint, simulate, static_equilibrium
+from dynid.model.parametrization import PointMassChain
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.setpoints import FourierSetpoint, Setpoint, StepSetpoint, TrajectorySetpoint
+from dynid.simulation.simulator import default_gains, default_setpoint, simulate, static_equilibrium
 
 EXACT = Measurement.exact()
 
@@ -336,10 +336,10 @@ def test_divergence_names_time_and_joint(arm4, controller):
 def test_work_rows_need_no_initialisation(arm4, monkeypatch):
     # The integrator writes every row of its log; memory left over from elsewhere (here NaN)
     # must not leak into the products that read the slots not yet computed.
-    import dynid.simulate
+    import dynid.simulation.simulator
 
     log = simulate(arm4, steps4(), 0.5, kp=KP, kd=KD, measurement=EXACT)
     nan_empty = lambda shape, *args, **kwargs: np.full(shape, np.nan)  # noqa: E731
-    monkeypatch.setattr(dynid.simulate.np, "empty", nan_empty)
+    monkeypatch.setattr(dynid.simulation.simulator.np, "empty", nan_empty)
     again = simulate(arm4, steps4(), 0.5, kp=KP, kd=KD, measurement=EXACT)
     np.testing.assert_array_equal(again.q_true, log.q_true)

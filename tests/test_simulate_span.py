@@ -10,11 +10,11 @@ import pytest
 
 from _pd_reference import KD, KP, dop853_reference, steps4
 from dynid import load_robot
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.exceptions import InputError, SimulationError
-from dynid.measurement import Measurement
-from dynid.setpoints import FourierSetpoint, StepSetpoint
-from dynid.simulate import (
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.setpoints import FourierSetpoint, StepSetpoint
+from dynid.simulation.simulator import (
     STABLE_BOUND,
     STEP_BOUND,
     _Integrator,
@@ -211,7 +211,7 @@ def _closed_loop_jacobian(robot, q, kp, kd, eps=1e-6):
 
 @pytest.mark.parametrize("name", ["arm4", "ur5"])
 def test_fastest_mode_matches_a_numerical_linearisation(name):
-    from dynid.control import fastest_mode
+    from dynid.simulation.control import fastest_mode
 
     robot = load_robot(name)
     robot.model.damping = np.linspace(0.5, 1.5, robot.nq)
@@ -275,12 +275,14 @@ def test_default_substeps_keep_a_stiff_loop_stable(arm4):
 def test_fast_loop_with_substeps_equals_the_general_loop(arm4, monkeypatch):
     # Substeps run in the inlined loop, block by block; with it turned off (the method reports
     # no sample done) the general loop integrates the same steps: the logs agree to rounding.
-    import dynid.simulate
+    import dynid.simulation.simulator
 
     sp = steps4()
-    monkeypatch.setattr(dynid.simulate, "_SUBSTEP_ROWS", 64)  # blocks of 21 samples
+    monkeypatch.setattr(dynid.simulation.simulator, "_SUBSTEP_ROWS", 64)  # blocks of 21 samples
     fast = simulate(arm4, sp, 0.5, kp=KP, kd=KD, measurement=EXACT, substeps=3)
-    monkeypatch.setattr(dynid.simulate._Integrator, "_run_fast_substeps", lambda *args: 0)
+    monkeypatch.setattr(
+        dynid.simulation.simulator._Integrator, "_run_fast_substeps", lambda *args: 0
+    )
     general = simulate(arm4, sp, 0.5, kp=KP, kd=KD, measurement=EXACT, substeps=3)
     for name in ("q_true", "dq", "ddq", "tau_true"):
         a, b = getattr(fast, name), getattr(general, name)

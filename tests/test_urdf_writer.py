@@ -9,7 +9,7 @@ import pytest
 
 from dynid import load_robot
 from dynid.exceptions import DynidError, InputError, ModelError
-from dynid.urdf_writer import (
+from dynid.model.urdf_writer import (
     body_parameters,
     check_urdf,
     render_identified_urdf,

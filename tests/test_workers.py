@@ -1,4 +1,4 @@
-""":class:`dynid._workers.Workers`: calls shared out between this process and spawned workers.
+""":class:`dynid._util.workers.Workers`: calls shared out between this process and spawned workers.
 
 The calls are builtins (``pow``, ``int``), so that the results are known exactly and the workers
 need not import anything.
@@ -10,7 +10,7 @@ import multiprocessing
 
 import pytest
 
-from dynid._workers import Workers
+from dynid._util.workers import Workers
 
 
 @pytest.mark.parametrize("jobs", [1, 3])

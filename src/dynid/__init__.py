@@ -17,49 +17,47 @@ from typing import TYPE_CHECKING
 from dynid._version import __version__
 
 if TYPE_CHECKING:
-    from dynid.dynamics import forward_dynamics, inverse_dynamics
+    from dynid.dynamics.rigid import forward_dynamics, inverse_dynamics
     from dynid.exceptions import DynidError, IdentifiabilityWarning
     from dynid.filters import RegressionFilter
-    from dynid.identify import identify
-    from dynid.identify.result import IdentificationResult
+    from dynid.identification.engine import identify
+    from dynid.identification.result import IdentificationResult
     from dynid.logs import Log, read_log, write_log
-    from dynid.measurement import Measurement
-    from dynid.parametrization import Parametrization, PointMassChain, StandardInertial
-    from dynid.pipeline import identify_robot
-    from dynid.report import IdentificationRefused, IdentificationReport
-    from dynid.robot import Robot, load_robot
-    from dynid.setpoints import FourierSetpoint, StepSetpoint, TrajectorySetpoint
+    from dynid.model.parametrization import Parametrization, PointMassChain, StandardInertial
+    from dynid.model.robot import Robot, load_robot
+    from dynid.simulation.measurement import Measurement
+    from dynid.simulation.setpoints import FourierSetpoint, StepSetpoint, TrajectorySetpoint
+    from dynid.simulation.simulator import simulate
+    from dynid.workflow.identify import identify_robot
+    from dynid.workflow.report import IdentificationRefused, IdentificationReport
 
-# ``simulate`` is deliberately not exported: binding the function here would shadow the
-# ``dynid.simulate`` module (``import dynid.simulate as sim`` would then give the function).
-# Use ``from dynid.simulate import simulate``. For the same reason no name here may be that of a
-# submodule: once the submodule is imported, the package attribute is the module and
-# ``__getattr__`` below is never asked. The one exception is ``identify``: the package
-# ``dynid.identify`` is itself callable as its front door, so the name is the package.
+# No name here may be that of a subpackage or module of dynid: once it is imported, the package
+# attribute is the module and ``__getattr__`` below is never asked.
 
 #: Exported name → the module that defines it.
 _EXPORTS = {
     "DynidError": "dynid.exceptions",
-    "FourierSetpoint": "dynid.setpoints",
+    "FourierSetpoint": "dynid.simulation.setpoints",
     "IdentifiabilityWarning": "dynid.exceptions",
-    "IdentificationRefused": "dynid.report",
-    "IdentificationReport": "dynid.report",
-    "IdentificationResult": "dynid.identify.result",
+    "IdentificationRefused": "dynid.workflow.report",
+    "IdentificationReport": "dynid.workflow.report",
+    "IdentificationResult": "dynid.identification.result",
     "Log": "dynid.logs",
-    "Measurement": "dynid.measurement",
-    "Parametrization": "dynid.parametrization",
-    "PointMassChain": "dynid.parametrization",
+    "Measurement": "dynid.simulation.measurement",
+    "Parametrization": "dynid.model.parametrization",
+    "PointMassChain": "dynid.model.parametrization",
     "RegressionFilter": "dynid.filters",
-    "Robot": "dynid.robot",
-    "StandardInertial": "dynid.parametrization",
-    "StepSetpoint": "dynid.setpoints",
-    "TrajectorySetpoint": "dynid.setpoints",
-    "forward_dynamics": "dynid.dynamics",
-    "identify": "dynid.identify",
-    "identify_robot": "dynid.pipeline",
-    "inverse_dynamics": "dynid.dynamics",
-    "load_robot": "dynid.robot",
+    "Robot": "dynid.model.robot",
+    "StandardInertial": "dynid.model.parametrization",
+    "StepSetpoint": "dynid.simulation.setpoints",
+    "TrajectorySetpoint": "dynid.simulation.setpoints",
+    "forward_dynamics": "dynid.dynamics.rigid",
+    "identify": "dynid.identification.engine",
+    "identify_robot": "dynid.workflow.identify",
+    "inverse_dynamics": "dynid.dynamics.rigid",
+    "load_robot": "dynid.model.robot",
     "read_log": "dynid.logs",
+    "simulate": "dynid.simulation.simulator",
     "write_log": "dynid.logs",
 }
 
@@ -86,6 +84,7 @@ __all__ = [
     "inverse_dynamics",
     "load_robot",
     "read_log",
+    "simulate",
     "write_log",
 ]
 

@@ -4,7 +4,8 @@ Every error dynid raises on purpose derives from :class:`DynidError`. Errors cau
 also derive from :class:`ValueError`, so generic handlers still work, and carry what went wrong
 (file, column, row, joint) as attributes. The CLI turns any :class:`DynidError` into a one-line
 message and exit code 2. A refused model, which carries its report, is
-:class:`dynid.report.IdentificationRefused` (an :class:`IdentificationError`), beside the report.
+:class:`dynid.workflow.report.IdentificationRefused` (an :class:`IdentificationError`), beside the
+report.
 """
 
 from __future__ import annotations

@@ -26,9 +26,9 @@ allow, without collisions.
   :math:`1 - (\omega_H \delta)^2 / 8` (δ the grid step): by Bernstein's inequality a trigonometric
   polynomial of degree H cannot exceed its grid maximum by more between samples, so the limits hold
   at every instant. The torque limits are checked through RNEA (friction included,
-  :func:`dynid.dynamics.inverse_dynamics`) on 8 samples per period of the highest harmonic, with
-  the analytic Jacobian of Pinocchio's ``computeRNEADerivatives``, and verified on the output grid
-  (every Δ); a violation there tightens the bound and re-polishes. Every joint must also move:
+  :func:`dynid.dynamics.rigid.inverse_dynamics`) on 8 samples per period of the highest harmonic,
+  with the analytic Jacobian of Pinocchio's ``computeRNEADerivatives``, and verified on the output
+  grid (every Δ); a violation there tightens the bound and re-polishes. Every joint must also move:
   its RMS deviation from its mean is at least ``min_motion`` × half its span (see
   :data:`DEFAULT_MIN_MOTION`).
 - **Objective.** ``criterion="dopt"`` (default, issue 14): D-optimality,
@@ -37,8 +37,8 @@ allow, without collisions.
   determinant by one constant); ``"iopt"``: the mean torque-prediction variance over test states
   of the working region (:mod:`dynid.excite.information`). Before issue 14 the default was
   ``criterion="cond"``: the condition number of the base-parameter
-  regressor (:mod:`dynid.identify.base`) stacked over one period, every column scaled to unit norm
-  (so that it does not depend on the units of the parameters), which depends on which columns
+  regressor (:mod:`dynid.identification.base`) stacked over one period, every column scaled to unit
+  norm (so that it does not depend on the units of the parameters), which depends on which columns
   form the base (2.64 against 56 for the same UR5 trajectory). ``criterion="logdet"``:
   D-optimality, :math:`-\log\det(Y^T W^2 Y / K)/r` with the rows of joint j in units of its effort
   limit (W = diag(1/τ_max)), which rewards large torques as well as independent columns. The
@@ -69,7 +69,7 @@ allow, without collisions.
   with the number of constraint rows, so redundant ones are left out: a joint whose span window
   is free gets the bound of its window's centre instead of position rows.
 
-BLAS threads are limited to one during the design (``dynid._threads.serial_blas``): on small
+BLAS threads are limited to one during the design (``dynid._util.threads.serial_blas``): on small
 matrices a shared machine's threaded BLAS was measured 30–200× slower than one thread.
 
 Modules, one concept each (see also :mod:`~dynid.excite.information`,
@@ -83,20 +83,9 @@ Modules, one concept each (see also :mod:`~dynid.excite.information`,
 (SLSQP from screened starts), :mod:`~dynid.excite.design` (:func:`design_excitation`),
 :mod:`~dynid.excite.result` (what it returns), :mod:`~dynid.excite.baseline` (the random
 baseline), :mod:`~dynid.excite.trajectory_csv` (the CSV). The defaults live in the numpy-free
-``dynid._excite_defaults``, which the command line reads too.
+``dynid.excite.defaults``, which the command line reads too.
 """
 
-from dynid._excite_defaults import (
-    CRITERIA,
-    DEFAULT_FILTER,
-    DEFAULT_HARMONICS,
-    DEFAULT_LONGEST_PERIOD,
-    DEFAULT_MARGIN,
-    DEFAULT_MIN_MOTION,
-    DEFAULT_SPAN,
-    DEFAULT_TORQUE_NOISE,
-    PASSBAND_TOLERANCE,
-)
 from dynid.excite.baseline import random_fourier
 from dynid.excite.collision import (
     DEFAULT_COLLISION_MARGIN,
@@ -108,6 +97,17 @@ from dynid.excite.collision import (
 )
 from dynid.excite.conditioning import condition_number
 from dynid.excite.criterion import SOFT_POWER, SOFT_POWERS
+from dynid.excite.defaults import (
+    CRITERIA,
+    DEFAULT_FILTER,
+    DEFAULT_HARMONICS,
+    DEFAULT_LONGEST_PERIOD,
+    DEFAULT_MARGIN,
+    DEFAULT_MIN_MOTION,
+    DEFAULT_SPAN,
+    DEFAULT_TORQUE_NOISE,
+    PASSBAND_TOLERANCE,
+)
 from dynid.excite.design import design_excitation
 from dynid.excite.information import InformationReference, identifiable_basis, working_states
 from dynid.excite.limits import Limits, design_limits

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from dynid.excite.basis import FourierBasis, period_grid
-from dynid.setpoints import FourierSetpoint
+from dynid.simulation.setpoints import FourierSetpoint
 
 __all__ = ["random_fourier"]
 

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from dynid.setpoints import FourierSetpoint
+from dynid.simulation.setpoints import FourierSetpoint
 
 __all__ = ["FourierBasis", "period_grid"]
 
@@ -81,7 +81,7 @@ class FourierBasis:
     def setpoint(
         self, x: np.ndarray, mid: np.ndarray, half: np.ndarray, names: Sequence[str]
     ) -> FourierSetpoint:
-        """The :class:`~dynid.setpoints.FourierSetpoint` of variables x (n, m).
+        """The :class:`~dynid.simulation.setpoints.FourierSetpoint` of variables x (n, m).
 
         Args:
             x: the variables of every joint (n, m).

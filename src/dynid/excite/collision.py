@@ -34,7 +34,7 @@ from dynid.exceptions import ConstraintError, InputError
 if TYPE_CHECKING:
     import pinocchio
 
-    from dynid.robot import Robot
+    from dynid.model.robot import Robot
 
 __all__ = [
     "DEFAULT_COLLISION_MARGIN",
@@ -220,7 +220,7 @@ class CollisionChecker:
     """Collision checks of the robot's configurations against itself and an environment.
 
     Args:
-        robot: the :class:`~dynid.robot.Robot` (its model file's collision geometry).
+        robot: the :class:`~dynid.model.robot.Robot` (its model file's collision geometry).
         environment: floor, obstacles, margin.
         reference: the reference pose (n,) [rad]: robot pairs in contact there are excluded,
             an obstacle in contact there is an error.

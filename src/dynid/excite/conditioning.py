@@ -6,15 +6,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid._threads import serial_blas
+from dynid._util.threads import serial_blas
 from dynid.excite.criterion import conditioning_figures, normalised_gram
-from dynid.identify.base import BaseParameters, base_parameters, structural_regressor
-from dynid.identify.regressor import joint_torque_regressor
-from dynid.parametrization import StandardInertial
+from dynid.identification.base import BaseParameters, base_parameters, structural_regressor
+from dynid.identification.regressor import joint_torque_regressor
+from dynid.model.parametrization import StandardInertial
 
 if TYPE_CHECKING:
-    from dynid.drive import JointTerms
-    from dynid.robot import Robot
+    from dynid.dynamics.terms import JointTerms
+    from dynid.model.robot import Robot
 
 __all__ = ["base_parameters_for", "condition_number", "motion_figures"]
 
@@ -29,11 +29,11 @@ def base_parameters_for(
 ) -> BaseParameters:
     """The base parameters whose regressor the design conditions.
 
-    :func:`~dynid.identify.base.base_parameters` of the structural regressor of the standard
+    :func:`~dynid.identification.base.base_parameters` of the structural regressor of the standard
     inertial parameters (with the armature and friction columns asked for).
 
     Args:
-        robot: the :class:`~dynid.robot.Robot`.
+        robot: the :class:`~dynid.model.robot.Robot`.
         armature: include the armature columns.
         friction: friction columns (``"none"``, ``"viscous"``, ``"coulomb"``,
             ``"viscous+coulomb"``).
@@ -68,7 +68,7 @@ def motion_figures(
     """(log condition number, log det / r) of the normalised base regressor along a motion.
 
     Args:
-        robot: the :class:`~dynid.robot.Robot`.
+        robot: the :class:`~dynid.model.robot.Robot`.
         base: the base parameters (:func:`base_parameters_for` with the same columns).
         q: positions (K, n) [rad].
         dq: velocities (K, n) [rad/s].
@@ -100,20 +100,21 @@ def condition_number(
 ) -> float:
     """Condition number of the column-normalised base-parameter regressor along a motion.
 
-    The regressor of the standard parameters (:func:`~dynid.identify.regressor.
+    The regressor of the standard parameters (:func:`~dynid.identification.regressor.
     joint_torque_regressor`) is stacked over the K samples, reduced to the base columns
-    (:func:`~dynid.identify.base.base_parameters` of the structural regressor), every column is
-    scaled to unit norm, and σ_max/σ_min is returned.
+    (:func:`~dynid.identification.base.base_parameters` of the structural regressor), every column
+    is scaled to unit norm, and σ_max/σ_min is returned.
 
     Args:
-        robot: the :class:`~dynid.robot.Robot`.
+        robot: the :class:`~dynid.model.robot.Robot`.
         q: positions (K, n) [rad].
         dq: velocities (K, n) [rad/s].
         ddq: accelerations (K, n) [rad/s²].
         armature: include the armature columns.
         friction: friction columns (``"none"``, ``"viscous"``, ``"coulomb"``,
             ``"viscous+coulomb"``).
-        base: precomputed :class:`~dynid.identify.base.BaseParameters` (must match the columns).
+        base: precomputed :class:`~dynid.identification.base.BaseParameters` (must match the
+            columns).
         terms: the joint terms instead of the two flags.
     """
     base = base_parameters_for(robot, armature, friction, terms=terms) if base is None else base

@@ -9,22 +9,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid._excite_defaults import (
-    CRITERIA,
-    DEFAULT_BASELINE,
-    DEFAULT_FILTER,
-    DEFAULT_GRID_POINTS,
-    DEFAULT_HARMONICS,
-    DEFAULT_MARGIN,
-    DEFAULT_MAX_ITERATIONS,
-    DEFAULT_MIN_MOTION,
-    DEFAULT_STARTS,
-    DEFAULT_TORQUE_FRACTION,
-    DEFAULT_TORQUE_NOISE,
-    PASSBAND_TOLERANCE,
-)
-from dynid._threads import serial_blas
-from dynid.dynamics import gravity_torque
+from dynid._util.threads import serial_blas
+from dynid.dynamics.rigid import gravity_torque
 from dynid.exceptions import ConstraintError, InputError
 from dynid.excite.baseline import random_fourier
 from dynid.excite.basis import FourierBasis, period_grid
@@ -38,6 +24,20 @@ from dynid.excite.collision import (
 )
 from dynid.excite.conditioning import base_parameters_for
 from dynid.excite.criterion import conditioning_figures, normalised_gram
+from dynid.excite.defaults import (
+    CRITERIA,
+    DEFAULT_BASELINE,
+    DEFAULT_FILTER,
+    DEFAULT_GRID_POINTS,
+    DEFAULT_HARMONICS,
+    DEFAULT_MARGIN,
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_MIN_MOTION,
+    DEFAULT_STARTS,
+    DEFAULT_TORQUE_FRACTION,
+    DEFAULT_TORQUE_NOISE,
+    PASSBAND_TOLERANCE,
+)
 from dynid.excite.frequencies import design_frequencies
 from dynid.excite.information import InformationReference
 from dynid.excite.limits import (
@@ -59,13 +59,13 @@ from dynid.excite.result import ExcitationResult
 from dynid.excite.terms import design_terms, payload_columns
 from dynid.excite.transition import Transition, plan_transition
 from dynid.filters.spec import parse_filter
-from dynid.identify.regressor import joint_torque_regressor
+from dynid.identification.regressor import joint_torque_regressor
 
 if TYPE_CHECKING:
-    from dynid.drive import JointTerms
+    from dynid.dynamics.terms import JointTerms
     from dynid.filters.base import DerivativeEstimator
-    from dynid.identify.base import BaseParameters
-    from dynid.robot import Robot
+    from dynid.identification.base import BaseParameters
+    from dynid.model.robot import Robot
 
 __all__ = ["design_excitation"]
 
@@ -117,8 +117,8 @@ def design_excitation(
     See :mod:`dynid.excite` for the criterion, the constraints and the optimiser.
 
     Args:
-        robot: the :class:`~dynid.robot.Robot` (kinematics, inertias for the torque limits, joint
-            limits from the URDF).
+        robot: the :class:`~dynid.model.robot.Robot` (kinematics, inertias for the torque limits,
+            joint limits from the URDF).
         duration: length of the excitation [s]; a whole number of periods.
         base_frequency: ω_f/2π [Hz]; its period must divide ``duration``. Default: the lowest
             whole number of periods of at most 10 s each (0.1 Hz for 20 s) whose H-th harmonic
@@ -157,8 +157,8 @@ def design_excitation(
         armature: design for a model with armature columns.
         friction: design for a model with these friction columns.
         terms: joint terms to design for instead of the two flags: a
-            :class:`~dynid.drive.JointTerms`, or a comma-separated list of terms every joint has
-            (``"armature,viscous,coulomb,offset"``).
+            :class:`~dynid.dynamics.terms.JointTerms`, or a comma-separated list of terms every
+            joint has (``"armature,viscous,coulomb,offset"``).
         payload: design for the 10 parameters of a payload fixed to this link, the robot
             known (:mod:`dynid.payload`): only the columns of the link's body are unknown.
         torque_noise: σ of the torque noise per joint [N·m] (scalar, (n,) or {joint: value}):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynid._excite_defaults import DEFAULT_LONGEST_PERIOD
 from dynid.exceptions import ConstraintError, InputError
+from dynid.excite.defaults import DEFAULT_LONGEST_PERIOD
 
 __all__ = ["design_frequencies"]
 

@@ -26,11 +26,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid.identify.regressor import joint_torque_regressor
+from dynid.identification.regressor import joint_torque_regressor
 
 if TYPE_CHECKING:
-    from dynid.drive import JointTerms
-    from dynid.robot import Robot
+    from dynid.dynamics.terms import JointTerms
+    from dynid.model.robot import Robot
 
 __all__ = [
     "InformationReference",
@@ -142,7 +142,7 @@ class InformationReference:
         """The reference of a robot: basis from a structural regressor, test states of a region.
 
         Args:
-            robot: the :class:`~dynid.robot.Robot`.
+            robot: the :class:`~dynid.model.robot.Robot`.
             rank: number of identifiable parameters r (of the base parameters).
             weight: 1/σ_j per joint (n,) [1/(N·m)].
             region: (lower, upper, velocity, acceleration) of :func:`working_states`.
@@ -151,7 +151,7 @@ class InformationReference:
             count: number of test states.
             seed: seed of the test states.
         """
-        from dynid.identify.base import structural_regressor
+        from dynid.identification.base import structural_regressor
 
         y = structural_regressor(robot.model, terms=terms, seed=7)
         if columns is not None:

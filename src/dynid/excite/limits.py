@@ -13,13 +13,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid._excite_defaults import DEFAULT_MARGIN, DEFAULT_SPAN, DEFAULT_TORQUE_FRACTION
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.exceptions import ConstraintError, InputError
+from dynid.excite.defaults import DEFAULT_MARGIN, DEFAULT_SPAN, DEFAULT_TORQUE_FRACTION
 
 if TYPE_CHECKING:
-    from dynid.robot import Robot
-    from dynid.setpoints import FourierSetpoint
+    from dynid.model.robot import Robot
+    from dynid.simulation.setpoints import FourierSetpoint
 
 __all__ = [
     "Limits",

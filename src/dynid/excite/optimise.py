@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.exceptions import ConstraintError
 from dynid.excite.criterion import SOFT_POWERS
 from dynid.excite.result import StartResult

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid._excite_defaults import PASSBAND_TOLERANCE
 from dynid.exceptions import InputError
+from dynid.excite.defaults import PASSBAND_TOLERANCE
 
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeEstimator

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from dynid.dynamics import COULOMB_EPS, friction_torque
+from dynid.dynamics.rigid import COULOMB_EPS, friction_torque
 from dynid.excite.basis import FourierBasis, period_grid
 from dynid.excite.criterion import (
     SOFT_POWER,
@@ -30,14 +30,14 @@ from dynid.excite.criterion import (
     criterion_value,
     normalised_gram,
 )
-from dynid.identify.regressor import joint_terms_of, joint_torque_regressor
+from dynid.identification.regressor import joint_terms_of, joint_torque_regressor
 
 if TYPE_CHECKING:
-    from dynid.drive import JointTerms
+    from dynid.dynamics.terms import JointTerms
     from dynid.excite.limits import Limits
-    from dynid.identify.base import BaseParameters
-    from dynid.robot import Robot
-    from dynid.setpoints import FourierSetpoint
+    from dynid.identification.base import BaseParameters
+    from dynid.model.robot import Robot
+    from dynid.simulation.setpoints import FourierSetpoint
 
 __all__ = ["Constraint", "DesignProblem"]
 
@@ -57,7 +57,7 @@ class DesignProblem:
     the peak-to-peak motion by S_j, linearly.
 
     Args:
-        robot: the :class:`~dynid.robot.Robot`.
+        robot: the :class:`~dynid.model.robot.Robot`.
         basis: the Fourier basis (harmonics, ω_f, rest conditions).
         limits: the limits (:func:`~dynid.excite.limits.design_limits`).
         base: the base parameters (:func:`~dynid.excite.conditioning.base_parameters_for` with
@@ -165,7 +165,7 @@ class DesignProblem:
         return q, (p1 @ xm.T) * self.half, (p2 @ xm.T) * self.half
 
     def setpoint(self, z: np.ndarray, names: Sequence[str]) -> FourierSetpoint:
-        """The :class:`~dynid.setpoints.FourierSetpoint` of variables z."""
+        """The :class:`~dynid.simulation.setpoints.FourierSetpoint` of variables z."""
         return self.basis.setpoint(z[: self.nx].reshape(self.n, self.m), self.mid, self.half, names)
 
     # -- objective --------------------------------------------------------------------------

@@ -7,8 +7,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dynid._excite_defaults import PASSBAND_TOLERANCE
-from dynid.setpoints import FourierSetpoint
+from dynid.excite.defaults import PASSBAND_TOLERANCE
+from dynid.simulation.setpoints import FourierSetpoint
 
 if TYPE_CHECKING:
     from dynid.excite.collision import CollisionReport
@@ -46,8 +46,8 @@ class ExcitationResult:
     """A designed excitation trajectory and the figures that judge it.
 
     Attributes:
-        setpoint: the trajectory, a :class:`~dynid.setpoints.FourierSetpoint` with the robot's
-            joint names (``.position``, ``.velocity``, ``.acceleration`` at any time).
+        setpoint: the trajectory, a :class:`~dynid.simulation.setpoints.FourierSetpoint` with the
+            robot's joint names (``.position``, ``.velocity``, ``.acceleration`` at any time).
         duration: length of the excitation [s] (a whole number of periods).
         period: period T [s].
         harmonics: number of harmonics H.

@@ -6,11 +6,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid.drive import LOAD_TERMS, TERMS, JointTerms, terms_from_flags
+from dynid.dynamics.terms import LOAD_TERMS, TERMS, JointTerms, terms_from_flags
 from dynid.exceptions import InputError
 
 if TYPE_CHECKING:
-    from dynid.robot import Robot
+    from dynid.model.robot import Robot
 
 __all__ = ["design_terms", "payload_columns"]
 
@@ -21,11 +21,11 @@ def design_terms(
     """The joint terms a design is for: ``terms``, or those of the ``armature``/``friction`` flags.
 
     Args:
-        robot: the :class:`~dynid.robot.Robot`.
+        robot: the :class:`~dynid.model.robot.Robot`.
         armature: the older flag: armature columns.
         friction: the older flag: ``"none"``, ``"viscous"``, ``"coulomb"``, ``"viscous+coulomb"``.
-        terms: a :class:`~dynid.drive.JointTerms`, or terms every joint has, comma-separated
-            (``"armature,viscous,coulomb,offset"``; ``"none"``: no terms).
+        terms: a :class:`~dynid.dynamics.terms.JointTerms`, or terms every joint has,
+            comma-separated (``"armature,viscous,coulomb,offset"``; ``"none"``: no terms).
 
     Raises:
         InputError: both the flags and ``terms``, an unknown term, a load term (its column needs

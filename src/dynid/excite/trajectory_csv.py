@@ -7,12 +7,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid._io import atomic_path
-from dynid.dynamics import inverse_dynamics
+from dynid._util.io import atomic_path
+from dynid.dynamics.rigid import inverse_dynamics
 
 if TYPE_CHECKING:
     from dynid.excite.result import ExcitationResult
-    from dynid.robot import Robot
+    from dynid.model.robot import Robot
 
 __all__ = ["write_trajectory"]
 

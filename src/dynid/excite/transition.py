@@ -17,12 +17,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid.dynamics import inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.exceptions import ConstraintError
 
 if TYPE_CHECKING:
     from dynid.excite.limits import Limits
-    from dynid.robot import Robot
+    from dynid.model.robot import Robot
 
 __all__ = ["MIN_TRANSITION", "Transition", "plan_transition"]
 

@@ -23,7 +23,7 @@ import logging
 from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING, TypeVar
 
-from dynid._workers import _sigterm_as_exit
+from dynid._util.workers import _sigterm_as_exit
 from dynid.exceptions import InputError, MissingDependencyError
 
 if TYPE_CHECKING:

@@ -7,7 +7,7 @@ predicted on a held-out motion). The runner (:mod:`dynid.fleet.montecarlo`) know
 interface: it makes the case's shared data once, runs :meth:`MonteCarloCase.draw` for every draw
 on Dask, and summarises the rows.
 
-A method is one of the paper's (:data:`dynid.paper.METHODS`, with that excitation's settings) or
+A method is one of the paper's (:data:`dynid.paper.run.METHODS`, with that excitation's settings) or
 any filter spec of ``dynid identify --filter`` (:data:`dynid.filters.spec.FILTER_SPEC_HELP`).
 """
 
@@ -224,14 +224,15 @@ def method_estimator(method: str, excitation: str, dt: float) -> DerivativeEstim
     """The derivative estimator of ``method``: an estimator, ``"auto"``, or ``None`` (exact).
 
     Args:
-        method: one of :data:`dynid.paper.METHODS` (that excitation's settings) or a filter spec.
+        method: one of :data:`dynid.paper.run.METHODS` (that excitation's settings) or a filter
+            spec.
         excitation: ``"steps"`` or ``"fourier"``, for the paper's methods' settings.
         dt: the log's sampling period [s].
 
     Raises:
         InputError: neither a paper method nor a valid filter spec.
     """
-    from dynid.paper import METHODS, estimator_for
+    from dynid.paper.run import METHODS, estimator_for
 
     if method == EXACT:
         return None

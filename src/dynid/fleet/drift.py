@@ -7,14 +7,15 @@ manifest order). For every parameter two consecutive ones share, the change is s
 
 σ the standard errors of the two estimates, and flagged when z > K (``--drift-sigma``, default 3).
 
-By default only the joint terms (armature, friction, offsets: :data:`dynid.drive.SUFFIX`) are
+By default only the joint terms (armature, friction, offsets: :data:`dynid.dynamics.terms.SUFFIX`)
+are
 compared: they are what wear changes. The standard inertial parameters of the consistent
 estimator are held by the prior where a trajectory does not excite them, so two trajectories of
 the same arm moved some by up to 21 σ (6 s UR5 logs); ``parameters="all"`` compares them too
 (for a payload change, say). Parameters with an infinite or zero σ are never scored.
 
 How far the σ can be trusted: the engine's standard errors count the residuals' lag-1
-correlation (:mod:`dynid.identify.correlation`). On the 8 simulated 20 s UR5 logs of
+correlation (:mod:`dynid.identification.correlation`). On the 8 simulated 20 s UR5 logs of
 ``benchmarks/fleet.py`` (two arms, default options, automatic filter and joint terms), 1 of 55
 unchanged joint-term comparisons passed 3 σ (3.1 σ) and friction raised by half put 9 of 11
 terms above it (up to 71 σ). When the σ treated samples as independent, the same run flagged
@@ -31,7 +32,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from dynid._io import atomic_path
+from dynid._util.io import atomic_path
 from dynid.fleet.item import ItemRecord
 
 __all__ = [
@@ -61,7 +62,7 @@ DRIFT_COLUMNS = (
 
 def is_joint_term(name: str) -> bool:
     """Whether ``name`` (``<joint>.<tag>``) is a joint term rather than a body parameter."""
-    from dynid.drive import SUFFIX
+    from dynid.dynamics.terms import SUFFIX
 
     return "." in name and name.rsplit(".", 1)[1] in SUFFIX.values()
 

@@ -1,7 +1,7 @@
 """One fleet item identified, as a plain record: what a worker returns and ``items/`` keeps.
 
 :func:`identify_item` runs on a Dask worker (a spawned process: it must be importable, as it is
-here). It calls :func:`dynid.pipeline.identify_robot` with the item's options and turns any
+here). It calls :func:`dynid.workflow.identify.identify_robot` with the item's options and turns any
 outcome into an :class:`ItemRecord`: ``ok``; ``refused`` (the self-check refused the model: the
 estimate is kept, with the reason); ``error`` (any exception, on one line: a bad log, a robot
 that does not load, a bug), so that one item never stops the batch.
@@ -22,11 +22,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from dynid._io import atomic_path
+from dynid._util.io import atomic_path
 
 if TYPE_CHECKING:
     from dynid.fleet.manifest import FleetItem
-    from dynid.report import IdentificationReport
+    from dynid.workflow.report import IdentificationReport
 
 __all__ = [
     "METRICS",
@@ -176,11 +176,11 @@ def _from_report(
 def identify_item(item: FleetItem) -> ItemRecord:
     """Identify one manifest row (on a worker); never raises for a failing item.
 
-    BLAS runs on one thread (as :func:`~dynid.pipeline.identify_robot` always does), so the
+    BLAS runs on one thread (as :func:`~dynid.workflow.identify.identify_robot` always does), so the
     result does not depend on the cores a worker happens to have.
     """
-    from dynid.pipeline import identify_robot
-    from dynid.report import IdentificationRefused
+    from dynid.workflow.identify import identify_robot
+    from dynid.workflow.report import IdentificationRefused
 
     t0, c0 = time.perf_counter(), time.process_time()
 

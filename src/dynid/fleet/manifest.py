@@ -3,7 +3,7 @@
 A manifest is a CSV file with the header ``robot,urdf,log,date`` and optional columns:
 
 - ``validate``: held-out logs of that item (the identified model predicts their torques);
-- per-row options of :func:`dynid.pipeline.identify_robot`: ``friction``, ``armature``,
+- per-row options of :func:`dynid.workflow.identify.identify_robot`: ``friction``, ``armature``,
   ``filter``, ``estimator``, ``max_gap``; an empty cell takes the run's default.
 
 ``log`` and ``validate`` may list several files separated by ``;``. Paths are relative to the
@@ -43,7 +43,7 @@ __all__ = [
 ]
 
 REQUIRED_COLUMNS = ("robot", "urdf", "log", "date")
-#: Per-row options, as :func:`dynid.pipeline.identify_robot` names them.
+#: Per-row options, as :func:`dynid.workflow.identify.identify_robot` names them.
 OPTION_COLUMNS = ("friction", "armature", "filter", "estimator", "max_gap")
 OPTIONAL_COLUMNS = ("validate", *OPTION_COLUMNS)
 FRICTION_CHOICES = ("auto", "none", "viscous", "coulomb", "viscous+coulomb")
@@ -56,7 +56,7 @@ _FALSE = ("false", "no", "0")
 
 @dataclass(frozen=True)
 class ItemOptions:
-    """Options of one identification (see :func:`dynid.pipeline.identify_robot`).
+    """Options of one identification (see :func:`dynid.workflow.identify.identify_robot`).
 
     Attributes:
         friction: ``"auto"`` or a fixed friction model for every joint.

@@ -29,8 +29,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from dynid._io import atomic_path
-from dynid._threads import serial_blas
+from dynid._util.io import atomic_path
+from dynid._util.threads import serial_blas
 from dynid.exceptions import InputError
 from dynid.fleet.draws import DrawRow, MethodSummary, MonteCarloCase, check_methods, summarise
 from dynid.fleet.paper_case import PaperCase
@@ -231,19 +231,20 @@ def run_montecarlo(
 
     Args:
         draws: number of noise draws.
-        methods: methods of :data:`dynid.paper.METHODS` (``regressive-rectangular``: the fixed
+        methods: methods of :data:`dynid.paper.run.METHODS` (``regressive-rectangular``: the fixed
             regressive filter; ``regressive-harris``: the automatic choice; ``butterworth``,
             ``savgol``, ``finite-difference``: baselines with the paper's settings;
             ``exact-derivatives``) or filter specs (``auto``, ``harris:M:n``,
             ``butterworth:HZ``, ...). Default :data:`DEFAULT_METHODS` for the arm4,
             :data:`ROBOT_METHODS` otherwise.
-        robot: ``"arm4"`` (the paper's case) or any robot :func:`dynid.robot.load_robot` reads.
+        robot: ``"arm4"`` (the paper's case) or any robot :func:`dynid.model.robot.load_robot`
+            reads.
         excitation: ``"steps"`` (the paper's, default for the arm4) or ``"fourier"`` (default
             otherwise).
         duration: log length [s] (default: 20 s).
         seed: seed of the set-point and of every draw's noise (and perturbation).
         perturb: per-draw perturbation of the robot (0: none): the arm4's θ × (1 + perturb·N(0, 1));
-            another robot's bodies by :func:`dynid.parametrization.perturb_bodies`.
+            another robot's bodies by :func:`dynid.model.parametrization.perturb_bodies`.
         noise: sensor noise before quantisation [LSB].
         bits: A/D resolution.
         workers: local Dask worker processes; 0 runs every draw here, in order (no Dask).

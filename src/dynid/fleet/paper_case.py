@@ -1,10 +1,10 @@
 """The paper's Monte Carlo case: arm4, θ = masses and lengths of the point-mass chain.
 
-Each draw runs the paper's identification (:func:`dynid.paper.identify_log`, started 30 % off) on
-a fresh draw of the sensor (16-bit A/D, σ = 1 LSB by default); the error measure is the max
+Each draw runs the paper's identification (:func:`dynid.paper.run.identify_log`, started 30 % off)
+on a fresh draw of the sensor (16-bit A/D, σ = 1 LSB by default); the error measure is the max
 relative error of θ̂.
 
-- The exact simulation is made once (:func:`dynid.paper.make_logs`) and sent to every worker;
+- The exact simulation is made once (:func:`dynid.paper.run.make_logs`) and sent to every worker;
   draw ``d`` measures it with the noise seed derived from ``(seed, d)``, so a draw is the same
   whichever worker runs it, and in whichever order.
 - ``perturb`` > 0 also perturbs the arm for each draw (θ_d = θ (1 + perturb·N(0, 1)), clipped
@@ -27,7 +27,7 @@ from dynid.fleet.item import one_line
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeEstimator
     from dynid.logs import Log
-    from dynid.paper import PaperRow
+    from dynid.paper.run import PaperRow
 
 __all__ = ["PARAMETERS", "START_FACTOR", "PaperCase", "draw_seed", "simulate_case"]
 
@@ -50,9 +50,9 @@ def simulate_case(
     excitation: str, duration: float | None, seed: int, truth: Sequence[float]
 ) -> Log:
     """The exact log of the arm4 with parameters ``truth`` under the paper's ``excitation``."""
-    from dynid.paper import excitation_spec, make_logs
-    from dynid.parametrization import PointMassChain
-    from dynid.robot import load_robot
+    from dynid.model.parametrization import PointMassChain
+    from dynid.model.robot import load_robot
+    from dynid.paper.run import excitation_spec, make_logs
 
     spec = excitation_spec(excitation)
     if duration is not None:
@@ -88,7 +88,7 @@ class PaperCase:
     parameter_names = PARAMETERS
 
     def __post_init__(self) -> None:
-        from dynid.paper import EXCITATIONS
+        from dynid.paper.run import EXCITATIONS
 
         if self.excitation not in EXCITATIONS:
             raise InputError(
@@ -113,7 +113,7 @@ class PaperCase:
 
     def truth(self, draw: int) -> tuple[float, ...]:
         """θ of the arm of draw ``draw``."""
-        from dynid.paper import THETA_TRUE
+        from dynid.paper.run import THETA_TRUE
 
         if self.perturb == 0.0:
             return tuple(THETA_TRUE)
@@ -135,9 +135,9 @@ class PaperCase:
         import numpy as np
 
         from dynid.logs import Log
-        from dynid.measurement import Measurement
-        from dynid.paper import METHODS, identify_log
-        from dynid.robot import load_robot
+        from dynid.model.robot import load_robot
+        from dynid.paper.run import METHODS, identify_log
+        from dynid.simulation.measurement import Measurement
 
         truth = self.truth(draw)
         exact = shared if isinstance(shared, Log) else None

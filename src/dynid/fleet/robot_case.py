@@ -3,7 +3,7 @@
 For a robot whose true parameters are its model file's (URDF, MJCF, a bundled or an
 example-robot-data name):
 
-1. Two exact logs are simulated once (:func:`dynid.simulate.simulate`, the PD loop of
+1. Two exact logs are simulated once (:func:`dynid.simulation.simulator.simulate`, the PD loop of
    ``dynid simulate``): a training motion (``default_setpoint(robot, excitation, seed=seed)``)
    and a held-out one (the same excitation, another seed).
 2. Draw ``d`` measures the training log with its own noise seed (16-bit A/D, σ = 1 LSB by
@@ -15,11 +15,11 @@ example-robot-data name):
    RMS error of the torques the identified model predicts along the held-out motion (its exact
    q, q̇, q̈) against the applied ones, all joints pooled; the parts are the joints' errors.
    Standard parameters are not identifiable one by one, so the rows keep the *base* parameters
-   (:func:`dynid.identify.base.base_parameters` of the rigid body), identified and true.
+   (:func:`dynid.identification.base.base_parameters` of the rigid body), identified and true.
 
-``perturb`` > 0 also perturbs the robot per draw (:func:`dynid.parametrization.perturb_bodies`:
-masses and inertia elements × (1 ± U(perturb)), centres of mass moved by ± U(0.1·perturb) m) and
-simulates both motions anew on the worker.
+``perturb`` > 0 also perturbs the robot per draw
+(:func:`dynid.model.parametrization.perturb_bodies`: masses and inertia elements × (1 ± U(perturb)),
+centres of mass moved by ± U(0.1·perturb) m) and simulates both motions anew on the worker.
 """
 
 from __future__ import annotations
@@ -40,10 +40,10 @@ from dynid.fleet.paper_case import START_FACTOR, draw_seed
 if TYPE_CHECKING:
     import numpy as np
 
-    from dynid.identify import IdentificationResult
-    from dynid.identify.base import BaseParameters
+    from dynid.identification import IdentificationResult
+    from dynid.identification.base import BaseParameters
     from dynid.logs import Log
-    from dynid.robot import Robot
+    from dynid.model.robot import Robot
 
 __all__ = ["DEFAULT_DURATION", "RobotCase", "RobotLogs"]
 
@@ -66,9 +66,9 @@ class RobotLogs:
 @functools.lru_cache(maxsize=4)
 def _load(source: str) -> tuple[Robot, BaseParameters]:
     """The robot of ``source`` and its rigid-body base parameters (once per process)."""
-    from dynid.identify.base import base_parameters, structural_regressor
-    from dynid.parametrization import StandardInertial
-    from dynid.robot import load_robot
+    from dynid.identification.base import base_parameters, structural_regressor
+    from dynid.model.parametrization import StandardInertial
+    from dynid.model.robot import load_robot
 
     robot = load_robot(source)
     rigid = StandardInertial(robot)
@@ -105,7 +105,7 @@ class RobotCase:
         joints: its joints, in order.
         base_names: names of its rigid-body base parameters (the independent standard ones).
         excitation: ``"fourier"`` (default) or ``"steps"``
-            (:func:`dynid.simulate.default_setpoint`).
+            (:func:`dynid.simulation.simulator.default_setpoint`).
         duration: length of both motions [s].
         seed: seed of the set-points and of every draw's noise (and perturbation).
         perturb: spread of a per-draw perturbation of the bodies (0: none).
@@ -195,7 +195,7 @@ class RobotCase:
 
     def truth(self, draw: int) -> np.ndarray:
         """Standard parameters (nb·10,) of the robot of draw ``draw``."""
-        from dynid.parametrization import StandardInertial, perturb_bodies
+        from dynid.model.parametrization import StandardInertial, perturb_bodies
 
         robot, _ = _load(self.source)
         if self.perturb == 0.0:
@@ -210,8 +210,8 @@ class RobotCase:
 
     def simulate(self, truth: np.ndarray) -> RobotLogs:
         """The exact training and held-out logs of the robot with parameters ``truth``."""
-        from dynid.measurement import Measurement
-        from dynid.simulate import default_setpoint, simulate
+        from dynid.simulation.measurement import Measurement
+        from dynid.simulation.simulator import default_setpoint, simulate
 
         robot = _with_bodies(_load(self.source)[0], truth)
         logs = []
@@ -228,9 +228,9 @@ class RobotCase:
         """Draw ``draw``: measure (after simulating, when perturbed) and identify per method."""
         import numpy as np
 
-        from dynid.dynamics import inverse_dynamics
-        from dynid.identify import identify, predict_at
-        from dynid.measurement import Measurement
+        from dynid.dynamics.rigid import inverse_dynamics
+        from dynid.identification import identify, predict_at
+        from dynid.simulation.measurement import Measurement
 
         robot, base = _load(self.source)
         pi_true = self.truth(draw)
@@ -290,7 +290,7 @@ def _held_out_error(predicted: np.ndarray, applied: np.ndarray) -> tuple[float, 
     """Relative RMS error, all joints pooled, and per joint (fractions), as the report's."""
     import numpy as np
 
-    from dynid.report import TorqueFit
+    from dynid.workflow.report import TorqueFit
 
     fit = TorqueFit(
         label="held-out",

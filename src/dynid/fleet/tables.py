@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from dynid._io import atomic_path
+from dynid._util.io import atomic_path
 from dynid.exceptions import MissingDependencyError
 from dynid.fleet.item import METRICS, ItemRecord, parameter_order
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dynid._io import atomic_path
+from dynid._util.io import atomic_path
 from dynid.exceptions import LogFormatError
 from dynid.logs._checks import check_finite, check_increasing
 from dynid.logs._columns import PREFIXES, TIME_NAMES, ColumnPlan, clean_name, plan_columns

@@ -4,7 +4,7 @@ Arms without joint torque sensors (UR, most industrial arms) log the motor curre
 :math:`i_j` [A]; the joint torque is the current times the drive gain :math:`K_j` [N·m/A], the
 gear ratio :math:`G_j` times the motor's torque constant :math:`K_{T,j}` (:func:`motor_gains`).
 Manufacturers rarely publish both, and the product the data's authors use is usually identified
-with a known payload (:func:`dynid.identify.identify_drive_gains`).
+with a known payload (:func:`dynid.identification.identify_drive_gains`).
 """
 
 from __future__ import annotations

@@ -49,7 +49,7 @@ from dynid.logs.timing import (
 )
 
 if TYPE_CHECKING:
-    from dynid.robot import Robot
+    from dynid.model.robot import Robot
 
 __all__ = ["PreparedLogs", "prepare_logs"]
 

@@ -4,28 +4,28 @@ The logs' torques, less what the known robot needs for the same motion, are the 
 
 .. math:: \tau^f - \tau_{robot}(q^f, \dot q^f, \ddot q^f) = Y_P(q^f, \dot q^f, \ddot q^f)\,\pi_P,
 
-with the filtered samples of :func:`dynid.identify.filter_logs` (positions through outputs 0..2
-of the derivative filter, torques through output 0, eq. 26), :math:`\tau_{robot}` of
+with the filtered samples of :func:`dynid.identification.filter_logs` (positions through outputs
+0..2 of the derivative filter, torques through output 0, eq. 26), :math:`\tau_{robot}` of
 :mod:`dynid.payload.known` (the rigid bodies and joint terms held fixed: friction is kept from
 the robot's identification, not refitted) and :math:`Y_P` the 10 columns of the payload link's
 body in the joint-torque regressor (:mod:`dynid.payload.frame`). The steps:
 
 1. **least squares** of :math:`\pi_P`, ordinary then weighted by each joint's residual
-   (Gautier's weights, :func:`dynid.identify.linear.joint_weights`);
+   (Gautier's weights, :func:`dynid.identification.linear.joint_weights`);
 2. **excitation check**: the mass and centre of mass must be determined (every direction of
    them identified, relative mass error and COM error within :data:`MAX_MASS_STD` and
    :data:`MAX_COM_STD` at one standard error), else the logs do not move the payload enough and
    nothing is returned; an inertia that is poorly determined is a warning;
 3. **physical consistency**: if the estimate is no rigid body (its pseudo-inertia not positive
    definite), the closest physical one by the single-body log-Cholesky fit
-   (:func:`dynid.identify.consistent.fit_consistent_reduced`);
+   (:func:`dynid.identification.consistent.fit_consistent_reduced`);
 4. with load-dependent friction among the joint terms, the load is the rigid-body torque of the
    robot *and* the payload: one refit with the first estimate's load (as the engine does);
 5. the result in the link's frame: mass, centre of mass, inertia about the centre of mass, with
    standard errors, and the torque fits with and without the payload.
 
 The derivative filter is given (a spec) or chosen automatically on the loaded logs, by the
-rehearsal of :func:`dynid.identify.choose_filter` for identifying the whole robot from them.
+rehearsal of :func:`dynid.identification.choose_filter` for identifying the whole robot from them.
 """
 
 from __future__ import annotations
@@ -37,25 +37,25 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from dynid._threads import serial_blas
+from dynid._util.threads import serial_blas
 from dynid.exceptions import InputError, SignalError
 from dynid.filters.base import DerivativeEstimator
-from dynid.identify.autofilter import choose_filter
-from dynid.identify.consistent import fit_consistent_reduced, nearest_consistent
-from dynid.identify.engine import resolve_filter
-from dynid.identify.fitting import MAX_SAMPLES
-from dynid.identify.linear import LinearFit, fit_reduced, joint_weights
-from dynid.identify.reduced import ReducedData
-from dynid.identify.regressor import joint_torque_regressor
-from dynid.identify.result import FilterSelection
-from dynid.identify.samples import Samples, auto_stride, filter_logs, usable_segments
+from dynid.identification.autofilter import choose_filter
+from dynid.identification.consistent import fit_consistent_reduced, nearest_consistent
+from dynid.identification.engine import resolve_filter
+from dynid.identification.fitting import MAX_SAMPLES
+from dynid.identification.linear import LinearFit, fit_reduced, joint_weights
+from dynid.identification.reduced import ReducedData
+from dynid.identification.regressor import joint_torque_regressor
+from dynid.identification.result import FilterSelection
+from dynid.identification.samples import Samples, auto_stride, filter_logs, usable_segments
 from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_logs
-from dynid.parametrization import StandardInertial
+from dynid.model.parametrization import StandardInertial
+from dynid.model.robot import Robot, load_robot
 from dynid.payload.frame import PayloadFrame, payload_frame, rigid_body
 from dynid.payload.known import KnownRobot, known_robot
 from dynid.payload.result import PayloadResult
-from dynid.report import TorqueFit, torque_fit
-from dynid.robot import Robot, load_robot
+from dynid.workflow.report import TorqueFit, torque_fit
 
 __all__ = ["MAX_COM_STD", "MAX_MASS_STD", "identify_payload"]
 

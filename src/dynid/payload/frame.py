@@ -23,7 +23,7 @@ from dynid.exceptions import InputError
 if TYPE_CHECKING:
     import pinocchio
 
-    from dynid.robot import Robot
+    from dynid.model.robot import Robot
 
 __all__ = [
     "PayloadFrame",

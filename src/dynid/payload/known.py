@@ -6,12 +6,12 @@ load): its torque along a motion is
 .. math:: \tau_{robot} = Y(q, \dot q, \ddot q)\,\pi_{robot} + C(\dot q, \ddot q)\,\theta_{joint},
 
 the rigid bodies :math:`\pi_{robot}` of the model file and the joint terms
-:math:`\theta_{joint}` of :class:`dynid.drive.JointTerms` (armature, friction, offsets, ...).
-The model file holds the rigid bodies, and ``<dynamics damping friction>`` of a URDF (or an
+:math:`\theta_{joint}` of :class:`dynid.dynamics.terms.JointTerms` (armature, friction, offsets,
+...). The model file holds the rigid bodies, and ``<dynamics damping friction>`` of a URDF (or an
 MJCF's armature and damping) hold some joint terms; the others (torque offsets, direction- and
 load-dependent friction, Stribeck, a URDF's armature) exist only in the JSON report of ``dynid
 identify --report``, whose ``parameters`` list names them ``"<joint>.<suffix>"``
-(:data:`dynid.drive.SUFFIX`). :func:`known_robot` reads both; a term the report gives
+(:data:`dynid.dynamics.terms.SUFFIX`). :func:`known_robot` reads both; a term the report gives
 overrides the model file's value of the same term.
 """
 
@@ -26,12 +26,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid.drive import SUFFIX, JointTerms
+from dynid.dynamics.terms import SUFFIX, JointTerms
 from dynid.exceptions import InputError, JointMismatchError
-from dynid.parametrization import StandardInertial
+from dynid.model.parametrization import StandardInertial
 
 if TYPE_CHECKING:
-    from dynid.robot import Robot
+    from dynid.model.robot import Robot
 
 __all__ = ["KnownRobot", "known_robot"]
 

@@ -10,14 +10,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dynid._io import atomic_path
+from dynid._util.io import atomic_path
 from dynid._version import __version__
-from dynid.parametrization import DYNAMIC_PARAMETER_NAMES
+from dynid.model.parametrization import DYNAMIC_PARAMETER_NAMES
 
 if TYPE_CHECKING:
-    from dynid.identify.result import FilterSelection
+    from dynid.identification.result import FilterSelection
     from dynid.payload.known import KnownRobot
-    from dynid.report import TorqueFit
+    from dynid.workflow.report import TorqueFit
 
 __all__ = ["PayloadResult"]
 

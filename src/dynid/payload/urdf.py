@@ -32,9 +32,9 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from dynid._io import atomic_path, check_not_input, number_text
+from dynid._util.io import atomic_path, check_not_input, number_text
 from dynid.exceptions import InputError, ModelError
-from dynid.urdf_reader import UrdfDocument, read_urdf
+from dynid.model.urdf_reader import UrdfDocument, read_urdf
 
 if TYPE_CHECKING:
     import pinocchio

@@ -1,5 +1,5 @@
 """Matplotlib figures (imported lazily; Agg-safe). One module per topic.
 
 Nothing here is imported by ``import dynid``: import the submodule you need, e.g.
-``from dynid.plots.filters import plot_frequency_response``.
+``from dynid.paper.filter_plots import plot_frequency_response``.
 """

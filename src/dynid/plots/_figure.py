@@ -10,7 +10,7 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from dynid._io import atomic_path
+from dynid._util.io import atomic_path
 from dynid.exceptions import InputError, MissingDependencyError
 
 if TYPE_CHECKING:

@@ -14,8 +14,8 @@ import numpy as np
 
 from dynid.exceptions import InputError
 from dynid.logs.base import Log
+from dynid.model.robot import Robot
 from dynid.plots._figure import new_figure, save_figure
-from dynid.robot import Robot
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

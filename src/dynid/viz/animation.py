@@ -21,10 +21,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid._io import atomic_path, check_not_input
+from dynid._util.io import atomic_path, check_not_input
 from dynid.exceptions import InputError
 from dynid.logs.base import Log
-from dynid.robot import Robot
+from dynid.model.robot import Robot
 from dynid.viz.scene import (
     GHOST_COLOR,
     MeshcatServer,

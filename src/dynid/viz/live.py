@@ -21,7 +21,7 @@ import numpy as np
 
 from dynid.exceptions import InputError
 from dynid.logs.base import Log
-from dynid.robot import Robot
+from dynid.model.robot import Robot
 from dynid.viz.scene import (
     GHOST_COLOR,
     MeshcatServer,

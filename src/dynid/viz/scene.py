@@ -27,7 +27,7 @@ import numpy as np
 
 from dynid.exceptions import MissingDependencyError, ModelError, SignalError, VisualizationError
 from dynid.logs.base import Log
-from dynid.robot import Robot
+from dynid.model.robot import Robot
 
 if TYPE_CHECKING:
     import pinocchio as pin

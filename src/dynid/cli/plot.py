@@ -1,0 +1,59 @@
+"""``dynid plot``: joint waveforms of a log (positions and torques) as an image."""
+
+from __future__ import annotations
+
+import argparse
+
+from dynid.cli import COMMANDS
+from dynid.cli.options import add_lock_option, lock_option
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``plot`` subcommand."""
+    p = subparsers.add_parser(
+        "plot",
+        help=COMMANDS["plot"],
+        description="Write OUT/waveforms.<format>: the joint positions (as the paper's Fig. 4) "
+        "and torques of LOG against time. With --urdf, joints follow the robot's order and its "
+        "position limits are drawn where the motion comes near them.",
+    )
+    p.add_argument("log", help="log file (.csv or .npz)")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory for the image")
+    p.add_argument(
+        "--urdf", help="robot: a URDF file, 'arm4' or an example-robot-data name (optional)"
+    )
+    add_lock_option(p)
+    p.add_argument(
+        "--quantities",
+        default="q,tau",
+        help="comma-separated signals: q, dq, ddq, tau, q_true, tau_true (default q,tau)",
+    )
+    p.add_argument("--format", choices=("png", "svg", "pdf"), default="png")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``dynid plot``."""
+    from pathlib import Path
+
+    from dynid._util.io import check_not_input
+    from dynid.exceptions import InputError
+    from dynid.logs import read_log
+    from dynid.model.robot import load_robot
+    from dynid.plots.trajectories import plot_waveforms
+
+    out_dir = Path(args.out)
+    if not out_dir.is_dir():
+        raise InputError(f"{out_dir}: no such directory; create it first", file=str(out_dir))
+    if args.lock and not args.urdf:
+        raise InputError("--lock removes joints of the robot: give it with --urdf")
+    log = read_log(args.log)
+    robot = load_robot(args.urdf, lock=lock_option(args.lock)) if args.urdf else None
+    path = out_dir / f"waveforms.{args.format}"
+    check_not_input(path, [args.log])
+    quantities = [q.strip() for q in args.quantities.split(",") if q.strip()]
+    plot_waveforms(log, quantities=quantities, robot=robot, path=path, title=Path(args.log).name)
+    print(f"dynid plot: wrote {path}")
+    return 0

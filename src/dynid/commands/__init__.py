@@ -1,1 +1,0 @@
-"""Subcommands of the ``dynid`` command line, one module each (see :mod:`dynid.cli`)."""

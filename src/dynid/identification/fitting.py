@@ -1,0 +1,366 @@
+r"""One identification with a given derivative filter: filter, reduce, solve (eq. 25).
+
+.. math:: \hat\theta = \arg\min_\theta \sum_k \|\tau^f_k - \hat\tau(\theta; q^f_k, \dot q^f_k,
+   \ddot q^f_k)\|^2
+
+where :math:`q^f, \dot q^f, \ddot q^f` are the derivative filter's outputs on the measured
+positions and :math:`\tau^f` is the measured torque through the same filter's output 0. No
+differential equation is solved: each evaluation is one inverse-dynamics (or regressor) pass.
+
+:func:`fit` knows nothing of how the filter was chosen; :func:`dynid.identification.identify`
+resolves the filter (a spec, an object or the automatic choice) and calls it, and so do the
+automatic choice's rehearsals. Linear parametrizations (standard inertial parameters, armature,
+friction) are solved through the base parameters by OLS, WLS, or physically consistent least
+squares, on data reduced by QR (:mod:`dynid.identification.reduced`), so the regressor of a long log
+is never held in memory; nonlinear ones (the paper's masses and lengths) by bounded nonlinear least
+squares (:mod:`dynid.identification.nonlinear`).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings as _warnings
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from dynid.exceptions import IdentifiabilityWarning, InputError
+from dynid.filters.base import DerivativeEstimator
+from dynid.identification.base import BaseParameters
+from dynid.identification.consistent import START_FLOOR, ConsistentFit, fit_consistent_reduced
+from dynid.identification.correlation import inflation
+from dynid.identification.linear import LinearFit, fit_reduced, joint_weights
+from dynid.identification.nonlinear import identify_nonlinear
+from dynid.identification.predict import CHUNK_SAMPLES
+from dynid.identification.reduced import ReducedData
+from dynid.identification.regressor import joint_torque_regressor
+from dynid.identification.result import FilterSelection, IdentificationResult
+from dynid.identification.samples import Samples, auto_stride, filter_logs, usable_segments
+from dynid.identification.structure import LinearStructure
+from dynid.logs.base import Log
+from dynid.model.parametrization import Parametrization
+from dynid.model.robot import Robot
+
+__all__ = ["LINEAR_METHODS", "MAX_SAMPLES", "fit", "reduce_samples"]
+
+#: Estimators of linear parametrizations; the first is the default.
+LINEAR_METHODS = ("consistent", "ols", "wls")
+# Relative standard deviation above which a base parameter is reported as poorly identified [%].
+WARN_REL_STD = 25.0
+# ... and whose uncertainty moves the torques by more than this share of their RMS.
+WARN_TORQUE_SHARE = 1e-3
+# Weighted residual ratio (consistent / unconstrained) above which a second start is tried.
+CONSISTENT_RETRY = 1.01
+#: Default cap on the samples used after decimation (see :func:`fit`'s ``max_samples``).
+MAX_SAMPLES = 8000
+# A data column whose RMS is below this fraction of its RMS under random excitation is unexcited.
+UNEXCITED = 1e-6
+
+
+def reduce_samples(robot: Robot, samples: Samples, structure: LinearStructure) -> ReducedData:
+    """The regressor of ``samples`` and their torques, QR-reduced chunk by chunk."""
+    model = robot.model
+    data = model.createData()
+
+    def blocks() -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        for a in range(0, samples.n_samples, CHUNK_SAMPLES):
+            sl = slice(a, a + CHUNK_SAMPLES)
+            y = joint_torque_regressor(
+                model, data, samples.q[sl], samples.dq[sl], samples.ddq[sl], **structure.options
+            )
+            yield y, samples.tau[sl], samples.segment[sl]
+
+    return ReducedData.from_blocks(blocks())
+
+
+def fit(
+    robot: Robot,
+    logs: Sequence[Log],
+    param: Parametrization,
+    estimator: DerivativeEstimator | None,
+    *,
+    method: str | None = None,
+    stride: int | None = None,
+    max_samples: int | None = MAX_SAMPLES,
+    trim_edges: bool = True,
+    prior: np.ndarray | None = None,
+    start: np.ndarray | None = None,
+    prior_weight: float = 1e-3,
+    max_evaluations: int | None = None,
+    structure: LinearStructure | None = None,
+    selection: FilterSelection | None = None,
+    started: float | None = None,
+    warn: bool = True,
+) -> IdentificationResult:
+    """Identify ``param`` from ``logs`` with the derivative filter ``estimator``.
+
+    Args:
+        robot: the robot; its current model is the prior / starting point and is not modified.
+        logs: segments at uniform sampling periods, joints in the robot's order (see
+            :func:`dynid.identification.identify`, which checks that).
+        param: the parametrization.
+        estimator: the derivative filter; ``None`` uses the logs' ground-truth derivatives.
+        method: ``"consistent"`` (default), ``"ols"`` or ``"wls"`` for linear parametrizations;
+            nonlinear ones always use bounded nonlinear least squares (``"nls"``).
+        stride: decimation after filtering (default: about M/8, raised so that at most
+            ``max_samples`` samples are used).
+        max_samples: cap on the samples used by the default stride (``None``: no cap).
+        trim_edges: drop the filter's one-sided edge samples of every segment.
+        prior: starting-model parameters (default: read from ``robot.model``).
+        start: initial guess for nonlinear parametrizations (default: the prior).
+        prior_weight: ε of the consistent estimator's prior term.
+        max_evaluations: cap on the nonlinear solver's function evaluations.
+        structure: the base parameters of a linear ``param`` (default: computed here).
+        selection: how ``estimator`` was chosen, recorded in the result.
+        started: :func:`time.perf_counter` at the start of the whole identification (default:
+            now), for the result's ``seconds``.
+        warn: emit the identifiability warnings (they are in the result either way).
+
+    Raises:
+        InputError: an unknown method, or too few samples.
+        SignalError: no segment long enough for the filter.
+    """
+    t0 = time.perf_counter() if started is None else started
+    segments, notes = usable_segments(logs, estimator, trim_edges=trim_edges)
+    if stride is None and max_samples is not None:
+        total = sum(log.n_samples for log in segments)
+        stride = max(1 if estimator is None else auto_stride(estimator), -(-total // max_samples))
+    samples = filter_logs(
+        segments, estimator, stride=stride, trim_edges=trim_edges, truth=estimator is None
+    )
+    if stride is None:
+        stride = 1 if estimator is None else auto_stride(estimator)
+    if samples.n_samples < 2:
+        raise InputError("too few samples left after trimming the filter's edges")
+    pi0 = np.asarray(param.from_model(robot.model) if prior is None else prior, dtype=float)
+    if param.linear:
+        method = method or LINEAR_METHODS[0]
+        if method not in LINEAR_METHODS:
+            raise InputError(f"method must be one of {', '.join(LINEAR_METHODS)}, got {method!r}")
+        if structure is None:
+            structure = LinearStructure.of(robot.model, param)
+        solved = _fit_linear(robot, samples, param, pi0, method, prior_weight, structure)
+    else:
+        method = "nls"
+        solved = _fit_nonlinear(
+            robot, samples, param, pi0 if start is None else start, max_evaluations
+        )
+    warnings = [*solved.warnings, *_excitation_warnings(robot, samples)]
+    if warn:
+        for text in warnings:
+            _warnings.warn(text, IdentifiabilityWarning, stacklevel=3)
+    return IdentificationResult(
+        names=tuple(param.names),
+        units=tuple(param.units),
+        theta=solved.theta,
+        std=solved.std,
+        joint_names=robot.joint_names,
+        residual_rms=solved.residual_rms,
+        torque_rms=np.sqrt(np.mean(samples.tau**2, axis=0)),
+        n_samples=samples.n_samples,
+        estimator="ground truth" if estimator is None else estimator.name,
+        estimator_info={"name": "ground truth"} if estimator is None else estimator.describe(),
+        method=method,
+        seconds=time.perf_counter() - t0,
+        condition_number=solved.condition_number,
+        rank=solved.rank,
+        base_names=solved.base_names,
+        beta=solved.beta,
+        beta_std=solved.beta_std,
+        warnings=tuple(warnings),
+        filter_selection=selection,
+        prior=pi0,
+        parametrization=param,
+        filter=estimator,
+        stride=int(stride),
+        base=solved.base,
+        weights=solved.weights,
+        solver_evaluations=solved.evaluations,
+        notes=tuple(notes),
+        poorly_identified=solved.poorly,
+        not_excited=solved.unexcited,
+    )
+
+
+@dataclass(frozen=True)
+class _Solved:
+    """What a solver found (the fields of the result that depend on the parametrization)."""
+
+    theta: np.ndarray
+    std: np.ndarray
+    residual_rms: np.ndarray
+    condition_number: float
+    rank: int
+    warnings: tuple[str, ...]
+    base_names: tuple[str, ...] = ()
+    beta: np.ndarray | None = None
+    beta_std: np.ndarray | None = None
+    base: BaseParameters | None = None
+    weights: np.ndarray | None = None
+    evaluations: int | None = None
+    poorly: tuple[int, ...] = ()
+    unexcited: tuple[int, ...] = ()
+
+
+def _fit_nonlinear(
+    robot: Robot,
+    samples: Samples,
+    param: Parametrization,
+    start: np.ndarray,
+    max_evaluations: int | None,
+) -> _Solved:
+    out = identify_nonlinear(robot, samples, param, start, max_nfev=max_evaluations)
+    return _Solved(
+        theta=out.theta,
+        std=out.std,
+        residual_rms=out.residual_rms,
+        condition_number=out.condition_number,
+        rank=out.rank,
+        warnings=tuple(out.warnings),
+        evaluations=out.evaluations,
+    )
+
+
+def _fit_linear(
+    robot: Robot,
+    samples: Samples,
+    param: Parametrization,
+    pi0: np.ndarray,
+    method: str,
+    prior_weight: float,
+    structure: LinearStructure,
+) -> _Solved:
+    base = structure.base
+    data = reduce_samples(robot, samples, structure)
+    based = data.columns(base.independent)
+    beta0 = base.from_standard(pi0)
+    ref_rms = structure.reference_rms
+    unexcited = based.column_rms < UNEXCITED * np.where(ref_rms > 0, ref_rms, 1.0)
+    fixed = unexcited if unexcited.any() else None
+    lin = fit_reduced(based, fixed=fixed, fixed_values=beta0)
+    weights = None
+    if method in ("wls", "consistent"):
+        weights = joint_weights(rms=lin.residual_rms)
+        lin = fit_reduced(based, weights=weights, fixed=fixed, fixed_values=beta0)
+    # The same estimate, with standard errors for residuals correlated from sample to sample.
+    factors = inflation(based.residual_correlation(lin.beta))
+    lin = fit_reduced(based, weights=weights, fixed=fixed, fixed_values=beta0, inflation=factors)
+    not_identified = sorted(set(np.flatnonzero(unexcited)) | set(lin.unidentified.tolist()))
+    # Unidentified directions keep the prior's values.
+    beta = np.where(np.isin(np.arange(base.rank), not_identified), beta0, lin.beta)
+    pi = _standard_from_base(base, beta, pi0)
+    evaluations = None
+    if method == "consistent":
+        assert weights is not None
+        cf = _consistent(robot, data, pi, pi0, weights, prior_weight, lin, param.lower)
+        pi = cf.pi
+        beta = base.from_standard(pi)
+        evaluations = cf.iterations
+    beta_std = np.sqrt(np.clip(np.diag(lin.cov), 0.0, np.inf))
+    beta_std[not_identified] = np.inf
+    names = structure.base_names
+    warnings = [
+        f"base parameter {names[i]!r} is not excited by the data: kept from prior"
+        for i in not_identified
+    ]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = 100.0 * beta_std / np.maximum(np.abs(beta), 1e-300)
+    # A large relative std of a parameter that hardly acts (a near-zero product of inertia) does
+    # not matter; warn when the uncertainty shows in the torques.
+    tau_rms = float(np.sqrt(np.mean(data.torque_rms**2)))
+    visible = beta_std * based.column_rms > WARN_TORQUE_SHARE * tau_rms
+    poorly = np.flatnonzero(np.isfinite(rel) & (rel > WARN_REL_STD) & visible)
+    for i in poorly:
+        warnings.append(
+            f"base parameter {names[i]!r} is poorly identified (rel. std {rel[i]:.3g} %)"
+        )
+    std = np.full(param.size, np.inf)
+    std[base.independent] = beta_std
+    return _Solved(
+        theta=pi,
+        std=std,
+        residual_rms=data.residual_rms(pi),
+        condition_number=lin.condition_number,
+        rank=base.rank,
+        warnings=tuple(warnings),
+        base_names=tuple(names),
+        beta=beta,
+        beta_std=beta_std,
+        base=base,
+        weights=lin.weights,
+        evaluations=evaluations,
+        poorly=tuple(int(i) for i in poorly),
+        unexcited=tuple(int(i) for i in not_identified),
+    )
+
+
+def _consistent(
+    robot: Robot,
+    data: ReducedData,
+    pi: np.ndarray,
+    pi0: np.ndarray,
+    weights: np.ndarray,
+    prior_weight: float,
+    unconstrained: LinearFit,
+    lower: np.ndarray,
+) -> ConsistentFit:
+    """The physically consistent estimate, from the projected unconstrained one (and a retry)."""
+    n_bodies = robot.model.njoints - 1
+
+    best_free = float(np.sum((unconstrained.residual_rms * weights) ** 2) * data.n_samples)
+    extra_lower = lower[10 * n_bodies :]
+
+    def run(
+        start: np.ndarray | None, how: str | None = None, floor: float = START_FLOOR
+    ) -> ConsistentFit:
+        return fit_consistent_reduced(
+            data,
+            n_bodies,
+            pi0,
+            weights=weights,
+            prior_weight=prior_weight,
+            start=start,
+            method=how,
+            start_floor=floor,
+            target=best_free,
+            extra_lower=extra_lower,
+        )
+
+    # Levenberg-Marquardt from the projected unconstrained estimate reaches the optimum when it
+    # lies inside the cone of physical bodies (UR5: 8903.6279 against 8903.6275 for the
+    # unconstrained fit). When the optimum is on its boundary (arm4's point masses) the
+    # log-Cholesky map flattens and LM stalls (0.4 % relative RMS against 0.017 %); then the
+    # trust-region reflective method from the prior gets there (0.06 %), at ~20x the cost per
+    # evaluation, so it runs only when the first fit is clearly worse than the unconstrained one.
+    fits = [run(pi)]
+    if fits[0].weighted_cost > CONSISTENT_RETRY * best_free:
+        fits.append(run(None, "trf", 1e-6))
+    best = min(fits, key=lambda f: f.weighted_cost)
+    total = sum(f.iterations for f in fits)
+    return ConsistentFit(
+        pi=best.pi,
+        residual_rms=best.residual_rms,
+        iterations=total,
+        success=best.success,
+        weighted_cost=best.weighted_cost,
+    )
+
+
+def _standard_from_base(base: BaseParameters, beta: np.ndarray, pi0: np.ndarray) -> np.ndarray:
+    """Standard parameters reproducing ``beta``: dependent ones kept at the prior."""
+    pi = np.array(pi0, dtype=float)
+    pi[base.independent] = beta - base.K @ pi0[base.dependent]
+    return pi
+
+
+def _excitation_warnings(robot: Robot, samples: Samples) -> list[str]:
+    out = []
+    span = samples.q.max(axis=0) - samples.q.min(axis=0)
+    for j, name in enumerate(robot.joint_names):
+        if span[j] < 1e-2:
+            out.append(
+                f"joint {name} barely moves (range {span[j]:.3g} rad): the parameters it alone "
+                "excites are poorly identified"
+            )
+    return out

@@ -1,0 +1,1 @@
+../../../../models/arm4.urdf

@@ -1,0 +1,353 @@
+"""Robot models: a URDF (file or example-robot-data name) or an MJCF file loaded into Pinocchio.
+
+MJCF files (MuJoCo XML, a ``<mujoco>`` root) are read by :mod:`dynid.model.mjcf_reader`. Only
+fixed-base robots whose joints all have one position and one velocity (revolute, prismatic)
+are supported: identification from joint logs needs one position and one torque per joint.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING, Literal, Union
+
+import numpy as np
+
+from dynid.exceptions import InputError, JointMismatchError, ModelError
+from dynid.model.urdf_reader import check_urdf
+
+if TYPE_CHECKING:
+    import pinocchio
+    from numpy.typing import ArrayLike
+
+__all__ = ["JointValues", "Robot", "bundled_model_path", "load_robot", "robot_from_model"]
+
+#: A per-joint quantity: a scalar (every joint), a sequence in joint order, or a mapping
+#: joint name → value (see :meth:`Robot.joint_vector`).
+JointValues = Union["ArrayLike", Mapping[str, float]]
+
+BUNDLED_MODELS = ("arm4",)
+
+#: Formats of the model files a :class:`Robot` comes from.
+ModelFormat = Literal["urdf", "mjcf"]
+
+
+def bundled_model_path(name: str = "arm4") -> Path:
+    """Path of a URDF shipped with dynid (``"arm4"``: the paper's 4-joint manipulator)."""
+    if name not in BUNDLED_MODELS:
+        raise ModelError(f"unknown bundled model {name!r}; available: {', '.join(BUNDLED_MODELS)}")
+    # The package directory itself (dynid installs as files, never zipped): importlib.resources
+    # would cost the command line 14 ms of imports for the same path.
+    from dynid.model import bundled as models
+
+    return Path(models.__file__).with_name(f"{name}.urdf")
+
+
+@dataclass
+class Robot:
+    """A fixed-base robot: its Pinocchio model and what identification needs to know of it.
+
+    Attributes:
+        model: the Pinocchio model (mutable: parametrizations write into it in place).
+        joint_names: names of the actuated joints, in Pinocchio's order (= q and τ columns).
+        urdf_path: the model file the robot came from, if any: a URDF, or an MJCF file when
+            :attr:`source_format` is ``"mjcf"`` (the name predates MJCF support; see
+            :attr:`model_path`).
+        package_dirs: directories in which ``package://`` URIs of the URDF are resolved.
+        locked: joints removed from the model, locked at the given positions [rad] / [m].
+        source_format: format of :attr:`urdf_path`: ``"urdf"`` or ``"mjcf"``.
+    """
+
+    model: pinocchio.Model
+    joint_names: tuple[str, ...]
+    urdf_path: Path | None = None
+    package_dirs: tuple[str, ...] = ()
+    locked: dict[str, float] = field(default_factory=dict)
+    source_format: ModelFormat = "urdf"
+
+    @property
+    def model_path(self) -> Path | None:
+        """The model file the robot came from (URDF or MJCF, see :attr:`source_format`)."""
+        return self.urdf_path
+
+    @property
+    def nq(self) -> int:
+        """Number of joints (positions = velocities)."""
+        return int(self.model.nq)
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower position limits (n,) [rad]."""
+        return np.array(self.model.lowerPositionLimit, dtype=float)
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper position limits (n,) [rad]."""
+        return np.array(self.model.upperPositionLimit, dtype=float)
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """Velocity limits (n,) [rad/s]."""
+        return np.array(self.model.velocityLimit, dtype=float)
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Effort limits (n,) [N·m]."""
+        return np.array(self.model.effortLimit, dtype=float)
+
+    @cached_property
+    def data(self) -> pinocchio.Data:
+        """A Pinocchio ``Data`` for :attr:`model` (shared scratch space; not thread-safe)."""
+        return self.model.createData()
+
+    @cached_property
+    def visual_model(self) -> pinocchio.GeometryModel:
+        """Pinocchio ``GeometryModel`` of the model's visual elements (loaded on first use).
+
+        For an MJCF model: the geoms that Pinocchio counts as visual (all but those of group
+        > 2 that collide).
+        """
+        return self.geometry("visual")
+
+    def geometry(self, kind: Literal["visual", "collision"]) -> pinocchio.GeometryModel:
+        """Pinocchio ``GeometryModel`` of the model file's visual or collision elements.
+
+        Built from the model file (URDF meshes found through :attr:`package_dirs`), with the
+        locked joints removed as from :attr:`model`.
+
+        Raises:
+            ModelError: the robot has no model file.
+        """
+        import pinocchio as pin
+
+        if self.urdf_path is None:
+            raise ModelError(f"robot has no URDF file, so no {kind} geometry")
+        gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
+        if self.source_format == "mjcf":
+            from dynid.model.mjcf_reader import build_mjcf_geometry, build_mjcf_model, read_mjcf
+
+            doc = read_mjcf(self.urdf_path)
+            full = build_mjcf_model(doc)
+            geom = build_mjcf_geometry(doc, full, gtype)
+        else:
+            full = pin.buildModelFromUrdf(str(self.urdf_path))
+            geom = pin.buildGeomFromUrdf(
+                full, str(self.urdf_path), gtype, package_dirs=list(self.package_dirs)
+            )
+        if self.locked:
+            ids = [full.getJointId(n) for n in self.locked]
+            q0 = pin.neutral(full)
+            for name, value in self.locked.items():
+                q0[full.joints[full.getJointId(name)].idx_q] = value
+            _, geom = pin.buildReducedModel(full, geom, ids, q0)
+        return geom
+
+    def joint_index(self, name: str) -> int:
+        """Column of joint ``name`` in q and τ.
+
+        Raises:
+            ModelError: if the robot has no such joint.
+        """
+        try:
+            return self.joint_names.index(name)
+        except ValueError:
+            raise ModelError(
+                f"robot has no joint {name!r} (joints: {', '.join(self.joint_names)})", joint=name
+            ) from None
+
+    def joint_vector(
+        self, value: JointValues, name: str, default: ArrayLike | None = None
+    ) -> np.ndarray:
+        """A per-joint quantity as a vector (n,) in the robot's joint order.
+
+        Args:
+            value: a scalar (every joint), a sequence in joint order, or a mapping joint → value
+                (the joints it leaves out take ``default``).
+            name: what the value is, for messages (``"kp"``).
+            default: the values of the joints a mapping leaves out, scalar or (n,).
+
+        Raises:
+            JointMismatchError: a mapping naming a joint the robot does not have.
+            InputError: a sequence of another length; a mapping that leaves joints out without a
+                default.
+        """
+        n = self.nq
+        if isinstance(value, Mapping):
+            unknown = [j for j in value if j not in self.joint_names]
+            if unknown:
+                raise JointMismatchError(
+                    f"{name}: robot has no joint {unknown[0]!r} "
+                    f"(joints: {', '.join(self.joint_names)})",
+                    joint=unknown[0],
+                )
+            missing = [j for j in self.joint_names if j not in value]
+            if missing and default is None:
+                raise InputError(f"{name}: no value for joints {', '.join(missing)}")
+            out = np.empty(n) if default is None else np.array(np.broadcast_to(default, n), float)
+            for joint, v in value.items():
+                out[self.joint_names.index(joint)] = float(v)
+            return out
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim == 0:
+            return np.full(n, float(arr))
+        if arr.shape != (n,):
+            raise InputError(
+                f"{name} has shape {arr.shape}; give a scalar, {n} values (one per joint, in the "
+                f"order {', '.join(self.joint_names)}) or a mapping joint -> value"
+            )
+        return arr.copy()
+
+
+def _erd_package_dirs(urdf: Path) -> tuple[str, ...]:
+    # example-robot-data URDFs use package://example-robot-data/robots/<name>_description/...: the
+    # package root is two levels above the "robots" folder (as its own loaders pass it).
+    return tuple(str(p.parent.parent) for p in urdf.parents if p.name == "robots")[:1]
+
+
+def load_robot(
+    source: str | os.PathLike[str],
+    *,
+    lock: dict[str, float] | None = None,
+    package_dirs: tuple[str, ...] = (),
+) -> Robot:
+    """Load a fixed-base robot: a URDF or MJCF file, a bundled model, an example-robot-data name.
+
+    Args:
+        source: a path to a URDF file or an MJCF file (MuJoCo XML: told by its ``<mujoco>``
+            root, see :mod:`dynid.model.mjcf_reader`); ``"arm4"`` (bundled); or an
+            example-robot-data name such as ``"ur5"`` or ``"panda"``.
+        lock: joints to remove from the model, locked at the given positions [rad] (e.g. gripper
+            fingers that the log does not contain).
+        package_dirs: extra directories for resolving ``package://`` URIs.
+
+    Raises:
+        ModelError: missing or malformed file, unknown name, floating base, joints with nq != nv,
+            MJCF constructs that dynid does not support (:mod:`dynid.model.mjcf_reader`).
+    """
+    import pinocchio as pin
+
+    from dynid.model.mjcf_reader import MJCF_SUFFIXES, mjcf_by_root, xml_root_name
+
+    text = os.fspath(source)
+    path = Path(text)
+    if text in BUNDLED_MODELS:
+        path = bundled_model_path(text)
+    elif not path.suffix and not path.exists():
+        path = _erd_urdf(text)
+    if not path.is_file():
+        kind = "MJCF" if path.suffix.lower() in MJCF_SUFFIXES else "URDF"
+        raise ModelError(f"{path}: no such {kind} file", file=str(path))
+    root = xml_root_name(path)
+    if root not in (None, "robot", "mujoco"):
+        raise ModelError(
+            f"{path}: not a URDF or MJCF model (root element is <{root}>, not <robot> or <mujoco>)",
+            file=str(path),
+        )
+    if mjcf_by_root(path, root):
+        return _load_mjcf(path, lock)
+    # urdfdom prints multi-line complaints to stderr before failing: check the XML quietly first.
+    check_urdf(path)
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except (RuntimeError, ValueError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ModelError(f"{path}: not a valid URDF ({first})", file=str(path)) from err
+    dirs = (*package_dirs, *_erd_package_dirs(path), str(path.parent.resolve()))
+    return robot_from_model(model, lock=lock, urdf_path=path, package_dirs=dirs)
+
+
+def _load_mjcf(path: Path, lock: Mapping[str, float] | None) -> Robot:
+    from dynid.model.mjcf_reader import build_mjcf_model, read_mjcf
+
+    model = build_mjcf_model(read_mjcf(path))
+    return robot_from_model(
+        model,
+        lock=lock,
+        urdf_path=path,
+        package_dirs=(str(path.parent.resolve()),),
+        source_format="mjcf",
+    )
+
+
+def _erd_urdf(name: str) -> Path:
+    """URDF path of an example-robot-data robot, without building its model."""
+    from example_robot_data import getModelPath
+    from example_robot_data.robots_loader import ROBOTS
+
+    loader = ROBOTS.get(name)
+    if loader is None or not loader.urdf_filename:
+        raise ModelError(
+            f"{name}: no such file, and not an example-robot-data robot with a URDF "
+            "(try one of: ur5, ur10, panda, z1, xarm7, double_pendulum)"
+        )
+    if loader.free_flyer:
+        raise ModelError(
+            f"{name}: example-robot-data loads it with a floating base; dynid supports fixed-base "
+            "robots only (pass its URDF file to treat the base as fixed)"
+        )
+    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    return Path(getModelPath(sub)) / sub
+
+
+def robot_from_model(
+    model: pinocchio.Model,
+    *,
+    lock: Mapping[str, float] | None = None,
+    urdf_path: Path | None = None,
+    package_dirs: tuple[str, ...] = (),
+    source_format: ModelFormat = "urdf",
+) -> Robot:
+    """A :class:`Robot` of a Pinocchio model, with joints ``lock`` removed (locked at the values).
+
+    Args:
+        model: a fixed-base model whose joints all have nq = nv = 1 (not modified).
+        lock: joints to remove, locked at the given positions [rad] / [m].
+        urdf_path: the model file (URDF or MJCF) the model was built from, if any (named in
+            messages).
+        package_dirs: directories in which ``package://`` URIs of the URDF are resolved.
+        source_format: the format of ``urdf_path``, ``"urdf"`` or ``"mjcf"``.
+
+    Raises:
+        ModelError: a floating base or a joint with nq != 1 or nv != 1; unknown joints to lock.
+    """
+    import pinocchio as pin
+
+    lock = dict(lock or {})
+    path = urdf_path
+    where = f"{path}: " if path else ""
+    names = [model.names[i] for i in range(1, model.njoints)]
+    for i in range(1, model.njoints):
+        joint = model.joints[i]
+        if joint.nq != joint.nv or joint.nv != 1:
+            kind = joint.shortname()
+            hint = "a floating base" if "FreeFlyer" in kind else f"a {kind} joint"
+            raise ModelError(
+                f"{where}joint {model.names[i]!r} is {hint} (nq={joint.nq}, nv={joint.nv}); dynid "
+                "supports fixed-base robots with 1-DoF joints only",
+                file=str(path) if path else None,
+                joint=model.names[i],
+            )
+    unknown = [n for n in lock if n not in names]
+    if unknown:
+        raise ModelError(
+            f"{where}cannot lock unknown joints {', '.join(unknown)} (joints: {', '.join(names)})",
+            file=str(path) if path else None,
+            joint=unknown[0],
+        )
+    if lock:
+        q0 = pin.neutral(model)
+        for name, value in lock.items():
+            q0[model.joints[model.getJointId(name)].idx_q] = float(value)
+        model = pin.buildReducedModel(model, [model.getJointId(n) for n in lock], q0)
+        names = [model.names[i] for i in range(1, model.njoints)]
+    return Robot(
+        model=model,
+        joint_names=tuple(names),
+        urdf_path=path,
+        package_dirs=package_dirs,
+        locked=dict(lock),
+        source_format=source_format,
+    )

@@ -1,1 +1,0 @@
-../../../models/arm4.urdf

@@ -1,0 +1,695 @@
+"""One call from a URDF and logs to identified parameters, a validated report and a new URDF.
+
+:func:`identify_robot` is what ``dynid identify`` runs, as a short sequence of named steps:
+
+1. **check the files**: every output against every input and each other, before any work;
+2. **load** the robot and **read and prepare each log once** (:func:`dynid.logs.prepare_logs`:
+   joint names, values, time stamps, segments), training and held-out logs alike;
+3. **identify** (:func:`dynid.identification.identify`: the filter chosen automatically by default,
+the
+   physically consistent estimator);
+4. **validate**: the torques the identified model and the input URDF predict, on the training
+   samples and on every held-out log filtered the same way (:mod:`dynid.identification.predict`);
+5. **write** the identified URDF (:func:`dynid.model.urdf_writer.write_identified_urdf`), the plots
+and
+   the JSON report, each atomically, only once everything else has succeeded: an error leaves no
+   output file, and inputs are only read.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from dynid._util.io import check_not_input
+from dynid._util.progress import Steps
+from dynid._util.threads import serial_blas
+from dynid.dynamics.rigid import inverse_dynamics
+from dynid.dynamics.terms import SUFFIX
+from dynid.exceptions import IdentifiabilityWarning, InputError, ModelError
+from dynid.filters.base import DerivativeEstimator
+from dynid.identification import (
+    LINEAR_METHODS,
+    MAX_SAMPLES,
+    IdentificationResult,
+    filter_logs,
+    identify,
+    predict_many,
+    resolve_filter,
+)
+from dynid.identification.fitting import fit
+from dynid.identification.samples import support, usable_segments
+from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_logs
+from dynid.model.parametrization import FRICTION_MODELS, StandardInertial
+from dynid.model.robot import Robot, load_robot
+from dynid.workflow.report import (
+    IdentificationRefused,
+    IdentificationReport,
+    SelfCheck,
+    TorqueFit,
+    torque_fit,
+)
+
+__all__ = ["ESTIMATORS", "FRICTION_MODELS", "PLOT_FILES", "identify_robot"]
+
+#: The estimators ``identify_robot`` accepts (the engine's linear methods).
+ESTIMATORS = LINEAR_METHODS
+#: Files ``plots=DIR`` writes.
+PLOT_FILES = ("torque_fit.png", "parameters.png")
+#: The self-check refuses a model whose held-out torque error exceeds the input URDF's by more
+#: than this share of it (a model that only matches the input within noise is not an
+#: improvement worth writing, but is not refused for rounding either).
+WORSE_MARGIN = 0.01
+#: ... or whose training torque error (relative RMS) is above this: a poor fit.
+POOR_FIT = 0.2
+#: Without --validate logs, this share of the training samples (the end of the longest segment)
+#: is held out of a second fit with the chosen filter, and the self-check scores that fit there.
+HOLD_OUT_SHARE = 0.2
+
+#: Time [s], measured and predicted torques [N·m] of a data set, for the torque-fit plot.
+Plotted = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+@dataclass(frozen=True)
+class _Files:
+    """The inputs and outputs of one call, checked against each other (step 1)."""
+
+    train: tuple[LogItem, ...]
+    validate: tuple[LogItem, ...]
+    inputs: tuple[str, ...]
+    out: Path | None
+    report: Path | None
+    plots: Path | None
+
+    @classmethod
+    def check(
+        cls,
+        urdf: str | os.PathLike[str] | Robot,
+        logs: LogItem | Sequence[LogItem],
+        validate: LogItem | Sequence[LogItem],
+        out: str | os.PathLike[str] | None,
+        report: str | os.PathLike[str] | None,
+        plots: str | os.PathLike[str] | None,
+    ) -> _Files:
+        train = log_items(logs)
+        if not train:
+            raise InputError("no training logs given")
+        held = log_items(validate)
+        inputs = tuple(os.fspath(i) for i in (*train, *held) if not isinstance(i, Log))
+        files = cls(
+            train=train,
+            validate=held,
+            inputs=inputs,
+            out=None if out is None else Path(out),
+            report=None if report is None else Path(report),
+            plots=None if plots is None else Path(plots),
+        )
+        urdf_file = None if isinstance(urdf, Robot) else Path(os.fspath(urdf))
+        files.protect(urdf_file if urdf_file is not None and urdf_file.exists() else None)
+        for item in inputs:
+            if not Path(item).exists():
+                raise InputError(f"{item}: no such log file", file=item)
+        return files
+
+    def protect(self, urdf: Path | None) -> None:
+        """Refuse outputs that would overwrite an input or each other, or sit in missing folders."""
+        protected = [*self.inputs, *([str(urdf)] if urdf is not None else [])]
+        targets = [p for p in (self.out, self.report) if p is not None]
+        if self.plots is not None:
+            if self.plots.exists() and not self.plots.is_dir():
+                raise InputError(f"{self.plots}: --plots must be a directory", file=str(self.plots))
+            targets.extend(self.plots / name for name in PLOT_FILES)
+        for target in targets:
+            check_not_input(target, protected)
+        if self.out is not None and self.report is not None:
+            check_not_input(self.report, [self.out])
+        for target in (p for p in (self.out, self.report, self.plots) if p is not None):
+            parent = target.parent
+            if str(parent) and not parent.is_dir():
+                raise InputError(
+                    f"{target}: directory {parent} does not exist; create it first",
+                    file=str(target),
+                )
+
+
+@dataclass(frozen=True)
+class _Series:
+    """Filtered samples of a set of segments, the measured and predicted torques (K, n) [N·m]."""
+
+    t: np.ndarray
+    dt: float
+    measured: np.ndarray
+    predicted: np.ndarray
+    prior: np.ndarray
+    truth: np.ndarray | None
+    notes: tuple[str, ...]
+
+    def torque_fit(self, label: str, sources: Sequence[str], joints: Sequence[str]) -> TorqueFit:
+        return torque_fit(
+            label,
+            sources,
+            joints,
+            self.measured,
+            self.predicted,
+            prior=self.prior,
+            truth=self.truth,
+        )
+
+    @property
+    def plotted(self) -> Plotted:
+        return self.t, self.measured, self.predicted
+
+    @classmethod
+    def pooled(cls, parts: Sequence[_Series]) -> _Series:
+        times, offset = [], 0.0
+        for p in parts:
+            times.append(p.t - p.t[0] + offset)
+            offset = float(times[-1][-1]) + p.dt
+        truths = [p.truth for p in parts]
+        return cls(
+            t=np.concatenate(times),
+            dt=parts[-1].dt,
+            measured=np.concatenate([p.measured for p in parts]),
+            predicted=np.concatenate([p.predicted for p in parts]),
+            prior=np.concatenate([p.prior for p in parts]),
+            truth=None if any(t is None for t in truths) else np.concatenate(truths),  # type: ignore[arg-type]
+            notes=tuple(n for p in parts for n in p.notes),
+        )
+
+
+def series(robot: Robot, result: IdentificationResult, segments: Sequence[Log]) -> _Series:
+    """Segments filtered, trimmed and decimated as in the identification, with predictions.
+
+    Segments too short for the chosen filter are left out (with a note).
+    """
+    est = result.filter
+    kept, notes = usable_segments(segments, est)
+    samples = filter_logs(kept, est, stride=result.stride, truth=est is None)
+    assert result.parametrization is not None
+    (predicted,) = predict_many(
+        robot, result.parametrization, [result.theta], samples.q, samples.dq, samples.ddq
+    )
+    # The input model's own prediction: its rigid body with every armature, damping and friction
+    # it holds, whatever the identified parametrization includes.
+    model = robot.model
+    prior = inverse_dynamics(model, model.createData(), samples.q, samples.dq, samples.ddq)
+    truth = None
+    if est is not None and all(s.tau_true is not None for s in kept):
+        noise_free = [replace(s, tau=s.tau_true) for s in kept]
+        truth = filter_logs(noise_free, est, stride=result.stride).tau
+    # A continuous time axis over the stacked segments, for plots.
+    t = samples.t.copy()
+    offset = 0.0
+    for index, segment in enumerate(kept):
+        mask = samples.segment == index
+        if np.any(mask):
+            t[mask] = t[mask] - t[mask][0] + offset
+            offset = float(t[mask][-1]) + float(segment.dt)
+    return _Series(
+        t=t,
+        dt=float(kept[-1].dt),
+        measured=samples.tau,
+        predicted=predicted,
+        prior=prior,
+        truth=truth,
+        notes=tuple(notes),
+    )
+
+
+@serial_blas
+def identify_robot(
+    urdf: str | os.PathLike[str] | Robot,
+    logs: LogItem | Sequence[LogItem],
+    *,
+    out: str | os.PathLike[str] | None = None,
+    report: str | os.PathLike[str] | None = None,
+    validate: LogItem | Sequence[LogItem] = (),
+    friction: str = "auto",
+    armature: bool | None = None,
+    filter: str | DerivativeEstimator = "auto",
+    estimator: str = "consistent",
+    lock: Mapping[str, float] | None = None,
+    joint_map: Mapping[str, str] | None = None,
+    topic: str | None = "/joint_states",
+    max_gap: float | None = None,
+    plots: str | os.PathLike[str] | None = None,
+    progress: bool = False,
+    max_samples: int | None = None,
+    force: bool = False,
+    drive_gains: Mapping[str, float] | None = None,
+    effort: str = "torque",
+) -> IdentificationReport:
+    """Identify a robot's dynamic parameters from logs; optionally write the identified URDF.
+
+    Args:
+        urdf: the robot: a URDF file, ``"arm4"``, an example-robot-data name (``"ur5"``), or a
+            loaded :class:`dynid.Robot` (then ``lock`` is the robot's own).
+        logs: training logs: file paths (CSV, NPZ, ROS bags) or :class:`dynid.Log` objects, one
+            or a sequence. Each is filtered on its own (never across a boundary or a gap).
+        out: write the identified URDF there (a copy of the input with the identified
+            ``<inertial>`` of every moving link and, with ``friction``, ``<dynamics damping
+            friction>``). Must not be an input.
+        report: write the JSON report there.
+        validate: held-out logs: the identified model predicts their torques, filtered with the
+            same filter (the honest test of the model).
+        friction: ``"auto"`` (default, with ``armature=None``: each joint's terms — armature,
+            viscous and Coulomb friction, torque offset, direction- and load-dependent
+            friction, Stribeck — chosen from the data, see :mod:`dynid.identification.select`), or a
+            fixed model for every joint: ``"none"``, ``"viscous"``, ``"coulomb"``,
+            ``"viscous+coulomb"``.
+        armature: ``None`` (default): chosen with the friction; ``True``/``False`` fixes the
+            model (then ``friction="auto"`` means ``"none"``). Written to MJCF; a URDF has no
+            field for it.
+        filter: ``"auto"`` (the regressive filter's half-width and order chosen by rehearsing
+            the identification on a synthetic copy of the logs), a spec such as
+            ``"harris:80:4"``, ``"rectangular:M:n"``, ``"butterworth:HZ"``, ``"finite"``, or a
+            derivative estimator object.
+        estimator: ``"consistent"`` (default: physically consistent standard parameters, every
+            body a realisable rigid body), ``"ols"`` or ``"wls"`` (unconstrained base
+            parameters; the URDF is then written only if the standard parameters happen to be
+            physical).
+        lock: joints to remove from the model, locked at the given positions [rad] (gripper
+            fingers the logs do not contain).
+        joint_map: log joint name → URDF joint name.
+        topic: ROS bags: the ``sensor_msgs/JointState`` topic (``None``: the only one).
+        max_gap: steps longer than ``max_gap`` sampling periods split a log into segments;
+            ``None`` (default) decides from the motion which steps can be interpolated across
+            (:func:`dynid.logs.timing.gap_threshold`).
+        plots: write ``torque_fit.png`` (training and validation) and ``parameters.png``
+            (identified base parameters ± 2σ against the input URDF's) into this directory.
+        progress: show a progress bar on stderr (only if it is a terminal).
+        max_samples: cap on the samples used after decimation (default: the engine's).
+        force: write the URDF even if the self-check refuses the model (it predicts held-out
+            torques worse than the input URDF, or fits the training torques poorly).
+        drive_gains: URDF joint → drive gain [N·m/A]: the torques of every log (training and
+            held-out) are the gain × its motor currents (:func:`dynid.logs.apply_drive_gains`).
+        effort: ROS bags: ``JointState.effort`` holds ``"torque"`` [N·m] or ``"current"`` [A].
+
+    Returns:
+        The :class:`~dynid.workflow.report.IdentificationReport` (``.result`` is the engine's
+        :class:`~dynid.identification.IdentificationResult`).
+
+    Raises:
+        InputError: every bad input (missing or malformed files, joints that do not match, bad
+            time stamps, NaN/Inf, a log shorter than the filter, an output equal to an input),
+            as a subclass naming the file. Nothing is written then.
+        IdentificationRefused: a model the self-check refuses (unless ``force``), or an
+            estimate that cannot be written as a URDF (``ols``/``wls`` estimates that are not
+            physical; a locked subtree heavier than the body carrying it). The report and plots
+            are written all the same; the exception's ``report`` holds the
+            :class:`~dynid.workflow.report.IdentificationReport`.
+    """
+    t_start = time.perf_counter()
+    if estimator not in ESTIMATORS:
+        raise InputError(f"estimator must be one of {', '.join(ESTIMATORS)}, not {estimator!r}")
+    if friction != "auto" and friction not in FRICTION_MODELS:
+        raise InputError(
+            f"friction must be auto or one of {', '.join(FRICTION_MODELS)}, not {friction!r}"
+        )
+    if max_gap is not None and not (np.isfinite(max_gap) and max_gap > 1.0):
+        raise InputError(f"max_gap must be a number of sampling periods above 1, not {max_gap}")
+    files = _Files.check(urdf, logs, validate, out, report, plots)
+    steps = Steps(5 + len(files.train) + len(files.validate) + int(bool(files.validate)), progress)
+    try:
+        with steps.step("loading the URDF"):
+            robot = urdf if isinstance(urdf, Robot) else load_robot(urdf, lock=dict(lock or {}))
+        if robot.urdf_path is not None:
+            files.protect(Path(robot.urdf_path))
+        prepare = {"joint_map": joint_map, "lock": robot.locked, "max_gap": max_gap}
+        prepare["drive_gains"] = drive_gains
+        raw_train = [_read(item, topic, steps, effort) for item in files.train]
+        raw_held = [_read(item, topic, steps, effort) for item in files.validate]
+        train = prepare_logs(raw_train, robot, **prepare)
+        # Held-out logs are checked (joints, values, stamps) now, not after the identification.
+        held = [prepare_logs([raw], robot, dt=train.dt, **prepare) for raw in raw_held]
+        result = _identify(robot, train, friction, armature, filter, estimator, max_samples, steps)
+        rep, plotted = _validate(robot, result, train, held, files, armature, steps)
+        with steps.step("self-check"):
+            check = _self_check(robot, result, train, rep, force)
+        if check is None:
+            skipped = (
+                "no self-check: the training logs are too short to hold out a block for the "
+                "chosen filter; give --validate logs to test the model before it is written"
+            )
+            rep = replace(rep, warnings=(*rep.warnings, skipped))
+        rep = replace(rep, self_check=check)
+        return _write(rep, plotted, robot, files, estimator, friction, t_start, steps)
+    finally:
+        steps.close()
+
+
+def _read(item: LogItem, topic: str | None, steps: Steps, effort: str = "torque") -> Log:
+    if isinstance(item, Log):
+        return item
+    with steps.step(f"reading {log_source(item)}"):
+        return as_log(item, topic=topic, effort=effort)  # type: ignore[arg-type]
+
+
+def _identify(
+    robot: Robot,
+    train: PreparedLogs,
+    friction: str,
+    armature: bool | None,
+    spec: str | DerivativeEstimator,
+    estimator: str,
+    max_samples: int | None,
+    steps: Steps,
+) -> IdentificationResult:
+    est = resolve_filter(spec, train.dt)
+    automatic = friction == "auto" and armature is None
+    param = None
+    if not automatic:
+        fixed = "none" if friction == "auto" else friction
+        param = StandardInertial(robot, armature=bool(armature), friction=fixed)
+    what = "identifying (automatic filter choice)" if est is None else "identifying"
+    with steps.step(what), warnings.catch_warnings():
+        # The report lists the identifiability warnings (result.warnings); don't repeat them.
+        warnings.simplefilter("ignore", IdentifiabilityWarning)
+        return identify(
+            robot,
+            list(train),
+            parametrization=param,
+            estimator="auto" if est is None else est,
+            method=estimator,
+            max_samples=MAX_SAMPLES if max_samples is None else max_samples,
+            terms="auto" if automatic else None,
+        )
+
+
+def _validate(
+    robot: Robot,
+    result: IdentificationResult,
+    train: PreparedLogs,
+    held: Sequence[PreparedLogs],
+    files: _Files,
+    armature: bool,
+    steps: Steps,
+) -> tuple[IdentificationReport, dict[str, Plotted]]:
+    """The report's torque fits on the training and held-out logs, and the series to plot."""
+    joints = tuple(robot.joint_names)
+    with steps.step("predicting the training torques"):
+        train_series = series(robot, result, list(train))
+    training = train_series.torque_fit("training", [log_source(i) for i in files.train], joints)
+    plotted = {"training": train_series.plotted}
+    validation: list[TorqueFit] = []
+    total = None
+    held_notes: list[str] = []
+    if held:
+        with steps.step("validating"):
+            parts = []
+            for item, prepared in zip(files.validate, held, strict=True):
+                held_notes.extend(prepared.notes)
+                part = series(robot, result, list(prepared))
+                held_notes.extend(part.notes)
+                parts.append(part)
+                validation.append(part.torque_fit("validation", [log_source(item)], joints))
+            pooled = _Series.pooled(parts)
+            total = pooled.torque_fit("validation", [log_source(i) for i in files.validate], joints)
+            plotted["validation"] = pooled.plotted
+    caveats = list(result.warnings)
+    notes = [*train.notes, *result.notes, *train_series.notes, *held_notes]
+    used = _share_used(result, train)
+    rep = IdentificationReport(
+        result=result,
+        urdf=None if robot.urdf_path is None else str(robot.urdf_path),
+        joint_names=joints,
+        locked=dict(robot.locked),
+        logs=tuple(log_source(i) for i in files.train),
+        training=training,
+        validation=tuple(validation),
+        validation_total=total,
+        notes=tuple(dict.fromkeys(notes)),
+        warnings=tuple(caveats),
+        data_quality=(*train.quality, *(q for h in held for q in h.quality)),
+        samples_used=used,
+    )
+    return rep, plotted
+
+
+def _share_used(result: IdentificationResult, train: PreparedLogs) -> float:
+    """Share of the training logs' time in segments long enough for the chosen filter."""
+    kept, _ = usable_segments(list(train), result.filter)
+    total = sum(q.duration for q in train.quality) or sum(s.duration for s in train)
+    return min(1.0, sum(s.duration for s in kept) / total) if total > 0 else 1.0
+
+
+def _write(
+    rep: IdentificationReport,
+    plotted: Mapping[str, Plotted],
+    robot: Robot,
+    files: _Files,
+    estimator: str,
+    friction: str,
+    t_start: float,
+    steps: Steps,
+) -> IdentificationReport:
+    outputs: dict[str, str | list[str]] = {}
+    if files.out is not None:
+        outputs["urdf"] = os.fspath(files.out)
+    if files.report is not None:
+        outputs["report"] = os.fspath(files.report)
+    # The most specific reason first: an unconstrained estimate that is no rigid body cannot be
+    # a URDF whatever the self-check says.
+    refusal = _not_physical(rep, estimator) if files.out is not None else None
+    check = rep.self_check
+    if refusal is None and check is not None and not check.forced:
+        refusal = check.refusal
+    if refusal is None and check is not None and check.forced:
+        forced = f"written despite the self-check: {check.refusal}"
+        rep = replace(rep, warnings=(*rep.warnings, forced))
+    with steps.step("writing"):
+        if files.out is not None and refusal is None:
+            refusal, written_notes = _write_urdf(files.out, robot, rep, files.inputs, estimator)
+            if written_notes:
+                rep = replace(rep, warnings=(*rep.warnings, *written_notes))
+        if refusal is not None and "urdf" in outputs:
+            # The estimate exists, only not as a URDF worth writing: keep the report and plots.
+            del outputs["urdf"]
+            rep = replace(rep, warnings=(*rep.warnings, refusal))
+        if files.plots is not None:
+            outputs["plots"] = _plot(files.plots, rep, plotted)
+        rep = replace(rep, outputs=outputs, seconds=time.perf_counter() - t_start)
+        if files.report is not None:
+            rep.write_json(files.report)
+    if refusal is not None:
+        raise IdentificationRefused(refusal, report=rep)
+    return rep
+
+
+def _not_physical(rep: IdentificationReport, estimator: str) -> str | None:
+    """Why an ``ols``/``wls`` estimate cannot be a URDF (a body that is no rigid body), if so."""
+    if estimator == "consistent":
+        return None
+    bad = rep.result.nonphysical_bodies(tol=-1e-10)
+    if not bad:
+        return None
+    shown = ", ".join(bad[:3]) + (", ..." if len(bad) > 3 else "")
+    return (
+        f"not written: the {estimator} estimate is not physical (bodies {shown}: negative mass "
+        "or an inertia no rigid body has); use the default --estimator consistent for a URDF"
+    )
+
+
+def _hold_out(segments: Sequence[Log], share: float, need: int) -> tuple[list[Log], Log] | None:
+    """The segments less a held-out block, and that block.
+
+    The block is the last ``share`` of all samples, cut off the end of the longest segment
+    (at most half of it); None when either part would be shorter than ``need`` samples.
+    """
+    total = sum(s.n_samples for s in segments)
+    longest = max(range(len(segments)), key=lambda i: segments[i].n_samples)
+    seg = segments[longest]
+    size = min(int(np.ceil(share * total)), seg.n_samples // 2)
+    cut = seg.n_samples - size
+    if size < need or cut < need:
+        return None
+    rest = [*segments[:longest], seg.slice(0, cut), *segments[longest + 1 :]]
+    return rest, seg.slice(cut, seg.n_samples)
+
+
+def _self_check(
+    robot: Robot,
+    result: IdentificationResult,
+    train: PreparedLogs,
+    rep: IdentificationReport,
+    force: bool,
+) -> SelfCheck | None:
+    """Score the model on data it was not fitted on, against the input URDF (see SelfCheck)."""
+    training = rep.training.relative_rms
+    total = rep.validation_total
+    if total is not None:
+        where = "the --validate logs"
+        identified, prior = total.relative_rms, total.prior_relative_rms
+    else:
+        est = result.filter
+        need = 2 if est is None else support(est, train.dt) + 1
+        split = _hold_out(list(train), HOLD_OUT_SHARE, need)
+        if split is None or result.parametrization is None:
+            return None  # too little data to hold a block out (the report says so)
+        rest, block = split
+        check = fit(
+            robot,
+            rest,
+            result.parametrization,
+            est,
+            method=result.method,
+            stride=result.stride,
+            prior=result.prior,
+            warn=False,
+        )
+        scored = series(robot, check, [block]).torque_fit("held out", [], robot.joint_names)
+        identified, prior = scored.relative_rms, scored.prior_relative_rms
+        share = 100 * HOLD_OUT_SHARE
+        where = (
+            f"the last {share:.0f} % of the training samples ({block.source or 'log'}, "
+            f"{block.n_samples} samples from t = {block.t[0]:.4g} s, fitted without them)"
+        )
+    assert prior is not None
+    refusal = None
+    if identified > (1.0 + WORSE_MARGIN) * prior:
+        refusal = (
+            f"the identified model predicts the held-out torques worse than the input URDF "
+            f"({100 * identified:.3g} % against {100 * prior:.3g} % on {where}): not written; "
+            "check the torque units and signs and the joint map, give logs that move every "
+            "joint, or pass --force to write it anyway"
+        )
+    elif training > POOR_FIT:
+        refusal = (
+            f"the identified model leaves {100 * training:.3g} % of the training torque "
+            f"unexplained (above {100 * POOR_FIT:.0f} %): not written; likely joint friction "
+            "the model lacks (try --friction viscous+coulomb), torques in the wrong unit or "
+            "sign, or joints mixed up; --force writes it anyway"
+        )
+    return SelfCheck(
+        held_out=where,
+        identified=identified,
+        input=prior,
+        training=training,
+        refusal=refusal,
+        forced=force and refusal is not None,
+    )
+
+
+#: Identified joint values smaller than this (relative to the largest of their kind, or
+#: absolutely tiny) are the round-off of a bound the solver approached (3e-37): written as 0.
+ROUNDOFF = 1e-9
+
+
+def _joint_values(result: IdentificationResult, robot: Robot) -> dict[str, np.ndarray]:
+    """Armature, viscous and Coulomb friction per joint to write; NaN keeps the file's value.
+
+    A joint whose parametrization has the term gets its identified value (round-off of zero
+    snapped to 0); one without it gets 0 where the input model holds a non-zero value (the
+    identified model has none), NaN otherwise (nothing to change).
+    """
+    suffix = {"armature": "armature", "viscous": "fv", "coulomb": "fc"}
+    field = {"armature": "armature", "viscous": "damping", "coulomb": "friction"}
+    out = {}
+    for term, tag in suffix.items():
+        values = np.full(len(robot.joint_names), np.nan)
+        current = np.asarray(getattr(robot.model, field[term]), dtype=float)
+        for j, joint in enumerate(robot.joint_names):
+            name = f"{joint}.{tag}"
+            if name in result.names:
+                values[j] = float(result.theta[result.names.index(name)])
+            elif current[j] != 0.0:
+                values[j] = 0.0
+        scale = np.nanmax(np.abs(values), initial=0.0)
+        tiny = np.abs(values) <= max(ROUNDOFF * scale, 1e-15)
+        values[tiny] = 0.0
+        out[term] = values
+    return out
+
+
+def _unwritable(result: IdentificationResult) -> list[str]:
+    """Identified joint terms no model file has a field for (offsets, load friction, ...)."""
+    terms = set(SUFFIX.values()) - {"armature", "fv", "fc"}
+    return [n for n in result.names if "." in n and n.split(".", 1)[1] in terms]
+
+
+def _write_urdf(
+    out: Path,
+    robot: Robot,
+    rep: IdentificationReport,
+    inputs: Sequence[str],
+    estimator: str,
+) -> tuple[str | None, list[str]]:
+    """Write the identified model (URDF or MJCF, as the input); why it cannot be, and notes."""
+    from dynid.model.write import write_identified_model
+
+    if robot.urdf_path is None:
+        raise InputError(f"{out}: the robot was not loaded from a model file, so none is written")
+    values = _joint_values(rep.result, robot)
+    try:
+        written = write_identified_model(
+            robot.urdf_path,
+            out,
+            robot,
+            rep.body_parameters,
+            armature=values["armature"],
+            viscous=values["viscous"],
+            coulomb=values["coulomb"],
+            protect=inputs,
+        )
+    except ModelError as err:
+        what = str(err).split("; pass allow_nonphysical")[0]
+        if estimator != "consistent":
+            return (
+                f"{out}: not written: the {estimator} estimate is not physical ({what}); use the "
+                "default --estimator consistent for a model file"
+            ), []
+        if robot.locked:
+            # The writer keeps the locked links' inertials and subtracts them from the identified
+            # body that carries them; the consistent estimate constrains the whole body only.
+            return (
+                f"{out}: not written: {what}, after subtracting the inertials of the locked "
+                f"links ({', '.join(robot.locked)}) that the file keeps; log those joints and "
+                "identify them instead of locking them, or correct their inertials"
+            ), []
+        raise
+    notes = list(written.notes)
+    lost = _unwritable(rep.result)
+    if lost:
+        notes.append(
+            f"identified but not written ({written.format.upper()} has no field for them; see "
+            f"the report's parameters): {', '.join(lost)}"
+        )
+    return None, notes
+
+
+def _plot(
+    directory: Path, report: IdentificationReport, plotted: Mapping[str, Plotted]
+) -> list[str]:
+    from dynid.plots.identification import plot_parameters, plot_torque_fit
+
+    directory.mkdir(exist_ok=True)
+    r = report.result
+    fit_path = directory / "torque_fit.png"
+    plot_torque_fit(
+        dict(plotted),
+        report.joint_names,
+        path=fit_path,
+        title="measured (filtered) and predicted torques, identified model",
+    )
+    par_path = directory / "parameters.png"
+    if r.beta is not None and r.base is not None and r.prior is not None:
+        plot_parameters(
+            [f"β{i + 1}" for i in range(r.rank)],
+            r.beta,
+            reference=r.base.from_standard(r.prior),
+            std=r.beta_std,
+            path=par_path,
+            title="base parameters: identified ± 2σ (points) and input URDF (dashed); "
+            "β expressions in the report",
+        )
+    else:
+        plot_parameters(
+            r.names, r.theta, reference=r.prior, std=r.std, units=r.units, path=par_path
+        )
+    return [str(fit_path), str(par_path)]
