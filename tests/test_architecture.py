@@ -111,3 +111,45 @@ def test_find_cycle_finds_a_planted_cycle():
 def test_no_import_cycles_in_dynid():
     cycle = find_cycle(import_graph())
     assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
+
+
+#: The layers of docs/architecture.md, lowest first: a package may import its own layer and the
+#: layers below it, never one above. ``dynid`` itself (the face) and ``dynid.__main__`` sit on
+#: top of everything.
+LAYERS = (
+    ("exceptions", "_version", "_util"),
+    ("dynamics",),
+    ("model",),
+    ("logs", "filters"),
+    ("simulation", "plots", "viz"),
+    ("identification",),
+    ("workflow",),
+    ("payload",),
+    ("excite",),
+    ("paper",),
+    ("fleet",),
+    ("cli",),
+)
+
+
+def _layer(module: str) -> int:
+    parts = module.split(".")
+    if len(parts) == 1 or parts[1] == "__main__":
+        return len(LAYERS)
+    for index, names in enumerate(LAYERS):
+        if parts[1] in names:
+            return index
+    raise AssertionError(f"{module} is in no layer of LAYERS: add its package there")
+
+
+def test_every_package_is_in_a_layer_and_imports_only_its_own_or_lower_layers():
+    graph = import_graph()
+    upward = sorted(
+        f"{a} -> {b}" for a, deps in graph.items() for b in deps if _layer(b) > _layer(a)
+    )
+    assert not upward, "imports of a higher layer:\n" + "\n".join(upward)
+
+
+def test_the_top_level_holds_at_most_six_modules():
+    flat = sorted(p.name for p in SRC.glob("*.py"))
+    assert len(flat) <= 6, flat
