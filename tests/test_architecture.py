@@ -11,6 +11,8 @@ the package ``dynid.p`` (its ``__init__``).
 import ast
 from pathlib import Path
 
+import pytest
+
 import dynid
 
 SRC = Path(dynid.__file__).resolve().parent
@@ -108,6 +110,7 @@ def test_find_cycle_finds_a_planted_cycle():
     assert find_cycle({"a": {"b"}, "b": set()}) is None
 
 
+@pytest.mark.slow
 def test_no_import_cycles_in_dynid():
     cycle = find_cycle(import_graph())
     assert cycle is None, "import cycle: " + " -> ".join(cycle or [])

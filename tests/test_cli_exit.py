@@ -46,6 +46,7 @@ def test_an_error_keeps_its_message_and_exit_code_2(tmp_path):
     assert "exit handler ran" in res.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(180)
 def test_a_live_thread_is_not_cut_off(tmp_path):
     res = run(

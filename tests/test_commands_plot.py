@@ -1,6 +1,7 @@
 """``dynid plot`` with a robot: joints the log lacks are removed with --lock."""
 
 import numpy as np
+import pytest
 
 from dynid.cli import main
 from dynid.logs import Log, write_log
@@ -13,6 +14,7 @@ def arm4_log_without_joint4(path):
     return write_log(log, path)
 
 
+@pytest.mark.slow
 def test_lock_removes_the_joint_the_log_lacks(tmp_path, capsys):
     log = arm4_log_without_joint4(tmp_path / "log.csv")
     out = tmp_path / "plots"

@@ -133,6 +133,7 @@ def test_payload_transform_is_pinocchios_merge_of_a_fixed_link(ur5, loaded_urdf)
     np.testing.assert_allclose(y[..., 50:60] @ a @ payload_parameters(), diff, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_gains_within_one_percent_with_an_unknown_payload_com(ur5, logs):
     gains = identify_drive_gains(ur5, [logs[0]], [logs[1]], payload_mass=MASS, payload_link="tool0")
     assert isinstance(gains, DriveGains)
@@ -156,6 +157,7 @@ def test_gains_within_one_percent_with_an_unknown_payload_com(ur5, logs):
     assert {"payload.mx", "payload.my", "payload.mz"} <= set(gains.payload)
 
 
+@pytest.mark.slow
 def test_known_com_and_per_joint_solve(ur5, logs):
     known = identify_drive_gains(
         ur5, logs[0], logs[1], payload_mass=MASS, payload_link="tool0", payload_com=COM
@@ -210,6 +212,7 @@ def test_bad_payload_inputs(ur5, logs, tmp_path):
         identify_drive_gains(ur5, logs[0], positions, payload_mass=1.0, **kwargs)
 
 
+@pytest.mark.slow
 def test_dynid_gains_prints_and_writes_the_report(ur5, logs, tmp_path, capsys):
     # The default terms of the CLI are the library's.
     assert CLI_TERMS == DEFAULT_TERMS
@@ -278,6 +281,7 @@ needs_data = pytest.mark.skipif(
 )
 
 
+@pytest.mark.slow
 @needs_data
 def test_ur10e_gains_from_two_payload_runs(tmp_path):
     example = runpy.run_path(str(ROOT / "examples" / "ur10e_dataset.py"))

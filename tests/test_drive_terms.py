@@ -111,6 +111,7 @@ def test_regressor_with_terms_is_rnea_plus_the_drive(motion):
     np.testing.assert_allclose(y @ theta, expected, rtol=1e-10, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_selection_gives_each_joint_its_terms_and_recovers_them(motion):
     robot, log = motion
     noisy = _log_with(robot, log, DRIVE)
@@ -168,6 +169,7 @@ def test_forced_friction_stays_physical(motion):
     assert result.is_physically_consistent()
 
 
+@pytest.mark.slow
 def test_defaults_match_the_forced_friction_model_on_a_ur5_with_friction(tmp_path):
     """Every UR5 joint with viscous 0.8 and Coulomb 1.5 (wrist 3 mostly sticks under the default
     gains): the automatic terms predict a held-out log as well as `--friction viscous+coulomb`

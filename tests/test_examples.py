@@ -4,9 +4,12 @@ import runpy
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_identify_arm4_example_beats_finite_differences():
     module = runpy.run_path(str(ROOT / "examples" / "identify_arm4.py"))
     errors = module["main"](duration=20.0)
@@ -15,6 +18,7 @@ def test_identify_arm4_example_beats_finite_differences():
     assert "identify_arm4" not in sys.modules
 
 
+@pytest.mark.slow
 def test_identify_ur5_from_wrong_urdf_example_corrects_the_urdf(tmp_path):
     module = runpy.run_path(str(ROOT / "examples" / "identify_ur5_from_wrong_urdf.py"))
     report = module["main"](tmp_path)

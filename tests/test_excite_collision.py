@@ -95,6 +95,7 @@ def _like(robot):
                            joint_names=robot.joint_names)  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(240)
 def test_design_avoids_the_floor_an_obstacle_and_itself(ur5):
     res = ex.design_excitation(

@@ -103,6 +103,7 @@ def _pivoted_base(robot, rank):
     return np.sort((y.shape[1] - 1 - piv)[:rank])
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_default_design_beats_random_multisines_in_another_base(default_design):
     """The issue's goals: det^(1/r) >= 2x and prediction variance <= 0.6x the random median.

@@ -31,6 +31,7 @@ def run_once(tmp_path_factory):
     return code, stdout.getvalue(), out
 
 
+@pytest.mark.slow
 def test_prints_the_paper_approximation_errors_and_the_table(run_once):
     code, text, _ = run_once
     assert code == 0

@@ -63,6 +63,7 @@ def two_workers(fleet_dir):
     return run_fleet(fleet_dir / "manifest.csv", fleet_dir / "out2", workers=2)
 
 
+@pytest.mark.slow
 def test_every_item_is_a_row_in_manifest_order_and_the_error_row_does_not_stop_the_batch(
     fleet_dir, two_workers
 ):
@@ -98,6 +99,7 @@ def test_every_item_is_a_row_in_manifest_order_and_the_error_row_does_not_stop_t
     assert not list((fleet_dir / "out2").glob(".*"))  # no temporary file left
 
 
+@pytest.mark.slow
 def test_results_do_not_depend_on_the_number_of_workers(fleet_dir, two_workers):
     run_fleet(fleet_dir / "manifest.csv", fleet_dir / "out1", workers=1, plots=False)
     one = pd.read_parquet(fleet_dir / "out1" / "results.parquet").drop(columns=TIMES)
@@ -105,6 +107,7 @@ def test_results_do_not_depend_on_the_number_of_workers(fleet_dir, two_workers):
     pd.testing.assert_frame_equal(one, two, check_exact=True)
 
 
+@pytest.mark.slow
 def test_an_existing_cluster_gives_the_same_results(fleet_dir, two_workers):
     from distributed import LocalCluster
 
@@ -136,6 +139,7 @@ def test_the_raised_friction_is_flagged_and_the_unchanged_dates_are_not(fleet_di
     assert "armA" in summary and "armB" in summary and "corrupt.csv" in summary
 
 
+@pytest.mark.slow
 def test_a_rerun_skips_the_items_done_and_redoes_only_a_missing_one(fleet_dir, two_workers, capsys):
     out = fleet_dir / "out2"
     before = (out / "results.csv").read_text()
@@ -204,6 +208,7 @@ def _reader_is_waiting(fifo: Path) -> bool:
     return True
 
 
+@pytest.mark.slow
 def test_ctrl_c_shuts_the_cluster_down_and_leaves_no_worker(fleet_dir, tmp_path):
     import psutil
 

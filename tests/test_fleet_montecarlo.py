@@ -31,6 +31,7 @@ def serial():
     return run_montecarlo(4, workers=0, **RUN)
 
 
+@pytest.mark.slow
 def test_dask_run_matches_the_serial_run_draw_by_draw(serial):
     dask = run_montecarlo(4, workers=2, **RUN)
     assert [(r.draw, r.method) for r in dask.rows] == [(r.draw, r.method) for r in serial.rows]
@@ -105,6 +106,7 @@ def robot_serial():
     return run_montecarlo(3, workers=0, **ROBOT_RUN)
 
 
+@pytest.mark.slow
 def test_any_robot_on_dask_matches_the_serial_run(robot_serial):
     dask = run_montecarlo(3, workers=2, **ROBOT_RUN)
     assert [(r.draw, r.method, r.theta, r.metric) for r in dask.rows] == [
@@ -127,6 +129,7 @@ def test_any_robot_is_judged_on_held_out_torques(robot_serial):
     assert s.q25 <= s.median <= s.q75 and s.draws == 3 and s.failed == 0
 
 
+@pytest.mark.slow
 def test_exact_derivatives_without_noise_recover_the_base_parameters():
     # No noise and no quantisation, the simulation's own derivatives: the identification must
     # return the URDF's base parameters and predict the held-out motion, up to the consistent

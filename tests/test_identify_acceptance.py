@@ -118,6 +118,7 @@ def ur5(tmp_path_factory):
     return Case(tmp_path_factory.mktemp("ur5"), "ur5", 30.0)
 
 
+@pytest.mark.slow
 def test_ur5_perturbed_urdf_identified_predicts_held_out_torques(ur5):
     report = identify_robot(ur5.urdf, [ur5.train], validate=[ur5.val], out=ur5.out)
     check(ur5, report, "UR5, NPZ log (30 s)")
@@ -125,6 +126,7 @@ def test_ur5_perturbed_urdf_identified_predicts_held_out_torques(ur5):
     assert report.validation_total.truth_nrmse[-1] <= GOAL_WORST
 
 
+@pytest.mark.slow
 def test_ur5_from_a_ros2_mcap_bag(ur5, tmp_path):
     bag = tmp_path / "train_bag"
     write_rosbag(ur5.logs["train"], bag, storage="mcap")
@@ -136,12 +138,14 @@ def test_ur5_from_a_ros2_mcap_bag(ur5, tmp_path):
     np.testing.assert_allclose(report.result.theta, npz.result.theta, rtol=1e-6, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_arm4(tmp_path):
     case = Case(tmp_path, "arm4", 30.0)
     report = identify_robot(case.urdf, [case.train], validate=[case.val], out=case.out)
     check(case, report, "arm4 (30 s)")
 
 
+@pytest.mark.slow
 def test_panda_seven_arm_joints_fingers_locked(tmp_path):
     # At 30 s the lightest joint (panda_joint7, τ RMS 0.025 N·m, half the noise σ) reaches
     # 5.1 % in comparison (a), whose floor with the true parameters is itself 4.7 %; 60 s of

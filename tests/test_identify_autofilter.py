@@ -122,6 +122,7 @@ def _model_error(robot, theta, param, held):
     return float(np.sqrt(np.sum(err**2) / np.sum(ref**2))), float(np.max(err / ref))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rate", [100, 125, 500, 1000])
 def test_defaults_identify_ur5_at_controller_rates(ur5_case, rate):
     _truth, start, logs, _ = ur5_case
@@ -134,6 +135,7 @@ def test_defaults_identify_ur5_at_controller_rates(ur5_case, rate):
     assert prior > 0.05
 
 
+@pytest.mark.slow
 def test_defaults_identify_ur5_at_8_khz():
     truth = load_robot("ur5")
     meas = Measurement(bits=18, noise=0.0, position_noise=0.0, torque_noise=0.05)

@@ -85,6 +85,7 @@ def expect_error(capsys, case, argv, *needles, out="out.urdf"):
 # A good run.
 
 
+@pytest.mark.slow
 def test_identifies_writes_urdf_report_and_plots(case, capsys):
     out, rep, plots = case / "id.urdf", case / "report.json", case / "plots"
     before = hashes(case)

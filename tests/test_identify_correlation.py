@@ -78,6 +78,7 @@ def test_unit_inflation_is_the_textbook_covariance_and_a_common_factor_scales_it
     np.testing.assert_allclose(four.cov, 4.0 * plain.cov, rtol=1e-9, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_inflated_standard_errors_match_the_spread_under_ar1_residuals():
     rng = np.random.default_rng(2)
     k, n, p, rho = 600, 2, 3, 0.8

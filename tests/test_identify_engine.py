@@ -66,6 +66,7 @@ def test_exact_derivatives_recover_point_mass_parameters(arm4, arm4_exact, facto
     assert result.rank == 8
 
 
+@pytest.mark.slow
 def test_exact_derivatives_recover_ur5_base_parameters():
     robot = load_robot("ur5")
     log = simulate(
@@ -124,6 +125,7 @@ def test_regressive_filter_identifies_noisy_arm4_within_one_percent(arm4, arm4_n
     assert np.all(np.isfinite(result.std)) and np.all(result.std > 0)
 
 
+@pytest.mark.slow
 def test_automatic_filter_choice_beats_finite_differences(arm4, arm4_noisy):
     param = PointMassChain(arm4)
     auto = identify(arm4, arm4_noisy, parametrization=param, estimator="auto", start=1.3 * THETA)

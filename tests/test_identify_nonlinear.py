@@ -89,6 +89,7 @@ def chain_cases():
     yield "permuted", model, PointMassChain(model, bodies=bodies, axis=LINK_AXIS)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["arm4", "skewed", "permuted"])
 @pytest.mark.parametrize("seed", range(3))
 def test_closed_form_columns_match_pinocchios_regressor(case, seed):

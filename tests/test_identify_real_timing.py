@@ -70,6 +70,7 @@ def model_error(urdf, held) -> float:
     return float(np.linalg.norm(tau - held.tau_true) / np.linalg.norm(held.tau_true))
 
 
+@pytest.mark.slow
 def test_jittered_stale_1khz_log_is_repaired_not_fragmented(case):
     _, logs, urdf, tmp = case
     train, injected = faulty(logs["train"], seed=0)

@@ -71,6 +71,7 @@ def test_true_model_from_good_logs_passes(capsys, case, logs):
     assert (case / "out.urdf").exists()
 
 
+@pytest.mark.slow
 def test_a_model_worse_than_the_input_is_refused_unless_forced(capsys, case, logs):
     # Joint 2's torque sensor reads 20 % low in the training log only: the identified model
     # learns it, the true input URDF does not, and the correct held-out log tells them apart.
@@ -102,6 +103,7 @@ def test_without_validation_a_held_out_block_of_the_training_log_is_scored(capsy
     assert check["identified_relative_rms"] < check["input_relative_rms"] * 1.01
 
 
+@pytest.mark.slow
 def test_a_poor_training_fit_is_refused(capsys, case, logs):
     # Torques that are mostly noise: no rigid-body model explains them.
     rng = np.random.default_rng(0)

@@ -244,6 +244,7 @@ def _hard_values():
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("columns", [1, 7])
 def test_vectorised_text_is_pythons_percent_17g(columns):
     from dynid.logs._format import format_rows

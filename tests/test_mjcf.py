@@ -673,6 +673,7 @@ def _mj_log(mj: mujoco.MjModel, names: tuple[str, ...], lock: dict[str, float], 
     return dynid.Log(t=t, joint_names=names, q=q, tau=tau, dq=dq, ddq=ddq, source=f"mujoco{seed}")
 
 
+@pytest.mark.slow
 def test_mujoco_logs_identified_into_an_mjcf_that_mujoco_runs(tmp_path: Path) -> None:
     """MuJoCo's torques → dynid (from a wrong model) → written MJCF → MuJoCo predicts held-out."""
     from dynid.workflow.identify import identify_robot

@@ -57,6 +57,7 @@ def rows(cli_run):
     return {(r["log"], r["method"]): r for r in data["rows"]}
 
 
+@pytest.mark.slow
 def test_cli_succeeds_and_prints_the_paper_side_by_side(cli_run):
     code, text, err, _, _ = cli_run
     assert code == 0, err
@@ -291,6 +292,7 @@ def test_error_figure_adds_the_papers_noisy_estimates_for_steps(short_log):
     assert heights[4, 4] == pytest.approx(97.952, abs=1e-3)  # l1: 0.00819 instead of 0.4
 
 
+@pytest.mark.slow
 def test_written_figures_show_the_waveforms(short_log, tmp_path):
     from dynid.model.robot import load_robot
     from dynid.paper.plots import write_paper_figures
@@ -312,6 +314,7 @@ def test_written_figures_show_the_waveforms(short_log, tmp_path):
         np.testing.assert_array_equal(line.get_ydata(), short_log.q[:, j])
 
 
+@pytest.mark.slow
 def test_frozen_baseline_settings_are_near_the_best_of_their_sweep():
     """SAVGOL / BUTTERWORTH_HZ come from tune_baselines: on a (quick) calibration log they stay
     within 2× of the best setting of the sweep."""
@@ -334,6 +337,7 @@ def test_frozen_baseline_settings_are_near_the_best_of_their_sweep():
         assert sel[float(used)] <= 2 * min(sel.values())
 
 
+@pytest.mark.slow
 def test_worker_processes_give_the_serial_rows():
     kwargs = {
         "logs": ("exact",),

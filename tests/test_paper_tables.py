@@ -182,6 +182,7 @@ def test_tuning_sweep_names_the_best_setting_and_the_one_used():
     assert lines[7].strip() == "best 7 Hz; the table uses 7 Hz"
 
 
+@pytest.mark.slow
 def test_the_command_prints_the_report_of_its_result(monkeypatch, tmp_path):
     """``dynid paper`` streams exactly format_report of the result it computed; --json and
     --markdown hold PaperResult.to_json and markdown_table."""

@@ -156,6 +156,7 @@ def check_goal(result, out: Path, robot: Path, held: Log, label: str, offset=Non
     assert result.validation.relative_rms < 0.1 * result.validation.prior_relative_rms
 
 
+@pytest.mark.slow
 def test_ur5_payload_meets_the_issue_goal(plain, tmp_path):
     result = identify_payload(
         plain.robot, [plain.path("load")], LINK, validate=[plain.path("held")]
@@ -168,6 +169,7 @@ def test_ur5_payload_meets_the_issue_goal(plain, tmp_path):
     assert result.known.terms.width == 0  # a model without joint friction
 
 
+@pytest.mark.slow
 def test_joint_friction_is_kept_from_the_robots_identification(rough, tmp_path):
     robot = load_robot(rough.robot)
     # The robot identification found the friction (it is in the URDF's <dynamics>).
@@ -189,6 +191,7 @@ def test_joint_friction_is_kept_from_the_robots_identification(rough, tmp_path):
     np.testing.assert_array_equal(with_payload.friction, robot.model.friction)
 
 
+@pytest.mark.slow
 def test_robot_report_supplies_the_terms_a_urdf_cannot_hold(rough, tmp_path):
     """Torque offsets, identified from the robot's logs, live only in its JSON report."""
     logs = {}

@@ -111,6 +111,7 @@ def test_parameters_without_reference_or_errors_and_grid_shape():
         plot_parameters(["a", "b"], [1, 2], units=["kg"])
 
 
+@pytest.mark.slow
 def test_method_errors_from_the_papers_estimates():
     errors = {
         "filters": (FILTERS - THETA) / THETA,
@@ -135,6 +136,7 @@ def test_method_errors_from_the_papers_estimates():
         plot_method_errors({"filters": np.zeros(7)}, NAMES)
 
 
+@pytest.mark.slow
 def test_identification_plots_write_images(tmp_path):
     fits = _fits(np.random.default_rng(1))
     plot_torque_fit(fits, ["a", "b", "c"], path=tmp_path / "fit.png")

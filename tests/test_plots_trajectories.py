@@ -58,6 +58,7 @@ def test_every_quantity_gets_its_axes_and_unit(arm4):
     assert [ax.get_xlabel() for ax in fig.axes] == ["", "", "", "t [s]"]
 
 
+@pytest.mark.slow
 def test_limits_are_drawn_only_where_the_motion_comes_near_them(arm4):
     t = np.linspace(0, 2, 201)
     q = 0.3 * np.sin(np.outer(t, [1, 2, 3, 4]))
@@ -132,6 +133,7 @@ def test_png_svg_pdf_by_suffix_and_atomic_refusal(arm4, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["w.pdf", "w.png", "w.svg"]
 
 
+@pytest.mark.slow
 def test_plots_need_neither_pyplot_nor_a_display():
     root = Path(__file__).resolve().parents[1]
     code = (

@@ -122,6 +122,7 @@ def test_row_ranges_are_those_of_the_authors_scripts():
     assert np.all((gains > 8.0) & (gains < 11.0))
 
 
+@pytest.mark.slow
 @needs_data
 def test_converted_urdf_loads_with_the_dataset_inertias(converted):
     out, _ = converted
@@ -181,6 +182,7 @@ def _identify(out: Path, tmp_path: Path, *extra: str) -> tuple[int, Path]:
     return code, report
 
 
+@pytest.mark.slow
 @needs_data
 def test_identify_with_the_defaults_runs(converted, tmp_path):
     """The ~94 Hz controller log identifies with the defaults; the data quality is reported."""

@@ -125,6 +125,7 @@ def test_thinning_with_zero_tolerance_keeps_every_curved_frame():
 # --- exported page content ---------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_page_holds_one_clip_per_geometry_at_forward_kinematics_poses(arm4):
     log = sinusoid_log(arm4, duration=3.0, t0=5.0)
     before = meshcat_servers()
@@ -209,6 +210,7 @@ def _scaled_mesh_robot(tmp_path, relative=False):
     return load_robot(urdf)
 
 
+@pytest.mark.slow
 def test_mesh_scale_is_set_once_and_key_frames_stay_unscaled(tmp_path):
     robot = _scaled_mesh_robot(tmp_path)
     log = sinusoid_log(robot, duration=1.0)
@@ -244,6 +246,7 @@ def test_unloadable_mesh_is_a_model_error_naming_the_urdf(tmp_path):
     assert meshcat_servers() == before
 
 
+@pytest.mark.slow
 def test_ur5_meshes_come_from_package_uris():
     robot = load_robot("ur5")
     assert "package://example-robot-data/robots/ur_description/meshes" in (

@@ -121,6 +121,7 @@ def _assert_same_rotation(qa, qb, atol=1e-6):
 F32 = 1e-6
 
 
+@pytest.mark.slow
 def test_exported_arm4_page_plays_the_log_in_chromium(page, arm4, tmp_path):
     log = sinusoid_log(arm4, duration=4.0)
     _open(page, tmp_path, animate(arm4, log, thin=0.0))
@@ -153,6 +154,7 @@ def test_exported_arm4_page_plays_the_log_in_chromium(page, arm4, tmp_path):
     assert moved > 0.002  # the robot moved between the frames
 
 
+@pytest.mark.slow
 def test_seek_between_key_frames_interpolates_the_motion(page, arm4, tmp_path):
     log = sinusoid_log(arm4, duration=2.0)
     _open(page, tmp_path, animate(arm4, log, fps=30.0))
@@ -164,6 +166,7 @@ def test_seek_between_key_frames_interpolates_the_motion(page, arm4, tmp_path):
     assert np.linalg.norm(pos - ref) < 2e-3
 
 
+@pytest.mark.slow
 def test_ghost_robot_is_translucent_and_plays_the_compared_log(page, arm4, tmp_path):
     log = sinusoid_log(arm4, duration=2.0)
     other = sinusoid_log(arm4, duration=2.0, phase=1.5)
@@ -182,6 +185,7 @@ def test_ghost_robot_is_translucent_and_plays_the_compared_log(page, arm4, tmp_p
     np.testing.assert_allclose(robot, _mass_pose(arm4, log.q[row], "link3", 0.6)[0], atol=F32)
 
 
+@pytest.mark.slow
 def test_ur5_meshes_load_and_render(page, tmp_path):
     ur5 = load_robot("ur5")
     log = sinusoid_log(ur5, duration=1.0)
@@ -197,6 +201,7 @@ def test_ur5_meshes_load_and_render(page, tmp_path):
     assert grey > 200  # the light grey arm is drawn
 
 
+@pytest.mark.slow
 def test_live_view_streams_the_log_to_chromium_and_shuts_down(page, arm4):
     log = sinusoid_log(arm4, duration=3.0)
     ready, stop = threading.Event(), threading.Event()

@@ -223,6 +223,7 @@ def _server_ends(pid: int, timeout: float = 30.0) -> bool:
     return True
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("signum", "code", "how"),
     [(signal.SIGINT, 130, "Ctrl-C"), (signal.SIGTERM, 143, "SIGTERM")],
@@ -241,6 +242,7 @@ def test_view_live_plays_until_a_signal_and_shuts_the_server_down(live_view, sig
     assert not _server_alive(view.server)  # killed and reaped before the view exited
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("hold", "signum", "code", "how"),
     [
@@ -264,6 +266,7 @@ def test_view_live_signal_during_startup_leaves_no_server(live_view, hold, signu
     assert _server_ends(view.server, timeout=0.0 if hold == "urls" else 30.0)
 
 
+@pytest.mark.slow
 def test_view_live_killed_leaves_no_server(live_view):
     view = live_view()
     view.wait_for(READY)

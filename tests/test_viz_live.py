@@ -56,6 +56,7 @@ def _closed(url):
     return False
 
 
+@pytest.mark.slow
 def test_stop_event_ends_playback_and_kills_the_server(arm4):
     log = sinusoid_log(arm4, duration=2.0)
     stop, box = threading.Event(), {}
@@ -80,6 +81,7 @@ def test_stop_event_ends_playback_and_kills_the_server(arm4):
     assert _closed(box["url"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("speed", [2.0, 4.0])
 def test_one_pass_lasts_the_log_duration_divided_by_speed(arm4, speed):
     log = sinusoid_log(arm4, duration=2.0)
@@ -107,6 +109,7 @@ def _interrupt_at_call(server, n):
     server.request = counted
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_playback_and_kills_the_server(arm4, sigint, failsafe):
     log = sinusoid_log(arm4, duration=1.0)
     box = {}
@@ -130,6 +133,7 @@ def test_ctrl_c_stops_playback_and_kills_the_server(arm4, sigint, failsafe):
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
+@pytest.mark.slow
 def test_an_ignored_sigint_is_left_alone(arm4):
     log = sinusoid_log(arm4, duration=0.3)
     box = {}
@@ -173,6 +177,7 @@ def test_ctrl_c_during_startup_kills_the_server(arm4, sigint, monkeypatch, modul
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
+@pytest.mark.slow
 def test_ctrl_c_during_shutdown_does_not_break_it_off(arm4, sigint, monkeypatch, failsafe):
     log = sinusoid_log(arm4, duration=0.3)
     box = {}
