@@ -271,7 +271,7 @@ def main() -> int:
         robot = load_robot("ur5")
         perturbed = work / "perturbed.urdf"
         write_identified_urdf(
-            robot.urdf_path, perturbed, robot, perturb_bodies(robot.model, seed=PERTURB_SEED)
+            robot.model_path, perturbed, robot, perturb_bodies(robot.model, seed=PERTURB_SEED)
         )
         held = heldout_log(robot, cache)
         csvs = {}

@@ -65,7 +65,7 @@ def main():
         tmp = Path(tmp)
         npz = write_log(log, tmp / "ur5.npz")
         urdf = tmp / "perturbed.urdf"
-        write_identified_urdf(robot.urdf_path, urdf, robot, perturb_bodies(robot.model, seed=5))
+        write_identified_urdf(robot.model_path, urdf, robot, perturb_bodies(robot.model, seed=5))
         out = tmp / "identified.urdf"
         times, cpu, report = end_to_end(urdf, npz, out, args.repeats)
         limited = min(times)

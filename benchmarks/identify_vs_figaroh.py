@@ -373,12 +373,12 @@ def measured_only(log):
     return replace(log, dq=None, ddq=None, q_true=None, tau_true=None)
 
 
-def package_dir(urdf_path: Path) -> str:
+def package_dir(model_path: Path) -> str:
     """The directory holding ``example-robot-data`` (for the URDF's package:// meshes)."""
-    for parent in Path(urdf_path).resolve().parents:
+    for parent in Path(model_path).resolve().parents:
         if parent.name == "example-robot-data":
             return str(parent.parent)
-    return str(Path(urdf_path).resolve().parent)
+    return str(Path(model_path).resolve().parent)
 
 
 def figaroh_available(python: str) -> str | None:
@@ -460,7 +460,7 @@ def main() -> int:
         held_csv = write_log(held, tmp / "held.csv")
         perturbed = tmp / "perturbed.urdf"
         write_identified_urdf(
-            robot.urdf_path, perturbed, robot, perturb_bodies(robot.model, seed=PERTURB_SEED)
+            robot.model_path, perturbed, robot, perturb_bodies(robot.model, seed=PERTURB_SEED)
         )
         rate = 1.0 / train.dt
         edge = round(args.figaroh_edge * rate)
@@ -493,7 +493,7 @@ def main() -> int:
             spec = {
                 "train_csv": str(train_csv),
                 "urdf": str(perturbed),
-                "package_dirs": package_dir(robot.urdf_path),
+                "package_dirs": package_dir(robot.model_path),
                 "config": str(config),
                 "joints": list(robot.joint_names),
                 "edge_samples": edge,
@@ -585,7 +585,7 @@ def main() -> int:
             f"time; CPU {cpu_ratio:.2f} (dynid child / FIGAROH compute)"
         )
 
-        models = {"input URDF (perturbed)": perturbed, "truth (check)": robot.urdf_path}
+        models = {"input URDF (perturbed)": perturbed, "truth (check)": robot.model_path}
         models["dynid"] = tmp / f"dynid_{best_d}.urdf"
         if not result["export_error"]:
             models["FIGAROH"] = tmp / f"figaroh_{best_f}.urdf"

@@ -32,7 +32,7 @@ def main(out: Path) -> dict:
         assert code == 0
     robot = load_robot("ur5")
     wrong = out / "ur5_wrong.urdf"
-    write_identified_urdf(robot.urdf_path, wrong, robot, perturb_bodies(robot.model, seed=5))
+    write_identified_urdf(robot.model_path, wrong, robot, perturb_bodies(robot.model, seed=5))
     code = dynid(
         ["identify", "--urdf", str(wrong), str(out / "train.npz"),
          "--validate", str(out / "validate.npz"), "--out", str(out / "ur5_identified.urdf"),

@@ -1,4 +1,4 @@
-"""Baseline estimators and the DerivativeEstimator interface that every estimator shares."""
+"""Baseline estimators and the DerivativeFilter interface that every estimator shares."""
 
 import json
 
@@ -10,7 +10,7 @@ from dynid import RegressionFilter
 from dynid.exceptions import FilterConfigError, SignalError
 from dynid.filters import (
     ButterworthDifference,
-    DerivativeEstimator,
+    DerivativeFilter,
     FiniteDifference,
     SavitzkyGolay,
 )
@@ -32,7 +32,7 @@ IDS = [e.name for e in ESTIMATORS]
 
 @pytest.mark.parametrize("est", ESTIMATORS, ids=IDS)
 def test_interface_shapes_channels_and_axes(est):
-    assert isinstance(est, DerivativeEstimator)
+    assert isinstance(est, DerivativeFilter)
     rng = np.random.default_rng(1)
     q = np.cumsum(rng.standard_normal((700, 3)), axis=0) * 1e-3
     out = est.apply(q)

@@ -96,7 +96,7 @@ def ur5():
 
 @pytest.fixture(scope="module")
 def loaded_urdf(ur5, tmp_path_factory):
-    return with_payload(ur5.urdf_path, tmp_path_factory.mktemp("payload") / "ur5_payload.urdf")
+    return with_payload(ur5.model_path, tmp_path_factory.mktemp("payload") / "ur5_payload.urdf")
 
 
 @pytest.fixture(scope="module")

@@ -145,7 +145,7 @@ def test_bad_input_is_one_line_naming_the_constraint(capsys, tmp_path, argv, exp
 
 
 def test_robot_without_limits(capsys, tmp_path, arm4):
-    text = arm4.urdf_path.read_text()
+    text = arm4.model_path.read_text()
     nolimits = re.sub(r'<limit[^>]*/>', '<limit effort="0" velocity="0" lower="0" upper="0"/>',
                       text)  # fmt: skip
     urdf = tmp_path / "nolimits.urdf"
@@ -164,7 +164,7 @@ def test_output_must_be_csv_and_not_the_urdf(capsys, tmp_path, arm4):
     code = main(["excite", "--out", str(tmp_path / "traj.npz")])
     assert code == 2 and "use a .csv file" in capsys.readouterr().err
     urdf = tmp_path / "arm4.urdf"
-    urdf.write_text(arm4.urdf_path.read_text())
+    urdf.write_text(arm4.model_path.read_text())
     before = urdf.read_bytes()
     code = main(["excite", "--urdf", str(urdf), "--out", str(urdf)])
     assert code == 2 and "would overwrite the input" in capsys.readouterr().err

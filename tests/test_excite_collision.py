@@ -24,7 +24,7 @@ def ur5():
 def _mesh_model(robot, checker, floor=None, obstacles=()):
     """The URDF's meshes (not hulls), the checker's pairs by name, floor and boxes: pin's own."""
     geom = pin.buildGeomFromUrdf(
-        robot.model, str(robot.urdf_path), pin.COLLISION, package_dirs=list(robot.package_dirs)
+        robot.model, str(robot.model_path), pin.COLLISION, package_dirs=list(robot.package_dirs)
     )
     names = [o.name for o in geom.geometryObjects]
     if floor is not None:
@@ -134,7 +134,7 @@ def test_robot_without_collision_geometry_gets_a_note():
 
 
 def test_unreadable_collision_meshes_are_a_note(tmp_path, ur5):
-    text = ur5.urdf_path.read_text()
+    text = ur5.model_path.read_text()
     broken = tmp_path / "ur5_broken.urdf"
     broken.write_text(text.replace("collision/base.stl", "collision/missing.stl"))
     robot = load_robot(str(broken))

@@ -64,7 +64,7 @@ class Case:
         self.train, self.val = directory / "train.npz", directory / "val.npz"
         self.urdf = directory / "perturbed.urdf"
         bodies = perturbed_bodies(self.truth.model, seed=5)
-        write_identified_urdf(self.truth.urdf_path, self.urdf, self.truth, bodies)
+        write_identified_urdf(self.truth.model_path, self.urdf, self.truth, bodies)
         self.out = directory / "identified.urdf"
 
     def model_only(self, urdf) -> tuple[float, np.ndarray]:

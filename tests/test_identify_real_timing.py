@@ -60,7 +60,7 @@ def case(tmp_path_factory):
         logs[name] = simulate(truth, sp, 20.0, measurement=exact, seed=seed)
     tmp = tmp_path_factory.mktemp("real")
     urdf = tmp / "perturbed.urdf"
-    write_identified_urdf(truth.urdf_path, urdf, truth, perturb_bodies(truth.model, seed=5))
+    write_identified_urdf(truth.model_path, urdf, truth, perturb_bodies(truth.model, seed=5))
     return truth, logs, urdf, tmp
 
 

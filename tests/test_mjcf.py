@@ -64,7 +64,7 @@ def arm4_mjcf(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def ur5_mjcf(tmp_path_factory: pytest.TempPathFactory) -> Path:
     pytest.importorskip("example_robot_data")
-    urdf = dynid.load_robot("ur5").urdf_path
+    urdf = dynid.load_robot("ur5").model_path
     return _mjcf_from_urdf(urdf, tmp_path_factory.mktemp("ur5") / "ur5.xml")
 
 

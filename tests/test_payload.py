@@ -105,7 +105,7 @@ class Case:
         truth = ur5(False)
         self.perturbed = directory / "perturbed.urdf"
         write_identified_urdf(
-            truth.urdf_path, self.perturbed, truth, perturb_bodies(truth.model, seed=5)
+            truth.model_path, self.perturbed, truth, perturb_bodies(truth.model, seed=5)
         )
         self.robot = directory / "robot.urdf"
         identify_robot(
@@ -337,7 +337,7 @@ def test_written_urdf_is_the_input_plus_the_payload_as_pinocchio_merges_it(tmp_p
     robot = load_robot("ur5")
     out = tmp_path / "with.urdf"
     body = Body(MASS, COM, INERTIA + np.array([[0, 1e-4, 0], [1e-4, 0, 0], [0, 0, 0]]))
-    write_payload_urdf(robot.urdf_path, out, LINK, body)
+    write_payload_urdf(robot.model_path, out, LINK, body)
     before, after = robot.model, load_robot(out).model
     frame = before.frames[before.getFrameId(LINK)]
     expected = body_parameters(before)
@@ -345,12 +345,12 @@ def test_written_urdf_is_the_input_plus_the_payload_as_pinocchio_merges_it(tmp_p
     expected[frame.parentJoint - 1] += placed.toDynamicParameters()
     np.testing.assert_allclose(body_parameters(after), expected, rtol=1e-12, atol=1e-15)
     assert after.frames[after.getFrameId("payload")].parentJoint == frame.parentJoint
-    inserted_once(Path(robot.urdf_path).read_text(), out.read_text())
+    inserted_once(Path(robot.model_path).read_text(), out.read_text())
 
 
 def test_written_urdf_keeps_crlf_line_endings_and_refuses_what_is_no_rigid_body(tmp_path):
     urdf = tmp_path / "crlf.urdf"
-    urdf.write_bytes(Path(load_robot("ur5").urdf_path).read_text().replace("\n", "\r\n").encode())
+    urdf.write_bytes(Path(load_robot("ur5").model_path).read_text().replace("\n", "\r\n").encode())
     text = render_payload_urdf(urdf, LINK, Body(MASS, COM, INERTIA))
     assert text.count("\n") == text.count("\r\n")
     with pytest.raises(InputError, match="triangle"):

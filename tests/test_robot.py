@@ -18,7 +18,7 @@ def test_bundled_arm4_loads_with_four_revolute_joints():
 def test_example_robot_data_name_loads_ur5():
     robot = load_robot("ur5")
     assert robot.nq == 6
-    assert robot.urdf_path is not None and robot.urdf_path.is_file()
+    assert robot.model_path is not None and robot.model_path.is_file()
 
 
 def test_locked_fingers_are_removed_from_panda():
@@ -44,7 +44,7 @@ def test_missing_and_malformed_files(tmp_path):
 def test_free_flyer_model_is_refused():
     from dynid.model.robot import robot_from_model
 
-    model = pin.buildModelFromUrdf(str(load_robot("arm4").urdf_path), pin.JointModelFreeFlyer())
+    model = pin.buildModelFromUrdf(str(load_robot("arm4").model_path), pin.JointModelFreeFlyer())
     with pytest.raises(ModelError, match="floating base"):
         robot_from_model(model)
 

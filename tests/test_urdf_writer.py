@@ -141,9 +141,9 @@ def test_written_urdf_reads_back_with_exactly_the_identified_bodies(tmp_path, na
     # that after subtracting fixed or locked links ("keep") what remains is physical too.
     bodies = random_bodies(robot, seed=len(name) + len(lock)) + body_parameters(robot.model)
     friction = np.c_[np.linspace(0.1, 0.9, robot.nq), np.linspace(0.05, 2.0, robot.nq)]
-    before = sha(robot.urdf_path)
+    before = sha(robot.model_path)
     out = write_identified_urdf(
-        robot.urdf_path,
+        robot.model_path,
         tmp_path / "identified.urdf",
         robot,
         bodies,
@@ -155,8 +155,8 @@ def test_written_urdf_reads_back_with_exactly_the_identified_bodies(tmp_path, na
     np.testing.assert_allclose(body_parameters(back.model), bodies, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(back.model.damping, friction[:, 0], rtol=1e-12)
     np.testing.assert_allclose(back.model.friction, friction[:, 1], rtol=1e-12)
-    assert sha(robot.urdf_path) == before
-    original = robot.urdf_path.read_text()
+    assert sha(robot.model_path) == before
+    original = robot.model_path.read_text()
     written = out.read_text()
     assert strip_edits(written) == strip_edits(original)
     assert written.count("package://") == original.count("package://")
@@ -203,19 +203,19 @@ def test_writing_a_urdfs_own_parameters_gives_back_the_same_bytes(tmp_path, name
     out = write_identified_urdf(
         None, tmp_path / "same.urdf", robot, body_parameters(robot.model), fixed_links="keep"
     )
-    assert out.read_bytes() == robot.urdf_path.read_bytes()
+    assert out.read_bytes() == robot.model_path.read_bytes()
 
 
 def test_merge_and_keep_on_the_panda_hand(tmp_path):
     robot = load_robot("panda", lock=FINGERS)
     bodies = body_parameters(robot.model)
-    merged = render_identified_urdf(robot.urdf_path, robot, bodies)
-    kept = render_identified_urdf(robot.urdf_path, robot, bodies, fixed_links="keep")
+    merged = render_identified_urdf(robot.model_path, robot, bodies)
+    kept = render_identified_urdf(robot.model_path, robot, bodies, fixed_links="keep")
     hand = re.search(r'<link name="panda_hand">.*?</link>', merged, re.S).group(0)
     assert "<!-- dynid: inertial merged into panda_link7 -->" in hand
     # Zero-mass fixed links (link8, hand_tcp) and the locked fingers keep their inertials.
-    assert merged.count("<inertial>") == robot.urdf_path.read_text().count("<inertial>") - 1
-    assert kept == robot.urdf_path.read_text()
+    assert merged.count("<inertial>") == robot.model_path.read_text().count("<inertial>") - 1
+    assert kept == robot.model_path.read_text()
     # A body lighter than the hand fixed to it cannot be written in "keep" mode, only merged.
     light = bodies.copy()
     light[6] = pin.Inertia(0.5, np.array([0, 0, 0.05]), np.eye(3) * 1e-3).toDynamicParameters()
@@ -223,7 +223,7 @@ def test_merge_and_keep_on_the_panda_hand(tmp_path):
         ModelError,
         match=r"panda_link7 .* after subtracting the links fixed to it \(fixed_links='merge'",
     ):
-        render_identified_urdf(robot.urdf_path, robot, light, fixed_links="keep")
+        render_identified_urdf(robot.model_path, robot, light, fixed_links="keep")
     out = tmp_path / "light.urdf"
     write_identified_urdf(None, out, robot, light)
     np.testing.assert_allclose(
@@ -293,32 +293,32 @@ def test_friction_inputs(tmp_path):
     robot = load_robot("arm4")
     bodies = body_parameters(robot.model)
     text = render_identified_urdf(
-        robot.urdf_path, robot, bodies, friction=[[0.5, np.nan], [np.nan, np.nan], [1, 2], [0, 0]]
+        robot.model_path, robot, bodies, friction=[[0.5, np.nan], [np.nan, np.nan], [1, 2], [0, 0]]
     )
     assert text.count("<dynamics") == 3 and 'damping="0.5"/>' in text
     with pytest.raises(InputError, match="must be a non-negative"):
-        render_identified_urdf(robot.urdf_path, robot, bodies, friction={"joint1": (-1.0, None)})
+        render_identified_urdf(robot.model_path, robot, bodies, friction={"joint1": (-1.0, None)})
     with pytest.raises(InputError, match="unknown joints elbow"):
-        render_identified_urdf(robot.urdf_path, robot, bodies, friction={"elbow": (1.0, 1.0)})
+        render_identified_urdf(robot.model_path, robot, bodies, friction={"elbow": (1.0, 1.0)})
     with pytest.raises(InputError, match=r"shape \(4, 2\)"):
-        render_identified_urdf(robot.urdf_path, robot, bodies, friction=np.ones(4))
+        render_identified_urdf(robot.model_path, robot, bodies, friction=np.ones(4))
 
 
 def test_shapes_and_values_of_body_params():
     robot = load_robot("arm4")
     flat = body_parameters(robot.model).reshape(-1)
-    assert render_identified_urdf(robot.urdf_path, robot, flat) == robot.urdf_path.read_text()
+    assert render_identified_urdf(robot.model_path, robot, flat) == robot.model_path.read_text()
     with pytest.raises(InputError, match=r"shape \(4, 10\)"):
-        render_identified_urdf(robot.urdf_path, robot, np.zeros((3, 10)))
+        render_identified_urdf(robot.model_path, robot, np.zeros((3, 10)))
     bad = body_parameters(robot.model)
     bad[0, 3] = np.inf
     with pytest.raises(InputError, match=r"row 0 .* NaN or Inf"):
-        render_identified_urdf(robot.urdf_path, robot, bad)
+        render_identified_urdf(robot.model_path, robot, bad)
 
 
 def test_malformed_urdfs_are_model_errors_naming_the_file(tmp_path):
     robot = load_robot("ur5")
-    original = robot.urdf_path.read_bytes()
+    original = robot.model_path.read_bytes()
     bodies = body_parameters(robot.model)
     cases = {
         "truncated.urdf": (original[: len(original) // 2], "not a valid URDF"),
@@ -340,7 +340,7 @@ def test_malformed_urdfs_are_model_errors_naming_the_file(tmp_path):
 
 def test_a_robot_from_another_urdf_is_refused(tmp_path):
     with pytest.raises(ModelError, match="are not those of this URDF"):
-        render_identified_urdf(load_robot("arm4").urdf_path, load_robot("ur5"), np.zeros((6, 10)))
+        render_identified_urdf(load_robot("arm4").model_path, load_robot("ur5"), np.zeros((6, 10)))
 
 
 def test_output_never_overwrites_an_input(tmp_path, edge):
@@ -361,8 +361,8 @@ def test_output_never_overwrites_an_input(tmp_path, edge):
 
 def test_check_urdf_is_a_quiet_one_line_precheck(tmp_path, capfd):
     robot = load_robot("ur5")
-    check_urdf(robot.urdf_path)
-    data = robot.urdf_path.read_bytes()
+    check_urdf(robot.model_path)
+    data = robot.model_path.read_bytes()
     truncated = tmp_path / "truncated.urdf"
     truncated.write_bytes(data[: len(data) - 20])
     with pytest.raises(ModelError, match=r"truncated\.urdf: not a valid URDF \(line \d+: ") as info:

@@ -250,7 +250,7 @@ def test_unloadable_mesh_is_a_model_error_naming_the_urdf(tmp_path):
 def test_ur5_meshes_come_from_package_uris():
     robot = load_robot("ur5")
     assert "package://example-robot-data/robots/ur_description/meshes" in (
-        robot.urdf_path.read_text()
+        robot.model_path.read_text()
     )
     geoms = robot.visual_model.geometryObjects
     assert len(geoms) == 7

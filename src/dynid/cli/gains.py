@@ -219,8 +219,8 @@ def run(args: argparse.Namespace) -> int:
         if str(parent) and not parent.is_dir():
             raise InputError(f"{args.report}: directory {parent} does not exist; create it first")
     robot = load_robot(args.urdf, lock=lock_option(args.lock))
-    if robot.urdf_path is not None and args.report is not None:
-        check_not_input(args.report, [robot.urdf_path])
+    if robot.model_path is not None and args.report is not None:
+        check_not_input(args.report, [robot.model_path])
     gains = identify_drive_gains(
         robot,
         args.unloaded,

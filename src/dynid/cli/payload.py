@@ -93,12 +93,12 @@ def run(args: argparse.Namespace) -> int:
     if args.robot_report and not Path(args.robot_report).is_file():
         raise InputError(f"{args.robot_report}: no such robot report", file=args.robot_report)
     robot = load_robot(args.urdf, lock=lock_option(args.lock))
-    if robot.urdf_path is None or robot.source_format != "urdf":
+    if robot.model_path is None or robot.source_format != "urdf":
         raise InputError(
             f"{args.urdf}: --out writes a URDF with the payload: give the robot as a URDF file "
             "(an MJCF model cannot be copied into one)"
         )
-    protected = [*inputs, str(robot.urdf_path)]
+    protected = [*inputs, str(robot.model_path)]
     targets = [Path(args.out), *([Path(args.report)] if args.report else [])]
     for target in targets:
         check_not_input(target, protected)
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
             )
     if args.report:
         check_not_input(args.report, [args.out])
-    check_payload_link(robot.urdf_path, args.link, args.name)
+    check_payload_link(robot.model_path, args.link, args.name)
     result = identify_payload(
         robot,
         args.logs,
@@ -121,7 +121,9 @@ def run(args: argparse.Namespace) -> int:
         topic=args.topic,
         max_gap=args.max_gap,
     )
-    write_payload_urdf(robot.urdf_path, args.out, args.link, result, name=args.name, protect=inputs)
+    write_payload_urdf(
+        robot.model_path, args.out, args.link, result, name=args.name, protect=inputs
+    )
     if args.report:
         result.write_json(args.report)
     print("\n".join(result.lines()))

@@ -85,8 +85,8 @@ def run(args: argparse.Namespace) -> int:
         from dynid.viz import write_html
 
         inputs = [args.log] + ([args.compare] if args.compare else [])
-        if robot.urdf_path is not None:
-            inputs.append(str(robot.urdf_path))
+        if robot.model_path is not None:
+            inputs.append(str(robot.model_path))
         check_not_input(args.html, inputs)
         out = write_html(
             robot,

@@ -188,7 +188,7 @@ class _GeometryMissing(Exception):
 
 def _collision_model(robot: Robot) -> pinocchio.GeometryModel | None:
     """The robot's collision geometry (locked joints removed), or None when it has none."""
-    if robot.urdf_path is None:
+    if robot.model_path is None:
         return None
     if robot.source_format == "mjcf":
         geom = robot.geometry("collision")
@@ -197,7 +197,7 @@ def _collision_model(robot: Robot) -> pinocchio.GeometryModel | None:
             geom = robot.geometry("collision")
         except (RuntimeError, ValueError) as err:
             raise _GeometryMissing(
-                f"the collision geometry of {robot.urdf_path} cannot be loaded ({err})"
+                f"the collision geometry of {robot.model_path} cannot be loaded ({err})"
             ) from err
     return geom if geom.ngeoms else None
 

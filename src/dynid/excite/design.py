@@ -63,7 +63,7 @@ from dynid.identification.regressor import joint_torque_regressor
 
 if TYPE_CHECKING:
     from dynid.dynamics.terms import JointTerms
-    from dynid.filters.base import DerivativeEstimator
+    from dynid.filters.base import DerivativeFilter
     from dynid.identification.base import BaseParameters
     from dynid.model.robot import Robot
 
@@ -78,7 +78,7 @@ def design_excitation(
     base_frequency: float | None = None,
     harmonics: int = DEFAULT_HARMONICS,
     bandwidth: float | None = None,
-    filter: DerivativeEstimator | str = DEFAULT_FILTER,
+    filter: DerivativeFilter | str = DEFAULT_FILTER,
     dt: float = 1e-3,
     passband_tolerance: float = PASSBAND_TOLERANCE,
     criterion: str = CRITERIA[0],

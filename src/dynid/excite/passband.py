@@ -16,12 +16,12 @@ from dynid.exceptions import InputError
 from dynid.excite.defaults import PASSBAND_TOLERANCE
 
 if TYPE_CHECKING:
-    from dynid.filters.base import DerivativeEstimator
+    from dynid.filters.base import DerivativeFilter
 
 __all__ = ["passband_edge"]
 
 
-def _response(estimator: DerivativeEstimator) -> Callable[[np.ndarray], np.ndarray]:
+def _response(estimator: DerivativeFilter) -> Callable[[np.ndarray], np.ndarray]:
     """ω ↦ G_i(ω), i = 0..order, of a linear estimator: its own formula, or its impulse response."""
     formula = getattr(estimator, "frequency_response", None)
     if formula is not None:
@@ -37,7 +37,7 @@ def _response(estimator: DerivativeEstimator) -> Callable[[np.ndarray], np.ndarr
 
 
 def passband_edge(
-    estimator: DerivativeEstimator, tolerance: float = PASSBAND_TOLERANCE, *, orders: int = 2
+    estimator: DerivativeFilter, tolerance: float = PASSBAND_TOLERANCE, *, orders: int = 2
 ) -> float:
     r"""Edge of the accurate passband of a derivative estimator [rad/s].
 
@@ -50,7 +50,7 @@ def passband_edge(
     error at the returned edge is within rounding of the tolerance).
 
     Args:
-        estimator: a :class:`~dynid.filters.base.DerivativeEstimator` of order ≥ ``orders``.
+        estimator: a :class:`~dynid.filters.base.DerivativeFilter` of order ≥ ``orders``.
         tolerance: largest relative error (default 1 %).
         orders: highest derivative checked (2: q̈, the one identification needs).
 

@@ -1,6 +1,6 @@
 """Derivative estimators: the paper's regressive differential filters and baselines.
 
-All of them implement :class:`~dynid.filters.base.DerivativeEstimator`: ``apply(x, axis=0)``
+All of them implement :class:`~dynid.filters.base.DerivativeFilter`: ``apply(x, axis=0)``
 returns the derivatives 0..order of every channel in one array of shape ``(order + 1, *x.shape)``.
 
 The names below are imported on first use (PEP 562), so that ``dynid.filters.spec`` (read by
@@ -13,7 +13,7 @@ import importlib
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from dynid.filters.base import DerivativeEstimator
+    from dynid.filters.base import DerivativeFilter
     from dynid.filters.baselines import ButterworthDifference, FiniteDifference, SavitzkyGolay
     from dynid.filters.regression import RegressionFilter
     from dynid.filters.spec import FILTER_SPEC_HELP, parse_filter
@@ -24,7 +24,7 @@ _EXPORTS = {
     "FILTER_SPEC_HELP": "dynid.filters.spec",
     "WINDOWS": "dynid.filters.windows",
     "ButterworthDifference": "dynid.filters.baselines",
-    "DerivativeEstimator": "dynid.filters.base",
+    "DerivativeFilter": "dynid.filters.base",
     "FiniteDifference": "dynid.filters.baselines",
     "RegressionFilter": "dynid.filters.regression",
     "SavitzkyGolay": "dynid.filters.baselines",
@@ -36,7 +36,7 @@ __all__ = [
     "FILTER_SPEC_HELP",
     "WINDOWS",
     "ButterworthDifference",
-    "DerivativeEstimator",
+    "DerivativeFilter",
     "FiniteDifference",
     "RegressionFilter",
     "SavitzkyGolay",

@@ -20,9 +20,9 @@ from dynid.exceptions import FilterConfigError, SignalError
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-__all__ = ["DerivativeEstimator", "check_dt", "check_order"]
+__all__ = ["DerivativeFilter", "check_dt", "check_order"]
 
-_E = TypeVar("_E", bound="DerivativeEstimator")
+_E = TypeVar("_E", bound="DerivativeFilter")
 
 
 def check_order(order: int, *, name: str = "order", minimum: int = 0) -> int:
@@ -45,7 +45,7 @@ def check_dt(dt: float) -> float:
     return value
 
 
-class DerivativeEstimator(abc.ABC):
+class DerivativeFilter(abc.ABC):
     """Estimates the derivatives 0..order of uniformly sampled signals.
 
     Subclasses set :attr:`order`, :attr:`dt` and :attr:`edge_samples` and implement

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from dynid.exceptions import FilterConfigError
-from dynid.filters.base import DerivativeEstimator, check_dt, check_order
+from dynid.filters.base import DerivativeFilter, check_dt, check_order
 from dynid.filters.regression import _fit_kernel, _legendre_derivative_matrices
 
 __all__ = ["ButterworthDifference", "FiniteDifference", "SavitzkyGolay"]
@@ -26,7 +26,7 @@ def _reach(i: int) -> int:
     return (i + 1) // 2
 
 
-class FiniteDifference(DerivativeEstimator):
+class FiniteDifference(DerivativeFilter):
     r"""Central finite differences (the paper's "difference quotient"), one-sided at the edges.
 
     The i-th derivative uses the shortest centred stencil of :math:`2p + 1` points,
@@ -92,7 +92,7 @@ class FiniteDifference(DerivativeEstimator):
             out[i, :, n - p :] = rows[:, n - 2 * p - 1 :] @ st[p + 1 :].T
 
 
-class SavitzkyGolay(DerivativeEstimator):
+class SavitzkyGolay(DerivativeFilter):
     """``scipy.signal.savgol_filter(x, 2M + 1, n, deriv=i, delta=dt, mode="interp")``, i = 0..n.
 
     The rectangular-window regressive filter with ``edges="interp"``, computed by scipy (one
@@ -144,7 +144,7 @@ class SavitzkyGolay(DerivativeEstimator):
             )
 
 
-class ButterworthDifference(DerivativeEstimator):
+class ButterworthDifference(DerivativeFilter):
     """Zero-phase Butterworth low-pass, then central differences (BIRDy, FloBaRoID, FIGAROH).
 
     ``scipy.signal.sosfiltfilt`` (odd extension at the ends, ``padlen = 3·(2·sections + 1)``)

@@ -35,7 +35,7 @@ import scipy.fft as sfft
 from numpy.polynomial import legendre as npleg
 
 from dynid.exceptions import FilterConfigError, SignalError
-from dynid.filters.base import DerivativeEstimator, check_dt, check_order
+from dynid.filters.base import DerivativeFilter, check_dt, check_order
 from dynid.filters.windows import WindowSpec, window_name, window_weights
 
 if TYPE_CHECKING:
@@ -145,7 +145,7 @@ def _fit_kernel(
     return _fit_kernels(offsets[None, :], np.asarray(weights)[None, :], order, dt, dmats)[0]
 
 
-class RegressionFilter(DerivativeEstimator):
+class RegressionFilter(DerivativeFilter):
     r"""Regressive differential filter: derivatives 0..n from local weighted polynomial fits.
 
     Implements eq. (5)–(10) and (18)–(21) of Cedro & Janecki. ``apply`` returns the signal and its

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 from dynid.exceptions import FilterConfigError
 
 if TYPE_CHECKING:
-    from dynid.filters.base import DerivativeEstimator
+    from dynid.filters.base import DerivativeFilter
 
 __all__ = ["AUTO", "FILTER_SPEC_HELP", "is_auto", "parse_filter"]
 
@@ -41,7 +41,7 @@ def _ints(spec: str, parts: list[str], count: int) -> list[int]:
         ) from None
 
 
-def parse_filter(spec: str, *, dt: float = 1.0) -> DerivativeEstimator:
+def parse_filter(spec: str, *, dt: float = 1.0) -> DerivativeFilter:
     """Build the derivative estimator described by ``spec`` at sampling period ``dt`` [s].
 
     Raises:

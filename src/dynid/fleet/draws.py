@@ -25,7 +25,7 @@ from dynid.filters.spec import FILTER_SPEC_HELP, is_auto, parse_filter
 from dynid.fleet.item import one_line
 
 if TYPE_CHECKING:
-    from dynid.filters.base import DerivativeEstimator
+    from dynid.filters.base import DerivativeFilter
 
 __all__ = [
     "EXACT",
@@ -220,7 +220,7 @@ def summarise(rows: Sequence[DrawRow], method: str, parts: int) -> MethodSummary
     )
 
 
-def method_estimator(method: str, excitation: str, dt: float) -> DerivativeEstimator | str | None:
+def method_estimator(method: str, excitation: str, dt: float) -> DerivativeFilter | str | None:
     """The derivative estimator of ``method``: an estimator, ``"auto"``, or ``None`` (exact).
 
     Args:

@@ -25,7 +25,7 @@ from dynid.fleet.draws import Attempt, DrawRow, method_estimator, method_rows
 from dynid.fleet.item import one_line
 
 if TYPE_CHECKING:
-    from dynid.filters.base import DerivativeEstimator
+    from dynid.filters.base import DerivativeFilter
     from dynid.logs import Log
     from dynid.paper.run import PaperRow
 
@@ -158,7 +158,7 @@ class PaperCase:
         )
 
         def identify(method: str) -> PaperRow:
-            how: str | DerivativeEstimator
+            how: str | DerivativeFilter
             if is_auto(method):
                 how = "regressive-harris"  # the paper's name of the automatic choice
             elif method in METHODS:

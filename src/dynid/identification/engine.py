@@ -17,7 +17,7 @@ import numpy as np
 from dynid._util.threads import serial_blas
 from dynid.dynamics.terms import JointTerms
 from dynid.exceptions import InputError
-from dynid.filters.base import DerivativeEstimator
+from dynid.filters.base import DerivativeFilter
 from dynid.filters.regression import RegressionFilter
 from dynid.filters.spec import is_auto, parse_filter
 from dynid.identification.autofilter import PILOT_SECONDS, choose_filter, smallest_half_width
@@ -48,7 +48,7 @@ def _as_logs(robot: Robot, logs: Log | Sequence[Log]) -> list[Log]:
     return [log.select(robot.joint_names) for log in items]
 
 
-def resolve_filter(estimator: str | DerivativeEstimator, dt: float) -> DerivativeEstimator | None:
+def resolve_filter(estimator: str | DerivativeFilter, dt: float) -> DerivativeFilter | None:
     """The derivative filter ``estimator`` names at period ``dt`` [s]; ``None`` for ``"auto"``.
 
     Spec strings follow :func:`dynid.filters.spec.parse_filter` (case and surrounding blanks do
@@ -60,7 +60,7 @@ def resolve_filter(estimator: str | DerivativeEstimator, dt: float) -> Derivativ
     """
     if isinstance(estimator, str):
         return None if is_auto(estimator) else parse_filter(estimator, dt=dt)
-    if isinstance(estimator, DerivativeEstimator):
+    if isinstance(estimator, DerivativeFilter):
         return estimator
     raise InputError(
         f"estimator must be a filter spec, 'auto' or a derivative estimator, not "
@@ -74,7 +74,7 @@ def identify(
     logs: Log | Sequence[Log],
     *,
     parametrization: Parametrization | None = None,
-    estimator: str | DerivativeEstimator = "auto",
+    estimator: str | DerivativeFilter = "auto",
     method: str | None = None,
     stride: int | None = None,
     max_samples: int | None = MAX_SAMPLES,
@@ -140,7 +140,7 @@ def identify(
     pi0 = np.asarray(param.from_model(robot.model) if prior is None else prior, dtype=float)
     structure = LinearStructure.of(robot.model, param) if param.linear else None
     selection: FilterSelection | None = None
-    est: DerivativeEstimator | None = None
+    est: DerivativeFilter | None = None
     if not truth:
         est = resolve_filter(estimator, segments[0].dt)
         if est is None:

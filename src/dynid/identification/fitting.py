@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dynid.exceptions import IdentifiabilityWarning, InputError
-from dynid.filters.base import DerivativeEstimator
+from dynid.filters.base import DerivativeFilter
 from dynid.identification.base import BaseParameters
 from dynid.identification.consistent import START_FLOOR, ConsistentFit, fit_consistent_reduced
 from dynid.identification.correlation import inflation
@@ -78,7 +78,7 @@ def fit(
     robot: Robot,
     logs: Sequence[Log],
     param: Parametrization,
-    estimator: DerivativeEstimator | None,
+    estimator: DerivativeFilter | None,
     *,
     method: str | None = None,
     stride: int | None = None,

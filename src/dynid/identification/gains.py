@@ -64,7 +64,7 @@ from dynid._util.threads import serial_blas
 from dynid.dynamics.term_names import DRIVE_GAIN_TERMS
 from dynid.dynamics.terms import JointTerms
 from dynid.exceptions import IdentificationError, InputError, LogFormatError, ModelError
-from dynid.filters.base import DerivativeEstimator
+from dynid.filters.base import DerivativeFilter
 from dynid.filters.regression import RegressionFilter
 from dynid.identification.autofilter import PILOT_SECONDS, smallest_half_width
 from dynid.identification.base import base_parameters, structural_regressor
@@ -434,7 +434,7 @@ def _prepare(
     return prepare_logs(signal_logs, robot, **options), signal  # type: ignore[arg-type]
 
 
-def _filter(spec: str | DerivativeEstimator, dt: float) -> DerivativeEstimator:
+def _filter(spec: str | DerivativeFilter, dt: float) -> DerivativeFilter:
     est = resolve_filter(spec, dt)
     if est is None:  # "auto": the engine's pilot filter (Harris, n = 4, ~80 ms half-width)
         est = RegressionFilter(max(round(PILOT_SECONDS / dt), smallest_half_width(4)), 4, dt=dt)
@@ -450,7 +450,7 @@ class _Group:
     notes: list[str]
 
 
-def _group(prepared: PreparedLogs, est: DerivativeEstimator, cap: int, terms: JointTerms) -> _Group:
+def _group(prepared: PreparedLogs, est: DerivativeFilter, cap: int, terms: JointTerms) -> _Group:
     """Filter, trim and decimate the segments (at most ``cap`` samples kept).
 
     The joint terms are evaluated at full rate from the filter's velocity and acceleration and
@@ -515,7 +515,7 @@ def identify_drive_gains(
     payload_link: str,
     payload_com: Sequence[float] | None = None,
     terms: JointTerms | Sequence[str] | None = None,
-    filter: str | DerivativeEstimator = "auto",
+    filter: str | DerivativeFilter = "auto",
     solve: Solve = "joint",
     joint_map: Mapping[str, str] | None = None,
     max_gap: float | None = None,

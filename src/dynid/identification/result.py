@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from dynid.filters.base import DerivativeEstimator
+    from dynid.filters.base import DerivativeFilter
     from dynid.identification.base import BaseParameters
     from dynid.identification.term_selection import TermSelection
     from dynid.model.parametrization import Parametrization
@@ -107,7 +107,7 @@ class IdentificationResult:
     filter_selection: FilterSelection | None = None
     prior: np.ndarray | None = None
     parametrization: Parametrization | None = None
-    filter: DerivativeEstimator | None = None
+    filter: DerivativeFilter | None = None
     stride: int = 1
     base: BaseParameters | None = None
     weights: np.ndarray | None = None

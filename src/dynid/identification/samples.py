@@ -18,7 +18,7 @@ from dynid.filters.regression import RegressionFilter
 from dynid.logs.base import Log
 
 if TYPE_CHECKING:
-    from dynid.filters.base import DerivativeEstimator
+    from dynid.filters.base import DerivativeFilter
 
 __all__ = ["Samples", "auto_stride", "filter_logs", "support", "usable_segments"]
 
@@ -53,7 +53,7 @@ class Samples:
         return Samples(*(getattr(self, f)[mask] for f in ("q", "dq", "ddq", "tau", "segment", "t")))
 
 
-def auto_stride(estimator: DerivativeEstimator) -> int:
+def auto_stride(estimator: DerivativeFilter) -> int:
     """Default decimation after filtering: about 8 samples per filter half-width.
 
     The filtered signals are band-limited to the filter's passband and their noise is correlated
@@ -63,7 +63,7 @@ def auto_stride(estimator: DerivativeEstimator) -> int:
     return max(1, int(getattr(estimator, "edge_samples", 0)) // 8)
 
 
-def support(estimator: DerivativeEstimator, dt: float, *, trim_edges: bool = True) -> int:
+def support(estimator: DerivativeFilter, dt: float, *, trim_edges: bool = True) -> int:
     """Fewest samples a segment needs to give at least one sample through ``estimator``."""
     est = estimator.with_dt(dt)
     edge = int(est.edge_samples) if trim_edges else 0
@@ -71,7 +71,7 @@ def support(estimator: DerivativeEstimator, dt: float, *, trim_edges: bool = Tru
 
 
 def usable_segments(
-    logs: Sequence[Log], estimator: DerivativeEstimator | None, *, trim_edges: bool = True
+    logs: Sequence[Log], estimator: DerivativeFilter | None, *, trim_edges: bool = True
 ) -> tuple[list[Log], list[str]]:
     """The logs long enough for ``estimator`` and a note on those dropped (none if all fit).
 
@@ -107,7 +107,7 @@ def usable_segments(
     return kept, notes
 
 
-def _fir(est: DerivativeEstimator) -> RegressionFilter | None:
+def _fir(est: DerivativeFilter) -> RegressionFilter | None:
     """``est`` if it is a finite-support filter with interior taps (chunked evaluation)."""
     return est if isinstance(est, RegressionFilter) else None
 
@@ -154,7 +154,7 @@ def _filter_chunked(est: RegressionFilter, x: np.ndarray, keep: slice, outputs: 
 
 def filter_logs(
     logs: Sequence[Log],
-    estimator: DerivativeEstimator | None,
+    estimator: DerivativeFilter | None,
     *,
     stride: int | None = None,
     trim_edges: bool = True,

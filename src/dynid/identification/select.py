@@ -41,7 +41,7 @@ from dynid.identification.term_selection import FOLDS, MIN_GAIN, TermSelection
 from dynid.model.parametrization import StandardInertial
 
 if TYPE_CHECKING:
-    from dynid.filters.base import DerivativeEstimator
+    from dynid.filters.base import DerivativeFilter
     from dynid.logs.base import Log
     from dynid.model.robot import Robot
 
@@ -92,7 +92,7 @@ class _CrossValidation:
 def select_joint_terms(
     robot: Robot,
     logs: Sequence[Log],
-    estimator: DerivativeEstimator,
+    estimator: DerivativeFilter,
     *,
     candidates: Sequence[str] = CANDIDATES,
     folds: int = FOLDS,

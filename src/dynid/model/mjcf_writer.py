@@ -404,7 +404,7 @@ def render_identified_mjcf(
     """The text of the identified MJCF (see :func:`write_identified_mjcf`); nothing is written.
 
     Args:
-        mjcf_in: the MJCF file the robot was loaded from (default: ``robot.urdf_path``).
+        mjcf_in: the MJCF file the robot was loaded from (default: ``robot.model_path``).
         robot: the :class:`dynid.Robot` identified.
         body_params: identified standard parameters (nbodies, 10), as for
             :func:`write_identified_mjcf`.
@@ -430,9 +430,9 @@ def render_identified_mjcf(
 
 def _input_path(mjcf_in: str | os.PathLike[str] | None, robot: Robot) -> Path:
     if mjcf_in is None:
-        if robot.urdf_path is None:
+        if robot.model_path is None:
             raise InputError("the robot has no model file; pass mjcf_in")
-        return Path(robot.urdf_path)
+        return Path(robot.model_path)
     return Path(mjcf_in)
 
 
@@ -722,7 +722,7 @@ def write_identified_mjcf(
     r"""Write a copy of ``mjcf_in`` whose bodies and joints carry the identified parameters.
 
     Args:
-        mjcf_in: the MJCF file the robot was loaded from (default: ``robot.urdf_path``). Only
+        mjcf_in: the MJCF file the robot was loaded from (default: ``robot.model_path``). Only
             read, as are the files it includes.
         out: the identified MJCF to write (atomically: a temporary file, then a rename).
         robot: the :class:`dynid.Robot` identified (its joints and ``locked`` joints).

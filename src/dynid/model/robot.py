@@ -53,25 +53,19 @@ class Robot:
     Attributes:
         model: the Pinocchio model (mutable: parametrizations write into it in place).
         joint_names: names of the actuated joints, in Pinocchio's order (= q and τ columns).
-        urdf_path: the model file the robot came from, if any: a URDF, or an MJCF file when
-            :attr:`source_format` is ``"mjcf"`` (the name predates MJCF support; see
-            :attr:`model_path`).
+        model_path: the model file the robot came from, if any (URDF or MJCF, see
+            :attr:`source_format`).
         package_dirs: directories in which ``package://`` URIs of the URDF are resolved.
         locked: joints removed from the model, locked at the given positions [rad] / [m].
-        source_format: format of :attr:`urdf_path`: ``"urdf"`` or ``"mjcf"``.
+        source_format: format of :attr:`model_path`: ``"urdf"`` or ``"mjcf"``.
     """
 
     model: pinocchio.Model
     joint_names: tuple[str, ...]
-    urdf_path: Path | None = None
+    model_path: Path | None = None
     package_dirs: tuple[str, ...] = ()
     locked: dict[str, float] = field(default_factory=dict)
     source_format: ModelFormat = "urdf"
-
-    @property
-    def model_path(self) -> Path | None:
-        """The model file the robot came from (URDF or MJCF, see :attr:`source_format`)."""
-        return self.urdf_path
 
     @property
     def nq(self) -> int:
@@ -123,19 +117,19 @@ class Robot:
         """
         import pinocchio as pin
 
-        if self.urdf_path is None:
+        if self.model_path is None:
             raise ModelError(f"robot has no URDF file, so no {kind} geometry")
         gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
         if self.source_format == "mjcf":
             from dynid.model.mjcf_reader import build_mjcf_geometry, build_mjcf_model, read_mjcf
 
-            doc = read_mjcf(self.urdf_path)
+            doc = read_mjcf(self.model_path)
             full = build_mjcf_model(doc)
             geom = build_mjcf_geometry(doc, full, gtype)
         else:
-            full = pin.buildModelFromUrdf(str(self.urdf_path))
+            full = pin.buildModelFromUrdf(str(self.model_path))
             geom = pin.buildGeomFromUrdf(
-                full, str(self.urdf_path), gtype, package_dirs=list(self.package_dirs)
+                full, str(self.model_path), gtype, package_dirs=list(self.package_dirs)
             )
         if self.locked:
             ids = [full.getJointId(n) for n in self.locked]
@@ -256,7 +250,7 @@ def load_robot(
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ModelError(f"{path}: not a valid URDF ({first})", file=str(path)) from err
     dirs = (*package_dirs, *_erd_package_dirs(path), str(path.parent.resolve()))
-    return robot_from_model(model, lock=lock, urdf_path=path, package_dirs=dirs)
+    return robot_from_model(model, lock=lock, model_path=path, package_dirs=dirs)
 
 
 def _load_mjcf(path: Path, lock: Mapping[str, float] | None) -> Robot:
@@ -266,7 +260,7 @@ def _load_mjcf(path: Path, lock: Mapping[str, float] | None) -> Robot:
     return robot_from_model(
         model,
         lock=lock,
-        urdf_path=path,
+        model_path=path,
         package_dirs=(str(path.parent.resolve()),),
         source_format="mjcf",
     )
@@ -296,7 +290,7 @@ def robot_from_model(
     model: pinocchio.Model,
     *,
     lock: Mapping[str, float] | None = None,
-    urdf_path: Path | None = None,
+    model_path: Path | None = None,
     package_dirs: tuple[str, ...] = (),
     source_format: ModelFormat = "urdf",
 ) -> Robot:
@@ -305,10 +299,10 @@ def robot_from_model(
     Args:
         model: a fixed-base model whose joints all have nq = nv = 1 (not modified).
         lock: joints to remove, locked at the given positions [rad] / [m].
-        urdf_path: the model file (URDF or MJCF) the model was built from, if any (named in
+        model_path: the model file (URDF or MJCF) the model was built from, if any (named in
             messages).
         package_dirs: directories in which ``package://`` URIs of the URDF are resolved.
-        source_format: the format of ``urdf_path``, ``"urdf"`` or ``"mjcf"``.
+        source_format: the format of ``model_path``, ``"urdf"`` or ``"mjcf"``.
 
     Raises:
         ModelError: a floating base or a joint with nq != 1 or nv != 1; unknown joints to lock.
@@ -316,7 +310,7 @@ def robot_from_model(
     import pinocchio as pin
 
     lock = dict(lock or {})
-    path = urdf_path
+    path = model_path
     where = f"{path}: " if path else ""
     names = [model.names[i] for i in range(1, model.njoints)]
     for i in range(1, model.njoints):
@@ -346,7 +340,7 @@ def robot_from_model(
     return Robot(
         model=model,
         joint_names=tuple(names),
-        urdf_path=path,
+        model_path=path,
         package_dirs=package_dirs,
         locked=dict(lock),
         source_format=source_format,

@@ -581,7 +581,7 @@ def write_identified_urdf(
     r"""Write a copy of ``urdf_in`` whose links carry the identified inertial parameters.
 
     Args:
-        urdf_in: the URDF the robot was loaded from (default: ``robot.urdf_path``). Only read.
+        urdf_in: the URDF the robot was loaded from (default: ``robot.model_path``). Only read.
         out: the identified URDF to write (atomically: a temporary file, then a rename).
         robot: the :class:`dynid.Robot` identified (its joints and ``locked`` joints).
         body_params: identified standard parameters, shape (nbodies, 10) or (10·nbodies,), body
@@ -608,7 +608,7 @@ def write_identified_urdf(
         InputError: ``out`` equal to an input; wrong shapes; NaN values.
     """
     if urdf_in is None:
-        urdf_in = robot.urdf_path
+        urdf_in = robot.model_path
         if urdf_in is None:
             raise InputError("the robot has no URDF file; pass urdf_in")
     check_not_input(out, [urdf_in, *protect])

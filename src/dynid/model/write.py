@@ -95,7 +95,7 @@ def write_identified_model(
     """Write a copy of ``model_in`` (URDF or MJCF) carrying the identified parameters.
 
     Args:
-        model_in: the model file the robot was loaded from (default: ``robot.urdf_path``).
+        model_in: the model file the robot was loaded from (default: ``robot.model_path``).
         out: the file to write (atomically), in the input's format whatever its suffix.
         robot: the :class:`dynid.Robot` identified.
         body_params: identified standard parameters (nbodies, 10) about the joint frames, rows in
@@ -119,9 +119,9 @@ def write_identified_model(
         InputError: ``out`` equal to an input; wrong shapes; bad values; no input file.
     """
     if model_in is None:
-        if robot.urdf_path is None:
+        if robot.model_path is None:
             raise InputError(f"{out}: the robot was not loaded from a model file; pass model_in")
-        model_in = robot.urdf_path
+        model_in = robot.model_path
     if model_format(model_in) == "mjcf":
         from dynid.model.mjcf_writer import write_identified_mjcf
 

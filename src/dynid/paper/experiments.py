@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from dynid.exceptions import FilterConfigError
-from dynid.filters.base import DerivativeEstimator
+from dynid.filters.base import DerivativeFilter
 from dynid.filters.baselines import ButterworthDifference, FiniteDifference
 from dynid.filters.regression import RegressionFilter
 from dynid.filters.windows import WindowSpec
@@ -99,7 +99,7 @@ class DifferentiationRow:
     """Errors of one estimator of the second derivative (fractions; see ``ERROR_DEFINITION``).
 
     Attributes:
-        estimator: the estimator's name (``DerivativeEstimator.name``).
+        estimator: the estimator's name (``DerivativeFilter.name``).
         window: window name for regressive filters, else None.
         half_width: M for regressive filters, else None.
         order: polynomial degree n for regressive filters, else None.
@@ -162,13 +162,13 @@ class DifferentiationExperiment:
         return min(rows, key=lambda r: r.rel_rms)
 
 
-def default_estimators(dt: float = 1e-3) -> list[DerivativeEstimator]:
+def default_estimators(dt: float = 1e-3) -> list[DerivativeFilter]:
     """The estimators of the experiment table.
 
     The difference quotient, regressive filters (Harris and rectangular windows, M = 25..150,
     n = 2, 3, 4) and the Butterworth baseline at 10 and 5 Hz, all for the period ``dt`` [s].
     """
-    out: list[DerivativeEstimator] = [FiniteDifference(2, dt)]
+    out: list[DerivativeFilter] = [FiniteDifference(2, dt)]
     for window in ("harris", "rectangular"):
         for order in (2, 3, 4):
             for half_width in (25, 50, 75, 100, 150):
@@ -182,7 +182,7 @@ def run_differentiation_experiment(
     dt: float = 1e-3,
     bits: int = 16,
     duration: float = 10.0,
-    estimators: Sequence[DerivativeEstimator] | None = None,
+    estimators: Sequence[DerivativeFilter] | None = None,
     margin: int | None = None,
 ) -> DifferentiationExperiment:
     """Second derivative of sin(ωt), quantized by a ``bits``-bit A/D over [-1, 1] (eq. (22)).

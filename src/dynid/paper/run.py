@@ -57,7 +57,7 @@ from dynid.paper.experiments import (
 )
 
 if TYPE_CHECKING:
-    from dynid.filters.base import DerivativeEstimator
+    from dynid.filters.base import DerivativeFilter
     from dynid.model.parametrization import PointMassChain
     from dynid.model.robot import JointValues, Robot
     from dynid.simulation.setpoints import Setpoint
@@ -374,7 +374,7 @@ def make_logs(
     return out
 
 
-def estimator_for(method: str, excitation: str, dt: float) -> DerivativeEstimator | str:
+def estimator_for(method: str, excitation: str, dt: float) -> DerivativeFilter | str:
     """The derivative estimator of paper method ``method`` at period ``dt`` [s].
 
     The baselines get the settings of ``excitation`` (tuned for the arm4 by
@@ -408,7 +408,7 @@ def _identify_row(
     log_name: str,
     excitation: str,
     method: str,
-    estimator: DerivativeEstimator | str | None,
+    estimator: DerivativeFilter | str | None,
     start: np.ndarray,
     truth: np.ndarray,
 ) -> PaperRow:
@@ -480,7 +480,7 @@ def _row(start_factor: float, log: Log, log_name: str, excitation: str, method: 
 
 def identify_log(
     log: Log,
-    method: str | DerivativeEstimator,
+    method: str | DerivativeFilter,
     excitation: str = "steps",
     *,
     start_factor: float = 1.3,
@@ -684,7 +684,7 @@ def tune_baselines(
             samples_per_step=1,
             substeps=1,
         )
-        trials: list[tuple[str, float, DerivativeEstimator]] = [
+        trials: list[tuple[str, float, DerivativeFilter]] = [
             ("savgol", m, SavitzkyGolay(m, 3, log.dt)) for m in SAVGOL_GRID
         ] + [("butterworth", hz, ButterworthDifference(hz, log.dt)) for hz in BUTTERWORTH_GRID]
         for method, setting, est in trials:

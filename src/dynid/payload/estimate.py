@@ -39,7 +39,7 @@ import numpy as np
 
 from dynid._util.threads import serial_blas
 from dynid.exceptions import InputError, SignalError
-from dynid.filters.base import DerivativeEstimator
+from dynid.filters.base import DerivativeFilter
 from dynid.identification.autofilter import choose_filter
 from dynid.identification.consistent import fit_consistent_reduced, nearest_consistent
 from dynid.identification.engine import resolve_filter
@@ -116,7 +116,7 @@ class _Along:
 
 
 def _samples(
-    segments: Sequence[Log], est: DerivativeEstimator, max_samples: int | None
+    segments: Sequence[Log], est: DerivativeFilter, max_samples: int | None
 ) -> tuple[Samples, np.ndarray | None, list[str]]:
     """Filtered samples of the usable segments, their filtered noise-free torques if simulated."""
     kept, notes = usable_segments(segments, est)
@@ -284,7 +284,7 @@ def identify_payload(
     link: str,
     *,
     validate: LogItem | Sequence[LogItem] = (),
-    filter: str | DerivativeEstimator = "auto",
+    filter: str | DerivativeFilter = "auto",
     robot_report: str | os.PathLike[str] | Mapping[str, object] | None = None,
     lock: Mapping[str, float] | None = None,
     joint_map: Mapping[str, str] | None = None,
@@ -397,7 +397,7 @@ def identify_payload(
         training=training,
         validation=validation,
         known=known,
-        urdf=None if model_robot.urdf_path is None else str(model_robot.urdf_path),
+        urdf=None if model_robot.model_path is None else str(model_robot.model_path),
         logs=tuple(sources),
         validate=tuple(log_source(i) for i in held_items),
         warnings=(*known.warnings, *_warnings(found, inertia, frame)),

@@ -78,7 +78,7 @@ def payload_frame(robot: Robot, link: str) -> PayloadFrame:
     bodies = [f for f in model.frames if f.type == pin.FrameType.BODY]
     found = [f for f in bodies if f.name == link]
     moving = [str(f.name) for f in bodies if f.parentJoint != 0]
-    where = f"{robot.urdf_path}: " if robot.urdf_path is not None else ""
+    where = f"{robot.model_path}: " if robot.model_path is not None else ""
     if not found:
         raise InputError(
             f"{where}no link {link!r} (links the robot moves: {', '.join(moving)}); give --link "

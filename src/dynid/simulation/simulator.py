@@ -471,7 +471,7 @@ def simulate(
     wall_sim = time.perf_counter() - wall0
     meta = {
         "simulated": True,
-        "robot": str(robot.urdf_path) if robot.urdf_path else None,
+        "robot": str(robot.model_path) if robot.model_path else None,
         "joint_names": list(names),
         "duration": steps * dt,
         "dt": dt,

@@ -308,9 +308,9 @@ def visual_model(robot: Robot) -> pin.GeometryModel:
     except (ValueError, RuntimeError) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ModelError(
-            f"{robot.urdf_path}: cannot load the visual geometry ({first}); check the mesh file "
+            f"{robot.model_path}: cannot load the visual geometry ({first}); check the mesh file "
             "names and pass package directories for package:// URIs",
-            file=str(robot.urdf_path) if robot.urdf_path else None,
+            file=str(robot.model_path) if robot.model_path else None,
         ) from err
 
 

@@ -33,7 +33,7 @@ from dynid._util.threads import serial_blas
 from dynid.dynamics.rigid import inverse_dynamics
 from dynid.dynamics.terms import SUFFIX
 from dynid.exceptions import IdentifiabilityWarning, InputError, ModelError
-from dynid.filters.base import DerivativeEstimator
+from dynid.filters.base import DerivativeFilter
 from dynid.identification import (
     LINEAR_METHODS,
     MAX_SAMPLES,
@@ -232,7 +232,7 @@ def identify_robot(
     validate: LogItem | Sequence[LogItem] = (),
     friction: str = "auto",
     armature: bool | None = None,
-    filter: str | DerivativeEstimator = "auto",
+    filter: str | DerivativeFilter = "auto",
     estimator: str = "consistent",
     lock: Mapping[str, float] | None = None,
     joint_map: Mapping[str, str] | None = None,
@@ -319,8 +319,8 @@ def identify_robot(
     try:
         with steps.step("loading the URDF"):
             robot = urdf if isinstance(urdf, Robot) else load_robot(urdf, lock=dict(lock or {}))
-        if robot.urdf_path is not None:
-            files.protect(Path(robot.urdf_path))
+        if robot.model_path is not None:
+            files.protect(Path(robot.model_path))
         prepare = {"joint_map": joint_map, "lock": robot.locked, "max_gap": max_gap}
         prepare["drive_gains"] = drive_gains
         raw_train = [_read(item, topic, steps, effort) for item in files.train]
@@ -356,7 +356,7 @@ def _identify(
     train: PreparedLogs,
     friction: str,
     armature: bool | None,
-    spec: str | DerivativeEstimator,
+    spec: str | DerivativeFilter,
     estimator: str,
     max_samples: int | None,
     steps: Steps,
@@ -417,7 +417,7 @@ def _validate(
     used = _share_used(result, train)
     rep = IdentificationReport(
         result=result,
-        urdf=None if robot.urdf_path is None else str(robot.urdf_path),
+        urdf=None if robot.model_path is None else str(robot.model_path),
         joint_names=joints,
         locked=dict(robot.locked),
         logs=tuple(log_source(i) for i in files.train),
@@ -623,12 +623,12 @@ def _write_urdf(
     """Write the identified model (URDF or MJCF, as the input); why it cannot be, and notes."""
     from dynid.model.write import write_identified_model
 
-    if robot.urdf_path is None:
+    if robot.model_path is None:
         raise InputError(f"{out}: the robot was not loaded from a model file, so none is written")
     values = _joint_values(rep.result, robot)
     try:
         written = write_identified_model(
-            robot.urdf_path,
+            robot.model_path,
             out,
             robot,
             rep.body_parameters,
