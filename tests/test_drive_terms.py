@@ -14,8 +14,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from dynid.dynamics.rigid import coulomb_sign
-from dynid.dynamics.terms import TERMS, JointTerms
+from dynid.dynamics.terms import TERMS, JointTerms, coulomb_sign
 from dynid.filters.regression import RegressionFilter
 from dynid.identification import identify
 from dynid.identification.regressor import joint_torque_regressor

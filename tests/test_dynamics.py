@@ -5,11 +5,11 @@ import pinocchio as pin
 import pytest
 
 from dynid import load_robot
-from dynid.dynamics.rigid import (
+from dynid.dynamics import (
     COULOMB_EPS,
+    JointTerms,
     coulomb_sign,
     forward_dynamics,
-    friction_torque,
     gravity_torque,
     inverse_dynamics,
     mass_matrix,
@@ -91,11 +91,13 @@ def test_coulomb_sign_is_smooth_odd_and_bounded():
         coulomb_sign(v, eps=-1.0)
 
 
-def test_friction_torque_without_coulomb_is_viscous():
+def test_the_terms_of_a_model_without_coulomb_friction_are_viscous():
     robot = load_robot("arm4")
     robot.model.damping = np.array([1.0, 2.0, 3.0, 4.0])
     v = np.array([[0.5, -0.5, 1.0, 0.0]])
-    np.testing.assert_allclose(friction_torque(robot.model, v), [[0.5, -1.0, 3.0, 0.0]])
+    terms = JointTerms.from_model(robot.model)
+    assert terms.terms == (("viscous",),) * 4
+    np.testing.assert_allclose(terms.torque(v, np.zeros_like(v)), [[0.5, -1.0, 3.0, 0.0]])
 
 
 def test_mass_matrix_is_symmetric_crba_and_gravity_is_rnea_at_rest(robot):

@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 from dynid import load_robot
-from dynid.dynamics.rigid import coulomb_sign
+from dynid.dynamics.terms import coulomb_sign
 from dynid.identification.base import base_parameters, structural_regressor
 from dynid.identification.consistent import (
     fit_consistent,

@@ -5,7 +5,8 @@ import pinocchio as pin
 import pytest
 
 from dynid import load_robot
-from dynid.dynamics.rigid import coulomb_sign, inverse_dynamics
+from dynid.dynamics.rigid import inverse_dynamics
+from dynid.dynamics.terms import coulomb_sign
 from dynid.exceptions import InputError, ModelError
 from dynid.model.parametrization import Parametrization, PointMassChain, StandardInertial
 

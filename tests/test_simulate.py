@@ -1,6 +1,7 @@
 """Closed-loop simulation: against scipy's integrators, energy, RNEA, PD statics, excitation."""
 
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -314,8 +315,9 @@ def test_bad_input_raises_clear_errors(arm4):
         simulate(arm4, sp)
     with pytest.raises(InputError, match=r"q0 must be a finite vector of shape \(4,\)"):
         simulate(arm4, sp, 1.0, q0=[0.0, np.nan, 0, 0])
+    discontinuous = arm4.with_terms(replace(arm4.terms, eps=0.0))
     with pytest.raises(InputError, match="eps must be > 0"):
-        simulate(arm4, sp, 1.0, eps=0.0)
+        simulate(discontinuous, sp, 1.0)
     with pytest.raises(InputError, match="measurement must be a Measurement"):
         simulate(arm4, sp, 1.0, measurement="16 bits")
 

@@ -113,7 +113,7 @@ def test_hermite_interpolation_is_exact_for_quintics(arm4):
     )
     zero = np.zeros(n)
     integ = _Integrator(
-        pin, arm4.model, arm4.data, n, dt, KP, KD, zero, zero, 1e-3, False, "continuous"
+        pin, arm4.model, arm4.data, n, dt, KP, KD, zero, arm4.terms, False, "continuous"
     )
     zlog = np.zeros((t.size, 9 * n))
     ends = np.arange(0, t.size, span)
@@ -137,7 +137,7 @@ def test_settings_outside_the_fast_path(arm4):
         with pytest.raises(InputError, match="samples_per_step=2 needs the continuous"):
             simulate(arm4, sp, 0.2, kp=KP, kd=KD, samples_per_step=2, **options)
     arm4.model.friction = np.array([1.0, 1, 1, 0.1])
-    with pytest.raises(InputError, match="not with Coulomb friction"):
+    with pytest.raises(InputError, match="not with joint terms other than viscous friction"):
         simulate(arm4, sp, 0.2, kp=KP, kd=KD, samples_per_step=2)
     assert simulate(arm4, sp, 0.2, kp=KP, kd=KD).meta["samples_per_step"] == 1
     for bad in (0, -1, 1.5, "2"):

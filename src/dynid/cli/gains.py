@@ -19,7 +19,7 @@ from typing import Any
 
 from dynid.cli import COMMANDS
 from dynid.cli.options import add_log_options, add_per_joint_option, lock_option, per_joint
-from dynid.dynamics.term_names import DRIVE_GAIN_TERMS, LOAD_TERMS, TERMS
+from dynid.dynamics.terms import DRIVE_GAIN_TERMS, LOAD_TERMS, TERMS
 
 __all__ = [
     "DEFAULT_TERMS",

@@ -1,17 +1,18 @@
-r"""Joint-space dynamics with friction: inverse (RNEA) and forward (ABA), batched over samples.
+r"""Joint-space dynamics, batched over samples: the rigid body (RNEA, ABA) plus the joint terms.
 
-Pinocchio's ``rnea`` already adds the rotor inertia ``model.armature · q̈`` but, like ``aba``, it
-ignores ``model.damping`` and ``model.friction``. dynid stores joint friction in those two fields
-(viscous coefficient f_v [N·m·s/rad] in ``model.damping``, Coulomb level f_c [N·m] in
-``model.friction``), so that a parametrization writes every parameter into the model, and the
-functions here add the friction torque
+Pinocchio's ``rnea`` and ``aba`` apply the rotor inertia ``model.armature`` themselves; every
+other joint term (:mod:`dynid.dynamics.terms`: friction, offsets, load-dependent friction, ...)
+is added here, from the :class:`~dynid.dynamics.terms.JointTerms` given or, by default, from
+the terms a Pinocchio model holds in its own fields (viscous f_v in ``model.damping``, Coulomb
+f_c in ``model.friction``):
 
-.. math:: \tau_f = f_v \dot q + f_c \, \mathrm{sgn}_\varepsilon(\dot q),
-   \qquad \mathrm{sgn}_\varepsilon(\dot q) = \tanh(\dot q / \varepsilon)
+.. math:: \tau = \mathrm{RNEA}(q, \dot q, \ddot q) + \tau_{terms}(\dot q, \ddot q,
+   \tau^{rb})
 
-to the rigid-body torque of eq. (23): :math:`\tau = M(q)\ddot q + C(q,\dot q)\dot q + g(q) +
-\tau_f`. The simulator and the identification regressor use the same :func:`coulomb_sign`, so a
-simulated log is consistent with the model that identification fits.
+(eq. 23 of the paper with the drive's terms), :math:`\tau^{rb}` the rigid-body torque without
+armature, which the load-dependent friction grows with. The simulator, the identification
+regressor and the model files use the same term definitions, so a simulated log is consistent
+with the model that identification fits.
 """
 
 from __future__ import annotations
@@ -19,72 +20,27 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
+from dynid.dynamics.terms import JointTerms
 from dynid.exceptions import InputError
 
 if TYPE_CHECKING:
-    import pinocchio as pin
     from numpy.typing import ArrayLike
 
 __all__ = [
-    "COULOMB_EPS",
-    "coulomb_sign",
     "forward_dynamics",
-    "friction_torque",
     "gravity_torque",
     "inverse_dynamics",
     "mass_matrix",
+    "rnea",
 ]
 
-#: Default velocity scale ε of the smooth Coulomb sign [rad/s]. A discontinuous sign would make
-#: the closed-loop right-hand side discontinuous at q̇ = 0, where fixed-step RK4 chatters and loses
-#: its order; tanh(q̇/ε) is smooth. 0.01 rad/s is below 1 % of the velocity limits of arm4 and
-#: UR5 (so |q̇| > 0.03 rad/s already gives |sgn| > 0.995), while the slope f_c/ε it adds to the
-#: dynamics stays integrable by RK4 at 1 ms when f_c/(ε·M_jj) < 2.8/Δ, i.e. f_c < 28 N·m per
-#: kg·m² of joint inertia (use ``substeps`` in :func:`dynid.simulation.simulator.simulate` beyond
-#: that).
-COULOMB_EPS = 1e-2
-
-
-def coulomb_sign(dq: np.ndarray, eps: float = COULOMB_EPS) -> np.ndarray:
-    r"""Smooth sign of the joint velocity used for Coulomb friction.
-
-    .. math:: \mathrm{sgn}_\varepsilon(\dot q) = \tanh(\dot q / \varepsilon)
-
-    Args:
-        dq: joint velocities, any shape [rad/s].
-        eps: velocity scale ε [rad/s] (default :data:`COULOMB_EPS`, see its note); ``eps=0``
-            gives the discontinuous ``np.sign``.
-
-    Returns:
-        Array of the shape of ``dq``, values in [-1, 1] (dimensionless).
-
-    Raises:
-        InputError: if ``eps`` is negative or not finite.
-    """
-    if not (np.isfinite(eps) and eps >= 0):
-        raise InputError(f"Coulomb sign scale eps must be finite and >= 0 [rad/s], got {eps!r}")
-    dq = np.asarray(dq, dtype=float)
-    if eps == 0:
-        return np.sign(dq)
-    return np.tanh(dq / eps)
-
-
-def friction_torque(model: pin.Model, dq: np.ndarray, eps: float = COULOMB_EPS) -> np.ndarray:
-    r"""Joint friction torque :math:`f_v \dot q + f_c \tanh(\dot q/\varepsilon)` [N·m].
-
-    Args:
-        model: Pinocchio model; f_v from ``model.damping``, f_c from ``model.friction``.
-        dq: joint velocities, shape (n,) or (K, n) [rad/s].
-        eps: velocity scale of the Coulomb sign [rad/s].
-    """
-    dq = np.asarray(dq, dtype=float)
-    fv = np.asarray(model.damping, dtype=float)
-    fc = np.asarray(model.friction, dtype=float)
-    out = fv * dq
-    if np.any(fc):
-        out = out + fc * coulomb_sign(dq, eps)
-    return out
+#: Most fixed-point passes of :func:`forward_dynamics` when a load term makes the friction depend
+#: on the acceleration; each contracts the error about tenfold on UR5 (μ ≈ 0.1), and the passes
+#: stop once q̈ moves by less than :data:`LOAD_TOLERANCE` (relative).
+LOAD_PASSES = 30
+LOAD_TOLERANCE = 1e-10
 
 
 def _batch(model: pin.Model, **arrays: ArrayLike) -> tuple[list[np.ndarray], bool]:
@@ -114,22 +70,38 @@ def _batch(model: pin.Model, **arrays: ArrayLike) -> tuple[list[np.ndarray], boo
     return out, single
 
 
+def rnea(
+    model: pin.Model, data: pin.Data, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike
+) -> np.ndarray:
+    """Pinocchio's RNEA (rigid body and ``model.armature``) over (n,) or (K, n) samples [N·m]."""
+    (q2, dq2, ddq2), single = _batch(model, q=q, dq=dq, ddq=ddq)
+    tau = np.empty_like(q2)
+    call = pin.rnea
+    for k in range(q2.shape[0]):
+        tau[k] = call(model, data, q2[k], dq2[k], ddq2[k])
+    return tau[0] if single else tau
+
+
+def _terms_of(model: pin.Model, terms: JointTerms | None) -> JointTerms:
+    if terms is None:
+        return JointTerms.from_model(model)
+    if len(terms.joints) != model.nv:
+        raise InputError(f"joint terms for {len(terms.joints)} joints; the model has {model.nv}")
+    return terms
+
+
 def inverse_dynamics(
     model: pin.Model,
     data: pin.Data,
-    q: np.ndarray,
-    dq: np.ndarray,
-    ddq: np.ndarray,
+    q: ArrayLike,
+    dq: ArrayLike,
+    ddq: ArrayLike,
     *,
-    eps: float = COULOMB_EPS,
+    terms: JointTerms | None = None,
 ) -> np.ndarray:
-    r"""Joint torques that produce the motion (q, q̇, q̈), friction included (eq. 23).
+    r"""Joint torques that produce the motion (q, q̇, q̈), joint terms included (eq. 23).
 
-    .. math:: \tau = \mathrm{RNEA}(q, \dot q, \ddot q) + f_v \dot q
-        + f_c \tanh(\dot q / \varepsilon)
-
-    RNEA includes ``model.armature · q̈``; f_v and f_c come from ``model.damping`` and
-    ``model.friction``.
+    .. math:: \tau = \mathrm{RNEA}(q, \dot q, \ddot q) + \tau_{terms}
 
     Args:
         model: Pinocchio model (possibly modified in place by a parametrization).
@@ -137,7 +109,9 @@ def inverse_dynamics(
         q: joint positions, shape (n,) or (K, n) [rad].
         dq: joint velocities, same shape [rad/s].
         ddq: joint accelerations, same shape [rad/s²].
-        eps: velocity scale of the Coulomb sign [rad/s] (see :func:`coulomb_sign`).
+        terms: the joint terms with their values (default: those the model's fields hold,
+            viscous ``model.damping`` and Coulomb ``model.friction``; the armature is always
+            ``model.armature``, applied by RNEA).
 
     Returns:
         Joint torques of the shape of ``q`` [N·m].
@@ -145,30 +119,32 @@ def inverse_dynamics(
     Raises:
         InputError: on shapes that do not match the model or each other.
     """
-    import pinocchio as pin
-
+    jt = _terms_of(model, terms)
     (q2, dq2, ddq2), single = _batch(model, q=q, dq=dq, ddq=ddq)
-    tau = np.empty_like(q2)
-    rnea = pin.rnea
-    for k in range(q2.shape[0]):
-        tau[k] = rnea(model, data, q2[k], dq2[k], ddq2[k])
-    tau += friction_torque(model, dq2, eps)
+    tau = rnea(model, data, q2, dq2, ddq2)
+    load = None
+    if jt.needs_load:
+        load = tau - np.asarray(model.armature, dtype=float) * ddq2
+    tau = tau + jt.torque(dq2, ddq2, load)
     return tau[0] if single else tau
 
 
 def forward_dynamics(
     model: pin.Model,
     data: pin.Data,
-    q: np.ndarray,
-    dq: np.ndarray,
-    tau: np.ndarray,
+    q: ArrayLike,
+    dq: ArrayLike,
+    tau: ArrayLike,
     *,
-    eps: float = COULOMB_EPS,
+    terms: JointTerms | None = None,
 ) -> np.ndarray:
-    r"""Joint accelerations under the applied torques, friction included (inverse of eq. 23).
+    r"""Joint accelerations under the applied torques, joint terms included (inverse of eq. 23).
 
-    .. math:: \ddot q = \mathrm{ABA}\big(q, \dot q, \tau - f_v \dot q
-        - f_c \tanh(\dot q / \varepsilon)\big)
+    .. math:: \ddot q = \mathrm{ABA}\big(q, \dot q, \tau - \tau_{terms}\big)
+
+    With load-dependent friction the terms depend on the acceleration through τ^rb: solved by
+    fixed-point passes τ^rb ← τ − τ_terms(τ^rb) − armature·q̈ until q̈ changes by less than
+    :data:`LOAD_TOLERANCE` relative (at most :data:`LOAD_PASSES`).
 
     Args:
         model: Pinocchio model.
@@ -176,7 +152,8 @@ def forward_dynamics(
         q: joint positions, shape (n,) or (K, n) [rad].
         dq: joint velocities, same shape [rad/s].
         tau: applied (motor) joint torques, same shape [N·m].
-        eps: velocity scale of the Coulomb sign [rad/s].
+        terms: the joint terms (default: those of the model's fields, see
+            :func:`inverse_dynamics`).
 
     Returns:
         Joint accelerations of the shape of ``q`` [rad/s²].
@@ -184,14 +161,23 @@ def forward_dynamics(
     Raises:
         InputError: on shapes that do not match the model or each other.
     """
-    import pinocchio as pin
-
+    jt = _terms_of(model, terms)
     (q2, dq2, tau2), single = _batch(model, q=q, dq=dq, tau=tau)
-    net = tau2 - friction_torque(model, dq2, eps)
-    ddq = np.empty_like(q2)
-    aba = pin.aba
-    for k in range(q2.shape[0]):
-        ddq[k] = aba(model, data, q2[k], dq2[k], net[k])
+    armature = np.asarray(model.armature, dtype=float)
+    ddq = np.zeros_like(q2)
+    load = None
+    if jt.needs_load:  # start from the torque net of every other term
+        load = tau2 - jt.torque(dq2, ddq, np.zeros_like(q2), rigid_algorithms=False)
+    for _ in range(LOAD_PASSES if jt.needs_load else 1):
+        net = tau2 - jt.torque(dq2, ddq, load)
+        before = ddq.copy()
+        for k in range(q2.shape[0]):
+            ddq[k] = pin.aba(model, data, q2[k], dq2[k], net[k])
+        if load is None:
+            break
+        load = net - armature * ddq
+        if np.max(np.abs(ddq - before)) <= LOAD_TOLERANCE * (1.0 + np.max(np.abs(ddq))):
+            break
     return ddq[0] if single else ddq
 
 
@@ -200,8 +186,6 @@ def mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
 
     Pinocchio's ``crba`` fills only the upper triangle; this returns the full symmetric matrix.
     """
-    import pinocchio as pin
-
     (q2,), _ = _batch(model, q=q)
     if q2.shape[0] != 1:
         raise InputError("mass_matrix takes one configuration q of shape (n,)")
@@ -211,8 +195,6 @@ def mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
 
 def gravity_torque(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
     """Gravity torques g(q), shape of ``q``: (n,) or (K, n) [N·m]."""
-    import pinocchio as pin
-
     (q2,), single = _batch(model, q=q)
     out = np.empty_like(q2)
     for k in range(q2.shape[0]):

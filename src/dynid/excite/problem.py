@@ -21,7 +21,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from dynid.dynamics.rigid import COULOMB_EPS, friction_torque
 from dynid.excite.basis import FourierBasis, period_grid
 from dynid.excite.criterion import (
     SOFT_POWER,
@@ -326,12 +325,19 @@ class DesignProblem:
             mass[k] = data.M
         # computeRNEADerivatives fills the upper triangle of M only.
         mass = np.triu(mass) + np.swapaxes(np.triu(mass, 1), 1, 2)
-        tau += friction_torque(model, dq)
-        fc = np.asarray(model.friction, dtype=float)
-        slope = np.asarray(model.damping, dtype=float) + fc / COULOMB_EPS * (
-            1.0 - np.tanh(dq / COULOMB_EPS) ** 2
-        )
-        d_v[:, np.arange(n), np.arange(n)] += slope
+        # Every joint term of the model, and its derivatives (dynid.dynamics.terms): a load term
+        # grows with the rigid-body torque τ_rb = RNEA − armature·q̈, so its row scales by
+        # 1 + ∂τ_terms/∂τ_rb.
+        terms = self.robot.terms
+        armature = np.asarray(model.armature, dtype=float)
+        load = tau - armature * ddq
+        tau += terms.torque(dq, ddq, load)
+        grow = 1.0 + terms.load_slope(dq, ddq, load) if terms.needs_load else np.ones((kk, n))
+        rigid_mass = mass - np.diag(armature)
+        d_q *= grow[:, :, None]
+        d_v *= grow[:, :, None]
+        mass = grow[:, :, None] * rigid_mass + np.diag(armature)
+        d_v[:, np.arange(n), np.arange(n)] += terms.velocity_slope(dq, ddq, load)
         p0, p1, p2 = self.torque_grid
         jac = (
             np.einsum("kij,km->kijm", d_q, p0)

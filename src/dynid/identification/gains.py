@@ -61,8 +61,7 @@ import scipy.linalg
 import scipy.optimize
 
 from dynid._util.threads import serial_blas
-from dynid.dynamics.term_names import DRIVE_GAIN_TERMS
-from dynid.dynamics.terms import JointTerms
+from dynid.dynamics.terms import DRIVE_GAIN_TERMS, JointTerms
 from dynid.exceptions import IdentificationError, InputError, LogFormatError, ModelError
 from dynid.filters.base import DerivativeFilter
 from dynid.filters.regression import RegressionFilter

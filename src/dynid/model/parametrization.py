@@ -25,8 +25,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid.dynamics.rigid import COULOMB_EPS
-from dynid.dynamics.terms import FRICTION_MODELS, JointTerms, terms_from_flags
+from dynid.dynamics.terms import COULOMB_EPS, FRICTION_MODELS, JointTerms, terms_from_flags
 from dynid.exceptions import InputError, ModelError
 
 if TYPE_CHECKING:

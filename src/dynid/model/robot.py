@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Union
 
 import numpy as np
 
+from dynid.dynamics.rigid import forward_dynamics, inverse_dynamics
+from dynid.dynamics.terms import TERM_TABLE, JointTerms
 from dynid.exceptions import InputError, JointMismatchError, ModelError
 from dynid.model.urdf_reader import check_urdf
 
@@ -48,7 +50,13 @@ def bundled_model_path(name: str = "arm4") -> Path:
 
 @dataclass
 class Robot:
-    """A fixed-base robot: its Pinocchio model and what identification needs to know of it.
+    """A fixed-base robot: the rigid bodies and each joint's terms, and what dynid needs of them.
+
+    The model is the Pinocchio model (rigid bodies, kinematics, limits) plus the joint terms of
+    :mod:`dynid.dynamics.terms` with their values (:attr:`terms`): :meth:`inverse_dynamics` and
+    :meth:`forward_dynamics` apply every term. A term that a Pinocchio model has a field for
+    (armature, viscous ``damping``, Coulomb ``friction``) is stored in that field; the others in
+    :attr:`joint_terms`.
 
     Attributes:
         model: the Pinocchio model (mutable: parametrizations write into it in place).
@@ -58,6 +66,9 @@ class Robot:
         package_dirs: directories in which ``package://`` URIs of the URDF are resolved.
         locked: joints removed from the model, locked at the given positions [rad] / [m].
         source_format: format of :attr:`model_path`: ``"urdf"`` or ``"mjcf"``.
+        joint_terms: the joint terms declared for the model with their values and settings
+            (``None``: only those the Pinocchio model's fields hold); the values of the terms
+            stored in a model field are read from the field (see :attr:`terms`).
     """
 
     model: pinocchio.Model
@@ -66,6 +77,71 @@ class Robot:
     package_dirs: tuple[str, ...] = ()
     locked: dict[str, float] = field(default_factory=dict)
     source_format: ModelFormat = "urdf"
+    joint_terms: JointTerms | None = None
+
+    @property
+    def terms(self) -> JointTerms:
+        """Every joint term of the model, with its value.
+
+        The declared :attr:`joint_terms`, their values for the terms stored in a Pinocchio
+        model field taken from that field, and a field-stored term added to each joint whose
+        field is non-zero.
+        """
+        fields = JointTerms.from_model(self.model, self.joint_names)
+        declared = self.joint_terms
+        if declared is None:
+            return fields
+        field_values = fields.value_of()
+        values = declared.value_of()
+        merged: dict[str, dict[str, float]] = {}
+        for joint in self.joint_names:
+            own = {
+                t: v for t, v in values.get(joint, {}).items() if TERM_TABLE[t].pinocchio is None
+            }
+            stored = {
+                t: field_values[joint].get(t, 0.0)
+                for t, term in TERM_TABLE.items()
+                if term.pinocchio is not None
+                and (t in values.get(joint, {}) or t in field_values[joint])
+            }
+            merged[joint] = {**stored, **own}
+        return JointTerms.from_values(
+            self.joint_names,
+            merged,
+            eps=declared.eps,
+            stribeck_velocity=declared.stribeck_velocity,
+            prismatic=declared.prismatic,
+        )
+
+    def with_terms(self, terms: JointTerms) -> Robot:
+        """A copy of the robot whose joint terms are ``terms`` (with values, for its joints).
+
+        The Pinocchio model is copied and its armature, damping and friction fields set from
+        ``terms`` (zero where a joint lacks the term).
+
+        Raises:
+            InputError: terms for other joints, or without values.
+        """
+        if tuple(terms.joints) != tuple(self.joint_names):
+            raise InputError(
+                f"joint terms for joints {', '.join(terms.joints)}; the robot has "
+                f"{', '.join(self.joint_names)}"
+            )
+        values = terms.value_of()
+        model = self.model.copy()
+        for name, term in TERM_TABLE.items():
+            if term.pinocchio is not None:
+                column = [values[j].get(name, 0.0) for j in self.joint_names]
+                setattr(model, term.pinocchio, np.asarray(column, dtype=float))
+        return replace(self, model=model, joint_terms=terms)
+
+    def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> np.ndarray:
+        """Joint torques (n,) or (K, n) [N·m] of the whole model, every joint term included."""
+        return inverse_dynamics(self.model, self.data, q, dq, ddq, terms=self.terms)
+
+    def forward_dynamics(self, q: ArrayLike, dq: ArrayLike, tau: ArrayLike) -> np.ndarray:
+        """Joint accelerations (n,) or (K, n) [rad/s²] under the motor torques ``tau``."""
+        return forward_dynamics(self.model, self.data, q, dq, tau, terms=self.terms)
 
     @property
     def nq(self) -> int:

@@ -14,9 +14,9 @@ fourth-order Runge–Kutta method at the sampling period Δ (default 1 ms), opti
   over [t_k, t_k + Δ) (zero-order hold); the log records the held torque. The feedback uses the
   noise-free sampled state (the measurement model applies to the log only).
 
-With ``samples_per_step=N`` (continuous controller only, no gravity feed-forward, no Coulomb
-friction, no substeps) one RK4 step spans N samples: its stages need the set-point only at the
-samples (N even), the states of the samples inside the step come from quintic Hermite
+With ``samples_per_step=N`` (continuous controller only, no gravity feed-forward, no joint term
+but viscous friction, no substeps) one RK4 step spans N samples: its stages need the set-point only
+at the samples (N even), the states of the samples inside the step come from quintic Hermite
 interpolation of q, q̇, q̈ at both ends, and one more ABA each gives their accelerations, so N + 3
 ABA calls cover N samples instead of 4N. A step with a kink of the set-point inside
 (:meth:`Setpoint.kinks <dynid.simulation.setpoints.Setpoint.kinks>`, e.g. a low-passed step) is
@@ -45,7 +45,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dynid.dynamics.rigid import COULOMB_EPS, gravity_torque
+from dynid.dynamics.rigid import LOAD_PASSES, LOAD_TOLERANCE, gravity_torque
+from dynid.dynamics.terms import LOAD_TERMS, JointTerms, StateTerms
 from dynid.exceptions import ConstraintError, InputError, JointMismatchError, SimulationError
 from dynid.logs import Log
 from dynid.simulation.control import (
@@ -91,7 +92,8 @@ __all__ = [
 DIVERGENCE_FACTOR = 100.0
 
 #: Most samples one RK4 step spans by default (``samples_per_step=None``), where spanning applies:
-#: the continuous PD loop without gravity feed-forward, Coulomb friction or substeps.
+#: the continuous PD loop without gravity feed-forward, joint terms beyond viscous friction or
+#: substeps.
 MAX_SAMPLES_PER_STEP = 4
 
 #: The default step length H = N·Δ keeps H·|λ|max at most this, λ the eigenvalues of the closed
@@ -202,7 +204,7 @@ def _step_plan(
     substeps: int | None,
     controller: str,
     gravity_feedforward: bool,
-    coulomb: bool,
+    nonlinear_terms: bool,
 ) -> tuple[int, int]:
     """Checked ``(samples_per_step, substeps)``; 0 for a value chosen later (:func:`_auto_steps`).
 
@@ -218,8 +220,8 @@ def _step_plan(
         if controller != "continuous"
         else "gravity feed-forward"
         if gravity_feedforward
-        else "Coulomb friction"
-        if coulomb
+        else "joint terms other than viscous friction"
+        if nonlinear_terms
         else f"substeps={substeps}"
         if substeps is not None and substeps != 1
         else None
@@ -227,7 +229,8 @@ def _step_plan(
     if samples_per_step is not None and samples_per_step > 1 and why is not None:
         raise InputError(
             f"samples_per_step={samples_per_step} needs the continuous controller without gravity "
-            f"feed-forward, Coulomb friction or substeps; not with {why} (use samples_per_step=1)"
+            f"feed-forward, joint terms other than viscous friction, or substeps; not with {why} "
+            "(use samples_per_step=1)"
         )
     span = 1 if why is not None and samples_per_step is None else int(samples_per_step or 0)
     sub = 1 if controller != "continuous" and substeps is None else int(substeps or 0)
@@ -296,13 +299,14 @@ def simulate(
     dq0: ArrayLike | None = None,
     natural_frequency: float = DEFAULT_NATURAL_FREQUENCY,
     damping_ratio: float = DEFAULT_DAMPING_RATIO,
-    eps: float = COULOMB_EPS,
 ) -> Log:
     r"""Simulate the robot under the PD law of eq. (24) and return the sampled log.
 
     Args:
         robot: the :class:`~dynid.model.robot.Robot`; its model is used as it is (a parametrization
-            may have written θ into it). Friction from ``model.damping`` / ``model.friction``.
+            may have written θ into it), every joint term of :attr:`Robot.terms
+            <dynid.model.robot.Robot.terms>` included (friction, offsets, load-dependent
+            friction, ...).
         setpoint: the set-point φ_r(t) (:mod:`dynid.simulation.setpoints`), columns in the robot's
             joint order (a :class:`~dynid.simulation.setpoints.TrajectorySetpoint` is reordered by
             name).
@@ -326,8 +330,8 @@ def simulate(
             N ≥ 2, one step of N·Δ goes from sample k to k + N; the states in between come from
             quintic Hermite interpolation and their accelerations from one ABA each (N + 3 ABA
             per N samples instead of 4N). Only with ``controller="continuous"``, no gravity
-            feed-forward, no Coulomb friction and one substep: an explicit N ≥ 2 with any other
-            setting raises InputError. ``None`` (default): the largest N ≤
+            feed-forward, no joint terms but viscous friction, one substep: an explicit N ≥ 2 with
+            any other setting raises InputError. ``None`` (default): the largest N ≤
             :data:`MAX_SAMPLES_PER_STEP` with N·Δ·|λ|max ≤ :data:`STEP_BOUND` where spanning
             applies (4 for arm4 and UR5 at 1 kHz, 1 for Panda), else 1. ``meta`` records the
             values used and |λ|max (``fastest_mode``).
@@ -340,8 +344,6 @@ def simulate(
         dq0: initial velocities (n,) [rad/s]; default zero.
         natural_frequency: ω_n of the default gains [rad/s].
         damping_ratio: ζ of the default gains.
-        eps: velocity scale of the smooth Coulomb sign [rad/s]
-            (:func:`dynid.dynamics.rigid.coulomb_sign`).
 
     Returns:
         A :class:`~dynid.logs.Log` with measured ``q``, ``tau`` and the truth ``q_true``,
@@ -371,10 +373,11 @@ def simulate(
             raise InputError(f"{type(setpoint).__name__} has no own duration; pass duration")
     if not (np.isfinite(duration) and duration > 0):
         raise InputError(f"duration must be > 0 [s], got {duration}")
-    if not (np.isfinite(eps) and eps > 0):
+    terms = robot.terms
+    if not terms.eps > 0:
         raise InputError(
-            f"eps must be > 0 [rad/s] in a simulation (a discontinuous Coulomb sign breaks RK4), "
-            f"got {eps}"
+            f"the model's Coulomb sign scale eps must be > 0 [rad/s] in a simulation (a "
+            f"discontinuous sign breaks RK4), got {terms.eps}"
         )
     measurement = Measurement() if measurement is None else measurement
     if not isinstance(measurement, Measurement):
@@ -383,10 +386,12 @@ def simulate(
     steps = round(duration / dt)
     if steps < 1:
         raise InputError(f"duration {duration} s is shorter than one sample (dt = {dt} s)")
-    fv = np.asarray(model.damping, dtype=float).copy()
-    fc = np.asarray(model.friction, dtype=float).copy()
+    values = terms.value_of()
+    fv = np.array([values[j].get("viscous", 0.0) for j in names])
+    # The terms outside the linear RK4 update (viscous friction is in it, the armature in ABA).
+    nonlinear = bool(StateTerms(terms, exclude=("armature", "viscous")))
     span, substeps = _step_plan(
-        samples_per_step, substeps, controller, gravity_feedforward, bool(np.any(fc))
+        samples_per_step, substeps, controller, gravity_feedforward, nonlinear
     )
     # The gains and the start state come from the set-point at t = 0; the default RK4 step
     # length comes from them (the closed loop's fastest mode).
@@ -442,7 +447,7 @@ def simulate(
     samples = steps + 1
     zlog = np.empty((samples, 9 * n))
     integrator = _Integrator(
-        pin, model, data, n, h, kp, kd, fv, fc, eps, gravity_feedforward, controller
+        pin, model, data, n, h, kp, kd, fv, terms, gravity_feedforward, controller
     )
     check = lambda k0, k1: _check_block(zlog, k0, k1, n, vbound, dt, names)  # noqa: E731
     with np.errstate(all="ignore"):
@@ -486,8 +491,9 @@ def simulate(
         "natural_frequency": natural_frequency,
         "damping_ratio": damping_ratio,
         "viscous_friction": fv.tolist(),
-        "coulomb_friction": fc.tolist(),
-        "coulomb_eps": eps,
+        "coulomb_friction": [values[j].get("coulomb", 0.0) for j in names],
+        "joint_terms": values,
+        "coulomb_eps": terms.eps,
         "q0": q0.tolist(),
         "dq0": dq0.tolist(),
         "setpoint": setpoint.describe(),
@@ -547,7 +553,7 @@ class _Integrator:
     :math:`\dot q' = \dot q + \tfrac h6 (a_1 + 2a_2 + 2a_3 + a_4)`.
 
     In ``discrete`` mode the b slot holds the held motor torque instead, and the stage torque is
-    that torque minus viscous friction. Gravity feed-forward and Coulomb friction are added to
+    that torque minus viscous friction. Gravity feed-forward and the other joint terms are added to
     the stage torque outside the matrix product (they are nonlinear).
     """
 
@@ -561,17 +567,20 @@ class _Integrator:
         kp: np.ndarray,
         kd: np.ndarray,
         fv: np.ndarray,
-        fc: np.ndarray,
-        eps: float,
+        terms: JointTerms,
         gravity_feedforward: bool,
         controller: str,
     ) -> None:
         self.pin, self.model, self.data, self.n, self.h = pin, model, data, n, h
         self.discrete = controller == "discrete"
         self.gff = bool(gravity_feedforward)
-        self.fc = fc
-        self.coulomb = bool(np.any(fc))
-        self.inv_eps = 1.0 / eps
+        self.rest = StateTerms(terms, exclude=("armature", "viscous", *LOAD_TERMS))
+        self.loaded = StateTerms(terms, only=LOAD_TERMS)
+        self.nonlinear = bool(self.rest) or bool(self.loaded)
+        self.armature = np.asarray(model.armature, dtype=float)
+        # The last stage's acceleration and rigid-body torque (the load terms' iteration).
+        self._acc = np.zeros(n)
+        self._load: np.ndarray | None = None
         self.kp, self.kd, self.fv = kp, kd, fv
         self.stages, self.update = self._matrices(h, kp, kd, fv)
         self.hold = np.hstack([np.diag(kp), np.diag(kd)])  # discrete: u = b - [K_p, K_d] x
@@ -643,7 +652,7 @@ class _Integrator:
         else:
             # b at t, t + h/2, t + h for every internal step i: rows 2i, 2i+1, 2i+2.
             bz = np.hstack([b[:-1:2], b[1::2], b[2::2]])
-        fast = not (self.discrete or self.gff or self.coulomb)
+        fast = not (self.discrete or self.gff or self.nonlinear)
         last = 0
         if fast and substeps == 1:
             last = self._run_fast(z, bz, steps, zlog, check)
@@ -682,7 +691,7 @@ class _Integrator:
         stride: int = 1,
         matrices: tuple[list[np.ndarray], np.ndarray] | None = None,
     ) -> int:
-        """The default case (continuous PD, no Coulomb friction or feed-forward).
+        """The default case (continuous PD, no joint terms but viscous friction, no feed-forward).
 
         The same computation as the general loop, inlined with local names and precomputed
         slices: the Python overhead per RK4 stage is what limits the real-time factor.
@@ -769,7 +778,7 @@ class _Integrator:
     ) -> None:
         r"""Integrate from x0 with RK4 steps spanning several samples each.
 
-        Only for the fast case (continuous PD, no Coulomb friction, no feed-forward, one RK4
+        Only for the fast case (continuous PD, only viscous friction, no feed-forward, one RK4
         step per sample otherwise). RK4 step i goes from sample ``starts[i]`` to
         ``starts[i] + lengths[i]`` (H = lengths[i]·Δ; consecutive, from sample 0). The state of
         each sample inside a step is the quintic Hermite interpolant of q, q̇, q̈ at both ends
@@ -904,6 +913,28 @@ class _Integrator:
             u = yt
             if self.gff and not self.discrete:
                 u = u + self.pin.computeGeneralizedGravity(model, data, yq)
-            if self.coulomb:
-                u = u - self.fc * np.tanh(yv * self.inv_eps)
+            if self.loaded:
+                z[(2 + i) * n : (3 + i) * n] = self._loaded(yq, yv, u)
+                continue
+            if self.rest:
+                u = u - self.rest(yv)
             z[(2 + i) * n : (3 + i) * n] = aba(model, data, yq, yv, u)
+
+    def _loaded(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """ABA with load-dependent friction: fixed-point passes on the rigid-body torque.
+
+        The same iteration as :func:`dynid.dynamics.rigid.forward_dynamics` on one state.
+        """
+        aba, model, data = self.pin.aba, self.model, self.data
+        base = u - self.rest(v) if self.rest else u
+        # Start from the previous stage's solution: a few passes then reach the tolerance.
+        a, load = self._acc, base if self._load is None else self._load
+        for _ in range(LOAD_PASSES):
+            net = base - self.loaded(v, None, load)
+            before = a
+            a = aba(model, data, q, v, net)
+            load = net - self.armature * a
+            if np.max(np.abs(a - before)) <= LOAD_TOLERANCE * (1.0 + np.max(np.abs(a))):
+                break
+        self._acc, self._load = a, load
+        return a
