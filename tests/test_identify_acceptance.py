@@ -23,8 +23,6 @@ Two comparisons are checked, both on the held-out log:
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
@@ -32,11 +30,11 @@ from dynid import identify_robot, load_robot
 from dynid.dynamics.rigid import inverse_dynamics
 from dynid.logs import prepare_logs, write_log
 from dynid.logs.rosbag import write_rosbag
-from dynid.model.parametrization import StandardInertial, perturb_bodies
+from dynid.model.parametrization import perturb_bodies
 from dynid.model.urdf_writer import write_identified_urdf
 from dynid.simulation.measurement import Measurement
 from dynid.simulation.simulator import default_setpoint, simulate
-from dynid.workflow.identify import series
+from dynid.workflow.identify import WrittenModels, series
 
 GOAL_OVERALL = 0.002
 GOAL_WORST = 0.05
@@ -78,10 +76,9 @@ class Case:
 
     def floor(self, report) -> tuple[float, np.ndarray]:
         """Comparison (a) with the TRUE parameters: the filter's own share of the error."""
-        theta = StandardInertial(self.truth).from_model(self.truth.model)
-        result = replace(report.result, theta=theta)
         segments = list(prepare_logs([self.logs["val"]], self.truth))
-        s = series(self.truth, result, segments)
+        models = WrittenModels(input=self.truth, full=self.truth)
+        s = series(models, segments, report.result.filter)
         err = np.sqrt(np.mean((s.truth - s.predicted) ** 2, axis=0))
         ref = np.sqrt(np.mean(s.truth**2, axis=0))
         return float(np.sqrt(np.sum(err**2) / np.sum(ref**2))), err / ref

@@ -121,7 +121,7 @@ def test_identifies_writes_urdf_report_and_plots(case, capsys):
     assert report["filter"]["name"] == "regressive-harris(M=200,n=6)"
     assert len(report["base_parameters"]) == report["rank"]
     assert report["validation"][0]["sources"] == [str(case / "val.csv")]
-    assert report["outputs"]["urdf"] == str(out)
+    assert report["outputs"]["model"] == str(out)
     # The held-out torques are predicted to well under 1 % (arm4, 16-bit + 1 LSB); the input URDF
     # is the true model here, so its figures are the noise floor of this comparison.
     val = report["validation_total"]
@@ -557,7 +557,7 @@ def test_ols_estimate_that_is_not_physical_keeps_the_report(case, capsys):
     assert "base parameters:" in stdout  # the table is still shown
     assert not (case / "id.urdf").exists()
     report = json.loads(rep.read_text())
-    assert report["method"] == "ols" and "urdf" not in report["outputs"]
+    assert report["method"] == "ols" and "model" not in report["outputs"]
 
 
 def _columns(lines, prefix, fn):

@@ -81,12 +81,12 @@ def test_a_model_worse_than_the_input_is_refused_unless_forced(capsys, case, log
     code, out, err, report = identify(capsys, case, bad, "--validate", str(case / "val.csv"))
     assert code == 2
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and "worse than the input URDF" in lines[0] and "--force" in lines[0]
+    assert len(lines) == 1 and "worse than the input model" in lines[0] and "--force" in lines[0]
     assert not (case / "out.urdf").exists()
     check = report["self_check"]
     assert not check["passed"]
     assert check["identified_relative_rms"] > check["input_relative_rms"]
-    assert "urdf" not in report["outputs"]
+    assert "model" not in report["outputs"]
     assert "self-check FAILED" in out  # the report is printed before the error
     code, _, err, report = identify(
         capsys, case, bad, "--validate", str(case / "val.csv"), "--force"

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from dynid import identify_robot, load_robot
+from dynid import RegressionFilter, identify_robot, load_robot
 from dynid.identification.result import FilterSelection
 from dynid.simulation.simulator import default_setpoint, simulate
 from dynid.workflow.report import TorqueFit, torque_fit
@@ -74,21 +74,37 @@ def test_shapes_must_agree():
 
 
 @pytest.fixture(scope="module")
-def report():
+def logs():
     robot = load_robot("arm4")
-    logs = [
+    return robot, [
         simulate(robot, default_setpoint(robot, "fourier", 4.0, seed=s), 4.0, seed=s)
         for s in (0, 1)
     ]
-    return identify_robot(robot, [logs[0]], validate=[logs[1], logs[1]], filter="harris:200:6")
 
 
-def test_training_figures_reproduce_the_engine(report):
-    # The report re-filters the training logs; it must see exactly the engine's samples.
+@pytest.fixture(scope="module")
+def report(logs):
+    robot, (train, held) = logs
+    return identify_robot(robot, [train], validate=[held, held], filter="harris:200:6")
+
+
+def test_training_figures_are_the_model_on_every_filtered_sample(report, logs):
+    # The definition, computed here from its parts: the log through the filter (outputs 0..2 of
+    # the positions, 0 of the torque), the M samples at each end left out, the identified model's
+    # whole inverse dynamics at every other sample.
+    robot, (train, _) = logs
     r = report.result
-    assert report.training.n_samples == r.n_samples
-    np.testing.assert_allclose(report.training.residual_rms, r.residual_rms, rtol=1e-9)
-    np.testing.assert_allclose(report.training.torque_rms, r.torque_rms, rtol=1e-12)
+    model = r.parametrization.to_robot(robot, r.theta)
+    f = RegressionFilter(200, 6, dt=train.dt)
+    d = f.apply(train.q, axis=0)[:, 200:-200]
+    tau = f.apply(train.tau, axis=0)[0][200:-200]
+    residual = tau - model.inverse_dynamics(d[0], d[1], d[2])
+    assert report.training.n_samples == tau.shape[0]
+    rms = np.sqrt(np.mean(residual**2, axis=0))
+    np.testing.assert_allclose(report.training.residual_rms, rms, rtol=1e-9)
+    np.testing.assert_allclose(report.training.torque_rms, np.sqrt(np.mean(tau**2, axis=0)))
+    # The engine scores its own decimated samples: the same residual, statistically.
+    np.testing.assert_allclose(report.training.residual_rms, r.residual_rms, rtol=0.2)
 
 
 def test_pooled_validation_of_identical_logs_equals_each(report):

@@ -417,6 +417,23 @@ class StandardInertial(Parametrization):
         for term, name in self._FIELDS:
             setattr(model, name, values[term])
 
+    def to_robot(self, robot: Robot, theta: ArrayLike) -> Robot:
+        """The whole model θ describes: a copy of ``robot`` with θ's bodies and joint terms.
+
+        Every joint term of θ is kept with its value (:meth:`Robot.with_terms
+        <dynid.model.robot.Robot.with_terms>`), with the settings of :attr:`terms` (ε, the
+        Stribeck velocity); the load terms then use the model's own rigid-body torque.
+
+        Raises:
+            InputError: wrong shape, non-finite values, or a body that is not a rigid body a
+                Pinocchio model can hold.
+        """
+        theta = self.check(theta)
+        model = robot.model.copy()
+        self.apply(model, theta)
+        terms = replace(self.terms, load_reference=None).with_values(theta[10 * self.nbodies :])
+        return replace(robot, model=model).with_terms(terms)
+
     @property
     def stored_in_model(self) -> bool:
         """Whether every joint term has a field in a Pinocchio model (armature, f_v, f_c)."""

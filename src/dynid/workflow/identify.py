@@ -30,17 +30,14 @@ import numpy as np
 from dynid._util.io import check_not_input
 from dynid._util.progress import Steps
 from dynid._util.threads import serial_blas
-from dynid.dynamics.rigid import inverse_dynamics
-from dynid.dynamics.terms import SUFFIX
+from dynid.dynamics.terms import COULOMB_EPS, TERM_TABLE, JointTerms
 from dynid.exceptions import IdentifiabilityWarning, InputError, ModelError
 from dynid.filters.base import DerivativeFilter
 from dynid.identification import (
     LINEAR_METHODS,
     MAX_SAMPLES,
     IdentificationResult,
-    filter_logs,
     identify,
-    predict_many,
     resolve_filter,
 )
 from dynid.identification.fitting import fit
@@ -48,6 +45,10 @@ from dynid.identification.samples import support, usable_segments
 from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_logs
 from dynid.model.parametrization import FRICTION_MODELS, StandardInertial
 from dynid.model.robot import Robot, load_robot
+from dynid.model.urdf_writer import body_parameters
+from dynid.model.write import write_identified_model
+from dynid.plots.identification import plot_parameters, plot_torque_fit
+from dynid.workflow.predict import predict_segments
 from dynid.workflow.report import (
     IdentificationRefused,
     IdentificationReport,
@@ -140,13 +141,18 @@ class _Files:
 
 @dataclass(frozen=True)
 class _Series:
-    """Filtered samples of a set of segments, the measured and predicted torques (K, n) [N·m]."""
+    """Filtered samples of a set of segments, the measured and predicted torques (K, n) [N·m].
+
+    ``predicted`` is the identified model's, ``prior`` the input model's, ``standard`` the
+    standard part's (what a URDF/MJCF consumer reads of the written file), if it differs.
+    """
 
     t: np.ndarray
     dt: float
     measured: np.ndarray
     predicted: np.ndarray
     prior: np.ndarray
+    standard: np.ndarray | None
     truth: np.ndarray | None
     notes: tuple[str, ...]
 
@@ -159,6 +165,7 @@ class _Series:
             self.predicted,
             prior=self.prior,
             truth=self.truth,
+            standard=self.standard,
         )
 
     @property
@@ -171,55 +178,78 @@ class _Series:
         for p in parts:
             times.append(p.t - p.t[0] + offset)
             offset = float(times[-1][-1]) + p.dt
-        truths = [p.truth for p in parts]
+
+        def joined(arrays: Sequence[np.ndarray | None]) -> np.ndarray | None:
+            present = [a for a in arrays if a is not None]
+            return np.concatenate(present) if len(present) == len(arrays) else None
+
         return cls(
             t=np.concatenate(times),
             dt=parts[-1].dt,
             measured=np.concatenate([p.measured for p in parts]),
             predicted=np.concatenate([p.predicted for p in parts]),
             prior=np.concatenate([p.prior for p in parts]),
-            truth=None if any(t is None for t in truths) else np.concatenate(truths),  # type: ignore[arg-type]
+            standard=joined([p.standard for p in parts]),
+            truth=joined([p.truth for p in parts]),
             notes=tuple(n for p in parts for n in p.notes),
         )
 
 
-def series(robot: Robot, result: IdentificationResult, segments: Sequence[Log]) -> _Series:
-    """Segments filtered, trimmed and decimated as in the identification, with predictions.
+def series(models: WrittenModels, segments: Sequence[Log], est: DerivativeFilter) -> _Series:
+    """Segments filtered as in ``dynid predict``, with each model's prediction.
 
-    Segments too short for the chosen filter are left out (with a note).
+    Every sample away from the segment ends counts (:mod:`dynid.workflow.predict`), so the
+    validation figures are those ``dynid predict`` gives on the same log. Segments too short for
+    the filter are left out (with a note).
     """
-    est = result.filter
-    kept, notes = usable_segments(segments, est)
-    samples = filter_logs(kept, est, stride=result.stride, truth=est is None)
-    assert result.parametrization is not None
-    (predicted,) = predict_many(
-        robot, result.parametrization, [result.theta], samples.q, samples.dq, samples.ddq
-    )
-    # The input model's own prediction: its rigid body with every armature, damping and friction
-    # it holds, whatever the identified parametrization includes.
-    model = robot.model
-    prior = inverse_dynamics(model, model.createData(), samples.q, samples.dq, samples.ddq)
-    truth = None
-    if est is not None and all(s.tau_true is not None for s in kept):
-        noise_free = [replace(s, tau=s.tau_true) for s in kept]
-        truth = filter_logs(noise_free, est, stride=result.stride).tau
+    robots = [models.full, models.input]
+    if models.standard is not None:
+        robots.append(models.standard)
+    p = predict_segments(robots, segments, est)
+    keep = p.interior
     # A continuous time axis over the stacked segments, for plots.
-    t = samples.t.copy()
+    t = p.t[keep].copy()
+    segment = p.segment[keep]
     offset = 0.0
-    for index, segment in enumerate(kept):
-        mask = samples.segment == index
-        if np.any(mask):
-            t[mask] = t[mask] - t[mask][0] + offset
-            offset = float(t[mask][-1]) + float(segment.dt)
+    for index in np.unique(segment):
+        mask = segment == index
+        t[mask] = t[mask] - t[mask][0] + offset
+        offset = float(t[mask][-1]) + float(segments[0].dt)
+    assert p.measured is not None
     return _Series(
         t=t,
-        dt=float(kept[-1].dt),
-        measured=samples.tau,
-        predicted=predicted,
-        prior=prior,
-        truth=truth,
-        notes=tuple(notes),
+        dt=float(segments[-1].dt),
+        measured=p.measured[keep],
+        predicted=p.predicted[0][keep],
+        prior=p.predicted[1][keep],
+        standard=p.predicted[2][keep] if models.standard is not None else None,
+        truth=None if p.truth is None else p.truth[keep],
+        notes=p.notes,
     )
+
+
+@dataclass(frozen=True)
+class WrittenModels:
+    """The models of one identification: the input, the identified one, its standard part.
+
+    Attributes:
+        input: the input model, as loaded (every term it holds).
+        full: the identified model, every joint term included.
+        standard: the part a standard consumer of the written file reads (URDF: inertials,
+            viscous and Coulomb friction; MJCF: also the armature), refitted with those terms
+            only; ``None`` when the identified model has no other term (then it is the file).
+        standard_result: the refit's result (``None`` with ``standard``).
+    """
+
+    input: Robot
+    full: Robot
+    standard: Robot | None = None
+    standard_result: IdentificationResult | None = None
+
+    @property
+    def file(self) -> Robot:
+        """What a standard consumer of the written file reads."""
+        return self.full if self.standard is None else self.standard
 
 
 @serial_blas
@@ -329,9 +359,10 @@ def identify_robot(
         # Held-out logs are checked (joints, values, stamps) now, not after the identification.
         held = [prepare_logs([raw], robot, dt=train.dt, **prepare) for raw in raw_held]
         result = _identify(robot, train, friction, armature, filter, estimator, max_samples, steps)
-        rep, plotted = _validate(robot, result, train, held, files, armature, steps)
+        models = _models(robot, train, result, steps)
+        rep, plotted = _validate(models, result, train, held, files, steps)
         with steps.step("self-check"):
-            check = _self_check(robot, result, train, rep, force)
+            check = _self_check(models, result, train, rep, force)
         if check is None:
             skipped = (
                 "no self-check: the training logs are too short to hold out a block for the "
@@ -339,7 +370,7 @@ def identify_robot(
             )
             rep = replace(rep, warnings=(*rep.warnings, skipped))
         rep = replace(rep, self_check=check)
-        return _write(rep, plotted, robot, files, estimator, friction, t_start, steps)
+        return _write(rep, plotted, models, files, estimator, t_start, steps)
     finally:
         steps.close()
 
@@ -382,19 +413,60 @@ def _identify(
         )
 
 
+def _native_terms(robot: Robot) -> tuple[str, ...]:
+    """The joint terms the input's file format holds natively (read by standard consumers)."""
+    attr = "mjcf" if robot.source_format == "mjcf" else "urdf"
+    return tuple(name for name, t in TERM_TABLE.items() if getattr(t, attr) is not None)
+
+
+def _models(
+    robot: Robot, train: PreparedLogs, result: IdentificationResult, steps: Steps
+) -> WrittenModels:
+    """The identified model and, where it holds terms its file format lacks, the standard part.
+
+    The standard part is refitted with only the format's own terms (URDF: viscous and Coulomb
+    friction; MJCF: also the armature), on the same samples and with the same filter and
+    method, so that a consumer who reads only the standard file gets the best model that file
+    can hold, not the identified model with its other terms dropped.
+    """
+    param = result.parametrization
+    if not isinstance(param, StandardInertial):
+        raise InputError("identify_robot writes standard inertial parameters only")
+    full = param.to_robot(robot, result.theta)
+    native = _native_terms(robot)
+    if param.terms.eps == COULOMB_EPS and all(set(t) <= set(native) for t in param.terms.terms):
+        return WrittenModels(robot, full)
+    terms = JointTerms.uniform(robot.joint_names, native, prismatic=param.terms.prismatic)
+    standard = StandardInertial(robot, terms=terms)
+    with steps.step("refitting the standard part"):
+        refit = fit(
+            robot,
+            list(train),
+            standard,
+            result.filter,
+            method=result.method,
+            stride=result.stride,
+            prior=standard.from_model(robot.model),
+            warn=False,
+        )
+    return WrittenModels(robot, full, standard.to_robot(robot, refit.theta), refit)
+
+
 def _validate(
-    robot: Robot,
+    models: WrittenModels,
     result: IdentificationResult,
     train: PreparedLogs,
     held: Sequence[PreparedLogs],
     files: _Files,
-    armature: bool,
     steps: Steps,
 ) -> tuple[IdentificationReport, dict[str, Plotted]]:
     """The report's torque fits on the training and held-out logs, and the series to plot."""
+    robot = models.input
     joints = tuple(robot.joint_names)
+    est = result.filter
+    assert est is not None
     with steps.step("predicting the training torques"):
-        train_series = series(robot, result, list(train))
+        train_series = series(models, list(train), est)
     training = train_series.torque_fit("training", [log_source(i) for i in files.train], joints)
     plotted = {"training": train_series.plotted}
     validation: list[TorqueFit] = []
@@ -405,7 +477,7 @@ def _validate(
             parts = []
             for item, prepared in zip(files.validate, held, strict=True):
                 held_notes.extend(prepared.notes)
-                part = series(robot, result, list(prepared))
+                part = series(models, list(prepared), est)
                 held_notes.extend(part.notes)
                 parts.append(part)
                 validation.append(part.torque_fit("validation", [log_source(item)], joints))
@@ -428,6 +500,8 @@ def _validate(
         warnings=tuple(caveats),
         data_quality=(*train.quality, *(q for h in held for q in h.quality)),
         samples_used=used,
+        standard=models.standard_result,
+        file_format=robot.source_format,
     )
     return rep, plotted
 
@@ -442,21 +516,20 @@ def _share_used(result: IdentificationResult, train: PreparedLogs) -> float:
 def _write(
     rep: IdentificationReport,
     plotted: Mapping[str, Plotted],
-    robot: Robot,
+    models: WrittenModels,
     files: _Files,
-    estimator: str,
-    friction: str,
+    method: str,
     t_start: float,
     steps: Steps,
 ) -> IdentificationReport:
     outputs: dict[str, str | list[str]] = {}
     if files.out is not None:
-        outputs["urdf"] = os.fspath(files.out)
+        outputs["model"] = os.fspath(files.out)
     if files.report is not None:
         outputs["report"] = os.fspath(files.report)
     # The most specific reason first: an unconstrained estimate that is no rigid body cannot be
-    # a URDF whatever the self-check says.
-    refusal = _not_physical(rep, estimator) if files.out is not None else None
+    # a model file whatever the self-check says.
+    refusal = _not_physical(rep, method) if files.out is not None else None
     check = rep.self_check
     if refusal is None and check is not None and not check.forced:
         refusal = check.refusal
@@ -465,12 +538,12 @@ def _write(
         rep = replace(rep, warnings=(*rep.warnings, forced))
     with steps.step("writing"):
         if files.out is not None and refusal is None:
-            refusal, written_notes = _write_urdf(files.out, robot, rep, files.inputs, estimator)
+            refusal, written_notes = _write_model(files.out, models, files.inputs, method)
             if written_notes:
                 rep = replace(rep, warnings=(*rep.warnings, *written_notes))
-        if refusal is not None and "urdf" in outputs:
-            # The estimate exists, only not as a URDF worth writing: keep the report and plots.
-            del outputs["urdf"]
+        if refusal is not None and "model" in outputs:
+            # The estimate exists, only not as a model file worth writing: keep the report.
+            del outputs["model"]
             rep = replace(rep, warnings=(*rep.warnings, refusal))
         if files.plots is not None:
             outputs["plots"] = _plot(files.plots, rep, plotted)
@@ -514,48 +587,51 @@ def _hold_out(segments: Sequence[Log], share: float, need: int) -> tuple[list[Lo
 
 
 def _self_check(
-    robot: Robot,
+    models: WrittenModels,
     result: IdentificationResult,
     train: PreparedLogs,
     rep: IdentificationReport,
     force: bool,
 ) -> SelfCheck | None:
-    """Score the model on data it was not fitted on, against the input URDF (see SelfCheck)."""
+    """Score what is written on data it was not fitted on, against the input (see SelfCheck).
+
+    Both the identified model and, where it differs, the standard part of the file are judged.
+    """
+    robot = models.input
     training = rep.training.relative_rms
     total = rep.validation_total
     if total is not None:
         where = "the --validate logs"
-        identified, prior = total.relative_rms, total.prior_relative_rms
+        scored = total
     else:
         est = result.filter
         need = 2 if est is None else support(est, train.dt) + 1
         split = _hold_out(list(train), HOLD_OUT_SHARE, need)
-        if split is None or result.parametrization is None:
+        if split is None or result.parametrization is None or est is None:
             return None  # too little data to hold a block out (the report says so)
         rest, block = split
-        check = fit(
-            robot,
-            rest,
-            result.parametrization,
-            est,
-            method=result.method,
-            stride=result.stride,
-            prior=result.prior,
-            warn=False,
-        )
-        scored = series(robot, check, [block]).torque_fit("held out", [], robot.joint_names)
-        identified, prior = scored.relative_rms, scored.prior_relative_rms
+        held = _refit(models, result, rest)
+        scored = series(held, [block], est).torque_fit("held out", [], robot.joint_names)
         share = 100 * HOLD_OUT_SHARE
         where = (
             f"the last {share:.0f} % of the training samples ({block.source or 'log'}, "
             f"{block.n_samples} samples from t = {block.t[0]:.4g} s, fitted without them)"
         )
+    identified, prior = scored.relative_rms, scored.prior_relative_rms
+    standard = scored.standard_relative_rms
     assert prior is not None
     refusal = None
-    if identified > (1.0 + WORSE_MARGIN) * prior:
+    kind = "URDF" if robot.source_format == "urdf" else "MJCF"
+    worse = [
+        (what, value)
+        for what, value in (("identified model", identified), (f"{kind} alone", standard))
+        if value is not None and value > (1.0 + WORSE_MARGIN) * prior
+    ]
+    if worse:
+        what, value = worse[0]
         refusal = (
-            f"the identified model predicts the held-out torques worse than the input URDF "
-            f"({100 * identified:.3g} % against {100 * prior:.3g} % on {where}): not written; "
+            f"the {what} predicts the held-out torques worse than the input model "
+            f"({100 * value:.3g} % against {100 * prior:.3g} % on {where}): not written; "
             "check the torque units and signs and the joint map, give logs that move every "
             "joint, or pass --force to write it anyway"
         )
@@ -573,75 +649,71 @@ def _self_check(
         training=training,
         refusal=refusal,
         forced=force and refusal is not None,
+        standard=standard,
     )
 
 
-#: Identified joint values smaller than this (relative to the largest of their kind, or
-#: absolutely tiny) are the round-off of a bound the solver approached (3e-37): written as 0.
-ROUNDOFF = 1e-9
+def _refit(
+    models: WrittenModels, result: IdentificationResult, rest: Sequence[Log]
+) -> WrittenModels:
+    """The identified model (and standard part) fitted again on ``rest`` alone."""
+    robot = models.input
+
+    def again(found: IdentificationResult) -> tuple[Robot, IdentificationResult]:
+        param = found.parametrization
+        assert isinstance(param, StandardInertial)
+        check = fit(
+            robot,
+            rest,
+            param,
+            found.filter,
+            method=found.method,
+            stride=found.stride,
+            prior=found.prior,
+            warn=False,
+        )
+        return param.to_robot(robot, check.theta), check
+
+    full, _ = again(result)
+    if models.standard_result is None:
+        return WrittenModels(robot, full)
+    standard, refit = again(models.standard_result)
+    return WrittenModels(robot, full, standard, refit)
 
 
-def _joint_values(result: IdentificationResult, robot: Robot) -> dict[str, np.ndarray]:
-    """Armature, viscous and Coulomb friction per joint to write; NaN keeps the file's value.
-
-    A joint whose parametrization has the term gets its identified value (round-off of zero
-    snapped to 0); one without it gets 0 where the input model holds a non-zero value (the
-    identified model has none), NaN otherwise (nothing to change).
-    """
-    suffix = {"armature": "armature", "viscous": "fv", "coulomb": "fc"}
-    field = {"armature": "armature", "viscous": "damping", "coulomb": "friction"}
-    out = {}
-    for term, tag in suffix.items():
-        values = np.full(len(robot.joint_names), np.nan)
-        current = np.asarray(getattr(robot.model, field[term]), dtype=float)
-        for j, joint in enumerate(robot.joint_names):
-            name = f"{joint}.{tag}"
-            if name in result.names:
-                values[j] = float(result.theta[result.names.index(name)])
-            elif current[j] != 0.0:
-                values[j] = 0.0
-        scale = np.nanmax(np.abs(values), initial=0.0)
-        tiny = np.abs(values) <= max(ROUNDOFF * scale, 1e-15)
-        values[tiny] = 0.0
-        out[term] = values
-    return out
-
-
-def _unwritable(result: IdentificationResult) -> list[str]:
-    """Identified joint terms no model file has a field for (offsets, load friction, ...)."""
-    terms = set(SUFFIX.values()) - {"armature", "fv", "fc"}
-    return [n for n in result.names if "." in n and n.split(".", 1)[1] in terms]
-
-
-def _write_urdf(
-    out: Path,
-    robot: Robot,
-    rep: IdentificationReport,
-    inputs: Sequence[str],
-    estimator: str,
+def _write_model(
+    out: Path, models: WrittenModels, inputs: Sequence[str], method: str
 ) -> tuple[str | None, list[str]]:
-    """Write the identified model (URDF or MJCF, as the input); why it cannot be, and notes."""
-    from dynid.model.write import write_identified_model
+    """Write the model file (URDF or MJCF, as the input); why it cannot be, and notes.
 
+    The file's standard elements hold the standard part (the refit with the format's own
+    terms); the identified model's other terms are listed in a note until the file carries them.
+    """
+    robot = models.input
     if robot.model_path is None:
         raise InputError(f"{out}: the robot was not loaded from a model file, so none is written")
-    values = _joint_values(rep.result, robot)
+    written = models.file
+    values = written.terms.value_of()
+    per_joint = {
+        term: {j: values[j].get(term, 0.0) for j in robot.joint_names}
+        for term in ("armature", "viscous", "coulomb")
+    }
     try:
-        written = write_identified_model(
+        result = write_identified_model(
             robot.model_path,
             out,
             robot,
-            rep.body_parameters,
-            armature=values["armature"],
-            viscous=values["viscous"],
-            coulomb=values["coulomb"],
+            body_parameters(written.model),
+            armature=per_joint["armature"] if robot.source_format == "mjcf" else None,
+            viscous=per_joint["viscous"],
+            coulomb=per_joint["coulomb"],
             protect=inputs,
         )
     except ModelError as err:
         what = str(err).split("; pass allow_nonphysical")[0]
-        if estimator != "consistent":
+        if method != "consistent":
             return (
-                f"{out}: not written: the {estimator} estimate is not physical ({what}); use the "
+                f"{out}: not written: the {method} estimate is not physical ({what}); use the "
                 "default --estimator consistent for a model file"
             ), []
         if robot.locked:
@@ -653,21 +725,12 @@ def _write_urdf(
                 "identify them instead of locking them, or correct their inertials"
             ), []
         raise
-    notes = list(written.notes)
-    lost = _unwritable(rep.result)
-    if lost:
-        notes.append(
-            f"identified but not written ({written.format.upper()} has no field for them; see "
-            f"the report's parameters): {', '.join(lost)}"
-        )
-    return None, notes
+    return None, list(result.notes)
 
 
 def _plot(
     directory: Path, report: IdentificationReport, plotted: Mapping[str, Plotted]
 ) -> list[str]:
-    from dynid.plots.identification import plot_parameters, plot_torque_fit
-
     directory.mkdir(exist_ok=True)
     r = report.result
     fit_path = directory / "torque_fit.png"

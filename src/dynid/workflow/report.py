@@ -95,6 +95,8 @@ class TorqueFit:
         truth_torque_rms: RMS of the filtered noise-free torque (n,) [N·m], simulated logs only.
         truth_residual_rms: RMS of noise-free − predicted (n,) [N·m], simulated logs only.
         prior_truth_residual_rms: RMS of noise-free − the input URDF's prediction (n,) [N·m].
+        standard_residual_rms: RMS of measured − predicted by the standard part of the
+            identified model (what a URDF/MJCF consumer reads of the written file) (n,) [N·m].
     """
 
     label: str
@@ -107,6 +109,7 @@ class TorqueFit:
     truth_torque_rms: np.ndarray | None = None
     truth_residual_rms: np.ndarray | None = None
     prior_truth_residual_rms: np.ndarray | None = None
+    standard_residual_rms: np.ndarray | None = None
 
     @property
     def nrmse(self) -> np.ndarray:
@@ -131,6 +134,20 @@ class TorqueFit:
         if self.prior_residual_rms is None:
             return None
         return _pooled(self.prior_residual_rms, self.torque_rms)
+
+    @property
+    def standard_nrmse(self) -> np.ndarray | None:
+        """NRMSE per joint of the standard part of the identified model (fraction)."""
+        if self.standard_residual_rms is None:
+            return None
+        return _ratio(self.standard_residual_rms, self.torque_rms)
+
+    @property
+    def standard_relative_rms(self) -> float | None:
+        """Overall relative RMS error of the standard part of the identified model (fraction)."""
+        if self.standard_residual_rms is None:
+            return None
+        return _pooled(self.standard_residual_rms, self.torque_rms)
 
     @property
     def truth_nrmse(self) -> np.ndarray | None:
@@ -173,6 +190,8 @@ class TorqueFit:
             "truth_nrmse": self.truth_nrmse,
             "prior_truth_residual_rms": self.prior_truth_residual_rms,
             "prior_truth_nrmse": self.prior_truth_nrmse,
+            "standard_residual_rms": self.standard_residual_rms,
+            "standard_nrmse": self.standard_nrmse,
         }
         present = {k: v for k, v in per_joint.items() if v is not None}
         joints = [
@@ -189,6 +208,7 @@ class TorqueFit:
         }
         for key in (
             "prior_relative_rms",
+            "standard_relative_rms",
             "truth_relative_rms",
             "prior_truth_relative_rms",
         ):
@@ -214,6 +234,7 @@ def torque_fit(
     *,
     prior: np.ndarray | None = None,
     truth: np.ndarray | None = None,
+    standard: np.ndarray | None = None,
 ) -> TorqueFit:
     """Torque-fit figures of one data set from its sample arrays.
 
@@ -225,6 +246,7 @@ def torque_fit(
         predicted: torques predicted by the identified model (K, n) [N·m].
         prior: torques predicted by the input URDF's parameters (K, n) [N·m], if wanted.
         truth: filtered noise-free torques (K, n) [N·m] (simulated logs), if known.
+        standard: torques predicted by the standard part of the identified model (K, n) [N·m].
 
     Returns:
         The :class:`TorqueFit`.
@@ -250,6 +272,9 @@ def torque_fit(
         prior_truth_residual_rms=(
             None if truth_arr is None or prior_arr is None else _rms(truth_arr - prior_arr)
         ),
+        standard_residual_rms=None
+        if standard is None
+        else _rms(measured - np.asarray(standard, dtype=float)),
     )
 
 
@@ -264,6 +289,8 @@ class SelfCheck:
         training: relative RMS torque error of the identified model on its training samples.
         refusal: why the model is not written (one line), or None when it passed.
         forced: the model was written despite a refusal (``force``).
+        standard: relative RMS torque error there of the standard part of the written file
+            (what a URDF/MJCF consumer reads), when it differs from the identified model.
     """
 
     held_out: str
@@ -272,6 +299,7 @@ class SelfCheck:
     training: float
     refusal: str | None = None
     forced: bool = False
+    standard: float | None = None
 
     @property
     def passed(self) -> bool:
@@ -285,6 +313,7 @@ class SelfCheck:
             "identified_relative_rms": _json_num(self.identified),
             "input_relative_rms": _json_num(self.input),
             "training_relative_rms": _json_num(self.training),
+            "standard_relative_rms": _json_num(self.standard),
             "passed": self.passed,
             "refusal": self.refusal,
             "forced": self.forced,
@@ -295,10 +324,15 @@ class SelfCheck:
         verdict = "passed"
         if not self.passed:
             verdict = "FAILED (written anyway: --force)" if self.forced else "FAILED"
+        standard = (
+            ""
+            if self.standard is None
+            else f", the standard part of the file {_pct(self.standard)} %"
+        )
         return (
             f"self-check {verdict}: on {self.held_out} the identified model's torque error is "
-            f"{_pct(self.identified)} % against {_pct(self.input)} % for the input URDF "
-            f"(training {_pct(self.training)} %)"
+            f"{_pct(self.identified)} %{standard}, against {_pct(self.input)} % for the input "
+            f"model (training {_pct(self.training)} %)"
         )
 
 
@@ -326,6 +360,10 @@ class IdentificationReport:
             (:class:`dynid.logs.quality.DataQuality`).
         samples_used: share of the training logs' time that went into the identification
             (segments long enough for the chosen filter).
+        standard: the refit of the standard part of the written file (only the terms its
+            format holds: URDF viscous and Coulomb friction, MJCF also the armature), when the
+            identified model has other terms; ``None`` when the identified model is the file.
+        file_format: ``"urdf"`` or ``"mjcf"``, the format of the input and written model.
     """
 
     result: IdentificationResult
@@ -343,6 +381,8 @@ class IdentificationReport:
     self_check: SelfCheck | None = None
     data_quality: tuple[DataQuality, ...] = ()
     samples_used: float | None = None
+    standard: IdentificationResult | None = None
+    file_format: str = "urdf"
 
     @property
     def theta(self) -> np.ndarray:
@@ -393,6 +433,7 @@ class IdentificationReport:
             "condition_number": ident["condition_number"],
             "base_parameters": ident.get("base_parameters", []),
             "parameters": ident["parameters"],
+            "standard_part": self._standard_dict(),
             "physically_consistent": self.physically_consistent,
             "training": self.training.to_dict(),
             "validation": [v.to_dict() for v in self.validation],
@@ -408,6 +449,17 @@ class IdentificationReport:
             "notes": list(self.notes),
             "outputs": {k: v for k, v in self.outputs.items()},
             "seconds": {"identification": r.seconds, "total": self.seconds},
+        }
+
+    def _standard_dict(self) -> dict[str, Any] | None:
+        """The standard part of the written file, if refitted: its terms and parameters."""
+        if self.standard is None:
+            return None
+        ident = self.standard.to_dict()
+        return {
+            "format": self.file_format,
+            "joint_terms": ident.get("joint_terms"),
+            "parameters": ident["parameters"],
         }
 
     def to_json(self) -> str:
@@ -532,9 +584,11 @@ class IdentificationReport:
         truth = total is not None and total.truth_nrmse is not None
         top = f"  {'':<24} {'τ RMS':>10}"
         sub = f"  {'joint':<24} {'[N·m]':>10}"
-        for fit in sets:
-            top += f" {fit.label:^23}"
-            sub += f" {'input URDF':>11} {'identified':>11}"
+        alone = f"{self.file_format.upper()} alone"
+        with_standard = [fit.standard_nrmse is not None for fit in sets]
+        for fit, extra in zip(sets, with_standard, strict=True):
+            top += f" {fit.label:^{35 if extra else 23}}"
+            sub += f" {'input':>11} {'identified':>11}" + (f" {alone:>11}" if extra else "")
         if truth:
             top += f" {'validation':>12}"
             sub += f" {'vs truth':>12}"
@@ -548,7 +602,11 @@ class IdentificationReport:
         def cells(fit: TorqueFit, j: int | None) -> str:
             ident = fit.relative_rms if j is None else fit.nrmse[j]
             prior = fit.prior_relative_rms if j is None else _at(fit.prior_nrmse, j)
-            return f" {_pct(prior):>11} {_pct(ident):>11}"
+            text = f" {_pct(prior):>11} {_pct(ident):>11}"
+            if fit.standard_nrmse is not None:
+                std = fit.standard_relative_rms if j is None else _at(fit.standard_nrmse, j)
+                text += f" {_pct(std):>11}"
+            return text
 
         for j, name in enumerate(self.joint_names):
             row = f"  {name:<24} {self.training.torque_rms[j]:>10.4g}"
@@ -565,10 +623,21 @@ class IdentificationReport:
         lines.append(row)
         if len(self.validation) > 1:
             for fit in self.validation:
+                std = (
+                    ""
+                    if fit.standard_relative_rms is None
+                    else f", {self.file_format.upper()} alone {_pct(fit.standard_relative_rms)} %"
+                )
                 lines.append(
                     f"  validation {', '.join(fit.sources)}: relative RMS "
-                    f"{_pct(fit.relative_rms)} % (input URDF {_pct(fit.prior_relative_rms)} %)"
+                    f"{_pct(fit.relative_rms)} %{std} (input {_pct(fit.prior_relative_rms)} %)"
                 )
+        if any(with_standard):
+            lines.append(
+                f"  {alone}: the standard part of the written file, refitted with only the terms "
+                f"a {self.file_format.upper()} holds (what any {self.file_format.upper()} "
+                "consumer reads)"
+            )
         if total is None:
             lines.append("  (no --validate logs: training figures only, which flatter the model)")
         return lines
