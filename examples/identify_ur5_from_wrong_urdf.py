@@ -3,16 +3,17 @@
 Shows the whole command-line workflow a user follows: `dynid simulate` makes a training and a
 held-out log (18-bit encoders, torque noise of 1 LSB), a copy of the UR5 URDF gets its inertial
 parameters perturbed (masses ±30 %, centres of mass ±2 cm, inertias ±40 %), and `dynid identify`
-writes the corrected URDF, the report and the plots (the README's `torque_fit.png` and
+writes the corrected URDF, the report and the plots (the docs' `torque_fit.png` and
 `parameters.png` come from this script). Run: ``python examples/identify_ur5_from_wrong_urdf.py
-[OUT_DIR]`` (default: a temporary directory).
+[OUT_DIR]``; everything (about 17 MB of logs, the URDFs, the report, the plots) goes into OUT_DIR,
+by default ``out/identify_ur5_from_wrong_urdf`` under the current directory (``out/`` is ignored
+by git). The docs' images are copied from there by hand.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
-import tempfile
 from pathlib import Path
 
 from dynid import load_robot
@@ -43,8 +44,11 @@ def main(out: Path) -> dict:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) > 1:
-        main(Path(sys.argv[1]))
-    else:
-        with tempfile.TemporaryDirectory() as tmp:
-            main(Path(tmp))
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "out", nargs="?", type=Path, default=Path("out", "identify_ur5_from_wrong_urdf"),
+        help="output directory (default: out/identify_ur5_from_wrong_urdf)",
+    )  # fmt: skip
+    out = parser.parse_args().out
+    main(out)
+    print(f"wrote {out}/: ur5_identified.urdf, report.json, torque_fit.png, parameters.png")

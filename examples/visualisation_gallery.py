@@ -1,4 +1,4 @@
-"""Make the README's visualisation images (docs/img/) and measure the HTML export sizes.
+"""Make the docs' visualisation images and measure the HTML export sizes.
 
 Shows the `dynid plot` command (joint waveforms), `plot_method_errors` on the paper's published
 estimates, and the meshcat HTML export of 20 s arm4 and UR5 logs. The logs are synthetic (smooth
@@ -8,7 +8,9 @@ examples/identify_ur5_from_wrong_urdf.py (`dynid identify --plots`).
 
     python examples/visualisation_gallery.py [OUT_DIR] [--html] [--screenshot] [--duration S]
 
-The HTML sizes are always measured on 20 s logs.
+The images go into OUT_DIR, by default ``out/visualisation_gallery`` under the current directory
+(``out/`` is ignored by git): copy them into ``docs/img/`` by hand to update the docs. The HTML
+sizes are always measured on 20 s logs.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from dynid.cli import main as dynid_main
 from dynid.paper.run import PAPER_ESTIMATES, THETA_TRUE
 from dynid.plots.identification import plot_method_errors
 
-ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_OUT = Path("out", "visualisation_gallery")
 THETA = np.array(THETA_TRUE)  # paper: [m1..m4 [kg], l1..l4 [m]]
 
 
@@ -92,7 +94,9 @@ def _screenshot(html: Path, png: Path, t: float) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out", nargs="?", default=str(ROOT / "docs" / "img"))
+    parser.add_argument(
+        "out", nargs="?", default=str(DEFAULT_OUT), help=f"output directory ({DEFAULT_OUT})"
+    )
     parser.add_argument("--html", action="store_true", help="measure HTML export sizes")
     parser.add_argument("--screenshot", action="store_true", help="screenshot of the export")
     parser.add_argument("--duration", type=float, default=20.0, help="log duration [s] (20)")
