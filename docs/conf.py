@@ -54,6 +54,9 @@ autodoc_default_options: dict[str, object] = {}
 autodoc_member_order = "bysource"
 autodoc_typehints = "signature"
 autodoc_preserve_defaults = True
+# Long signatures one parameter per line; objects stay out of the sidebar's table of contents.
+python_maximum_signature_line_length = 88
+toc_object_entries = False
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 napoleon_use_rtype = False
@@ -92,5 +95,7 @@ def setup(app):  # noqa: D103
     app.connect("autodoc-process-docstring", _plain_bars)
 
 html_theme = "alabaster"
+# Wide enough for the 100-column code blocks and the commands' --help.
+html_theme_options = {"page_width": "1280px", "sidebar_width": "250px"}
 html_title = f"dynid {version}"
 html_static_path: list[str] = []
