@@ -25,7 +25,7 @@ from dynid import __version__  # noqa: E402
 
 project = "dynid"
 author = "dynid developers"
-copyright = "dynid developers"  # noqa: A001
+copyright = "dynid developers"
 release = __version__
 version = __version__
 
@@ -76,7 +76,8 @@ def _escape_bars(line: str) -> str:
 _VERBATIM = re.compile(r"\.\. (math|code|code-block|sourcecode|parsed-literal|highlight)::")
 
 
-def _plain_bars(app, what, name, obj, options, lines: list[str]) -> None:  # noqa: ARG001
+def _plain_bars(app, what, name, obj, options, lines: list[str]) -> None:
+    """Escape the bars of one docstring in place (Sphinx's ``autodoc-process-docstring``)."""
     block = None  # indentation of the line that opened a literal block or a verbatim directive
     for i, line in enumerate(lines):
         stripped = line.strip()
@@ -93,6 +94,7 @@ def _plain_bars(app, what, name, obj, options, lines: list[str]) -> None:  # noq
 
 def setup(app):  # noqa: D103
     app.connect("autodoc-process-docstring", _plain_bars)
+
 
 html_theme = "alabaster"
 # Wide enough for the 100-column code blocks and the commands' --help.

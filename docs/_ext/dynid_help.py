@@ -35,6 +35,7 @@ class DynidHelp(SphinxDirective):
     has_content = False
 
     def run(self) -> list[nodes.Node]:
+        """The literal block, or a warning naming the command and the error."""
         name = self.arguments[0]
         try:
             text = command_help(name)
