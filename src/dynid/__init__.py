@@ -29,6 +29,7 @@ if TYPE_CHECKING:
     from dynid.simulation.setpoints import FourierSetpoint, StepSetpoint, TrajectorySetpoint
     from dynid.simulation.simulator import simulate
     from dynid.workflow.identify import identify_robot
+    from dynid.workflow.predict import predict
     from dynid.workflow.report import IdentificationRefused, IdentificationReport
 
 # No name here may be that of a subpackage or module of dynid: once it is imported, the package
@@ -56,6 +57,7 @@ _EXPORTS = {
     "identify_robot": "dynid.workflow.identify",
     "inverse_dynamics": "dynid.dynamics.rigid",
     "load_robot": "dynid.model.robot",
+    "predict": "dynid.workflow.predict",
     "read_log": "dynid.logs",
     "simulate": "dynid.simulation.simulator",
     "write_log": "dynid.logs",
@@ -83,6 +85,7 @@ __all__ = [
     "identify_robot",
     "inverse_dynamics",
     "load_robot",
+    "predict",
     "read_log",
     "simulate",
     "write_log",

@@ -29,6 +29,7 @@ __all__ = ["build_parser", "entry", "main"]
 COMMANDS: dict[str, str] = {
     "paper": "reproduce the paper: filter errors and the arm4 identification table",
     "identify": "identify a URDF robot's inertial parameters (and friction) from joint logs",
+    "predict": "predict a log's joint torques with a model (identified or not) and their errors",
     "gains": "identify drive gains [N·m/A] from logs with and without a known payload",
     "payload": "identify a payload's mass, centre of mass and inertia from logs of a known robot",
     "fleet": "identify many robots over many days on Dask (local workers or a cluster); drift",

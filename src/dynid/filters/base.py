@@ -69,6 +69,11 @@ class DerivativeFilter(abc.ABC):
         """Short label, e.g. ``"regressive-harris(M=80,n=4)"``."""
 
     @property
+    def spec(self) -> str | None:
+        """The spec :func:`dynid.filters.spec.parse_filter` builds this filter from, if any."""
+        return None
+
+    @property
     def min_samples(self) -> int:
         """Fewest samples a signal must have along the filtered axis."""
         return self.order + 1
@@ -85,6 +90,7 @@ class DerivativeFilter(abc.ABC):
             "order": self.order,
             "dt": self.dt,
             "edge_samples": self.edge_samples,
+            "spec": self.spec,
         }
 
     def __repr__(self) -> str:

@@ -65,6 +65,11 @@ class FiniteDifference(DerivativeFilter):
         return "finite-difference"
 
     @property
+    def spec(self) -> str | None:
+        """``"finite"`` for the second-order stencil :func:`parse_filter` builds."""
+        return "finite" if self.order == 2 else None
+
+    @property
     def min_samples(self) -> int:
         """2p + 1 samples for the highest derivative (3 for orders 1 and 2)."""
         return 2 * _reach(self.order) + 1
@@ -120,6 +125,11 @@ class SavitzkyGolay(DerivativeFilter):
     def name(self) -> str:
         """E.g. ``"savgol(M=50,n=3)"``."""
         return f"savgol(M={self.half_width},n={self.order})"
+
+    @property
+    def spec(self) -> str | None:
+        """E.g. ``"savgol:50:3"``."""
+        return f"savgol:{self.half_width}:{self.order}"
 
     @property
     def min_samples(self) -> int:
@@ -209,6 +219,13 @@ class ButterworthDifference(DerivativeFilter):
     def name(self) -> str:
         """E.g. ``"butterworth(10Hz)+central"``."""
         return f"butterworth({self.cutoff_hz:g}Hz)+central"
+
+    @property
+    def spec(self) -> str | None:
+        """E.g. ``"butterworth:10"`` (the defaults of :func:`parse_filter` only)."""
+        default = ButterworthDifference(self.cutoff_hz, self.dt)
+        same = (self.order, self.filter_order) == (default.order, default.filter_order)
+        return f"butterworth:{self.cutoff_hz!r}" if same else None
 
     @property
     def min_samples(self) -> int:

@@ -306,6 +306,13 @@ class RegressionFilter(DerivativeFilter):
         return f"regressive-{self.window}(M={self.half_width},n={self.order}){suffix}"
 
     @property
+    def spec(self) -> str | None:
+        """E.g. ``"harris:100:3"`` (``None`` for interp edges or a window given as numbers)."""
+        if self.edges == "interp" or not isinstance(self._window_spec, str):
+            return None
+        return f"{self.window}:{self.half_width}:{self.order}"
+
+    @property
     def min_samples(self) -> int:
         """Fewest samples: order + 1 (truncated edges) or 2M + 1 (interp edges)."""
         return 2 * self.half_width + 1 if self.edges == "interp" else self.order + 1

@@ -11,25 +11,36 @@ the figures the identification report gave for it.
 
 from __future__ import annotations
 
+import json
 import os
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from dynid._util.io import atomic_path, check_not_input
+from dynid._version import __version__
 from dynid.exceptions import InputError, SignalError
 from dynid.filters.base import DerivativeFilter
 from dynid.filters.regression import RegressionFilter
 from dynid.filters.spec import is_auto, parse_filter
 from dynid.identification.autofilter import PILOT_SECONDS, smallest_half_width
 from dynid.identification.samples import usable_segments
-from dynid.logs import Log
-from dynid.model.robot import Robot
+from dynid.logs import Log, LogItem, as_log, log_source, prepare_logs
+from dynid.logs.quality import DataQuality
+from dynid.model.robot import Robot, load_robot
 from dynid.workflow.report import TorqueFit, torque_fit
 
-__all__ = ["Prediction", "default_filter", "predict_segments", "write_prediction"]
+__all__ = [
+    "Prediction",
+    "PredictionReport",
+    "default_filter",
+    "predict",
+    "predict_segments",
+    "write_prediction",
+]
 
 
 @dataclass(frozen=True)
@@ -196,3 +207,161 @@ def write_prediction(
     with atomic_path(path) as tmp:
         np.savetxt(tmp, table, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
     return path
+
+
+@dataclass(frozen=True)
+class PredictionReport:
+    """What ``dynid predict`` (and :func:`predict`) produce for one model and one log.
+
+    Attributes:
+        model: the model file (or ``None`` for a :class:`~dynid.model.robot.Robot` given).
+        log: the log's source.
+        prediction: the filtered samples and the model's torques.
+        fit: per-joint and overall torque errors on the interior samples, if the log has torques.
+        notes: what was done to the log (resampling, segments), one line each.
+        data_quality: the log's data quality.
+        outputs: what was written (``"prediction"``, ``"report"``).
+    """
+
+    model: str | None
+    log: str
+    prediction: Prediction
+    fit: TorqueFit | None
+    notes: tuple[str, ...] = ()
+    data_quality: tuple[DataQuality, ...] = ()
+    outputs: Mapping[str, str] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON report: the filter, the figures (``relative_rms``, per joint), notes."""
+        return {
+            "dynid_version": __version__,
+            "model": self.model,
+            "log": self.log,
+            "filter": {"name": self.prediction.filter.name},
+            "joints": list(self.prediction.joint_names),
+            "n_samples": int(self.prediction.t.size),
+            "fit": None if self.fit is None else self.fit.to_dict(),
+            "data_quality": [q.to_dict() for q in self.data_quality],
+            "notes": list(self.notes),
+            "outputs": dict(self.outputs),
+        }
+
+    def write_json(self, path: str | os.PathLike[str]) -> Path:
+        """Write the JSON report atomically."""
+        out = Path(path)
+        text = json.dumps(self.to_dict(), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+        with atomic_path(out) as tmp:
+            tmp.write_text(text, encoding="utf-8")
+        return out
+
+    def table(self) -> str:
+        """The terminal report."""
+        p = self.prediction
+        lines = [
+            f"dynid predict: {self.model or 'model'} along {self.log}, {p.t.size} samples, "
+            f"filter {p.filter.name}"
+        ]
+        if self.fit is None:
+            lines.append("  the log has no torques: prediction only")
+        else:
+            f = self.fit
+            lines.append(
+                "  torque error, NRMSE per joint [%] = RMS(τf - τ̂) / RMS(τf), τf the measured "
+                "torque through the filter's output 0"
+            )
+            lines.append(f"  {'joint':<24} {'τ RMS [N·m]':>12} {'NRMSE %':>10}")
+            for j, name in enumerate(f.joint_names):
+                lines.append(f"  {name:<24} {f.torque_rms[j]:>12.4g} {100 * f.nrmse[j]:>10.4g}")
+            lines.append(f"  {'overall (relative RMS)':<24} {'':>12} {100 * f.relative_rms:>10.4g}")
+        lines.extend(f"note: {n}" for n in self.notes)
+        lines.extend(f"wrote {k}: {v}" for k, v in self.outputs.items())
+        return "\n".join(lines)
+
+
+def predict(
+    model: str | os.PathLike[str] | Robot,
+    log: LogItem,
+    *,
+    filter: str | DerivativeFilter | None = None,
+    out: str | os.PathLike[str] | None = None,
+    report: str | os.PathLike[str] | None = None,
+    joint_map: Mapping[str, str] | None = None,
+    drive_gains: Mapping[str, float] | None = None,
+    max_gap: float | None = None,
+    dt: float | None = None,
+) -> PredictionReport:
+    """The torques ``model`` predicts along ``log``, with their errors where the log has torques.
+
+    The log is read and prepared as ``dynid identify`` prepares its logs, filtered with
+    ``filter`` (default: the one the model file records, as ``dynid identify`` writes it, else
+    :func:`default_filter`), and the whole model's inverse dynamics evaluated at every sample.
+    On a held-out log of an identification, with the identification's filter, the figures are
+    those of its report.
+
+    Args:
+        model: a model file (URDF/MJCF, identified by dynid or not), a name :func:`load_robot`
+            knows, or a :class:`~dynid.model.robot.Robot`.
+        log: a log file or :class:`~dynid.logs.Log`.
+        filter: the derivative filter (object or spec such as ``"harris:16:6"``).
+        out: write the prediction CSV there (:func:`write_prediction`).
+        report: write the JSON report there.
+        joint_map: log joint name → model joint name.
+        drive_gains: model joint → drive gain [N·m/A], for logs of motor currents.
+        max_gap: as in :func:`dynid.logs.prepare_logs`.
+        dt: resample the log onto this period [s] (default: the one the model file records
+            with its filter, as the identification prepared its held-out logs; else the log's
+            own).
+
+    Raises:
+        InputError: a log whose joints do not match the model, an output onto an input, and
+            every bad input of reading the log and the model. Nothing is written then.
+    """
+    inputs = [os.fspath(i) for i in (model, log) if isinstance(i, (str, os.PathLike))]
+    for target in (t for t in (out, report) if t is not None):
+        check_not_input(target, inputs)
+    if out is not None and report is not None:
+        check_not_input(report, [out])
+    robot = model if isinstance(model, Robot) else load_robot(model)
+    raw = log if isinstance(log, Log) else as_log(log)
+    spec, recorded_dt = (filter, None) if filter is not None else _recorded_filter(robot)
+    prepared = prepare_logs(
+        [raw],
+        robot,
+        joint_map=joint_map,
+        drive_gains=drive_gains,
+        max_gap=max_gap,
+        dt=recorded_dt if dt is None else dt,
+    )
+    segments = list(prepared)
+    has_tau = all(s.tau is not None for s in segments)
+    prediction = predict_segments([robot], segments, spec, measured=has_tau)
+    source = log_source(log)
+    fit = prediction.fit("prediction", [source]) if prediction.measured is not None else None
+    outputs: dict[str, str] = {}
+    if out is not None:
+        outputs["prediction"] = os.fspath(write_prediction(prediction, out, protect=inputs))
+    if report is not None:
+        outputs["report"] = os.fspath(report)
+    rep = PredictionReport(
+        model=None if robot.model_path is None else str(robot.model_path),
+        log=source,
+        prediction=prediction,
+        fit=fit,
+        notes=tuple(dict.fromkeys([*prepared.notes, *prediction.notes])),
+        data_quality=tuple(prepared.quality),
+        outputs=outputs,
+    )
+    if report is not None:
+        rep.write_json(report)
+    return rep
+
+
+def _recorded_filter(robot: Robot) -> tuple[str | None, float | None]:
+    """The filter spec and sampling period [s] the model file records, if any.
+
+    ``dynid identify`` records the filter it identified with and the period of the samples it
+    filtered (its held-out logs were resampled onto it).
+    """
+    provenance = getattr(robot, "provenance", None) or {}
+    dt = provenance.get("dt")
+    return provenance.get("filter"), None if dt is None else float(dt)

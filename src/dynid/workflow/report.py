@@ -408,7 +408,11 @@ class IdentificationReport:
     def filter_dict(self) -> dict[str, Any]:
         """The derivative filter and, if chosen automatically, every candidate's score."""
         r = self.result
-        out: dict[str, Any] = {"name": r.estimator, "description": r.estimator_info}
+        out: dict[str, Any] = {
+            "name": r.estimator,
+            "spec": None if r.filter is None else r.filter.spec,
+            "description": r.estimator_info,
+        }
         if r.filter_selection is not None:
             out["selection"] = r.filter_selection.to_dict()
         return out
