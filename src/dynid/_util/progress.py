@@ -1,4 +1,8 @@
-"""A progress bar over a long call's named steps, drawn only once a step has lasted a second."""
+"""Progress bars on a terminal: over a long call's named steps, or over many items.
+
+A bar is decoration: it is drawn only on a terminal, and without tqdm (the ``fleet`` extra)
+commands run without one.
+"""
 
 from __future__ import annotations
 
@@ -6,20 +10,35 @@ import contextlib
 import sys
 import threading
 from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
+
+from dynid._util.optional import optional_import
+from dynid.exceptions import MissingDependencyError
 
 if TYPE_CHECKING:
-    from tqdm import tqdm
+    from tqdm import tqdm as Bar
 
-__all__ = ["Steps"]
+__all__ = ["Steps", "terminal_bar"]
+
+tqdm = optional_import("tqdm", "fleet", "progress bars need tqdm")
+
+
+def terminal_bar(enabled: bool, **options: Any) -> Bar | None:
+    """A tqdm bar on stderr with ``options``; None unless enabled, on a terminal, with tqdm."""
+    if not (enabled and sys.stderr.isatty()):
+        return None
+    try:
+        return tqdm.tqdm(file=sys.stderr, **options)  # type: ignore[no-any-return]
+    except MissingDependencyError:
+        return None
 
 
 class Steps:
     """A tqdm bar over the pipeline's steps, shown once a step has lasted over a second.
 
-    Silent unless ``enabled`` and stderr is a terminal (so logs and pipes stay clean). A timer
-    draws the bar one second into a step, so a long step (the automatic filter choice) shows
-    what is running while it runs.
+    Silent unless ``enabled`` and stderr is a terminal (so logs and pipes stay clean), and
+    without tqdm. A timer draws the bar one second into a step, so a long step (the automatic
+    filter choice) shows what is running while it runs.
 
     Args:
         total: number of steps.
@@ -37,22 +56,18 @@ class Steps:
         delay: float = 1.0,
         timer: Callable[[float, Callable[[], None]], threading.Timer] = threading.Timer,
     ) -> None:
-        self.bar: tqdm | None = None
         self._lock = threading.Lock()
         self._delay = delay
         self._timer = timer
-        if enabled and sys.stderr.isatty():
-            from tqdm import tqdm
-
-            self.bar = tqdm(
-                total=total,
-                desc="dynid identify",
-                unit="step",
-                leave=False,
-                file=sys.stderr,
-                bar_format="{desc}: {n}/{total}{postfix} [{elapsed}]",
-                delay=1e9,  # drawn by the timer only
-            )
+        self.bar = terminal_bar(
+            enabled,
+            total=total,
+            desc="dynid identify",
+            unit="step",
+            leave=False,
+            bar_format="{desc}: {n}/{total}{postfix} [{elapsed}]",
+            delay=1e9,  # drawn by the timer only
+        )
 
     def _show(self) -> None:
         with self._lock:

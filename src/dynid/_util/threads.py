@@ -13,6 +13,8 @@ import threading
 from collections.abc import Callable
 from typing import ParamSpec, TypeVar
 
+from threadpoolctl import threadpool_limits
+
 __all__ = ["serial_blas"]
 
 _P = ParamSpec("_P")
@@ -27,8 +29,6 @@ def serial_blas(func: Callable[_P, _R]) -> Callable[_P, _R]:
     def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> _R:
         if getattr(_state, "depth", 0):
             return func(*args, **kwargs)
-        from threadpoolctl import threadpool_limits
-
         _state.depth = 1
         try:
             with threadpool_limits(limits=1, user_api="blas"):

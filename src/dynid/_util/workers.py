@@ -20,23 +20,23 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import multiprocessing
+import os
+import signal
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from types import TracebackType
 from typing import TypeVar
 
-__all__ = ["Workers"]
+from threadpoolctl import threadpool_limits
+
+__all__ = ["Workers", "sigterm_as_exit"]
 
 _R = TypeVar("_R")
 
 
 def _start_worker() -> None:
-    import os
-    import signal
-    import threading
-    import time
-
-    from threadpoolctl import threadpool_limits
-
     threadpool_limits(limits=1, user_api="blas")
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = os.getppid()
@@ -50,11 +50,8 @@ def _start_worker() -> None:
 
 
 @contextlib.contextmanager
-def _sigterm_as_exit() -> Iterator[None]:
+def sigterm_as_exit() -> Iterator[None]:
     """Inside the block, SIGTERM raises ``SystemExit(143)`` (main thread only)."""
-    import signal
-    import threading
-
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -88,15 +85,11 @@ class Workers:
         self._stack = contextlib.ExitStack()
 
     def __enter__(self) -> Workers:
-        from threadpoolctl import threadpool_limits
-
         # One BLAS thread here whatever ``jobs`` is: the workers run one, and BLAS results depend
         # on the thread count (~1e-15 relative), so every call gives the same bits on every path.
         self._stack.enter_context(threadpool_limits(limits=1, user_api="blas"))
         if self.jobs > 1:
-            import multiprocessing
-
-            self._stack.enter_context(_sigterm_as_exit())
+            self._stack.enter_context(sigterm_as_exit())
             self._pool = self._stack.enter_context(
                 concurrent.futures.ProcessPoolExecutor(
                     max_workers=self.jobs - 1,

@@ -13,7 +13,7 @@ cluster started elsewhere), so a result does not depend on which worker computed
 Ctrl-C (and SIGTERM, turned into ``SystemExit``) leaves the block through the context managers:
 the client and the local cluster are closed, its worker processes killed.
 
-Dask is imported here only, inside the functions: ``import dynid.fleet`` stays light.
+Dask (the ``fleet`` extra) is imported when the first cluster starts.
 """
 
 from __future__ import annotations
@@ -23,13 +23,17 @@ import logging
 from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING, TypeVar
 
-from dynid._util.workers import _sigterm_as_exit
-from dynid.exceptions import InputError, MissingDependencyError
+from dynid._util.optional import optional_import, require
+from dynid._util.workers import sigterm_as_exit
+from dynid.exceptions import InputError
 
 if TYPE_CHECKING:
     from distributed import Client
 
 __all__ = ["LOCAL_CONFIG", "THREAD_ENV", "dask_client", "run_tasks"]
+
+dask = optional_import("dask", "fleet", "the fleet runs on Dask distributed")
+distributed = optional_import("distributed", "fleet", "the fleet runs on Dask distributed")
 
 _R = TypeVar("_R")
 
@@ -41,22 +45,12 @@ THREAD_ENV = {
     "VECLIB_MAXIMUM_THREADS": "1",
     "NUMEXPR_NUM_THREADS": "1",
 }
-INSTALL = 'pip install "dynid[fleet]"'
 #: Dask settings of a local cluster: no statistical profiler in the workers and a slower system
 #: monitor (idle, each worker then used 2.5 % of a core instead of 4.5 %, measured here).
 LOCAL_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.system-monitor.interval": "2s",
 }
-
-
-def _distributed() -> None:
-    try:
-        import distributed  # noqa: F401
-    except ImportError as err:
-        raise MissingDependencyError(
-            f"the fleet runs on Dask distributed ({err}); install it with `{INSTALL}`"
-        ) from err
 
 
 @contextlib.contextmanager
@@ -72,23 +66,20 @@ def dask_client(workers: int = 2, scheduler: str | None = None) -> Iterator[Clie
         InputError: ``workers`` < 1, or the scheduler cannot be reached.
         MissingDependencyError: Dask distributed is not installed.
     """
-    _distributed()
-    import dask
-    from distributed import Client, LocalCluster
-
+    require(dask, distributed)
     with contextlib.ExitStack() as stack:
-        stack.enter_context(_sigterm_as_exit())
+        stack.enter_context(sigterm_as_exit())
         stack.enter_context(dask.config.set(LOCAL_CONFIG))
         if scheduler is not None:
             try:
-                client = stack.enter_context(Client(scheduler, timeout="10s"))
+                client = stack.enter_context(distributed.Client(scheduler, timeout="10s"))
             except (OSError, TimeoutError) as err:
                 raise InputError(f"--scheduler {scheduler}: cannot connect ({err})") from None
         else:
             if not (isinstance(workers, int) and workers >= 1):
                 raise InputError(f"workers must be an integer >= 1, not {workers!r}")
             cluster = stack.enter_context(
-                LocalCluster(
+                distributed.LocalCluster(
                     n_workers=workers,
                     threads_per_worker=1,
                     processes=True,
@@ -100,7 +91,7 @@ def dask_client(workers: int = 2, scheduler: str | None = None) -> Iterator[Clie
                     env=dict(THREAD_ENV),
                 )
             )
-            client = stack.enter_context(Client(cluster))
+            client = stack.enter_context(distributed.Client(cluster))
         yield client
 
 
@@ -121,11 +112,9 @@ def run_tasks(
         on_error: called with (index, exception) for a task that raised (a worker that died,
             say); default: re-raise.
     """
-    from distributed import as_completed
-
     futures = {client.submit(func, *args, pure=False): i for i, args in enumerate(calls)}
     try:
-        for future in as_completed(futures):
+        for future in distributed.as_completed(futures):
             index = futures[future]
             try:
                 value = future.result()

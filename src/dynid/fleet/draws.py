@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Protocol, TypeVar
 from dynid.exceptions import FilterConfigError, InputError
 from dynid.filters.spec import FILTER_SPEC_HELP, is_auto, parse_filter
 from dynid.fleet.item import one_line
+from dynid.paper.run import METHODS, estimator_for
 
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeFilter
@@ -232,8 +233,6 @@ def method_estimator(method: str, excitation: str, dt: float) -> DerivativeFilte
     Raises:
         InputError: neither a paper method nor a valid filter spec.
     """
-    from dynid.paper.run import METHODS, estimator_for
-
     if method == EXACT:
         return None
     if method in METHODS:

@@ -24,6 +24,7 @@ terms above it (up to 71 σ). When the σ treated samples as independent, the sa
 
 from __future__ import annotations
 
+import csv
 import datetime as _dt
 import itertools
 import math
@@ -33,6 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dynid._util.io import atomic_path
+from dynid.dynamics.terms import SUFFIX
 from dynid.fleet.item import ItemRecord
 
 __all__ = [
@@ -62,8 +64,6 @@ DRIFT_COLUMNS = (
 
 def is_joint_term(name: str) -> bool:
     """Whether ``name`` (``<joint>.<tag>``) is a joint term rather than a body parameter."""
-    from dynid.dynamics.terms import SUFFIX
-
     return "." in name and name.rsplit(".", 1)[1] in SUFFIX.values()
 
 
@@ -155,8 +155,6 @@ def detect_drift(
 
 def write_drift(drifts: Sequence[Drift], directory: str | os.PathLike[str]) -> Path:
     """Write ``DIRECTORY/drift.csv`` (every comparison, a ``flagged`` column), atomically."""
-    import csv
-
     path = Path(directory) / "drift.csv"
     with atomic_path(path) as tmp, tmp.open("w", newline="") as handle:
         writer = csv.writer(handle)

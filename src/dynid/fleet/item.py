@@ -23,10 +23,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dynid._util.io import atomic_path
+from dynid.exceptions import DynidError
+from dynid.workflow.identify import identify_robot
+from dynid.workflow.report import IdentificationRefused, IdentificationReport
 
 if TYPE_CHECKING:
     from dynid.fleet.manifest import FleetItem
-    from dynid.workflow.report import IdentificationReport
 
 __all__ = [
     "METRICS",
@@ -179,9 +181,6 @@ def identify_item(item: FleetItem) -> ItemRecord:
     BLAS runs on one thread (as :func:`~dynid.workflow.identify.identify_robot` always does), so the
     result does not depend on the cores a worker happens to have.
     """
-    from dynid.workflow.identify import identify_robot
-    from dynid.workflow.report import IdentificationRefused
-
     t0, c0 = time.perf_counter(), time.process_time()
 
     def spent() -> tuple[float, float]:
@@ -202,8 +201,6 @@ def identify_item(item: FleetItem) -> ItemRecord:
     except Exception as err:  # one item must never stop the batch
         seconds, cpu = spent()
         message = one_line(err)
-        from dynid.exceptions import DynidError
-
         if not isinstance(err, DynidError):
             message = f"{type(err).__name__}: {message}"
         return error_record(item, message, seconds=seconds, cpu_seconds=cpu)

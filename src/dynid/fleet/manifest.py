@@ -13,7 +13,7 @@ time zone is converted to UTC).
 
 Every problem (a missing column, an unknown column, a missing file, a bad date or option value,
 a repeated row) is an :class:`~dynid.exceptions.InputError` naming the manifest, the row (its
-line in the file) and the column. No numpy here: this runs before anything heavy is imported.
+line in the file) and the column.
 """
 
 from __future__ import annotations
@@ -24,11 +24,12 @@ import hashlib
 import json
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from dynid._version import __version__
 from dynid.exceptions import InputError
+from dynid.filters.spec import parse_filter
 
 __all__ = [
     "ESTIMATOR_CHOICES",
@@ -228,8 +229,6 @@ def _options(row: Mapping[str, str], defaults: ItemOptions, path: Path, line: in
             raise bad("max_gap", text, "must be a number of sampling periods above 1")
     spec = cell("filter") or defaults.filter
     if spec != "auto":
-        from dynid.filters.spec import parse_filter
-
         try:
             parse_filter(spec, dt=1e-3)
         except InputError as err:
@@ -353,6 +352,4 @@ def read_manifest(path: str | os.PathLike[str], defaults: ItemOptions | None = N
 
 
 def _with_key(item: FleetItem, key: str) -> FleetItem:
-    from dataclasses import replace
-
     return replace(item, key=key)

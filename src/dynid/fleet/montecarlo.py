@@ -28,13 +28,19 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dynid._util.io import atomic_path
+from dynid._util.progress import terminal_bar
 from dynid._util.threads import serial_blas
 from dynid.exceptions import InputError
+from dynid.fleet.cluster import dask_client, run_tasks
 from dynid.fleet.draws import DrawRow, MethodSummary, MonteCarloCase, check_methods, summarise
 from dynid.fleet.paper_case import PaperCase
 from dynid.fleet.robot_case import RobotCase
+
+if TYPE_CHECKING:
+    from tqdm import tqdm as Bar
 
 __all__ = [
     "DEFAULT_METHODS",
@@ -212,6 +218,34 @@ def make_case(
     )  # fmt: skip
 
 
+def _run_draws(
+    case: MonteCarloCase,
+    draws: int,
+    methods: tuple[str, ...],
+    workers: int,
+    scheduler: str | None,
+    bar: Bar | None,
+) -> tuple[DrawRow, ...]:
+    """Every draw's rows, in draw order: here (``workers=0``, no scheduler) or on Dask."""
+    exact = case.shared()
+    results: dict[int, list[DrawRow]] = {}
+
+    def keep(index: int, rows: list[DrawRow]) -> None:
+        results[index] = rows
+        if bar is not None:
+            bar.update(1)
+
+    if workers == 0 and scheduler is None:
+        for d in range(draws):
+            keep(d, run_draw(case, exact, d, methods))
+    else:
+        with dask_client(max(workers, 1), scheduler) as client:
+            shared = None if exact is None else client.scatter(exact, broadcast=True)
+            calls = [(case, shared, d, methods) for d in range(draws)]
+            run_tasks(client, run_draw, calls, on_result=keep)
+    return tuple(r for d in range(draws) for r in results[d])
+
+
 def run_montecarlo(
     draws: int,
     methods: Sequence[str] | None = None,
@@ -278,40 +312,12 @@ def run_montecarlo(
         noise=noise,
         bits=bits,
     )
-    exact = case.shared()
-    results: dict[int, list[DrawRow]] = {}
-    bar = None
-    import sys
-
-    if progress and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=draws, desc="dynid benchmark", unit="draw", file=sys.stderr)
-
-    def keep(index: int, rows: list[DrawRow]) -> None:
-        results[index] = rows
-        if bar is not None:
-            bar.update(1)
-
+    bar = terminal_bar(progress, total=draws, desc="dynid benchmark", unit="draw")
     try:
-        if workers == 0 and scheduler is None:
-            for d in range(draws):
-                keep(d, run_draw(case, exact, d, methods))
-        else:
-            from dynid.fleet.cluster import dask_client, run_tasks
-
-            with dask_client(max(workers, 1), scheduler) as client:
-                shared = None if exact is None else client.scatter(exact, broadcast=True)
-                run_tasks(
-                    client,
-                    run_draw,
-                    [(case, shared, d, methods) for d in range(draws)],
-                    on_result=keep,
-                )
+        rows = _run_draws(case, draws, methods, workers, scheduler, bar)
     finally:
         if bar is not None:
             bar.close()
-    rows = tuple(r for d in range(draws) for r in results[d])
     parts = len(case.breakdown_names)
     return MonteCarloResult(
         rows=rows,

@@ -19,15 +19,28 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from dynid.exceptions import DynidError, InputError
 from dynid.filters.spec import is_auto
 from dynid.fleet.draws import Attempt, DrawRow, method_estimator, method_rows
 from dynid.fleet.item import one_line
+from dynid.logs import Log
+from dynid.model.parametrization import PointMassChain
+from dynid.model.robot import load_robot
+from dynid.paper.run import (
+    EXCITATIONS,
+    METHODS,
+    THETA_TRUE,
+    PaperRow,
+    excitation_spec,
+    identify_log,
+    make_logs,
+)
+from dynid.simulation.measurement import Measurement
 
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeFilter
-    from dynid.logs import Log
-    from dynid.paper.run import PaperRow
 
 __all__ = ["PARAMETERS", "START_FACTOR", "PaperCase", "draw_seed", "simulate_case"]
 
@@ -41,8 +54,6 @@ _FLOOR = 0.1
 
 def draw_seed(seed: int, draw: int, stream: int) -> int:
     """An independent seed for ``stream`` of draw ``draw`` of a run seeded ``seed``."""
-    import numpy as np
-
     return int(np.random.SeedSequence([seed, draw, stream]).generate_state(1)[0])
 
 
@@ -50,10 +61,6 @@ def simulate_case(
     excitation: str, duration: float | None, seed: int, truth: Sequence[float]
 ) -> Log:
     """The exact log of the arm4 with parameters ``truth`` under the paper's ``excitation``."""
-    from dynid.model.parametrization import PointMassChain
-    from dynid.model.robot import load_robot
-    from dynid.paper.run import excitation_spec, make_logs
-
     spec = excitation_spec(excitation)
     if duration is not None:
         spec = dataclasses.replace(spec, duration=duration)
@@ -88,8 +95,6 @@ class PaperCase:
     parameter_names = PARAMETERS
 
     def __post_init__(self) -> None:
-        from dynid.paper.run import EXCITATIONS
-
         if self.excitation not in EXCITATIONS:
             raise InputError(
                 f"unknown excitation {self.excitation!r}; use one of: {', '.join(EXCITATIONS)}"
@@ -113,12 +118,8 @@ class PaperCase:
 
     def truth(self, draw: int) -> tuple[float, ...]:
         """θ of the arm of draw ``draw``."""
-        from dynid.paper.run import THETA_TRUE
-
         if self.perturb == 0.0:
             return tuple(THETA_TRUE)
-        import numpy as np
-
         rng = np.random.default_rng(draw_seed(self.seed, draw, 1))
         nominal = np.asarray(THETA_TRUE)
         theta = nominal * (1.0 + self.perturb * rng.standard_normal(nominal.size))
@@ -132,13 +133,6 @@ class PaperCase:
 
     def draw(self, shared: object, draw: int, methods: Sequence[str]) -> list[DrawRow]:
         """Draw ``draw``: measure (after simulating, when perturbed) and identify per method."""
-        import numpy as np
-
-        from dynid.logs import Log
-        from dynid.model.robot import load_robot
-        from dynid.paper.run import METHODS, identify_log
-        from dynid.simulation.measurement import Measurement
-
         truth = self.truth(draw)
         exact = shared if isinstance(shared, Log) else None
         if exact is None:

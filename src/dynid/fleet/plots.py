@@ -16,6 +16,7 @@ from pathlib import Path
 
 from dynid.fleet.drift import Drift, is_joint_term
 from dynid.fleet.item import ItemRecord, parameter_order
+from dynid.plots._figure import new_figure, save_figure
 
 __all__ = ["plot_robot_drift", "write_drift_plots"]
 
@@ -38,8 +39,6 @@ def plot_robot_drift(
         drifts: the comparisons of :func:`~dynid.fleet.drift.detect_drift` (for the flags).
         path: the image file (``.png``, ``.svg`` or ``.pdf``).
     """
-    from dynid.plots._figure import new_figure, save_figure
-
     mine = [r for r in records if r.robot == robot and r.status == "ok"]
     names = [n for n in parameter_order(mine) if is_joint_term(n)]
     if not names:

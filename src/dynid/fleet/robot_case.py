@@ -32,18 +32,26 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+import pinocchio as pin
+
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.exceptions import DynidError, InputError
 from dynid.fleet.draws import EXACT, Attempt, DrawRow, method_estimator, method_rows
 from dynid.fleet.item import one_line
 from dynid.fleet.paper_case import START_FACTOR, draw_seed
+from dynid.identification import identify, predict_at
+from dynid.identification.base import base_parameters, structural_regressor
+from dynid.model.parametrization import StandardInertial, perturb_bodies
+from dynid.model.robot import Robot, load_robot
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
+from dynid.workflow.report import TorqueFit
 
 if TYPE_CHECKING:
-    import numpy as np
-
     from dynid.identification import IdentificationResult
     from dynid.identification.base import BaseParameters
     from dynid.logs import Log
-    from dynid.model.robot import Robot
 
 __all__ = ["DEFAULT_DURATION", "RobotCase", "RobotLogs"]
 
@@ -66,10 +74,6 @@ class RobotLogs:
 @functools.lru_cache(maxsize=4)
 def _load(source: str) -> tuple[Robot, BaseParameters]:
     """The robot of ``source`` and its rigid-body base parameters (once per process)."""
-    from dynid.identification.base import base_parameters, structural_regressor
-    from dynid.model.parametrization import StandardInertial
-    from dynid.model.robot import load_robot
-
     robot = load_robot(source)
     rigid = StandardInertial(robot)
     return robot, base_parameters(structural_regressor(robot.model), rigid.names)
@@ -81,9 +85,6 @@ def _copy(robot: Robot) -> Robot:
 
 def _with_bodies(robot: Robot, pi: np.ndarray, joint_factor: float = 1.0) -> Robot:
     """A copy of ``robot`` with standard parameters ``pi`` (nb·10,), joint terms × factor."""
-    import numpy as np
-    import pinocchio as pin
-
     out = _copy(robot)
     model = out.model
     for i, row in enumerate(np.asarray(pi, dtype=float).reshape(-1, 10), start=1):
@@ -195,8 +196,6 @@ class RobotCase:
 
     def truth(self, draw: int) -> np.ndarray:
         """Standard parameters (nb·10,) of the robot of draw ``draw``."""
-        from dynid.model.parametrization import StandardInertial, perturb_bodies
-
         robot, _ = _load(self.source)
         if self.perturb == 0.0:
             return StandardInertial(robot).from_model(robot.model)
@@ -210,9 +209,6 @@ class RobotCase:
 
     def simulate(self, truth: np.ndarray) -> RobotLogs:
         """The exact training and held-out logs of the robot with parameters ``truth``."""
-        from dynid.simulation.measurement import Measurement
-        from dynid.simulation.simulator import default_setpoint, simulate
-
         robot = _with_bodies(_load(self.source)[0], truth)
         logs = []
         for seed in (self.seed, self.seed + _HELD_OUT_SEED):
@@ -226,12 +222,6 @@ class RobotCase:
 
     def draw(self, shared: object, draw: int, methods: Sequence[str]) -> list[DrawRow]:
         """Draw ``draw``: measure (after simulating, when perturbed) and identify per method."""
-        import numpy as np
-
-        from dynid.dynamics.rigid import inverse_dynamics
-        from dynid.identification import identify, predict_at
-        from dynid.simulation.measurement import Measurement
-
         robot, base = _load(self.source)
         pi_true = self.truth(draw)
         truth_beta = tuple(float(v) for v in base.from_standard(pi_true))
@@ -288,10 +278,6 @@ class RobotCase:
 
 def _held_out_error(predicted: np.ndarray, applied: np.ndarray) -> tuple[float, tuple[float, ...]]:
     """Relative RMS error, all joints pooled, and per joint (fractions), as the report's."""
-    import numpy as np
-
-    from dynid.workflow.report import TorqueFit
-
     fit = TorqueFit(
         label="held-out",
         sources=("held-out",),

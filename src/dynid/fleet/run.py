@@ -22,16 +22,19 @@ one thread, and the tables follow the manifest's order, not the completion order
 from __future__ import annotations
 
 import os
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from dynid._util.progress import terminal_bar
 from dynid.exceptions import InputError
+from dynid.fleet.cluster import dask_client, run_tasks
 from dynid.fleet.drift import DEFAULT_SIGMA, Drift, detect_drift, write_drift
 from dynid.fleet.item import ItemRecord, error_record, identify_item, one_line
 from dynid.fleet.manifest import FleetItem, ItemOptions, Manifest, read_manifest
+from dynid.fleet.plots import write_drift_plots
+from dynid.fleet.tables import write_results
 
 __all__ = ["FleetResult", "run_fleet"]
 
@@ -114,13 +117,7 @@ class _Bar:
     """A tqdm bar over the items, on a terminal only."""
 
     def __init__(self, total: int, done: int, enabled: bool) -> None:
-        self.bar = None
-        if enabled and sys.stderr.isatty():
-            from tqdm import tqdm
-
-            self.bar = tqdm(
-                total=total, initial=done, desc="dynid fleet", unit="item", file=sys.stderr
-            )
+        self.bar = terminal_bar(enabled, total=total, initial=done, desc="dynid fleet", unit="item")
 
     def update(self, record: ItemRecord) -> None:
         if self.bar is not None:
@@ -150,6 +147,19 @@ def _done(items: Sequence[FleetItem], directory: Path, retry_errors: bool) -> di
 
 def _worker_failed(err: BaseException) -> str:
     return f"worker failed: {type(err).__name__}: {one_line(err)}"
+
+
+def _output_directory(out: str | os.PathLike[str]) -> Path:
+    """``out`` as the output directory: a directory, or a new one in an existing directory."""
+    directory = Path(out)
+    if directory.exists() and not directory.is_dir():
+        raise InputError(f"{directory}: --out must be a directory", file=str(directory))
+    if not directory.parent.is_dir():
+        raise InputError(
+            f"{directory}: directory {directory.parent} does not exist; create it first",
+            file=str(directory),
+        )
+    return directory
 
 
 def run_fleet(
@@ -197,14 +207,7 @@ def run_fleet(
         raise InputError(f"drift parameters must be joint or all, not {drift_parameters!r}")
     if not isinstance(manifest, Manifest):
         manifest = read_manifest(manifest, defaults)
-    directory = Path(out)
-    if directory.exists() and not directory.is_dir():
-        raise InputError(f"{directory}: --out must be a directory", file=str(directory))
-    if not directory.parent.is_dir():
-        raise InputError(
-            f"{directory}: directory {directory.parent} does not exist; create it first",
-            file=str(directory),
-        )
+    directory = _output_directory(out)
     items_dir = directory / ITEMS
     items_dir.mkdir(parents=True, exist_ok=True)
 
@@ -222,32 +225,22 @@ def run_fleet(
 
     try:
         if todo:
-            from dynid.fleet.cluster import dask_client, run_tasks
-
             with dask_client(workers, scheduler) as client:
                 run_tasks(
                     client,
                     identify_item,
                     [(item,) for item in todo],
                     on_result=lambda i, record: keep(record),
-                    on_error=lambda i, err: keep(
-                        error_record(
-                            todo[i], f"worker failed: {type(err).__name__}: {one_line(err)}"
-                        )
-                    ),
+                    on_error=lambda i, err: keep(error_record(todo[i], _worker_failed(err))),
                 )
     finally:
         bar.close()
 
     ordered = tuple(records[item.key] for item in manifest.items)
-    from dynid.fleet.tables import write_results
-
     outputs = list(write_results(ordered, directory))
     drifts = detect_drift(ordered, drift_sigma, drift_parameters)
     outputs.append(write_drift(drifts, directory))
     if plots:
-        from dynid.fleet.plots import write_drift_plots
-
         outputs.extend(write_drift_plots(ordered, drifts, directory))
     return FleetResult(
         manifest=manifest,

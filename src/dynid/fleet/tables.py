@@ -16,34 +16,25 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dynid._util.io import atomic_path
-from dynid.exceptions import MissingDependencyError
+from dynid._util.optional import optional_import, require
 from dynid.fleet.item import METRICS, ItemRecord, parameter_order
 
 if TYPE_CHECKING:
-    import pandas as pd
+    from pandas import DataFrame
 
 __all__ = ["FIXED_COLUMNS", "STD_PREFIX", "results_frame", "write_results"]
 
 FIXED_COLUMNS = ("robot", "date", "log", "status", "error", "seconds", "cpu_seconds", "estimator")
 STD_PREFIX = "std:"
 
-
-def _pandas() -> None:
-    try:
-        import pandas  # noqa: F401
-        import pyarrow  # noqa: F401
-    except ImportError as err:
-        raise MissingDependencyError(
-            f"the fleet tables need pandas and pyarrow ({err}); install them with "
-            '`pip install "dynid[fleet]"`'
-        ) from err
+pd = optional_import("pandas", "fleet", "the fleet's tables need pandas")
+#: Not used here by name: pandas writes Parquet through it.
+pyarrow = optional_import("pyarrow", "fleet", "the fleet's Parquet table needs pyarrow")
 
 
-def results_frame(records: Sequence[ItemRecord]) -> pd.DataFrame:
+def results_frame(records: Sequence[ItemRecord]) -> DataFrame:
     """The results table of ``records`` (in the given order: the manifest's)."""
-    _pandas()
-    import pandas as pd
-
+    require(pd, pyarrow)
     names = parameter_order(records)
     nan = math.nan
     rows = []

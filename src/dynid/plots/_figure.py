@@ -1,7 +1,8 @@
 """Figure creation and saving shared by the plot modules.
 
 Figures are built with ``matplotlib.figure.Figure`` directly, not pyplot: no global state, no GUI
-backend needed (Agg-safe), and the caller's own backend is left alone.
+backend needed (Agg-safe), and the caller's own backend is left alone. Matplotlib (the ``plots``
+extra) is imported when the first figure is made.
 """
 
 from __future__ import annotations
@@ -11,12 +12,15 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dynid._util.io import atomic_path
-from dynid.exceptions import InputError, MissingDependencyError
+from dynid._util.optional import optional_import
+from dynid.exceptions import InputError
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["FORMATS", "new_figure", "save_figure"]
+
+figure = optional_import("matplotlib.figure", "plots", "plots need matplotlib")
 
 #: File formats the plots are written in, chosen by the suffix of the output path.
 FORMATS = (".png", ".svg", ".pdf")
@@ -28,13 +32,7 @@ def new_figure(width: float, height: float) -> Figure:
     Raises:
         MissingDependencyError: if matplotlib is not installed.
     """
-    try:
-        from matplotlib.figure import Figure
-    except ImportError as err:
-        raise MissingDependencyError(
-            f"plots need matplotlib ({err}); install it with `pip install matplotlib`"
-        ) from err
-    return Figure(figsize=(width, height), layout="constrained")
+    return figure.Figure(figsize=(width, height), layout="constrained")  # type: ignore[no-any-return]
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str] | None) -> Path | None:
