@@ -186,17 +186,17 @@ def test_tuning_sweep_names_the_best_setting_and_the_one_used():
 def test_the_command_prints_the_report_of_its_result(monkeypatch, tmp_path):
     """``dynid paper`` streams exactly format_report of the result it computed; --json and
     --markdown hold PaperResult.to_json and markdown_table."""
-    import dynid.paper.run
+    import dynid.cli.paper
     from dynid.cli import main
 
     computed = []
-    run_paper = dynid.paper.run.run_paper
+    run_paper = dynid.cli.paper.run_paper
 
     def spy(**kwargs):
         computed.append(run_paper(**kwargs))
         return computed[-1]
 
-    monkeypatch.setattr(dynid.paper.run, "run_paper", spy)
+    monkeypatch.setattr(dynid.cli.paper, "run_paper", spy)
     out = io.StringIO()
     argv = ["paper", "--quick", "--excitation", "fourier", "--logs", "exact,quantized"]
     argv += ["--methods", "exact-derivatives,butterworth"]
@@ -212,12 +212,3 @@ def test_the_command_prints_the_report_of_its_result(monkeypatch, tmp_path):
     assert json.loads(result.to_json()) == result.to_dict()
     assert (tmp_path / "p.md").read_text(encoding="utf-8") == markdown_table(result)
     assert [format_row(r) in report for r in result.rows] == [True] * 3
-
-
-def test_the_old_command_names_still_work_but_warn():
-    import dynid.cli.paper as command
-
-    with pytest.warns(DeprecationWarning, match="dynid.paper.tables.markdown_table"):
-        assert command.markdown_table is markdown_table
-    with pytest.raises(AttributeError):
-        command.no_such_name  # noqa: B018

@@ -10,14 +10,18 @@ Examples::
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 from dynid.cli import COMMANDS
-from dynid.cli.fleet import _positive_int
+from dynid.cli.fleet import default_workers, positive_int
+from dynid.exceptions import InputError
+from dynid.fleet.montecarlo import run_montecarlo
 
 __all__ = ["register", "run"]
 
-#: Kept here (no import of dynid.paper.run at --help time); checked against dynid.paper.run.METHODS.
+#: The methods as ``--help`` describes them (the tests check them against
+#: :data:`dynid.paper.run.METHODS`).
 METHOD_HELP = (
     "regressive-rectangular (the fixed regressive filter, M = 100), regressive-harris (the "
     "automatic filter choice), butterworth, savgol, finite-difference (the paper's settings), "
@@ -55,7 +59,7 @@ def register(subparsers: Any) -> None:
         help="the robot: arm4 (the paper's case, default), a URDF or MJCF file, or an "
         "example-robot-data name",
     )
-    p.add_argument("--draws", type=_positive_int, default=100, metavar="N", help="noise draws")
+    p.add_argument("--draws", type=positive_int, default=100, metavar="N", help="noise draws")
     p.add_argument(
         "--methods",
         type=_methods,
@@ -97,12 +101,6 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid benchmark``."""
-    from pathlib import Path
-
-    from dynid.cli.fleet import default_workers
-    from dynid.exceptions import InputError
-    from dynid.fleet.montecarlo import run_montecarlo
-
     if args.workers is not None and args.workers < 0:
         raise InputError(f"--workers must be >= 0, not {args.workers}")
     if args.out is not None:

@@ -16,13 +16,21 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from dynid._util.io import atomic_path
+from dynid._util.optional import require
 from dynid.cli import COMMANDS
 from dynid.exceptions import InputError
+from dynid.paper.experiments import (
+    PAPER_APPROXIMATION_ERRORS,
+    DifferentiationExperiment,
+    approximation_errors,
+    run_differentiation_experiment,
+)
+from dynid.paper.filter_plots import plot_boundary_effect, plot_frequency_response
+from dynid.plots._figure import figure
 
 if TYPE_CHECKING:
     import numpy as np
-
-    from dynid.paper.experiments import DifferentiationExperiment
 
 __all__ = ["register", "run"]
 
@@ -61,8 +69,6 @@ def format_report(
     errors: Sequence[float] | np.ndarray, experiment: DifferentiationExperiment
 ) -> str:
     """The text printed by ``dynid filters``."""
-    from dynid.paper.experiments import PAPER_APPROXIMATION_ERRORS
-
     lines = [
         "Approximation errors |G_i(ω) - (iω)^i| / |(iω)^i| of eq. (18)",
         "(Harris window eq. (20), M = 100, n = 3, Δ = 1 ms, ω = 10 rad/s)",
@@ -99,18 +105,13 @@ def format_report(
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid filters``; return the exit code."""
-    from dynid._util.io import atomic_path
-    from dynid.paper.experiments import (
-        PAPER_APPROXIMATION_ERRORS,
-        approximation_errors,
-        run_differentiation_experiment,
-    )
-
     if not (math.isfinite(args.duration) and args.duration >= 1.0):
         raise InputError(f"--duration must be at least 1 s, got {args.duration:g}")
     plots_dir = Path(args.plots) if args.plots else None
     if plots_dir is not None and plots_dir.exists() and not plots_dir.is_dir():
         raise InputError(f"--plots {plots_dir}: exists and is not a directory", file=str(plots_dir))
+    if plots_dir is not None:
+        require(figure)  # without matplotlib, before any work
     json_path = Path(args.json) if args.json else None
     parent_ok = json_path is None or json_path.parent.is_dir()
     if json_path is not None and plots_dir is not None:
@@ -126,8 +127,6 @@ def run(args: argparse.Namespace) -> int:
     print(format_report(errors, experiment))
 
     if plots_dir is not None:
-        from dynid.paper.filter_plots import plot_boundary_effect, plot_frequency_response
-
         plots_dir.mkdir(parents=True, exist_ok=True)
         written = [
             plot_frequency_response(plots_dir / FIG1),

@@ -17,8 +17,10 @@ import os
 from typing import Any
 
 from dynid.cli import COMMANDS
+from dynid.fleet.manifest import ItemOptions
+from dynid.fleet.run import run_fleet
 
-__all__ = ["default_workers", "register", "run"]
+__all__ = ["default_workers", "positive_int", "register", "run"]
 
 
 def default_workers() -> int:
@@ -29,7 +31,8 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _positive_int(text: str) -> int:
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
     try:
         value = int(text)
     except ValueError:
@@ -67,7 +70,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument(
         "--workers",
-        type=_positive_int,
+        type=positive_int,
         default=None,
         metavar="N",
         help="worker processes of the local Dask cluster (default: one per CPU)",
@@ -131,9 +134,6 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid fleet``."""
-    from dynid.fleet.manifest import ItemOptions
-    from dynid.fleet.run import run_fleet
-
     defaults = ItemOptions(
         friction=args.friction,
         armature=args.armature,

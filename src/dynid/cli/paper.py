@@ -19,16 +19,27 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 
+from dynid._util.io import atomic_path
+from dynid._util.optional import require
 from dynid.cli import COMMANDS
 from dynid.exceptions import InputError
-
-if TYPE_CHECKING:
-    from dynid.paper.experiments import DifferentiationExperiment
-    from dynid.paper.run import PaperRow
+from dynid.paper.experiments import DifferentiationExperiment
+from dynid.paper.plots import write_paper_figures
+from dynid.paper.run import LOGS, METHODS, PaperRow, run_paper, tune_baselines
+from dynid.paper.tables import (
+    TITLE,
+    RowStream,
+    format_filters,
+    format_summary,
+    format_table_intro,
+    format_tuning,
+    markdown_table,
+)
+from dynid.plots._figure import figure
 
 __all__ = ["register", "run"]
 
@@ -39,8 +50,6 @@ MAX_DEFAULT_JOBS = 6
 
 def default_jobs() -> int:
     """Worker processes of ``dynid paper`` without ``--jobs``: one per usable CPU, at most 6."""
-    import os
-
     try:
         cpus = len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -132,6 +141,8 @@ def _check_outputs(args: argparse.Namespace) -> tuple[Path | None, Path | None]:
             f"--plots {plots_dir}: directory {plots_dir.parent} does not exist; create it first",
             file=str(plots_dir),
         )
+    if plots_dir is not None:
+        require(figure)  # without matplotlib, before the run rather than after it
     json_path = Path(args.json) if args.json else None
     if json_path is not None:
         if json_path.is_dir():
@@ -147,9 +158,6 @@ def _check_outputs(args: argparse.Namespace) -> tuple[Path | None, Path | None]:
 
 
 def _tune(args: argparse.Namespace, excitations: Sequence[str]) -> int:
-    from dynid.paper.run import tune_baselines
-    from dynid.paper.tables import format_tuning
-
     rows = tune_baselines(
         excitations=excitations, seed=args.seed, start_factor=args.start, quick=args.quick
     )
@@ -159,17 +167,6 @@ def _tune(args: argparse.Namespace, excitations: Sequence[str]) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid paper``; return the exit code."""
-    from dynid._util.io import atomic_path
-    from dynid.paper.run import LOGS, METHODS, run_paper
-    from dynid.paper.tables import (
-        TITLE,
-        RowStream,
-        format_filters,
-        format_summary,
-        format_table_intro,
-        markdown_table,
-    )
-
     if not (math.isfinite(args.start) and args.start > 0):
         raise InputError(f"--start must be > 0, got {args.start:g}")
     jobs = default_jobs() if args.jobs is None else args.jobs
@@ -205,8 +202,6 @@ def run(args: argparse.Namespace) -> int:
     )
     print(format_summary(result))
     if plots_dir is not None:
-        from dynid.paper.plots import write_paper_figures
-
         written = write_paper_figures(result, plots_dir)
         print("\nwrote:\n" + "\n".join(f"  {p}" for p in written))
     if json_path is not None:
@@ -218,23 +213,3 @@ def run(args: argparse.Namespace) -> int:
             tmp.write_text(markdown_table(result), encoding="utf-8")
         print(f"wrote {args.markdown}")
     return 0
-
-
-# The table formatting moved to dynid.paper.tables; the old names still work here (deprecated),
-# without importing the library when the CLI builds its parser.
-_MOVED = ("format_header", "format_row", "format_summary", "markdown_table")
-
-
-def __getattr__(name: str) -> object:
-    if name in _MOVED:
-        import warnings
-
-        import dynid.paper.tables
-
-        warnings.warn(
-            f"dynid.cli.paper.{name} is deprecated; use dynid.paper.tables.{name}",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return getattr(dynid.paper.tables, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

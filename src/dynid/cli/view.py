@@ -5,13 +5,15 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-from typing import TYPE_CHECKING
+import webbrowser
+from pathlib import Path
 
+from dynid._util.io import check_not_input
 from dynid.cli import COMMANDS
 from dynid.cli.options import add_lock_option, lock_option
-
-if TYPE_CHECKING:
-    from dynid.viz import MeshcatServer
+from dynid.logs import read_log
+from dynid.model.robot import load_robot
+from dynid.viz import MeshcatServer, Terminated, play, write_html
 
 __all__ = ["register", "run"]
 
@@ -70,20 +72,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid view``."""
-    from pathlib import Path
-
-    from dynid._util.io import check_not_input
-    from dynid.logs import read_log
-    from dynid.model.robot import load_robot
-
     robot = load_robot(
         args.urdf, lock=lock_option(args.lock), package_dirs=tuple(args.package_dir or ())
     )
     log = read_log(args.log)
     compare = read_log(args.compare) if args.compare else None
     if args.html:
-        from dynid.viz import write_html
-
         inputs = [args.log] + ([args.compare] if args.compare else [])
         if robot.model_path is not None:
             inputs.append(str(robot.model_path))
@@ -104,17 +98,11 @@ def run(args: argparse.Namespace) -> int:
             "open it in a browser"
         )
         if args.open:
-            import webbrowser
-
             webbrowser.open(Path(out).resolve().as_uri())
         return 0
 
-    from dynid.viz import Terminated, play
-
     def _open(server: MeshcatServer) -> None:
         if args.open:
-            import webbrowser
-
             webbrowser.open(server.url)
 
     try:

@@ -1,19 +1,27 @@
 """Figures of the regressive filters: the paper's Fig. 1 (frequency responses) and Fig. 2 (edges).
 
-Matplotlib is imported inside the functions (object-oriented API, no pyplot, so no display is
-needed); the format follows the suffix of the path (``.png`` or ``.svg``) and files are written
-atomically.
+Figures use matplotlib's object-oriented API (:func:`dynid.plots._figure.new_figure`: no pyplot,
+so no display is needed); the format follows the suffix of the path (``.png`` or ``.svg``) and
+files are written atomically.
 """
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dynid._util.io import atomic_path
 from dynid.exceptions import InputError
+from dynid.filters.baselines import FiniteDifference
+from dynid.filters.regression import RegressionFilter
+from dynid.paper.experiments import quantize
+from dynid.plots._figure import new_figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_boundary_effect", "plot_frequency_response"]
 
@@ -30,9 +38,9 @@ def _check_suffix(path: str | os.PathLike[str]) -> Path:
     return out
 
 
-def _save(fig: object, out: Path) -> Path:
+def _save(fig: Figure, out: Path) -> Path:
     with atomic_path(out) as tmp:
-        fig.savefig(tmp, format=out.suffix.lower()[1:], dpi=120)  # type: ignore[attr-defined]
+        fig.savefig(tmp, format=out.suffix.lower()[1:], dpi=120)
     return out
 
 
@@ -55,10 +63,6 @@ def plot_frequency_response(
     Returns:
         The path written.
     """
-    from matplotlib.figure import Figure
-
-    from dynid.filters.regression import RegressionFilter
-
     out = _check_suffix(path)
     omega = np.logspace(-1, np.log10(np.pi / dt), 800)
     harris = RegressionFilter(half_width, order, "harris", dt=dt)
@@ -66,7 +70,7 @@ def plot_frequency_response(
     g_h = np.abs(harris.frequency_response(omega))
     g_r = np.abs(rect.frequency_response(omega))
     ideal = np.abs(harris.ideal_response(omega))
-    fig = Figure(figsize=(6.4, 2.3 * len(derivatives)), layout="constrained")
+    fig = new_figure(6.4, 2.3 * len(derivatives))
     axes = fig.subplots(len(derivatives), 1, sharex=True, squeeze=False)[:, 0]
     floor = 1e-12
     for ax, i in zip(axes, derivatives, strict=True):
@@ -118,12 +122,6 @@ def plot_boundary_effect(
     Returns:
         The path written.
     """
-    from matplotlib.figure import Figure
-
-    from dynid.filters.baselines import FiniteDifference
-    from dynid.filters.regression import RegressionFilter
-    from dynid.paper.experiments import quantize
-
     out = _check_suffix(path)
     omega = 10.0
     t = np.arange(round(4 * shown / dt) + 2 * half_width + 1) * dt
@@ -136,7 +134,7 @@ def plot_boundary_effect(
     diff = FiniteDifference(1, dt).apply(measured)[1]
     show = t <= shown
     show_v = t_valid <= shown
-    fig = Figure(figsize=(6.4, 5.2), layout="constrained")
+    fig = new_figure(6.4, 5.2)
     top, bottom = fig.subplots(2, 1, sharex=True)
     top.plot(t[show], measured[show], color="0.65", lw=0.7, label="measured (noisy, 16-bit)")
     top.plot(t[show], np.sin(omega * t[show]), "k--", lw=1.0, label="sin(10 t)")

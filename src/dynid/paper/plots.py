@@ -16,11 +16,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dynid.exceptions import InputError
+from dynid.model.robot import load_robot
+from dynid.paper.filter_plots import plot_frequency_response
+from dynid.paper.run import PAPER_ESTIMATES, PaperResult
+from dynid.plots._figure import save_figure
+from dynid.plots.identification import plot_method_errors
+from dynid.plots.trajectories import plot_waveforms
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
-
-    from dynid.paper.run import PaperResult
 
 __all__ = [
     "ERRORS",
@@ -54,8 +58,6 @@ def method_errors(result: PaperResult, excitation: str) -> tuple[str, dict[str, 
     Raises:
         InputError: if the result has no row for ``excitation``.
     """
-    from dynid.paper.run import PAPER_ESTIMATES
-
     rows = [r for r in result.rows if r.excitation == excitation]
     if not rows:
         raise InputError(f"no identification rows for excitation {excitation!r}")
@@ -81,9 +83,6 @@ def plot_paper_errors(
     Returns:
         The matplotlib ``Figure`` (bar ``k`` of method ``m`` is patch ``m * 8 + k``).
     """
-    from dynid.plots._figure import save_figure
-    from dynid.plots.identification import plot_method_errors
-
     log, errors = method_errors(result, excitation)
     if not errors:
         raise InputError(f"no derivative-method rows for excitation {excitation!r}")
@@ -105,10 +104,6 @@ def write_paper_figures(result: PaperResult, directory: str | os.PathLike[str]) 
     Returns:
         The paths written.
     """
-    from dynid.model.robot import load_robot
-    from dynid.paper.filter_plots import plot_frequency_response
-    from dynid.plots.trajectories import plot_waveforms
-
     out = Path(directory)
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: exists and is not a directory", file=str(out))

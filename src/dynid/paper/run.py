@@ -50,16 +50,23 @@ import numpy as np
 
 from dynid._util.workers import Workers
 from dynid.exceptions import InputError
+from dynid.filters import ButterworthDifference, FiniteDifference, RegressionFilter, SavitzkyGolay
+from dynid.identification.engine import identify
 from dynid.logs.base import Log
+from dynid.model.parametrization import PointMassChain
+from dynid.model.robot import Robot, load_robot
 from dynid.paper.experiments import (
     PAPER_APPROXIMATION_ERRORS,
     DifferentiationExperiment,
+    approximation_errors,
+    run_differentiation_experiment,
 )
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.simulator import default_setpoint, simulate
 
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeFilter
-    from dynid.model.parametrization import PointMassChain
-    from dynid.model.robot import JointValues, Robot
+    from dynid.model.robot import JointValues
     from dynid.simulation.setpoints import Setpoint
 
 __all__ = [
@@ -308,15 +315,11 @@ class PaperResult:
 
 
 def _load_arm4() -> Robot:
-    from dynid.model.robot import load_robot
-
     return load_robot("arm4")
 
 
 def setpoint(robot: Robot, spec: ExcitationSpec, *, seed: int = 0) -> Setpoint:
     """The set-point of excitation ``spec`` for ``robot`` (seeded levels / phases)."""
-    from dynid.simulation.simulator import default_setpoint
-
     return default_setpoint(robot, spec.name, spec.duration, seed=seed, **spec.options)
 
 
@@ -338,9 +341,6 @@ def make_logs(
         conversion — the same as ``simulate(..., measurement=Measurement(), seed=seed,
         samples_per_step=1)``: the table keeps one RK4 step per sample.
     """
-    from dynid.simulation.measurement import Measurement
-    from dynid.simulation.simulator import simulate
-
     unknown = [name for name in logs if name not in LOGS]
     if unknown:
         raise InputError(f"unknown log {unknown[0]!r}; use one of: {', '.join(LOGS)}")
@@ -381,13 +381,6 @@ def estimator_for(method: str, excitation: str, dt: float) -> DerivativeFilter |
     :func:`tune_baselines`); ``"auto"`` stands for the automatic choice. Not for the exact
     derivatives, which use no estimator.
     """
-    from dynid.filters import (
-        ButterworthDifference,
-        FiniteDifference,
-        RegressionFilter,
-        SavitzkyGolay,
-    )
-
     if method == "regressive-harris":
         return "auto"
     if method == "regressive-rectangular":
@@ -412,8 +405,6 @@ def _identify_row(
     start: np.ndarray,
     truth: np.ndarray,
 ) -> PaperRow:
-    from dynid.identification.engine import identify
-
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -446,8 +437,6 @@ def _identify_row(
 
 def _identification_robot(start: np.ndarray) -> tuple[Robot, PointMassChain]:
     """A fresh arm4 whose model holds ``start``, and its parametrization."""
-    from dynid.model.parametrization import PointMassChain
-
     robot = _load_arm4()
     param = PointMassChain(robot)
     param.apply(robot.model, start)
@@ -516,6 +505,18 @@ def _shown(measured: Mapping[str, Log]) -> Log:
     return measured.get("quantized+noise") or next(iter(measured.values()))
 
 
+def _chosen(kind: str, given: Sequence[str], allowed: Sequence[str]) -> tuple[str, ...]:
+    """The names of ``given`` in the order of ``allowed``; an unknown name or none is refused."""
+    bad = [g for g in given if g not in allowed]
+    if bad or not given:
+        raise InputError(
+            f"unknown {kind} {bad[0]!r}; use one of: {', '.join(allowed)}"
+            if bad
+            else f"give at least one {kind} ({', '.join(allowed)})"
+        )
+    return tuple(name for name in allowed if name in given)
+
+
 def run_paper(
     *,
     excitations: Sequence[str] = EXCITATIONS,
@@ -551,31 +552,14 @@ def run_paper(
     Raises:
         InputError: unknown excitation, log or method names, or a bad ``start_factor``/``jobs``.
     """
-    from dynid.paper.experiments import (
-        approximation_errors,
-        run_differentiation_experiment,
-    )
-
     t0 = time.perf_counter()
-    for kind, given, allowed in (
-        ("excitation", excitations, EXCITATIONS),
-        ("log", logs, LOGS),
-        ("method", methods, METHODS),
-    ):
-        bad = [g for g in given if g not in allowed]
-        if bad or not given:
-            raise InputError(
-                f"unknown {kind} {bad[0]!r}; use one of: {', '.join(allowed)}"
-                if bad
-                else f"give at least one {kind} ({', '.join(allowed)})"
-            )
+    excitations = _chosen("excitation", excitations, EXCITATIONS)
+    logs = _chosen("log", logs, LOGS)
+    methods = _chosen("method", methods, METHODS)
     if not (np.isfinite(start_factor) and start_factor > 0):
         raise InputError(f"start factor must be > 0, got {start_factor!r}")
     if not (isinstance(jobs, int) and jobs >= 1):
         raise InputError(f"jobs must be an integer >= 1, got {jobs!r}")
-    excitations = tuple(e for e in EXCITATIONS if e in excitations)
-    logs = tuple(name for name in LOGS if name in logs)
-    methods = tuple(m for m in METHODS if m in methods)
     filter_errors: tuple[float, ...] = ()
     experiment: DifferentiationExperiment | None = None
 
@@ -602,9 +586,6 @@ def run_paper(
             )
         )
     assert experiment is not None
-    from dynid.model.parametrization import PointMassChain
-
-    names = tuple(PointMassChain(_load_arm4()).names)
     settings: PaperSettings = {
         "seed": seed,
         "start_factor": start_factor,
@@ -618,7 +599,7 @@ def run_paper(
     }
     return PaperResult(
         theta_true=THETA_TRUE,
-        names=names,
+        names=tuple(PointMassChain(_load_arm4()).names),
         filter_errors=filter_errors,
         differentiation=experiment,
         rows=rows,
@@ -663,10 +644,6 @@ def tune_baselines(
     Returns:
         One :class:`TuningRow` per excitation and setting.
     """
-    from dynid.filters import ButterworthDifference, SavitzkyGolay
-    from dynid.simulation.measurement import Measurement
-    from dynid.simulation.simulator import default_setpoint, simulate
-
     truth = np.asarray(THETA_TRUE)
     start = start_factor * truth
     robot, param = _identification_robot(start)

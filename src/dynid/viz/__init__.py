@@ -1,7 +1,7 @@
 """Meshcat views of logs: a self-contained HTML animation and a live, real-time playback.
 
-meshcat and Pinocchio's visualiser are imported only when a view is made, so importing this package
-is cheap; a missing meshcat is reported with its install command.
+The meshcat server runs as a subprocess of its own, started when a view is made
+(:class:`~dynid.viz.scene.MeshcatServer`).
 """
 
 from dynid.viz.animation import animate, write_html

@@ -17,7 +17,6 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,15 +30,11 @@ from dynid.viz.scene import (
     RobotScene,
     aim_camera,
     geometry_poses,
-    import_meshcat,
     joint_positions,
     load_scene,
+    meshcat,
     quaternions_from_rotations,
 )
-
-if TYPE_CHECKING:
-    import meshcat.animation
-    import meshcat.visualizer
 
 __all__ = ["animate", "frame_indices", "thin_keyframes", "write_html"]
 
@@ -236,7 +231,6 @@ def animate(
     joint_positions(robot, log)
     if compare is not None:
         joint_positions(robot, compare)
-    meshcat = import_meshcat()
     with MeshcatServer() as server:
         viewer = server.viewer
         anim = meshcat.animation.Animation(default_framerate=fps)

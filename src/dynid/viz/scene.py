@@ -20,19 +20,26 @@ import time
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from types import ModuleType
-from typing import IO, TYPE_CHECKING, ParamSpec, TypeVar
+from typing import IO, ParamSpec, TypeVar
 
 import numpy as np
+import pinocchio as pin
+import zmq
 
-from dynid.exceptions import MissingDependencyError, ModelError, SignalError, VisualizationError
+from dynid.exceptions import ModelError, SignalError, VisualizationError
 from dynid.logs.base import Log
 from dynid.model.robot import Robot
 
-if TYPE_CHECKING:
-    import pinocchio as pin
-    import zmq
+# meshcat is imported here for the whole package (dynid.viz.animation takes it from here), so that
+# its import-time noise is silenced once: meshcat 0.3.2 imports a pyzmq module deprecated since
+# pyzmq 17.
+with warnings.catch_warnings():
+    warnings.filterwarnings("ignore", "zmq.eventloop.ioloop", DeprecationWarning)
+    import meshcat
+    import meshcat.animation
+    import meshcat.visualizer
     from pinocchio.visualize import MeshcatVisualizer
+    from pinocchio.visualize.meshcat_visualizer import hasMeshFileInfo
 
 _P = ParamSpec("_P")
 _R = TypeVar("_R")
@@ -73,28 +80,6 @@ runpy.run_module("meshcat.servers.zmqserver", run_name="__main__", alter_sys=Tru
 """
 
 
-def import_meshcat() -> ModuleType:
-    """Import meshcat, or say how to install it.
-
-    Raises:
-        MissingDependencyError: if meshcat (or Pinocchio's meshcat support) is not installed.
-    """
-    try:
-        with warnings.catch_warnings():
-            # meshcat 0.3.2 imports a pyzmq module deprecated since pyzmq 17: noise to users.
-            warnings.filterwarnings("ignore", "zmq.eventloop.ioloop", DeprecationWarning)
-            import meshcat
-            import meshcat.animation
-            import meshcat.visualizer
-            from pinocchio.visualize import MeshcatVisualizer  # noqa: F401
-    except ImportError as err:
-        raise MissingDependencyError(
-            f"the meshcat viewer needs the meshcat package ({err}); install it with "
-            "`pip install meshcat`"
-        ) from err
-    return meshcat
-
-
 class MeshcatServer:
     """A meshcat server subprocess and a ``meshcat.Visualizer`` connected to it.
 
@@ -116,14 +101,11 @@ class MeshcatServer:
         Raises:
             VisualizationError: if the server does not start.
         """
-        meshcat = import_meshcat()
-        import zmq
-
         self._proc: subprocess.Popen[bytes] | None = None
         self._socket: zmq.Socket | None = None
         self._drains: list[threading.Thread] = []
         try:
-            self._proc = _start_server(meshcat)
+            self._proc = _start_server()
             zmq_url, web_url = _read_urls(self._proc, timeout)
             # A window like the one meshcat.Visualizer() makes, on the server started here (its
             # __init__ would start a server of its own).
@@ -167,8 +149,6 @@ class MeshcatServer:
         Raises:
             VisualizationError: if the server does not answer within the timeout.
         """
-        import zmq
-
         try:
             return func(*args, **kwargs)
         except zmq.ZMQError as err:
@@ -202,7 +182,7 @@ class MeshcatServer:
         self.close()
 
 
-def _start_server(meshcat: ModuleType) -> subprocess.Popen[bytes]:
+def _start_server() -> subprocess.Popen[bytes]:
     """Start meshcat's server under ``_LAUNCHER``, in a session of its own like meshcat does.
 
     Its own session keeps a terminal's Ctrl-C away from it: the owner decides when it ends.
@@ -375,8 +355,6 @@ def geometry_poses(
         Homogeneous transforms, shape (K, G, 4, 4) [m], in the order of
         ``geometry.geometryObjects``; the mesh scale is not included.
     """
-    import pinocchio as pin
-
     geom = visual_model(robot) if geometry is None else geometry
     model = robot.model
     data = model.createData()
@@ -436,10 +414,6 @@ def load_scene(
         mesh_files: embed Collada/STL/OBJ files instead of triangle meshes (ignored with
             ``color``, which file meshes do not honour).
     """
-    import_meshcat()
-    from pinocchio.visualize import MeshcatVisualizer
-    from pinocchio.visualize.meshcat_visualizer import hasMeshFileInfo
-
     geom = visual_model(robot).copy()
     baked = set()
     if color is not None or not mesh_files:
@@ -454,7 +428,9 @@ def load_scene(
         rootNodeName=root,
         visual_color=None if color is None else [float(c) for c in color],
     )
-    nodes = tuple(viz.getViewerNodeName(obj, _visual_type()) for obj in geom.geometryObjects)
+    nodes = tuple(
+        viz.getViewerNodeName(obj, pin.GeometryType.VISUAL) for obj in geom.geometryObjects
+    )
     scales = np.ones((len(nodes), 3))
     for g, (obj, node) in enumerate(zip(geom.geometryObjects, nodes, strict=True)):
         scale = np.asarray(obj.meshScale, dtype=float).reshape(-1)
@@ -462,12 +438,6 @@ def load_scene(
             scales[g] = scale
             server.request(server.viewer[node].set_property, "scale", [float(s) for s in scale])
     return RobotScene(visualizer=viz, geometry=geom, nodes=nodes, root=root, scales=scales)
-
-
-def _visual_type() -> pin.GeometryType:
-    import pinocchio as pin
-
-    return pin.GeometryType.VISUAL
 
 
 def aim_camera(server: MeshcatServer, points: np.ndarray) -> None:
