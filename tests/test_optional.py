@@ -22,7 +22,8 @@ def test_nothing_is_imported_before_an_attribute_is_read(monkeypatch):
 
 
 def test_a_missing_package_is_one_line_naming_the_extra(monkeypatch):
-    monkeypatch.setitem(sys.modules, "matplotlib", None)  # as if it were not installed
+    for name in ("matplotlib", "matplotlib.figure"):  # as if it were not installed
+        monkeypatch.setitem(sys.modules, name, None)
     figure = optional_import("matplotlib.figure", "plots", "plots need matplotlib")
     with pytest.raises(MissingDependencyError) as caught:
         figure.Figure  # noqa: B018
@@ -34,7 +35,8 @@ def test_a_missing_package_is_one_line_naming_the_extra(monkeypatch):
 
 
 def test_introspection_does_not_import(monkeypatch):
-    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    for name in ("matplotlib", "matplotlib.figure"):
+        monkeypatch.setitem(sys.modules, name, None)
     figure = optional_import("matplotlib.figure", "plots", "plots need matplotlib")
     assert getattr(figure, "__wrapped__", None) is None
     assert not hasattr(figure, "__sphinx_mock__")

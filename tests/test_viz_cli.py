@@ -293,8 +293,7 @@ def test_plot_writes_waveforms(logs, tmp_path, capsys):
 
 
 def test_plot_errors(logs, tmp_path, capsys):
-    assert main(["plot", str(logs / "arm4.csv"), "--out", str(tmp_path / "absent")]) == 2
-    assert "no such directory" in capsys.readouterr().err
-    assert main(["plot", str(logs / "arm4.csv"), "--out", str(tmp_path), "--quantities", "x"]) == 2
+    out = tmp_path / "absent"
+    assert main(["plot", str(logs / "arm4.csv"), "--out", str(out), "--quantities", "x"]) == 2
     assert "unknown quantity 'x'" in capsys.readouterr().err
-    assert list(tmp_path.iterdir()) == []
+    assert list(tmp_path.iterdir()) == []  # no directory made for a plot that failed

@@ -3,9 +3,17 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
+from dynid._util.io import check_not_input
+from dynid._util.optional import require
 from dynid.cli import COMMANDS
 from dynid.cli.options import add_lock_option, lock_option
+from dynid.exceptions import InputError
+from dynid.logs import read_log
+from dynid.model.robot import load_robot
+from dynid.plots._figure import figure, save_figure
+from dynid.plots.trajectories import plot_waveforms
 
 __all__ = ["register", "run"]
 
@@ -20,7 +28,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "position limits are drawn where the motion comes near them.",
     )
     p.add_argument("log", help="log file (.csv or .npz)")
-    p.add_argument("--out", required=True, metavar="DIR", help="directory for the image")
+    p.add_argument(
+        "--out", required=True, metavar="DIR", help="directory for the image (created if missing)"
+    )
     p.add_argument(
         "--urdf", help="robot: a URDF file, 'arm4' or an example-robot-data name (optional)"
     )
@@ -36,17 +46,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid plot``."""
-    from pathlib import Path
-
-    from dynid._util.io import check_not_input
-    from dynid.exceptions import InputError
-    from dynid.logs import read_log
-    from dynid.model.robot import load_robot
-    from dynid.plots.trajectories import plot_waveforms
-
+    require(figure)  # without matplotlib, before any work
     out_dir = Path(args.out)
-    if not out_dir.is_dir():
-        raise InputError(f"{out_dir}: no such directory; create it first", file=str(out_dir))
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"{out_dir}: --out must be a directory", file=str(out_dir))
     if args.lock and not args.urdf:
         raise InputError("--lock removes joints of the robot: give it with --urdf")
     log = read_log(args.log)
@@ -54,6 +57,8 @@ def run(args: argparse.Namespace) -> int:
     path = out_dir / f"waveforms.{args.format}"
     check_not_input(path, [args.log])
     quantities = [q.strip() for q in args.quantities.split(",") if q.strip()]
-    plot_waveforms(log, quantities=quantities, robot=robot, path=path, title=Path(args.log).name)
+    fig = plot_waveforms(log, quantities=quantities, robot=robot, title=Path(args.log).name)
+    out_dir.mkdir(parents=True, exist_ok=True)  # once there is something to write into it
+    save_figure(fig, path)
     print(f"dynid plot: wrote {path}")
     return 0
