@@ -25,6 +25,13 @@ import tempfile
 import time
 from pathlib import Path
 
+import pandas as pd
+
+from dynid.fleet import run_fleet, run_montecarlo
+from dynid.logs import write_log
+from dynid.model.robot import load_robot
+from dynid.simulation.simulator import default_setpoint, simulate
+
 ARMS = {"armA": 1.0, "armB": 1.0}
 DATES = ("2026-01-05", "2026-02-05", "2026-03-05", "2026-04-05")
 DURATION = 20.0  # [s]
@@ -33,10 +40,6 @@ VISCOUS, COULOMB = 0.8, 1.5  # [N·m·s/rad], [N·m]
 
 def make_fleet(root: Path) -> Path:
     """Simulate the 8 logs and a corrupt one; write the manifest; return its path."""
-    from dynid.logs import write_log
-    from dynid.model.robot import load_robot
-    from dynid.simulation.simulator import default_setpoint, simulate
-
     rows = ["robot,urdf,log,date"]
     seed = 0
     for arm in ARMS:
@@ -58,10 +61,6 @@ def make_fleet(root: Path) -> Path:
 
 
 def fleet(root: Path, repeat: int) -> None:
-    import pandas as pd
-
-    from dynid.fleet import run_fleet
-
     t0 = time.perf_counter()
     manifest = root / "manifest.csv"
     if manifest.exists():  # --keep DIR of an earlier run: the same logs
@@ -108,8 +107,8 @@ def fleet(root: Path, repeat: int) -> None:
     )
 
 
-def drift_report(drift) -> None:  # a pandas DataFrame of drift.csv
-    """Flags on the one changed pair (arm B, dates 2 -> 3) and on the unchanged ones."""
+def drift_report(drift: pd.DataFrame) -> None:
+    """Flags of drift.csv on the one changed pair (arm B, dates 2 -> 3) and the unchanged ones."""
     changed = (drift["robot"] == "armB") & (drift["date_from"] == DATES[1])
     for label, rows in (("raised friction", drift[changed]), ("unchanged", drift[~changed])):
         z = rows["z"]
@@ -120,8 +119,6 @@ def drift_report(drift) -> None:  # a pandas DataFrame of drift.csv
 
 
 def montecarlo(draws: int, serial_draws: int) -> None:
-    from dynid.fleet import run_montecarlo
-
     method = ["regressive-rectangular"]
     print(f"load average before the Monte Carlo: {os.getloadavg()[0]:.2f}")
     dask = run_montecarlo(draws, method, workers=2)

@@ -7,19 +7,19 @@ manifest order). For every parameter two consecutive ones share, the change is s
 
 σ the standard errors of the two estimates, and flagged when z > K (``--drift-sigma``, default 3).
 
-By default only the joint terms (armature, friction, offsets: :data:`dynid.dynamics.terms.SUFFIX`)
-are
-compared: they are what wear changes. The standard inertial parameters of the consistent
-estimator are held by the prior where a trajectory does not excite them, so two trajectories of
-the same arm moved some by up to 21 σ (6 s UR5 logs); ``parameters="all"`` compares them too
-(for a payload change, say). Parameters with an infinite or zero σ are never scored.
+By default only the joint terms (armature, friction, offsets:
+:data:`dynid.dynamics.terms.SUFFIX`) are compared: they are what wear changes. The standard
+inertial parameters of the consistent estimator are held by the prior where a trajectory does
+not excite them, so two trajectories of the same arm moved some by up to 21 σ (6 s UR5 logs);
+``parameters="all"`` compares them too (for a payload change, say). Parameters with an infinite
+or zero σ are never scored.
 
 How far the σ can be trusted: the engine's standard errors count the residuals' lag-1
-correlation (:mod:`dynid.identification.correlation`). On the 8 simulated 20 s UR5 logs of
-``benchmarks/fleet.py`` (two arms, default options, automatic filter and joint terms), 1 of 55
-unchanged joint-term comparisons passed 3 σ (3.1 σ) and friction raised by half put 9 of 11
-terms above it (up to 71 σ). When the σ treated samples as independent, the same run flagged
-6 of 55 unchanged comparisons (up to 16.5 σ). K = 3 is a screening threshold.
+correlation (:mod:`dynid.identification.correlation`); σ that treat the samples as independent
+would be too small. On the 8 simulated 20 s UR5 logs of ``benchmarks/fleet.py`` (two arms,
+default options, automatic filter and joint terms), 1 of 55 unchanged joint-term comparisons
+passed 3 σ (3.1 σ) and friction raised by half put 9 of 11 terms above it (up to 71 σ). K = 3 is
+a screening threshold.
 """
 
 from __future__ import annotations

@@ -344,8 +344,8 @@ def make_logs(
     unknown = [name for name in logs if name not in LOGS]
     if unknown:
         raise InputError(f"unknown log {unknown[0]!r}; use one of: {', '.join(LOGS)}")
-    # One RK4 step per sample, as when the table was first reproduced: its digits stay put
-    # (the default step length gives the same table to within a unit of its last digit).
+    # One RK4 step per sample: the table's digits are those of this simulation (the default
+    # step length gives the same table to within a unit of its last digit).
     exact = simulate(
         robot,
         setpoint(robot, spec, seed=seed),
