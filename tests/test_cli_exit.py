@@ -1,7 +1,7 @@
 """How the ``dynid`` process ends (``dynid.cli.entry``): exit code, output, exit handlers, threads.
 
-A finished command skips the interpreter's teardown (``os._exit``) only after the exit handlers
-ran and stdout/stderr were flushed, and only when no other thread is alive.
+A finished command exits with its code, after its output is flushed, the exit handlers have run
+and every other (non-daemon) thread has ended.
 """
 
 import subprocess

@@ -9,12 +9,10 @@ stderr and exit code 2 (``--debug`` shows the traceback instead).
 from __future__ import annotations
 
 import argparse
-import atexit
 import functools
 import importlib
 import os
 import sys
-import threading
 import warnings
 from collections.abc import Sequence
 from typing import NoReturn
@@ -87,26 +85,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def entry() -> NoReturn:
-    """The ``dynid`` console script and ``python -m dynid``: run :func:`main`, then exit.
-
-    Once a command has finished, what is left is the interpreter's own teardown: finalising
-    every module and Pinocchio's and coal's C++ libraries, about 0.1 s on this project's 2-core
-    machine (a tenth of ``dynid simulate`` for 20 s). So when no other thread is alive, the exit
-    handlers run (:mod:`atexit`: logging, temporary directories, worker pools), stdout and stderr
-    are flushed, and the process ends there (``os._exit``). With another thread still alive, or
-    output that cannot be flushed, Python exits as usual.
-    """
-    code = main()
-    run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)
-    if run_exit_handlers is None or threading.active_count() > 1:
-        sys.exit(code)
-    try:
-        run_exit_handlers()
-        sys.stdout.flush()
-        sys.stderr.flush()
-    except (OSError, ValueError):
-        sys.exit(code)
-    os._exit(code)
+    """The ``dynid`` console script and ``python -m dynid``: exit with the code of :func:`main`."""
+    sys.exit(main())
 
 
 def _show_warning(
