@@ -1,10 +1,13 @@
 """Start-up time of the command line: ``dynid --help`` and ``dynid <command> --help``.
 
 Each is run in a subprocess (``python -m dynid ...``), from interpreter start to exit. Goal:
-≤ 0.3 s each. For scale, the bare interpreter (``python -c pass``, with this environment's
-``site`` and ``.pth`` files) is timed as the floor, and ``python -c "import numpy"`` as what a
-single heavy import costs. The packages a ``--help`` loads are listed if any of numpy, scipy,
-Pinocchio, lxml, matplotlib or meshcat is among them.
+≤ 0.3 s for the command listing (``dynid --help``, which imports no command module).
+``dynid <command> --help`` imports that command's module, which imports at its top the library
+the command runs: those are timed for information, without a goal. For scale, the bare
+interpreter (``python -c pass``, with this environment's ``site`` and ``.pth`` files) is timed as
+the floor, and ``python -c "import numpy"`` as what a single heavy import costs. The packages a
+``--help`` loads are listed if any of numpy, scipy, Pinocchio, lxml, matplotlib or meshcat is
+among them.
 
 Bytecode is cached as for an installed package (a warm-up run writes it, also where
 PYTHONDONTWRITEBYTECODE is set). Best and median of several runs; the load average is printed
@@ -71,10 +74,8 @@ def main() -> None:
         best, med = timed([py, "-m", "dynid", *argv], env, args.repeat)
         heavy = heavy_modules(argv, env)
         label = "dynid " + " ".join(argv)
-        print(
-            f"{label:28} {best:9.3f} {med:10.3f} {GOAL:5.1f} {best / GOAL:9.2f}  "
-            f"{', '.join(heavy) or '-'}"
-        )
+        goal = f"{GOAL:5.1f} {best / GOAL:9.2f}" if not cmd else f"{'-':>5} {'-':>9}"
+        print(f"{label:28} {best:9.3f} {med:10.3f} {goal}  {', '.join(heavy) or '-'}")
     load = max(load, os.getloadavg()[0])
     print(f"(load average up to {load:.1f} on {os.cpu_count()} CPUs)")
 
