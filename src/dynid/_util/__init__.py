@@ -1,5 +1,6 @@
 """Private helpers shared by every layer.
 
-Atomic file writes and input protection (:mod:`~dynid._util.io`), the step progress bar, BLAS
-on one thread, and calls shared out over worker processes.
+Atomic file writes and input protection (:mod:`~dynid._util.io`), the packages of the optional
+extras imported on first use (:mod:`~dynid._util.optional`), progress bars, BLAS on one thread,
+and calls shared out over worker processes.
 """
