@@ -36,6 +36,7 @@ from dynid.identification.reduced import ReducedData
 
 __all__ = [
     "ConsistentFit",
+    "ConsistentSolver",
     "fit_consistent",
     "fit_consistent_reduced",
     "log_cholesky_from_standard",
@@ -260,36 +261,12 @@ def fit_consistent(
     return replace(fit, residual=np.asarray(tau) - np.einsum("knp,p->kn", y, fit.pi))
 
 
-def fit_consistent_reduced(
-    data: ReducedData,
-    n_bodies: int,
-    prior: np.ndarray,
-    *,
-    weights: np.ndarray | None = None,
-    prior_weight: float = 1e-3,
-    start: np.ndarray | None = None,
-    max_nfev: int = 500,
-    method: str | None = None,
-    x_scale: str | float = "jac",
-    tol: float = 1e-10,
-    start_floor: float = START_FLOOR,
-    target: float | None = None,
-    target_gap: float = 1e-6,
-    extra_lower: np.ndarray | None = None,
-) -> ConsistentFit:
-    """Physically consistent least squares from QR-reduced data (see the module docstring).
+@dataclass(frozen=True)
+class ConsistentSolver:
+    """Settings of the solver of :func:`fit_consistent_reduced`.
 
-    Args:
-        data: the regressor (K, n, p) — 10 columns per body first, then extras (armature,
-            friction), which are constrained to be non-negative — and torques, reduced by
-            :class:`~dynid.identification.reduced.ReducedData`.
-        n_bodies: number of bodies (10 columns each).
-        prior: the starting model's parameters π0 (p,); also the default start, after
-            :func:`nearest_consistent`.
-        weights: per-joint weights (n,).
-        prior_weight: ε of the prior term.
-        start: optional starting parameters (p,) (made consistent first), e.g. a projection of an
-            unconstrained estimate.
+    Attributes:
+        prior_weight: ε of the weak prior term (without a ``metric``).
         max_nfev: cap on solver evaluations. Bodies whose true pseudo-inertia is singular (point
             masses, or URDF inertias on the triangle-inequality boundary, as in UR5's wrist) are
             approached only asymptotically by the log-Cholesky map; the cap stops that creep once
@@ -300,18 +277,64 @@ def fit_consistent_reduced(
         tol: its ``xtol``, ``ftol`` and ``gtol``.
         start_floor: smallest pseudo-inertia eigenvalue of the start, relative to the largest.
         target: a lower bound of the weighted data term (the unconstrained least-squares
-            optimum): the solver stops once it is within ``target_gap`` (relative) of it.
+            optimum): without a ``metric`` the solver stops once it is within ``target_gap``
+            (relative) of it.
         target_gap: see ``target``.
+    """
+
+    prior_weight: float = 1e-3
+    max_nfev: int = 500
+    method: str | None = None
+    x_scale: str | float = "jac"
+    tol: float = 1e-10
+    start_floor: float = START_FLOOR
+    target: float | None = None
+    target_gap: float = 1e-6
+
+
+def fit_consistent_reduced(
+    data: ReducedData,
+    n_bodies: int,
+    prior: np.ndarray,
+    *,
+    weights: np.ndarray | None = None,
+    metric: np.ndarray | None = None,
+    start: np.ndarray | None = None,
+    extra_lower: np.ndarray | None = None,
+    solver: ConsistentSolver = ConsistentSolver(),
+) -> ConsistentFit:
+    """Physically consistent least squares from QR-reduced data (see the module docstring).
+
+    Args:
+        data: the regressor (K, n, p) — 10 columns per body first, then extras (armature,
+            friction), which are constrained to be non-negative — and torques, reduced by
+            :class:`~dynid.identification.reduced.ReducedData`.
+        n_bodies: number of bodies (10 columns each).
+        prior: the starting model's parameters π0 (p,); also the default start, after
+            :func:`nearest_consistent`.
+        weights: per-joint weights (n,) of the data term.
+        metric: rows G of the distance to the prior, ‖G(π − π0)‖
+            (:func:`dynid.identification.prior.prior_metric`), with ``weights`` that normalise the
+            data term by the residual's variance: the estimate closest to the prior among those
+            the data cannot tell apart. Default: the weak ε prior of the module docstring.
+        start: optional starting parameters (p,) (made consistent first), e.g. a projection of an
+            unconstrained estimate.
         extra_lower: lower bounds of the columns after the bodies' (default 0: armature and
             friction are non-negative; -inf for a free term such as a torque offset).
+        solver: the solver's settings.
     """
+    prior_weight, max_nfev, method = solver.prior_weight, solver.max_nfev, solver.method
+    x_scale, tol, start_floor = solver.x_scale, solver.tol, solver.start_floor
+    target = None if metric is not None else solver.target
+    target_gap = solver.target_gap
     n, p = data.n_joints, data.n_columns
     w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
     # The data term, reduced: ‖W(τ − Y π)‖² = ‖R π − z‖² (R at most (p + 1) × p).
     r_pi, z = data.stacked(w)
     col2 = np.sum(r_pi**2, axis=0)
-    lam = prior_weight**2 * (col2 + 1e-6 * col2.max())
-    sqrt_lam = np.sqrt(lam)
+    if metric is None:
+        lam = prior_weight**2 * (col2 + 1e-6 * col2.max())
+        metric = np.diag(np.sqrt(lam))
     nb10 = 10 * n_bodies
     prior = np.asarray(prior, dtype=float)
     x0_pi = prior if start is None else np.asarray(start, dtype=float)
@@ -348,7 +371,7 @@ def fit_consistent_reduced(
     def fun(x: np.ndarray) -> np.ndarray:
         with np.errstate(over="ignore", invalid="ignore"):
             pi, _ = unpack(x)
-            out = np.concatenate([r_pi @ pi - z, sqrt_lam * (pi - prior)])
+            out = np.concatenate([r_pi @ pi - z, metric @ (pi - prior)])
         # A trial step that overflows exp() gets a huge residual, so the solver backs off.
         # (Clipped at 1e50: products with the Jacobian, clipped alike, still fit in a double.)
         return np.clip(np.nan_to_num(out, nan=1e50), -1e50, 1e50)
@@ -356,7 +379,7 @@ def fit_consistent_reduced(
     def jac(x: np.ndarray) -> np.ndarray:
         with np.errstate(over="ignore", invalid="ignore"):
             _, d = unpack(x)
-            out = np.vstack([r_pi @ d, sqrt_lam[:, None] * d])
+            out = np.vstack([r_pi @ d, metric @ d])
         return np.clip(np.nan_to_num(out, nan=0.0), -1e50, 1e50)
 
     # Stop as soon as the data term is within a relative ``target_gap`` of ``target`` (the

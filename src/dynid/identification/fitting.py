@@ -21,18 +21,23 @@ from __future__ import annotations
 import time
 import warnings as _warnings
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from dynid.exceptions import IdentifiabilityWarning, InputError
 from dynid.filters.base import DerivativeFilter
 from dynid.identification.base import BaseParameters
-from dynid.identification.consistent import START_FLOOR, ConsistentFit, fit_consistent_reduced
+from dynid.identification.consistent import (
+    ConsistentFit,
+    ConsistentSolver,
+    fit_consistent_reduced,
+)
 from dynid.identification.correlation import inflation
 from dynid.identification.linear import LinearFit, fit_reduced, joint_weights
 from dynid.identification.nonlinear import identify_nonlinear
 from dynid.identification.predict import CHUNK_SAMPLES
+from dynid.identification.prior import data_share, prior_metric
 from dynid.identification.reduced import ReducedData
 from dynid.identification.regressor import joint_torque_regressor
 from dynid.identification.result import FilterSelection, IdentificationResult
@@ -180,6 +185,7 @@ def fit(
         notes=tuple(notes),
         poorly_identified=solved.poorly,
         not_excited=solved.unexcited,
+        data_share=solved.data_share,
     )
 
 
@@ -201,6 +207,7 @@ class _Solved:
     evaluations: int | None = None
     poorly: tuple[int, ...] = ()
     unexcited: tuple[int, ...] = ()
+    data_share: np.ndarray | None = None
 
 
 def _fit_nonlinear(
@@ -251,12 +258,18 @@ def _fit_linear(
     beta = np.where(np.isin(np.arange(base.rank), not_identified), beta0, lin.beta)
     pi = _standard_from_base(base, beta, pi0)
     evaluations = None
+    share = None
     if method == "consistent":
         assert weights is not None
-        cf = _consistent(robot, data, pi, pi0, weights, prior_weight, lin, param.lower)
+        # The data term in units of its own information: each joint's residual variance, times
+        # the factor of its correlation from sample to sample (dynid.identification.prior).
+        informed = weights / np.sqrt(factors)
+        metric = prior_metric(pi0, robot.model.njoints - 1, _term_scale(data, param))
+        cf = _consistent(robot, data, pi, pi0, informed, metric, lin, param.lower)
         pi = cf.pi
         beta = base.from_standard(pi)
         evaluations = cf.iterations
+        share = data_share(data.stacked(informed)[0], metric)
     beta_std = np.sqrt(np.clip(np.diag(lin.cov), 0.0, np.inf))
     beta_std[not_identified] = np.inf
     names = structure.base_names
@@ -292,7 +305,19 @@ def _fit_linear(
         evaluations=evaluations,
         poorly=tuple(int(i) for i in poorly),
         unexcited=tuple(int(i) for i in not_identified),
+        data_share=share,
     )
+
+
+def _term_scale(data: ReducedData, param: Parametrization) -> np.ndarray:
+    """Per joint-term column, the parameter that would explain its joint's whole torque."""
+    terms = getattr(param, "terms", None)
+    if terms is None:
+        return np.ones(0)
+    nb10 = data.n_columns - terms.width
+    column = data.column_rms[nb10:]
+    torque = data.torque_rms[[j for j, _ in terms.columns_of]]
+    return np.where(column > 0, torque / np.where(column > 0, column, 1.0), 1.0)
 
 
 def _consistent(
@@ -301,7 +326,7 @@ def _consistent(
     pi: np.ndarray,
     pi0: np.ndarray,
     weights: np.ndarray,
-    prior_weight: float,
+    metric: np.ndarray,
     unconstrained: LinearFit,
     lower: np.ndarray,
 ) -> ConsistentFit:
@@ -312,19 +337,20 @@ def _consistent(
     extra_lower = lower[10 * n_bodies :]
 
     def run(
-        start: np.ndarray | None, how: str | None = None, floor: float = START_FLOOR
+        start: np.ndarray | None, how: str | None = None, floor: float | None = None
     ) -> ConsistentFit:
+        solver = ConsistentSolver(method=how, target=best_free)
+        if floor is not None:
+            solver = replace(solver, start_floor=floor)
         return fit_consistent_reduced(
             data,
             n_bodies,
             pi0,
             weights=weights,
-            prior_weight=prior_weight,
+            metric=metric,
             start=start,
-            method=how,
-            start_floor=floor,
-            target=best_free,
             extra_lower=extra_lower,
+            solver=solver,
         )
 
     # Levenberg-Marquardt from the projected unconstrained estimate reaches the optimum when it

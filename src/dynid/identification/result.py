@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from dynid.identification.prior import DETERMINED
+
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeFilter
     from dynid.identification.base import BaseParameters
@@ -84,6 +86,10 @@ class IdentificationResult:
         poorly_identified: indices of the base parameters whose uncertainty is large and shows
             in the torques (the one list behind the warnings and the report's ``!`` marks).
         not_excited: indices of the base parameters the data do not excite (kept at the prior).
+        data_share: per parameter, the share of its information that comes from the data, in
+            [0, 1] (the consistent method; :func:`dynid.identification.prior.data_share`): where
+            it is below :data:`~dynid.identification.prior.DETERMINED`, the parameter is kept
+            from the input model.
     """
 
     names: tuple[str, ...]
@@ -116,6 +122,7 @@ class IdentificationResult:
     term_selection: TermSelection | None = None
     poorly_identified: tuple[int, ...] = ()
     not_excited: tuple[int, ...] = ()
+    data_share: np.ndarray | None = None
 
     @property
     def extra(self) -> dict[str, Any]:
@@ -226,14 +233,25 @@ class IdentificationResult:
             "condition_number": _finite_or_none(self.condition_number),
             "rank": self.rank,
             "parameters": [
-                {"name": n, "unit": u, "value": v, "std": s, "rel_std_percent": r, "separable": k}
-                for n, u, v, s, r, k in zip(
+                {
+                    "name": n,
+                    "unit": u,
+                    "value": v,
+                    "std": s,
+                    "rel_std_percent": r,
+                    "separable": k,
+                    **({} if d is None else {"data_share": d, "source": _source(d)}),
+                }
+                for n, u, v, s, r, k, d in zip(
                     self.names,
                     self.units,
                     num(self.theta),
                     num(self.std),
                     num(self.rel_std),
                     self.separable.tolist(),
+                    [None] * len(self.names)
+                    if self.data_share is None
+                    else self.data_share.tolist(),
                     strict=True,
                 )
             ],
@@ -313,6 +331,11 @@ class IdentificationResult:
 #: A relative standard deviation above this [%] says only that the value is indistinguishable
 #: from zero; it is reported as such (inf), not as a number like 1.7e+35 %.
 REL_STD_CAP = 1e4
+
+
+def _source(share: float) -> str:
+    """``"data"`` where the data determine a parameter, else ``"input model"``."""
+    return "data" if share >= DETERMINED else "input model"
 
 
 def _rel(std: np.ndarray, value: np.ndarray) -> np.ndarray:

@@ -41,7 +41,11 @@ from dynid._util.threads import serial_blas
 from dynid.exceptions import InputError, SignalError
 from dynid.filters.base import DerivativeFilter
 from dynid.identification.autofilter import choose_filter
-from dynid.identification.consistent import fit_consistent_reduced, nearest_consistent
+from dynid.identification.consistent import (
+    ConsistentSolver,
+    fit_consistent_reduced,
+    nearest_consistent,
+)
 from dynid.identification.engine import resolve_filter
 from dynid.identification.fitting import MAX_SAMPLES
 from dynid.identification.linear import LinearFit, fit_reduced, joint_weights
@@ -194,7 +198,8 @@ def _estimate(data: ReducedData, frame: PayloadFrame, sources: Sequence[str]) ->
     if constrained:
         target = float(np.sum(data.residual_ss(wls.beta) * weights**2))
         start = nearest_consistent(pi)
-        pi = fit_consistent_reduced(data, 1, prior, weights=weights, start=start, target=target).pi
+        solver = ConsistentSolver(target=target)
+        pi = fit_consistent_reduced(data, 1, prior, weights=weights, start=start, solver=solver).pi
     return _Estimate(pi, wls, constrained, com_std, inertia_std)
 
 

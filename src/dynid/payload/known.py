@@ -35,8 +35,6 @@ if TYPE_CHECKING:
 
 __all__ = ["KnownRobot", "known_robot"]
 
-#: Joint terms stored in a Pinocchio model field: term → field.
-MODEL_FIELDS = {"armature": "armature", "viscous": "damping", "coulomb": "friction"}
 #: The report's rigid bodies may differ from the model file's by this much (relative to each
 #: body's largest parameter) before :func:`known_robot` warns: the file's numbers are rounded.
 SAME_BODY = 1e-6
@@ -201,8 +199,9 @@ def known_robot(
     """The robot's rigid bodies and joint terms, from its model and optionally a report.
 
     Args:
-        robot: the robot without the payload; its model's inertias are the rigid bodies, its
-            ``armature``, ``damping`` (viscous) and ``friction`` (Coulomb) fields joint terms.
+        robot: the robot without the payload: its rigid bodies and its joint terms
+            (:attr:`Robot.terms <dynid.model.robot.Robot.terms>`, every one a dynid model file
+            holds).
         report: the JSON report of ``dynid identify --report`` (a path, or its parsed content):
             every ``"<joint>.<suffix>"`` parameter in it is a joint term (overriding the model's
             value of the same term).
@@ -218,12 +217,12 @@ def known_robot(
     joints = tuple(robot.joint_names)
     values: dict[tuple[int, str], float] = {}
     origin: dict[tuple[int, str], str] = {}
-    for term, field in MODEL_FIELDS.items():
-        column = np.asarray(getattr(model, field), dtype=float)
-        for j in range(len(joints)):
-            if column[j] != 0.0:
-                values[(j, term)] = float(column[j])
-                origin[(j, term)] = "model"
+    # Every joint term of the model (dynid's model files carry all the identified ones).
+    for joint, terms_of in robot.terms.value_of().items():
+        for term, value in terms_of.items():
+            if value != 0.0:
+                values[(joints.index(joint), term)] = value
+                origin[(joints.index(joint), term)] = "model"
     source = None
     warnings: list[str] = []
     if report is not None:
