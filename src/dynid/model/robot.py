@@ -19,11 +19,12 @@ import numpy as np
 from dynid.dynamics.rigid import forward_dynamics, inverse_dynamics
 from dynid.dynamics.terms import TERM_TABLE, JointTerms
 from dynid.exceptions import InputError, JointMismatchError, ModelError
-from dynid.model.urdf_reader import check_urdf
 
 if TYPE_CHECKING:
     import pinocchio
     from numpy.typing import ArrayLike
+
+    from dynid.model.extension import StoredExtension
 
 __all__ = ["JointValues", "Robot", "bundled_model_path", "load_robot", "robot_from_model"]
 
@@ -69,6 +70,9 @@ class Robot:
         joint_terms: the joint terms declared for the model with their values and settings
             (``None``: only those the Pinocchio model's fields hold); the values of the terms
             stored in a model field are read from the field (see :attr:`terms`).
+        provenance: how the model was made, as its file's dynid extension says (``"filter"``:
+            the derivative filter, ``"dynid"``: the version that wrote it; see
+            :mod:`dynid.model.extension`); empty for other models.
     """
 
     model: pinocchio.Model
@@ -78,6 +82,7 @@ class Robot:
     locked: dict[str, float] = field(default_factory=dict)
     source_format: ModelFormat = "urdf"
     joint_terms: JointTerms | None = None
+    provenance: Mapping[str, str] = field(default_factory=dict)
 
     @property
     def terms(self) -> JointTerms:
@@ -282,6 +287,7 @@ def load_robot(
     *,
     lock: dict[str, float] | None = None,
     package_dirs: tuple[str, ...] = (),
+    extensions: bool = True,
 ) -> Robot:
     """Load a fixed-base robot: a URDF or MJCF file, a bundled model, an example-robot-data name.
 
@@ -290,16 +296,24 @@ def load_robot(
             root, see :mod:`dynid.model.mjcf_reader`); ``"arm4"`` (bundled); or an
             example-robot-data name such as ``"ur5"`` or ``"panda"``.
         lock: joints to remove from the model, locked at the given positions [rad] (e.g. gripper
-            fingers that the log does not contain).
+            fingers that the log does not contain). Terms the file gives them are ignored.
         package_dirs: extra directories for resolving ``package://`` URIs.
+        extensions: read the full model of a file with a dynid extension (its joint terms,
+            settings, inertials and :attr:`Robot.provenance`, see :mod:`dynid.model.extension`);
+            ``False``: what a standard consumer reads (rigid bodies, ``<dynamics>`` or
+            ``armature``/``damping``/``frictionloss``).
 
     Raises:
         ModelError: missing or malformed file, unknown name, floating base, joints with nq != nv,
-            MJCF constructs that dynid does not support (:mod:`dynid.model.mjcf_reader`).
+            MJCF constructs that dynid does not support (:mod:`dynid.model.mjcf_reader`), a
+            malformed or unknown dynid extension (with ``extensions``).
     """
     import pinocchio as pin
 
+    # lxml and the readers load here, not on import: ``import dynid.model.robot`` stays light.
+    from dynid.model import extension as ext
     from dynid.model.mjcf_reader import MJCF_SUFFIXES, mjcf_by_root, xml_root_name
+    from dynid.model.urdf_reader import read_urdf
 
     text = os.fspath(source)
     path = Path(text)
@@ -317,29 +331,48 @@ def load_robot(
             file=str(path),
         )
     if mjcf_by_root(path, root):
-        return _load_mjcf(path, lock)
+        return _load_mjcf(path, lock, extensions)
     # urdfdom prints multi-line complaints to stderr before failing: check the XML quietly first.
-    check_urdf(path)
+    doc = read_urdf(path)
+    stored = ext.parse_urdf_extension(doc) if extensions else None
     try:
-        model = pin.buildModelFromUrdf(str(path))
+        if stored is not None and stored.inertials:
+            model = ext.full_urdf_model(doc, stored)
+        else:
+            model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as err:
+        if isinstance(err, ModelError):
+            raise
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ModelError(f"{path}: not a valid URDF ({first})", file=str(path)) from err
     dirs = (*package_dirs, *_erd_package_dirs(path), str(path.parent.resolve()))
-    return robot_from_model(model, lock=lock, model_path=path, package_dirs=dirs)
+    robot = robot_from_model(model, lock=lock, model_path=path, package_dirs=dirs)
+    return robot if stored is None else _extended(robot, stored, model)
 
 
-def _load_mjcf(path: Path, lock: Mapping[str, float] | None) -> Robot:
+def _extended(robot: Robot, stored: StoredExtension, model: pinocchio.Model) -> Robot:
+    """The robot with the full model's joint terms, settings and provenance of ``stored``."""
+    model_joints = [str(model.names[j]) for j in range(1, model.njoints)]
+    terms = stored.joint_terms(robot.joint_names, model_joints, robot.terms.value_of())
+    return replace(robot.with_terms(terms), provenance=dict(stored.provenance))
+
+
+def _load_mjcf(path: Path, lock: Mapping[str, float] | None, extensions: bool) -> Robot:
+    from dynid.model import extension as ext
     from dynid.model.mjcf_reader import build_mjcf_model, read_mjcf
 
-    model = build_mjcf_model(read_mjcf(path))
-    return robot_from_model(
+    doc = read_mjcf(path)
+    stored = ext.parse_mjcf_extension(doc) if extensions else None
+    variant = ext.full_mjcf_tree(doc, stored) if stored is not None else None
+    model = build_mjcf_model(doc, variant)
+    robot = robot_from_model(
         model,
         lock=lock,
         model_path=path,
         package_dirs=(str(path.parent.resolve()),),
         source_format="mjcf",
     )
+    return robot if stored is None else _extended(robot, stored, model)
 
 
 def _erd_urdf(name: str) -> Path:

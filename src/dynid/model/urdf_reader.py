@@ -29,8 +29,12 @@ __all__ = [
     "ElementSpan",
     "UrdfDocument",
     "attr_values",
+    "check_physical_inertia",
     "check_urdf",
+    "element_removal",
+    "inertial_element_values",
     "inertial_values",
+    "parse_urdf",
     "read_urdf",
     "scan_elements",
 ]
@@ -92,6 +96,21 @@ def scan_elements(text: str) -> list[ElementSpan]:
     return spans
 
 
+def element_removal(text: str, span: ElementSpan) -> tuple[int, int, str]:
+    """The edit ``(start, end, "")`` removing an element from ``text``.
+
+    An element alone on its line goes with the line (its indentation and the line break before
+    it), so that no blank line is left.
+    """
+    line_start = text.rfind("\n", 0, span.start) + 1
+    start = span.start
+    if line_start > 0 and not text[line_start : span.start].strip():
+        start = line_start - 1
+        if start > 0 and text[start - 1] == "\r":
+            start -= 1
+    return (start, span.end, "")
+
+
 @dataclass
 class UrdfDocument:
     """A URDF file as read: its bytes and text, lxml's tree, and the elements' text spans.
@@ -134,8 +153,6 @@ def read_urdf(path: str | os.PathLike[str]) -> UrdfDocument:
             line); a root element other than ``<robot>``; an encoding that does not decode;
             entities or a DTD whose elements cannot be located in the text.
     """
-    from lxml import etree
-
     path = Path(path)
     source = str(path)
     try:
@@ -144,6 +161,18 @@ def read_urdf(path: str | os.PathLike[str]) -> UrdfDocument:
         raise ModelError(f"{source}: no such URDF file", file=source) from None
     except OSError as err:
         raise ModelError(f"{source}: cannot read ({err.strerror})", file=source) from None
+    return parse_urdf(raw, path)
+
+
+def parse_urdf(raw: bytes, path: Path) -> UrdfDocument:
+    """Parse the bytes of a URDF file as if read from ``path`` (named in messages).
+
+    Raises:
+        ModelError: as :func:`read_urdf`.
+    """
+    from lxml import etree
+
+    source = str(path)
     if not raw.strip():
         raise ModelError(f"{source}: empty file, not a URDF", file=source)
     parser = etree.XMLParser(
@@ -230,6 +259,17 @@ def inertial_values(
     inertial = link.find("inertial")
     if inertial is None:
         return 0.0, np.zeros(3), np.zeros(3), np.zeros((3, 3))
+    return inertial_element_values(inertial, where)
+
+
+def inertial_element_values(
+    inertial: etree._Element, where: str
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`inertial_values` of an element written in the syntax of ``<inertial>``.
+
+    Raises:
+        ModelError: an attribute that is not the right count of numbers.
+    """
     origin = inertial.find("origin")
     xyz = attr_values(None if origin is None else origin.get("xyz"), 3, "xyz", where)
     rpy = attr_values(None if origin is None else origin.get("rpy"), 3, "rpy", where)
@@ -245,3 +285,27 @@ def inertial_values(
         ]
     )
     return float(mass), xyz, rpy, inertia
+
+
+def check_physical_inertia(inertia_c: np.ndarray, scale: float, where: str, hint: str = "") -> None:
+    """Refuse an inertia about the centre of mass that no rigid body has.
+
+    Positive semi-definite and realisable (each principal moment at most the sum of the
+    others). ``scale`` [kg·m²] is the size of the inertia about the frame origin that
+    ``inertia_c`` was computed from: differences below 1e-10 of it are rounding, not physics.
+
+    Raises:
+        ModelError: ``where``: what is not physical, then ``hint``.
+    """
+    eig = np.linalg.eigvalsh(inertia_c)
+    tol = 1e-10 * scale
+    if eig[0] < -tol:
+        raise ModelError(
+            f"{where}: inertia about the centre of mass is not positive semi-definite "
+            f"(principal moments {', '.join(f'{e:.4g}' for e in eig)} kg·m²){hint}"
+        )
+    if eig[0] + eig[1] < eig[2] - tol:
+        raise ModelError(
+            f"{where}: principal moments {', '.join(f'{e:.4g}' for e in eig)} kg·m² violate the "
+            f"triangle inequality (no mass distribution has them){hint}"
+        )

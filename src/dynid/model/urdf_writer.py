@@ -52,6 +52,7 @@ from dynid.model.urdf_reader import (
     INERTIA_KEYS,
     ElementSpan,
     UrdfDocument,
+    check_physical_inertia,
     check_urdf,
     inertial_values,
     read_urdf,
@@ -158,26 +159,6 @@ def _split_params(pi: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     return m, h, inertia
 
 
-def _check_physical(m: float, inertia_c: np.ndarray, scale: float, where: str, hint: str) -> None:
-    """Mass > 0, inertia about the COM positive semi-definite and realisable (triangle).
-
-    ``scale`` [kg·m²] is the size of the inertia about the joint origin, which I_C is computed
-    from: differences below 1e-10 of it are rounding, not physics.
-    """
-    eig = np.linalg.eigvalsh(inertia_c)
-    tol = 1e-10 * scale
-    if eig[0] < -tol:
-        raise ModelError(
-            f"{where}: inertia about the centre of mass is not positive semi-definite "
-            f"(principal moments {', '.join(f'{e:.4g}' for e in eig)} kg·m²){hint}"
-        )
-    if eig[0] + eig[1] < eig[2] - tol:
-        raise ModelError(
-            f"{where}: principal moments {', '.join(f'{e:.4g}' for e in eig)} kg·m² violate the "
-            f"triangle inequality (no mass distribution has them){hint}"
-        )
-
-
 # --------------------------------------------------------------------------------------------
 
 
@@ -238,7 +219,7 @@ def _link_values(
     inertia_c[np.abs(inertia_c) < 1e-13 * scale] = 0.0  # rounding of the difference above
     if not allow_nonphysical:
         hint = f"{where_hint}; pass allow_nonphysical=True to write it anyway"
-        _check_physical(m, inertia_c, scale, where, hint)
+        check_physical_inertia(inertia_c, scale, where, hint)
     rot = _rpy_matrix(rpy)
     frame = rot.T @ inertia_c @ rot
     frame[np.abs(frame) < 1e-13 * scale] = 0.0
