@@ -46,7 +46,22 @@ from typing import TYPE_CHECKING, Literal, Union
 import numpy as np
 
 from dynid._util.io import atomic_path, check_not_input, number_text
+from dynid.dynamics.terms import JointTerms
 from dynid.exceptions import InputError, ModelError
+from dynid.model.extension import (
+    NAMESPACE,
+    PREFIX,
+    ModelExtension,
+    check_extension_joints,
+    check_rigid_body,
+    check_round_trip,
+    full_urdf_model,
+    parse_urdf_extension,
+    urdf_extension_elements,
+    urdf_inertial_element,
+    urdf_model_element,
+    urdf_terms_element,
+)
 from dynid.model.robot import Robot, robot_from_model
 from dynid.model.urdf_reader import (
     INERTIA_KEYS,
@@ -54,7 +69,9 @@ from dynid.model.urdf_reader import (
     UrdfDocument,
     check_physical_inertia,
     check_urdf,
+    element_removal,
     inertial_values,
+    parse_urdf,
     read_urdf,
 )
 
@@ -303,9 +320,12 @@ def render_identified_urdf(
     friction: Friction | None = None,
     fixed_links: FixedLinks = "merge",
     allow_nonphysical: bool = False,
+    extension: ModelExtension | None = None,
 ) -> str:
     """The text of the identified URDF (see :func:`write_identified_urdf`); nothing is written."""
-    text, _ = _render(urdf_in, robot, body_params, friction, fixed_links, allow_nonphysical)
+    text, _ = _render(
+        urdf_in, robot, body_params, friction, fixed_links, allow_nonphysical, extension
+    )
     return text
 
 
@@ -316,6 +336,7 @@ def _render(
     friction: Friction | None,
     fixed_links: FixedLinks,
     allow_nonphysical: bool,
+    extension: ModelExtension | None = None,
 ) -> tuple[str, UrdfDocument]:
     import pinocchio as pin
 
@@ -323,7 +344,7 @@ def _render(
     source = str(path)
     if fixed_links not in ("merge", "keep"):
         raise InputError(f"fixed_links must be 'merge' or 'keep', not {fixed_links!r}")
-    urdf = read_urdf(path)
+    urdf = _without_extension(read_urdf(path))
     lock = dict(robot.locked)
     names = tuple(robot.joint_names)
     params, skip = body_table(body_params, names)
@@ -396,7 +417,117 @@ def _render(
             edits.append(editor.set_child(urdf.joints[name], "dynamics", values, tols))
     text = editor.apply(edits)
     _verify(text, urdf, build, params, skip, table, names)
+    if extension is not None:
+        text = _extend(text, urdf, build, robot, extension)
     return text, urdf
+
+
+def _without_extension(urdf: UrdfDocument) -> UrdfDocument:
+    """The document without its dynid elements (an identified model identified again)."""
+    found = urdf_extension_elements(urdf)
+    if not found:
+        return urdf
+    editor = _Editor(urdf)
+    text = editor.apply([element_removal(urdf.text, editor.span(el)) for el in found])
+    return parse_urdf(urdf.encode(text), urdf.path)
+
+
+def _extend(
+    text: str,
+    urdf: UrdfDocument,
+    build: Callable[[str], pinocchio.Model],
+    robot: Robot,
+    extension: ModelExtension,
+) -> str:
+    """``text`` (the standard part) with the dynid extension of the full model added.
+
+    Each full body becomes its link's ``<dynid:inertial>``: the body minus what the written
+    standard part lumps into it besides the link (links fixed to it, locked subtrees).
+    """
+    from lxml import etree
+
+    source = str(urdf.path)
+    doc = parse_urdf(urdf.encode(text), urdf.path)
+    names = tuple(robot.joint_names)
+    links = [doc.joints[n].find("child").get("link") for n in names]
+    check_extension_joints(extension, names, links)
+    standard = build(text)
+    stripped = copy.deepcopy(doc.tree.getroot())
+    for link in extension.inertials:
+        el = stripped.find(f"link[@name='{link}']")
+        for inertial in el.findall("inertial"):
+            el.remove(inertial)
+    others = body_parameters(build(etree.tostring(stripped, encoding="unicode")))
+    editor = _Editor(doc)
+    root = doc.tree.getroot()
+    edits = []
+    if root.nsmap.get(PREFIX) != NAMESPACE:
+        if PREFIX in root.nsmap:
+            raise ModelError(
+                f"{source}: <robot> binds the prefix {PREFIX} to {root.nsmap[PREFIX]}, not "
+                f"{NAMESPACE}; rename that prefix",
+                file=source,
+            )
+        edits.append(editor.add_attribute(root, f'xmlns:{PREFIX}="{NAMESPACE}"'))
+    edits.append(editor.insert_child(root, urdf_model_element(extension), first=True))
+    values = extension.terms.value_of()
+    for name in names:
+        edits.append(editor.insert_child(doc.joints[name], urdf_terms_element(values[name]), False))
+    for link, pi in extension.inertials.items():
+        i = links.index(link)
+        hint = "" if np.allclose(others[i], 0.0) else " after subtracting what is fixed to it"
+        where = f"{source}: link {link} (body of joint {names[i]}), full model"
+        own = check_rigid_body(np.asarray(pi) - others[i], where, hint)
+        el = doc.links[link]
+        inertial = el.find("inertial")
+        indent = editor.child_indent(el)
+        snippet = urdf_inertial_element(own, indent, editor.unit, editor.newline)
+        if inertial is None:
+            edits.append(editor.insert_child(el, snippet, first=False))
+        else:
+            edits.append(editor.insert_after(inertial, snippet))
+    out = editor.apply(edits)
+    _verify_extension(out, doc, build, standard, robot, extension)
+    return out
+
+
+def _same_model(a: pinocchio.Model, b: pinocchio.Model) -> bool:
+    """Whether two models have bitwise the same bodies, joint placements and joint fields."""
+    return (
+        a.njoints == b.njoints
+        and all(
+            np.array_equal(a.inertias[j].toDynamicParameters(), b.inertias[j].toDynamicParameters())
+            and np.array_equal(a.jointPlacements[j].homogeneous, b.jointPlacements[j].homogeneous)
+            for j in range(a.njoints)
+        )
+        and all(
+            np.array_equal(getattr(a, f), getattr(b, f))
+            for f in ("armature", "damping", "friction", "lowerPositionLimit", "upperPositionLimit")
+        )
+    )
+
+
+def _verify_extension(
+    text: str,
+    doc: UrdfDocument,
+    build: Callable[[str], pinocchio.Model],
+    standard: pinocchio.Model,
+    robot: Robot,
+    extension: ModelExtension,
+) -> None:
+    """The written text: the standard part as without the extension, the extension exact."""
+    source = str(doc.path)
+    plain = build(text)
+    if not _same_model(plain, standard):  # pragma: no cover - a dynid bug
+        raise ModelError(f"{source}: the dynid extension changes the standard model; please report")
+    final = parse_urdf(doc.encode(text), doc.path)
+    stored = parse_urdf_extension(final)
+    full = plain
+    if stored is not None and stored.inertials:
+        full = _reduced(full_urdf_model(final, stored), robot.locked)
+    model_joints = (*robot.joint_names, *robot.locked)
+    native = JointTerms.from_model(plain, robot.joint_names).value_of()
+    check_round_trip(extension, stored, full, model_joints, native)
 
 
 def _indent_of(text: str, offset: int) -> str:
@@ -501,6 +632,20 @@ class _Editor:
             joined[(a, b)] = joined.get((a, b), "") + text if a == b else text
         return [(a, b, text) for (a, b), text in joined.items()]
 
+    def insert_after(self, element: etree._Element, snippet: str) -> Edit:
+        """Insert ``snippet`` on a line of its own after ``element``, at its indentation."""
+        span = self.span(element)
+        indent = _indent_of(self.text, span.start)
+        return (span.end, span.end, f"{self.newline}{indent}{snippet}")
+
+    def add_attribute(self, element: etree._Element, attribute: str) -> Edit:
+        """Add ``attribute`` (``name="value"``) at the end of ``element``'s start tag."""
+        span = self.span(element)
+        head = self.text[span.start : span.head_end]
+        end = len(head.rstrip("/>").rstrip()) if head.endswith("/>") else len(head) - 1
+        end = len(head[:end].rstrip())
+        return (span.start, span.head_end, f"{head[:end]} {attribute}{head[end:]}")
+
     def replace(self, element: etree._Element, text: str) -> Edit:
         span = self.span(element)
         return (span.start, span.end, text)
@@ -558,6 +703,7 @@ def write_identified_urdf(
     fixed_links: FixedLinks = "merge",
     allow_nonphysical: bool = False,
     protect: Sequence[str | os.PathLike[str]] = (),
+    extension: ModelExtension | None = None,
 ) -> Path:
     r"""Write a copy of ``urdf_in`` whose links carry the identified inertial parameters.
 
@@ -579,13 +725,19 @@ def write_identified_urdf(
             semi-definite or violates the triangle inequality, or negative friction, instead of
             raising. A mass ≤ 0 is always refused: Pinocchio cannot read it back.
         protect: other input files (the logs) that ``out`` must not overwrite.
+        extension: the full model, written as dynid's URDF extension beside the standard part
+            (:mod:`dynid.model.extension`): ``<dynid:terms>`` on every joint of the robot,
+            ``<dynid:inertial>`` on the link of each of its bodies. The input's own dynid
+            elements are replaced (those of locked joints too). ``None``: none is written, and
+            the input's are dropped (they would not describe the new standard part).
 
     Returns:
         The path written.
 
     Raises:
         ModelError: missing, malformed or truncated URDF; a robot that does not come from it;
-            non-physical values (unless allowed).
+            non-physical values (unless allowed); a full body that is not physical after
+            subtracting the links the file fixes to it.
         InputError: ``out`` equal to an input; wrong shapes; NaN values.
     """
     if urdf_in is None:
@@ -593,7 +745,9 @@ def write_identified_urdf(
         if urdf_in is None:
             raise InputError("the robot has no URDF file; pass urdf_in")
     check_not_input(out, [urdf_in, *protect])
-    text, urdf = _render(urdf_in, robot, body_params, friction, fixed_links, allow_nonphysical)
+    text, urdf = _render(
+        urdf_in, robot, body_params, friction, fixed_links, allow_nonphysical, extension
+    )
     out_path = Path(out)
     with atomic_path(out_path) as tmp:
         tmp.write_bytes(urdf.encode(text))

@@ -8,6 +8,10 @@
   armature given is not written and a note says so;
 * MJCF → :func:`dynid.model.mjcf_writer.write_identified_mjcf`: viscous friction to ``damping``,
   Coulomb friction to ``frictionloss``, armature to ``armature``.
+
+Given the full model (a :class:`~dynid.model.extension.ModelExtension`), both also write it as
+dynid's extension of the format (:mod:`dynid.model.extension`), which standard consumers ignore
+and :func:`dynid.load_robot` reads.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from dynid.exceptions import InputError
+from dynid.model.extension import ModelExtension
 from dynid.model.mjcf_reader import is_mjcf
 from dynid.model.robot import Robot
 
@@ -91,6 +96,7 @@ def write_identified_model(
     coulomb: JointParameter | None = None,
     fixed_links: Literal["merge", "keep"] = "merge",
     protect: Sequence[str | os.PathLike[str]] = (),
+    extension: ModelExtension | None = None,
 ) -> WrittenModel:
     """Write a copy of ``model_in`` (URDF or MJCF) carrying the identified parameters.
 
@@ -109,6 +115,10 @@ def write_identified_model(
             identified one: ``"merge"`` (the whole body on the moving link) or ``"keep"``
             (subtracted; see the two writers).
         protect: other input files (the logs) that ``out`` must not overwrite.
+        extension: the full model (every joint term, ε, the Stribeck velocity, its own bodies
+            where they differ from ``body_params``, provenance), written beside the standard
+            part as dynid's extension of the format; an input's own extension is replaced.
+            ``None``: the standard part only (an input's extension is dropped).
 
     Returns:
         The path written, the format and what was not written.
@@ -135,6 +145,7 @@ def write_identified_model(
             frictionloss=coulomb,
             welded=fixed_links,
             protect=protect,
+            extension=extension,
         )
         return WrittenModel(path, "mjcf")
     from dynid.model.urdf_writer import write_identified_urdf
@@ -147,8 +158,9 @@ def write_identified_model(
         friction=_pairs(robot, viscous, coulomb),
         fixed_links=fixed_links,
         protect=protect,
+        extension=extension,
     )
     notes = ()
-    if _given(armature):
+    if _given(armature) and extension is None:
         notes = ("armature identified but not written: a URDF has no field for rotor inertia",)
     return WrittenModel(path, "urdf", notes)
