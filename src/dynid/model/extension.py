@@ -315,7 +315,7 @@ def check_round_trip(
     terms = stored.joint_terms(extension.terms.joints, model_joints, native)
     want, got = extension.terms.value_of(), terms.value_of()
     same = all(
-        want[j].keys() == got[j].keys()
+        (want[j].keys() == got[j].keys() or (not want[j] and not any(got[j].values())))
         and all(
             np.float64(want[j][t]).tobytes() == np.float64(got[j][t]).tobytes() for t in want[j]
         )
@@ -626,18 +626,28 @@ def full_urdf_model(doc: UrdfDocument, stored: StoredExtension) -> pin.Model:
 # MJCF.
 
 
-def mjcf_entries(extension: ModelExtension, own: Mapping[str, np.ndarray]) -> list[str]:
+def mjcf_entries(
+    extension: ModelExtension,
+    own: Mapping[str, np.ndarray],
+    native: Mapping[str, Mapping[str, float]],
+) -> list[str]:
     """The ``<custom>`` entries of an extension: model text, then terms, then inertials.
+
+    A joint without terms in the full model gets a zero entry for each term its native
+    attributes give it (``native``), since an MJCF joint without entries has those.
 
     Args:
         extension: the full model (its terms, settings and provenance are written).
         own: body → its own full inertial about the body frame (10 standard parameters).
+        native: ``{joint: {term: value}}`` of the written standard part.
     """
     pairs = {"eps": _exact(extension.eps), "stribeck_velocity": _exact(extension.stribeck_velocity)}
     pairs.update(extension.provenance)
     text = ";".join(f"{k}={v}" for k, v in pairs.items())
     out = [f'<text name="{MJCF_PREFIX}model" data="{_attr(text)}"/>']
     for joint, values in extension.terms.value_of().items():
+        if not values:
+            values = {t: 0.0 for t, v in native.get(joint, {}).items() if v != 0}
         for name, t in TERM_TABLE.items():
             if name in values:
                 entry = _attr(f"{MJCF_PREFIX}{joint}/{t.suffix}")

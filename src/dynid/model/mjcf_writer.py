@@ -46,9 +46,20 @@ from typing import TYPE_CHECKING, Literal, Union
 import numpy as np
 
 from dynid._util.io import atomic_path, check_not_input, number_text
+from dynid.dynamics.terms import JointTerms
 from dynid.exceptions import InputError, ModelError
+from dynid.model.extension import (
+    ModelExtension,
+    check_extension_joints,
+    check_round_trip,
+    full_mjcf_tree,
+    mjcf_entries,
+    mjcf_extension_elements,
+    parse_mjcf_extension,
+)
 from dynid.model.mjcf_reader import MjcfDocument, build_mjcf_model, number, parse_mjcf, read_mjcf
 from dynid.model.robot import Robot, robot_from_model
+from dynid.model.urdf_reader import element_removal
 from dynid.model.urdf_writer import body_parameters, body_table
 
 if TYPE_CHECKING:
@@ -167,6 +178,16 @@ class _Editor:
         if not indent:
             indent = _indent_of(self.text, span.start) + "  "
         return (span.head_end, span.head_end, f"{self.newline}{indent}{snippet}")
+
+    def append_children(self, parent: etree._Element, snippets: Sequence[str]) -> Edit:
+        """Insert ``snippets``, one a line, after the last child of ``parent`` (not ``<x/>``)."""
+        span = self.doc.span(parent)
+        kids = [e for e in parent if isinstance(e.tag, str)]
+        indent = _indent_of(self.text, self.doc.span(kids[0]).start) if kids else ""
+        if not indent:
+            indent = _indent_of(self.text, span.start) + "  "
+        at = self.doc.span(kids[-1]).end if kids else span.head_end
+        return (at, at, "".join(f"{self.newline}{indent}{s}" for s in snippets))
 
     def apply(self, edits: list[Edit]) -> str:
         text = self.text
@@ -400,6 +421,7 @@ def render_identified_mjcf(
     frictionloss: JointParameter | None = None,
     welded: Welded = "merge",
     out_dir: str | os.PathLike[str] | None = None,
+    extension: ModelExtension | None = None,
 ) -> str:
     """The text of the identified MJCF (see :func:`write_identified_mjcf`); nothing is written.
 
@@ -414,18 +436,155 @@ def render_identified_mjcf(
         welded: ``"merge"`` or ``"keep"`` (see :func:`write_identified_mjcf`).
         out_dir: the directory the text is meant for (relative paths are rebased to it;
             default: that of the input).
+        extension: the full model, as for :func:`write_identified_mjcf`.
     """
     path = _input_path(mjcf_in, robot)
-    doc = read_mjcf(path)
-    text, _ = _render(
+    doc = _without_extension(read_mjcf(path))
+    directory = Path(out_dir) if out_dir is not None else path.parent
+    text, model = _render(
         doc,
         robot,
         body_params,
         {"armature": armature, "damping": damping, "frictionloss": frictionloss},
-        Path(out_dir) if out_dir is not None else path.parent,
+        directory,
         welded,
     )
+    if extension is not None:
+        text = _extend(doc, text, directory, robot, extension, model)
     return text
+
+
+def _without_extension(doc: MjcfDocument) -> MjcfDocument:
+    """The document without its dynid ``<custom>`` entries (a ``<custom>`` left empty goes).
+
+    Raises:
+        ModelError: a dynid entry in an included file (only the main file is edited).
+    """
+    entries = mjcf_extension_elements(doc)
+    if not entries:
+        return doc
+    gone: list[etree._Element] = []
+    for entry in entries:
+        el = doc.original(entry)
+        if el is None:
+            raise ModelError(
+                f"{doc.path}: <{entry.tag} name={entry.get('name')!r}> is in an included file; "
+                "remove it there to write an identified model",
+                file=str(doc.path),
+            )
+        gone.append(el)
+    drop = []
+    for custom in {id(el.getparent()): el.getparent() for el in gone}.values():
+        kids = [e for e in custom if isinstance(e.tag, str)]
+        if all(any(k is g for g in gone) for k in kids):
+            drop.append(custom)
+        else:
+            drop.extend(k for k in kids if any(k is g for g in gone))
+    text = _Editor(doc).apply([element_removal(doc.text, doc.span(el)) for el in drop])
+    return parse_mjcf(doc.encode(text), doc.path)
+
+
+def _own_inertials(
+    doc: MjcfDocument, robot: Robot, extension: ModelExtension, bodies: Sequence[str]
+) -> dict[str, np.ndarray]:
+    """Each full body of ``extension`` as its MJCF body's own inertial, about the body frame.
+
+    The body minus what the document lumps into it besides the MJCF body (welded bodies,
+    locked subtrees), from the joint frame to the body frame.
+    """
+    import pinocchio as pin
+
+    source = str(doc.path)
+    lock, names = dict(robot.locked), tuple(robot.joint_names)
+    joints = {j.name: j for j in doc.joints}
+    variant = copy.deepcopy(doc.expanded)
+    twin = {
+        id(a): b
+        for a, b in zip(doc.expanded.iter(), variant.iter(), strict=True)
+        if isinstance(a.tag, str)
+    }
+    for body in extension.inertials:
+        _set_inertial(twin[id(joints[names[bodies.index(body)]].body)], _REFERENCE)
+    others = body_parameters(_reduced(build_mjcf_model(doc, variant), lock))
+    full = build_mjcf_model(doc)
+    ref_inertia = pin.Inertia(1.0, np.zeros(3), np.eye(3))
+    own = {}
+    for body, pi in extension.inertials.items():
+        i = bodies.index(body)
+        placement = _body_placement(full, full.getJointId(names[i]))
+        rest = others[i] - np.asarray(placement.act(ref_inertia).toDynamicParameters())
+        hint = (
+            "" if np.allclose(rest, 0.0, atol=1e-12) else " after subtracting what is welded to it"
+        )
+        where = f"{source}: body {body} (body of joint {names[i]}), full model"
+        mass, com, inertia = _inertial_values(np.asarray(pi) - rest, placement, where, hint)
+        own[body] = np.asarray(pin.Inertia(mass, com, inertia).toDynamicParameters())
+    return own
+
+
+def _extend(
+    doc: MjcfDocument,
+    text: str,
+    out_dir: Path,
+    robot: Robot,
+    extension: ModelExtension,
+    standard: pinocchio.Model,
+) -> str:
+    """``text`` (the standard part, for ``out_dir``) with the dynid ``<custom>`` entries."""
+    new = parse_mjcf(doc.encode(text), out_dir / doc.path.name)
+    names = tuple(robot.joint_names)
+    joints = {j.name: j for j in new.joints}
+    bodies = [joints[n].body.get("name") or "" for n in names]
+    check_extension_joints(extension, names, bodies)
+    native = JointTerms.from_model(standard, names).value_of()
+    entries = mjcf_entries(extension, _own_inertials(new, robot, extension, bodies), native)
+    editor = _Editor(new)
+    root = new.tree.getroot()
+    custom = next((e for e in root if e.tag == "custom"), None)
+    if custom is not None and new.span(custom).end != new.span(custom).head_end:
+        edit = editor.append_children(custom, entries)
+    else:
+        kids = [e for e in root if isinstance(e.tag, str)]
+        indent = _indent_of(new.text, new.span(kids[0]).start) if kids else "  "
+        nl = editor.newline
+        block = (
+            f"<custom>{''.join(f'{nl}{indent}{indent}{e}' for e in entries)}{nl}{indent}</custom>"
+        )
+        if custom is not None:  # <custom/>
+            edit = (new.span(custom).start, new.span(custom).end, block)
+        else:
+            edit = editor.append_children(root, [block])
+    out = editor.apply([edit])
+    _verify_extension(out, new, robot, extension, standard)
+    return out
+
+
+def _verify_extension(
+    text: str,
+    doc: MjcfDocument,
+    robot: Robot,
+    extension: ModelExtension,
+    standard: pinocchio.Model,
+) -> None:
+    """The written text: the standard part as without the extension, the extension exact."""
+    final = parse_mjcf(doc.encode(text), doc.path)
+    full_unlocked = build_mjcf_model(final)
+    plain = _reduced(full_unlocked, robot.locked)
+    same = all(
+        np.array_equal(getattr(plain, f), getattr(standard, f))
+        for f in ("armature", "damping", "friction")
+    ) and np.array_equal(body_parameters(plain), body_parameters(standard))
+    if not same:  # pragma: no cover - a dynid bug
+        raise ModelError(
+            f"{doc.path}: the dynid extension changes the standard model; please report"
+        )
+    stored = parse_mjcf_extension(final)
+    full = plain
+    if stored is not None and stored.inertials:
+        full = _reduced(build_mjcf_model(final, full_mjcf_tree(final, stored)), robot.locked)
+    model_joints = [j.name for j in final.joints]
+    native = JointTerms.from_model(plain, robot.joint_names).value_of()
+    check_round_trip(extension, stored, full, model_joints, native)
 
 
 def _input_path(mjcf_in: str | os.PathLike[str] | None, robot: Robot) -> Path:
@@ -718,6 +877,7 @@ def write_identified_mjcf(
     frictionloss: JointParameter | None = None,
     welded: Welded = "merge",
     protect: Sequence[str | os.PathLike[str]] = (),
+    extension: ModelExtension | None = None,
 ) -> Path:
     r"""Write a copy of ``mjcf_in`` whose bodies and joints carry the identified parameters.
 
@@ -742,24 +902,32 @@ def write_identified_mjcf(
             comment); ``"keep"`` leaves them as they are and subtracts them (fails if the
             remainder is no rigid body).
         protect: other input files (the logs) that ``out`` must not overwrite.
+        extension: the full model, written as dynid's ``<custom>`` entries
+            (:mod:`dynid.model.extension`): the terms of every joint of the robot, the own
+            inertial of the MJCF body of each of its bodies. The input's own dynid entries are
+            replaced (those of locked joints too). ``None``: none is written, and the input's
+            are dropped (they would not describe the new standard part).
 
     Returns:
         The path written.
 
     Raises:
         ModelError: missing or malformed MJCF, a robot that does not come from it, bodies or
-            joints defined in an included file, a body whose identified inertia is no rigid body
-            (after subtracting what stays welded or locked to it), a written model that MuJoCo
-            refuses or reads differently from Pinocchio.
+            joints (or dynid entries) defined in an included file, a body whose identified
+            inertia (standard or full) is no rigid body (after subtracting what stays welded or
+            locked to it), a written model that MuJoCo refuses or reads differently from
+            Pinocchio.
         InputError: ``out`` equal to an input; wrong shapes; NaN, infinite or negative values.
     """
     path = _input_path(mjcf_in, robot)
-    doc = read_mjcf(path)
+    doc = _without_extension(read_mjcf(path))
     out_path = Path(out)
     check_not_input(out_path, [path, *doc.includes, *protect])
     joint_values = {"armature": armature, "damping": damping, "frictionloss": frictionloss}
     out_dir = out_path.parent if str(out_path.parent) else Path(".")
     text, model = _render(doc, robot, body_params, joint_values, out_dir, welded)
+    if extension is not None:
+        text = _extend(doc, text, out_dir, robot, extension, model)
     with atomic_path(out_path) as tmp:
         tmp.write_bytes(doc.encode(text))
         _check_with_mujoco(tmp, path, out_path, model, robot.locked, robot.joint_names)
