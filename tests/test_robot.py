@@ -67,3 +67,14 @@ def test_joint_vector_takes_scalars_sequences_and_mappings():
         robot.joint_vector({"joint3": 1.0}, "kp")
     with pytest.raises(InputError, match=r"kp has shape \(3,\); give a scalar, 4 values"):
         robot.joint_vector([1, 2, 3], "kp")
+
+
+def test_models_without_a_dynid_extension_load_the_same_either_way():
+    full, plain = load_robot("arm4"), load_robot("arm4", extensions=False)
+    assert full.provenance == {} and plain.provenance == {}
+    assert full.joint_terms is None and full.terms.value_of() == plain.terms.value_of()
+    for j in range(full.model.njoints):
+        assert np.array_equal(
+            full.model.inertias[j].toDynamicParameters(),
+            plain.model.inertias[j].toDynamicParameters(),
+        )

@@ -370,3 +370,61 @@ def test_check_urdf_is_a_quiet_one_line_precheck(tmp_path, capfd):
     assert "\n" not in str(info.value)
     out, err = capfd.readouterr()
     assert out == "" and err == ""
+
+
+def _extension(robot, bodies, seed):
+    """A full model: every joint term on each joint, the bodies ``bodies`` (whole, as lumped)."""
+    from dynid.dynamics.terms import TERM_TABLE, JointTerms
+    from dynid.model.extension import ModelExtension, body_links
+
+    rng = np.random.default_rng(seed)
+    values = {j: {t: float(rng.uniform(0.01, 1.0)) for t in TERM_TABLE} for j in robot.joint_names}
+    terms = JointTerms.from_values(robot.joint_names, values, eps=0.03, stribeck_velocity=0.2)
+    links = body_links(robot.model)
+    return ModelExtension(terms, {link: bodies[i] for i, link in enumerate(links)})
+
+
+@pytest.mark.parametrize("crlf", [False, True])
+def test_edge_cases_file_with_the_dynid_extension(tmp_path, crlf):
+    src = tmp_path / "edge.urdf"
+    src.write_bytes((EDGE_URDF.replace("\n", "\r\n") if crlf else EDGE_URDF).encode())
+    robot = load_robot(src)
+    bodies = random_bodies(robot, seed=11)
+    ext = _extension(robot, random_bodies(robot, seed=12) + bodies, seed=1)
+    kwargs = {"friction": {"j2": (0.4, 0.7)}, "extension": ext}
+    out = write_identified_urdf(src, tmp_path / "out.urdf", robot, bodies, **kwargs)
+    assert out.read_bytes().decode() == render_identified_urdf(src, robot, bodies, **kwargs)
+    plain = write_identified_urdf(
+        src, tmp_path / "plain.urdf", robot, bodies, friction=kwargs["friction"]
+    )
+    text, nl = out.read_bytes().decode(), "\r\n" if crlf else "\n"
+    assert (text.count("\r\n") == text.count("\n")) if crlf else "\r" not in text
+    # The self-closing link l1 was opened for its inertial; <dynid:inertial> follows it.
+    assert f'\t<link name="l1">{nl}\t\t<inertial>' in text
+    assert f"\t\t</inertial>{nl}\t\t<dynid:inertial>{nl}\t\t\t<origin xyz=" in text
+    without = re.sub(r"\r?\n\s*<dynid:inertial>.*?</dynid:inertial>", "", text, flags=re.S)
+    without = re.sub(r"\r?\n\s*<dynid:[^>]*/>", "", without)
+    assert without.replace(' xmlns:dynid="urn:dynid:model:1"', "") == plain.read_bytes().decode()
+    back = load_robot(out)
+    full = np.array([ext.inertials[link] for link in ("l1", "l2", "l3")])
+    np.testing.assert_allclose(body_parameters(back.model), full, rtol=0, atol=1e-12)
+    assert back.terms.value_of() == ext.terms.value_of()
+
+
+@pytest.mark.parametrize("mode", ["merge", "keep"])
+def test_panda_hand_with_the_dynid_extension(tmp_path, mode):
+    robot = load_robot("panda", lock=FINGERS)
+    own = body_parameters(robot.model)
+    full = random_bodies(robot, seed=4) + own  # contains the fixed hand and locked fingers
+    ext = _extension(robot, full, seed=2)
+    out = write_identified_urdf(None, tmp_path / "p.urdf", robot, own * 1.02, fixed_links=mode,
+                                extension=ext)  # fmt: skip
+    back = load_robot(out, lock=FINGERS)
+    np.testing.assert_allclose(
+        body_parameters(back.model), full, rtol=0, atol=1e-12 * np.abs(full).max()
+    )
+    standard = load_robot(out, lock=FINGERS, extensions=False)
+    np.testing.assert_allclose(body_parameters(standard.model), own * 1.02, rtol=1e-9, atol=1e-12)
+    # The hand keeps its <inertial> ("keep") or is merged ("merge"); either way no dynid inertial.
+    assert 'panda_hand">' in out.read_text()
+    assert out.read_text().count("<dynid:inertial>") == 7
