@@ -735,3 +735,70 @@ def test_a_doctype_is_kept_and_entities_are_refused(tmp_path: Path) -> None:
     with pytest.raises(ModelError) as err:
         dynid.load_robot(used)
     assert str(used) in str(err.value) and "\n" not in str(err.value)
+
+
+# --------------------------------------------------------------------------------------------
+# The dynid extension (<custom> entries; tests/test_model_extension.py has the round trips).
+
+
+def _full_model(robot: dynid.Robot, seed: int):
+    from dynid.dynamics.terms import TERM_TABLE, JointTerms
+    from dynid.model.extension import ModelExtension, body_links
+
+    rng = np.random.default_rng(seed)
+    values = {j: {t: float(rng.uniform(0.01, 1.0)) for t in TERM_TABLE} for j in robot.joint_names}
+    terms = JointTerms.from_values(robot.joint_names, values, eps=0.03, stribeck_velocity=0.2)
+    # Scaled bodies: what is welded or locked to them subtracted, they stay rigid bodies.
+    bodies = body_parameters(robot.model) * rng.uniform(1.1, 1.4, (robot.nq, 1))
+    links = body_links(robot.model)
+    return ModelExtension(terms, {links[i]: bodies[i] for i in (1, 3)}, {"filter": "finite"})
+
+
+def test_extension_joins_another_tools_custom_and_replaces_its_own(tmp_path: Path) -> None:
+    src = tmp_path / "arm5.xml"
+    text = ARM5.read_text().replace(
+        "</mujoco>", '  <custom>\n    <numeric name="other/gain" data="3"/>\n  </custom>\n</mujoco>'
+    )
+    src.write_text(text)
+    robot = dynid.load_robot(src)
+    params = body_parameters(robot.model)
+    first, second = tmp_path / "first.xml", tmp_path / "second.xml"
+    write_identified_mjcf(src, first, robot, params, extension=_full_model(robot, 1))
+    ext = _full_model(robot, 2)
+    write_identified_mjcf(first, second, robot, params, extension=ext)
+    written = second.read_text()
+    assert written.count("<custom>") == 1 and '<numeric name="other/gain" data="3"/>' in written
+    assert written.count('name="dynid/model"') == 1 and written.count("dynid/shoulder_yaw/fv") == 1
+    back = dynid.load_robot(second)
+    assert back.terms.value_of() == ext.terms.value_of() and back.provenance == {"filter": "finite"}
+    mj = mujoco.MjModel.from_xml_path(str(second))
+    assert mj.numeric("other/gain").data[0] == 3.0
+    assert mj.numeric("dynid/elbow/fs").data[0] == ext.terms.value_of()["elbow"]["stribeck"]
+    # Written without an extension, only the other tool's entry stays.
+    plain = tmp_path / "plain.xml"
+    write_identified_mjcf(second, plain, robot, params)
+    assert "dynid/" not in plain.read_text() and "other/gain" in plain.read_text()
+
+
+def test_extension_of_a_scene_goes_into_the_scene_file(tmp_path: Path) -> None:
+    robot = dynid.load_robot(SCENE, lock={"gripper": 0.0})
+    ext = _full_model(robot, 3)
+    out = tmp_path / "scene.xml"
+    write_identified_mjcf(None, out, robot, body_parameters(robot.model), extension=ext)
+    assert "<custom>" in out.read_text() and "dynid/" not in ARM5.read_text()
+    back = dynid.load_robot(out, lock={"gripper": 0.0})
+    assert back.terms.value_of() == ext.terms.value_of()
+    for link, pi in ext.inertials.items():
+        j = back.model.getFrameId(link)
+        have = back.model.inertias[back.model.frames[j].parentJoint].toDynamicParameters()
+        np.testing.assert_allclose(have, pi, rtol=0, atol=1e-12 * np.abs(pi).max())
+    # Entries in an included file cannot be replaced from the scene: refused in one line.
+    entry = '<custom><numeric name="dynid/elbow/fv" data="0.5"/></custom>'
+    (tmp_path / "arm5.xml").write_text(ARM5.read_text().replace("</mujoco>", f"{entry}</mujoco>"))
+    scene = tmp_path / "in" / "scene.xml"
+    scene.parent.mkdir()
+    scene.write_text(SCENE.read_text().replace('file="arm5.xml"', 'file="../arm5.xml"'))
+    robot = dynid.load_robot(scene, lock={"gripper": 0.0})
+    assert robot.terms.value_of()["elbow"] == {"viscous": 0.5}
+    with pytest.raises(ModelError, match=r"dynid/elbow/fv'> is in an included file; remove it"):
+        write_identified_mjcf(None, tmp_path / "x.xml", robot, body_parameters(robot.model))
