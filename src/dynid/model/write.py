@@ -25,13 +25,13 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from dynid.exceptions import InputError
-from dynid.model.extension import ModelExtension
 from dynid.model.mjcf_reader import is_mjcf
 from dynid.model.robot import Robot
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
+    from dynid.model.extension import ModelExtension
     from dynid.model.mjcf_writer import JointParameter
 
 __all__ = ["WrittenModel", "model_format", "write_identified_model"]
