@@ -237,7 +237,9 @@ def arm5_written(tmp_path_factory):
 def test_mjcf_round_trip_gives_back_the_full_model(arm5_written):
     out, _, ext, full, _ = arm5_written
     assert set(ext.inertials) == {"link1", "link3", "link4", "finger"}
-    _check_full(load_robot(out), full, ext)
+    loaded = load_robot(out)
+    _check_full(loaded, full, ext)
+    assert loaded.terms.prismatic == (False, False, False, False, True)  # the slide gripper
 
 
 def test_mjcf_standard_part_is_native_and_mujoco_reads_it(arm5_written):

@@ -53,7 +53,9 @@ a standard consumer reads).
 
 * ``dynid/model``: settings and provenance as ``key=value`` pairs separated by ``;``.
 * ``dynid/<joint>/<suffix>``: the value of one term (one number). A joint with one such entry
-  has exactly these terms in the full model; a joint without has its native attributes.
+  has exactly these terms in the full model; a joint without has its native attributes. (So a
+  joint whose full model has no term but whose native attributes are non-zero is written with
+  zero entries for those: the same torque, with zero-valued terms.)
 * ``dynid/<body>/inertial``: the body's own inertial in the full model (used instead of its
   ``<inertial>``), as the 10 standard parameters :math:`[m, mc_x, mc_y, mc_z, I_{xx}, I_{xy},
   I_{yy}, I_{xz}, I_{yz}, I_{zz}]` (``pinocchio.Inertia.toDynamicParameters()`` order) about

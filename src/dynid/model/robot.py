@@ -354,6 +354,13 @@ def _extended(robot: Robot, stored: StoredExtension, model: pinocchio.Model) -> 
     """The robot with the full model's joint terms, settings and provenance of ``stored``."""
     model_joints = [str(model.names[j]) for j in range(1, model.njoints)]
     terms = stored.joint_terms(robot.joint_names, model_joints, robot.terms.value_of())
+    # Units only; Pinocchio's 1-DoF prismatic joints are JointModelP{X,Y,Z} and
+    # JointModelPrismaticUnaligned (as in dynid.model.parametrization).
+    joints = robot.model.joints
+    prismatic = tuple(
+        str(joints[j].shortname()).startswith("JointModelP") for j in range(1, len(joints))
+    )
+    terms = replace(terms, prismatic=prismatic)
     return replace(robot.with_terms(terms), provenance=dict(stored.provenance))
 
 
