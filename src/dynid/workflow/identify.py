@@ -30,6 +30,7 @@ import numpy as np
 from dynid._util.io import check_not_input
 from dynid._util.progress import Steps
 from dynid._util.threads import serial_blas
+from dynid._version import __version__
 from dynid.dynamics.terms import COULOMB_EPS, TERM_TABLE, JointTerms
 from dynid.exceptions import IdentifiabilityWarning, InputError, ModelError
 from dynid.filters.base import DerivativeFilter
@@ -43,6 +44,7 @@ from dynid.identification import (
 from dynid.identification.fitting import fit
 from dynid.identification.samples import support, usable_segments
 from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_logs
+from dynid.model.extension import ModelExtension
 from dynid.model.parametrization import FRICTION_MODELS, StandardInertial
 from dynid.model.robot import Robot, load_robot
 from dynid.model.urdf_writer import body_parameters
@@ -538,7 +540,7 @@ def _write(
         rep = replace(rep, warnings=(*rep.warnings, forced))
     with steps.step("writing"):
         if files.out is not None and refusal is None:
-            refusal, written_notes = _write_model(files.out, models, files.inputs, method)
+            refusal, written_notes = _write_model(files.out, models, rep, files.inputs, method)
             if written_notes:
                 rep = replace(rep, warnings=(*rep.warnings, *written_notes))
         if refusal is not None and "model" in outputs:
@@ -682,17 +684,31 @@ def _refit(
 
 
 def _write_model(
-    out: Path, models: WrittenModels, inputs: Sequence[str], method: str
+    out: Path,
+    models: WrittenModels,
+    rep: IdentificationReport,
+    inputs: Sequence[str],
+    method: str,
 ) -> tuple[str | None, list[str]]:
     """Write the model file (URDF or MJCF, as the input); why it cannot be, and notes.
 
     The file's standard elements hold the standard part (the refit with the format's own
-    terms); the identified model's other terms are listed in a note until the file carries them.
+    terms), which any URDF/MJCF consumer reads; the dynid extension
+    (:mod:`dynid.model.extension`) holds the whole identified model, which
+    :func:`dynid.load_robot` reads back, with the filter and sampling period it was identified
+    with (``dynid predict`` uses them).
     """
     robot = models.input
     if robot.model_path is None:
         raise InputError(f"{out}: the robot was not loaded from a model file, so none is written")
     written = models.file
+    est = rep.result.filter
+    provenance = {"dynid": __version__, "dt": repr(float(est.dt))} if est is not None else {}
+    if est is not None and est.spec is not None:
+        provenance["filter"] = est.spec
+    extension = ModelExtension.from_models(
+        models.full.terms, models.full.model, written.model, provenance
+    )
     values = written.terms.value_of()
     per_joint = {
         term: {j: values[j].get(term, 0.0) for j in robot.joint_names}
@@ -708,6 +724,7 @@ def _write_model(
             viscous=per_joint["viscous"],
             coulomb=per_joint["coulomb"],
             protect=inputs,
+            extension=extension,
         )
     except ModelError as err:
         what = str(err).split("; pass allow_nonphysical")[0]
