@@ -13,7 +13,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from dynid.exceptions import JointMismatchError, LogFormatError
-from dynid.logs import Log, read_log
+from dynid.logs import Log, read_log, write_log
 from dynid.logs.rosbag import JOINT_STATE, _Decoder, read_rosbag, write_rosbag
 
 STORAGES = ("mcap", "sqlite3", "ros1")
@@ -327,6 +327,37 @@ def test_write_rosbag_round_trip(tmp_path, storage):
     with pytest.raises(LogFormatError, match="exists already"):
         write_rosbag(log, path, storage=storage)
     assert [p.name for p in tmp_path.iterdir()] == [path.name]
+
+
+@pytest.mark.parametrize("suffix", [".bag", ".mcap"])
+def test_a_csv_log_converts_to_a_bag_and_back(tmp_path, suffix):
+    """write_log(read_log("log.csv"), "log.bag"): the CSV reader gathers columns (column-major
+    arrays), the bag writer serialises one row per message; the Log stores rows contiguously."""
+    rng = np.random.default_rng(5)
+    k = 30
+    log = Log(
+        t=np.arange(k) * 1e-3,
+        joint_names=NAMES,
+        q=rng.normal(size=(k, 3)),
+        tau=rng.normal(size=(k, 3)),
+        dq=rng.normal(size=(k, 3)),
+    )
+    csv = read_log(write_log(log, tmp_path / "log.csv"))
+    assert all(getattr(csv, f).flags.c_contiguous for f in ("t", "q", "tau", "dq"))
+    back = read_log(write_log(csv, tmp_path / f"log{suffix}"))
+    assert back.meta["format"] == ("rosbag1" if suffix == ".bag" else "rosbag2")
+    assert back.joint_names == NAMES
+    for name in ("q", "tau", "dq"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(log, name))
+    np.testing.assert_allclose(back.t, log.t, rtol=0, atol=1e-12)
+
+
+def test_a_log_of_column_major_arrays_stores_rows_contiguously():
+    q = np.asfortranarray(np.arange(12.0).reshape(4, 3))
+    log = Log(t=np.arange(4) * 1e-3, joint_names=NAMES, q=q, tau=q[:, ::-1])
+    assert log.q.flags.c_contiguous and log.tau.flags.c_contiguous
+    np.testing.assert_array_equal(log.q, q)
+    np.testing.assert_array_equal(log.tau, q[:, ::-1])
 
 
 @pytest.mark.parametrize("ros2", [True, False])

@@ -20,12 +20,15 @@ SIGNALS = ("q", "tau", "dq", "ddq", "q_true", "tau_true", "current")
 
 
 def _aligned(value: ArrayLike) -> np.ndarray:
-    """``value`` as a float array in aligned memory (copied only if it is not).
+    """``value`` as a float array, row-major (C-contiguous) in aligned memory (copied if not).
 
     Arrays received from another process may sit at odd addresses in a message buffer (Dask
-    delivers large ones so), and scipy's compiled routines refuse unaligned arrays.
+    delivers large ones so), and scipy's compiled routines refuse unaligned arrays. Row-major
+    storage makes every sample ``log.q[k]`` a contiguous row, which writers that serialise one
+    sample at a time need (rosbags refuses strided arrays); readers that gather columns (the
+    CSV reader) hand over column-major arrays.
     """
-    return np.require(value, dtype=float, requirements="A")
+    return np.require(value, dtype=float, requirements=("A", "C"))
 
 
 def _as_matrix(
@@ -45,6 +48,9 @@ def _as_matrix(
 @dataclass(frozen=True)
 class Log:
     """A log of one robot's joints, sampled at times ``t``.
+
+    Every array is stored as float64, row-major (C-contiguous) and aligned, copied on
+    construction only where it is not.
 
     Attributes:
         t: sample times, shape (K,) [s], strictly increasing.
