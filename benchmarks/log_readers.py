@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from dynid.logs import Log, prepare_logs, read_log, write_log
-from dynid.logs.rosbag import write_rosbag
+from dynid.logs.formats.rosbag import write_rosbag
 
 JOINTS = tuple(f"j{i}" for i in range(1, 7))
 K = 60_000

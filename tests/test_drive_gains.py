@@ -15,7 +15,7 @@ from dynid.cli import main as dynid
 from dynid.cli.gains import add_drive_gain_options, drive_gain_values
 from dynid.exceptions import InputError, JointMismatchError, LogFormatError
 from dynid.logs import Log, apply_drive_gains, motor_gains, prepare_logs, read_log, write_log
-from dynid.logs.rosbag import read_rosbag
+from dynid.logs.formats.rosbag import read_rosbag
 
 JOINTS = ("j1", "j2", "j3")
 GAINS = {"j1": 10.0, "j2": 8.5, "j3": 9.25}

@@ -31,7 +31,7 @@ import pytest
 from dynid import identify_robot, load_robot
 from dynid.dynamics.rigid import inverse_dynamics
 from dynid.logs import prepare_logs, write_log
-from dynid.logs.rosbag import write_rosbag
+from dynid.logs.formats.rosbag import write_rosbag
 from dynid.model.parametrization import StandardInertial, perturb_bodies
 from dynid.model.urdf_writer import write_identified_urdf
 from dynid.simulation.measurement import Measurement

@@ -7,7 +7,7 @@ import pytest
 
 from dynid.exceptions import DynidError, JointMismatchError, LogFormatError
 from dynid.logs import Log, read_log, write_log
-from dynid.logs.csv import read_csv, write_csv
+from dynid.logs.formats.csv import read_csv, write_csv
 
 JOINTS = ("shoulder", "elbow", "wrist")
 
@@ -247,7 +247,7 @@ def _hard_values():
 @pytest.mark.slow
 @pytest.mark.parametrize("columns", [1, 7])
 def test_vectorised_text_is_pythons_percent_17g(columns):
-    from dynid.logs._format import format_rows
+    from dynid.logs.formats.csv import format_rows
 
     values = _hard_values()
     values = values[: values.size - values.size % columns].reshape(-1, columns)
@@ -255,7 +255,7 @@ def test_vectorised_text_is_pythons_percent_17g(columns):
 
 
 def test_vectorised_text_reads_back_exactly():
-    from dynid.logs._format import format_rows
+    from dynid.logs.formats.csv import format_rows
 
     values = _hard_values()
     values = values[np.isfinite(values)]
@@ -278,7 +278,7 @@ def test_written_file_is_what_numpy_savetxt_writes(tmp_path):
 
 def test_large_files_parse_exactly_as_small_ones(tmp_path, monkeypatch):
     """The pyarrow path for big files gives the very numbers numpy's loadtxt gives."""
-    from dynid.logs import csv as csv_module
+    from dynid.logs.formats import csv as csv_module
 
     rng = np.random.default_rng(0)
     t = np.arange(2000) * 1e-3

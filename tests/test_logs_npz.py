@@ -8,7 +8,7 @@ import pytest
 
 from dynid.exceptions import JointMismatchError, LogFormatError
 from dynid.logs import Log, read_log
-from dynid.logs.npz import write_npz
+from dynid.logs.formats.npz import write_npz
 
 JOINTS = ("shoulder", "elbow", "wrist")
 

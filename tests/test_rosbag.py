@@ -14,7 +14,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from dynid.exceptions import JointMismatchError, LogFormatError
 from dynid.logs import Log, read_log, write_log
-from dynid.logs.rosbag import JOINT_STATE, _Decoder, read_rosbag, write_rosbag
+from dynid.logs.formats.rosbag import JOINT_STATE, _Decoder, read_rosbag, write_rosbag
 
 STORAGES = ("mcap", "sqlite3", "ros1")
 NAMES = ("j1", "j2", "j3")
@@ -397,7 +397,7 @@ def test_fast_decoder_equals_rosbags_deserialization(ros2):
 def test_fast_decoder_is_used_only_for_the_standard_message_layout():
     from types import SimpleNamespace
 
-    from dynid.logs.rosbag import _fast_decoder
+    from dynid.logs.formats.rosbag import _fast_decoder
 
     store = get_typestore(Stores.ROS2_HUMBLE)
     assert _fast_decoder(SimpleNamespace(is2=True, typestore=store)) is not None

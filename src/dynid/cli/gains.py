@@ -18,13 +18,18 @@ from collections.abc import Sequence
 from typing import Any
 
 from dynid.cli import COMMANDS
-from dynid.cli.options import add_log_options, add_per_joint_option, lock_option, per_joint
+from dynid.cli.options import (
+    add_log_options,
+    add_per_joint_option,
+    lock_option,
+    per_joint,
+    reader_options,
+)
 from dynid.dynamics.term_names import DRIVE_GAIN_TERMS, LOAD_TERMS, TERMS
 
 __all__ = [
     "DEFAULT_TERMS",
     "add_drive_gain_options",
-    "add_effort_option",
     "drive_gain_values",
     "register",
     "run",
@@ -38,7 +43,7 @@ DEFAULT_TERMS = DRIVE_GAIN_TERMS
 
 
 def add_drive_gain_options(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
-    """``--drive-gain``, ``--gear-ratio``, ``--torque-constant`` and ``--effort``."""
+    """``--drive-gain``, ``--gear-ratio`` and ``--torque-constant``."""
     add_per_joint_option(
         parser,
         "--drive-gain",
@@ -50,20 +55,6 @@ def add_drive_gain_options(parser: argparse.ArgumentParser | argparse._ArgumentG
     )
     add_per_joint_option(
         parser, "--torque-constant", "motor torque constant KT [N·m/A], with --gear-ratio"
-    )
-    add_effort_option(parser)
-
-
-def add_effort_option(
-    parser: argparse.ArgumentParser | argparse._ArgumentGroup, default: str = "torque"
-) -> None:
-    """``--effort torque|current``: what ROS JointState.effort holds."""
-    parser.add_argument(
-        "--effort",
-        choices=("torque", "current"),
-        default=default,
-        help=f"ROS bags: JointState.effort holds joint torques [N·m] or motor currents [A] "
-        f"(default {default})",
     )
 
 
@@ -197,8 +188,7 @@ def register(subparsers: Any) -> None:
         help="joint (default: parameters shared by all joints, which ties their gains "
         "together) or per-joint (each joint on its own: only the payload scales it)",
     )
-    add_log_options(p)
-    add_effort_option(p, default="current")
+    add_log_options(p, effort="current")
     p.set_defaults(func=run)
 
 
@@ -233,8 +223,7 @@ def run(args: argparse.Namespace) -> int:
         solve="per_joint" if args.solve == "per-joint" else "joint",
         joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
         max_gap=args.max_gap,
-        topic=args.topic,
-        effort=args.effort,
+        reader=reader_options(args),
     )
     print("\n".join(gains.lines()))
     if args.report is not None:

@@ -13,7 +13,7 @@ from typing import Any
 
 from dynid.cli import COMMANDS
 from dynid.cli.gains import add_drive_gain_options, drive_gain_values
-from dynid.cli.options import add_log_options, lock_option
+from dynid.cli.options import add_log_options, lock_option, reader_options
 
 __all__ = ["register", "run"]
 
@@ -119,13 +119,12 @@ def run(args: argparse.Namespace) -> int:
             estimator=args.estimator,
             lock=lock_option(args.lock),
             joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
-            topic=args.topic,
+            reader=reader_options(args),
             max_gap=args.max_gap,
             plots=args.plots,
             progress=True,
             force=args.force,
             drive_gains=drive_gain_values(args, urdf=args.urdf),
-            effort=args.effort,
         )
     except IdentificationRefused as err:
         # Identified, but the URDF was refused: show the report, then the error (exit code 2).

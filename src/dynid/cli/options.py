@@ -1,4 +1,4 @@
-"""Options every subcommand parses the same way: per-joint values and ``--lock``.
+"""Options every subcommand parses the same way: per-joint values, ``--lock``, how logs are read.
 
 One syntax for per-joint values in every command: ``--kp 50`` (every joint), ``--kp
 shoulder=80`` (one joint, repeatable), both (the named joint overrides the bare value), or the
@@ -13,17 +13,23 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING
 
 from dynid.exceptions import InputError, JointMismatchError
+
+if TYPE_CHECKING:
+    from dynid.logs.options import ReaderOptions
 
 __all__ = [
     "add_lock_option",
     "add_log_options",
     "add_per_joint_option",
+    "add_reader_options",
     "joint_value",
     "lock_option",
     "per_joint",
     "per_joint_pairs",
+    "reader_options",
 ]
 
 
@@ -181,19 +187,70 @@ def add_lock_option(
     )
 
 
+def add_reader_options(
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup, effort: str | None = None
+) -> None:
+    """How log files are read, the same in every command that reads them.
+
+    ``--topic`` (ROS bags), ``--effort torque|current`` and ``--columns LAYOUT=FILE``: the
+    fields of :class:`dynid.logs.ReaderOptions`, which :func:`reader_options` builds.
+
+    Args:
+        parser: the (sub)command's parser or argument group.
+        effort: the command's default ``--effort`` (``None``: each format's own).
+    """
+    parser.add_argument(
+        "--topic",
+        default="/joint_states",
+        help="ROS bags: the sensor_msgs/JointState topic (default /joint_states)",
+    )
+    default = effort or "torque for ROS bags, current for UR RTDE records"
+    parser.add_argument(
+        "--effort",
+        choices=("torque", "current"),
+        default=effort,
+        help="the logs' effort channel: joint torques [N·m] or motor currents [A] (ROS bags: "
+        "what JointState.effort holds; UR RTDE records: torque reads target_moment, current "
+        f"reads actual_current; default {default})",
+    )
+    parser.add_argument(
+        "--columns",
+        action="append",
+        default=[],
+        metavar="LAYOUT=FILE",
+        help="the file's names of the log layout's columns (CSV, NPZ): time=NAME, a prefix "
+        "(q_=PREFIX, also tau_, i_, dq_, ...) or one column (q_JOINT=NAME); repeatable or "
+        "comma-separated, e.g. --columns time=stamp,q_=pos_,tau_=eff_",
+    )
+
+
+def reader_options(args: argparse.Namespace) -> ReaderOptions:
+    """The :class:`dynid.logs.ReaderOptions` of the options :func:`add_reader_options` adds.
+
+    Raises:
+        InputError: a ``--columns`` entry that is not ``LAYOUT=FILE`` or not a layout name.
+    """
+    from dynid.logs.options import ReaderOptions, parse_columns
+
+    columns = parse_columns(args.columns) if args.columns else {}
+    return ReaderOptions(topic=args.topic, effort=args.effort, columns=columns)
+
+
 def add_log_options(
     parser: argparse.ArgumentParser | argparse._ArgumentGroup,
     what: str = "the logs lack (e.g. a gripper finger)",
+    effort: str | None = None,
 ) -> None:
     """How logs are read onto the robot, the same in every command that reads them.
 
-    ``--lock`` (:func:`add_lock_option`), ``--joint-map LOG_NAME=URDF_NAME``, ``--topic`` (ROS
-    bags) and ``--max-gap PERIODS``, for :func:`dynid.logs.read_log` and
-    :func:`dynid.logs.prepare_logs`.
+    ``--lock`` (:func:`add_lock_option`), ``--joint-map LOG_NAME=URDF_NAME``, the reader
+    options (:func:`add_reader_options`: ``--topic``, ``--effort``, ``--columns``) and
+    ``--max-gap PERIODS``, for :func:`dynid.logs.read_log` and :func:`dynid.logs.prepare_logs`.
 
     Args:
         parser: the (sub)command's parser or argument group.
         what: which joints ``--lock`` removes, for the help text.
+        effort: the command's default ``--effort`` (``None``: each format's own).
     """
     add_lock_option(parser, what)
     parser.add_argument(
@@ -203,11 +260,7 @@ def add_log_options(
         metavar="LOG_NAME=URDF_NAME",
         help="rename a log joint to the URDF's name (repeatable, or comma-separated)",
     )
-    parser.add_argument(
-        "--topic",
-        default="/joint_states",
-        help="ROS bags: the sensor_msgs/JointState topic (default /joint_states)",
-    )
+    add_reader_options(parser, effort)
     parser.add_argument(
         "--max-gap",
         type=float,

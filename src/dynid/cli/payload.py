@@ -12,7 +12,7 @@ import argparse
 from typing import Any
 
 from dynid.cli import COMMANDS
-from dynid.cli.options import add_log_options, lock_option
+from dynid.cli.options import add_log_options, lock_option, reader_options
 
 __all__ = ["register", "run"]
 
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
         filter=args.filter,
         robot_report=args.robot_report,
         joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
-        topic=args.topic,
+        reader=reader_options(args),
         max_gap=args.max_gap,
     )
     write_payload_urdf(

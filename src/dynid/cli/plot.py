@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from dynid.cli import COMMANDS
-from dynid.cli.options import add_lock_option, lock_option
+from dynid.cli.options import add_lock_option, add_reader_options, lock_option, reader_options
 
 __all__ = ["register", "run"]
 
@@ -19,12 +19,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "and torques of LOG against time. With --urdf, joints follow the robot's order and its "
         "position limits are drawn where the motion comes near them.",
     )
-    p.add_argument("log", help="log file (.csv or .npz)")
+    p.add_argument("log", help="log file (CSV, NPZ, UR RTDE record, ROS bag)")
     p.add_argument("--out", required=True, metavar="DIR", help="directory for the image")
     p.add_argument(
         "--urdf", help="robot: a URDF file, 'arm4' or an example-robot-data name (optional)"
     )
     add_lock_option(p)
+    add_reader_options(p)
     p.add_argument(
         "--quantities",
         default="q,tau",
@@ -40,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
 
     from dynid._util.io import check_not_input
     from dynid.exceptions import InputError
-    from dynid.logs import read_log
+    from dynid.logs import name_by_position, read_log
     from dynid.model.robot import load_robot
     from dynid.plots.trajectories import plot_waveforms
 
@@ -49,8 +50,10 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{out_dir}: no such directory; create it first", file=str(out_dir))
     if args.lock and not args.urdf:
         raise InputError("--lock removes joints of the robot: give it with --urdf")
-    log = read_log(args.log)
+    log = read_log(args.log, reader_options(args))
     robot = load_robot(args.urdf, lock=lock_option(args.lock)) if args.urdf else None
+    if robot is not None:
+        log = name_by_position(log, robot.joint_names)
     path = out_dir / f"waveforms.{args.format}"
     check_not_input(path, [args.log])
     quantities = [q.strip() for q in args.quantities.split(",") if q.strip()]

@@ -8,7 +8,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from dynid.cli import COMMANDS
-from dynid.cli.options import add_lock_option, lock_option
+from dynid.cli.options import add_lock_option, add_reader_options, lock_option, reader_options
 
 if TYPE_CHECKING:
     from dynid.viz import MeshcatServer
@@ -30,7 +30,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "self-contained HTML file with an animation of the whole log that plays offline in any "
         "browser.",
     )
-    p.add_argument("log", help="log file (.csv or .npz)")
+    p.add_argument("log", help="log file (CSV, NPZ, UR RTDE record, ROS bag)")
     p.add_argument(
         "--urdf",
         required=True,
@@ -63,6 +63,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "drops parts of multi-material Collada meshes) instead of triangle meshes",
     )
     add_lock_option(p)
+    add_reader_options(p)
     p.add_argument("--package-dir", action="append", help="directory for package:// URIs")
     p.add_argument("--open", action="store_true", help="open the viewer in the web browser")
     p.set_defaults(func=run)
@@ -73,14 +74,17 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from dynid._util.io import check_not_input
-    from dynid.logs import read_log
+    from dynid.logs import name_by_position, read_log
     from dynid.model.robot import load_robot
 
     robot = load_robot(
         args.urdf, lock=lock_option(args.lock), package_dirs=tuple(args.package_dir or ())
     )
-    log = read_log(args.log)
-    compare = read_log(args.compare) if args.compare else None
+    reader = reader_options(args)
+    log = name_by_position(read_log(args.log, reader), robot.joint_names)
+    compare = read_log(args.compare, reader) if args.compare else None
+    if compare is not None:
+        compare = name_by_position(compare, robot.joint_names)
     if args.html:
         from dynid.viz import write_html
 

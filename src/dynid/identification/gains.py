@@ -75,6 +75,7 @@ from dynid.identification.samples import Samples, auto_stride, filter_logs, usab
 from dynid.identification.structure import LinearStructure
 from dynid.logs.base import Log
 from dynid.logs.io import LogItem, as_log, log_items
+from dynid.logs.options import ReaderOptions
 from dynid.logs.prepare import PreparedLogs, prepare_logs
 from dynid.model.parametrization import StandardInertial
 
@@ -425,11 +426,11 @@ def _prepare(
     items: LogItem | Sequence[LogItem],
     robot: Robot,
     group: str,
-    topic: str | None,
-    effort: str,
+    reader: ReaderOptions | None,
     options: Mapping[str, object],
 ) -> tuple[PreparedLogs, str]:
-    raw = [as_log(item, topic=topic, effort=effort) for item in log_items(items)]  # type: ignore[arg-type]
+    reader = (reader or ReaderOptions()).effort_or("current")
+    raw = [as_log(item, reader) for item in log_items(items)]
     signal_logs, signal = _signal_logs(raw, group)
     return prepare_logs(signal_logs, robot, **options), signal  # type: ignore[arg-type]
 
@@ -519,8 +520,7 @@ def identify_drive_gains(
     solve: Solve = "joint",
     joint_map: Mapping[str, str] | None = None,
     max_gap: float | None = None,
-    topic: str | None = "/joint_states",
-    effort: Literal["torque", "current"] = "current",
+    reader: ReaderOptions | None = None,
     max_samples: int = MAX_SAMPLES,
 ) -> DriveGains:
     r"""Identify per-joint drive gains K [N·m/A] from motions without and with a known payload.
@@ -544,8 +544,8 @@ def identify_drive_gains(
             ``"per_joint"``.
         joint_map: log joint name → URDF joint name.
         max_gap: as in :func:`dynid.logs.prepare_logs`.
-        topic: ROS bags: the JointState topic.
-        effort: ROS bags: what ``JointState.effort`` holds (default ``"current"``).
+        reader: how to read the log files (:class:`dynid.logs.ReaderOptions`); its ``effort``
+            defaults to ``"current"`` here (ROS ``JointState.effort``, RTDE ``actual_current``).
         max_samples: samples kept per group after filtering (more decimation beyond).
 
     Returns:
@@ -563,9 +563,9 @@ def identify_drive_gains(
     payload = _payload(robot, payload_link, payload_mass, payload_com)
     joint_terms = _terms(robot, terms)
     options = {"joint_map": joint_map, "lock": robot.locked, "max_gap": max_gap}
-    unloaded, signal = _prepare(unloaded_logs, robot, "unloaded", topic, effort, options)
+    unloaded, signal = _prepare(unloaded_logs, robot, "unloaded", reader, options)
     loaded, signal_l = _prepare(
-        loaded_logs, robot, "loaded", topic, effort, {**options, "dt": unloaded.dt}
+        loaded_logs, robot, "loaded", reader, {**options, "dt": unloaded.dt}
     )
     if signal != signal_l:
         raise LogFormatError(

@@ -1,6 +1,9 @@
 """Joint logs: the :class:`Log` container, its readers and writers, and their preparation.
 
-Readers (:func:`read_log`, by content): CSV, NPZ, ROS 2 bags (sqlite3, MCAP), ROS 1 bags.
+Readers (:func:`read_log`, by content; one module per format in :mod:`dynid.logs.formats`):
+CSV, UR RTDE records, NPZ, ROS 2 bags (sqlite3, MCAP), ROS 1 bags; what a file cannot say
+(a ROS topic, what the effort channel holds, a column mapping) travels in one
+:class:`ReaderOptions`.
 :func:`prepare_logs` maps joint names onto the URDF's, refuses export mistakes, removes stale
 samples (:func:`find_stale`) and repairs timing (uniform Δ; segments split only at gaps the motion
 cannot be interpolated across, :func:`gap_threshold`) for the derivative filters, and measures
@@ -19,7 +22,8 @@ from dynid.logs.io import (
     read_log,
     write_log,
 )
-from dynid.logs.joints import match_joints, parse_joint_map, parse_lock
+from dynid.logs.joints import match_joints, name_by_position, parse_joint_map, parse_lock
+from dynid.logs.options import ReaderOptions, parse_columns
 from dynid.logs.prepare import PreparedLogs, prepare_logs
 from dynid.logs.quality import DataQuality, find_stale, quantization_step
 from dynid.logs.timing import (
@@ -38,6 +42,7 @@ __all__ = [
     "Log",
     "LogItem",
     "PreparedLogs",
+    "ReaderOptions",
     "TimingRepair",
     "apply_drive_gains",
     "as_log",
@@ -49,6 +54,8 @@ __all__ = [
     "match_joints",
     "motion_bandwidth",
     "motor_gains",
+    "name_by_position",
+    "parse_columns",
     "parse_joint_map",
     "parse_lock",
     "prepare_logs",

@@ -18,7 +18,7 @@ import numpy as np
 from dynid.exceptions import InputError, JointMismatchError
 from dynid.logs.base import SIGNALS, Log
 
-__all__ = ["match_joints", "parse_joint_map", "parse_lock"]
+__all__ = ["match_joints", "name_by_position", "name_value_pairs", "parse_joint_map", "parse_lock"]
 
 
 def _suggest(missing: Sequence[str], extra: Sequence[str]) -> list[str]:
@@ -44,6 +44,9 @@ def match_joints(
 ) -> Log:
     """Return ``log`` with the robot's joints only, named and ordered as ``robot_joint_names``.
 
+    Joints numbered rather than named (``0`` … ``n-1``, :func:`name_by_position`) are the robot's
+    in model order, unless ``joint_map`` names them.
+
     Args:
         log: a log as read from its file.
         robot_joint_names: the joints of the (reduced) robot model, in model order.
@@ -60,6 +63,8 @@ def match_joints(
     source = log.source or "log"
     joint_map = dict(joint_map or {})
     locked = dict(lock) if isinstance(lock, Mapping) else dict.fromkeys(lock or (), None)
+    if not joint_map:
+        log = name_by_position(log, [j for j in robot_joint_names if j not in locked])
     ignored = set(ignore)
     unknown = [k for k in joint_map if k not in log.joint_names]
     if unknown:
@@ -122,7 +127,31 @@ def match_joints(
     return replace(log, joint_names=tuple(required), meta=meta, **cols)
 
 
-def _pairs(items: str | Iterable[str], what: str) -> list[tuple[str, str]]:
+def name_by_position(log: Log, robot_joint_names: Sequence[str]) -> Log:
+    """``log`` with joints numbered ``0`` … ``n-1`` renamed to the robot's n joints, in order.
+
+    Exports that number the joints instead of naming them (UR RTDE records: ``actual_q_0`` …
+    ``actual_q_5``; a CSV with ``q_0`` … ``q_5``) give joints ``"0"`` … ``"n-1"``: the i-th is
+    the i-th joint of the model. A log whose joints are named, or whose count differs from the
+    robot's, is returned as it is (:func:`match_joints` then names what does not match).
+    """
+    n = log.n_joints
+    names = tuple(robot_joint_names)
+    numbered = tuple(str(i) for i in range(n))
+    if log.joint_names != numbered or len(names) != n or set(names) & set(numbered):
+        return log
+    pairs = ", ".join(f"{i}={name}" for i, name in enumerate(names))
+    note = f"{log.source or 'log'}: numbered joints taken in the model's order ({pairs})"
+    meta = {**log.meta, "notes": [*log.meta.get("notes", []), note]}
+    return replace(log, joint_names=names, meta=meta)
+
+
+def name_value_pairs(items: str | Iterable[str], what: str) -> list[tuple[str, str]]:
+    """``"NAME=VALUE"`` entries (repeated, or comma-separated) as (name, value) pairs.
+
+    Raises:
+        InputError: an entry without ``=`` or with an empty side (``what`` names the option).
+    """
     if isinstance(items, str):
         items = [items]
     out = []
@@ -145,7 +174,7 @@ def parse_joint_map(items: str | Iterable[str]) -> dict[str, str]:
         InputError: an entry without ``=``, or a log name given twice.
     """
     out: dict[str, str] = {}
-    for key, value in _pairs(items, "joint map"):
+    for key, value in name_value_pairs(items, "joint map"):
         if key in out:
             raise InputError(f"joint map: {key} is mapped twice")
         out[key] = value
@@ -159,7 +188,7 @@ def parse_lock(items: str | Iterable[str]) -> dict[str, float]:
         InputError: an entry without ``=``, a value that is not a finite number, a joint twice.
     """
     out: dict[str, float] = {}
-    for key, value in _pairs(items, "lock"):
+    for key, value in name_value_pairs(items, "lock"):
         try:
             number = float(value)
         except ValueError:

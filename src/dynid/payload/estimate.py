@@ -50,6 +50,7 @@ from dynid.identification.regressor import joint_torque_regressor
 from dynid.identification.result import FilterSelection
 from dynid.identification.samples import Samples, auto_stride, filter_logs, usable_segments
 from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_logs
+from dynid.logs.options import ReaderOptions
 from dynid.model.parametrization import StandardInertial
 from dynid.model.robot import Robot, load_robot
 from dynid.payload.frame import PayloadFrame, payload_frame, rigid_body
@@ -288,7 +289,7 @@ def identify_payload(
     robot_report: str | os.PathLike[str] | Mapping[str, object] | None = None,
     lock: Mapping[str, float] | None = None,
     joint_map: Mapping[str, str] | None = None,
-    topic: str | None = "/joint_states",
+    reader: ReaderOptions | None = None,
     max_gap: float | None = None,
     max_samples: int | None = MAX_SAMPLES,
 ) -> PayloadResult:
@@ -311,7 +312,8 @@ def identify_payload(
         lock: joints to remove from the model, locked at the given positions [rad] (not with a
             loaded :class:`dynid.Robot`, whose own ``locked`` apply).
         joint_map: log joint name → model joint name.
-        topic: ROS bags: the ``sensor_msgs/JointState`` topic (``None``: the only one).
+        reader: how to read the log files (:class:`dynid.logs.ReaderOptions`: the ROS topic,
+            what the effort channel holds, a column mapping); default: ``ReaderOptions()``.
         max_gap: steps longer than this many sampling periods split a log (default: decided from
             the motion, as in ``dynid identify``).
         max_samples: cap on the samples fitted after decimation.
@@ -337,10 +339,9 @@ def identify_payload(
     frame = payload_frame(model_robot, link)
     known = known_robot(model_robot, robot_report)
     prepare = {"joint_map": joint_map, "lock": model_robot.locked, "max_gap": max_gap}
-    train = prepare_logs([as_log(i, topic=topic) for i in train_items], model_robot, **prepare)
+    train = prepare_logs([as_log(i, reader) for i in train_items], model_robot, **prepare)
     held: list[PreparedLogs] = [
-        prepare_logs([as_log(i, topic=topic)], model_robot, dt=train.dt, **prepare)
-        for i in held_items
+        prepare_logs([as_log(i, reader)], model_robot, dt=train.dt, **prepare) for i in held_items
     ]
     segments = [s.select(model_robot.joint_names) for s in train]
     est = resolve_filter(filter, train.dt)

@@ -46,6 +46,7 @@ from dynid.identification import (
 from dynid.identification.fitting import fit
 from dynid.identification.samples import support, usable_segments
 from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_logs
+from dynid.logs.options import ReaderOptions
 from dynid.model.parametrization import FRICTION_MODELS, StandardInertial
 from dynid.model.robot import Robot, load_robot
 from dynid.workflow.report import (
@@ -236,14 +237,13 @@ def identify_robot(
     estimator: str = "consistent",
     lock: Mapping[str, float] | None = None,
     joint_map: Mapping[str, str] | None = None,
-    topic: str | None = "/joint_states",
+    reader: ReaderOptions | None = None,
     max_gap: float | None = None,
     plots: str | os.PathLike[str] | None = None,
     progress: bool = False,
     max_samples: int | None = None,
     force: bool = False,
     drive_gains: Mapping[str, float] | None = None,
-    effort: str = "torque",
 ) -> IdentificationReport:
     """Identify a robot's dynamic parameters from logs; optionally write the identified URDF.
 
@@ -277,7 +277,8 @@ def identify_robot(
         lock: joints to remove from the model, locked at the given positions [rad] (gripper
             fingers the logs do not contain).
         joint_map: log joint name → URDF joint name.
-        topic: ROS bags: the ``sensor_msgs/JointState`` topic (``None``: the only one).
+        reader: how to read the log files (:class:`dynid.logs.ReaderOptions`: the ROS topic,
+            what the effort channel holds, a column mapping); default: ``ReaderOptions()``.
         max_gap: steps longer than ``max_gap`` sampling periods split a log into segments;
             ``None`` (default) decides from the motion which steps can be interpolated across
             (:func:`dynid.logs.timing.gap_threshold`).
@@ -289,7 +290,6 @@ def identify_robot(
             torques worse than the input URDF, or fits the training torques poorly).
         drive_gains: URDF joint → drive gain [N·m/A]: the torques of every log (training and
             held-out) are the gain × its motor currents (:func:`dynid.logs.apply_drive_gains`).
-        effort: ROS bags: ``JointState.effort`` holds ``"torque"`` [N·m] or ``"current"`` [A].
 
     Returns:
         The :class:`~dynid.workflow.report.IdentificationReport` (``.result`` is the engine's
@@ -323,8 +323,8 @@ def identify_robot(
             files.protect(Path(robot.model_path))
         prepare = {"joint_map": joint_map, "lock": robot.locked, "max_gap": max_gap}
         prepare["drive_gains"] = drive_gains
-        raw_train = [_read(item, topic, steps, effort) for item in files.train]
-        raw_held = [_read(item, topic, steps, effort) for item in files.validate]
+        raw_train = [_read(item, reader, steps) for item in files.train]
+        raw_held = [_read(item, reader, steps) for item in files.validate]
         train = prepare_logs(raw_train, robot, **prepare)
         # Held-out logs are checked (joints, values, stamps) now, not after the identification.
         held = [prepare_logs([raw], robot, dt=train.dt, **prepare) for raw in raw_held]
@@ -344,11 +344,11 @@ def identify_robot(
         steps.close()
 
 
-def _read(item: LogItem, topic: str | None, steps: Steps, effort: str = "torque") -> Log:
+def _read(item: LogItem, reader: ReaderOptions | None, steps: Steps) -> Log:
     if isinstance(item, Log):
         return item
     with steps.step(f"reading {log_source(item)}"):
-        return as_log(item, topic=topic, effort=effort)  # type: ignore[arg-type]
+        return as_log(item, reader)
 
 
 def _identify(

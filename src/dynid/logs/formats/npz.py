@@ -4,7 +4,8 @@
   ``q`` and ``tau`` (K, n) [rad], [N·m], optional ``dq``, ``ddq``, ``q_true``, ``tau_true`` and
   ``current`` (K, n) [A]; a log of motor currents may have ``current`` instead of ``tau``.
 * Column layout: one 1-D array per CSV column (``t``, ``q_<joint>``, ``tau_<joint>``,
-  ``i_<joint>``, ...), as ``np.savez(path, **columns)`` of a CSV would give.
+  ``i_<joint>``, ...), as ``np.savez(path, **columns)`` of a CSV would give; other names are
+  read through a column mapping (:attr:`dynid.logs.ReaderOptions.columns`).
 
 Archives are opened with ``allow_pickle=False``: object arrays are refused, never unpickled.
 """
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import os
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -22,8 +24,10 @@ from dynid.exceptions import LogFormatError
 from dynid.logs._checks import check_finite, check_increasing
 from dynid.logs._columns import plan_columns
 from dynid.logs.base import SIGNALS, Log
+from dynid.logs.formats.base import LogFormat
+from dynid.logs.options import ReaderOptions
 
-__all__ = ["read_npz", "write_npz"]
+__all__ = ["NPZ", "read_npz", "write_npz"]
 
 
 def _numeric(name: str, arr: np.ndarray, source: str) -> np.ndarray:
@@ -60,8 +64,12 @@ def _load(path: Path, source: str) -> dict[str, np.ndarray]:
             raise LogFormatError(f"{source}: damaged NPZ archive ({err})", file=source) from None
 
 
-def read_npz(path: str | os.PathLike[str]) -> Log:
+def read_npz(path: str | os.PathLike[str], options: ReaderOptions | None = None) -> Log:
     """Read an NPZ log (either layout of the module docstring).
+
+    Args:
+        path: the archive. It is only read.
+        options: its ``columns`` mapping, for column archives that name their arrays otherwise.
 
     Raises:
         LogFormatError: not an archive, missing or mis-shaped arrays, non-numeric arrays, NaN/Inf,
@@ -75,7 +83,7 @@ def read_npz(path: str | os.PathLike[str]) -> Log:
         raise LogFormatError(f"{source}: empty NPZ archive (no arrays)", file=source)
     if "q" in arrays or "joint_names" in arrays:
         return _read_matrix(arrays, source)
-    return _read_columns(arrays, source)
+    return _read_columns(arrays, source, (options or ReaderOptions()).columns)
 
 
 def _read_matrix(arrays: dict[str, np.ndarray], source: str) -> Log:
@@ -127,9 +135,9 @@ def _read_matrix(arrays: dict[str, np.ndarray], source: str) -> Log:
     return Log(t=t, joint_names=names, source=source, meta=meta, **fields)
 
 
-def _read_columns(arrays: dict[str, np.ndarray], source: str) -> Log:
+def _read_columns(arrays: dict[str, np.ndarray], source: str, columns: Mapping[str, str]) -> Log:
     keys = list(arrays)
-    plan = plan_columns(keys, source)
+    plan = plan_columns(keys, source, columns)
     used = plan.used
     columns = {}
     size = None
@@ -166,3 +174,15 @@ def write_npz(log: Log, path: str | os.PathLike[str]) -> Path:
     with atomic_path(path, suffix=".npz") as tmp:
         np.savez(tmp, t=log.t, joint_names=np.array(log.joint_names), **arrays)
     return path
+
+
+NPZ = LogFormat(
+    name="npz",
+    description="NPZ archive",
+    read=read_npz,
+    write=write_npz,
+    suffixes=(".npz",),
+    # Zip archives, and single .npy arrays (refused by the reader with what to save instead).
+    magic=(b"PK\x03\x04", b"PK\x05\x06", b"\x93NUMPY"),
+    options=("columns",),
+)

@@ -1,4 +1,4 @@
-"""CSV logs (DESIGN.md layout): one header row, one sample per row.
+"""CSV logs (the layout of :mod:`dynid.logs._columns`): one header row, one sample per row.
 
 Columns: ``t`` [s]; for every joint ``q_<joint>`` [rad] and ``tau_<joint>`` [N·m]; optional
 ``dq_<joint>`` [rad/s], ``ddq_<joint>`` [rad/s²], ``qtrue_<joint>``, ``tautrue_<joint>``; other
@@ -6,25 +6,32 @@ columns are ignored (they may hold text). The delimiter is taken from the header
 semicolon, tab or runs of blanks. With a semicolon, tab or blank delimiter, decimal commas
 (``1,25``) are accepted when no value of the file uses a decimal point. Blank lines and lines
 starting with ``#`` are skipped; a ``#`` in front of the header itself (numpy's ``savetxt``
-default) is allowed.
+default) is allowed. Other column names are read through a column mapping
+(:attr:`dynid.logs.ReaderOptions.columns`).
+
+Files over :data:`FAST_PARSE_BYTES` are parsed by pyarrow's multi-threaded reader when it is
+installed (the ``fast-csv`` extra: ``pip install "dynid[fast-csv]"``), else line by line like
+the others (several times slower; the log's notes say so).
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
 from dynid._util.io import atomic_path
 from dynid.exceptions import LogFormatError
 from dynid.logs._checks import check_finite, check_increasing
-from dynid.logs._columns import PREFIXES, TIME_NAMES, ColumnPlan, clean_name, plan_columns
-from dynid.logs._format import format_rows
+from dynid.logs._columns import PREFIXES, ColumnPlan, clean_name, plan_columns, time_names
 from dynid.logs.base import Log
+from dynid.logs.formats.base import LogFormat
+from dynid.logs.options import ReaderOptions
 
-__all__ = ["read_csv", "write_csv"]
+__all__ = ["CSV", "FAST_PARSE_BYTES", "format_rows", "header_names", "read_csv", "write_csv"]
 
 _DELIMITER_NAMES = {",": "comma", ";": "semicolon", "\t": "tab", None: "whitespace"}
 
@@ -64,7 +71,8 @@ def _is_number(cell: str) -> bool:
     return True
 
 
-def _find_header(lines: list[str], source: str) -> int:
+def _find_header(lines: list[str], source: str, times: Sequence[str]) -> int:
+    """Index of the header line; a ``#`` line counts only if it names the time column."""
     for i, line in enumerate(lines):
         text = line.strip()
         if not text:
@@ -72,7 +80,7 @@ def _find_header(lines: list[str], source: str) -> int:
         if text.startswith("#"):
             candidate = text.lstrip("#").strip()
             cells = [clean_name(c) for c in _split(candidate, _detect_delimiter(candidate))]
-            if any(c.lower() in TIME_NAMES for c in cells):
+            if any(c.lower() in times for c in cells):
                 lines[i] = candidate
                 return i
             continue
@@ -86,6 +94,19 @@ def _find_header(lines: list[str], source: str) -> int:
             )
         return i
     raise LogFormatError(f"{source}: no header row (only comments)", file=source)
+
+
+def header_names(head: bytes) -> list[str]:
+    """The cleaned column names of the first line of ``head`` that is not blank nor a comment.
+
+    For detection: any bytes are accepted (an empty list when there is no such line).
+    """
+    text = head.decode("utf-8", errors="replace")
+    for line in text.splitlines():
+        line = line.strip()
+        if line and not line.startswith("#"):
+            return [clean_name(c) for c in _split(line, _detect_delimiter(line))]
+    return []
 
 
 def _detect_delimiter(header: str) -> str | None:
@@ -150,21 +171,33 @@ def _clean_stream(path: Path) -> int | None:
     return lines - (0 if tail == b"\n" else -1) - 1  # lines after the header
 
 
-def _parse_large(path: Path, n_columns: int, rows: int, targets: dict[int, np.ndarray]) -> bool:
-    """Fill ``targets`` from a large, clean comma-separated file; False if it cannot be trusted.
-
-    ``targets`` maps a file column to a (rows,) float array (a column view of a field's matrix).
-    The header must be the first line. False whenever the fast reader cannot be trusted to give
-    what the line-by-line parse would (text, ragged rows, a missing pyarrow): the caller then
-    parses line by line, which also names any bad cell. The file is streamed in blocks into
-    arrays allocated once, never decoded into Python strings (which for a 20-minute, 1 kHz log
-    took ~1.2 GB) nor held whole as a table.
-    """
+def _pyarrow() -> tuple[ModuleType, ModuleType] | None:
+    """``pyarrow`` and ``pyarrow.csv`` (the ``fast-csv`` extra), or None if not installed."""
     try:
         import pyarrow as pa
         import pyarrow.csv as pacsv
     except ImportError:
-        return False
+        return None
+    return pa, pacsv
+
+
+def _parse_large(
+    arrow: tuple[ModuleType, ModuleType],
+    path: Path,
+    n_columns: int,
+    rows: int,
+    targets: dict[int, np.ndarray],
+) -> bool:
+    """Fill ``targets`` from a large, clean comma-separated file; False if it cannot be trusted.
+
+    ``arrow`` is :func:`_pyarrow`'s pair of modules. ``targets`` maps a file column to a (rows,)
+    float array (a column view of a field's matrix). The header must be the first line. False
+    whenever the fast reader cannot be trusted to give what the line-by-line parse would (text,
+    ragged rows): the caller then parses line by line, which also names any bad cell. The file
+    is streamed in blocks into arrays allocated once, never decoded into Python strings (which
+    for a 20-minute, 1 kHz log took ~1.2 GB) nor held whole as a table.
+    """
+    pa, pacsv = arrow
     names = [f"c{i}" for i in range(n_columns)]
     wanted = sorted(targets)
     filled = 0
@@ -197,26 +230,26 @@ def _parse_large(path: Path, n_columns: int, rows: int, targets: dict[int, np.nd
     return filled == rows and rows > 0
 
 
-def _read_large(path: Path, source: str) -> Log | None:
+def _read_large(
+    arrow: tuple[ModuleType, ModuleType], path: Path, source: str, columns: Mapping[str, str]
+) -> Log | None:
     """A large CSV log read without decoding it line by line (see :func:`_parse_large`)."""
-    if path.stat().st_size < FAST_PARSE_BYTES:
-        return None
     with open(path, "rb") as fh:
         head = decode_text(fh.read(65536), source).splitlines()[:2]
     if len(head) < 2 or not head[0].strip() or _detect_delimiter(head[0]) != ",":
         return None
-    if _find_header(list(head), source) != 0:
+    if _find_header(list(head), source, time_names(columns)) != 0:
         return None
     rows = _clean_stream(path)
     if rows is None:
         return None
-    plan = plan_columns(_split(head[0].strip(), ","), source)
+    plan = plan_columns(_split(head[0].strip(), ","), source, columns)
     fields = {fld: np.empty((rows, len(idx))) for fld, idx in plan.fields.items()}
     t = np.empty(rows)
     targets = {plan.time: t}
     for fld, idx in plan.fields.items():
         targets.update({c: fields[fld][:, j] for j, c in enumerate(idx)})
-    if not _parse_large(path, len(plan.names), rows, targets):
+    if not _parse_large(arrow, path, len(plan.names), rows, targets):
         return None
     return _assemble((t, fields), plan, source, lambda k: f"line {k + 2}", ",", False)
 
@@ -228,8 +261,9 @@ def _assemble(
     where: Callable[[int], str],
     delimiter: str | None,
     decimal_comma: bool,
+    notes: Sequence[str] = (),
 ) -> Log:
-    """The :class:`Log` of parsed values, checked.
+    """The :class:`Log` of parsed values, checked; ``notes`` precede the plan's.
 
     ``values`` is (K, the plan's used columns), or the time column and the field matrices.
     """
@@ -249,16 +283,17 @@ def _assemble(
         "delimiter": _DELIMITER_NAMES[delimiter],
         "decimal_comma": decimal_comma,
         "ignored_columns": list(plan.ignored),
-        "notes": list(plan.notes),
+        "notes": [*notes, *plan.notes],
     }
     return Log(t=t, joint_names=plan.joints, source=source, meta=meta, **fields)
 
 
-def read_csv(path: str | os.PathLike[str]) -> Log:
+def read_csv(path: str | os.PathLike[str], options: ReaderOptions | None = None) -> Log:
     """Read a CSV log (layout in the module docstring).
 
     Args:
         path: the ``.csv`` (or ``.tsv``, ``.txt``) file. It is only read.
+        options: its ``columns`` mapping, for files that name their columns otherwise.
 
     Returns:
         The :class:`Log`; ``meta`` holds ``format``, ``delimiter``, ``decimal_comma``,
@@ -266,25 +301,35 @@ def read_csv(path: str | os.PathLike[str]) -> Log:
         indices; messages give the file's line numbers.
 
     Raises:
-        LogFormatError: empty or binary file, no header, missing time/position/torque columns,
-            text in a number, NaN/Inf, time stamps that repeat or go back.
+        LogFormatError: empty or binary file, no header, missing time/position/torque columns
+            (or columns the mapping names), text in a number, NaN/Inf, time stamps that repeat
+            or go back.
         JointMismatchError: a duplicated column.
     """
     path = Path(path)
     source = str(path)
+    columns = (options or ReaderOptions()).columns
+    notes: list[str] = []
     try:
-        large = _read_large(path, source)
+        size = path.stat().st_size
+        arrow = _pyarrow() if size >= FAST_PARSE_BYTES else None
+        large = None if arrow is None else _read_large(arrow, path, source, columns)
         if large is not None:
             return large
+        if size >= FAST_PARSE_BYTES and arrow is None:
+            notes.append(
+                f"{source}: {size / 1e6:.0f} MB parsed line by line; pip install "
+                '"dynid[fast-csv]" (pyarrow) parses large CSV logs several times faster'
+            )
         raw = path.read_bytes()
     except FileNotFoundError:
         raise LogFormatError(f"{source}: no such file", file=source) from None
     except OSError as err:
         raise LogFormatError(f"{source}: cannot read ({err.strerror})", file=source) from None
     lines = decode_text(raw, source).splitlines()
-    h = _find_header(lines, source)
+    h = _find_header(lines, source, time_names(columns))
     delimiter = _detect_delimiter(lines[h])
-    plan = plan_columns(_split(lines[h].strip(), delimiter), source)
+    plan = plan_columns(_split(lines[h].strip(), delimiter), source, columns)
     data: list[str] = []
     line_no: list[int] = []
     for i in range(h + 1, len(lines)):
@@ -319,15 +364,28 @@ def read_csv(path: str | os.PathLike[str]) -> Log:
     def where(k: int) -> str:
         return f"line {line_no[k]}"
 
-    return _assemble(values, plan, source, where, delimiter, decimal_comma)
+    return _assemble(values, plan, source, where, delimiter, decimal_comma, notes)
+
+
+def format_rows(values: np.ndarray, delimiter: str = ",") -> bytes:
+    """Rows of a 2-D float array as text, as ``numpy.savetxt(..., fmt="%.17g")`` writes them.
+
+    17 significant digits read back as the very same doubles. Python formats each value (about
+    0.5 µs): a 20 s simulated log (500 000 values) takes ~0.3 s, and ``dynid simulate`` of it
+    stays above 20× real time (``benchmarks/simulate.py``).
+    """
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 2:
+        raise ValueError(f"values must be 2-D, got shape {values.shape}")
+    line = delimiter.join(["%.17g"] * values.shape[1]) + "\n"
+    return "".join([line % tuple(row) for row in values.tolist()]).encode("ascii")
 
 
 def write_csv(log: Log, path: str | os.PathLike[str]) -> Path:
     """Write ``log`` as a comma-separated CSV file, atomically, with 17 significant digits.
 
-    The text is that of ``numpy.savetxt(fmt="%.17g")``, formatted by a vectorised writer
-    (:func:`dynid.logs._format.format_rows`, several times faster); every value reads back
-    exactly.
+    The text is that of ``numpy.savetxt(fmt="%.17g")`` (:func:`format_rows`); every value reads
+    back exactly.
 
     Returns:
         The path written.
@@ -345,3 +403,20 @@ def write_csv(log: Log, path: str | os.PathLike[str]) -> Path:
         fh.write(",".join(header).encode("utf-8") + b"\n")
         fh.write(body)
     return path
+
+
+def _is_file(path: Path, head: bytes) -> bool:
+    # Any file is tried as CSV (the last format detection tries): the reader refuses binary
+    # content with a message naming the file.
+    return not path.is_dir()
+
+
+CSV = LogFormat(
+    name="csv",
+    description="CSV text",
+    read=read_csv,
+    write=write_csv,
+    suffixes=(".csv",),
+    sniff=_is_file,
+    options=("columns",),
+)

@@ -2,6 +2,8 @@
 
 Reads ROS 2 bags (a directory with ``metadata.yaml``, or a bare ``.db3`` / ``.mcap`` file; sqlite3
 and MCAP storage) and ROS 1 ``.bag`` files through :class:`rosbags.highlevel.AnyReader`.
+``rosbags`` is the ``ros`` extra (``pip install "dynid[ros]"``), imported when a bag is read or
+written (its import takes ~0.1 s).
 
 What the reader does with each message (every choice is recorded in ``Log.meta["notes"]``):
 
@@ -29,7 +31,9 @@ import struct
 import tempfile
 from collections import Counter
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -37,18 +41,16 @@ import numpy as np
 from dynid.exceptions import DynidError, InputError, JointMismatchError, LogFormatError
 from dynid.logs._checks import check_finite, check_increasing
 from dynid.logs.base import Log
+from dynid.logs.formats.base import LogFormat, import_extra
+from dynid.logs.options import EFFORTS, Effort, ReaderOptions, Stamps
 
 if TYPE_CHECKING:
     from rosbags.highlevel import AnyReader
     from rosbags.interfaces import Connection
 
-__all__ = ["JOINT_STATE", "read_rosbag", "write_rosbag"]
+__all__ = ["JOINT_STATE", "ROS1", "ROS2", "read_rosbag", "write_rosbag"]
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
-Stamps = Literal["auto", "header", "bag"]
-#: What ``JointState.effort`` holds: joint torques [N·m] or motor currents [A].
-Effort = Literal["torque", "current"]
-EFFORTS = ("torque", "current")
 
 # A message's position, velocity or effort array: a tuple from the fast decoder, a numpy array
 # from rosbags.
@@ -58,6 +60,12 @@ Row = tuple[int, int, tuple[str, ...], Values, Values, Values]
 _U32 = struct.Struct("<I")
 _STAMP2 = struct.Struct("<iI")
 _STAMP1 = struct.Struct("<III")
+_MAGIC = {b"#ROSBAG": ".bag", b"\x89MCAP": ".mcap", b"SQLite format 3\x00": ".db3"}
+
+
+def _rosbags(module: str, source: str) -> ModuleType:
+    """A module of ``rosbags`` (the ``ros`` extra), or a one-line error naming the extra."""
+    return import_extra(f"rosbags.{module}", "ros", f"{source}: ROS bags need rosbags")
 
 
 def _magic(path: Path) -> bytes:
@@ -68,22 +76,21 @@ def _magic(path: Path) -> bytes:
 @contextlib.contextmanager
 def _open(path: Path, source: str) -> Iterator[AnyReader]:
     """Open ``path`` with AnyReader, turning any failure into a one-line LogFormatError."""
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-
+    highlevel = _rosbags("highlevel", source)
+    typesys = _rosbags("typesys", source)
     with contextlib.ExitStack() as stack:
         target = path
         if path.is_file():
             # rosbags chooses the format from the suffix; give it the one the content says.
             magic = _magic(path)
-            want = {b"#ROSBAG": ".bag", b"\x89MCAP": ".mcap", b"SQLite format 3": ".db3"}
-            suffix = next((s for m, s in want.items() if magic.startswith(m)), path.suffix)
+            suffix = next((s for m, s in _MAGIC.items() if magic.startswith(m)), path.suffix)
             if suffix != path.suffix:
                 tmp = Path(stack.enter_context(tempfile.TemporaryDirectory()))
                 target = tmp / f"bag{suffix}"
                 target.symlink_to(path.resolve())
         try:
-            reader = AnyReader([target], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+            store = typesys.get_typestore(typesys.Stores.ROS2_HUMBLE)
+            reader = highlevel.AnyReader([target], default_typestore=store)
             stack.enter_context(reader)
         except Exception as err:  # rosbags raises many types on damaged input
             first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
@@ -97,25 +104,15 @@ def _label(k: int, bag_ns: Sequence[int]) -> str:
     return f"message {k} (bag time {(bag_ns[k] - bag_ns[0]) * 1e-9:.6f} s)"
 
 
-def read_rosbag(
-    path: str | os.PathLike[str],
-    *,
-    topic: str | None = "/joint_states",
-    joints: Sequence[str] | None = None,
-    stamps: Stamps = "auto",
-    effort: Effort = "torque",
-) -> Log:
+def read_rosbag(path: str | os.PathLike[str], options: ReaderOptions | None = None) -> Log:
     """Read the ``sensor_msgs/JointState`` messages of one topic into a :class:`Log`.
 
     Args:
         path: a ROS 2 bag directory, a ``.db3`` or ``.mcap`` file, or a ROS 1 ``.bag`` file.
-        topic: the JointState topic; ``None`` takes the bag's only JointState topic.
-        joints: joints to extract (every kept message must name them all); default: the most
-            frequent name set of the topic.
-        stamps: ``"header"`` (``header.stamp``), ``"bag"`` (receive time) or ``"auto"`` (header
-            stamps unless some are zero).
-        effort: what ``effort`` holds: ``"torque"`` [N·m] (``Log.tau``) or ``"current"``, the
-            motor current [A] (``Log.current``; no torques then).
+        options: the reader options of bags (:class:`~dynid.logs.ReaderOptions`): ``topic``
+            (``None``: the bag's only JointState topic), ``joints`` (every kept message must
+            name them all; default: the topic's most frequent name set), ``stamps`` and
+            ``effort`` (``"torque"`` [N·m], the default, or ``"current"`` [A]).
 
     Returns:
         The log: ``q`` [rad] from ``position``, ``tau`` [N·m] (or ``current`` [A]) from
@@ -124,44 +121,27 @@ def read_rosbag(
         reason) and ``notes``.
 
     Raises:
-        LogFormatError: unreadable bag, topic missing or not JointState, no usable message,
-            arrays whose length differs from the names, NaN/Inf, stamps that repeat or go back.
+        LogFormatError: unreadable bag, a directory without ``metadata.yaml``, topic missing or
+            not JointState, no usable message, arrays whose length differs from the names,
+            NaN/Inf, stamps that repeat or go back.
         JointMismatchError: a message that names a joint twice.
+        MissingDependencyError: rosbags is not installed.
     """
     path = Path(path)
     source = str(path)
+    options = options or ReaderOptions()
     if not path.exists():
         raise LogFormatError(f"{source}: no such file or directory", file=source)
-    if stamps not in ("auto", "header", "bag"):
-        raise LogFormatError(f"stamps must be 'auto', 'header' or 'bag', not {stamps!r}")
-    if effort not in EFFORTS:
-        raise LogFormatError(f"effort must be 'torque' or 'current', not {effort!r}")
+    if path.is_dir() and not (path / "metadata.yaml").is_file():
+        raise LogFormatError(
+            f"{source}: a directory without metadata.yaml, so not a ROS 2 bag", file=source
+        )
     try:
         with _open(path, source) as reader:
             kind = "rosbag2" if reader.is2 else "rosbag1"
-            conns = _connections(reader, topic, source)
+            conns = _connections(reader, options.topic, source)
             topic = conns[0].topic
-            fast = _fast_decoder(reader)
-            names_cache: dict[tuple[str, ...], tuple[str, ...]] = {}
-
-            def slow(raw: bytes, bag_ns: int) -> Row:
-                msg = reader.deserialize(raw, JOINT_STATE)
-                stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-                key = tuple(msg.name)
-                names = names_cache.setdefault(key, key)
-                return (stamp, int(bag_ns), names, msg.position, msg.velocity, msg.effort)
-
-            rows: list[Row] = []
-            for _, bag_ns, raw in reader.messages(connections=conns):
-                row = None
-                if fast is not None:
-                    try:
-                        row = fast(raw, bag_ns, names_cache)
-                    except (struct.error, ValueError, IndexError, UnicodeDecodeError):
-                        row = None
-                    if not rows and row is not None and not _same(row, slow(raw, bag_ns)):
-                        fast, row = None, None  # never trust the fast path on a mismatch
-                rows.append(slow(raw, bag_ns) if row is None else row)
+            rows = _rows(reader, conns, source)
     except DynidError:
         raise
     except Exception as err:
@@ -169,18 +149,45 @@ def read_rosbag(
         raise LogFormatError(f"{source}: damaged ROS bag ({first})", file=source) from err
     if not rows:
         raise LogFormatError(f"{source}: topic {topic} has no messages", file=source)
-    return _assemble(rows, source, kind, topic, joints, stamps, effort)
+    return _assemble(rows, _Topic(source, kind, topic), options)
 
 
-def _fast_decoder(reader: AnyReader) -> _Decoder | None:
+def _rows(reader: AnyReader, conns: list[Connection], source: str) -> list[Row]:
+    """Every message of ``conns`` as a :data:`Row`, decoded fast where that is safe."""
+    fast = _fast_decoder(reader, source)
+    names_cache: dict[tuple[str, ...], tuple[str, ...]] = {}
+
+    def slow(raw: bytes, bag_ns: int) -> Row:
+        msg = reader.deserialize(raw, JOINT_STATE)
+        stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+        key = tuple(msg.name)
+        names = names_cache.setdefault(key, key)
+        return (stamp, int(bag_ns), names, msg.position, msg.velocity, msg.effort)
+
+    rows: list[Row] = []
+    for _, bag_ns, raw in reader.messages(connections=conns):
+        row = None
+        if fast is not None:
+            try:
+                row = fast(raw, bag_ns, names_cache)
+            except (struct.error, ValueError, IndexError, UnicodeDecodeError):
+                row = None
+            if not rows and row is not None and not _same(row, slow(raw, bag_ns)):
+                fast, row = None, None  # never trust the fast path on a mismatch
+        rows.append(slow(raw, bag_ns) if row is None else row)
+    return rows
+
+
+def _fast_decoder(reader: AnyReader, source: str = "bag") -> _Decoder | None:
     """A decoder of raw JointState messages, faster than rosbags' generic one, or None.
 
     Used only when the bag's JointState, Header and Time definitions are the standard ones; the
     caller also checks its result against rosbags on the first message.
     """
-    from rosbags.typesys import Stores, get_typestore
-
-    store = get_typestore(Stores.ROS2_HUMBLE if reader.is2 else Stores.ROS1_NOETIC)
+    typesys = _rosbags("typesys", source)
+    store = typesys.get_typestore(
+        typesys.Stores.ROS2_HUMBLE if reader.is2 else typesys.Stores.ROS1_NOETIC
+    )
     types = (JOINT_STATE, "std_msgs/msg/Header", "builtin_interfaces/msg/Time")
     try:
         if any(reader.typestore.fielddefs[t] != store.fielddefs[t] for t in types):
@@ -288,17 +295,28 @@ def _connections(reader: AnyReader, topic: str | None, source: str) -> list[Conn
     return conns
 
 
-def _assemble(
-    rows: list[Row],
-    source: str,
-    kind: str,
-    topic: str,
-    joints: Sequence[str] | None,
-    stamps: Stamps,
-    effort: Effort = "torque",
-) -> Log:
-    bag_all = [r[1] for r in rows]
-    notes: list[str] = []
+@dataclass(frozen=True)
+class _Topic:
+    """Where the messages came from, for the log's meta and messages."""
+
+    source: str
+    kind: str
+    topic: str
+
+
+@dataclass
+class _Part:
+    """The kept messages of one name layout: message indices and their (rows, joints) values."""
+
+    messages: list[int]
+    q: np.ndarray
+    effort: np.ndarray
+    dq: np.ndarray | None
+    some_velocity: bool
+
+
+def _layouts(rows: list[Row]) -> dict[tuple[str, ...], list[int]]:
+    """Name layout (the names tuple of a message) → its message indices, in message order."""
     # Readers intern the names tuples, so identical layouts share one object: group by id.
     by_id: dict[int, list[int]] = {}
     for k, row in enumerate(rows):
@@ -310,76 +328,130 @@ def _assemble(
             ks = sorted(group + ks)
             group.clear()
         group.extend(ks)
+    return groups
+
+
+def _joint_set(
+    groups: dict[tuple[str, ...], list[int]], joints: Sequence[str] | None, where: _Topic
+) -> tuple[tuple[str, ...], list[str]]:
+    """The joints to extract (given, or the most frequent name set) and a note on the others."""
+    if joints is not None:
+        return tuple(joints), []
     sets: Counter[frozenset[str]] = Counter()
     for key, ks in groups.items():
         sets[frozenset(key)] += len(ks)
-    if joints is None:
-        chosen = max(sets, key=sets.__getitem__)
-        first = min((ks[0], key) for key, ks in groups.items() if frozenset(key) == chosen)[1]
-        names = tuple(first)
-        others = sorted(set().union(*sets) - chosen)
-        if others:
-            n_other = sum(sets.values()) - sets[chosen]
-            notes.append(
-                f"{source}: joints {', '.join(others)} are published in {n_other} other messages "
-                f"on {topic} (another publisher?): ignored"
+    chosen = max(sets, key=sets.__getitem__)
+    first = min((ks[0], key) for key, ks in groups.items() if frozenset(key) == chosen)[1]
+    others = sorted(set().union(*sets) - chosen)
+    if not others:
+        return tuple(first), []
+    n_other = sum(sets.values()) - sets[chosen]
+    return tuple(first), [
+        f"{where.source}: joints {', '.join(others)} are published in {n_other} other messages "
+        f"on {where.topic} (another publisher?): ignored"
+    ]
+
+
+def _part(
+    rows: list[Row],
+    key: tuple[str, ...],
+    ks: list[int],
+    names: tuple[str, ...],
+    skipped: Counter[str],
+    errors: list[tuple[int, InputError]],
+    where: _Topic,
+) -> _Part | None:
+    """The samples of the messages ``ks`` of name layout ``key``; None if none is kept.
+
+    Messages without positions or efforts are counted in ``skipped``; malformed ones are
+    appended to ``errors`` (the first in message order is raised).
+    """
+    source, bag_all = where.source, [r[1] for r in rows]
+    if len(set(key)) != len(key):
+        dup = sorted({n for n in key if key.count(n) > 1})
+        message = f"{source}: {_label(ks[0], bag_all)} names joint {', '.join(dup)} twice"
+        errors.append((ks[0], JointMismatchError(message, file=source, joint=dup[0], row=ks[0])))
+        return None
+    if not set(names) <= set(key):
+        skipped["without all joints"] += len(ks)
+        return None
+    lengths = {
+        label: np.fromiter((len(rows[k][col]) for k in ks), dtype=np.int64, count=len(ks))
+        for label, col in (("position", 3), ("velocity", 4), ("effort", 5))
+    }
+    malformed = False
+    for label, n in lengths.items():
+        bad = (n != 0) & (n != len(key))
+        if bad.any():
+            malformed = True
+            i = int(np.argmax(bad))
+            message = (
+                f"{source}: {_label(ks[i], bag_all)} has {len(key)} names but {n[i]} {label} values"
             )
-    else:
-        names = tuple(joints)
+            errors.append((ks[i], LogFormatError(message, file=source, column=label, row=ks[i])))
+    if malformed:
+        return None
+    no_pos = lengths["position"] == 0
+    no_eff = ~no_pos & (lengths["effort"] == 0)
+    skipped["without positions"] += int(no_pos.sum())
+    skipped["without efforts"] += int(no_eff.sum())
+    ok = ~no_pos & ~no_eff
+    sel = np.asarray(ks)[ok].tolist()
+    if not sel:
+        return None
+    idx = [key.index(n) for n in names]
+
+    def block(col: int) -> np.ndarray:
+        data = np.array([rows[k][col] for k in sel], dtype=float).reshape(len(sel), len(key))
+        return data[:, idx]
+
+    has_vel = lengths["velocity"][ok] > 0
+    dq = block(4) if has_vel.all() else None
+    return _Part(sel, block(3), block(5), dq, bool(has_vel.any()))
+
+
+def _time(
+    rows: list[Row], keep: list[int], stamps: Stamps, notes: list[str], where: _Topic
+) -> tuple[np.ndarray, str, int]:
+    """``t`` [s] from 0 at the kept messages, the stamps used, and the first stamp [ns]."""
+    bag_all = [r[1] for r in rows]
+    header = np.array([rows[k][0] for k in keep], dtype=np.int64)
+    bag = np.array([rows[k][1] for k in keep], dtype=np.int64)
+    used = stamps
+    if stamps == "auto":
+        used = "header" if np.all(header > 0) else "bag"
+        if used == "bag":
+            notes.append(
+                f"{where.source}: {int(np.sum(header <= 0))} messages have no header stamp: used "
+                "the bag's receive time for all messages"
+            )
+    elif stamps == "header" and np.any(header <= 0):
+        k = keep[int(np.argmax(header <= 0))]
+        raise LogFormatError(
+            f"{where.source}: {_label(k, bag_all)} has a zero header stamp; use stamps='bag'",
+            file=where.source,
+            row=k,
+        )
+    ns = header if used == "header" else bag
+    return (ns - ns[0]).astype(float) * 1e-9, used, int(ns[0])
+
+
+def _assemble(rows: list[Row], where: _Topic, options: ReaderOptions) -> Log:
+    """The log of the decoded messages ``rows`` of one topic (module docstring's rules)."""
+    source, bag_all = where.source, [r[1] for r in rows]
+    groups = _layouts(rows)
+    names, notes = _joint_set(groups, options.joints, where)
     skipped: Counter[str] = Counter()
-    errors: list[tuple[int, InputError]] = []  # the first in message order is raised
-    parts = []  # per name layout: (message indices, q, tau, dq or None, some velocities)
-    for key, ks in groups.items():
-        if len(set(key)) != len(key):
-            dup = sorted({n for n in key if key.count(n) > 1})
-            k = ks[0]
-            message = f"{source}: {_label(k, bag_all)} names joint {', '.join(dup)} twice"
-            errors.append((k, JointMismatchError(message, file=source, joint=dup[0], row=k)))
-            continue
-        if not set(names) <= set(key):
-            skipped["without all joints"] += len(ks)
-            continue
-        idx = [key.index(n) for n in names]
-        lengths = {
-            label: np.fromiter((len(rows[k][col]) for k in ks), dtype=np.int64, count=len(ks))
-            for label, col in (("position", 3), ("velocity", 4), ("effort", 5))
-        }
-        malformed = False
-        for label, n in lengths.items():
-            bad = (n != 0) & (n != len(key))
-            if bad.any():
-                malformed = True
-                i = int(np.argmax(bad))
-                k = ks[i]
-                message = (
-                    f"{source}: {_label(k, bag_all)} has {len(key)} names but {n[i]} {label} values"
-                )
-                errors.append((k, LogFormatError(message, file=source, column=label, row=k)))
-        if malformed:
-            continue
-        no_pos = lengths["position"] == 0
-        no_eff = ~no_pos & (lengths["effort"] == 0)
-        skipped["without positions"] += int(no_pos.sum())
-        skipped["without efforts"] += int(no_eff.sum())
-        ok = ~no_pos & ~no_eff
-        sel = np.asarray(ks)[ok].tolist()
-        if not sel:
-            continue
-
-        def block(col: int, sel: list[int] = sel, width: int = len(key)) -> np.ndarray:
-            data = np.array([rows[k][col] for k in sel], dtype=float).reshape(len(sel), width)
-            return data[:, idx]  # noqa: B023 - used within this iteration only
-
-        has_vel = lengths["velocity"][ok] > 0
-        dq = block(4) if has_vel.all() else None
-        parts.append((sel, block(3), block(5), dq, bool(has_vel.any())))
+    errors: list[tuple[int, InputError]] = []
+    parts = [_part(rows, key, ks, names, skipped, errors, where) for key, ks in groups.items()]
     if errors:
         raise min(errors, key=lambda e: e[0])[1]
+    kept = [p for p in parts if p is not None]
     skipped = Counter({why: n for why, n in skipped.items() if n})
-    if not parts:
+    if not kept:
         reasons = ", ".join(f"{n} {why}" for why, n in skipped.items())
         raise LogFormatError(
-            f"{source}: no message on {topic} has positions and efforts of joints "
+            f"{source}: no message on {where.topic} has positions and efforts of joints "
             f"{', '.join(names)} ({reasons})",
             file=source,
         )
@@ -389,56 +461,38 @@ def _assemble(
             + ", ".join(f"{n} messages {why}" for why, n in skipped.items())
             + f" of {len(rows)}"
         )
-    unsorted = np.concatenate([np.asarray(p[0]) for p in parts])
+    unsorted = np.concatenate([np.asarray(p.messages) for p in kept])
     order = np.argsort(unsorted, kind="stable")
     keep = unsorted[order].tolist()
-    q = np.vstack([p[1] for p in parts])[order]
-    tau = np.vstack([p[2] for p in parts])[order]
+    q = np.vstack([p.q for p in kept])[order]
+    effort = np.vstack([p.effort for p in kept])[order]
     dq = None
-    if all(p[3] is not None for p in parts):
-        dq = np.vstack([p[3] for p in parts])[order]
-    elif any(p[4] for p in parts):
+    if all(p.dq is not None for p in kept):
+        dq = np.vstack([p.dq for p in kept])[order]  # type: ignore[misc]
+    elif any(p.some_velocity for p in kept):
         notes.append(f"{source}: some messages have no velocities: velocities dropped")
-    header = np.array([rows[k][0] for k in keep], dtype=np.int64)
-    bag = np.array([rows[k][1] for k in keep], dtype=np.int64)
-    used = stamps
-    if stamps == "auto":
-        used = "header" if np.all(header > 0) else "bag"
-        if used == "bag":
-            notes.append(
-                f"{source}: {int(np.sum(header <= 0))} messages have no header stamp: used the "
-                "bag's receive time for all messages"
-            )
-    elif stamps == "header" and np.any(header <= 0):
-        k = keep[int(np.argmax(header <= 0))]
-        raise LogFormatError(
-            f"{source}: {_label(k, bag_all)} has a zero header stamp; use stamps='bag'",
-            file=source,
-            row=k,
-        )
-    ns = header if used == "header" else bag
-    t = (ns - ns[0]).astype(float) * 1e-9
+    t, used, t0_ns = _time(rows, keep, options.stamps, notes, where)
 
-    def where(i: int) -> str:
+    def label(i: int) -> str:
         return _label(keep[i], bag_all)
 
-    check_finite(q, [f"position[{j}]" for j in names], source, where)
-    check_finite(tau, [f"effort[{j}]" for j in names], source, where)
-    check_increasing(t, source, where, column=f"{used} stamp")
+    check_finite(q, [f"position[{j}]" for j in names], source, label)
+    check_finite(effort, [f"effort[{j}]" for j in names], source, label)
+    check_increasing(t, source, label, column=f"{used} stamp")
     if dq is not None:
-        check_finite(dq, [f"velocity[{j}]" for j in names], source, where)
+        check_finite(dq, [f"velocity[{j}]" for j in names], source, label)
     meta = {
-        "format": kind,
-        "topic": topic,
+        "format": where.kind,
+        "topic": where.topic,
         "stamps": used,
-        "t0_ns": int(ns[0]),
+        "t0_ns": t0_ns,
         "skipped": dict(skipped),
         "notes": notes,
     }
-    if effort == "current":
+    if options.effort == "current":
         notes.append(f"{source}: JointState.effort read as motor currents [A]")
-        return Log(t=t, joint_names=names, q=q, current=tau, dq=dq, source=source, meta=meta)
-    return Log(t=t, joint_names=names, q=q, tau=tau, dq=dq, source=source, meta=meta)
+        return Log(t=t, joint_names=names, q=q, current=effort, dq=dq, source=source, meta=meta)
+    return Log(t=t, joint_names=names, q=q, tau=effort, dq=dq, source=source, meta=meta)
 
 
 def write_rosbag(
@@ -469,12 +523,12 @@ def write_rosbag(
 
     Raises:
         LogFormatError: ``path`` exists already, or unknown storage.
+        MissingDependencyError: rosbags is not installed.
     """
-    from rosbags.rosbag1 import Writer as Writer1
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_typestore
-
     path = Path(path)
+    rosbag1 = _rosbags("rosbag1", str(path))
+    rosbag2 = _rosbags("rosbag2", str(path))
+    typesys = _rosbags("typesys", str(path))
     if storage not in ("mcap", "sqlite3", "ros1"):
         raise LogFormatError(f"unknown bag storage {storage!r}; use mcap, sqlite3 or ros1")
     if effort is None:
@@ -489,7 +543,8 @@ def write_rosbag(
         raise LogFormatError(f"{path}: directory {path.parent} does not exist", file=str(path))
     start = int(log.meta.get("t0_ns", 1_000_000_000) if start_ns is None else start_ns)
     ns = start + np.round(log.t * 1e9).astype(np.int64) - round(log.t[0] * 1e9)
-    store = get_typestore(Stores.ROS1_NOETIC if storage == "ros1" else Stores.ROS2_HUMBLE)
+    stores = typesys.Stores
+    store = typesys.get_typestore(stores.ROS1_NOETIC if storage == "ros1" else stores.ROS2_HUMBLE)
     types = store.types
     js, header_t, time_t = (
         types[JOINT_STATE],
@@ -503,10 +558,11 @@ def write_rosbag(
     try:
         target = tmpdir / path.name
         if storage == "ros1":
-            writer: Writer1 | Writer = Writer1(target)
+            writer = rosbag1.Writer(target)
         else:
-            plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-            writer = Writer(target, version=9, storage_plugin=plugin)
+            plugins = rosbag2.StoragePlugin
+            plugin = plugins.MCAP if storage == "mcap" else plugins.SQLITE3
+            writer = rosbag2.Writer(target, version=9, storage_plugin=plugin)
         with writer:
             conn = writer.add_connection(topic, JOINT_STATE, typestore=store)
             for k in range(log.n_samples):
@@ -528,3 +584,40 @@ def write_rosbag(
     finally:
         shutil.rmtree(tmpdir, ignore_errors=True)
     return path
+
+
+def _write_ros1(log: Log, path: Path) -> Path:
+    return write_rosbag(log, path, storage="ros1")
+
+
+def _write_mcap(log: Log, path: Path) -> Path:
+    return write_rosbag(log, path, storage="mcap")
+
+
+def _is_directory(path: Path, head: bytes) -> bool:
+    # The only format stored as a directory: the reader refuses one without metadata.yaml.
+    return path.is_dir()
+
+
+_OPTIONS = ("topic", "joints", "stamps", "effort")
+ROS1 = LogFormat(
+    name="rosbag1",
+    description="ROS 1 bag",
+    read=read_rosbag,
+    write=_write_ros1,
+    suffixes=(".bag",),
+    magic=(b"#ROSBAG",),
+    options=_OPTIONS,
+    extra="ros",
+)
+ROS2 = LogFormat(
+    name="rosbag2",
+    description="ROS 2 bag (MCAP or sqlite3; .mcap writes an MCAP bag directory)",
+    read=read_rosbag,
+    write=_write_mcap,
+    suffixes=(".mcap",),
+    magic=(b"\x89MCAP", b"SQLite format 3\x00"),
+    sniff=_is_directory,
+    options=_OPTIONS,
+    extra="ros",
+)
