@@ -13,7 +13,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from dynid.exceptions import JointMismatchError, LogFormatError
-from dynid.logs import Log, read_log, write_log
+from dynid.logs import Log, ReaderOptions, prepare_logs, read_log, write_log
 from dynid.logs.formats.rosbag import JOINT_STATE, _Decoder, read_rosbag, write_rosbag
 
 STORAGES = ("mcap", "sqlite3", "ros1")
@@ -327,6 +327,36 @@ def test_write_rosbag_round_trip(tmp_path, storage):
     with pytest.raises(LogFormatError, match="exists already"):
         write_rosbag(log, path, storage=storage)
     assert [p.name for p in tmp_path.iterdir()] == [path.name]
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_a_ros2_bag_of_a_ur_driver_becomes_a_log_in_model_order(tmp_path, storage):
+    """A ROS 2 bag as a UR driver's joint_state_broadcaster records it: joints in alphabetical
+    order, ``effort`` holding motor currents [A]; read with ``effort="current"`` and mapped
+    onto the model's joints, the torques are the drive gains times the currents."""
+    model = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint")
+    published = sorted(model)  # elbow_joint, shoulder_lift_joint, shoulder_pan_joint, wrist_1
+    rng = np.random.default_rng(6)
+    k = 60
+    q = rng.normal(size=(k, 4)).cumsum(axis=0) * 1e-2
+    amps = rng.normal(size=(k, 4))
+    order = [model.index(j) for j in published]
+    start = 1_700_000_000 * 10**9
+    msgs = [
+        dict(name=published, position=q[i, order], effort=amps[i, order],
+             stamp=start + 2_000_000 * i, bag=start + 2_000_000 * i + 5)
+        for i in range(k)
+    ]  # fmt: skip
+    path = write_bag(tmp_path / "ur_bag", msgs, storage)
+    log = read_log(path, ReaderOptions(effort="current"))
+    assert log.meta["format"] == "rosbag2" and log.joint_names == tuple(published)
+    assert log.tau is None and log.dq is None
+    gains = dict(zip(model, (10.0, 11.0, 9.0, 4.0), strict=True))
+    (segment,) = prepare_logs(log, model, drive_gains=gains).segments
+    assert segment.joint_names == model
+    np.testing.assert_array_equal(segment.q, q)
+    np.testing.assert_allclose(segment.tau, amps * np.array([10.0, 11.0, 9.0, 4.0]), rtol=1e-15)
+    np.testing.assert_allclose(segment.t, 2e-3 * np.arange(k), rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("suffix", [".bag", ".mcap"])
