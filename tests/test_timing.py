@@ -18,7 +18,7 @@ from dynid.logs.timing import (
     gap_threshold,
     motion_bandwidth,
     nominal_dt,
-    regularize,
+    repair_timing,
     resample,
 )
 
@@ -32,6 +32,12 @@ def smooth(t):
     a = np.sin(np.outer(t, w) + np.array([0.1, 0.5, 0.9])).sum(axis=1)
     b = np.cos(np.outer(t, w) + np.array([0.2, 0.4, 0.3])).sum(axis=1)
     return np.c_[a, b]
+
+
+def regularize(log, **options):
+    """The segments and notes of :func:`repair_timing`."""
+    done = repair_timing(log, **options)
+    return list(done.segments), list(done.notes)
 
 
 def make_log(t, **extra):

@@ -31,7 +31,6 @@ from dynid.logs.timing import (
     TimingRepair,
     gap_threshold,
     motion_bandwidth,
-    regularize,
     repair_timing,
     resample,
 )
@@ -61,7 +60,6 @@ __all__ = [
     "prepare_logs",
     "quantization_step",
     "read_log",
-    "regularize",
     "repair_timing",
     "resample",
     "write_log",

@@ -169,41 +169,17 @@ def prepare_logs(
     logs = list(logs)
     if not logs:
         raise InputError("no logs given")
-    if isinstance(robot, (str, bytes, os.PathLike)):
-        raise InputError("robot must be a dynid Robot or a sequence of joint names, not a path")
+    names, lock, limits = _robot(robot, lock)
     if max_gap is not None and not (np.isfinite(max_gap) and max_gap > 1):
         raise InputError(f"max_gap must exceed 1 (a multiple of the period Δ), not {max_gap}")
-    names = tuple(robot.joint_names) if hasattr(robot, "joint_names") else tuple(robot)
-    if lock is None:
-        lock = dict(getattr(robot, "locked", {}) or {})
-    limits = {key: getattr(robot, key, None) for key in ("lower", "upper", "velocity_limit")}
-    gains = None if drive_gains is None else check_gains(drive_gains)
-    if gains is not None:
-        unknown = [j for j in gains if j not in names]
-        if unknown:
-            raise JointMismatchError(
-                f"drive gain for joint {unknown[0]}, which the robot does not have (joints: "
-                f"{', '.join(names)})",
-                joint=unknown[0],
-            )
+    gains = _gains(drive_gains, names)
     notes: list[str] = []
     checked: list[_Checked] = []
     for log in logs:
         notes.extend(log.meta.get("notes", []))
-        m = match_joints(log, names, joint_map=joint_map, lock=lock, ignore=ignore)
-        if gains is not None:
-            m = apply_drive_gains(m, gains)
-        elif m.tau is None:
-            raise LogFormatError(
-                f"{m.source or 'log'}: motor currents i_<joint> [A] but no torques; "
-                f"{DRIVE_GAIN_HINT}",
-                file=m.source,
-            )
+        m = _match(log, names, joint_map, lock, ignore, gains)
         notes.extend(n for n in m.meta.get("notes", []) if n not in notes)
-        ignored = m.meta.get("ignored_columns") or []
-        if ignored:
-            shown = ", ".join(ignored[:8]) + (", ..." if len(ignored) > 8 else "")
-            notes.append(f"{m.source or 'log'}: ignored {len(ignored)} columns: {shown}")
+        notes.extend(_ignored(m))
         checked.append(_check(m, min_samples, limits, max_gap))
     common = float(dt) if dt is not None else min(c.dt for c in checked)
     if not (np.isfinite(common) and common > 0):
@@ -211,20 +187,10 @@ def prepare_logs(
     segments: list[Log] = []
     quality: list[DataQuality] = []
     for c in checked:
-        if c.stale.any():
-            notes.append(
-                f"{c.source}: {int(c.stale.sum())} stale samples ({100 * c.stale.mean():.3g} %: "
-                "positions repeated exactly while the robot moved) removed and interpolated "
-                "over"
-            )
+        notes.extend(c.stale_notes())
+        timing = {"uniform_tol": uniform_tol, "interpolation": interpolation}
         done = repair_timing(
-            c.clean,
-            dt=common,
-            gap=c.gap,
-            uniform_tol=uniform_tol,
-            interpolation=interpolation,
-            min_samples=min_samples,
-            logged=c.log.t,
+            c.clean, dt=common, gap=c.gap, min_samples=min_samples, logged=c.log.t, **timing
         )
         notes.extend(done.notes)
         segments.extend(done.segments)
@@ -238,6 +204,65 @@ def prepare_logs(
     )
 
 
+def _ignored(log: Log) -> list[str]:
+    """The note on the columns a log's reader ignored, if any."""
+    ignored = log.meta.get("ignored_columns") or []
+    if not ignored:
+        return []
+    shown = ", ".join(ignored[:8]) + (", ..." if len(ignored) > 8 else "")
+    return [f"{log.source or 'log'}: ignored {len(ignored)} columns: {shown}"]
+
+
+def _robot(
+    robot: Robot | Sequence[str], lock: Mapping[str, float] | Iterable[str] | None
+) -> tuple[tuple[str, ...], Mapping[str, float] | Iterable[str], dict[str, np.ndarray | None]]:
+    """The robot's joint names, the locked joints (default: the robot's) and its limits."""
+    if isinstance(robot, (str, bytes, os.PathLike)):
+        raise InputError("robot must be a dynid Robot or a sequence of joint names, not a path")
+    names = tuple(robot.joint_names) if hasattr(robot, "joint_names") else tuple(robot)
+    if lock is None:
+        lock = dict(getattr(robot, "locked", {}) or {})
+    limits = {key: getattr(robot, key, None) for key in ("lower", "upper", "velocity_limit")}
+    return names, lock, limits
+
+
+def _gains(
+    drive_gains: Mapping[str, float] | None, names: Sequence[str]
+) -> dict[str, float] | None:
+    """The drive gains, checked: finite, positive, for joints of the robot."""
+    if drive_gains is None:
+        return None
+    gains = check_gains(drive_gains)
+    unknown = [j for j in gains if j not in names]
+    if unknown:
+        raise JointMismatchError(
+            f"drive gain for joint {unknown[0]}, which the robot does not have (joints: "
+            f"{', '.join(names)})",
+            joint=unknown[0],
+        )
+    return gains
+
+
+def _match(
+    log: Log,
+    names: Sequence[str],
+    joint_map: Mapping[str, str] | None,
+    lock: Mapping[str, float] | Iterable[str],
+    ignore: Iterable[str],
+    gains: Mapping[str, float] | None,
+) -> Log:
+    """``log`` on the robot's joints, with torques from its currents where gains are given."""
+    m = match_joints(log, names, joint_map=joint_map, lock=lock, ignore=ignore)
+    if gains is not None:
+        return apply_drive_gains(m, gains)
+    if m.tau is None:
+        raise LogFormatError(
+            f"{m.source or 'log'}: motor currents i_<joint> [A] but no torques; {DRIVE_GAIN_HINT}",
+            file=m.source,
+        )
+    return m
+
+
 @dataclass(frozen=True)
 class _Checked:
     """A log whose joints match and whose values passed the checks, with its stale samples."""
@@ -248,6 +273,16 @@ class _Checked:
     clean: Log
     gap: GapThreshold
     dt: float
+
+    def stale_notes(self) -> list[str]:
+        """The note on the stale samples removed, if any."""
+        if not self.stale.any():
+            return []
+        return [
+            f"{self.source}: {int(self.stale.sum())} stale samples "
+            f"({100 * self.stale.mean():.3g} %: positions repeated exactly while the robot "
+            "moved) removed and interpolated over"
+        ]
 
 
 def _check(

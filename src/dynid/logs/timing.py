@@ -55,7 +55,6 @@ __all__ = [
     "gap_threshold",
     "motion_bandwidth",
     "nominal_dt",
-    "regularize",
     "repair_timing",
     "require_samples",
     "resample",
@@ -376,14 +375,7 @@ def repair_timing(
         InputError: invalid options.
     """
     source = log.source or "log"
-    if max_gap is not None and not max_gap > 1:
-        raise InputError(f"max_gap must exceed 1 (a multiple of the period Δ), not {max_gap}")
-    if not (0 <= uniform_tol < 1):
-        raise InputError(f"uniform_tol must lie in [0, 1), not {uniform_tol}")
-    if interpolation not in INTERPOLATIONS:
-        raise InputError(
-            f"interpolation must be one of {', '.join(INTERPOLATIONS)}, not {interpolation!r}"
-        )
+    _check_options(max_gap, uniform_tol, interpolation)
     require_samples(log, min_samples)
     check_increasing(log.t, source)
     if gap is None:
@@ -392,84 +384,44 @@ def repair_timing(
     target = own if dt is None else float(dt)
     if not (np.isfinite(target) and target > 0):
         raise InputError(f"dt must be a positive number of seconds, not {dt}")
-    notes: list[str] = []
     step = np.diff(log.t)
-    if gap.max_gap is not None and logged is not None and logged.size > log.n_samples:
-        logged = np.asarray(logged, dtype=float)
-        long = np.flatnonzero(np.diff(logged) > gap.seconds)
-        # A logged gap lies inside the step of log ending at the first sample after it.
-        split = np.zeros(step.size, dtype=bool)
-        split[np.searchsorted(log.t, logged[long + 1]) - 1] = True
-        split |= step > max(gap.seconds, MAX_BRIDGE)
-    else:
-        split = step > gap.seconds
+    split = _splits(log, step, gap, logged)
     bounds = [0, *(np.flatnonzero(split) + 1).tolist(), log.n_samples]
     ranges = list(itertools.pairwise(bounds))
     gaps = step[split]
+    notes = []
     if len(ranges) > 1:
         k = int(np.flatnonzero(split)[np.argmax(gaps)])
-        if gap.max_gap is not None:
-            limit = f"{gap.max_gap:g} Δ"
-        else:
-            limit = f"{_ms(gap.seconds)} ({gap.rule})"
+        limit = (
+            f"{gap.max_gap:g} Δ" if gap.max_gap is not None else f"{_ms(gap.seconds)} ({gap.rule})"
+        )
         notes.append(
             f"{source}: {len(gaps)} gap{'s' if len(gaps) > 1 else ''} longer than {limit} "
             f"(Δ = {_ms(own)}; longest {_ms(step[k])} at t = {log.t[k]:.6g} s): split into "
             f"{len(ranges)} segments, each filtered on its own"
         )
-    if abs(target - own) > uniform_tol * target:
+    resampled_to = abs(target - own) > uniform_tol * target
+    if resampled_to:
         notes.append(
             f"{source}: sampled every {_ms(own)}: resampled to the common Δ = {_ms(target)} by "
             f"{interpolation} interpolation"
         )
-    segments: list[Log] = []
-    dropped: list[str] = []
-    kept = 0
-    worst = 0.0
+    pieces = _Pieces(target, uniform_tol, interpolation, min_samples, gap.seconds)
     for a, b in ranges:
-        seg = log.slice(a, b)
-        steps = np.diff(seg.t)
-        jitter = float(np.max(np.abs(steps - target)) / target) if steps.size else 0.0
-        resampled = steps.size > 0 and jitter > uniform_tol
-        if resampled:
-            worst = max(worst, jitter)
-            seg = resample(seg, target, method=interpolation)
-        if seg.n_samples < min_samples:
-            dropped.append(f"t = {seg.t[0]:.6g}–{seg.t[-1]:.6g} s ({seg.n_samples} samples)")
-            continue
-        kept += b - a
-        meta = dict(seg.meta)
-        meta.update(
-            dt=target,
-            resampled=bool(resampled),
-            interpolation=interpolation if resampled else None,
-            jitter=jitter,
-            t_range=(float(seg.t[0]), float(seg.t[-1])),
-            gap_threshold=gap.seconds,
-        )
-        segments.append(replace(seg, meta=meta))
-    if worst > 0 and abs(target - own) <= uniform_tol * target:
-        all_steps = np.concatenate([np.diff(log.t[a:b]) for a, b in ranges])
-        rms = float(np.sqrt(np.mean((all_steps - target) ** 2)) / target)
-        notes.append(
-            f"{source}: sampling jitter up to {100 * worst:.3g} % of Δ = {_ms(target)} (RMS "
-            f"{100 * rms:.3g} %): resampled onto a uniform grid by {interpolation} interpolation"
-        )
-    if dropped:
-        notes.append(
-            f"{source}: dropped {len(dropped)} segment{'s' if len(dropped) > 1 else ''} shorter "
-            f"than {min_samples} samples: {'; '.join(dropped[:3])}"
-            + ("; ..." if len(dropped) > 3 else "")
-        )
-    if not segments:
+        pieces.add(log, a, b)
+    notes.extend(pieces.notes(log, ranges, source, resampled_to))
+    if not pieces.segments:
         longest = max(b - a for a, b in ranges)
         raise LogFormatError(
             f"{source}: no stretch between gaps has the {min_samples} samples needed (longest: "
             f"{longest}); record without gaps or raise max_gap",
             file=log.source,
         )
-    for i, seg in enumerate(segments):
-        segments[i] = replace(seg, meta={**seg.meta, "segment": i, "n_segments": len(segments)})
+    n = len(pieces.segments)
+    segments = [
+        replace(seg, meta={**seg.meta, "segment": i, "n_segments": n})
+        for i, seg in enumerate(pieces.segments)
+    ]
     return TimingRepair(
         segments=tuple(segments),
         notes=tuple(notes),
@@ -479,52 +431,92 @@ def repair_timing(
         gaps=int(gaps.size),
         longest_gap=float(gaps.max()) if gaps.size else 0.0,
         longest_step=float(step.max()) if step.size else 0.0,
-        kept=kept,
-        dropped=len(dropped),
+        kept=pieces.kept,
+        dropped=len(pieces.dropped),
     )
 
 
-def regularize(
-    log: Log,
-    *,
-    dt: float | None = None,
-    max_gap: float | None = None,
-    uniform_tol: float = 1e-3,
-    interpolation: Interpolation = "akima",
-    min_samples: int = 2,
-) -> tuple[list[Log], list[str]]:
-    """Split ``log`` at gaps and resample jittery segments onto a uniform period.
+def _check_options(max_gap: float | None, uniform_tol: float, interpolation: str) -> None:
+    if max_gap is not None and not max_gap > 1:
+        raise InputError(f"max_gap must exceed 1 (a multiple of the period Δ), not {max_gap}")
+    if not (0 <= uniform_tol < 1):
+        raise InputError(f"uniform_tol must lie in [0, 1), not {uniform_tol}")
+    if interpolation not in INTERPOLATIONS:
+        raise InputError(
+            f"interpolation must be one of {', '.join(INTERPOLATIONS)}, not {interpolation!r}"
+        )
 
-    :func:`repair_timing`, returning only the segments and the notes.
 
-    Args:
-        log: the log.
-        dt: the period Δ [s] of every output segment; default: this log's nominal period
-            (:func:`nominal_dt`).
-        max_gap: None (default): gaps decided from the motion (:func:`gap_threshold`); a number:
-            a step longer than ``max_gap`` times the log's median step splits the log.
-        uniform_tol: a segment whose steps all lie within ``uniform_tol``·Δ of Δ is kept as it is
-            (no interpolation); otherwise it is resampled.
-        interpolation: ``"akima"``, ``"linear"`` or ``"cubic"``.
-        min_samples: segments with fewer samples are dropped (reported in the notes).
+def _splits(log: Log, step: np.ndarray, gap: GapThreshold, logged: np.ndarray | None) -> np.ndarray:
+    """Which steps of ``log`` (K - 1,) split it: the gaps (see :func:`repair_timing`)."""
+    if gap.max_gap is None or logged is None or logged.size <= log.n_samples:
+        return step > gap.seconds
+    logged = np.asarray(logged, dtype=float)
+    long = np.flatnonzero(np.diff(logged) > gap.seconds)
+    # A logged gap lies inside the step of log ending at the first sample after it.
+    split = np.zeros(step.size, dtype=bool)
+    split[np.searchsorted(log.t, logged[long + 1]) - 1] = True
+    return split | (step > max(gap.seconds, MAX_BRIDGE))
 
-    Returns:
-        The segments (each with ``meta`` keys ``segment``, ``n_segments``, ``dt``, ``resampled``,
-        ``interpolation``, ``jitter``, ``t_range``, ``gap_threshold``) and notes for the user.
 
-    Raises:
-        LogFormatError: time stamps that repeat or go back, or no segment of ``min_samples``.
-        InputError: invalid options.
-    """
-    done = repair_timing(
-        log,
-        dt=dt,
-        max_gap=max_gap,
-        uniform_tol=uniform_tol,
-        interpolation=interpolation,
-        min_samples=min_samples,
-    )
-    return list(done.segments), list(done.notes)
+class _Pieces:
+    """The segments of one log between gaps, each kept as it is, resampled, or dropped."""
+
+    def __init__(
+        self, target: float, tol: float, interpolation: Interpolation, min_samples: int, gap: float
+    ) -> None:
+        self.target, self.tol, self.interpolation = target, tol, interpolation
+        self.min_samples, self.gap = min_samples, gap
+        self.segments: list[Log] = []
+        self.dropped: list[str] = []
+        self.kept = 0
+        self.worst = 0.0  # the largest jitter of a resampled segment [Δ]
+
+    def add(self, log: Log, a: int, b: int) -> None:
+        """Samples ``a:b`` of ``log``, between two gaps."""
+        seg = log.slice(a, b)
+        steps = np.diff(seg.t)
+        jitter = float(np.max(np.abs(steps - self.target)) / self.target) if steps.size else 0.0
+        resampled = steps.size > 0 and jitter > self.tol
+        if resampled:
+            self.worst = max(self.worst, jitter)
+            seg = resample(seg, self.target, method=self.interpolation)
+        if seg.n_samples < self.min_samples:
+            self.dropped.append(f"t = {seg.t[0]:.6g}–{seg.t[-1]:.6g} s ({seg.n_samples} samples)")
+            return
+        self.kept += b - a
+        meta = dict(seg.meta)
+        meta.update(
+            dt=self.target,
+            resampled=bool(resampled),
+            interpolation=self.interpolation if resampled else None,
+            jitter=jitter,
+            t_range=(float(seg.t[0]), float(seg.t[-1])),
+            gap_threshold=self.gap,
+        )
+        self.segments.append(replace(seg, meta=meta))
+
+    def notes(
+        self, log: Log, ranges: list[tuple[int, int]], source: str, resampled_to: bool
+    ) -> list[str]:
+        """What was done: jitter resampled (unless the whole log was), segments dropped."""
+        notes = []
+        if self.worst > 0 and not resampled_to:
+            all_steps = np.concatenate([np.diff(log.t[a:b]) for a, b in ranges])
+            rms = float(np.sqrt(np.mean((all_steps - self.target) ** 2)) / self.target)
+            notes.append(
+                f"{source}: sampling jitter up to {100 * self.worst:.3g} % of Δ = "
+                f"{_ms(self.target)} (RMS {100 * rms:.3g} %): resampled onto a uniform grid by "
+                f"{self.interpolation} interpolation"
+            )
+        if self.dropped:
+            n = len(self.dropped)
+            notes.append(
+                f"{source}: dropped {n} segment{'s' if n > 1 else ''} shorter than "
+                f"{self.min_samples} samples: {'; '.join(self.dropped[:3])}"
+                + ("; ..." if n > 3 else "")
+            )
+        return notes
 
 
 def _ms(seconds: float) -> str:
