@@ -109,6 +109,15 @@ class Log:
         return (type(self), tuple(getattr(self, f.name) for f in fields(self)))
 
     @property
+    def notes(self) -> tuple[str, ...]:
+        """What readers and preparation did to the log, one line each (``meta["notes"]``)."""
+        return tuple(self.meta.get("notes", ()))
+
+    def with_notes(self, *notes: str) -> Log:
+        """The log with ``notes`` appended to its :attr:`notes`."""
+        return replace(self, meta={**self.meta, "notes": [*self.notes, *notes]})
+
+    @property
     def n_samples(self) -> int:
         """Number of samples K."""
         return int(self.t.size)

@@ -135,7 +135,5 @@ def apply_drive_gains(log: Log, gains: Mapping[str, float]) -> Log:
             f"{source}: the log's torques of {', '.join(log.joint_names[c] for c in cols)} "
             f"replaced by drive gain × motor current ({shown} N·m/A)"
         )
-    meta = dict(log.meta)
-    meta["notes"] = [*meta.get("notes", []), note]
-    meta["drive_gains"] = {log.joint_names[c]: k[log.joint_names[c]] for c in cols}
-    return replace(log, tau=tau, meta=meta)
+    meta = {**log.meta, "drive_gains": {log.joint_names[c]: k[log.joint_names[c]] for c in cols}}
+    return replace(log, tau=tau, meta=meta).with_notes(note)

@@ -102,7 +102,7 @@ def match_joints(
             file=log.source,
             joint=(missing + extra)[0],
         )
-    notes = list(log.meta.get("notes", []))
+    notes = list(log.notes)
     for name, value in locked.items():
         if value is None or name not in renamed:
             continue
@@ -142,8 +142,7 @@ def name_by_position(log: Log, robot_joint_names: Sequence[str]) -> Log:
         return log
     pairs = ", ".join(f"{i}={name}" for i, name in enumerate(names))
     note = f"{log.source or 'log'}: numbered joints taken in the model's order ({pairs})"
-    meta = {**log.meta, "notes": [*log.meta.get("notes", []), note]}
-    return replace(log, joint_names=names, meta=meta)
+    return replace(log, joint_names=names).with_notes(note)
 
 
 def name_value_pairs(items: str | Iterable[str], what: str) -> list[tuple[str, str]]:

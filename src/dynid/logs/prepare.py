@@ -176,9 +176,9 @@ def prepare_logs(
     notes: list[str] = []
     checked: list[_Checked] = []
     for log in logs:
-        notes.extend(log.meta.get("notes", []))
+        notes.extend(log.notes)
         m = _match(log, names, joint_map, lock, ignore, gains)
-        notes.extend(n for n in m.meta.get("notes", []) if n not in notes)
+        notes.extend(n for n in m.notes if n not in notes)
         notes.extend(_ignored(m))
         checked.append(_check(m, min_samples, limits, max_gap))
     common = float(dt) if dt is not None else min(c.dt for c in checked)

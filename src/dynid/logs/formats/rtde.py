@@ -73,7 +73,7 @@ def read_rtde(path: str | os.PathLike[str], options: ReaderOptions | None = None
     if not _has(names, FIELDS[wanted[-1]]) and wanted[-1] not in options.columns:
         field = FIELDS[wanted[-1]]
         other = (
-            "or read the currents as they are (effort='current')"
+            "or read the currents as they are (effort='current', --effort current)"
             if torque
             else "or read target_moment_<i> as the torques (effort='torque', --effort torque)"
         )
@@ -89,13 +89,13 @@ def read_rtde(path: str | os.PathLike[str], options: ReaderOptions | None = None
             columns[key] = FIELDS[key]
     columns.update(options.columns)
     log = read_csv(path, replace(options, columns=columns))
-    notes = list(log.meta["notes"])
+    log = replace(log, meta={**log.meta, "format": "rtde"})
     if torque:
-        notes.append(
+        log = log.with_notes(
             f"{source}: torques read from target_moment (the controller's target joint "
             "torques, not measured)"
         )
-    return replace(log, meta={**log.meta, "format": "rtde", "notes": notes})
+    return log
 
 
 def _is_record(path: Path, head: bytes) -> bool:
