@@ -1,8 +1,9 @@
 """Reading a 60 s, 1 kHz, 6-joint log (UR5-sized) in every format, and preparing it.
 
-Baselines: for CSV, numpy.loadtxt of the same file (the parse alone); for NPZ, numpy.load of the
-arrays; for bags, iterating over the raw messages with rosbags and deserializing each (what the
-reader cannot avoid). Ratios = dynid reader / baseline, measured in one run.
+Baselines: for CSV and UR RTDE records, numpy.loadtxt of the same file (the parse alone); for
+NPZ, numpy.load of the arrays; for bags, iterating over the raw messages with rosbags and
+deserializing each (what the reader cannot avoid). Ratios = dynid reader / baseline, measured in
+one run. Writing CSV is timed against numpy.savetxt (the same bytes).
 
 Run: PYTHONPATH=src python benchmarks/log_readers.py
 """
@@ -29,6 +30,17 @@ def best(fn, repeat=3):
     return min(times)
 
 
+def rtde_record(log, path):
+    """The log as a UR RTDE recorder writes it: space-separated, currents, targets too."""
+    n = log.n_joints
+    fields = ("target_q", "actual_q", "actual_qd", "actual_current", "target_moment")
+    header = ["timestamp", *(f"{f}_{i}" for f in fields for i in range(n))]
+    dq = np.gradient(log.q, log.t, axis=0)
+    rows = np.column_stack([log.t, log.q, log.q, dq, log.tau / 10.0, log.tau])
+    np.savetxt(path, rows, fmt="%.10g", header=" ".join(header), comments="")
+    return path
+
+
 def main():
     rng = np.random.default_rng(0)
     t = np.arange(K) * 1e-3
@@ -44,6 +56,17 @@ def main():
         rows = []
         base = best(lambda: np.loadtxt(csv, delimiter=",", skiprows=1))
         rows.append(("CSV", best(lambda: read_log(csv)), base, "np.loadtxt"))
+        rtde = rtde_record(log, tmp / "record.txt")
+        base = best(lambda: np.loadtxt(rtde, skiprows=1))
+        rows.append(("RTDE", best(lambda: read_log(rtde)), base, "np.loadtxt"))
+        out = tmp / "written.csv"
+        ref = tmp / "savetxt.csv"
+        header = ",".join(["t", *(f"{p}_{j}" for p in ("q", "tau") for j in JOINTS)])
+        table = np.column_stack([log.t, log.q, log.tau])
+        base = best(lambda: np.savetxt(ref, table, fmt="%.17g", delimiter=",", header=header,
+                                       comments=""))  # fmt: skip
+        rows.append(("CSV write", best(lambda: write_log(log, out)), base, "np.savetxt"))
+        assert out.read_bytes() == ref.read_bytes()
         base = best(lambda: dict(np.load(npz)))
         rows.append(("NPZ", best(lambda: read_log(npz)), base, "np.load"))
         from rosbags.highlevel import AnyReader

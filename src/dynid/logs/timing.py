@@ -133,6 +133,9 @@ def motion_bandwidth(t: np.ndarray, q: np.ndarray, *, power: float = BANDWIDTH_P
     Returns:
         f_m [Hz]; NaN when no joint moves or the log is too short for a spectrum (16 samples).
     """
+    # Imported here, not at the top: scipy.interpolate takes ~0.5 s to import on this project's
+    # 2-core machine, and commands that only write or read logs (dynid simulate, plot) never
+    # resample; dynid simulate's 20x real time would not hold with it.
     from scipy.interpolate import CubicSpline
 
     t = np.asarray(t, dtype=float)
@@ -273,7 +276,7 @@ def _interpolate(x: np.ndarray, y: np.ndarray, xi: np.ndarray, method: str) -> n
         k = np.clip(np.searchsorted(x, xi, side="right") - 1, 0, x.size - 2)
         w = ((xi - x[k]) / (x[k + 1] - x[k]))[:, None]
         return y[k] * (1 - w) + y[k + 1] * w
-    from scipy.interpolate import Akima1DInterpolator, CubicSpline
+    from scipy.interpolate import Akima1DInterpolator, CubicSpline  # see motion_bandwidth
 
     if method == "akima":
         return Akima1DInterpolator(x, y, axis=0)(xi)

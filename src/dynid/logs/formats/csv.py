@@ -17,7 +17,7 @@ the others (several times slower; the log's notes say so).
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from types import ModuleType
 
@@ -31,7 +31,15 @@ from dynid.logs.base import Log
 from dynid.logs.formats.base import LogFormat
 from dynid.logs.options import ReaderOptions
 
-__all__ = ["CSV", "FAST_PARSE_BYTES", "format_rows", "header_names", "read_csv", "write_csv"]
+__all__ = [
+    "CSV",
+    "FAST_PARSE_BYTES",
+    "format_rows",
+    "header_names",
+    "read_csv",
+    "text_blocks",
+    "write_csv",
+]
 
 _DELIMITER_NAMES = {",": "comma", ";": "semicolon", "\t": "tab", None: "whitespace"}
 
@@ -367,24 +375,35 @@ def read_csv(path: str | os.PathLike[str], options: ReaderOptions | None = None)
     return _assemble(values, plan, source, where, delimiter, decimal_comma, notes)
 
 
-def format_rows(values: np.ndarray, delimiter: str = ",") -> bytes:
-    """Rows of a 2-D float array as text, as ``numpy.savetxt(..., fmt="%.17g")`` writes them.
+#: Rows formatted at a time by :func:`text_blocks` (a block's text stays a few MB).
+_BLOCK_ROWS = 4096
 
-    17 significant digits read back as the very same doubles. Python formats each value (about
-    0.5 µs): a 20 s simulated log (500 000 values) takes ~0.3 s, and ``dynid simulate`` of it
-    stays above 20× real time (``benchmarks/simulate.py``).
+
+def text_blocks(values: np.ndarray, delimiter: str = ",") -> Iterator[bytes]:
+    """The text of a 2-D float array, ``numpy.savetxt(fmt="%.17g")``'s, in blocks of rows.
+
+    17 significant digits read back as the very same doubles. Python formats each value (one
+    ``%`` per block of rows): a 20 s simulated log (500 000 values) takes ~0.25 s, and ``dynid
+    simulate`` of it stays above its 20× real time (``benchmarks/simulate.py``).
     """
     values = np.asarray(values, dtype=float)
     if values.ndim != 2:
         raise ValueError(f"values must be 2-D, got shape {values.shape}")
     line = delimiter.join(["%.17g"] * values.shape[1]) + "\n"
-    return "".join([line % tuple(row) for row in values.tolist()]).encode("ascii")
+    for start in range(0, values.shape[0], _BLOCK_ROWS):
+        block = values[start : start + _BLOCK_ROWS]
+        yield ((line * block.shape[0]) % tuple(block.ravel().tolist())).encode("ascii")
+
+
+def format_rows(values: np.ndarray, delimiter: str = ",") -> bytes:
+    """Rows of a 2-D float array as text, as ``numpy.savetxt(..., fmt="%.17g")`` writes them."""
+    return b"".join(text_blocks(values, delimiter))
 
 
 def write_csv(log: Log, path: str | os.PathLike[str]) -> Path:
     """Write ``log`` as a comma-separated CSV file, atomically, with 17 significant digits.
 
-    The text is that of ``numpy.savetxt(fmt="%.17g")`` (:func:`format_rows`); every value reads
+    The text is that of ``numpy.savetxt(fmt="%.17g")`` (:func:`text_blocks`); every value reads
     back exactly.
 
     Returns:
@@ -398,10 +417,9 @@ def write_csv(log: Log, path: str | os.PathLike[str]) -> Path:
         if value is not None:
             header += [prefix + j for j in log.joint_names]
             blocks.append(value)
-    body = format_rows(np.hstack(blocks))
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         fh.write(",".join(header).encode("utf-8") + b"\n")
-        fh.write(body)
+        fh.writelines(text_blocks(np.hstack(blocks)))
     return path
 
 
