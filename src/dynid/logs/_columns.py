@@ -1,4 +1,4 @@
-"""Column layout shared by CSV files and column-style NPZ archives (the log contract of DESIGN.md).
+"""Column layout shared by CSV files and column NPZ archives: the log contract of dynid.
 
 A header names the columns: ``t`` (or ``time``) [s]; for every joint ``q_<joint>`` [rad] and
 ``tau_<joint>`` [N·m] or the motor current ``i_<joint>`` [A] (or both); optional ``dq_<joint>``

@@ -5,7 +5,7 @@ and MCAP storage) and ROS 1 ``.bag`` files through :class:`rosbags.highlevel.Any
 ``rosbags`` is the ``ros`` extra (``pip install "dynid[ros]"``), imported when a bag is read or
 written (its import takes ~0.1 s).
 
-What the reader does with each message (every choice is recorded in ``Log.meta["notes"]``):
+What the reader does with each message (every choice is recorded in ``Log.notes``):
 
 * Joints are matched **by name in every message**, so the order may change between messages.
   Without ``joints=``, the joints are those of the most frequent name set on the topic (a second
