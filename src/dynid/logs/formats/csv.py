@@ -383,8 +383,9 @@ def text_blocks(values: np.ndarray, delimiter: str = ",") -> Iterator[bytes]:
     """The text of a 2-D float array, ``numpy.savetxt(fmt="%.17g")``'s, in blocks of rows.
 
     17 significant digits read back as the very same doubles. Python formats each value (one
-    ``%`` per block of rows): a 20 s simulated log (500 000 values) takes ~0.25 s, and ``dynid
-    simulate`` of it stays above its 20× real time (``benchmarks/simulate.py``).
+    ``%`` per block of rows): a 20 s simulated arm4 log (500 000 values) takes ~0.17 s on a
+    2-core machine, and ``dynid simulate`` of it runs at ~33× real time, above its goal of 20×
+    (``benchmarks/simulate.py``; a vectorised formatter saved ~0.12 s of it for 275 lines).
     """
     values = np.asarray(values, dtype=float)
     if values.ndim != 2:
