@@ -29,7 +29,7 @@ import pytest
 from dynid import identify_robot, load_robot
 from dynid.dynamics.rigid import inverse_dynamics
 from dynid.logs import prepare_logs, write_log
-from dynid.logs.rosbag import write_rosbag
+from dynid.logs.formats.rosbag import write_rosbag
 from dynid.model.parametrization import perturb_bodies
 from dynid.model.urdf_writer import write_identified_urdf
 from dynid.simulation.measurement import Measurement

@@ -13,8 +13,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from dynid.exceptions import JointMismatchError, LogFormatError
-from dynid.logs import Log, read_log
-from dynid.logs.rosbag import JOINT_STATE, _Decoder, read_rosbag, write_rosbag
+from dynid.logs import Log, ReaderOptions, prepare_logs, read_log, write_log
+from dynid.logs.formats.rosbag import JOINT_STATE, _Decoder, read_rosbag, write_rosbag
 
 STORAGES = ("mcap", "sqlite3", "ros1")
 NAMES = ("j1", "j2", "j3")
@@ -329,6 +329,67 @@ def test_write_rosbag_round_trip(tmp_path, storage):
     assert [p.name for p in tmp_path.iterdir()] == [path.name]
 
 
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_a_ros2_bag_of_a_ur_driver_becomes_a_log_in_model_order(tmp_path, storage):
+    """A ROS 2 bag as a UR driver's joint_state_broadcaster records it: joints in alphabetical
+    order, ``effort`` holding motor currents [A]; read with ``effort="current"`` and mapped
+    onto the model's joints, the torques are the drive gains times the currents."""
+    model = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint")
+    published = sorted(model)  # elbow_joint, shoulder_lift_joint, shoulder_pan_joint, wrist_1
+    rng = np.random.default_rng(6)
+    k = 60
+    q = rng.normal(size=(k, 4)).cumsum(axis=0) * 1e-2
+    amps = rng.normal(size=(k, 4))
+    order = [model.index(j) for j in published]
+    start = 1_700_000_000 * 10**9
+    msgs = [
+        dict(name=published, position=q[i, order], effort=amps[i, order],
+             stamp=start + 2_000_000 * i, bag=start + 2_000_000 * i + 5)
+        for i in range(k)
+    ]  # fmt: skip
+    path = write_bag(tmp_path / "ur_bag", msgs, storage)
+    log = read_log(path, ReaderOptions(effort="current"))
+    assert log.meta["format"] == "rosbag2" and log.joint_names == tuple(published)
+    assert log.tau is None and log.dq is None
+    gains = dict(zip(model, (10.0, 11.0, 9.0, 4.0), strict=True))
+    (segment,) = prepare_logs(log, model, drive_gains=gains).segments
+    assert segment.joint_names == model
+    np.testing.assert_array_equal(segment.q, q)
+    np.testing.assert_allclose(segment.tau, amps * np.array([10.0, 11.0, 9.0, 4.0]), rtol=1e-15)
+    np.testing.assert_allclose(segment.t, 2e-3 * np.arange(k), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("suffix", [".bag", ".mcap"])
+def test_a_csv_log_converts_to_a_bag_and_back(tmp_path, suffix):
+    """write_log(read_log("log.csv"), "log.bag"): the CSV reader gathers columns (column-major
+    arrays), the bag writer serialises one row per message; the Log stores rows contiguously."""
+    rng = np.random.default_rng(5)
+    k = 30
+    log = Log(
+        t=np.arange(k) * 1e-3,
+        joint_names=NAMES,
+        q=rng.normal(size=(k, 3)),
+        tau=rng.normal(size=(k, 3)),
+        dq=rng.normal(size=(k, 3)),
+    )
+    csv = read_log(write_log(log, tmp_path / "log.csv"))
+    assert all(getattr(csv, f).flags.c_contiguous for f in ("t", "q", "tau", "dq"))
+    back = read_log(write_log(csv, tmp_path / f"log{suffix}"))
+    assert back.meta["format"] == ("rosbag1" if suffix == ".bag" else "rosbag2")
+    assert back.joint_names == NAMES
+    for name in ("q", "tau", "dq"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(log, name))
+    np.testing.assert_allclose(back.t, log.t, rtol=0, atol=1e-12)
+
+
+def test_a_log_of_column_major_arrays_stores_rows_contiguously():
+    q = np.asfortranarray(np.arange(12.0).reshape(4, 3))
+    log = Log(t=np.arange(4) * 1e-3, joint_names=NAMES, q=q, tau=q[:, ::-1])
+    assert log.q.flags.c_contiguous and log.tau.flags.c_contiguous
+    np.testing.assert_array_equal(log.q, q)
+    np.testing.assert_array_equal(log.tau, q[:, ::-1])
+
+
 @pytest.mark.parametrize("ros2", [True, False])
 def test_fast_decoder_equals_rosbags_deserialization(ros2):
     """dynid decodes JointState bytes itself (speed); it must agree with rosbags exactly."""
@@ -366,7 +427,7 @@ def test_fast_decoder_equals_rosbags_deserialization(ros2):
 def test_fast_decoder_is_used_only_for_the_standard_message_layout():
     from types import SimpleNamespace
 
-    from dynid.logs.rosbag import _fast_decoder
+    from dynid.logs.formats.rosbag import _fast_decoder
 
     store = get_typestore(Stores.ROS2_HUMBLE)
     assert _fast_decoder(SimpleNamespace(is2=True, typestore=store)) is not None
