@@ -42,3 +42,16 @@ def test_passband_of_an_estimator_without_formula_is_read_off_its_impulse_respon
 def test_passband_needs_second_derivatives():
     with pytest.raises(InputError, match="order 2"):
         passband_edge(RegressionFilter(20, 1, dt=1e-3))
+
+
+def test_a_spec_is_parsed_at_dt_and_anything_else_refused_in_one_line():
+    f = RegressionFilter(80, 4, window="harris", dt=1e-3)
+    assert passband_edge("harris:80:4") == passband_edge(f)
+    # The edge scales with the sampling rate: the same spec at 2 ms has half the passband.
+    assert passband_edge("harris:80:4", dt=2e-3) == pytest.approx(passband_edge(f) / 2, rel=1e-9)
+    with pytest.raises(InputError, match="unknown filter 'harris80'; expected ") as info:
+        passband_edge("harris80")
+    assert "\n" not in str(info.value)
+    with pytest.raises(InputError, match="needs a derivative filter or a spec") as info:
+        passband_edge(80)  # type: ignore[arg-type]
+    assert "\n" not in str(info.value)

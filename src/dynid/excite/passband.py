@@ -1,4 +1,4 @@
-r"""Accurate passband of a derivative estimator: where the design's highest harmonic may lie.
+r"""Accurate passband of a derivative filter: where the design's highest harmonic may lie.
 
 The highest harmonic Hω_f must lie in the accurate passband of the filter identification will
 use: :math:`\max_{i\le 2} |G_i(\omega) - (i\omega)^i| / \omega^i \le` 1 % for every ω ≤ Hω_f,
@@ -8,62 +8,73 @@ with G_i the filter's transmittance (eq. (18)).
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dynid.exceptions import InputError
 from dynid.excite.defaults import PASSBAND_TOLERANCE
+from dynid.filters.base import DerivativeFilter
+from dynid.filters.spec import parse_filter
 
-if TYPE_CHECKING:
-    from dynid.filters.base import DerivativeFilter
+__all__ = ["DEFAULT_DT", "passband_edge"]
 
-__all__ = ["passband_edge"]
+#: Default sampling period of the logs a design is for [s] (1 kHz): the period a filter spec is
+#: built at.
+DEFAULT_DT = 1e-3
 
 
-def _response(estimator: DerivativeFilter) -> Callable[[np.ndarray], np.ndarray]:
-    """ω ↦ G_i(ω), i = 0..order, of a linear estimator: its own formula, or its impulse response."""
-    formula = getattr(estimator, "frequency_response", None)
+def _response(filt: DerivativeFilter) -> Callable[[np.ndarray], np.ndarray]:
+    """ω ↦ G_i(ω), i = 0..order, of a linear filter: its own formula, or its impulse response."""
+    formula = getattr(filt, "frequency_response", None)
     if formula is not None:
         return lambda omega: np.asarray(formula(omega))
-    # Any linear, time-invariant estimator: the middle output sample of a signal far longer than
+    # Any linear, time-invariant filter: the middle output sample of a signal far longer than
     # the edges is Σ_p h_i[p] x[p]; filtering the unit impulses gives h_i, hence
     # G_i(ω) = Σ_p h_i[p] e^{iωΔ(p - mid)}.
-    half = int(getattr(estimator, "edge_samples", 0)) + 64
+    half = int(getattr(filt, "edge_samples", 0)) + 64
     impulses = np.eye(2 * half + 1)
-    taps = np.asarray(estimator.apply(impulses, axis=0))[:, half, :]  # (order + 1, 2 half + 1)
-    offsets = float(estimator.dt) * (np.arange(2 * half + 1) - half)
+    taps = np.asarray(filt.apply(impulses, axis=0))[:, half, :]  # (order + 1, 2 half + 1)
+    offsets = float(filt.dt) * (np.arange(2 * half + 1) - half)
     return lambda omega: taps @ np.exp(1j * np.outer(offsets, omega))
 
 
 def passband_edge(
-    estimator: DerivativeFilter, tolerance: float = PASSBAND_TOLERANCE, *, orders: int = 2
+    filter: DerivativeFilter | str,
+    tolerance: float = PASSBAND_TOLERANCE,
+    *,
+    dt: float = DEFAULT_DT,
+    orders: int = 2,
 ) -> float:
-    r"""Edge of the accurate passband of a derivative estimator [rad/s].
+    r"""Edge of the accurate passband of a derivative filter [rad/s].
 
     The largest ω such that for every ω' ≤ ω and every derivative i = 0..``orders``,
 
     .. math:: |G_i(\omega') - (i\omega')^i| \,/\, \omega'^i \le \text{tolerance},
 
-    with :math:`G_i` the estimator's transmittance (eq. (18)); scanned on a grid of 4000
+    with :math:`G_i` the filter's transmittance (eq. (18)); scanned on a grid of 4000
     frequencies up to the Nyquist frequency π/Δ, then refined by bisection (40 halvings: the
     error at the returned edge is within rounding of the tolerance).
 
     Args:
-        estimator: a :class:`~dynid.filters.base.DerivativeFilter` of order ≥ ``orders``.
+        filter: a :class:`~dynid.filters.base.DerivativeFilter` of order ≥ ``orders``, or a
+            :func:`~dynid.filters.spec.parse_filter` spec such as ``"harris:80:4"``.
         tolerance: largest relative error (default 1 %).
+        dt: sampling period Δ [s] a spec is built at (a filter object keeps its own).
         orders: highest derivative checked (2: q̈, the one identification needs).
 
     Raises:
-        InputError: if the estimator's order is below ``orders``.
+        InputError: a filter of order below ``orders``, a malformed spec
+            (:class:`~dynid.exceptions.FilterConfigError`), or anything else than a filter or a
+            spec.
     """
-    if int(estimator.order) < orders:
+    filt = _filter(filter, dt)
+    if int(filt.order) < orders:
         raise InputError(
-            f"filter {estimator.name} estimates derivatives up to order {estimator.order}; "
+            f"filter {filt.name} estimates derivatives up to order {filt.order}; "
             f"excitation design needs order {orders} (q̈)"
         )
-    nyquist = np.pi / float(estimator.dt)
-    response = _response(estimator)
+    nyquist = np.pi / float(filt.dt)
+    response = _response(filt)
 
     def error(w: np.ndarray) -> np.ndarray:
         g = response(w)[: orders + 1]
@@ -86,3 +97,15 @@ def passband_edge(
         else:
             lo = mid
     return float(lo)
+
+
+def _filter(filter: DerivativeFilter | str, dt: float) -> DerivativeFilter:
+    """The filter itself, or the one a spec describes at ``dt``."""
+    if isinstance(filter, str):
+        return parse_filter(filter, dt=dt)
+    if not isinstance(filter, DerivativeFilter):
+        raise InputError(
+            f"passband_edge needs a derivative filter or a spec such as 'harris:80:4', got "
+            f"{type(filter).__name__} {filter!r}"
+        )
+    return filter
