@@ -31,7 +31,16 @@ from pathlib import Path
 
 import numpy as np
 
-from dynid.excite import condition_number, design_excitation, random_fourier, write_trajectory
+from dynid.excite import (
+    Criterion,
+    Environment,
+    Search,
+    Series,
+    condition_number,
+    design_excitation,
+    random_fourier,
+    write_trajectory,
+)
 from dynid.filters.spec import parse_filter
 from dynid.identification.base import structural_regressor
 from dynid.identification.engine import identify
@@ -50,20 +59,16 @@ def base_error(result, pi_true: np.ndarray, ys: np.ndarray) -> float:
 def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
     robot = load_robot(name)
     t0 = time.perf_counter()
-    options = {} if args.harmonics is None else {"harmonics": args.harmonics}
+    series = Series() if args.harmonics is None else Series(harmonics=args.harmonics)
     design = design_excitation(
         robot,
         args.duration,
-        **options,
-        seed=args.seed,
-        baseline=args.random,
-        criterion=args.criterion,
-        min_motion=args.min_motion,
-        # The settings this benchmark's README table was measured with (before issue 14: four
-        # starts, no collision checks, evaluated on 400 samples per period).
-        starts=4,
-        collision=False,
-        evaluation_points=400,
+        series=series,
+        criterion=Criterion(args.criterion, min_motion=args.min_motion),
+        # The settings this benchmark's README table was measured with: four starts, no
+        # collision checks, evaluated on 400 samples per period.
+        search=Search(seed=args.seed, baseline=args.random, starts=4, evaluation_points=400),
+        environment=Environment(self_collision=False),
     )
     seconds = time.perf_counter() - t0
     print(f"\n== {name}: designed in {seconds:.1f} s")

@@ -1,4 +1,4 @@
-"""Excitation design (issue 14) against random multisines, by measures independent of the base.
+"""Excitation design against random multisines, by measures independent of the base.
 
 For each robot (UR5 from example-robot-data, the bundled arm4): design with the defaults of
 ``dynid excite --duration 20`` (D-optimality, 6 harmonics of 0.1 Hz, spans of at most π, the URDF
@@ -37,7 +37,7 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-from dynid.excite import design_excitation, random_fourier
+from dynid.excite import Search, design_excitation, random_fourier
 from dynid.identification.base import structural_regressor
 from dynid.identification.engine import identify
 from dynid.identification.regressor import joint_torque_regressor
@@ -97,7 +97,7 @@ def held_out_error(robot, sp, duration, args, heldout, pi_true) -> list[float]:
 def run_robot(name: str, args: argparse.Namespace) -> dict:
     robot = load_robot(name)
     t0 = time.perf_counter()
-    design = design_excitation(robot, 20.0, seed=args.seed)
+    design = design_excitation(robot, 20.0, search=Search(seed=args.seed))
     seconds = time.perf_counter() - t0
     r = len(design.base_names)
     cols = other_base(robot, r)

@@ -12,6 +12,7 @@ import dynid.excite as ex
 from dynid import load_robot, read_log
 from dynid.cli import excite as command
 from dynid.cli import main
+from dynid.dynamics.terms import terms_from_flags
 
 FAST = ["--starts", "1", "--iterations", "5"]
 
@@ -38,7 +39,7 @@ def test_cli_writes_the_trajectory(tmp_path, capsys):
 
 
 def _design_options(monkeypatch, argv):
-    """The keywords ``dynid excite argv`` passes to design_excitation (the design not run)."""
+    """The option objects ``dynid excite argv`` passes to design_excitation (the design not run)."""
     seen = {}
 
     class Stop(Exception):
@@ -48,7 +49,7 @@ def _design_options(monkeypatch, argv):
         seen.update(options, duration=duration, joints=robot.joint_names)
         raise Stop
 
-    monkeypatch.setattr(ex, "design_excitation", fake)
+    monkeypatch.setattr(command, "design_excitation", fake)
     with pytest.raises(Stop):
         main(["excite", "--out", "unused.csv", *argv])
     return seen
@@ -61,26 +62,37 @@ def test_per_joint_options_accept_one_value_one_joint_or_a_list(monkeypatch):
          "--position-limit", "joint1=-1.5,1.5", "--position-limit", "joint2=-1,1",
          "--velocity-limit", "joint3=2,joint4=1", "--center", "0"],
     )  # fmt: skip
-    assert opts["span"] == {"joint1": 1.0, "joint2": 1.5, "joint3": 1.5, "joint4": 1.5}
-    assert opts["margin"] == {"joint1": 0.1, "joint2": 0.2, "joint3": 0.3, "joint4": 0.4}
-    assert opts["position_limits"] == {"joint1": (-1.5, 1.5), "joint2": (-1.0, 1.0)}
-    assert opts["velocity_limit"] == {"joint3": 2.0, "joint4": 1.0}
-    assert opts["center"] == dict.fromkeys(opts["joints"], 0.0)
-    assert opts["torque_limit"] is None and opts["acceleration_limit"] is None
+    limits = opts["limits"]
+    assert limits.span == {"joint1": 1.0, "joint2": 1.5, "joint3": 1.5, "joint4": 1.5}
+    assert limits.margin == {"joint1": 0.1, "joint2": 0.2, "joint3": 0.3, "joint4": 0.4}
+    assert limits.position_limits == {"joint1": (-1.5, 1.5), "joint2": (-1.0, 1.0)}
+    assert limits.velocity_limit == {"joint3": 2.0, "joint4": 1.0}
+    assert limits.center == dict.fromkeys(opts["joints"], 0.0)
+    assert limits.torque_limit is None and limits.acceleration_limit is None
 
 
 def test_cli_defaults_are_the_librarys(monkeypatch):
-    signature = inspect.signature(ex.design_excitation).parameters
+    # No flag: every option object is the library's default one (harmonics, filter, criterion,
+    # starts, iterations, baseline, grid points, motion floor, torque fraction, margins, ...).
     opts = _design_options(monkeypatch, [])
-    for name in ("harmonics", "filter", "criterion", "starts", "max_iterations", "baseline",
-                 "grid_points", "min_motion", "torque_fraction"):  # fmt: skip
-        assert opts[name] == signature[name].default, name
-    # Per-joint options not given: None, which the library reads as its default.
-    assert opts["margin"] is None and opts["span"] is None and opts["rest"] is True
+    defaults = {"series": ex.Series(), "limits": ex.Limits(), "criterion": ex.Criterion(),
+                "search": ex.Search(), "environment": ex.Environment(),
+                "execution": ex.Execution()}  # fmt: skip
+    for name, default in defaults.items():
+        assert opts[name] == default, name
+    signature = inspect.signature(ex.design_excitation).parameters
+    assert set(opts) - {"duration", "joints"} == set(signature) - {"robot", "duration"}
+    assert opts["terms"] is None and opts["payload"] is None and opts["series"].rest is True
+
+
+def test_armature_and_friction_flags_are_joint_terms(monkeypatch):
+    opts = _design_options(monkeypatch, ["--armature", "--friction", "viscous+coulomb"])
+    assert opts["terms"] == terms_from_flags(opts["joints"], True, "viscous+coulomb")
+    assert _design_options(monkeypatch, ["--terms", "viscous"])["terms"] == "viscous"
 
 
 def test_span_may_be_infinite_the_whole_range(monkeypatch):
-    assert _design_options(monkeypatch, ["--span", "inf"])["span"] == dict.fromkeys(
+    assert _design_options(monkeypatch, ["--span", "inf"])["limits"].span == dict.fromkeys(
         ("joint1", "joint2", "joint3", "joint4"), np.inf
     )
 

@@ -99,8 +99,10 @@ def _like(robot):
 @pytest.mark.timeout(240)
 def test_design_avoids_the_floor_an_obstacle_and_itself(ur5):
     res = ex.design_excitation(
-        ur5, 10.0, harmonics=3, starts=1, screen=8, max_iterations=25, baseline=4, seed=2,
-        floor=FLOOR, obstacles=(OBSTACLE,), start=[0.0, -1.57, 1.57, 0.0, 1.57, 0.0],
+        ur5, 10.0, series=ex.Series(harmonics=3),
+        search=ex.Search(starts=1, screen=8, max_iterations=25, baseline=4, seed=2),
+        environment=Environment(floor=FLOOR, obstacles=(OBSTACLE,)),
+        execution=ex.Execution(start=[0.0, -1.57, 1.57, 0.0, 1.57, 0.0]),
     )  # fmt: skip
     assert res.collision is not None and res.collision.free and res.collision.checked
     # Independent check: the meshes themselves, at times of an independent random grid over the

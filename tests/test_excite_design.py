@@ -9,6 +9,7 @@ import scipy.linalg
 import dynid.excite as ex
 from dynid import load_robot
 from dynid.dynamics.rigid import inverse_dynamics
+from dynid.dynamics.terms import terms_from_flags
 from dynid.exceptions import ConstraintError, InputError
 from dynid.identification.base import structural_regressor
 from dynid.identification.regressor import joint_torque_regressor
@@ -23,8 +24,9 @@ def arm4():
 def small_design(arm4):
     """A quick design on arm4: 3 harmonics of 0.1 Hz over 10 s, one short start."""
     return ex.design_excitation(
-        arm4, 10.0, harmonics=3, starts=1, screen=8, max_iterations=40, baseline=8, seed=1
-    )
+        arm4, 10.0, series=ex.Series(harmonics=3),
+        search=ex.Search(starts=1, screen=8, max_iterations=40, baseline=8, seed=1),
+    )  # fmt: skip
 
 
 def test_design_meets_every_limit_on_a_dense_grid(arm4, small_design):
@@ -47,6 +49,42 @@ def test_design_meets_every_limit_on_a_dense_grid(arm4, small_design):
     assert np.all(rms >= ex.DEFAULT_MIN_MOTION * ex.DEFAULT_SPAN / 2 * (1 - 1e-3))
     assert max(float(np.max(v)) for v in res.usage.values()) <= 1.0 + 1e-9
     assert res.joint_names == tuple(arm4.joint_names) and len(res.starts) == 1
+
+
+#: ``small_design`` as the keyword-argument API made it before the option objects (commit
+#: ea7d0c5: ``design_excitation(arm4, 10.0, harmonics=3, starts=1, screen=8, max_iterations=40,
+#: baseline=8, seed=1)``): centre, sine and cosine coefficients [rad], condition number,
+#: information, prediction variance [σ²], trajectory evaluations.
+KEYWORD_DESIGN = {
+    "center": [-0.5626086285762727, -0.841584669268427, -1.0634470165679972, -0.5299789833616889],
+    "sine": [
+        [0.3913726912244778, 0.9865392510215905, -0.7881503977558862],
+        [-0.4412734303902713, -1.0299170572737464, 0.8337025149792545],
+        [-0.3913726912244814, -0.9865392510215902, 0.7881503977558872],
+        [0.5396728060107653, -0.845754071148608, 0.38394511209548354],
+    ],
+    "cosine": [
+        [-0.3498181383796439, -0.4796053475207735, 0.25202661427363754],
+        [0.15790944864198644, 0.2051261506083426, -0.10871267234170631],
+        [-0.34981813837964587, -0.4796053475207719, 0.25202661427363704],
+        [-0.8692585752704787, 0.09518408694533004, 0.054280247498795384],
+    ],
+    "figures": [7.484601528296116, 18170.48458485048, 18.942032541069338],
+    "evaluations": 89,
+}
+
+
+def test_option_objects_reproduce_the_keyword_design(small_design):
+    # The same numbers to 1e-12: the option objects changed how a design is described, not
+    # what it computes (bitwise equal here; the tolerance leaves room for another BLAS build,
+    # whose rounding SLSQP's 40 iterations amplify).
+    sp = small_design.setpoint
+    for name in ("center", "sine", "cosine"):
+        np.testing.assert_allclose(getattr(sp, name), KEYWORD_DESIGN[name], rtol=1e-12, atol=1e-12)
+    figures = [small_design.condition_number, small_design.information]
+    figures.append(small_design.prediction_variance)
+    np.testing.assert_allclose(figures, KEYWORD_DESIGN["figures"], rtol=1e-12)
+    assert small_design.evaluations == KEYWORD_DESIGN["evaluations"]
 
 
 def test_design_reports_its_figures_against_random_multisines(arm4, small_design):
@@ -91,7 +129,7 @@ def test_random_fourier_has_the_requested_spans_and_centres(small_design):
 def default_design(request):
     """``dynid excite``'s defaults (20 s, 6 harmonics of 0.1 Hz, seed 0) on arm4 and UR5."""
     robot = load_robot(request.param)
-    return robot, ex.design_excitation(robot, 20.0, seed=0, baseline=60)
+    return robot, ex.design_excitation(robot, 20.0, search=ex.Search(seed=0, baseline=60))
 
 
 def _pivoted_base(robot, rank):
@@ -153,8 +191,10 @@ def test_default_design_beats_random_multisines_in_another_base(default_design):
 @pytest.mark.parametrize("criterion", ["logdet", "cond", "iopt"])
 def test_other_criteria_and_fixed_centre(arm4, criterion):
     res = ex.design_excitation(
-        arm4, 10.0, harmonics=3, starts=1, screen=4, max_iterations=15, baseline=3,
-        criterion=criterion, center={"joint2": 0.5}, span={"joint2": 1.0},
+        arm4, 10.0, series=ex.Series(harmonics=3),
+        search=ex.Search(starts=1, screen=4, max_iterations=15, baseline=3),
+        criterion=ex.Criterion(criterion),
+        limits=ex.Limits(center={"joint2": 0.5}, span={"joint2": 1.0}),
     )  # fmt: skip
     q = res.sample(1e-2)[1]
     assert q[:, 1].min() >= 0.0 - 1e-9 and q[:, 1].max() <= 1.0 + 1e-9
@@ -162,15 +202,16 @@ def test_other_criteria_and_fixed_centre(arm4, criterion):
     assert res.criterion == criterion and np.isfinite(res.log_det) and res.log_det <= 1e-12
     assert np.isfinite(res.information) and np.isfinite(res.prediction_variance)
     if criterion == "cond":  # the condition number keeps its motion floor
-        span = ex.design_limits(arm4, center={"joint2": 0.5}, span={"joint2": 1.0}).span
+        span = ex.design_limits(arm4, ex.Limits(center={"joint2": 0.5}, span={"joint2": 1.0})).span
         rms = np.sqrt(((q - q.mean(0)) ** 2).mean(0))
         assert np.all(rms >= ex.DEFAULT_MIN_MOTION * span / 2 * (1 - 1e-3))
 
 
 def test_design_for_a_model_with_friction_and_a_moving_start(arm4):
     res = ex.design_excitation(
-        arm4, 10.0, harmonics=3, starts=1, screen=4, max_iterations=20, baseline=3,
-        armature=True, friction="viscous+coulomb", rest=False,
+        arm4, 10.0, series=ex.Series(harmonics=3, rest=False),
+        search=ex.Search(starts=1, screen=4, max_iterations=20, baseline=3),
+        terms=terms_from_flags(arm4.joint_names, True, "viscous+coulomb"),
     )  # fmt: skip
     assert all(s.feasible for s in res.starts) and not res.rest
     _, q, dq, ddq = res.sample(1e-3)
@@ -188,12 +229,12 @@ def test_design_for_a_model_with_friction_and_a_moving_start(arm4):
 
 def test_library_errors_name_the_joint(arm4):
     with pytest.raises(ConstraintError) as info:
-        ex.design_excitation(arm4, 10.0, span={"joint3": 5.5})
+        ex.design_excitation(arm4, 10.0, limits=ex.Limits(span={"joint3": 5.5}))
     assert info.value.joint == "joint3"
     with pytest.raises(InputError, match="unknown criterion"):
-        ex.design_excitation(arm4, 10.0, criterion="A-optimal")
+        ex.Criterion("A-optimal")
     with pytest.raises(InputError, match="one per joint"):
-        ex.design_excitation(arm4, 10.0, margin=[0.1, 0.2])
+        ex.design_excitation(arm4, 10.0, limits=ex.Limits(margin=[0.1, 0.2]))
 
 
 def test_the_package_face_exports_the_public_names():
@@ -205,25 +246,24 @@ def test_the_package_face_exports_the_public_names():
         "design_excitation", "passband_edge", "random_fourier", "write_trajectory",
     }  # fmt: skip
     assert names <= set(ex.__all__) and all(hasattr(ex, n) for n in ex.__all__)
-    assert ex.DEFAULT_SPAN == np.pi and ex.CRITERIA == ("dopt", "iopt", "cond", "logdet")
+    assert ex.DEFAULT_SPAN == np.pi and tuple(ex.CRITERIA) == ("dopt", "iopt", "cond", "logdet")
     assert {"Box", "CollisionReport", "InformationReference", "design_limits"} <= set(ex.__all__)
 
 
 def test_design_for_joint_terms_and_for_a_payload(arm4):
+    quick = ex.Search(starts=1, screen=4, max_iterations=20, baseline=4)
+    three = ex.Series(harmonics=3)
     res = ex.design_excitation(
-        arm4, 10.0, harmonics=3, starts=1, screen=4, max_iterations=20, baseline=4,
-        terms="armature,viscous,coulomb,offset",
-    )  # fmt: skip
+        arm4, 10.0, series=three, search=quick, terms="armature,viscous,coulomb,offset"
+    )
     assert {"joint1.offset", "joint4.fc", "joint4.fv"} <= set(res.base_names)
     assert res.terms["joint1"] == ["armature", "viscous", "coulomb", "offset"]
     assert np.isfinite(res.information) and res.information_ratio > 1.0
-    pay = ex.design_excitation(
-        arm4, 10.0, harmonics=3, starts=1, screen=4, max_iterations=20, baseline=4, payload="link4"
-    )
+    pay = ex.design_excitation(arm4, 10.0, series=three, search=quick, payload="link4")
     # Only the columns of link4's body are unknown: its identifiable combinations.
     assert pay.payload == "link4" and all(n.startswith("link4.") for n in pay.base_names)
     assert 0 < len(pay.base_names) <= 10 and np.isfinite(pay.information)
     with pytest.raises(InputError, match="no link"):
-        ex.design_excitation(arm4, 10.0, harmonics=3, payload="hand")
+        ex.design_excitation(arm4, 10.0, series=three, payload="hand")
     with pytest.raises(InputError, match="unknown joint term"):
-        ex.design_excitation(arm4, 10.0, harmonics=3, terms="armature,grease")
+        ex.design_excitation(arm4, 10.0, series=three, terms="armature,grease")

@@ -9,7 +9,7 @@ from dynid import load_robot
 from dynid.exceptions import ConstraintError, InputError
 from dynid.excite import DEFAULT_MARGIN, DEFAULT_SPAN
 from dynid.excite.frequencies import design_frequencies
-from dynid.excite.limits import design_limits
+from dynid.excite.limits import Limits, design_limits
 
 
 @pytest.fixture(scope="module")
@@ -31,9 +31,9 @@ def test_default_limits_are_the_urdf_less_the_margin(arm4):
 def test_a_centre_fixes_the_span_window_inside_the_range(arm4):
     # A centre 0.2 rad inside the upper margin: the 1 rad window is shifted into the range.
     top = arm4.upper[1] - DEFAULT_MARGIN
-    lim = design_limits(arm4, span={"joint2": 1.0}, center={"joint2": top - 0.2})
+    lim = design_limits(arm4, Limits(span={"joint2": 1.0}, center={"joint2": top - 0.2}))
     assert lim.upper[1] == pytest.approx(top) and lim.lower[1] == pytest.approx(top - 1.0)
-    lim = design_limits(arm4, span=[1.0, 1.0, 1.0, 1.0], center=[0.0, 0.0, 0.0, 0.0])
+    lim = design_limits(arm4, Limits(span=[1.0, 1.0, 1.0, 1.0], center=[0.0, 0.0, 0.0, 0.0]))
     np.testing.assert_allclose(lim.lower, -0.5)
     np.testing.assert_allclose(lim.upper, 0.5)
 
@@ -47,20 +47,20 @@ def test_a_range_wider_than_a_turn_is_cut_to_the_turn():
     np.testing.assert_allclose(lim.lower[wide], mid[wide] - np.pi)
     np.testing.assert_allclose(lim.upper[wide], mid[wide] + np.pi)
     # ... unless a wider span is asked for (inf: the whole range).
-    lim = design_limits(ur5, span=np.inf)
+    lim = design_limits(ur5, Limits(span=np.inf))
     np.testing.assert_allclose(lim.lower, ur5.lower + DEFAULT_MARGIN)
 
 
 def test_limit_errors_name_the_joint(arm4):
     with pytest.raises(ConstraintError, match="span 6 rad of joint joint2") as info:
-        design_limits(arm4, span={"joint2": 6.0})
+        design_limits(arm4, Limits(span={"joint2": 6.0}))
     assert info.value.joint == "joint2"
     with pytest.raises(InputError, match="unknown joint 'elbow'"):
-        design_limits(arm4, margin={"elbow": 0.1})
+        design_limits(arm4, Limits(margin={"elbow": 0.1}))
     with pytest.raises(InputError, match="one per joint"):
-        design_limits(arm4, margin=[0.1, 0.2])
+        design_limits(arm4, Limits(margin=[0.1, 0.2]))
     with pytest.raises(InputError, match="two finite numbers"):
-        design_limits(arm4, position_limits={"joint1": (0.0, np.inf)})
+        design_limits(arm4, Limits(position_limits={"joint1": (0.0, np.inf)}))
 
 
 def test_default_frequencies_give_whole_periods_of_at_most_ten_seconds():

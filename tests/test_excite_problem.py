@@ -11,7 +11,7 @@ import pytest
 from dynid import load_robot
 from dynid.dynamics.rigid import inverse_dynamics
 from dynid.dynamics.terms import terms_from_flags
-from dynid.excite import SOFT_POWER, condition_number
+from dynid.excite import SOFT_POWER, Criterion, Limits, condition_number
 from dynid.excite.basis import FourierBasis
 from dynid.excite.conditioning import base_parameters_for
 from dynid.excite.information import InformationReference
@@ -28,10 +28,10 @@ def arm4():
 def _problem(
     robot, harmonics=3, frequency=0.1, rest=True, armature=False, friction="none", criterion="cond"
 ):
-    limits = design_limits(robot, margin=0.1, torque_fraction=0.8)
-    base = base_parameters_for(robot, armature, friction)
-    weight = np.linspace(10.0, 30.0, robot.nq)  # 1/σ per joint, unequal on purpose
+    limits = design_limits(robot, Limits(margin=0.1, torque_fraction=0.8))
     terms = terms_from_flags(robot.joint_names, armature, friction)
+    base = base_parameters_for(robot, terms=terms)
+    weight = np.linspace(10.0, 30.0, robot.nq)  # 1/σ per joint, unequal on purpose
     region = (limits.lower, limits.upper, limits.velocity, 3.0 * limits.velocity)
     ref = InformationReference.build(robot, base.rank, weight, region, terms=terms, count=40)
     return DesignProblem(
@@ -39,12 +39,10 @@ def _problem(
         FourierBasis(harmonics, 2 * np.pi * frequency, rest),
         limits,
         base,
-        armature=armature,
-        friction=friction,
-        criterion=criterion,
+        terms=terms,
+        criterion=Criterion(criterion, min_motion=0.2),
         objective_points=36,
         grid_points=12,
-        min_motion=0.2,
         weight=None if criterion in ("cond", "logdet") else weight,
         test=ref.standard_test[:, base.independent],
     )
@@ -118,7 +116,6 @@ def test_criteria_against_numpy(arm4):
     flat = y.reshape(-1, r)
     cond = np.linalg.cond(flat / np.linalg.norm(flat, axis=0))  # numpy's SVD
     assert np.exp(prob.log_condition_number(z)) == pytest.approx(cond, rel=1e-8)
-    assert np.exp(prob.values(z[None], "exact")[0]) == pytest.approx(cond, rel=1e-8)
     # The optimiser's smooth condition number: an upper bound within (log r)/p of log cond (up
     # to rounding: the SVD and the eigenvalues of the Gram matrix agree to ~1e-12 here).
     soft = prob.values(z[None], "cond")[0]

@@ -7,7 +7,7 @@ import pytest
 
 from dynid import load_robot, read_log
 from dynid.dynamics.rigid import inverse_dynamics
-from dynid.excite import design_excitation, write_trajectory
+from dynid.excite import Search, Series, design_excitation, write_trajectory
 from dynid.simulation.setpoints import TrajectorySetpoint
 from dynid.simulation.simulator import simulate
 
@@ -21,8 +21,9 @@ def arm4():
 def design(arm4):
     """Any design will do: 3 harmonics of 0.1 Hz over 10 s, one short start, no baseline."""
     return design_excitation(
-        arm4, 10.0, harmonics=3, starts=1, screen=4, max_iterations=10, baseline=0, seed=1
-    )
+        arm4, 10.0, series=Series(harmonics=3),
+        search=Search(starts=1, screen=4, max_iterations=10, baseline=0, seed=1),
+    )  # fmt: skip
 
 
 def test_csv_is_read_by_simulate_and_by_read_log(tmp_path, arm4, design):

@@ -10,11 +10,11 @@ Example::
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+from collections.abc import Sequence
 
-# The design's defaults come from dynid.excite.defaults, which imports nothing: importing any
-# module of the dynid.excite package would run its face (numpy and every module of the design),
-# and `dynid --help` imports this module to build its parser.
+from dynid._util.io import atomic_path, check_not_input
 from dynid.cli import COMMANDS
 from dynid.cli.options import (
     add_lock_option,
@@ -23,43 +23,69 @@ from dynid.cli.options import (
     per_joint,
     per_joint_pairs,
 )
+from dynid.dynamics.terms import JointTerms, terms_from_flags
 from dynid.exceptions import InputError
-from dynid.excite.defaults import (
-    CRITERIA,
-    DEFAULT_BASELINE,
-    DEFAULT_FILTER,
-    DEFAULT_GRID_POINTS,
-    DEFAULT_HARMONICS,
-    DEFAULT_MARGIN,
-    DEFAULT_MAX_ITERATIONS,
-    DEFAULT_MIN_MOTION,
-    DEFAULT_STARTS,
-    DEFAULT_TORQUE_FRACTION,
-    DEFAULT_TORQUE_NOISE,
+from dynid.excite import (
+    Box,
+    Criterion,
+    Environment,
+    Execution,
+    Limits,
+    Search,
+    Series,
+    design_excitation,
+    parse_box,
+    write_trajectory,
 )
+from dynid.excite.collision import DEFAULT_COLLISION_MARGIN
+from dynid.excite.criterion import (
+    CRITERIA,
+    DEFAULT_CRITERION,
+    DEFAULT_MIN_MOTION,
+    DEFAULT_TORQUE_NOISE,
+    criteria_help,
+)
+from dynid.excite.frequencies import DEFAULT_HARMONICS
+from dynid.excite.limits import DEFAULT_MARGIN, DEFAULT_TORQUE_FRACTION
+from dynid.excite.optimise import (
+    DEFAULT_BASELINE,
+    DEFAULT_GRID_POINTS,
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_STARTS,
+)
+from dynid.excite.passband import DEFAULT_DT, DEFAULT_FILTER
+from dynid.model.robot import load_robot
 
-#: Security margin of the collision checks [m] (as :data:`dynid.excite.collision.
-#: DEFAULT_COLLISION_MARGIN`; not imported from there, which would load the design).
-DEFAULT_COLLISION_MARGIN = 0.02
+__all__ = ["design_options", "register", "run"]
 
-__all__ = ["register", "run"]
+_DESCRIPTION = (
+    "Design a periodic excitation trajectory for identification: a finite "
+    "Fourier series per joint whose highest harmonic lies in the derivative filter's "
+    "accurate passband, within the position (with a margin), velocity, acceleration and "
+    "torque (RNEA) limits at every sample and free of collisions (self, --floor, "
+    "--obstacle) on a dense grid, optimised with SLSQP from seeded starts for D-optimality "
+    "(log-det of the information, rows weighted by the torque noise: independent of the "
+    "base parameters chosen), rated against random multisines. Writes a CSV t, q_<joint>, "
+    "dq_<joint>, ddq_<joint>, tau_<joint> (optionally from and back to --start, at --rate) "
+    "for a trajectory controller, `dynid simulate --setpoint` and `dynid view`."
+)
+_LIMITS_GROUP = "limits (JOINT=VALUE for one joint, a bare VALUE for all, V1,V2,... one per joint)"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the ``excite`` subcommand."""
-    p = subparsers.add_parser(
-        "excite",
-        help=COMMANDS["excite"],
-        description="Design a periodic excitation trajectory for identification: a finite "
-        "Fourier series per joint whose highest harmonic lies in the derivative filter's "
-        "accurate passband, within the position (with a margin), velocity, acceleration and "
-        "torque (RNEA) limits at every sample and free of collisions (self, --floor, "
-        "--obstacle) on a dense grid, optimised with SLSQP from seeded starts for D-optimality "
-        "(log-det of the information, rows weighted by the torque noise: independent of the "
-        "base parameters chosen), rated against random multisines. Writes a CSV t, q_<joint>, "
-        "dq_<joint>, ddq_<joint>, tau_<joint> (optionally from and back to --start, at --rate) "
-        "for a trajectory controller, `dynid simulate --setpoint` and `dynid view`.",
-    )
+    """Add the ``excite`` subcommand: one group of options per option object of the design."""
+    p = subparsers.add_parser("excite", help=COMMANDS["excite"], description=_DESCRIPTION)
+    _add_series_options(p)
+    _add_search_options(p.add_argument_group("optimiser"))
+    _add_limit_options(p.add_argument_group(_LIMITS_GROUP))
+    _add_model_options(p.add_argument_group("model"))
+    _add_execution_options(p.add_argument_group("execution and collisions"))
+    p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    p.set_defaults(func=run)
+
+
+def _add_series_options(p: argparse.ArgumentParser) -> None:
+    """The robot, the output, and the Fourier series (:class:`~dynid.excite.Series`)."""
     p.add_argument(
         "--urdf",
         default="arm4",
@@ -97,18 +123,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         f"{DEFAULT_FILTER})",
     )
     p.add_argument(
-        "--dt", type=float, default=1e-3, help="sampling period of the output [s] (0.001)"
+        "--dt", type=float, default=DEFAULT_DT, help="sampling period of the output [s] (0.001)"
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the starts and the baseline")
-    o = p.add_argument_group("optimiser")
+
+
+def _add_search_options(o: argparse._ArgumentGroup) -> None:
+    """The criterion (:class:`~dynid.excite.Criterion`) and the search (``Search``)."""
     o.add_argument(
         "--criterion",
-        choices=CRITERIA,
-        default=CRITERIA[0],
-        help="dopt (default): D-optimality, log-det of the information with each joint's rows "
-        "weighted by its torque noise; iopt: mean torque-prediction variance over the working "
-        "region; cond: condition number of the column-normalised base regressor (depends on "
-        "the base chosen); logdet: D-optimality with rows in units of the effort limits",
+        choices=tuple(CRITERIA),
+        default=DEFAULT_CRITERION,
+        help=criteria_help(),
     )
     o.add_argument(
         "--torque-noise",
@@ -143,30 +169,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help=f"constraint samples per period of the highest harmonic (default "
         f"{DEFAULT_GRID_POINTS})",
     )
-    c = p.add_argument_group(
-        "limits (JOINT=VALUE for one joint, a bare VALUE for all, V1,V2,... one per joint)"
-    )
-    c.add_argument(
-        "--margin",
-        type=joint_value,
-        action="append",
-        metavar="[JOINT=]RAD",
-        help=f"distance kept from the position limits [rad] (default {DEFAULT_MARGIN:g})",
-    )
-    c.add_argument(
-        "--span",
-        type=joint_value,
-        action="append",
-        metavar="[JOINT=]RAD",
-        help="largest peak-to-peak motion [rad] (default pi; inf: the whole range)",
-    )
-    c.add_argument(
-        "--center",
-        type=joint_value,
-        action="append",
-        metavar="[JOINT=]RAD",
-        help="centre of the span (default: placed by the optimiser)",
-    )
+
+
+def _add_limit_options(c: argparse._ArgumentGroup) -> None:
+    """The limits (:class:`~dynid.excite.Limits`) and the motion floor."""
+    for flag, metavar, text in (
+        ("--margin", "[JOINT=]RAD", "distance kept from the position limits [rad] (default "
+         f"{DEFAULT_MARGIN:g})"),
+        ("--span", "[JOINT=]RAD", "largest peak-to-peak motion [rad] (default pi; inf: the "
+         "whole range)"),
+        ("--center", "[JOINT=]RAD", "centre of the span (default: placed by the optimiser)"),
+    ):  # fmt: skip
+        c.add_argument(flag, type=joint_value, action="append", metavar=metavar, help=text)
     c.add_argument(
         "--min-motion",
         type=float,
@@ -174,34 +188,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="every joint's RMS motion >= this share of half its span (default "
         f"{DEFAULT_MIN_MOTION:g} with --criterion cond or logdet, 0 with dopt and iopt)",
     )
-    c.add_argument(
-        "--position-limit",
-        type=joint_value,
-        action="append",
-        metavar="JOINT=LO,HI",
-        help="position limits [rad] replacing the URDF's",
-    )
-    c.add_argument(
-        "--velocity-limit",
-        type=joint_value,
-        action="append",
-        metavar="[JOINT=]RAD/S",
-        help="velocity limit [rad/s] replacing the URDF's",
-    )
-    c.add_argument(
-        "--acceleration-limit",
-        type=joint_value,
-        action="append",
-        metavar="[JOINT=]RAD/S2",
-        help="acceleration limit [rad/s²] (default none)",
-    )
-    c.add_argument(
-        "--torque-limit",
-        type=joint_value,
-        action="append",
-        metavar="[JOINT=]NM",
-        help="effort limit [N·m] replacing the URDF's",
-    )
+    for flag, metavar, text in (
+        ("--position-limit", "JOINT=LO,HI", "position limits [rad] replacing the URDF's"),
+        ("--velocity-limit", "[JOINT=]RAD/S", "velocity limit [rad/s] replacing the URDF's"),
+        ("--acceleration-limit", "[JOINT=]RAD/S2", "acceleration limit [rad/s²] (default none)"),
+        ("--torque-limit", "[JOINT=]NM", "effort limit [N·m] replacing the URDF's"),
+    ):
+        c.add_argument(flag, type=joint_value, action="append", metavar=metavar, help=text)
     c.add_argument(
         "--velocity-fraction",
         type=float,
@@ -216,7 +209,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         f"{DEFAULT_TORQUE_FRACTION:g})",
     )
     c.add_argument("--no-torque-limit", action="store_true", help="do not constrain the torques")
-    m = p.add_argument_group("model")
+
+
+def _add_model_options(m: argparse._ArgumentGroup) -> None:
+    """What the design is for: rest conditions, joint terms, a payload, locked joints."""
     m.add_argument(
         "--moving-start",
         action="store_true",
@@ -242,7 +238,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="design for these friction columns too (default none)",
     )
     add_lock_option(m)
-    e = p.add_argument_group("execution and collisions")
+
+
+def _add_execution_options(e: argparse._ArgumentGroup) -> None:
+    """The output rate, the start pose (:class:`~dynid.excite.Execution`), the environment."""
     e.add_argument(
         "--rate",
         type=float,
@@ -281,18 +280,99 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="do not check self-collision (no --floor or --obstacle then)",
     )
-    p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
-    p.set_defaults(func=run)
+
+
+# -- from the flags to the option objects ---------------------------------------------------------
+
+
+def design_options(
+    args: argparse.Namespace, joints: Sequence[str], obstacles: tuple[Box, ...] = ()
+) -> dict[str, object]:
+    """The keyword arguments of :func:`~dynid.excite.design_excitation` the flags ask for.
+
+    Per-joint flags that are not given are left out of their option object, which then keeps
+    the library's default.
+
+    Args:
+        args: the parsed flags of ``dynid excite``.
+        joints: the robot's joint names, in order.
+        obstacles: the parsed ``--obstacle`` boxes.
+
+    Raises:
+        InputError: per-joint values that are not numbers or name unknown joints, a floor or
+            obstacles with ``--no-collision``, ``--terms`` with ``--armature``/``--friction``.
+    """
+    return {
+        "series": Series(
+            harmonics=args.harmonics,
+            base_frequency=args.base_frequency,
+            bandwidth=args.bandwidth,
+            rest=not args.moving_start,
+            filter=args.filter,
+        ),
+        "limits": _limits(args, joints),
+        "criterion": Criterion(
+            args.criterion,
+            **_given(torque_noise=per_joint("torque-noise", args.torque_noise, joints)),
+            min_motion=args.min_motion,
+        ),
+        "search": Search(
+            seed=args.seed,
+            starts=args.starts,
+            max_iterations=args.iterations,
+            grid_points=args.grid_points,
+            baseline=args.baseline,
+        ),
+        "environment": _environment(args, obstacles),
+        "execution": Execution(dt=args.dt, start=per_joint("start", args.start, joints)),
+        "terms": _terms(args, joints),
+        "payload": args.payload,
+    }
+
+
+def _given(**values: object) -> dict[str, object]:
+    """The values that were given (not ``None``)."""
+    return {k: v for k, v in values.items() if v is not None}
+
+
+def _limits(args: argparse.Namespace, joints: Sequence[str]) -> Limits:
+    per = {
+        "margin": per_joint("margin", args.margin, joints),
+        # inf: the whole range.
+        "span": per_joint("span", args.span, joints, allow_inf=True),
+        "center": per_joint("center", args.center, joints),
+        "position_limits": per_joint_pairs("position-limit", args.position_limit, joints),
+        "velocity_limit": per_joint("velocity-limit", args.velocity_limit, joints),
+        "acceleration_limit": per_joint("acceleration-limit", args.acceleration_limit, joints),
+        "torque_limit": per_joint("torque-limit", args.torque_limit, joints),
+    }
+    return Limits(
+        **_given(**per),
+        velocity_fraction=args.velocity_fraction,
+        torque_fraction=None if args.no_torque_limit else args.torque_fraction,
+    )
+
+
+def _environment(args: argparse.Namespace, obstacles: tuple[Box, ...]) -> Environment:
+    if args.no_collision:
+        if args.floor is not None or obstacles:
+            raise InputError("a floor or obstacles need the collision checks; drop --no-collision")
+        return Environment(margin=args.collision_margin, self_collision=False)
+    return Environment(floor=args.floor, obstacles=obstacles, margin=args.collision_margin)
+
+
+def _terms(args: argparse.Namespace, joints: Sequence[str]) -> str | JointTerms | None:
+    """``--terms``, or the terms of the ``--armature``/``--friction`` flags."""
+    flags = args.armature or args.friction != "none"
+    if args.terms is not None and flags:
+        raise InputError(
+            "give the joint terms (--terms) or the --armature/--friction flags, not both"
+        )
+    return terms_from_flags(joints, args.armature, args.friction) if flags else args.terms
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid excite``."""
-    import json
-
-    from dynid._util.io import atomic_path, check_not_input
-    from dynid.excite import design_excitation, write_trajectory
-    from dynid.model.robot import load_robot
-
     inputs = [args.urdf]
     check_not_input(args.out, inputs)
     if not str(args.out).lower().endswith(".csv"):
@@ -301,48 +381,10 @@ def run(args: argparse.Namespace) -> int:
         check_not_input(args.json, [*inputs, args.out])
     if args.rate is not None and not (args.rate > 0 and args.rate < float("inf")):
         raise InputError(f"--rate must be > 0 [Hz], got {args.rate:g}")
-    from dynid.excite.collision import parse_box
-
     obstacles = tuple(parse_box(o) for o in args.obstacle or ())
     robot = load_robot(args.urdf, lock=lock_option(args.lock))
-    joints = robot.joint_names
-    result = design_excitation(
-        robot,
-        args.duration,
-        base_frequency=args.base_frequency,
-        harmonics=args.harmonics,
-        bandwidth=args.bandwidth,
-        filter=args.filter,
-        dt=args.dt,
-        criterion=args.criterion,
-        seed=args.seed,
-        starts=args.starts,
-        max_iterations=args.iterations,
-        rest=not args.moving_start,
-        margin=per_joint("margin", args.margin, joints),
-        # inf: the whole range.
-        span=per_joint("span", args.span, joints, allow_inf=True),
-        center=per_joint("center", args.center, joints),
-        position_limits=per_joint_pairs("position-limit", args.position_limit, joints),
-        velocity_limit=per_joint("velocity-limit", args.velocity_limit, joints),
-        acceleration_limit=per_joint("acceleration-limit", args.acceleration_limit, joints),
-        torque_limit=per_joint("torque-limit", args.torque_limit, joints),
-        velocity_fraction=args.velocity_fraction,
-        torque_fraction=None if args.no_torque_limit else args.torque_fraction,
-        armature=args.armature,
-        friction=args.friction,
-        terms=args.terms,
-        payload=args.payload,
-        torque_noise=per_joint("torque-noise", args.torque_noise, joints),
-        start=per_joint("start", args.start, joints),
-        floor=args.floor,
-        obstacles=obstacles,
-        collision=not args.no_collision,
-        collision_margin=args.collision_margin,
-        baseline=args.baseline,
-        grid_points=args.grid_points,
-        min_motion=args.min_motion,
-    )
+    options = design_options(args, robot.joint_names, obstacles)
+    result = design_excitation(robot, args.duration, **options)  # type: ignore[arg-type]
     rate_dt = None if args.rate is None else 1.0 / args.rate
     path = write_trajectory(result, args.out, robot, dt=rate_dt)
     if args.json:

@@ -31,19 +31,20 @@ allow, without collisions.
   grid (every Δ); a violation there tightens the bound and re-polishes. Every joint must also move:
   its RMS deviation from its mean is at least ``min_motion`` × half its span (see
   :data:`DEFAULT_MIN_MOTION`).
-- **Objective.** ``criterion="dopt"`` (default, issue 14): D-optimality,
+- **Objective** (:mod:`dynid.excite.criterion`, one table :data:`CRITERIA`):
+  ``Criterion("dopt")`` (the default): D-optimality,
   :math:`-\frac1r\log\det(Y^T\Sigma^{-1}Y/K)` with each joint's rows weighted by its torque
   noise σ_j: independent of the base parameters chosen (a change of base multiplies every
   determinant by one constant); ``"iopt"``: the mean torque-prediction variance over test states
-  of the working region (:mod:`dynid.excite.information`). Before issue 14 the default was
-  ``criterion="cond"``: the condition number of the base-parameter
-  regressor (:mod:`dynid.identification.base`) stacked over one period, every column scaled to unit
-  norm (so that it does not depend on the units of the parameters), which depends on which columns
-  form the base (2.64 against 56 for the same UR5 trajectory). ``criterion="logdet"``:
-  D-optimality, :math:`-\log\det(Y^T W^2 Y / K)/r` with the rows of joint j in units of its effort
-  limit (W = diag(1/τ_max)), which rewards large torques as well as independent columns. The
-  condition number bounds the error amplification of least squares; column normalisation makes it
-  blind to how *much* a column is excited, hence its motion floor (``min_motion``).
+  of the working region (:mod:`dynid.excite.information`); ``"cond"``: the condition number of
+  the base-parameter regressor (:mod:`dynid.identification.base`) stacked over one period, every
+  column scaled to unit norm (so that it does not depend on the units of the parameters), which
+  depends on which columns form the base (2.64 against 56 for the same UR5 trajectory);
+  ``"logdet"``: D-optimality, :math:`-\log\det(Y^T W^2 Y / K)/r` with the rows of joint j in
+  units of its effort limit (W = diag(1/τ_max)), which rewards large torques as well as
+  independent columns. The condition number bounds the error amplification of least squares;
+  column normalisation makes it blind to how *much* a column is excited, hence its motion floor
+  (``Criterion.min_motion``).
 - **Collisions** (:mod:`dynid.excite.collision`): self, floor and box obstacles from the model's
   collision geometry (convex hulls), verified on a dense grid; candidates and optima that collide
   are rejected or pulled back. **Execution** (:mod:`dynid.excite.transition`): moves from and
@@ -56,10 +57,9 @@ allow, without collisions.
   of the normalised information matrix, which exceeds log σ_max/σ_min by at most (log r)/p,
   first at p = 20 (it shapes the whole spectrum), then at p = 100 (its ends): see
   :data:`SOFT_POWERS`. Starts are ranked by the condition number itself. Column normalisation
-  and the logarithm keep the figure below ~1e2 (other tools report their condition-number
-  gradient breaking down above 1e8).
-- **Gradient.** Exact, from the eigen-decomposition (:func:`~dynid.excite.criterion.
-  criterion_gradient`) and the derivatives of
+  and the logarithm keep the figure below ~1e2.
+- **Gradient.** Exact, from the eigen-decomposition (:attr:`~dynid.excite.criterion.
+  Objective.gradient`) and the derivatives of
   each sample's regressor along q_j, q̇_j, q̈_j (the regressor is linear in q̈ and quadratic in
   q̇), chained through the Fourier basis: K (3n + 1) regressor rows per gradient instead of the
   K (nH + 1) of finite differences along every coefficient (verified against central
@@ -70,7 +70,22 @@ allow, without collisions.
   is free gets the bound of its window's centre instead of position rows.
 
 BLAS threads are limited to one during the design (``dynid._util.threads.serial_blas``): on small
-matrices a shared machine's threaded BLAS was measured 30–200× slower than one thread.
+matrices a shared machine's threaded BLAS is many times slower than one thread.
+
+**Build, then solve.** A design is described by small option objects, each with good defaults,
+and :func:`design_excitation` solves it::
+
+    from dynid.excite import Criterion, Environment, Limits, Search, design_excitation
+
+    result = design_excitation(
+        robot, 20.0, limits=Limits(span=1.5, torque_fraction=0.7), criterion=Criterion("iopt"),
+        environment=Environment(floor=-0.1), search=Search(seed=3),
+    )
+
+:class:`Series` (harmonics, base frequency, the filter's passband, rest conditions),
+:class:`Limits`, :class:`Criterion`, :class:`Search` (seed, starts, iterations, grids, the
+random baseline), :class:`Environment` (floor, obstacles, collision margin) and
+:class:`Execution` (sampling period, start pose).
 
 Modules, one concept each (see also :mod:`~dynid.excite.information`,
 :mod:`~dynid.excite.terms`, :mod:`~dynid.excite.collision`, :mod:`~dynid.excite.transition`):
@@ -82,8 +97,8 @@ Modules, one concept each (see also :mod:`~dynid.excite.information`,
 :mod:`~dynid.excite.problem` (variables, constraints, starts), :mod:`~dynid.excite.optimise`
 (SLSQP from screened starts), :mod:`~dynid.excite.design` (:func:`design_excitation`),
 :mod:`~dynid.excite.result` (what it returns), :mod:`~dynid.excite.baseline` (the random
-baseline), :mod:`~dynid.excite.trajectory_csv` (the CSV). The defaults live in the numpy-free
-``dynid.excite.defaults``, which the command line reads too.
+baseline), :mod:`~dynid.excite.trajectory_csv` (the CSV). Each module owns its defaults and its
+option object.
 """
 
 from dynid.excite.baseline import random_fourier
@@ -96,25 +111,24 @@ from dynid.excite.collision import (
     parse_box,
 )
 from dynid.excite.conditioning import condition_number
-from dynid.excite.criterion import SOFT_POWER, SOFT_POWERS
-from dynid.excite.defaults import (
+from dynid.excite.criterion import (
     CRITERIA,
-    DEFAULT_FILTER,
-    DEFAULT_HARMONICS,
-    DEFAULT_LONGEST_PERIOD,
-    DEFAULT_MARGIN,
     DEFAULT_MIN_MOTION,
-    DEFAULT_SPAN,
     DEFAULT_TORQUE_NOISE,
-    PASSBAND_TOLERANCE,
+    SOFT_POWER,
+    SOFT_POWERS,
+    Criterion,
+    Objective,
 )
 from dynid.excite.design import design_excitation
+from dynid.excite.frequencies import DEFAULT_HARMONICS, DEFAULT_LONGEST_PERIOD, Series
 from dynid.excite.information import InformationReference, identifiable_basis, working_states
-from dynid.excite.limits import Limits, design_limits
-from dynid.excite.passband import passband_edge
+from dynid.excite.limits import DEFAULT_MARGIN, DEFAULT_SPAN, JointLimits, Limits, design_limits
+from dynid.excite.optimise import Search
+from dynid.excite.passband import DEFAULT_FILTER, PASSBAND_TOLERANCE, passband_edge
 from dynid.excite.result import ExcitationResult, StartResult
 from dynid.excite.trajectory_csv import write_trajectory
-from dynid.excite.transition import Transition
+from dynid.excite.transition import Execution, Transition
 
 __all__ = [
     "CRITERIA",
@@ -132,10 +146,16 @@ __all__ = [
     "Box",
     "CollisionChecker",
     "CollisionReport",
+    "Criterion",
     "Environment",
     "ExcitationResult",
+    "Execution",
     "InformationReference",
+    "JointLimits",
     "Limits",
+    "Objective",
+    "Search",
+    "Series",
     "StartResult",
     "Transition",
     "condition_number",

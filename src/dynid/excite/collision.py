@@ -27,13 +27,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import coal
 import numpy as np
+import pinocchio as pin
 
 from dynid.exceptions import ConstraintError, InputError
 
 if TYPE_CHECKING:
-    import pinocchio
-
     from dynid.model.robot import Robot
 
 __all__ = [
@@ -90,7 +90,10 @@ def parse_box(text: str) -> Box:
 
 @dataclass(frozen=True)
 class Environment:
-    """What the robot must not touch besides itself.
+    """What the robot must not touch: itself, a floor, box obstacles.
+
+    An environment with nothing to check (``self_collision=False`` and neither floor nor
+    obstacles) turns the collision checks of a design off.
 
     Attributes:
         floor: height Z of a floor plane in the base frame [m] (the half-space z ≤ Z is solid);
@@ -106,10 +109,16 @@ class Environment:
     self_collision: bool = True
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
         if self.floor is not None and not np.isfinite(self.floor):
             raise InputError(f"floor height must be finite [m], got {self.floor}")
         if not (np.isfinite(self.margin) and self.margin >= 0):
             raise InputError(f"collision margin must be >= 0 [m], got {self.margin}")
+
+    @property
+    def checks_anything(self) -> bool:
+        """Whether there is anything to check: self-collision, a floor or an obstacle."""
+        return self.self_collision or self.floor is not None or bool(self.obstacles)
 
 
 @dataclass(frozen=True)
@@ -186,7 +195,7 @@ class _GeometryMissing(Exception):
     """The model file names collision meshes that cannot be read."""
 
 
-def _collision_model(robot: Robot) -> pinocchio.GeometryModel | None:
+def _collision_model(robot: Robot) -> pin.GeometryModel | None:
     """The robot's collision geometry (locked joints removed), or None when it has none."""
     if robot.model_path is None:
         return None
@@ -204,8 +213,6 @@ def _collision_model(robot: Robot) -> pinocchio.GeometryModel | None:
 
 def _hull(geometry: object) -> tuple[object, float]:
     """(the convex hull of a mesh or the shape itself, radius bound about its origin [m])."""
-    import coal
-
     if isinstance(geometry, coal.BVHModelBase):
         geometry.buildConvexHull(True, "Qt")
         hull = geometry.convex
@@ -239,9 +246,6 @@ class CollisionChecker:
     """
 
     def __init__(self, robot: Robot, environment: Environment, reference: np.ndarray) -> None:
-        import coal
-        import pinocchio as pin
-
         self.robot, self.environment = robot, environment
         self.notes: list[str] = []
         self.excluded: tuple[str, ...] = ()
@@ -262,85 +266,49 @@ class CollisionChecker:
                 )
             self.notes.append(f"{missing}: self-collision is not checked")
             return
-        model = robot.model
-        radius = 0.0
-        for i in range(geom.ngeoms):
-            obj = geom.geometryObjects[i]
-            obj.geometry, r = _hull(obj.geometry)
-            radius = max(radius, r + float(np.linalg.norm(obj.placement.translation)))
-        # R_j: a bound of the distance from joint j's axis to any point it moves: the offsets of
-        # the joints after it in its subtree, plus the largest geometry radius.
-        parents = [int(p) for p in model.parents]
-        offset = [
-            float(np.linalg.norm(model.jointPlacements[j].translation))
-            for j in range(model.njoints)
-        ]
-        below = np.zeros(model.njoints)
-        for j in range(model.njoints - 1, 0, -1):
-            if parents[j] > 0:
-                below[parents[j]] += below[j] + offset[j]
-        self.reaches = below[1:] + radius
+        self.reaches = _hulls_and_reaches(robot.model, geom)
         self.reach = float(self.reaches.max())
-        robot_ids = list(range(geom.ngeoms))
-        joint_of = [int(geom.geometryObjects[i].parentJoint) for i in robot_ids]
-        env: list[tuple[str, bool]] = []  # (name, is the floor)
-        if environment.floor is not None:
-            floor = pin.GeometryObject(
-                "floor", 0, 0, pin.SE3.Identity(),
-                coal.Halfspace(np.array([0.0, 0.0, 1.0]), float(environment.floor)),
-            )  # fmt: skip
-            geom.addGeometryObject(floor)
-            env.append(("floor", True))
-        for k, box in enumerate(environment.obstacles):
-            obj = pin.GeometryObject(
-                f"obstacle {k + 1} ({box.describe()})", 0, 0,
-                pin.SE3(np.eye(3), np.asarray(box.center, dtype=float)), coal.Box(*box.size),
-            )  # fmt: skip
-            geom.addGeometryObject(obj)
-            env.append((str(obj.name), False))
-        pairs: list[tuple[int, int]] = []
-        if environment.self_collision:
-            for a in robot_ids:
-                for b in robot_ids[a + 1 :]:
-                    ja, jb = joint_of[a], joint_of[b]
-                    if ja == jb or parents[ja] == jb or parents[jb] == ja:
-                        continue
-                    pairs.append((a, b))
-        self_pairs = len(pairs)
-        for e, (_, is_floor) in enumerate(env):
-            for a in robot_ids:
-                if is_floor and joint_of[a] == 0:
-                    continue
-                pairs.append((a, len(robot_ids) + e))
-        for a, b in pairs:
-            geom.addCollisionPair(pin.CollisionPair(a, b))
+        self_pairs = _add_pairs(robot.model, geom, environment)
         self.geom = geom
-        self.data = geom.createData()
-        for req in self.data.collisionRequests:
-            req.security_margin = float(environment.margin)
+        self.data = self._new_data()
         self._names = [str(geom.geometryObjects[i].name) for i in range(geom.ngeoms)]
-        # The reference pose: robot pairs in contact there are the robot's build.
-        hits = self._hits(np.asarray(reference, dtype=float))
+        self._exclude_at(np.asarray(reference, dtype=float), self_pairs)
+        self.pairs = len(geom.collisionPairs)
+
+    def _new_data(self) -> pin.GeometryData:
+        data = self.geom.createData()
+        for req in data.collisionRequests:
+            req.security_margin = float(self.environment.margin)
+        return data
+
+    def _exclude_at(self, reference: np.ndarray, self_pairs: int) -> None:
+        """Leave out the robot pairs in contact at the reference pose: they are its build.
+
+        The first ``self_pairs`` pairs are the robot's own; the others, with an obstacle.
+
+        Raises:
+            ConstraintError: an obstacle in contact at the reference pose.
+        """
+        hits = self._hits(reference)
         touching = [k for k in hits if k >= self_pairs]
         if touching:
             k = touching[0]
             raise ConstraintError(
                 f"{self._pair_name(k)} are in contact at the start pose (margin "
-                f"{environment.margin * 100:g} cm): move the obstacle or the start pose (--start)"
+                f"{self.environment.margin * 100:g} cm): move the obstacle or the start pose "
+                "(--start)"
             )
         excluded = [k for k in hits if k < self_pairs]
-        if excluded:
-            self.excluded = tuple(self._pair_name(k) for k in excluded)
-            self.notes.append(
-                "robot pairs already in contact at the start pose, not checked: "
-                + "; ".join(self.excluded)
-            )
-            for k in sorted(excluded, reverse=True):
-                geom.removeCollisionPair(geom.collisionPairs[k])
-            self.data = geom.createData()
-            for req in self.data.collisionRequests:
-                req.security_margin = float(environment.margin)
-        self.pairs = len(geom.collisionPairs)
+        if not excluded:
+            return
+        self.excluded = tuple(self._pair_name(k) for k in excluded)
+        self.notes.append(
+            "robot pairs already in contact at the start pose, not checked: "
+            + "; ".join(self.excluded)
+        )
+        for k in sorted(excluded, reverse=True):
+            self.geom.removeCollisionPair(self.geom.collisionPairs[k])
+        self.data = self._new_data()
 
     def _pair_name(self, k: int) -> str:
         p = self.geom.collisionPairs[k]
@@ -348,15 +316,11 @@ class CollisionChecker:
 
     def _hits(self, q: np.ndarray) -> list[int]:
         """Indices of the pairs in contact (within the margin) at configuration q."""
-        import pinocchio as pin
-
         pin.computeCollisions(self.robot.model, self.robot.data, self.geom, self.data, q, False)
         return [k for k, res in enumerate(self.data.collisionResults) if res.isCollision()]
 
     def collides(self, q: np.ndarray) -> bool:
         """Whether configuration q (n,) [rad] has any pair in contact (within the margin)."""
-        import pinocchio as pin
-
         if not self.available or not self.geom.collisionPairs:
             return False
         return bool(
@@ -385,8 +349,6 @@ class CollisionChecker:
         With ``distances``, the smallest distance of the hulls over every ``stride``-th sample
         (a distance costs ~4 contact tests).
         """
-        import pinocchio as pin
-
         step = float(t[1] - t[0]) if t.size > 1 else 0.0
         if not self.available:
             return CollisionReport(False, 0, step, self.environment.margin, 0, (), ())
@@ -413,6 +375,74 @@ class CollisionChecker:
             collisions=collisions,
             min_distance=float(least) if distances else float("nan"),
         )
+
+
+def _hulls_and_reaches(model: pin.Model, geom: pin.GeometryModel) -> np.ndarray:
+    """Replace every geometry by its convex hull; R_j per joint [m] (see :class:`CollisionChecker`).
+
+    R_j bounds the distance from joint j's axis to any point it moves: the offsets of the joints
+    after it in its subtree, plus the largest geometry radius.
+    """
+    radius = 0.0
+    for i in range(geom.ngeoms):
+        obj = geom.geometryObjects[i]
+        obj.geometry, r = _hull(obj.geometry)
+        radius = max(radius, r + float(np.linalg.norm(obj.placement.translation)))
+    parents = [int(p) for p in model.parents]
+    offset = [
+        float(np.linalg.norm(model.jointPlacements[j].translation)) for j in range(model.njoints)
+    ]
+    below = np.zeros(model.njoints)
+    for j in range(model.njoints - 1, 0, -1):
+        if parents[j] > 0:
+            below[parents[j]] += below[j] + offset[j]
+    return below[1:] + radius
+
+
+def _add_pairs(model: pin.Model, geom: pin.GeometryModel, environment: Environment) -> int:
+    """Add the environment's objects and every pair to check to ``geom``; the robot pairs first.
+
+    Robot pairs: all but those on the same joint or on joints that are parent and child. Then
+    every robot geometry against every obstacle (the floor: except those fixed to the world).
+
+    Returns:
+        The number of robot pairs (they come first in ``geom.collisionPairs``).
+    """
+    robot_ids = list(range(geom.ngeoms))
+    parents = [int(p) for p in model.parents]
+    joint_of = [int(geom.geometryObjects[i].parentJoint) for i in robot_ids]
+    env: list[bool] = []  # per environment object: whether it is the floor
+    if environment.floor is not None:
+        floor = pin.GeometryObject(
+            "floor", 0, 0, pin.SE3.Identity(),
+            coal.Halfspace(np.array([0.0, 0.0, 1.0]), float(environment.floor)),
+        )  # fmt: skip
+        geom.addGeometryObject(floor)
+        env.append(True)
+    for k, box in enumerate(environment.obstacles):
+        obj = pin.GeometryObject(
+            f"obstacle {k + 1} ({box.describe()})", 0, 0,
+            pin.SE3(np.eye(3), np.asarray(box.center, dtype=float)), coal.Box(*box.size),
+        )  # fmt: skip
+        geom.addGeometryObject(obj)
+        env.append(False)
+    pairs: list[tuple[int, int]] = []
+    if environment.self_collision:
+        for a in robot_ids:
+            for b in robot_ids[a + 1 :]:
+                ja, jb = joint_of[a], joint_of[b]
+                if ja == jb or parents[ja] == jb or parents[jb] == ja:
+                    continue
+                pairs.append((a, b))
+    self_pairs = len(pairs)
+    for e, is_floor in enumerate(env):
+        for a in robot_ids:
+            if is_floor and joint_of[a] == 0:
+                continue
+            pairs.append((a, len(robot_ids) + e))
+    for a, b in pairs:
+        geom.addCollisionPair(pin.CollisionPair(a, b))
+    return self_pairs
 
 
 def dense_times(period: float, step: float, least: int = 64) -> np.ndarray:

@@ -20,29 +20,21 @@ __all__ = ["base_parameters_for", "condition_number", "motion_figures"]
 
 
 def base_parameters_for(
-    robot: Robot,
-    armature: bool = False,
-    friction: str = "none",
-    *,
-    terms: JointTerms | None = None,
-    columns: np.ndarray | None = None,
+    robot: Robot, *, terms: JointTerms | None = None, columns: np.ndarray | None = None
 ) -> BaseParameters:
     """The base parameters whose regressor the design conditions.
 
     :func:`~dynid.identification.base.base_parameters` of the structural regressor of the standard
-    inertial parameters (with the armature and friction columns asked for).
+    inertial parameters (with the joint terms' columns).
 
     Args:
         robot: the :class:`~dynid.model.robot.Robot`.
-        armature: include the armature columns.
-        friction: friction columns (``"none"``, ``"viscous"``, ``"coulomb"``,
-            ``"viscous+coulomb"``).
-        terms: the joint terms instead of the two flags.
+        terms: the joint terms (default none).
         columns: only these standard columns are unknown (a payload's 10): the base of their
             regressor, with indices into the whole regressor.
     """
-    param = StandardInertial(robot, armature=armature, friction=friction, terms=terms)
-    y = structural_regressor(robot.model, armature=armature, friction=friction, terms=terms)
+    param = StandardInertial(robot, terms=terms)
+    y = structural_regressor(robot.model, terms=terms)
     if columns is None:
         return base_parameters(y, param.names)
     cols = np.asarray(columns, dtype=int)
@@ -61,8 +53,6 @@ def motion_figures(
     q: np.ndarray,
     dq: np.ndarray,
     ddq: np.ndarray,
-    armature: bool,
-    friction: str,
     terms: JointTerms | None = None,
 ) -> tuple[float, float]:
     """(log condition number, log det / r) of the normalised base regressor along a motion.
@@ -73,13 +63,9 @@ def motion_figures(
         q: positions (K, n) [rad].
         dq: velocities (K, n) [rad/s].
         ddq: accelerations (K, n) [rad/s²].
-        armature: include the armature columns.
-        friction: friction columns.
-        terms: the joint terms instead of the two flags.
+        terms: the joint terms (default none).
     """
-    y = joint_torque_regressor(
-        robot.model, robot.data, q, dq, ddq, armature=armature, friction=friction, terms=terms
-    )
+    y = joint_torque_regressor(robot.model, robot.data, q, dq, ddq, terms=terms)
     log_cond, mean_log = conditioning_figures(
         normalised_gram(base.columns(y).reshape(-1, base.rank))
     )
@@ -93,8 +79,6 @@ def condition_number(
     dq: np.ndarray,
     ddq: np.ndarray,
     *,
-    armature: bool = False,
-    friction: str = "none",
     base: BaseParameters | None = None,
     terms: JointTerms | None = None,
 ) -> float:
@@ -110,13 +94,10 @@ def condition_number(
         q: positions (K, n) [rad].
         dq: velocities (K, n) [rad/s].
         ddq: accelerations (K, n) [rad/s²].
-        armature: include the armature columns.
-        friction: friction columns (``"none"``, ``"viscous"``, ``"coulomb"``,
-            ``"viscous+coulomb"``).
         base: precomputed :class:`~dynid.identification.base.BaseParameters` (must match the
             columns).
-        terms: the joint terms instead of the two flags.
+        terms: the joint terms (default none).
     """
-    base = base_parameters_for(robot, armature, friction, terms=terms) if base is None else base
-    log_cond, _ = motion_figures(robot, base, q, dq, ddq, armature, friction, terms)
+    base = base_parameters_for(robot, terms=terms) if base is None else base
+    log_cond, _ = motion_figures(robot, base, q, dq, ddq, terms)
     return float(np.exp(log_cond))

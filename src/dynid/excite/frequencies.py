@@ -1,13 +1,70 @@
-"""The base frequency and bandwidth of a design: whole periods, within the filter's passband."""
+"""The Fourier series of a design: its harmonics, and a base frequency within the filter's passband.
+
+:class:`Series` holds the options; :func:`design_frequencies` picks the base frequency (whole
+periods in the duration) and checks that the highest harmonic lies in the bandwidth.
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dynid.exceptions import ConstraintError, InputError
-from dynid.excite.defaults import DEFAULT_LONGEST_PERIOD
+from dynid.excite.passband import DEFAULT_FILTER, PASSBAND_TOLERANCE
 
-__all__ = ["design_frequencies"]
+if TYPE_CHECKING:
+    from dynid.filters.base import DerivativeFilter
+
+__all__ = ["DEFAULT_HARMONICS", "DEFAULT_LONGEST_PERIOD", "Series", "design_frequencies"]
+
+#: Default number of harmonics H. With the rest conditions the first harmonic's coefficients
+#: are fixed by the others, so H = 6 leaves five free sine/cosine pairs per joint: the freedom of
+#: Swevers' five-harmonic design.
+DEFAULT_HARMONICS = 6
+#: Longest default period [s] (Swevers' 0.1 Hz base frequency).
+DEFAULT_LONGEST_PERIOD = 10.0
+
+
+@dataclass(frozen=True)
+class Series:
+    r"""The finite Fourier series of a design, and the band its harmonics must stay in.
+
+    Attributes:
+        harmonics: number of harmonics H.
+        base_frequency: ω_f/2π [Hz]; its period must divide the duration. ``None``: the lowest
+            whole number of periods of at most :data:`DEFAULT_LONGEST_PERIOD` each (0.1 Hz for
+            20 s) whose H-th harmonic lies within the bandwidth.
+        bandwidth: highest frequency the harmonics may reach [Hz]; at most the filter's
+            accurate passband, which is the default.
+        rest: start and end at rest (q̇ = q̈ = 0), which fixes the first harmonic's
+            coefficients (needs H ≥ 2); ``False``: the trajectory starts and ends in the same
+            moving state.
+        filter: the derivative filter identification will use, for the passband: a
+            :class:`~dynid.filters.base.DerivativeFilter` or a
+            :func:`~dynid.filters.spec.parse_filter` spec (built at the design's ``dt``).
+        passband_tolerance: relative error defining the accurate passband (1 %;
+            :func:`~dynid.excite.passband.passband_edge`).
+
+    Raises:
+        ConstraintError: rest conditions with fewer than 2 harmonics.
+    """
+
+    harmonics: int = DEFAULT_HARMONICS
+    base_frequency: float | None = None
+    bandwidth: float | None = None
+    rest: bool = True
+    filter: DerivativeFilter | str = DEFAULT_FILTER
+    passband_tolerance: float = PASSBAND_TOLERANCE
+
+    def __post_init__(self) -> None:
+        if self.rest and self.harmonics < 2:
+            raise ConstraintError(
+                "a trajectory that starts and ends at rest needs at least 2 harmonics (the "
+                "first one's coefficients are fixed by q̇(0) = q̈(0) = 0); use --harmonics 2 "
+                "or more"
+            )
 
 
 def design_frequencies(

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dynid.identification.base import structural_regressor
 from dynid.identification.regressor import joint_torque_regressor
 
 if TYPE_CHECKING:
@@ -151,8 +152,6 @@ class InformationReference:
             count: number of test states.
             seed: seed of the test states.
         """
-        from dynid.identification.base import structural_regressor
-
         y = structural_regressor(robot.model, terms=terms, seed=7)
         if columns is not None:
             y = y[:, columns]

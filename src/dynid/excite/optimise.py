@@ -12,13 +12,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import scipy.optimize
 
 from dynid.dynamics.rigid import inverse_dynamics
-from dynid.exceptions import ConstraintError
-from dynid.excite.criterion import SOFT_POWERS
+from dynid.exceptions import ConstraintError, InputError
 from dynid.excite.result import StartResult
 
 if TYPE_CHECKING:
@@ -27,13 +28,32 @@ if TYPE_CHECKING:
     from dynid.excite.problem import Constraint, DesignProblem
 
 __all__ = [
+    "DEFAULT_BASELINE",
+    "DEFAULT_GRID_POINTS",
+    "DEFAULT_MAX_ITERATIONS",
+    "DEFAULT_SCREEN",
+    "DEFAULT_STARTS",
     "FEASIBLE",
+    "Search",
     "dense_torque_usage",
     "enforce_dense_torque",
     "optimise_starts",
     "retreat",
     "slsqp",
 ]
+
+#: Default number of optimiser starts that must succeed (a failed start is replaced by the next
+#: candidate). Two: with the D-criterion the best-scored start alone identified less steadily
+#: from a simulated run than the better of two.
+DEFAULT_STARTS = 2
+#: Default number of random candidates screened per start.
+DEFAULT_SCREEN = 16
+#: Default SLSQP iterations per start and per power of the smooth condition number.
+DEFAULT_MAX_ITERATIONS = 200
+#: Default constraint samples per period of the highest harmonic.
+DEFAULT_GRID_POINTS = 16
+#: Default number of random trajectories a design is rated against.
+DEFAULT_BASELINE = 200
 
 #: Largest constraint violation (units of the limits) of a feasible point.
 FEASIBLE = 1e-6
@@ -42,6 +62,63 @@ LOST = 3
 #: SLSQP's tolerance on the objective. 1e-6 rather than 1e-9: on UR5 (D-criterion, whose value
 #: is −log det^(1/r) ≈ −11.5) the same optimum to 1e-3 in 30 instead of 44 iterations.
 FTOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Search:
+    """How a design's optimum is searched for, and what it is rated against.
+
+    Attributes:
+        seed: seed of the random starts and of the random baseline (candidate c is drawn with
+            the seed sequence [seed, c]).
+        starts: number of SLSQP starts that must succeed: the best of ``screen × starts``
+            random trajectories within the limits (a failed start is replaced by the next
+            candidate, up to 2 starts + 1 in all).
+        screen: random candidates screened per start.
+        max_iterations: SLSQP iterations per start and per power of the smooth condition
+            number (:data:`~dynid.excite.criterion.SOFT_POWERS`).
+        objective_points: samples per period of the objective's regressor (``None``: 12·H, at
+            least 48).
+        grid_points: constraint samples per period of the highest harmonic (torques: 8).
+        evaluation_points: samples per period of the reported figures (``None``:
+            max(200, 24·H)).
+        baseline: number of random trajectories the design is rated against
+            (:func:`~dynid.excite.baseline.random_fourier`).
+
+    Raises:
+        InputError: counts that are not integers, or too small.
+    """
+
+    seed: int = 0
+    starts: int = DEFAULT_STARTS
+    screen: int = DEFAULT_SCREEN
+    max_iterations: int = DEFAULT_MAX_ITERATIONS
+    objective_points: int | None = None
+    grid_points: int = DEFAULT_GRID_POINTS
+    evaluation_points: int | None = None
+    baseline: int = DEFAULT_BASELINE
+
+    def __post_init__(self) -> None:
+        for name, least in (
+            ("starts", 1),
+            ("grid_points", 4),
+            ("screen", 1),
+            ("max_iterations", 1),
+            ("baseline", 0),
+        ):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, np.integer)) and value >= least):
+                raise InputError(f"{name} must be an integer >= {least}, got {value!r}")
+
+    def objective_samples(self, harmonics: int) -> int:
+        """Samples per period of the objective for H = ``harmonics``."""
+        return max(48, 12 * harmonics) if self.objective_points is None else self.objective_points
+
+    def evaluation_samples(self, harmonics: int) -> int:
+        """Samples per period of the reported figures for H = ``harmonics``."""
+        if self.evaluation_points is None:
+            return max(200, 24 * harmonics)
+        return self.evaluation_points
 
 
 def slsqp(
@@ -61,8 +138,6 @@ def slsqp(
     come back in the cases seen, and its iterations were the most expensive. With ``free`` (a
     collision check), only collision-free iterates count as feasible.
     """
-    import scipy.optimize
-
     best: list[tuple[float, np.ndarray]] = []
     lost = [0]
     if problem.violation(x) <= FEASIBLE and (free is None or free(x)):
@@ -140,11 +215,8 @@ def _shrink(
 def optimise_starts(
     problem: DesignProblem,
     constraints: list[Constraint],
+    search: Search,
     *,
-    seed: int,
-    starts: int,
-    screen: int,
-    max_iterations: int,
     free: Callable[[np.ndarray], bool] | None = None,
     dense_free: Callable[[np.ndarray], bool] | None = None,
     anchor: np.ndarray | None = None,
@@ -160,11 +232,7 @@ def optimise_starts(
     Args:
         problem: the design problem.
         constraints: its constraints (:meth:`~dynid.excite.problem.DesignProblem.constraints`).
-        seed: seed of the random candidates (candidate c is drawn with the seeds [seed, c]).
-        starts: number of SLSQP starts that must succeed (a failed one is replaced by the next
-            candidate, up to 2 starts + 1 in all).
-        screen: random candidates screened per start.
-        max_iterations: SLSQP iterations per start and per power.
+        search: seed, starts, candidates screened per start, SLSQP iterations.
         free: coarse collision check of variables z (None: no collision checks).
         dense_free: the dense check of z (default ``free``).
         anchor: collision-free variables (the robot at rest at the reference pose): when too
@@ -173,92 +241,27 @@ def optimise_starts(
     Raises:
         ConstraintError: if no start met the limits, or no collision-free design was found.
     """
+    candidates, order = _screen(problem, search)
+    # Starts that fail (infeasible, colliding) are replaced by the next candidates, up to
+    # ``tries`` starts in all.
+    tries = 2 * search.starts + 1
+    collided = 0
+    if free is not None:
+        order, collided = _free_starts(candidates, order, search.starts, free, anchor)
+    dense_free = dense_free or free
     results: list[StartResult] = []
     best_x: np.ndarray | None = None
     best_f = np.inf
-    # Screening: the landscape has many local optima, so the optimiser starts from the best
-    # of many random candidates (cheap: one batched regressor call for all of them).
-    candidates = np.array(
-        [problem.random_start(np.random.default_rng([seed, c])) for c in range(screen * starts)]
-    )
-    scores = problem.values(candidates)
-    order = np.argsort(scores, kind="stable").tolist()
-    collided = 0
-    # Starts that fail (infeasible, colliding) are replaced by the next candidates, up to
-    # ``tries`` starts in all.
-    tries = 2 * starts + 1
-    if free is not None:
-        chosen = []
-        for c in order:
-            if free(candidates[c]):
-                chosen.append(c)
-                if len(chosen) == tries:
-                    break
-        collided = len(order) - len(chosen) if len(chosen) < starts else 0
-        if len(chosen) < starts and anchor is not None:
-            # Shrink the best colliding candidates towards the anchor until they are free (the
-            # motion floor may then fail: SLSQP restores it from there).
-            for c in [c for c in order if c not in chosen][: tries - len(chosen)]:
-                back = _shrink(candidates[c], anchor, free)
-                if back is not None:
-                    candidates[c] = back
-                    chosen.append(c)
-        if not chosen:
-            raise ConstraintError(
-                f"no collision-free design found: all {len(order)} random starts collide; "
-                "narrow the motion (--span, --center) or move the obstacles"
-            )
-        order = chosen
-    dense_free = dense_free or free
-    # The condition number is minimised through its smooth bound at increasing powers p
-    # (continuation): a low p shapes the whole spectrum, a high one its ends.
-    powers = SOFT_POWERS if problem.criterion == "cond" else SOFT_POWERS[:1]
     successes = 0
     for s in order[:tries]:
-        if successes >= starts:
+        if successes >= search.starts:
             break
-        t0 = time.perf_counter()
-        x = candidates[s]
-        iterations, message = 0, ""
-        for power in powers:
-            problem.set_power(power)
-            sol = slsqp(problem, x, constraints, max_iterations, free)
-            x = np.asarray(sol.x, dtype=float)
-            iterations += int(sol.get("nit", 0))
-            message = str(sol.get("message", ""))
-        if dense_free is not None and not dense_free(x):
-            back = retreat(problem, candidates[s], x, free or dense_free)
-            if back is not None and not dense_free(back):
-                back = retreat(problem, candidates[s], back, dense_free)
-            message += (
-                "; collided, pulled back towards the start" if back is not None else ("; collided")
-            )
-            if back is None:
-                results.append(
-                    StartResult(s, float("nan"), float("inf"), False, iterations,
-                                time.perf_counter() - t0, message)
-                )  # fmt: skip
-                continue
-            x = back
-        feasible = problem.violation(x) <= FEASIBLE
-        f = problem.objective(x)
-        log_cond = problem.log_condition_number(x)
-        results.append(
-            StartResult(
-                candidate=s,
-                condition_number=float(np.exp(log_cond)),
-                objective=f,
-                feasible=feasible,
-                iterations=iterations,
-                seconds=time.perf_counter() - t0,
-                message=message,
-            )
+        x, result, rank = _run_start(
+            problem, constraints, candidates[s], s, search.max_iterations, free, dense_free
         )
-        # Starts are ranked by the figure the design is judged by: the condition number
-        # itself for "cond" (the smooth bound is only the optimiser's means).
-        rank = log_cond if problem.criterion == "cond" else f
-        successes += int(feasible)
-        if feasible and rank < best_f:
+        results.append(result)
+        successes += int(result.feasible)
+        if x is not None and result.feasible and rank < best_f:
             best_x, best_f = x, rank
     if best_x is None and free is not None:
         raise ConstraintError(
@@ -272,6 +275,113 @@ def optimise_starts(
             "--torque-fraction) or lower the base frequency"
         )
     return best_x, tuple(results)
+
+
+def _screen(problem: DesignProblem, search: Search) -> tuple[np.ndarray, list[int]]:
+    """The random candidates (C, size) and their indices, best-scored first.
+
+    The landscape has many local optima, so the optimiser starts from the best of many random
+    candidates (cheap: one batched regressor call for all of them).
+    """
+    candidates = np.array(
+        [
+            problem.random_start(np.random.default_rng([search.seed, c]))
+            for c in range(search.screen * search.starts)
+        ]
+    )
+    scores = problem.values(candidates)
+    return candidates, np.argsort(scores, kind="stable").tolist()
+
+
+def _free_starts(
+    candidates: np.ndarray,
+    order: list[int],
+    starts: int,
+    free: Callable[[np.ndarray], bool],
+    anchor: np.ndarray | None,
+) -> tuple[list[int], int]:
+    """The collision-free candidates in order (up to 2 starts + 1), and how many collided.
+
+    When fewer than ``starts`` are free, the best colliding ones are shrunk towards ``anchor``
+    until they are (in ``candidates``; the motion floor may then fail: SLSQP restores it).
+
+    Raises:
+        ConstraintError: if no candidate is free, even shrunk.
+    """
+    tries = 2 * starts + 1
+    chosen = []
+    for c in order:
+        if free(candidates[c]):
+            chosen.append(c)
+            if len(chosen) == tries:
+                break
+    collided = len(order) - len(chosen) if len(chosen) < starts else 0
+    if len(chosen) < starts and anchor is not None:
+        for c in [c for c in order if c not in chosen][: tries - len(chosen)]:
+            back = _shrink(candidates[c], anchor, free)
+            if back is not None:
+                candidates[c] = back
+                chosen.append(c)
+    if not chosen:
+        raise ConstraintError(
+            f"no collision-free design found: all {len(order)} random starts collide; "
+            "narrow the motion (--span, --center) or move the obstacles"
+        )
+    return chosen, collided
+
+
+def _run_start(
+    problem: DesignProblem,
+    constraints: list[Constraint],
+    start: np.ndarray,
+    candidate: int,
+    iterations: int,
+    free: Callable[[np.ndarray], bool] | None,
+    dense_free: Callable[[np.ndarray], bool] | None,
+) -> tuple[np.ndarray | None, StartResult, float]:
+    """One start: (its optimum or None if it collided for good, its outcome, its rank).
+
+    The condition number is minimised through its smooth bound at increasing powers p
+    (continuation): a low p shapes the whole spectrum, a high one its ends. A start is ranked
+    by the figure the design is judged by: the condition number itself for ``"cond"``
+    (:attr:`~dynid.excite.criterion.Objective.ranked_by_condition`), else the objective.
+    """
+    t0 = time.perf_counter()
+    x = start
+    done, message = 0, ""
+    for power in problem.criterion.objective.powers:
+        problem.set_power(power)
+        sol = slsqp(problem, x, constraints, iterations, free)
+        x = np.asarray(sol.x, dtype=float)
+        done += int(sol.get("nit", 0))
+        message = str(sol.get("message", ""))
+    if dense_free is not None and not dense_free(x):
+        back = retreat(problem, start, x, free or dense_free)
+        if back is not None and not dense_free(back):
+            back = retreat(problem, start, back, dense_free)
+        message += (
+            "; collided, pulled back towards the start" if back is not None else ("; collided")
+        )
+        if back is None:
+            seconds = time.perf_counter() - t0
+            failed = StartResult(
+                candidate, float("nan"), float("inf"), False, done, seconds, message
+            )
+            return None, failed, np.inf
+        x = back
+    feasible = problem.violation(x) <= FEASIBLE
+    f = problem.objective(x)
+    log_cond = problem.log_condition_number(x)
+    result = StartResult(
+        candidate=candidate,
+        condition_number=float(np.exp(log_cond)),
+        objective=f,
+        feasible=feasible,
+        iterations=done,
+        seconds=time.perf_counter() - t0,
+        message=message,
+    )
+    return x, result, log_cond if problem.criterion.objective.ranked_by_condition else f
 
 
 def dense_torque_usage(problem: DesignProblem, x: np.ndarray, dt: float) -> float:

@@ -12,15 +12,19 @@ from collections.abc import Callable
 import numpy as np
 
 from dynid.exceptions import InputError
-from dynid.excite.defaults import PASSBAND_TOLERANCE
 from dynid.filters.base import DerivativeFilter
 from dynid.filters.spec import parse_filter
 
-__all__ = ["DEFAULT_DT", "passband_edge"]
+__all__ = ["DEFAULT_DT", "DEFAULT_FILTER", "PASSBAND_TOLERANCE", "passband_edge"]
 
 #: Default sampling period of the logs a design is for [s] (1 kHz): the period a filter spec is
 #: built at.
 DEFAULT_DT = 1e-3
+#: The filter the passband criterion assumes by default: the Harris filter M = 80, n = 4 (at
+#: Δ = 1 ms, 80 ms of half-width: the pilot filter of the automatic filter choice).
+DEFAULT_FILTER = "harris:80:4"
+#: Largest relative error of G_0, G_1, G_2 accepted up to the highest harmonic.
+PASSBAND_TOLERANCE = 0.01
 
 
 def _response(filt: DerivativeFilter) -> Callable[[np.ndarray], np.ndarray]:

@@ -24,17 +24,17 @@ import pinocchio as pin
 from dynid.dynamics.rigid import COULOMB_EPS, friction_torque
 from dynid.excite.basis import FourierBasis, period_grid
 from dynid.excite.criterion import (
+    CRITERIA,
     SOFT_POWER,
+    Criterion,
     conditioning_figures,
-    criterion_gradient,
-    criterion_value,
     normalised_gram,
 )
 from dynid.identification.regressor import joint_terms_of, joint_torque_regressor
 
 if TYPE_CHECKING:
     from dynid.dynamics.terms import JointTerms
-    from dynid.excite.limits import Limits
+    from dynid.excite.limits import JointLimits
     from dynid.identification.base import BaseParameters
     from dynid.model.robot import Robot
     from dynid.simulation.setpoints import FourierSetpoint
@@ -62,15 +62,12 @@ class DesignProblem:
         limits: the limits (:func:`~dynid.excite.limits.design_limits`).
         base: the base parameters (:func:`~dynid.excite.conditioning.base_parameters_for` with
             the same columns).
-        armature: regressor with the armature columns.
-        friction: regressor with these friction columns.
-        criterion: ``"dopt"``, ``"iopt"``, ``"cond"`` or ``"logdet"``
-            (:func:`~dynid.excite.criterion.criterion_value`).
+        criterion: the criterion (:class:`~dynid.excite.criterion.Criterion`: its objective
+            and motion floor).
         objective_points: samples per period of the objective's regressor.
         grid_points: samples per period of the highest harmonic of the linear constraints.
         torque_points: samples per period of the highest harmonic of the torque constraints.
-        min_motion: floor on every joint's RMS motion, as a share of half its span.
-        terms: the joint terms of the regressor instead of ``armature`` and ``friction``.
+        terms: the joint terms of the regressor (default none).
         weight: row weight of every joint (n,) [1/(N·m)] (default: 1 / effort limit).
         test: weighted test regressor (N_t, r) in the base's columns (``"iopt"``).
 
@@ -89,7 +86,9 @@ class DesignProblem:
         rho: the Bernstein factor the linear constraints are tightened by.
         torque_rho: the bound of the scaled torques (lowered when the torque limits fail
             between the samples).
-        weight: row weights of the D-criterion, 1 / effort limit (n,) [1/(N·m)].
+        criterion: the criterion (its entry in the table: ``criterion.objective``).
+        min_motion: floor on every joint's RMS motion, as a share of half its span.
+        weight: row weights of the criterion (n,) [1/(N·m)].
         power: current power p of the smooth condition number.
         evaluations: trajectories whose regressor was built so far.
     """
@@ -98,23 +97,20 @@ class DesignProblem:
         self,
         robot: Robot,
         basis: FourierBasis,
-        limits: Limits,
+        limits: JointLimits,
         base: BaseParameters,
         *,
-        armature: bool = False,
-        friction: str = "none",
-        criterion: str,
+        criterion: Criterion,
         objective_points: int,
         grid_points: int,
         torque_points: int = 8,
-        min_motion: float = 0.0,
         terms: JointTerms | None = None,
         weight: np.ndarray | None = None,
         test: np.ndarray | None = None,
     ) -> None:
         self.robot, self.basis, self.limits, self.base = robot, basis, limits, base
-        self.armature, self.friction, self.criterion = armature, friction, criterion
-        self.terms = joint_terms_of(robot.model, armature=armature, friction=friction, terms=terms)
+        self.criterion = criterion
+        self.terms = joint_terms_of(robot.model, terms=terms)
         self.test = test
         self.n = robot.nq
         self.m = basis.m
@@ -138,7 +134,7 @@ class DesignProblem:
         step = period / (grid_points * h)
         self.rho = 1.0 - (h * basis.omega * step) ** 2 / 8.0
         self.torque_rho = 1.0
-        self.min_motion = min_motion
+        self.min_motion = criterion.motion_floor
         # Sine and cosine rows of T: 0.5 |T_osc x_j|² is the mean square of q_j - c_j over s_j².
         self._osc = basis.T[1:]
         # Rows of the D-criterion in units of each joint's torque range: the torque sensors'
@@ -181,9 +177,20 @@ class DesignProblem:
 
         Args:
             zs: the variables (B, size).
-            criterion: ``None``: the problem's criterion; ``"cond"`` or ``"logdet"``: that one;
-                ``"exact"``: the log condition number itself (not its smooth bound).
+            criterion: ``None``: the problem's criterion; a name in
+                :data:`~dynid.excite.criterion.CRITERIA`: that one.
         """
+        objective = self.criterion.objective if criterion is None else CRITERIA[criterion]
+        return objective.value(self._base_regressors(zs), self.weight, self.power, self.test)
+
+    def log_condition_number(self, z: np.ndarray) -> float:
+        """Log of the condition number itself at z (objective grid), not its smooth bound."""
+        yb = self._base_regressors(z[None])
+        flat = yb.reshape(1, -1, self.base.rank)
+        return float(conditioning_figures(normalised_gram(flat))[0][0])
+
+    def _base_regressors(self, zs: np.ndarray) -> np.ndarray:
+        """Base regressors (B, K, n, r) of a batch of variable vectors on the objective grid."""
         b = zs.shape[0]
         k = self.t_objective.size
         states = [self.states(z, self.objective_grid) for z in zs]
@@ -195,19 +202,8 @@ class DesignProblem:
             np.concatenate([s[2] for s in states]),
             terms=self.terms,
         )
-        yb = self.base.columns(y).reshape(b, k, self.n, self.base.rank)
         self.evaluations += b
-        if criterion == "exact":
-            return conditioning_figures(normalised_gram(yb.reshape(b, k * self.n, self.base.rank)))[
-                0
-            ]
-        return criterion_value(
-            yb, criterion or self.criterion, self.weight, power=self.power, test=self.test
-        )
-
-    def log_condition_number(self, z: np.ndarray) -> float:
-        """Log of the condition number itself at z (objective grid), not its smooth bound."""
-        return float(self.values(z[None], "exact")[0])
+        return self.base.columns(y).reshape(b, k, self.n, self.base.rank)
 
     def objective(self, z: np.ndarray) -> float:
         """The criterion at z (cached for the gradient call at the same point)."""
@@ -219,11 +215,12 @@ class DesignProblem:
     def gradient(self, z: np.ndarray) -> np.ndarray:
         """Exact gradient of the criterion (caches the value at z too).
 
-        ∂f/∂Y from :func:`~dynid.excite.criterion.criterion_gradient`, contracted with the
-        derivatives of every sample's regressor along q_j, q̇_j and q̈_j: Y is linear in q̈ (a
-        unit step is exact), quadratic in q̇ and smooth in q (forward differences of step
-        1e-6), so one batch of K (3n + 1) regressors replaces the K (n m + 1) of differences
-        along every variable; the chain rule through the Fourier basis does the rest.
+        ∂f/∂Y from the criterion's :attr:`~dynid.excite.criterion.Objective.gradient`,
+        contracted with the derivatives of every sample's regressor along q_j, q̇_j and q̈_j:
+        Y is linear in q̈ (a unit step is exact), quadratic in q̇ and smooth in q (forward
+        differences of step 1e-6), so one batch of K (3n + 1) regressors replaces the
+        K (n m + 1) of differences along every variable; the chain rule through the Fourier
+        basis does the rest.
         """
         q, dq, ddq = self.states(z, self.objective_grid)
         k, n = q.shape
@@ -245,9 +242,7 @@ class DesignProblem:
         )
         yb = self.base.columns(y).reshape(k, 3 * n + 1, n, self.base.rank)
         y0 = yb[:, 0]
-        value, dfdy = criterion_gradient(
-            y0, self.criterion, self.weight, power=self.power, test=self.test
-        )
+        value, dfdy = self.criterion.objective.gradient(y0, self.weight, self.power, self.test)
         self.evaluations += 1
         # ⟨∂f/∂Y_k, ∂Y_k/∂s⟩ for s = q_j, q̇_j, q̈_j: (K, 3n).
         diff = yb[:, 1:] - y0[:, None]

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dynid.excite.defaults import PASSBAND_TOLERANCE
+from dynid.excite.passband import PASSBAND_TOLERANCE
 from dynid.simulation.setpoints import FourierSetpoint
 
 if TYPE_CHECKING:

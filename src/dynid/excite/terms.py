@@ -6,8 +6,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dynid.dynamics.terms import LOAD_TERMS, TERMS, JointTerms, terms_from_flags
+from dynid.dynamics.terms import LOAD_TERMS, TERMS, JointTerms
 from dynid.exceptions import InputError
+from dynid.payload.frame import payload_frame
 
 if TYPE_CHECKING:
     from dynid.model.robot import Robot
@@ -15,27 +16,22 @@ if TYPE_CHECKING:
 __all__ = ["design_terms", "payload_columns"]
 
 
-def design_terms(
-    robot: Robot, armature: bool, friction: str, terms: str | JointTerms | None
-) -> JointTerms:
-    """The joint terms a design is for: ``terms``, or those of the ``armature``/``friction`` flags.
+def design_terms(robot: Robot, terms: str | JointTerms | None) -> JointTerms:
+    """The joint terms a design is for.
 
     Args:
         robot: the :class:`~dynid.model.robot.Robot`.
-        armature: the older flag: armature columns.
-        friction: the older flag: ``"none"``, ``"viscous"``, ``"coulomb"``, ``"viscous+coulomb"``.
         terms: a :class:`~dynid.dynamics.terms.JointTerms`, or terms every joint has,
-            comma-separated (``"armature,viscous,coulomb,offset"``; ``"none"``: no terms).
+            comma-separated (``"armature,viscous,coulomb,offset"``; ``"none"`` or ``None``: no
+            terms).
 
     Raises:
-        InputError: both the flags and ``terms``, an unknown term, a load term (its column needs
-            an identified robot), joint terms for other joints.
+        InputError: an unknown term, a load term (its column needs an identified robot), joint
+            terms for other joints.
     """
     joints = tuple(robot.joint_names)
     if terms is None:
-        return terms_from_flags(joints, armature, friction)
-    if armature or friction != "none":
-        raise InputError("give the joint terms or the armature/friction flags, not both")
+        return JointTerms.uniform(joints, [])
     if isinstance(terms, str):
         names = [t.strip() for t in terms.split(",") if t.strip() and t.strip() != "none"]
         unknown = [t for t in names if t not in TERMS]
@@ -66,8 +62,6 @@ def payload_columns(robot: Robot, link: str | None, terms: JointTerms) -> np.nda
     """
     if link is None:
         return None
-    from dynid.payload.frame import payload_frame
-
     if terms.width:
         raise InputError(
             "a payload design has the robot known, joint terms included: drop --terms, "

@@ -8,6 +8,7 @@ one file that starts and ends at the robot's pose: a quintic rest-to-rest move i
 (zero velocity and acceleration at both ends; peaks 1.875 |Δ|/T and 5.77 |Δ|/T²), its duration
 T the shortest that keeps half the velocity and acceleration limits and the torque limits
 (RNEA) at every sample, at least :data:`MIN_TRANSITION` and rounded up to whole samples.
+:class:`Execution` holds the options: the start pose and the sampling period.
 """
 
 from __future__ import annotations
@@ -18,19 +19,69 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dynid.dynamics.rigid import inverse_dynamics
-from dynid.exceptions import ConstraintError
+from dynid.exceptions import ConstraintError, InputError
+from dynid.excite.limits import PerJoint, per_joint_values
+from dynid.excite.passband import DEFAULT_DT
 
 if TYPE_CHECKING:
-    from dynid.excite.limits import Limits
+    from dynid.excite.limits import JointLimits
     from dynid.model.robot import Robot
 
-__all__ = ["MIN_TRANSITION", "Transition", "plan_transition"]
+__all__ = ["MIN_TRANSITION", "Execution", "Transition", "plan_transition"]
 
 #: Shortest move [s].
 MIN_TRANSITION = 1.0
 # Peak of s' and s'' of the quintic over [0, 1].
 _PEAK_V = 1.875
 _PEAK_A = 10.0 / np.sqrt(3.0)
+
+
+@dataclass(frozen=True)
+class Execution:
+    """How the trajectory is run and logged.
+
+    Attributes:
+        dt: sampling period of the logs and of the output grid [s]: a filter spec is built at
+            it (the passband), and the torques are verified and the moves planned every ``dt``.
+        start: the pose the executed trajectory starts and ends at, at rest, every joint given
+            [rad] ((n,) or {joint: value}): quintic moves to the excitation's first pose and
+            back are added (``ExcitationResult.execution``). ``None``: the excitation alone.
+
+    Raises:
+        InputError: a sampling period that is not a positive number.
+    """
+
+    dt: float = DEFAULT_DT
+    start: PerJoint = None
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise InputError(f"dt must be > 0 [s], got {self.dt}")
+
+    def start_pose(self, robot: Robot) -> np.ndarray | None:
+        """The start pose (n,) [rad], every joint given and within its limits, or None.
+
+        Raises:
+            InputError: a joint missing, unknown joints.
+            ConstraintError: a joint outside its limits.
+        """
+        if self.start is None:
+            return None
+        pose = per_joint_values("start pose", self.start, robot, np.nan)
+        missing = [j for j, v in zip(robot.joint_names, pose, strict=True) if not np.isfinite(v)]
+        if missing:
+            raise InputError(
+                f"start pose: give every joint (missing: {', '.join(missing)}), e.g. --start "
+                + ",".join("0" for _ in robot.joint_names)
+            )
+        for j, joint in enumerate(robot.joint_names):
+            if not robot.lower[j] <= pose[j] <= robot.upper[j]:
+                raise ConstraintError(
+                    f"start pose {pose[j]:.4g} rad of joint {joint} is outside its limits "
+                    f"[{robot.lower[j]:.4g}, {robot.upper[j]:.4g}]",
+                    joint=joint,
+                )
+        return pose
 
 
 @dataclass(frozen=True)
@@ -62,7 +113,7 @@ class Transition:
 
 
 def plan_transition(
-    robot: Robot, start: np.ndarray, target: np.ndarray, limits: Limits, dt: float
+    robot: Robot, start: np.ndarray, target: np.ndarray, limits: JointLimits, dt: float
 ) -> Transition:
     """The shortest quintic move from ``start`` to ``target`` within the limits.
 
