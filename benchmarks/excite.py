@@ -78,8 +78,42 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
     randoms = random_fourier(
         design.setpoint, design.span, design.center, count=args.runs, seed=args.seed + 1
     )
-    # A second baseline centred at mid-range (limited to ±π/2), as dynid simulate's default
-    # Fourier excitation is: the design also chooses where each joint moves.
+    centred = centred_median(robot, design, args)
+    summary = {
+        "robot": name,
+        "design_seconds": seconds,
+        "design": design.to_dict(),
+        "cond_ratio": design.improvement,
+        "centred_median": centred,
+    }
+    if not args.design_only:
+        trajectories = [("design", setpoint)] + [(f"random {i}", r) for i, r in enumerate(randoms)]
+        chain = PointMassChain(robot) if name == "arm4" else None
+        rows = identify_rows(robot, design, trajectories, args, chain)
+        summary.update(
+            rows=rows,
+            centred_ratio=centred / design.condition_number,
+            ratios=ratios(rows),
+        )
+    print(
+        f"  => condition number {design.condition_number:.3g} vs random median "
+        f"{design.baseline_median:.3g}: {design.improvement:.2f}x lower (goal >= 5x); design "
+        f"{seconds:.1f} s" + (" (goal <= 60 s)" if name == "ur5" else "")
+    )
+    if not args.design_only:
+        print(
+            "  => random median / design: "
+            + ", ".join(f"{k} {v:.2f}x" for k, v in summary["ratios"].items())
+        )
+    return summary
+
+
+def centred_median(robot, design, args: argparse.Namespace) -> float:
+    """Median condition number of random trajectories centred at mid-range instead.
+
+    A second baseline centred at mid-range (limited to ±π/2), as dynid simulate's default
+    Fourier excitation is: the design also chooses where each joint moves.
+    """
     mid = np.clip(0.5 * (robot.lower + robot.upper), -np.pi / 2, np.pi / 2)
     g = np.linspace(0, design.period, 400, endpoint=False)
     centred = [
@@ -88,36 +122,31 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
             design.setpoint, design.span, mid, count=args.random, seed=args.seed
         )
     ]
+    median = float(np.median(centred))
     print(
         f"  random trajectories centred at mid-range instead: median condition number "
-        f"{np.median(centred):.3g} ({np.median(centred) / design.condition_number:.2f}x the "
-        "design's)"
+        f"{median:.3g} ({median / design.condition_number:.2f}x the design's)"
     )
-    if args.design_only:
-        print(
-            f"  => condition number {design.condition_number:.3g} vs random median "
-            f"{design.baseline_median:.3g}: {design.improvement:.2f}x lower (goal >= 5x); design "
-            f"{seconds:.1f} s" + (" (goal <= 60 s)" if name == "ur5" else "")
-        )
-        return {
-            "robot": name,
-            "design_seconds": seconds,
-            "design": design.to_dict(),
-            "cond_ratio": design.improvement,
-            "centred_median": float(np.median(centred)),
-        }
+    return median
+
+
+def identify_rows(robot, design, trajectories, args: argparse.Namespace, chain) -> list[dict]:
+    """Simulate and identify every trajectory, the design first: one row of errors each."""
     param = StandardInertial(robot)
     pi_true = param.from_model(robot.model)
     rng = np.random.default_rng(args.seed + 2)
-    prior = pi_true * np.repeat(rng.uniform(0.8, 1.2, param.nbodies), 10)
-    ys = structural_regressor(robot.model, seed=args.seed + 3)
-    chain = PointMassChain(robot) if name == "arm4" else None
+    truth = {
+        "pi": pi_true,
+        "prior": pi_true * np.repeat(rng.uniform(0.8, 1.2, param.nbodies), 10),
+        "ys": structural_regressor(robot.model, seed=args.seed + 3),
+        "chain": chain,
+    }
     levels = {
         "paper": Measurement(),
         "noisy": Measurement(torque_noise=args.torque_noise),
     }
     rows = []
-    for label, sp in [("design", setpoint)] + [(f"random {i}", r) for i, r in enumerate(randoms)]:
+    for label, sp in trajectories:
         g = np.linspace(0, design.period, 400, endpoint=False)
         if isinstance(sp, TrajectorySetpoint):
             designed = design.condition_number
@@ -125,49 +154,7 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
             designed = condition_number(robot, sp.position(g), sp.velocity(g), sp.acceleration(g))
         row: dict = {"trajectory": label, "designed_cond": designed, "saturated": 0}
         for level, measurement in levels.items():
-            errors: dict[str, list[float]] = {}
-            for seed in range(args.seeds):
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    log = simulate(
-                        robot,
-                        sp,
-                        args.duration,
-                        seed=seed,
-                        natural_frequency=args.natural_frequency,
-                        gravity_feedforward=True,
-                        measurement=measurement,
-                    )
-                meta = log.meta["measurement"]
-                row["saturated"] += int(
-                    np.sum(meta["position_saturated"]) + np.sum(meta["torque_saturated"])
-                )
-                row["executed_cond"] = condition_number(
-                    robot, log.q_true[::10], log.dq[::10], log.ddq[::10]
-                )
-                if seed == 0:
-                    est = args.estimator
-                    if est != "auto":
-                        est = parse_filter(est, dt=log.dt)
-                    fit = identify(robot, log, estimator=est, prior=prior)
-                    # The filter chosen on the first noise draw serves every fit of this
-                    # trajectory and noise level (the automatic choice costs ~15 fits).
-                    chosen = fit.filter
-                    row[f"{level}_filter"] = fit.estimator
-                else:
-                    fit = identify(robot, log, estimator=chosen, prior=prior)
-                ols = identify(robot, log, estimator=chosen, method="ols")
-                errors.setdefault("consistent", []).append(base_error(fit, pi_true, ys))
-                errors.setdefault("ols", []).append(base_error(ols, pi_true, ys))
-                if chain is not None:
-                    theta = chain.from_model(robot.model)
-                    start = theta * np.array([1.1, 0.9, 1.1, 0.9, 1.05, 0.95, 1.05, 0.95])
-                    fit2 = identify(
-                        robot, log, parametrization=chain, estimator=chosen, start=start
-                    )
-                    errors.setdefault("chain", []).append(
-                        100 * float(np.max(np.abs(fit2.theta / theta - 1)))
-                    )
+            errors = level_errors(robot, sp, measurement, args, truth, row, level)
             for key, values in errors.items():
                 row[f"{level}_{key}"] = float(np.mean(values))
                 row[f"{level}_{key}_draws"] = values
@@ -184,36 +171,65 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
             f"{text} [saturated samples {row['saturated']}]",
             flush=True,
         )
+    return rows
+
+
+def level_errors(robot, sp, measurement, args, truth: dict, row: dict, level: str) -> dict:
+    """The errors [%] of the fits of ``args.seeds`` simulations of one trajectory and level."""
+    errors: dict[str, list[float]] = {}
+    pi_true, prior, ys, chain = truth["pi"], truth["prior"], truth["ys"], truth["chain"]
+    for seed in range(args.seeds):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            log = simulate(
+                robot,
+                sp,
+                args.duration,
+                seed=seed,
+                natural_frequency=args.natural_frequency,
+                gravity_feedforward=True,
+                measurement=measurement,
+            )
+        meta = log.meta["measurement"]
+        row["saturated"] += int(
+            np.sum(meta["position_saturated"]) + np.sum(meta["torque_saturated"])
+        )
+        row["executed_cond"] = condition_number(
+            robot, log.q_true[::10], log.dq[::10], log.ddq[::10]
+        )
+        if seed == 0:
+            est = args.estimator
+            if est != "auto":
+                est = parse_filter(est, dt=log.dt)
+            fit = identify(robot, log, estimator=est, prior=prior)
+            # The filter chosen on the first noise draw serves every fit of this trajectory
+            # and noise level (the automatic choice costs ~15 fits).
+            chosen = fit.filter
+            row[f"{level}_filter"] = fit.estimator
+        else:
+            fit = identify(robot, log, estimator=chosen, prior=prior)
+        ols = identify(robot, log, estimator=chosen, method="ols")
+        errors.setdefault("consistent", []).append(base_error(fit, pi_true, ys))
+        errors.setdefault("ols", []).append(base_error(ols, pi_true, ys))
+        if chain is not None:
+            theta = chain.from_model(robot.model)
+            start = theta * np.array([1.1, 0.9, 1.1, 0.9, 1.05, 0.95, 1.05, 0.95])
+            fit2 = identify(robot, log, parametrization=chain, estimator=chosen, start=start)
+            errors.setdefault("chain", []).append(
+                100 * float(np.max(np.abs(fit2.theta / theta - 1)))
+            )
+    return errors
+
+
+def ratios(rows: list[dict]) -> dict[str, float]:
+    """Random median over design of every figure (> 1: the design is better)."""
     rnd = rows[1:]
-
-    def ratio(key: str) -> float:
-        return float(np.median([r[key] for r in rnd])) / rows[0][key]
-
     keys = ["executed_cond"] + [
         k
         for k in rows[0]
         if k.startswith(("paper_", "noisy_")) and not k.endswith(("_filter", "_draws"))
     ]
-    summary = {
-        "robot": name,
-        "design_seconds": seconds,
-        "design": design.to_dict(),
-        "rows": rows,
-        "cond_ratio": design.improvement,
-        "centred_median": float(np.median(centred)),
-        "centred_ratio": float(np.median(centred)) / design.condition_number,
-        "ratios": {k: ratio(k) for k in keys},
-    }
-    print(
-        f"  => condition number {design.condition_number:.3g} vs random median "
-        f"{design.baseline_median:.3g}: {design.improvement:.2f}x lower (goal >= 5x); design "
-        f"{seconds:.1f} s" + (" (goal <= 60 s)" if name == "ur5" else "")
-    )
-    print(
-        "  => random median / design: "
-        + ", ".join(f"{k} {v:.2f}x" for k, v in summary["ratios"].items())
-    )
-    return summary
+    return {k: float(np.median([r[k] for r in rnd])) / rows[0][k] for k in keys}
 
 
 def main() -> None:

@@ -56,7 +56,7 @@ from dynid.excite.optimise import (
 from dynid.excite.passband import DEFAULT_DT, DEFAULT_FILTER
 from dynid.model.robot import load_robot
 
-__all__ = ["design_options", "register", "run"]
+__all__ = ["register", "run"]
 
 _DESCRIPTION = (
     "Design a periodic excitation trajectory for identification: a finite "
@@ -285,7 +285,7 @@ def _add_execution_options(e: argparse._ArgumentGroup) -> None:
 # -- from the flags to the option objects ---------------------------------------------------------
 
 
-def design_options(
+def _design_options(
     args: argparse.Namespace, joints: Sequence[str], obstacles: tuple[Box, ...] = ()
 ) -> dict[str, object]:
     """The keyword arguments of :func:`~dynid.excite.design_excitation` the flags ask for.
@@ -383,7 +383,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--rate must be > 0 [Hz], got {args.rate:g}")
     obstacles = tuple(parse_box(o) for o in args.obstacle or ())
     robot = load_robot(args.urdf, lock=lock_option(args.lock))
-    options = design_options(args, robot.joint_names, obstacles)
+    options = _design_options(args, robot.joint_names, obstacles)
     result = design_excitation(robot, args.duration, **options)  # type: ignore[arg-type]
     rate_dt = None if args.rate is None else 1.0 / args.rate
     path = write_trajectory(result, args.out, robot, dt=rate_dt)

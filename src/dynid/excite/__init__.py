@@ -75,11 +75,12 @@ matrices a shared machine's threaded BLAS is many times slower than one thread.
 **Build, then solve.** A design is described by small option objects, each with good defaults,
 and :func:`design_excitation` solves it::
 
+    from dynid import load_robot
     from dynid.excite import Criterion, Environment, Limits, Search, design_excitation
 
     result = design_excitation(
-        robot, 20.0, limits=Limits(span=1.5, torque_fraction=0.7), criterion=Criterion("iopt"),
-        environment=Environment(floor=-0.1), search=Search(seed=3),
+        load_robot("ur5"), 20.0, limits=Limits(span=1.5, torque_fraction=0.7),
+        criterion=Criterion("iopt"), environment=Environment(floor=-0.1), search=Search(seed=3),
     )
 
 :class:`Series` (harmonics, base frequency, the filter's passband, rest conditions),
