@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -11,6 +14,7 @@ from dynid import load_robot
 from dynid.dynamics.rigid import inverse_dynamics
 from dynid.dynamics.terms import terms_from_flags
 from dynid.exceptions import ConstraintError, InputError
+from dynid.excite.criterion import criteria_help
 from dynid.identification.base import structural_regressor
 from dynid.identification.regressor import joint_torque_regressor
 
@@ -267,3 +271,36 @@ def test_design_for_joint_terms_and_for_a_payload(arm4):
         ex.design_excitation(arm4, 10.0, series=three, payload="hand")
     with pytest.raises(InputError, match="unknown joint term"):
         ex.design_excitation(arm4, 10.0, series=three, terms="armature,grease")
+
+
+def test_a_criterion_is_one_entry_of_the_table(arm4, monkeypatch):
+    # A new entry is all a criterion needs: Criterion, the optimiser and the figures use it.
+    monkeypatch.setitem(ex.CRITERIA, "dopt2", replace(ex.CRITERIA["dopt"], name="dopt2"))
+    quick = ex.Search(starts=1, screen=4, max_iterations=10, baseline=0, seed=1)
+    options = {"series": ex.Series(harmonics=3), "search": quick}
+    new = ex.design_excitation(arm4, 10.0, criterion=ex.Criterion("dopt2"), **options)
+    old = ex.design_excitation(arm4, 10.0, **options)
+    assert new.criterion == "dopt2" and old.criterion == "dopt"
+    np.testing.assert_array_equal(new.setpoint.sine, old.setpoint.sine)
+    assert "; dopt2: D-optimality" in criteria_help()  # dynid excite --help lists it
+
+
+def test_option_objects_refuse_bad_values_in_one_line(arm4):
+    for make, message in (
+        (lambda: ex.Criterion("A-optimal"), "unknown criterion 'A-optimal'; use one of: dopt"),
+        (lambda: ex.Criterion(min_motion=0.8), "min_motion must be in [0, 0.7)"),
+        (lambda: ex.Search(starts=0), "starts must be an integer >= 1"),
+        (lambda: ex.Search(grid_points=2.5), "grid_points must be an integer >= 4"),
+        (lambda: ex.Limits(velocity_fraction=0.0), "velocity fraction must be > 0"),
+        (lambda: ex.Limits(torque_fraction=-1.0), "torque fraction must be > 0"),
+        (lambda: ex.Execution(dt=0.0), "dt must be > 0 [s]"),
+        (lambda: ex.Environment(margin=-0.01), "collision margin must be >= 0"),
+        (lambda: ex.design_excitation(arm4, 10.0, limits={"span": 1.0}),
+         "limits must be a dynid.excite.Limits, got dict"),
+    ):  # fmt: skip
+        with pytest.raises(InputError, match=re.escape(message)) as info:
+            make()
+        assert "\n" not in str(info.value)
+    with pytest.raises(ConstraintError, match="at least 2 harmonics"):
+        ex.Series(harmonics=1)
+    assert ex.Series(harmonics=1, rest=False).harmonics == 1

@@ -11,7 +11,7 @@ import pytest
 from dynid import load_robot
 from dynid.dynamics.rigid import inverse_dynamics
 from dynid.dynamics.terms import terms_from_flags
-from dynid.excite import SOFT_POWER, Criterion, Limits, condition_number
+from dynid.excite import CRITERIA, SOFT_POWER, Criterion, Limits, condition_number
 from dynid.excite.basis import FourierBasis
 from dynid.excite.conditioning import base_parameters_for
 from dynid.excite.information import InformationReference
@@ -74,7 +74,7 @@ def test_torque_jacobian_matches_finite_differences():
         model.friction[:] = 0.0
 
 
-@pytest.mark.parametrize("criterion", ["cond", "logdet", "dopt", "iopt"])
+@pytest.mark.parametrize("criterion", list(CRITERIA))
 @pytest.mark.parametrize(
     ("armature", "friction", "rest"),
     [(False, "none", True), (True, "viscous+coulomb", True), (False, "viscous", False)],

@@ -57,7 +57,7 @@ class ExcitationResult:
             :func:`~dynid.excite.passband.passband_edge`).
         filter_name: the filter the passband refers to.
         rest: whether the trajectory starts and ends at rest.
-        criterion: ``"dopt"``, ``"iopt"``, ``"cond"`` or ``"logdet"``.
+        criterion: the criterion's name in :data:`~dynid.excite.criterion.CRITERIA`.
         condition_number: condition number of the column-normalised base regressor over one
             period (``evaluation_points`` samples).
         log_det: mean log eigenvalue of the normalised information matrix ŶᵀŶ (≤ 0).
