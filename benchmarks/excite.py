@@ -88,8 +88,7 @@ def run_robot(name: str, args: argparse.Namespace, tmp: Path) -> dict:
     }
     if not args.design_only:
         trajectories = [("design", setpoint)] + [(f"random {i}", r) for i, r in enumerate(randoms)]
-        chain = PointMassChain(robot) if name == "arm4" else None
-        rows = identify_rows(robot, design, trajectories, args, chain)
+        rows = identify_rows(robot, design, trajectories, args, point_masses=name == "arm4")
         summary.update(
             rows=rows,
             centred_ratio=centred / design.condition_number,
@@ -130,8 +129,13 @@ def centred_median(robot, design, args: argparse.Namespace) -> float:
     return median
 
 
-def identify_rows(robot, design, trajectories, args: argparse.Namespace, chain) -> list[dict]:
-    """Simulate and identify every trajectory, the design first: one row of errors each."""
+def identify_rows(
+    robot, design, trajectories, args: argparse.Namespace, *, point_masses: bool
+) -> list[dict]:
+    """Simulate and identify every trajectory, the design first: one row of errors each.
+
+    With ``point_masses``, the paper's point-mass chain is identified too (arm4).
+    """
     param = StandardInertial(robot)
     pi_true = param.from_model(robot.model)
     rng = np.random.default_rng(args.seed + 2)
@@ -139,8 +143,8 @@ def identify_rows(robot, design, trajectories, args: argparse.Namespace, chain) 
         "pi": pi_true,
         "prior": pi_true * np.repeat(rng.uniform(0.8, 1.2, param.nbodies), 10),
         "ys": structural_regressor(robot.model, seed=args.seed + 3),
-        "chain": chain,
     }
+    chain = truth["chain"] = PointMassChain(robot) if point_masses else None
     levels = {
         "paper": Measurement(),
         "noisy": Measurement(torque_noise=args.torque_noise),
