@@ -58,12 +58,11 @@ allow, without collisions.
   first at p = 20 (it shapes the whole spectrum), then at p = 100 (its ends): see
   :data:`SOFT_POWERS`. Starts are ranked by the condition number itself. Column normalisation
   and the logarithm keep the figure below ~1e2.
-- **Gradient.** Exact, from the eigen-decomposition (:attr:`~dynid.excite.criterion.
-  Objective.gradient`) and the derivatives of
-  each sample's regressor along q_j, q̇_j, q̈_j (the regressor is linear in q̈ and quadratic in
-  q̇), chained through the Fourier basis: K (3n + 1) regressor rows per gradient instead of the
-  K (nH + 1) of finite differences along every coefficient (verified against central
-  differences in the tests).
+- **Gradient.** Exact, from the eigen-decomposition (:attr:`Objective.gradient`) and the
+  derivatives of each sample's regressor along q_j, q̇_j, q̈_j (the regressor is linear in q̈
+  and quadratic in q̇), chained through the Fourier basis: K (3n + 1) regressor rows per
+  gradient instead of the K (nH + 1) of finite differences along every coefficient (verified
+  against central differences in the tests).
 - **Optimiser.** scipy's SLSQP from the best ``starts`` of ``screen × starts`` seeded random
   trajectories scaled into the limits (the criterion has many local optima). SLSQP's cost grows
   with the number of constraint rows, so redundant ones are left out: a joint whose span window

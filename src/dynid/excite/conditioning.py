@@ -84,8 +84,9 @@ def condition_number(
 ) -> float:
     """Condition number of the column-normalised base-parameter regressor along a motion.
 
-    The regressor of the standard parameters (:func:`~dynid.identification.regressor.
-    joint_torque_regressor`) is stacked over the K samples, reduced to the base columns
+    The regressor of the standard parameters
+    (:func:`~dynid.identification.regressor.joint_torque_regressor`) is stacked over the K
+    samples, reduced to the base columns
     (:func:`~dynid.identification.base.base_parameters` of the structural regressor), every column
     is scaled to unit norm, and σ_max/σ_min is returned.
 

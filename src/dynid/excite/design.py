@@ -1,9 +1,9 @@
 """The front door of the excitation design: :func:`design_excitation`.
 
-A design is built from small option objects, then solved: :class:`~dynid.excite.frequencies.
-Series` (harmonics, band), :class:`~dynid.excite.limits.Limits`, :class:`~dynid.excite.criterion.
-Criterion`, :class:`~dynid.excite.optimise.Search`, :class:`~dynid.excite.collision.Environment`
-and :class:`~dynid.excite.transition.Execution`. The steps: the problem (:func:`_plan`), the
+A design is built from small option objects, then solved: :class:`~dynid.excite.Series`
+(harmonics, band), :class:`~dynid.excite.Limits`, :class:`~dynid.excite.Criterion`,
+:class:`~dynid.excite.Search`, :class:`~dynid.excite.Environment` and
+:class:`~dynid.excite.Execution`. The steps: the problem (:func:`_plan`), the
 starts and their optimisation (:func:`_optimise`), the checks of what is executed
 (:func:`_execution`), the figures against random multisines (:func:`_result`).
 """
@@ -85,22 +85,21 @@ def design_excitation(
             joint limits from its model file).
         duration: length of the excitation [s]; a whole number of periods.
         series: harmonics, base frequency, bandwidth, rest conditions and the derivative filter
-            whose passband bounds the harmonics (default :class:`~dynid.excite.frequencies.
-            Series` ()).
+            whose passband bounds the harmonics (:class:`~dynid.excite.Series`; default
+            ``Series()``).
         limits: position margins, spans, centres, velocity, acceleration and torque limits
-            (default :class:`~dynid.excite.limits.Limits` ()).
-        criterion: the criterion, the torque noise and the motion floor (default
-            :class:`~dynid.excite.criterion.Criterion` (): D-optimality).
-        search: seed, starts, SLSQP iterations, sample grids and the random baseline (default
-            :class:`~dynid.excite.optimise.Search` ()).
+            (:class:`~dynid.excite.Limits`; default ``Limits()``).
+        criterion: the criterion, the torque noise and the motion floor
+            (:class:`~dynid.excite.Criterion`; default ``Criterion()``: D-optimality).
+        search: seed, starts, SLSQP iterations, sample grids and the random baseline
+            (:class:`~dynid.excite.Search`; default ``Search()``).
         environment: self-collision, floor, box obstacles and the security margin, checked with
-            the model's collision geometry (:mod:`dynid.excite.collision`; a robot without any
-            gets a note). Default :class:`~dynid.excite.collision.Environment` (): self-collision
-            only. One with nothing to check (``Environment(self_collision=False)``) turns the
-            checks off.
+            the model's collision geometry (:class:`~dynid.excite.Environment`; a robot without
+            any gets a note). Default ``Environment()``: self-collision only; one with nothing
+            to check, ``Environment(self_collision=False)``, turns the checks off.
         execution: the sampling period of the logs and of the output, and the start pose the
-            executed trajectory starts and ends at (default :class:`~dynid.excite.transition.
-            Execution` (): 1 ms, no start pose).
+            executed trajectory starts and ends at (:class:`~dynid.excite.Execution`; default
+            ``Execution()``: 1 ms, no start pose).
         terms: joint terms to design for: a :class:`~dynid.dynamics.terms.JointTerms`, or a
             comma-separated list of terms every joint has (``"armature,viscous,coulomb,offset"``;
             default none).
@@ -108,7 +107,7 @@ def design_excitation(
             known (:mod:`dynid.payload`): only the columns of the link's body are unknown.
 
     Returns:
-        An :class:`~dynid.excite.result.ExcitationResult`.
+        An :class:`~dynid.excite.ExcitationResult`.
 
     Raises:
         ConstraintError: limits that cannot be met (span wider than the range, no room left by

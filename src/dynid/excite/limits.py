@@ -163,7 +163,7 @@ def design_limits(robot: Robot, limits: Limits | None = None) -> JointLimits:
 
     Args:
         robot: the :class:`~dynid.model.robot.Robot` (its position, velocity and effort limits).
-        limits: the options (default :class:`Limits` ()).
+        limits: the options (default ``Limits()``).
 
     Raises:
         ConstraintError: a joint without position, velocity or (with a torque fraction) effort
