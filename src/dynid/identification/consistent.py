@@ -141,6 +141,15 @@ def nearest_consistent(pi: np.ndarray, *, rel_floor: float = 1e-6) -> np.ndarray
     return np.asarray(pin.PseudoInertia.FromMatrix(0.5 * (j + j.T)).toDynamicParameters())
 
 
+def _physical(pi: np.ndarray, n_bodies: int) -> bool:
+    """Whether every body's pseudo-inertia is positive definite with :data:`CONSISTENCY_MARGIN`."""
+    for b in range(n_bodies):
+        vals = np.linalg.eigvalsh(_pseudo_inertia(pi[10 * b : 10 * b + 10]))
+        if vals.min() < CONSISTENCY_MARGIN * max(float(vals.max()), 1e-12):
+            return False
+    return True
+
+
 def log_cholesky_from_standard(pi: np.ndarray) -> np.ndarray:
     """Inverse of :func:`standard_from_log_cholesky` for a physical body (positive-definite J).
 
@@ -206,15 +215,23 @@ class _Reached(Exception):
 #: (a UR10e fit crept 2.6e-4 of its cost in 400 evaluations, 1.3e-4 of its torque error).
 PLATEAU_GAIN = 1e-4
 PLATEAU_EVALUATIONS = 40
+#: The plateau of a fit with a prior metric, in its cost's own units (see fit_consistent_reduced).
+PLATEAU_COST = 0.1
+#: Evaluations a fit with a prior metric may take at least.
+METRIC_NFEV = 3000
 
 
 def _stopping(
-    fun: Callable[[np.ndarray], np.ndarray], rows: int, threshold: float | None
+    fun: Callable[[np.ndarray], np.ndarray],
+    rows: int,
+    threshold: float | None,
+    plateau: float | None = None,
 ) -> Callable[[np.ndarray], np.ndarray]:
     """``fun``, raising :class:`_Reached` when the fit is good enough.
 
     That is: once its first ``rows`` squares sum to ``threshold``, or once its best total cost
-    has stopped improving (see :data:`PLATEAU_GAIN`).
+    has stopped improving (see :data:`PLATEAU_GAIN`; ``plateau``: by less than this absolute
+    amount instead).
     """
     calls = 0
     best = np.inf
@@ -233,7 +250,8 @@ def _stopping(
         history.append(best)
         if len(history) > PLATEAU_EVALUATIONS:
             before = history[-PLATEAU_EVALUATIONS - 1]
-            if before - best <= PLATEAU_GAIN * before and best_x is not None:
+            enough = PLATEAU_GAIN * before if plateau is None else plateau
+            if before - best <= enough and best_x is not None:
                 raise _Reached(best_x, calls)
         return out
 
@@ -327,6 +345,12 @@ def fit_consistent_reduced(
     x_scale, tol, start_floor = solver.x_scale, solver.tol, solver.start_floor
     target = None if metric is not None else solver.target
     target_gap = solver.target_gap
+    # With a metric the cost is in units of information (a χ²): a change of PLATEAU_COST over
+    # PLATEAU_EVALUATIONS evaluations is no change; the prior's pull in the data's null space
+    # is a small share of the whole cost and must not be stopped as a relative plateau.
+    plateau = None if metric is None else PLATEAU_COST
+    if metric is not None:
+        max_nfev = max(max_nfev, METRIC_NFEV)
     n, p = data.n_joints, data.n_columns
     w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
     # The data term, reduced: ‖W(τ − Y π)‖² = ‖R π − z‖² (R at most (p + 1) × p).
@@ -338,11 +362,30 @@ def fit_consistent_reduced(
     nb10 = 10 * n_bodies
     prior = np.asarray(prior, dtype=float)
     x0_pi = prior if start is None else np.asarray(start, dtype=float)
+    lower_extra = np.zeros(p - nb10) if extra_lower is None else np.asarray(extra_lower, float)
+    if plateau is not None:
+        # The same cost without the physical constraints is a linear least-squares problem:
+        # its optimum is the answer when every body is physical and every bound holds, and the
+        # solver's start otherwise (it is then close by).
+        stacked = np.vstack([r_pi, metric])
+        norms = np.linalg.norm(stacked, axis=0)
+        scale = np.where(norms > 0, norms, 1.0)
+        rhs = np.concatenate([z, metric @ prior])
+        ridge = np.linalg.lstsq(stacked / scale, rhs, rcond=None)[0] / scale
+        if _physical(ridge, n_bodies) and np.all(ridge[nb10:] >= lower_extra):
+            resid_ss = data.residual_ss(ridge)
+            return ConsistentFit(
+                pi=ridge,
+                residual_rms=np.sqrt(resid_ss / max(data.n_samples, 1)),
+                iterations=0,
+                success=True,
+                weighted_cost=float(np.sum(resid_ss * w**2)),
+            )
+        x0_pi = ridge
     x0 = np.empty(p)
     for b in range(n_bodies):
         sl = slice(10 * b, 10 * b + 10)
         x0[sl] = log_cholesky_from_standard(nearest_consistent(x0_pi[sl], rel_floor=start_floor))
-    lower_extra = np.zeros(p - nb10) if extra_lower is None else np.asarray(extra_lower, float)
     # A bounded extra (armature, friction: v >= L) is v = L + e^u, so that the problem has no
     # bounds and Levenberg-Marquardt applies (trust-region reflective with bounds was ~10x
     # slower per step). Its start is the given value, or where it would move the torques by
@@ -391,7 +434,7 @@ def fit_consistent_reduced(
     threshold = None if target is None else (1.0 + target_gap) * target
     try:
         sol = scipy.optimize.least_squares(
-            _stopping(fun, r_pi.shape[0], threshold),
+            _stopping(fun, r_pi.shape[0], threshold, plateau),
             x0,
             jac=jac,
             method=method or "lm",

@@ -135,6 +135,9 @@ def identify(
         )
         parametrization = StandardInertial(robot, terms=chosen_terms.terms)
     elif terms is not None:
+        if terms.needs_load and terms.load_reference is None:
+            # The load terms' first reference is the input model's rigid body (refitted below).
+            terms = terms.with_load_reference(StandardInertial(robot).from_model(robot.model))
         parametrization = StandardInertial(robot, terms=terms)
     param = parametrization if parametrization is not None else StandardInertial(robot)
     pi0 = np.asarray(param.from_model(robot.model) if prior is None else prior, dtype=float)

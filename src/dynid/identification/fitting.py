@@ -59,6 +59,9 @@ WARN_TORQUE_SHARE = 1e-3
 CONSISTENT_RETRY = 1.01
 #: Default cap on the samples used after decimation (see :func:`fit`'s ``max_samples``).
 MAX_SAMPLES = 8000
+#: The prior's data term counts no joint's residual as smaller than this share of its torque
+#: (exact derivatives leave ~1e-13: the data would weigh 1e13 and the solve lose its digits).
+NOISE_FLOOR = 1e-6
 # A data column whose RMS is below this fraction of its RMS under random excitation is unexcited.
 UNEXCITED = 1e-6
 
@@ -263,7 +266,8 @@ def _fit_linear(
         assert weights is not None
         # The data term in units of its own information: each joint's residual variance, times
         # the factor of its correlation from sample to sample (dynid.identification.prior).
-        informed = weights / np.sqrt(factors)
+        sigma = np.maximum(lin.residual_rms, NOISE_FLOOR * data.torque_rms)
+        informed = 1.0 / (np.where(sigma > 0, sigma, 1.0) * np.sqrt(factors))
         metric = prior_metric(pi0, robot.model.njoints - 1, _term_scale(data, param))
         cf = _consistent(robot, data, pi, pi0, informed, metric, lin, param.lower)
         pi = cf.pi

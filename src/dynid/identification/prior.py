@@ -15,19 +15,28 @@ determine far better than the prior's scale follow the data (a bias of order
 (σ_data/σ_prior)², 1e-7 on a simulated UR5), the null space and the wide directions stay at the
 input model.
 
-The distance (:func:`prior_metric`), body by body, is the second-order form of the log-det
-(entropic) divergence of the pseudo-inertias (Lee, Wensing & Park, *Geometric robot dynamic
-identification: a convex programming approach*, IEEE T-RO 2020):
+The distance (:func:`prior_metric`), body by body, is built on the second-order form of the
+log-det (entropic) divergence of the pseudo-inertias (Lee, Wensing & Park, *Geometric robot
+dynamic identification: a convex programming approach*, IEEE T-RO 2020):
 :math:`\|P_0^{-1/2}(P - P_0)P_0^{-1/2}\|_F`, the Riemannian metric of positive-definite matrices
 at the input body, evaluated in the frame of the input body's centre of mass. It measures every
-change relative to the body itself — its mass relative to its mass, a shift of the centre of mass
-relative to the body's radius of gyration, its second moments relative to their own size — and
-does not depend on units or the frame of the link. One weighting is added: the mass counts
-:data:`MASS_WEIGHT` times more (a prior standard deviation of 10 % instead of 100 %), because a
-link's mass is the best-known number of a CAD model (weighed parts), while its inertia tensor and
-centre of mass are where CAD misses cables and motors. A body whose input has no rotational
-inertia (a point mass) has its second moments floored at :data:`SECOND_MOMENT_FLOOR` of its
-largest, so that the metric stays finite.
+change relative to the body itself — a shift of the centre of mass relative to the body's radius
+of gyration, its second moments relative to their own size, its mass relative to its mass — and
+does not depend on units or on the frame of the link. Two scales set how sure the input is:
+
+- the body's centre of mass and second moments have a prior standard deviation of
+  :data:`SHAPE_SCALE` times that size: a CAD inertia tensor and centre of mass are where a model
+  misses cables, motors and gearboxes, often by multiples, so any information the data hold on
+  them wins;
+- its mass has :data:`MASS_SCALE` (5 %): a link's mass is the best-known number of a model
+  (weighed parts; FIGAROH likewise bounds the masses by the CAD's), and the mass is what a user
+  reads first in a URDF.
+
+On the public UR10e logs this keeps every mass within 2.5 % of the URDF's (a physically
+consistent set with the input's masses reproduces the data as well as any other) at the same
+held-out torque error as an estimate without the distance. A body whose input has no
+rotational inertia (a point mass) has its second moments floored at :data:`SECOND_MOMENT_FLOOR`
+of its largest, so that the distance stays finite.
 
 Joint terms get :math:`(\theta_c - \theta_{0,c})/s_c`, :math:`s_c` the size of a term that would
 explain its joint's whole torque (RMS of the joint's torque over RMS of the column): a weak prior
@@ -44,16 +53,19 @@ import numpy as np
 
 __all__ = [
     "DETERMINED",
-    "MASS_WEIGHT",
+    "MASS_SCALE",
     "SECOND_MOMENT_FLOOR",
+    "SHAPE_SCALE",
     "body_metric",
     "data_share",
     "prior_metric",
 ]
 
-#: How many times more the mass counts in the distance than the rest of a body (1/10 of the
-#: relative standard deviation).
-MASS_WEIGHT = 10.0
+#: Prior standard deviation of a body's centre of mass and second moments, in units of the body's
+#: own size (the whitened pseudo-inertia).
+SHAPE_SCALE = 10.0
+#: Prior standard deviation of a body's mass, relative to the input's.
+MASS_SCALE = 0.05
 #: Smallest second moment of an input body about its centre of mass, relative to its largest (or
 #: to m·(1 cm)² for a point mass), in the metric only.
 SECOND_MOMENT_FLOOR = 1e-2
@@ -75,12 +87,15 @@ def _pseudo(pi: np.ndarray) -> np.ndarray:
     return out
 
 
-def body_metric(pi0: np.ndarray, mass_weight: float = MASS_WEIGHT) -> np.ndarray:
+def body_metric(
+    pi0: np.ndarray, shape: float = SHAPE_SCALE, mass: float = MASS_SCALE
+) -> np.ndarray:
     """The rows G (11, 10) of one body's distance: ‖G(π − π₀)‖ (module docstring).
 
     Args:
         pi0: the input body's standard parameters (10,) about the joint frame.
-        mass_weight: the mass's extra weight (:data:`MASS_WEIGHT`).
+        shape: prior standard deviation of the whitened pseudo-inertia (:data:`SHAPE_SCALE`).
+        mass: prior relative standard deviation of the mass (:data:`MASS_SCALE`).
     """
     pi0 = np.asarray(pi0, dtype=float)
     m0 = max(float(pi0[0]), 1e-12)
@@ -101,14 +116,20 @@ def body_metric(pi0: np.ndarray, mass_weight: float = MASS_WEIGHT) -> np.ndarray
         unit[k] = 1.0
         white = w @ (t @ _pseudo(unit) @ t.T) @ w
         rows.append([white[i, j] * (1.0 if i == j else np.sqrt(2.0)) for i, j in _UPPER])
-    g = np.array(rows).T  # (10, 10): the upper triangle of the whitened change, Frobenius-weighted
+    # The upper triangle of the whitened change, Frobenius-weighted, over its scale (10, 10);
+    # its mass entry is Δm/m0/shape, and one more row brings the mass's to Δm/m0/mass.
+    g = np.array(rows).T / shape
     extra = np.zeros((1, 10))
-    extra[0, 0] = np.sqrt(max(mass_weight**2 - 1.0, 0.0)) / m0
+    extra[0, 0] = np.sqrt(max(1.0 / mass**2 - 1.0 / shape**2, 0.0)) / m0
     return np.vstack([g, extra])
 
 
 def prior_metric(
-    pi0: np.ndarray, n_bodies: int, term_scale: np.ndarray, mass_weight: float = MASS_WEIGHT
+    pi0: np.ndarray,
+    n_bodies: int,
+    term_scale: np.ndarray,
+    shape: float = SHAPE_SCALE,
+    mass: float = MASS_SCALE,
 ) -> np.ndarray:
     """The rows G of the whole distance (bodies, then one row per joint-term column).
 
@@ -116,7 +137,8 @@ def prior_metric(
         pi0: the input model's parameters (10 per body, then the joint terms).
         n_bodies: number of bodies.
         term_scale: s_c of every joint-term column (module docstring) [the parameter's unit].
-        mass_weight: the mass's extra weight.
+        shape: see :func:`body_metric`.
+        mass: see :func:`body_metric`.
 
     Returns:
         G of shape (11·n_bodies + n_terms, p).
@@ -127,7 +149,7 @@ def prior_metric(
     blocks = []
     for b in range(n_bodies):
         rows = np.zeros((11, p))
-        rows[:, 10 * b : 10 * b + 10] = body_metric(pi0[10 * b : 10 * b + 10], mass_weight)
+        rows[:, 10 * b : 10 * b + 10] = body_metric(pi0[10 * b : 10 * b + 10], shape, mass)
         blocks.append(rows)
     terms = np.zeros((p - nb10, p))
     scale = np.asarray(term_scale, dtype=float)

@@ -40,6 +40,7 @@ from dynid._util.io import atomic_path
 from dynid._version import __version__
 from dynid.exceptions import IdentificationError
 from dynid.identification.fitting import WARN_REL_STD
+from dynid.identification.prior import DETERMINED
 from dynid.identification.result import IdentificationResult
 from dynid.logs.quality import DataQuality
 
@@ -498,6 +499,10 @@ class IdentificationReport:
             lines.extend(r.term_selection.lines())
         lines.append("")
         lines.extend(self._parameter_lines(max_rows))
+        kept = self._kept_lines()
+        if kept:
+            lines.append("")
+            lines.extend(kept)
         lines.append("")
         lines.extend(self._fit_lines())
         if self.self_check is not None:
@@ -578,6 +583,20 @@ class IdentificationReport:
                 f"{rel_text}{flag}"
             )
         return lines
+
+    def _kept_lines(self) -> list[str]:
+        """Which standard parameters the data determine, which stay at the input model."""
+        r = self.result
+        if r.data_share is None:
+            return []
+        kept = [n for n, share in zip(r.names, r.data_share, strict=True) if share < DETERMINED]
+        shown = ", ".join(kept[:8]) + (f", ... ({len(kept) - 8} more)" if len(kept) > 8 else "")
+        line = (
+            f"parameters: {len(r.names) - len(kept)} of {len(r.names)} determined by the data; "
+            f"{len(kept)} kept at the input model, which the data cannot tell apart from others "
+            "(each parameter's data share in the JSON report)"
+        )
+        return [line] + ([f"  kept: {shown}"] if kept else [])
 
     def _fit_lines(self) -> list[str]:
         """Per-joint torque table: NRMSE of the input URDF and of the identified model [%]."""
