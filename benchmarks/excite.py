@@ -11,7 +11,7 @@ per-joint span and centre (:func:`dynid.excite.random_fourier`):
    does) and the first ``--runs`` random trajectories are simulated (16-bit A/D, σ = 1 LSB, PD
    with ω_n = ``--natural-frequency`` and gravity feed-forward, so that the arm follows the
    set-point), then identified with ``dynid.identification.engine.identify``: standard inertial
-   parameters with the physically consistent estimator (error of the base parameters, as the
+   parameters with the physically consistent method (error of the base parameters, as the
    relative torque error they make on random motions) and, for arm4, the paper's point-mass
    chain (largest relative error of the 8 parameters). Priors are perturbed by ±20 % per body
    (point masses: ±10 % / ±5 %) so that the prior term cannot pull the estimate to the truth.
@@ -44,6 +44,7 @@ from dynid.excite import (
 from dynid.filters.spec import parse_filter
 from dynid.identification.base import structural_regressor
 from dynid.identification.engine import identify
+from dynid.identification.fitting import FitOptions
 from dynid.model.parametrization import PointMassChain, StandardInertial
 from dynid.model.robot import load_robot
 from dynid.simulation.measurement import Measurement
@@ -202,23 +203,25 @@ def level_errors(robot, sp, measurement, args, truth: dict, row: dict, level: st
             robot, log.q_true[::10], log.dq[::10], log.ddq[::10]
         )
         if seed == 0:
-            est = args.estimator
+            est = args.filter_name
             if est != "auto":
                 est = parse_filter(est, dt=log.dt)
-            fit = identify(robot, log, estimator=est, prior=prior)
+            fit = identify(robot, log, filter=est, prior=prior)
             # The filter chosen on the first noise draw serves every fit of this trajectory
             # and noise level (the automatic choice costs ~15 fits).
             chosen = fit.filter
-            row[f"{level}_filter"] = fit.estimator
+            row[f"{level}_filter"] = fit.filter_name
         else:
-            fit = identify(robot, log, estimator=chosen, prior=prior)
-        ols = identify(robot, log, estimator=chosen, method="ols")
+            fit = identify(robot, log, filter=chosen, prior=prior)
+        ols = identify(robot, log, filter=chosen, method="ols")
         errors.setdefault("consistent", []).append(base_error(fit, pi_true, ys))
         errors.setdefault("ols", []).append(base_error(ols, pi_true, ys))
         if chain is not None:
             theta = chain.from_model(robot.model)
             start = theta * np.array([1.1, 0.9, 1.1, 0.9, 1.05, 0.95, 1.05, 0.95])
-            fit2 = identify(robot, log, parametrization=chain, estimator=chosen, start=start)
+            fit2 = identify(
+                robot, log, parametrization=chain, filter=chosen, options=FitOptions(start=start)
+            )
             errors.setdefault("chain", []).append(
                 100 * float(np.max(np.abs(fit2.theta / theta - 1)))
             )

@@ -7,7 +7,7 @@ Goals (issue 15):
    least 1.6x faster than 1 on the 2-core machine; identical parameter columns for 1 and 2
    workers. Each run is timed whole (``run_fleet``: manifest, a new ``LocalCluster`` started
    and closed, the identifications with the default options — automatic friction terms and
-   filter, consistent estimator — the tables, drift and plots).
+   filter, consistent method — the tables, drift and plots).
 2. **Monte Carlo**: ``--draws`` (default 1000) noise draws of the arm4 paper case identified
    with the fixed regressive filter on 2 workers in under 10 minutes, and its medians equal to
    a serial run (``workers=0``) of ``--serial-draws`` draws (default: all of them).

@@ -32,6 +32,7 @@ import scipy.optimize
 
 from dynid.exceptions import SimulationError
 from dynid.identification.engine import identify
+from dynid.identification.fitting import FitOptions
 from dynid.model.parametrization import PointMassChain
 from dynid.model.robot import load_robot
 from dynid.paper.run import MAX_EVALUATIONS, MAX_SAMPLES, THETA_TRUE, excitation_spec, make_logs
@@ -41,7 +42,7 @@ from dynid.simulation.simulator import default_setpoint, simulate
 GOAL = 20.0
 
 
-def inverse_model(log, start, estimator="auto"):
+def inverse_model(log, start, filter="auto"):
     """θ̂ by eq. (25) from ``log``, the identifying model holding ``start``."""
     robot = load_robot("arm4")
     param = PointMassChain(robot)
@@ -50,10 +51,8 @@ def inverse_model(log, start, estimator="auto"):
         robot,
         log,
         parametrization=param,
-        estimator=estimator,
-        start=start,
-        max_samples=MAX_SAMPLES,
-        max_evaluations=MAX_EVALUATIONS,
+        filter=filter,
+        options=FitOptions(start=start, max_samples=MAX_SAMPLES, max_evaluations=MAX_EVALUATIONS),
     )
     return result.theta, result.solver_evaluations, result
 
@@ -161,13 +160,13 @@ def main() -> None:
 
     (theta_i, nfev_i, res_i), wall_i, cpu_i = _timed(inverse_model, log, start)
     chosen = res_i.filter
-    (theta_f, nfev_f, _), wall_f, cpu_f = _timed(inverse_model, log, start, estimator=chosen)
+    (theta_f, nfev_f, _), wall_f, cpu_f = _timed(inverse_model, log, start, filter=chosen)
     (theta_o, nfev_o, failed, sol, trace), wall_o, cpu_o = _timed(
         output_error, log, setpoint, start, args.max_simulations
     )
 
     rows = [
-        (f"inverse model, auto filter ({res_i.estimator})", wall_i, cpu_i, nfev_i, theta_i),
+        (f"inverse model, auto filter ({res_i.filter_name})", wall_i, cpu_i, nfev_i, theta_i),
         (f"inverse model, {chosen.name} given", wall_f, cpu_f, nfev_f, theta_f),
         ("output error (closed-loop simulations)", wall_o, cpu_o, nfev_o, theta_o),
     ]

@@ -79,7 +79,7 @@ def main():
         r = report.result
         print(
             f"\n1. end to end, {args.duration:.0f} s UR5 log at 1 kHz ({log.n_samples} samples): "
-            f"filter {r.estimator} chosen from {len(r.filter_selection.candidates)} candidates, "
+            f"filter {r.filter_name} chosen from {len(r.filter_selection.candidates)} candidates, "
             f"{r.n_samples} samples used, method {r.method}"
         )
         print(

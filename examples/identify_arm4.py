@@ -16,6 +16,7 @@ import numpy as np
 from dynid import load_robot
 from dynid.exceptions import IdentifiabilityWarning
 from dynid.identification.engine import identify
+from dynid.identification.fitting import FitOptions
 from dynid.model.parametrization import PointMassChain
 from dynid.paper.run import THETA_TRUE, excitation_spec, setpoint
 from dynid.simulation.measurement import Measurement
@@ -38,11 +39,15 @@ def main(duration: float = 30.0) -> dict[str, float]:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentifiabilityWarning)
             result = identify(
-                robot, log, parametrization=param, estimator=estimator, start=1.3 * THETA
+                robot,
+                log,
+                parametrization=param,
+                filter=estimator,
+                options=FitOptions(start=1.3 * THETA),
             )
         err = np.abs(result.theta / THETA - 1)
         errors[label] = float(err.max())
-        print(f"{label:20s} {result.estimator:30s} max error {100 * err.max():9.3f} %")
+        print(f"{label:20s} {result.filter_name:30s} max error {100 * err.max():9.3f} %")
         if caught:
             print(f"   {len(caught)} identifiability warnings, e.g.: {caught[0].message}")
         print(

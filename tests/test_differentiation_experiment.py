@@ -27,7 +27,7 @@ def experiment():
         RegressionFilter(75, 4, dt=1e-3),
         RegressionFilter(50, 4, "rectangular", dt=1e-3),
     ]
-    return run_differentiation_experiment(duration=4.0, estimators=estimators)
+    return run_differentiation_experiment(duration=4.0, filters=estimators)
 
 
 def test_difference_quotient_error_is_the_quantization_noise_prediction(experiment):
@@ -36,7 +36,7 @@ def test_difference_quotient_error_is_the_quantization_noise_prediction(experime
     q, dt, w = 2 / 2**16, 1e-3, 10.0
     predicted = np.sqrt(6 * q**2 / 12) / dt**2 / (w**2 / np.sqrt(2))
     dq = experiment.rows[0]
-    assert dq.estimator == "finite-difference"
+    assert dq.filter_name == "finite-difference"
     assert dq.rel_rms == pytest.approx(predicted, rel=0.05)
     assert dq.energy == pytest.approx(dq.rel_rms**2)
 
@@ -45,12 +45,12 @@ def test_regressive_bias_is_the_gain_error_of_eq18(experiment):
     # Without quantization the Harris M = 100, n = 3 filter only scales the sine by G_2(10):
     # the bias is the paper's third figure, 3.11234 %.
     row = experiment.rows[1]
-    assert row.estimator == "regressive-harris(M=100,n=3)"
+    assert row.filter_name == "regressive-harris(M=100,n=3)"
     assert row.bias == pytest.approx(approximation_errors()[2], rel=1e-6)
 
 
 def test_n4_filters_reach_the_papers_below_002_percent(experiment):
-    assert experiment.best("harris").estimator == "regressive-harris(M=75,n=4)"
+    assert experiment.best("harris").filter_name == "regressive-harris(M=75,n=4)"
     assert experiment.best("harris").rel_rms < 2e-4
     assert experiment.best("rectangular").rel_rms < 2e-4
     assert experiment.rows[0].rel_rms > 1000 * experiment.best("harris").rel_rms
@@ -61,4 +61,4 @@ def test_n4_filters_reach_the_papers_below_002_percent(experiment):
 
 def test_experiment_rejects_first_order_estimators():
     with pytest.raises(FilterConfigError, match="needs 2"):
-        run_differentiation_experiment(duration=1.0, estimators=[FiniteDifference(1, 1e-3)])
+        run_differentiation_experiment(duration=1.0, filters=[FiniteDifference(1, 1e-3)])

@@ -26,7 +26,7 @@ from dynid.exceptions import InputError, LogFormatError, ModelError
 from dynid.identification import DriveGains, identify_drive_gains
 from dynid.identification.gains import DEFAULT_TERMS, payload_transform
 from dynid.identification.regressor import joint_torque_regressor
-from dynid.logs import Log, write_log
+from dynid.logs import Log, LogOptions, write_log
 from dynid.simulation.measurement import Measurement
 from dynid.simulation.simulator import default_setpoint, simulate
 
@@ -244,9 +244,9 @@ def test_identify_with_drive_gains_equals_identify_with_torques(tmp_path, capsys
         current=log.tau / list(gains.values()),
         source="current.csv",
     )
-    options = {"filter": "harris:40:4", "friction": "none", "estimator": "ols", "force": True}
+    options = {"filter": "harris:40:4", "terms": "none", "method": "ols", "force": True}
     torque = identify_robot("arm4", [log], **options)
-    current = identify_robot("arm4", [cur], drive_gains=gains, **options)
+    current = identify_robot("arm4", [cur], inputs=LogOptions(drive_gains=gains), **options)
     np.testing.assert_allclose(current.result.theta, torque.result.theta, rtol=1e-9)
     # The command line: --drive-gain JOINT=K, and a one-line error without it.
     current_csv = write_log(cur, tmp_path / "current.csv")

@@ -114,7 +114,7 @@ def test_regressor_with_terms_is_rnea_plus_the_drive(motion):
 def test_selection_gives_each_joint_its_terms_and_recovers_them(motion):
     robot, log = motion
     noisy = _log_with(robot, log, DRIVE)
-    result = identify(robot, noisy, terms="auto", estimator=RegressionFilter(60, 4, dt=log.dt))
+    result = identify(robot, noisy, terms="auto", filter=RegressionFilter(60, 4, dt=log.dt))
     chosen = result.term_selection.terms.describe()
     for joint, drive in DRIVE.items():
         assert set(drive) <= set(chosen[joint]), (joint, chosen[joint])
@@ -153,7 +153,7 @@ def test_selection_gives_each_joint_its_terms_and_recovers_them(motion):
 def test_a_frictionless_log_keeps_the_rigid_body(motion):
     robot, log = motion
     clean = _log_with(robot, log, {j: {} for j in JOINTS})
-    result = identify(robot, clean, terms="auto", estimator=RegressionFilter(60, 4, dt=log.dt))
+    result = identify(robot, clean, terms="auto", filter=RegressionFilter(60, 4, dt=log.dt))
     assert result.term_selection.terms.width == 0, result.term_selection.terms.describe()
     assert result.relative_rms < 0.02
 
@@ -162,7 +162,7 @@ def test_forced_friction_stays_physical(motion):
     robot, log = motion
     clean = _log_with(robot, log, {j: {} for j in JOINTS}, noise=0.05)
     terms = JointTerms.uniform(JOINTS, ("armature", "viscous", "coulomb"))
-    result = identify(robot, clean, terms=terms, estimator=RegressionFilter(60, 4, dt=log.dt))
+    result = identify(robot, clean, terms=terms, filter=RegressionFilter(60, 4, dt=log.dt))
     nb10 = 10 * result.parametrization.nbodies
     assert np.all(result.theta[nb10:] >= 0.0)
     assert result.is_physically_consistent()
@@ -185,7 +185,7 @@ def test_defaults_match_the_forced_friction_model_on_a_ur5_with_friction(tmp_pat
         write_log(log, tmp_path / f"l{seed}.csv")
     runs = {
         friction: identify_robot(
-            "ur5", [tmp_path / "l1.csv"], validate=[tmp_path / "l2.csv"], friction=friction
+            "ur5", [tmp_path / "l1.csv"], validate=[tmp_path / "l2.csv"], terms=friction
         ).validation_total.relative_rms
         for friction in ("auto", "viscous+coulomb")
     }

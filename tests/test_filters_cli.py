@@ -47,7 +47,7 @@ def test_json_holds_every_number(run_once):
     _, _, out = run_once
     data = json.loads((out / "filters.json").read_text())
     assert data["approximation_errors"]["dynid"][2] == pytest.approx(0.0311234, rel=1e-6)
-    rows = {r["estimator"]: r for r in data["differentiation"]["rows"]}
+    rows = {r["filter_name"]: r for r in data["differentiation"]["rows"]}
     assert rows["finite-difference"]["rel_rms"] > 0.2
     assert rows["regressive-harris(M=75,n=4)"]["rel_rms"] < 2e-4
     assert data["differentiation"]["duration"] == pytest.approx(3.0)

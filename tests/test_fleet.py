@@ -33,7 +33,7 @@ DURATION = 5.0  # [s]
 ARM_A = ((1, 1.0, "2026-01-01"), (2, 1.0, "2026-02-01"), (3, 1.5, "2026-03-01"))
 VISCOUS, COULOMB = 0.8, 1.5  # [N·m·s/rad], [N·m]
 # Per-row options that keep the items fast (0.15 s each against 1-6 s with the automatic filter
-# and the consistent estimator); the defaults are exercised by benchmarks/fleet.py.
+# and the consistent method); the defaults are exercised by benchmarks/fleet.py.
 FILTER = "harris:50:3"
 TIMES = ["seconds", "cpu_seconds"]  # the only columns that may differ between runs
 
@@ -81,12 +81,12 @@ def test_every_item_is_a_row_in_manifest_order_and_the_error_row_does_not_stop_t
         "error",
         "seconds",
         "cpu_seconds",
-        "estimator",
+        "filter",
     ]
     assert "shoulder_pan_joint.fv" in frame.columns and "std:shoulder_pan_joint.fv" in frame.columns
     assert frame.loc[3, "shoulder_pan_joint.fv"] != frame.loc[3, "shoulder_pan_joint.fv"]  # NaN
     parquet = pd.read_parquet(fleet_dir / "out2" / "results.parquet")
-    text = ["robot", "date", "log", "status", "error", "estimator"]
+    text = ["robot", "date", "log", "status", "error", "filter"]
     frame[text] = frame[text].fillna("")  # CSV reads empty cells as NaN
     pd.testing.assert_frame_equal(parquet, frame, check_dtype=False)
     # Validation figures: on the held-out log where one is given, the self-check everywhere.

@@ -6,7 +6,7 @@ quantisation of the positions (18 bits over [−π, π): 2^18 counts per turn) a
 noise σ = 0.05 N·m (then 18-bit quantisation over ± the effort limit). The input URDF has every
 body's inertial parameters perturbed: masses ±30 %, centres of mass ±2 cm, each element of the
 inertia about the centre of mass ±40 % (redrawn until physical). The identified URDF (automatic
-filter, physically consistent estimator) must predict the held-out torques with an overall
+filter, physically consistent method) must predict the held-out torques with an overall
 relative RMS error ≤ 0.2 % and ≤ 5 % on the worst joint.
 
 Two comparisons are checked, both on the held-out log:
@@ -93,7 +93,8 @@ def check(case: Case, report, label: str, out=None) -> None:
     floor, floor_joint = case.floor(report)
     pct = np.array2string(100 * a_joint, precision=3, separator=", ")
     print(
-        f"\n{label}: filter {report.result.estimator}, identified in {report.result.seconds:.2f} s"
+        f"\n{label}: filter {report.result.filter_name}, identified in "
+        f"{report.result.seconds:.2f} s"
         f"\n  (a) filtered: identified {100 * a:.4f} % (worst {100 * np.max(a_joint):.3f} %), "
         f"perturbed URDF {100 * a0:.2f} % (worst {100 * np.max(a0_joint):.1f} %), true "
         f"parameters {100 * floor:.4f} % (worst {100 * np.max(floor_joint):.3f} %)"
@@ -149,7 +150,7 @@ def test_panda_seven_arm_joints_fingers_locked(tmp_path):
     # log halves the noise share (measured: 4.3 %, floor 3.9 %).
     case = Case(tmp_path, "panda", 60.0, lock=FINGERS)
     report = identify_robot(
-        case.urdf, [case.train], validate=[case.val], out=case.out, lock=FINGERS
+        load_robot(case.urdf, lock=FINGERS), [case.train], validate=[case.val], out=case.out
     )
     assert report.joint_names == tuple(f"panda_joint{i}" for i in range(1, 8))
     check(case, report, "Panda, 7 arm joints, fingers locked (60 s)")

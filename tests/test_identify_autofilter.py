@@ -130,7 +130,7 @@ def test_defaults_identify_ur5_at_controller_rates(ur5_case, rate):
     result = identify(start, log)
     overall, worst = _model_error(start, result.theta, result.parametrization, logs["held"])
     prior = _model_error(start, result.prior, result.parametrization, logs["held"])[0]
-    print(f"{rate} Hz: {result.estimator}: {100 * overall:.4f} % (worst {100 * worst:.2f} %)")
+    print(f"{rate} Hz: {result.filter_name}: {100 * overall:.4f} % (worst {100 * worst:.2f} %)")
     assert overall <= 0.0005 and worst <= 0.15  # the goals: 0.05 % and 15 %
     assert prior > 0.05
 

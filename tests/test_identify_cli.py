@@ -508,7 +508,8 @@ def test_lock_removes_a_joint(tmp_path, capsys):
     rep, out = tmp_path / "r.json", tmp_path / "id.urdf"
     from dynid import identify_robot
 
-    report = identify_robot(tmp_path / "arm4.urdf", [still], lock={"joint4": 0.3}, filter=FILTER)
+    robot = load_robot(tmp_path / "arm4.urdf", lock={"joint4": 0.3})
+    report = identify_robot(robot, [still], filter=FILTER)
     assert report.joint_names == ("joint1", "joint2", "joint3")
     assert dict(report.locked) == {"joint4": 0.3}
     assert report.training.relative_rms < 0.01

@@ -24,12 +24,16 @@ from dynid.exceptions import (
 from dynid.filters import RegressionFilter
 from dynid.filters.spec import parse_filter
 from dynid.identification.engine import identify, predict_torques
+from dynid.identification.fitting import FitOptions
 from dynid.identification.samples import filter_logs
 from dynid.model.parametrization import PointMassChain, StandardInertial
 from dynid.paper.run import excitation_spec
 from dynid.paper.run import setpoint as paper_setpoint
 from dynid.simulation.measurement import Measurement
 from dynid.simulation.simulator import default_setpoint, simulate
+
+#: The logs' ground truth instead of filtering.
+EXACT = FitOptions(truth=True)
 
 THETA = np.array([50, 25, 15, 5, 0.4, 0.8, 0.6, 0.2])
 
@@ -59,7 +63,10 @@ def arm4_noisy(arm4):
 @pytest.mark.parametrize("factor", [1.3, 0.7])
 def test_exact_derivatives_recover_point_mass_parameters(arm4, arm4_exact, factor):
     result = identify(
-        arm4, arm4_exact, parametrization=PointMassChain(arm4), truth=True, start=factor * THETA
+        arm4,
+        arm4_exact,
+        parametrization=PointMassChain(arm4),
+        options=FitOptions(truth=True, start=factor * THETA),
     )
     np.testing.assert_allclose(result.theta, THETA, rtol=1e-6)
     assert result.method == "nls"
@@ -76,14 +83,14 @@ def test_exact_derivatives_recover_ur5_base_parameters():
         measurement=Measurement.exact(),
     )
     truth = StandardInertial(robot).from_model(robot.model)
-    ols = identify(robot, log, truth=True, method="ols")
+    ols = identify(robot, log, options=EXACT, method="ols")
     base = ols.base
     np.testing.assert_allclose(ols.beta, base.from_standard(truth), rtol=1e-6, atol=1e-9)
     assert ols.rank == 36 and ols.relative_rms < 1e-9
     # The consistent estimate starting from a perturbed URDF: physical, same torques.
     rng = np.random.default_rng(0)
     prior = truth * (1 + 0.3 * rng.uniform(-1, 1, truth.size))
-    cons = identify(robot, log, truth=True, prior=prior)
+    cons = identify(robot, log, options=EXACT, prior=prior)
     assert cons.is_physically_consistent()
     assert cons.relative_rms < 1e-4
 
@@ -102,7 +109,7 @@ def test_friction_and_armature_are_recovered_from_exact_derivatives(arm4):
     robot.model.armature[:] = 0.0
     robot.model.damping[:] = 0.0
     robot.model.friction[:] = 0.0
-    result = identify(robot, log, parametrization=param, truth=True, method="ols")
+    result = identify(robot, log, parametrization=param, options=EXACT, method="ols")
     idx = [param.names.index(f"joint{j}.{k}") for k in ("fv", "fc") for j in (1, 2, 3, 4)]
     np.testing.assert_allclose(result.theta[idx], truth[idx], rtol=1e-6)
     arm = [param.names.index(f"joint{j}.armature") for j in (1, 2, 3, 4)]
@@ -118,8 +125,8 @@ def test_regressive_filter_identifies_noisy_arm4_within_one_percent(arm4, arm4_n
         arm4,
         arm4_noisy,
         parametrization=PointMassChain(arm4),
-        estimator=RegressionFilter(160, 4, dt=arm4_noisy.dt),
-        start=1.3 * THETA,
+        filter=RegressionFilter(160, 4, dt=arm4_noisy.dt),
+        options=FitOptions(start=1.3 * THETA),
     )
     assert np.max(np.abs(result.theta / THETA - 1)) < 0.01
     assert np.all(np.isfinite(result.std)) and np.all(result.std > 0)
@@ -128,20 +135,30 @@ def test_regressive_filter_identifies_noisy_arm4_within_one_percent(arm4, arm4_n
 @pytest.mark.slow
 def test_automatic_filter_choice_beats_finite_differences(arm4, arm4_noisy):
     param = PointMassChain(arm4)
-    auto = identify(arm4, arm4_noisy, parametrization=param, estimator="auto", start=1.3 * THETA)
+    auto = identify(
+        arm4,
+        arm4_noisy,
+        parametrization=param,
+        filter="auto",
+        options=FitOptions(start=1.3 * THETA),
+    )
     sel = auto.filter_selection
-    assert sel is not None and sel.chosen == auto.estimator
+    assert sel is not None and sel.chosen == auto.filter_name
     assert len(sel.candidates) == len(sel.scores) >= 10
     assert np.max(np.abs(auto.theta / THETA - 1)) < 0.01
     with pytest.warns(IdentifiabilityWarning, match="poorly identified"):
         fd = identify(
-            arm4, arm4_noisy, parametrization=param, estimator="finite", start=1.3 * THETA
+            arm4,
+            arm4_noisy,
+            parametrization=param,
+            filter="finite",
+            options=FitOptions(start=1.3 * THETA),
         )
     assert np.max(np.abs(fd.theta / THETA - 1)) > 0.5  # the paper: differences fail under noise
 
 
 def test_predicted_torques_match_rnea_of_identified_model(arm4, arm4_exact):
-    result = identify(arm4, arm4_exact, estimator="harris:20:4", method="ols")
+    result = identify(arm4, arm4_exact, filter="harris:20:4", method="ols")
     samples = filter_logs([arm4_exact], result.filter, stride=50)
     model = arm4.model.copy()
     result.parametrization.apply(model, result.theta)
@@ -156,7 +173,7 @@ def test_predicted_torques_match_rnea_of_identified_model(arm4, arm4_exact):
 
 
 def test_result_serialises_and_summarises(arm4, arm4_exact):
-    result = identify(arm4, arm4_exact, estimator="harris:20:4", method="wls")
+    result = identify(arm4, arm4_exact, filter="harris:20:4", method="wls")
     d = json.loads(json.dumps(result.to_dict()))
     assert d["method"] == "wls" and d["rank"] == result.rank
     assert len(d["base_parameters"]) == result.rank
@@ -181,7 +198,7 @@ def test_joint_that_never_moves_is_a_warning_and_the_rest_is_identified():
     tau = inverse_dynamics(robot.model, robot.model.createData(), still, dq, ddq)
     frozen = replace(log, q=still, q_true=still, dq=dq, ddq=ddq, tau=tau, tau_true=tau)
     with pytest.warns(IdentifiabilityWarning, match="wrist_3_joint barely moves"):
-        result = identify(robot, frozen, truth=True, method="ols")
+        result = identify(robot, frozen, options=EXACT, method="ols")
     assert any("wrist_3_joint barely moves" in w for w in result.warnings)
     assert np.all(np.isfinite(result.theta))
     # The other joints' torques are still explained exactly.
@@ -190,13 +207,13 @@ def test_joint_that_never_moves_is_a_warning_and_the_rest_is_identified():
 
 def test_bad_inputs_raise_input_errors(arm4, arm4_exact):
     with pytest.raises(JointMismatchError, match="joint4"):
-        identify(arm4, arm4_exact.select(["joint1", "joint2", "joint3"]), truth=True)
+        identify(arm4, arm4_exact.select(["joint1", "joint2", "joint3"]), options=EXACT)
     with pytest.raises(SignalError, match="too short"):
-        identify(arm4, arm4_exact.slice(0, 50), estimator="harris:100:4")
+        identify(arm4, arm4_exact.slice(0, 50), filter="harris:100:4")
     with pytest.raises(InputError, match="method must be one of"):
-        identify(arm4, arm4_exact, truth=True, method="magic")
+        identify(arm4, arm4_exact, options=EXACT, method="magic")
     with pytest.raises(InputError, match="no logs"):
-        identify(arm4, [], truth=True)
+        identify(arm4, [], options=EXACT)
     with pytest.raises(ModelError):
         PointMassChain(load_robot("ur5"))
 

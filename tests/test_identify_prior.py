@@ -87,7 +87,7 @@ def ur5_case():
     pi_start = param.from_model(start.model)
     pi_start[: bodies.size] = bodies.ravel()
     param.apply(start.model, pi_start)
-    result = identify(start, log, estimator="harris:60:4", method="consistent")
+    result = identify(start, log, filter="harris:60:4", method="consistent")
     return truth, start, result
 
 

@@ -696,7 +696,7 @@ def test_mujoco_logs_identified_into_an_mjcf_that_mujoco_runs(tmp_path: Path) ->
         damping=np.full(5, 0.05),
     )
     robot = dynid.load_robot(wrong, lock=lock)
-    rep = identify_robot(robot, [train], friction="viscous", armature=True, filter="harris:10:3")
+    rep = identify_robot(robot, [train], terms="armature+viscous", filter="harris:10:3")
     r = rep.result
     armature = [r.theta[r.names.index(f"{j}.armature")] for j in names]
     viscous = [r.theta[r.names.index(f"{j}.fv")] for j in names]

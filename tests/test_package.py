@@ -43,7 +43,7 @@ def test_the_front_door_identifies():
 
     robot = load_robot("arm4")
     log = simulate(robot, default_setpoint(robot, "fourier", 3.0), 3.0)
-    result = identify(robot, log, estimator="harris:150:4", method="ols")
+    result = identify(robot, log, filter="harris:150:4", method="ols")
     assert isinstance(result, dynid.IdentificationResult)
     assert result.relative_rms < 0.01
 

@@ -237,9 +237,9 @@ def _result(excitation: str, log) -> PaperResult:
             theta=tuple(truth * scale),
             max_rel_error=abs(scale - 1.0),
             seconds=0.1,
-            estimator=estimator,
+            filter_name=name,
         )
-        for method, (estimator, scale) in specs.items()
+        for method, (name, scale) in specs.items()
     )
     return PaperResult(
         theta_true=THETA_TRUE,

@@ -41,7 +41,7 @@ from dynid.paper.tables import (
 )
 
 
-def _row(excitation, log, method, scale, estimator=None, seconds=0.25):
+def _row(excitation, log, method, scale, filter_name=None, seconds=0.25):
     theta = tuple(v * scale for v in THETA_TRUE)
     return PaperRow(
         log=log,
@@ -50,7 +50,7 @@ def _row(excitation, log, method, scale, estimator=None, seconds=0.25):
         theta=theta,
         max_rel_error=abs(scale - 1.0),
         seconds=seconds,
-        estimator=estimator or method,
+        filter_name=filter_name or method,
     )
 
 

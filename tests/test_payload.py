@@ -113,7 +113,7 @@ class Case:
             [directory / "free.npz"],
             out=self.robot,
             report=directory / "robot.json",
-            friction="viscous+coulomb" if friction else "none",
+            terms="viscous+coulomb" if friction else "none",
         )
 
     def path(self, tag: str) -> Path:
@@ -192,8 +192,9 @@ def test_joint_friction_is_kept_from_the_robots_identification(rough, tmp_path):
 
 
 @pytest.mark.slow
-def test_robot_report_supplies_the_terms_a_urdf_cannot_hold(rough, tmp_path):
-    """Torque offsets, identified from the robot's logs, live only in its JSON report."""
+def test_the_identified_model_file_carries_the_terms_a_urdf_cannot_hold(rough, tmp_path):
+    """Torque offsets identified from the robot's logs: in the model file's extension and the
+    JSON report, so the payload is identified against the whole robot either way."""
     logs = {}
     for tag in ("free", "load", "held"):
         log = rough.logs[tag]
@@ -215,10 +216,15 @@ def test_robot_report_supplies_the_terms_a_urdf_cannot_hold(rough, tmp_path):
     write_payload_urdf(robot, out, LINK, result)
     label = "UR5, friction and torque offsets, with --robot-report"
     check_goal(result, out, robot, logs["held"], label, offset=offsets)
-    # Without the report the offsets are missing, and the payload absorbs them.
-    blind = identify_payload(robot, load, LINK, filter=FILTER)
-    print(f"  without the report: mass {blind.mass:.4f} kg")
-    assert abs(blind.mass - MASS) / MASS > 0.01
+    # Without the report, the model file itself holds the offsets (dynid's extension).
+    alone = identify_payload(robot, load, LINK, filter=FILTER)
+    print(f"  the model file alone: mass {alone.mass:.4f} kg")
+    kept = alone.known.describe()
+    assert all(kept[f"{j}.offset"]["from"] == "model" for j in joints)
+    assert abs(alone.mass - MASS) / MASS < 0.003
+    # Read as a plain URDF (no extension), the model has no offsets at all.
+    plain = identify_payload(load_robot(robot, extensions=False), load, LINK, filter=FILTER)
+    assert not any(k.endswith(".offset") for k in plain.known.describe())
 
 
 # --------------------------------------------------------------------------------------------

@@ -87,8 +87,8 @@ def format_report(
     ]
     for r in e.rows:
         cells = (r.rel_rms, r.rel_rms_all, r.rel_max, r.energy, r.bias)
-        lines.append(f"  {r.estimator:<36}" + "".join(f"{100 * v:>11.4g}" for v in cells))
-    dq = next(r for r in e.rows if r.estimator == "finite-difference")
+        lines.append(f"  {r.filter_name:<36}" + "".join(f"{100 * v:>11.4g}" for v in cells))
+    dq = next(r for r in e.rows if r.filter_name == "finite-difference")
     best_h, best_r = e.best("harris"), e.best("rectangular")
     lines += [
         "",
@@ -96,8 +96,8 @@ def format_report(
         "does not define).",
         f"dynid, rel. RMS: difference quotient {_pct(dq.rel_rms)} (energy ratio "
         f"{_pct(dq.energy)}, the closest to 11 % of these definitions);",
-        f"  best Harris {best_h.estimator} {_pct(best_h.rel_rms)}, best rectangular "
-        f"{best_r.estimator} {_pct(best_r.rel_rms)}.",
+        f"  best Harris {best_h.filter_name} {_pct(best_h.rel_rms)}, best rectangular "
+        f"{best_r.filter_name} {_pct(best_r.rel_rms)}.",
         *textwrap.wrap(f"Definitions: {e.definition}.", width=100),
     ]
     return "\n".join(lines)

@@ -6,7 +6,7 @@ Example::
     dynid fleet manifest.csv --out fleet_results --scheduler tcp://10.0.0.5:8786
 
 The manifest is a CSV with the header ``robot,urdf,log,date`` (optional ``validate`` and
-per-row ``friction``, ``armature``, ``filter``, ``estimator``, ``max_gap``); paths are relative
+per-row ``friction``, ``armature``, ``filter``, ``method``, ``max_gap``); paths are relative
 to it. A rerun with the same ``--out`` skips the items already identified.
 """
 
@@ -58,7 +58,7 @@ def register(subparsers: Any) -> None:
         "fleet",
         help=COMMANDS["fleet"],
         description="Identify every row of a manifest (CSV: robot,urdf,log,date[,validate]"
-        "[,friction,armature,filter,estimator,max_gap]; paths relative to the manifest) on Dask "
+        "[,friction,armature,filter,method,max_gap]; paths relative to the manifest) on Dask "
         "distributed: a local cluster of --workers processes, or any running cluster with "
         "--scheduler. Writes OUT/results.csv and OUT/results.parquet (a row per item: status, "
         "error, validation figures, every identified parameter and its standard error), "
@@ -102,10 +102,13 @@ def register(subparsers: Any) -> None:
         "dynid identify --help)",
     )
     p.add_argument(
+        "--method",
         "--estimator",
+        dest="method",
         choices=("consistent", "ols", "wls"),
         default="consistent",
-        help="estimator of rows that leave the estimator cell empty (default consistent)",
+        help="least-squares method of rows that leave the method cell empty (default "
+        "consistent; --estimator is the same option)",
     )
     p.add_argument(
         "--drift-sigma",
@@ -138,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         friction=args.friction,
         armature=args.armature,
         filter=args.filter,
-        estimator=args.estimator,
+        method=args.method,
     )
     result = run_fleet(
         args.manifest,

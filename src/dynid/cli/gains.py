@@ -15,8 +15,10 @@ from __future__ import annotations
 import argparse
 import json
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
+from dynid._util.io import atomic_path, check_not_input
 from dynid.cli import COMMANDS
 from dynid.cli.options import (
     add_log_options,
@@ -26,6 +28,11 @@ from dynid.cli.options import (
     reader_options,
 )
 from dynid.dynamics.terms import DRIVE_GAIN_TERMS, LOAD_TERMS, TERMS
+from dynid.exceptions import InputError
+from dynid.identification.gains import identify_drive_gains
+from dynid.logs import LogOptions, motor_gains, parse_joint_map
+from dynid.logs.drive_gains import check_gains
+from dynid.model.robot import load_robot
 
 __all__ = [
     "DEFAULT_TERMS",
@@ -77,13 +84,8 @@ def drive_gain_values(
     given = [args.drive_gain, args.gear_ratio, args.torque_constant]
     if not any(given):
         return None
-    from dynid.exceptions import InputError
-    from dynid.logs import motor_gains
-    from dynid.logs.drive_gains import check_gains
 
     if joints is None:
-        from dynid.model.robot import load_robot
-
         joints = load_robot(urdf, lock=lock_option(getattr(args, "lock", None))).joint_names
     direct = per_joint("drive-gain", args.drive_gain, joints) or {}
     gear = per_joint("gear-ratio", args.gear_ratio, joints)
@@ -194,16 +196,9 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid gains``."""
-    from dynid._util.io import atomic_path, check_not_input
-    from dynid.exceptions import InputError
-    from dynid.identification.gains import identify_drive_gains
-    from dynid.logs import parse_joint_map
-    from dynid.model.robot import load_robot
-
     inputs = [*args.unloaded, *args.loaded]
     if args.report is not None:
         check_not_input(args.report, [*inputs, args.urdf])
-        from pathlib import Path
 
         parent = Path(args.report).parent
         if str(parent) and not parent.is_dir():
@@ -221,9 +216,11 @@ def run(args: argparse.Namespace) -> int:
         terms=args.terms,
         filter=args.filter,
         solve="per_joint" if args.solve == "per-joint" else "joint",
-        joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
-        max_gap=args.max_gap,
-        reader=reader_options(args),
+        inputs=LogOptions(
+            reader=reader_options(args),
+            joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
+            max_gap=args.max_gap,
+        ),
     )
     print("\n".join(gains.lines()))
     if args.report is not None:

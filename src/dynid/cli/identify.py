@@ -1,9 +1,9 @@
-r"""``dynid identify``: identify a URDF robot's dynamic parameters from logs; write a new URDF.
+r"""``dynid identify``: identify a robot's dynamic parameters from logs; write the model file.
 
 Example::
 
-    dynid identify --urdf robot.urdf run1.csv run2.mcap --out robot_identified.urdf \
-        --report report.json --validate held_out.csv --friction viscous+coulomb
+    dynid identify --model robot.urdf run1.csv run2.mcap --out robot_identified.urdf \
+        --report report.json --validate held_out.csv --terms viscous+coulomb
 """
 
 from __future__ import annotations
@@ -14,14 +14,19 @@ from typing import Any
 from dynid.cli import COMMANDS
 from dynid.cli.gains import add_drive_gain_options, drive_gain_values
 from dynid.cli.options import add_log_options, lock_option, reader_options
+from dynid.dynamics.terms import FRICTION_MODELS, TERMS
+from dynid.exceptions import InputError
+from dynid.filters.spec import FILTER_SPEC_HELP
+from dynid.logs import LogOptions, parse_joint_map
+from dynid.model.robot import load_robot
+from dynid.workflow.identify import METHODS, identify_robot
+from dynid.workflow.report import IdentificationRefused
 
 __all__ = ["register", "run"]
 
 
 def register(subparsers: Any) -> None:
     """Add the ``identify`` subcommand."""
-    from dynid.filters.spec import FILTER_SPEC_HELP
-
     p = subparsers.add_parser(
         "identify",
         help=COMMANDS["identify"],
@@ -41,8 +46,13 @@ def register(subparsers: Any) -> None:
         help="robot: a URDF or MJCF file, 'arm4' (bundled) or an example-robot-data name (e.g. "
         "ur5); --model is the same option",
     )
-    p.add_argument("logs", nargs="+", metavar="LOG", help="training logs (.csv, .npz, ROS bags)")
-    p.add_argument("--out", required=True, metavar="IDENTIFIED.urdf", help="URDF to write")
+    p.add_argument("logs", nargs="*", metavar="LOG", help="training logs (.csv, .npz, ROS bags)")
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="OUT",
+        help="the identified model file to write, in the input's format (URDF or MJCF)",
+    )
     p.add_argument("--report", metavar="REPORT.json", help="also write the report as JSON")
     p.add_argument(
         "--validate",
@@ -53,8 +63,16 @@ def register(subparsers: Any) -> None:
         help="held-out logs: report how well the identified model predicts their torques",
     )
     p.add_argument(
+        "--terms",
+        default=None,
+        metavar="TERMS",
+        help="the joint terms of every joint: auto (default: chosen per joint from the data), "
+        f"none, or some of {', '.join(TERMS)} joined by + or , (e.g. viscous+coulomb); "
+        "the same as --friction/--armature, which it replaces",
+    )
+    p.add_argument(
         "--friction",
-        choices=("auto", "none", "viscous", "coulomb", "viscous+coulomb"),
+        choices=("auto", *FRICTION_MODELS),
         default="auto",
         help="joint friction: auto (default: each joint's terms - armature, viscous and "
         "Coulomb friction, offset, direction- and load-dependent friction, Stribeck - chosen "
@@ -77,19 +95,22 @@ def register(subparsers: Any) -> None:
         "chosen by rehearsing the identification on a synthetic copy of the logs)",
     )
     p.add_argument(
+        "--method",
         "--estimator",
-        choices=("consistent", "ols", "wls"),
+        dest="method",
+        choices=METHODS,
         default="consistent",
-        help="consistent (default: every body a physical rigid body), or unconstrained ordinary "
-        "/ weighted least squares of the base parameters",
+        help="least-squares method: consistent (default: every body a physical rigid body), or "
+        "unconstrained ordinary / weighted least squares of the base parameters (--estimator is "
+        "the same option)",
     )
     add_log_options(p)
     add_drive_gain_options(p)
     p.add_argument(
         "--force",
         action="store_true",
-        help="write the URDF even if the self-check refuses the model (it predicts held-out "
-        "torques worse than the input URDF, or fits the training torques poorly)",
+        help="write the model even if the self-check refuses it (it predicts held-out "
+        "torques worse than the input model, or fits the training torques poorly)",
     )
     p.add_argument(
         "--plots",
@@ -100,34 +121,54 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
+def terms_option(args: argparse.Namespace) -> str:
+    """The joint terms ``--terms`` or ``--friction``/``--armature`` give (``"auto"``: chosen).
+
+    Raises:
+        InputError: ``--terms`` together with ``--friction`` or ``--armature``.
+    """
+    if args.terms is not None:
+        if args.friction != "auto" or args.armature is not None:
+            raise InputError("give --terms, or --friction/--armature, not both")
+        return str(args.terms)
+    if args.friction == "auto" and args.armature is None:
+        return "auto"
+    friction = "none" if args.friction == "auto" else args.friction
+    chosen = [*(["armature"] if args.armature else []), *([] if friction == "none" else [friction])]
+    return "+".join(chosen) or "none"
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid identify``."""
-    from dynid.logs import parse_joint_map
-    from dynid.workflow.identify import identify_robot
-    from dynid.workflow.report import IdentificationRefused
-
+    if not args.logs:
+        raise InputError(
+            "no training logs: --validate takes every log that follows it; put the training "
+            "logs before --validate"
+        )
+    robot = load_robot(args.urdf, lock=lock_option(args.lock))
+    inputs = LogOptions(
+        reader=reader_options(args),
+        joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
+        max_gap=args.max_gap,
+        drive_gains=drive_gain_values(args, robot.joint_names),
+    )
     try:
         report = identify_robot(
-            args.urdf,
+            robot,
             args.logs,
+            validate=args.validate,
             out=args.out,
             report=args.report,
-            validate=args.validate,
-            friction=args.friction,
-            armature=args.armature,
-            filter=args.filter,
-            estimator=args.estimator,
-            lock=lock_option(args.lock),
-            joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
-            reader=reader_options(args),
-            max_gap=args.max_gap,
             plots=args.plots,
-            progress=True,
+            terms=terms_option(args),
+            filter=args.filter,
+            method=args.method,
+            inputs=inputs,
             force=args.force,
-            drive_gains=drive_gain_values(args, urdf=args.urdf),
+            progress=True,
         )
     except IdentificationRefused as err:
-        # Identified, but the URDF was refused: show the report, then the error (exit code 2).
+        # Identified, but the model was refused: show the report, then the error (exit code 2).
         print(err.report.table())
         raise
     print(report.table())

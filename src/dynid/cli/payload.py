@@ -9,18 +9,23 @@ Example::
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
+from dynid._util.io import check_not_input
 from dynid.cli import COMMANDS
 from dynid.cli.options import add_log_options, lock_option, reader_options
+from dynid.exceptions import InputError
+from dynid.filters.spec import FILTER_SPEC_HELP
+from dynid.logs import LogOptions, parse_joint_map
+from dynid.model.robot import load_robot
+from dynid.payload import check_payload_link, identify_payload, write_payload_urdf
 
 __all__ = ["register", "run"]
 
 
 def register(subparsers: Any) -> None:
     """Add the ``payload`` subcommand."""
-    from dynid.filters.spec import FILTER_SPEC_HELP
-
     p = subparsers.add_parser(
         "payload",
         help=COMMANDS["payload"],
@@ -77,14 +82,6 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid payload``."""
-    from pathlib import Path
-
-    from dynid._util.io import check_not_input
-    from dynid.exceptions import InputError
-    from dynid.logs import parse_joint_map
-    from dynid.model.robot import load_robot
-    from dynid.payload import check_payload_link, identify_payload, write_payload_urdf
-
     # Every file checked before any work: an error leaves nothing written.
     inputs = [*args.logs, *args.validate, *([args.robot_report] if args.robot_report else [])]
     for item in [*args.logs, *args.validate]:
@@ -117,9 +114,11 @@ def run(args: argparse.Namespace) -> int:
         validate=args.validate,
         filter=args.filter,
         robot_report=args.robot_report,
-        joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
-        reader=reader_options(args),
-        max_gap=args.max_gap,
+        inputs=LogOptions(
+            reader=reader_options(args),
+            joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
+            max_gap=args.max_gap,
+        ),
     )
     write_payload_urdf(
         robot.model_path, args.out, args.link, result, name=args.name, protect=inputs

@@ -12,8 +12,10 @@ import argparse
 
 from dynid.cli import COMMANDS
 from dynid.cli.gains import add_drive_gain_options, drive_gain_values
+from dynid.cli.options import add_log_options, lock_option, reader_options
 from dynid.filters.spec import FILTER_SPEC_HELP
-from dynid.logs import parse_joint_map
+from dynid.logs import LogOptions, parse_joint_map
+from dynid.model.robot import load_robot
 from dynid.workflow.predict import predict
 
 __all__ = ["register", "run"]
@@ -48,36 +50,22 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help=f"derivative filter: {FILTER_SPEC_HELP} (default: the one the model file records, "
         "as dynid identify writes it; else harris with about 80 ms half-width, order 4)",
     )
-    p.add_argument(
-        "--joint-map",
-        action="append",
-        default=[],
-        metavar="LOG_NAME=MODEL_NAME",
-        help="rename a log joint to the model's name (repeatable, or comma-separated)",
-    )
-    p.add_argument(
-        "--max-gap",
-        type=float,
-        default=None,
-        metavar="PERIODS",
-        help="steps longer than this many sampling periods split the log (default: decided from "
-        "the motion)",
-    )
+    add_log_options(p)
     add_drive_gain_options(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dynid predict``."""
-    report = predict(
-        args.model,
-        args.log,
-        filter=args.filter,
-        out=args.out,
-        report=args.report,
+    robot = load_robot(args.model, lock=lock_option(args.lock))
+    inputs = LogOptions(
+        reader=reader_options(args),
         joint_map=parse_joint_map(args.joint_map) if args.joint_map else None,
-        drive_gains=drive_gain_values(args, urdf=args.model),
         max_gap=args.max_gap,
+        drive_gains=drive_gain_values(args, robot.joint_names),
+    )
+    report = predict(
+        robot, args.log, filter=args.filter, out=args.out, report=args.report, inputs=inputs
     )
     print(report.table())
     return 0

@@ -36,7 +36,7 @@ whole model is
 (RNEA with the armature, which Pinocchio's algorithms apply themselves from ``model.armature``).
 
 Every term is a column of the regressor, so the torques stay linear in the parameters and every
-estimator of :mod:`dynid.identification` applies. Each term's :class:`Term` in :data:`TERM_TABLE`
+method of :mod:`dynid.identification` applies. Each term's :class:`Term` in :data:`TERM_TABLE`
 holds its torque column, its derivatives, its bound, its units, its parameter name and where each
 model format stores it: the simulator, the identification regressor, the excitation design's
 gradient and the model readers and writers all read that one table, so adding a friction model
@@ -70,6 +70,7 @@ __all__ = [
     "Term",
     "TermSignals",
     "coulomb_sign",
+    "parse_terms",
     "terms_from_flags",
 ]
 
@@ -586,6 +587,32 @@ class StateTerms:
             )
             out[idx] += vals * term.column(s)
         return out
+
+
+def parse_terms(spec: str | Iterable[str]) -> tuple[str, ...]:
+    """The term names of ``spec``: ``"none"``, or names joined by ``+`` or ``,``.
+
+    ``"viscous+coulomb"`` (a ``--friction`` model) and ``"armature,viscous,coulomb"`` both work;
+    an iterable of names is checked as it is.
+
+    Raises:
+        InputError: an unknown term (the message lists the known ones).
+    """
+    if isinstance(spec, str):
+        text = spec.strip().lower()
+        names = (
+            ()
+            if text in ("", "none")
+            else tuple(n.strip() for n in text.replace("+", ",").split(","))
+        )
+    else:
+        names = tuple(spec)
+    unknown = [n for n in names if n not in TERM_TABLE]
+    if unknown:
+        raise InputError(
+            f"unknown joint term {unknown[0]!r}; use 'none' or some of: {', '.join(TERMS)}"
+        )
+    return tuple(t for t in TERMS if t in names)
 
 
 def terms_from_flags(

@@ -1,4 +1,4 @@
-"""The interface every derivative estimator of dynid implements, and its input checks.
+"""The interface every derivative filter of dynid implements, and its input checks.
 
 An estimator turns uniformly sampled signals into estimates of their derivatives 0..order. The
 identification engine only uses this interface, so the regressive filters of the paper and the

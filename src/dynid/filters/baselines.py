@@ -1,4 +1,4 @@
-"""Baseline derivative estimators, with the same interface as the regressive filters.
+"""Baseline derivative filters, with the same interface as the regressive filters.
 
 - :class:`FiniteDifference`: the paper's "difference quotient" — the classical central
   differences (``[-1, 0, 1] / 2Δ``, ``[1, -2, 1] / Δ²``, ...), one-sided at the edges.

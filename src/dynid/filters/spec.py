@@ -42,7 +42,7 @@ def _ints(spec: str, parts: list[str], count: int) -> list[int]:
 
 
 def parse_filter(spec: str, *, dt: float = 1.0) -> DerivativeFilter:
-    """Build the derivative estimator described by ``spec`` at sampling period ``dt`` [s].
+    """Build the derivative filter described by ``spec`` at sampling period ``dt`` [s].
 
     Raises:
         FilterConfigError: an unknown kind or malformed numbers (the message lists the grammar).

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Protocol, TypeVar
 from dynid.exceptions import FilterConfigError, InputError
 from dynid.filters.spec import FILTER_SPEC_HELP, is_auto, parse_filter
 from dynid.fleet.item import one_line
-from dynid.paper.run import METHODS, estimator_for
+from dynid.paper.run import METHODS, filter_for
 
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeFilter
@@ -35,7 +35,7 @@ __all__ = [
     "MethodSummary",
     "MonteCarloCase",
     "check_methods",
-    "method_estimator",
+    "method_filter",
     "method_rows",
     "summarise",
 ]
@@ -53,7 +53,7 @@ class DrawRow:
         method: the method.
         status: ``"ok"`` or ``"error"``.
         error: why it failed, on one line.
-        estimator: the derivative estimator used.
+        filter_name: the derivative filter used.
         metric: the case's error measure (:attr:`MonteCarloCase.metric`; fraction, NaN on error).
         breakdown: its parts (:attr:`MonteCarloCase.breakdown_names`; empty on error).
         start_metric: the same measure for the model the identification started from.
@@ -66,7 +66,7 @@ class DrawRow:
     method: str
     status: str
     error: str
-    estimator: str
+    filter_name: str
     metric: float
     breakdown: tuple[float, ...]
     start_metric: float
@@ -92,7 +92,7 @@ class DrawRow:
             method=method,
             status="ok",
             error="",
-            estimator=estimator,
+            filter_name=estimator,
             metric=float(metric),
             breakdown=tuple(float(v) for v in parts),
             start_metric=float(start),
@@ -117,7 +117,7 @@ class DrawRow:
             method=method,
             status="error",
             error=error,
-            estimator="",
+            filter_name="",
             metric=math.nan,
             breakdown=(),
             start_metric=start_metric,
@@ -221,8 +221,8 @@ def summarise(rows: Sequence[DrawRow], method: str, parts: int) -> MethodSummary
     )
 
 
-def method_estimator(method: str, excitation: str, dt: float) -> DerivativeFilter | str | None:
-    """The derivative estimator of ``method``: an estimator, ``"auto"``, or ``None`` (exact).
+def method_filter(method: str, excitation: str, dt: float) -> DerivativeFilter | str | None:
+    """The derivative filter of ``method``: a filter, ``"auto"``, or ``None`` (exact).
 
     Args:
         method: one of :data:`dynid.paper.run.METHODS` (that excitation's settings) or a filter
@@ -236,7 +236,7 @@ def method_estimator(method: str, excitation: str, dt: float) -> DerivativeFilte
     if method == EXACT:
         return None
     if method in METHODS:
-        return estimator_for(method, excitation, dt)
+        return filter_for(method, excitation, dt)
     if is_auto(method):
         return "auto"
     try:
@@ -249,11 +249,11 @@ def method_estimator(method: str, excitation: str, dt: float) -> DerivativeFilte
 
 
 def check_methods(methods: Sequence[str]) -> None:
-    """Raise :class:`InputError` for an empty list or a method :func:`method_estimator` refuses."""
+    """Raise :class:`InputError` for an empty list or a method :func:`method_filter` refuses."""
     if not methods:
         raise InputError("no methods given")
     for m in methods:
-        method_estimator(m, "steps", 1e-3)
+        method_filter(m, "steps", 1e-3)
 
 
 class MonteCarloCase(Protocol):

@@ -9,7 +9,7 @@ manifest order). For every parameter two consecutive ones share, the change is s
 
 By default only the joint terms (armature, friction, offsets:
 :data:`dynid.dynamics.terms.SUFFIX`) are compared: they are what wear changes. The standard
-inertial parameters of the consistent estimator are held by the prior where a trajectory does
+inertial parameters of the consistent method are held by the prior where a trajectory does
 not excite them, so two trajectories of the same arm moved some by up to 21 σ (6 s UR5 logs);
 ``parameters="all"`` compares them too (for a payload change, say). Parameters with an infinite
 or zero σ are never scored.

@@ -76,7 +76,7 @@ class ItemRecord:
         cpu_seconds: CPU time of the worker process meanwhile [s] (all its threads: on a busy
             machine, the wall time grows and this does not).
         metrics: :data:`METRICS` → value (relative RMS errors as fractions).
-        estimator: the derivative filter used (e.g. the one the automatic choice picked).
+        filter_name: the derivative filter used (e.g. the one the automatic choice picked).
         names: identified parameter names (``link.m``, ``joint.fv``, ...).
         units: their units.
         theta: identified values, in ``names`` order.
@@ -92,7 +92,7 @@ class ItemRecord:
     seconds: float = 0.0
     cpu_seconds: float = 0.0
     metrics: dict[str, float] = field(default_factory=dict)
-    estimator: str = ""
+    filter_name: str = ""
     names: tuple[str, ...] = ()
     units: tuple[str, ...] = ()
     theta: tuple[float, ...] = ()
@@ -167,7 +167,7 @@ def _from_report(
         seconds=seconds[0],
         cpu_seconds=seconds[1],
         metrics=_metrics(report),
-        estimator=str(result.estimator),
+        filter_name=str(result.filter_name),
         names=tuple(result.names),
         units=tuple(result.units),
         theta=tuple(float(v) for v in result.theta),
@@ -194,7 +194,7 @@ def identify_item(item: FleetItem) -> ItemRecord:
                 list(item.logs),
                 validate=list(item.validate),
                 progress=False,
-                **item.options.as_dict(),  # type: ignore[arg-type]
+                **item.options.identify_options(),  # type: ignore[arg-type]
             )
     except IdentificationRefused as err:
         return _from_report(item, err.report, "refused", one_line(err), spent())

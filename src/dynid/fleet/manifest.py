@@ -4,7 +4,7 @@ A manifest is a CSV file with the header ``robot,urdf,log,date`` and optional co
 
 - ``validate``: held-out logs of that item (the identified model predicts their torques);
 - per-row options of :func:`dynid.workflow.identify.identify_robot`: ``friction``, ``armature``,
-  ``filter``, ``estimator``, ``max_gap``; an empty cell takes the run's default.
+  ``filter``, ``method`` (or ``estimator``), ``max_gap``; an empty cell takes the run's default.
 
 ``log`` and ``validate`` may list several files separated by ``;``. Paths are relative to the
 manifest's directory; ``urdf`` may also be a bundled or example-robot-data name (``arm4``,
@@ -30,10 +30,11 @@ from pathlib import Path
 from dynid._version import __version__
 from dynid.exceptions import InputError
 from dynid.filters.spec import parse_filter
+from dynid.logs.options import LogOptions
 
 __all__ = [
-    "ESTIMATOR_CHOICES",
     "FRICTION_CHOICES",
+    "METHOD_CHOICES",
     "OPTIONAL_COLUMNS",
     "OPTION_COLUMNS",
     "REQUIRED_COLUMNS",
@@ -45,10 +46,10 @@ __all__ = [
 
 REQUIRED_COLUMNS = ("robot", "urdf", "log", "date")
 #: Per-row options, as :func:`dynid.workflow.identify.identify_robot` names them.
-OPTION_COLUMNS = ("friction", "armature", "filter", "estimator", "max_gap")
+OPTION_COLUMNS = ("friction", "armature", "filter", "method", "estimator", "max_gap")
 OPTIONAL_COLUMNS = ("validate", *OPTION_COLUMNS)
 FRICTION_CHOICES = ("auto", "none", "viscous", "coulomb", "viscous+coulomb")
-ESTIMATOR_CHOICES = ("consistent", "ols", "wls")
+METHOD_CHOICES = ("consistent", "ols", "wls")
 #: Model files a ``urdf`` cell may name (anything else without a path is a robot name).
 _MODEL_SUFFIXES = (".urdf", ".xml", ".mjcf")
 _TRUE = ("true", "yes", "1")
@@ -63,7 +64,8 @@ class ItemOptions:
         friction: ``"auto"`` or a fixed friction model for every joint.
         armature: ``None`` (chosen with the friction), or fixed on/off.
         filter: ``"auto"`` or a filter spec (``"harris:80:4"``, ``"butterworth:HZ"``, ...).
-        estimator: ``"consistent"``, ``"ols"`` or ``"wls"``.
+        method: the least-squares method, ``"consistent"``, ``"ols"`` or ``"wls"`` (the
+            ``method`` cell, or ``estimator``, its other name).
         max_gap: steps longer than this many sampling periods split a log (``None``: decided
             from the motion).
     """
@@ -71,17 +73,34 @@ class ItemOptions:
     friction: str = "auto"
     armature: bool | None = None
     filter: str = "auto"
-    estimator: str = "consistent"
+    method: str = "consistent"
     max_gap: float | None = None
 
     def as_dict(self) -> dict[str, str | bool | float | None]:
-        """The options as keyword arguments of ``identify_robot``."""
+        """The options as plain values (JSON-able, e.g. for the item's key)."""
         return {
             "friction": self.friction,
             "armature": self.armature,
             "filter": self.filter,
-            "estimator": self.estimator,
+            "method": self.method,
             "max_gap": self.max_gap,
+        }
+
+    @property
+    def terms(self) -> str:
+        """The joint terms of ``friction`` and ``armature`` (``"auto"``: chosen from the data)."""
+        if self.friction == "auto" and self.armature is None:
+            return "auto"
+        friction = [] if self.friction in ("auto", "none") else [self.friction]
+        return "+".join([*(["armature"] if self.armature else []), *friction]) or "none"
+
+    def identify_options(self) -> dict[str, str | LogOptions]:
+        """The keyword arguments of ``identify_robot``."""
+        return {
+            "terms": self.terms,
+            "filter": self.filter,
+            "method": self.method,
+            "inputs": LogOptions(max_gap=self.max_gap),
         }
 
 
@@ -206,9 +225,10 @@ def _options(row: Mapping[str, str], defaults: ItemOptions, path: Path, line: in
     friction = cell("friction") or defaults.friction
     if friction != "auto" and friction not in FRICTION_CHOICES:
         raise bad("friction", friction, f"is not one of {', '.join(FRICTION_CHOICES)}")
-    estimator = cell("estimator") or defaults.estimator
-    if estimator not in ESTIMATOR_CHOICES:
-        raise bad("estimator", estimator, f"is not one of {', '.join(ESTIMATOR_CHOICES)}")
+    named = "method" if cell("method") else "estimator"
+    method = cell(named) or defaults.method
+    if method not in METHOD_CHOICES:
+        raise bad(named, method, f"is not one of {', '.join(METHOD_CHOICES)}")
     armature = defaults.armature
     text = cell("armature").lower()
     if text:
@@ -234,7 +254,7 @@ def _options(row: Mapping[str, str], defaults: ItemOptions, path: Path, line: in
         except InputError as err:
             raise bad("filter", spec, f"is not a filter spec ({err})") from None
     return ItemOptions(
-        friction=friction, armature=armature, filter=spec, estimator=estimator, max_gap=max_gap
+        friction=friction, armature=armature, filter=spec, method=method, max_gap=max_gap
     )
 
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from dynid.exceptions import DynidError, InputError
 from dynid.filters.spec import is_auto
-from dynid.fleet.draws import Attempt, DrawRow, method_estimator, method_rows
+from dynid.fleet.draws import Attempt, DrawRow, method_filter, method_rows
 from dynid.fleet.item import one_line
 from dynid.logs import Log
 from dynid.model.parametrization import PointMassChain
@@ -158,7 +158,7 @@ class PaperCase:
             elif method in METHODS:
                 how = method
             else:
-                est = method_estimator(method, self.excitation, log.dt)
+                est = method_filter(method, self.excitation, log.dt)
                 assert est is not None and not isinstance(est, str)
                 how = est
             return identify_log(
@@ -170,6 +170,6 @@ class PaperCase:
             # The seconds of the paper's identification itself, as its table reports them.
             rel = row.rel_errors(truth)
             errors = (float(np.max(np.abs(rel))), rel, START_FACTOR - 1.0)
-            return row.estimator, errors, row.theta, row.seconds
+            return row.filter_name, errors, row.theta, row.seconds
 
         return method_rows(draw, methods, identify, score, truth, START_FACTOR - 1.0)

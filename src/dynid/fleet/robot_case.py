@@ -37,11 +37,12 @@ import pinocchio as pin
 
 from dynid.dynamics.rigid import inverse_dynamics
 from dynid.exceptions import DynidError, InputError
-from dynid.fleet.draws import EXACT, Attempt, DrawRow, method_estimator, method_rows
+from dynid.fleet.draws import EXACT, Attempt, DrawRow, method_filter, method_rows
 from dynid.fleet.item import one_line
 from dynid.fleet.paper_case import START_FACTOR, draw_seed
 from dynid.identification import identify, predict_at
 from dynid.identification.base import base_parameters, structural_regressor
+from dynid.identification.fitting import FitOptions
 from dynid.model.parametrization import StandardInertial, perturb_bodies
 from dynid.model.robot import Robot, load_robot
 from dynid.simulation.measurement import Measurement
@@ -253,7 +254,7 @@ class RobotCase:
         nb10 = 10 * (robot.model.njoints - 1)
 
         def identify_one(method: str) -> tuple[IdentificationResult, np.ndarray]:
-            est = method_estimator(method, self.excitation, log.dt)
+            est = method_filter(method, self.excitation, log.dt)
             with warnings.catch_warnings():
                 # Identifiability notes of every draw would flood the terminal: the rows carry
                 # the outcome.
@@ -261,8 +262,8 @@ class RobotCase:
                 result = identify(
                     start,
                     log,
-                    estimator="auto" if est is None else est,
-                    truth=method == EXACT,
+                    filter="auto" if est is None else est,
+                    options=FitOptions(truth=method == EXACT),
                     terms="auto",
                 )
             return result, predict_at(start, result.parametrization, result.theta, *motion)
@@ -271,7 +272,7 @@ class RobotCase:
             result, predicted = outcome
             overall, per_joint = _held_out_error(predicted, held.tau_true)
             beta = base.from_standard(np.asarray(result.theta[:nb10], dtype=float))
-            return result.estimator, (overall, per_joint, start_error), beta, seconds
+            return result.filter_name, (overall, per_joint, start_error), beta, seconds
 
         return method_rows(draw, methods, identify_one, score, truth_beta, start_error)
 

@@ -1,6 +1,6 @@
 """The fleet's results table: a row per manifest item, written as CSV and Parquet atomically.
 
-Columns, in this order: ``robot, date, log, status, error, seconds, cpu_seconds, estimator``,
+Columns, in this order: ``robot, date, log, status, error, seconds, cpu_seconds, filter``,
 the validation figures (:data:`dynid.fleet.item.METRICS`), every identified parameter (names in
 order of first appearance over the items in manifest order, so the order does not depend on
 which item finished first), then the standard error of each (``std:<name>``). An item without a
@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 
 __all__ = ["FIXED_COLUMNS", "STD_PREFIX", "results_frame", "write_results"]
 
-FIXED_COLUMNS = ("robot", "date", "log", "status", "error", "seconds", "cpu_seconds", "estimator")
+FIXED_COLUMNS = ("robot", "date", "log", "status", "error", "seconds", "cpu_seconds", "filter")
 STD_PREFIX = "std:"
 
 pd = optional_import("pandas", "fleet", "the fleet's tables need pandas")
@@ -47,7 +47,7 @@ def results_frame(records: Sequence[ItemRecord]) -> DataFrame:
             "error": r.error,
             "seconds": r.seconds,
             "cpu_seconds": r.cpu_seconds,
-            "estimator": r.estimator,
+            "filter": r.filter_name,
         }
         row.update({m: r.metrics.get(m, nan) for m in METRICS})
         value = dict(zip(r.names, r.theta, strict=True))

@@ -44,7 +44,7 @@ import scipy.interpolate
 
 from dynid.exceptions import SignalError
 from dynid.filters.regression import RegressionFilter
-from dynid.identification.fitting import fit
+from dynid.identification.fitting import FitOptions, fit
 from dynid.identification.predict import predict_at
 from dynid.identification.result import FilterSelection, IdentificationResult
 from dynid.identification.structure import LinearStructure
@@ -373,25 +373,28 @@ class Bootstrap:
     def fit(
         self,
         logs: Sequence[Log],
-        estimator: RegressionFilter,
+        filter: RegressionFilter,
         start: np.ndarray,
         *,
         max_samples: int | None = REHEARSAL_SAMPLES,
         max_evaluations: int | None = REHEARSAL_EVALUATIONS,
     ) -> IdentificationResult:
-        """The identification of ``logs`` with ``estimator`` (OLS for linear models)."""
+        """The identification of ``logs`` with ``filter`` (OLS for linear models)."""
         # Rehearsals of poor filters are expected to identify poorly: no warnings.
+        options = FitOptions(
+            max_samples=max_samples,
+            trim_edges=self.trim_edges,
+            start=start,
+            max_evaluations=max_evaluations,
+        )
         return fit(
             self.robot,
             logs,
             self.param,
-            estimator,
+            filter,
             method=self.method,
             prior=start,
-            start=start,
-            trim_edges=self.trim_edges,
-            max_samples=max_samples,
-            max_evaluations=max_evaluations,
+            options=options,
             structure=self.structure,
             warn=False,
         )
@@ -399,15 +402,15 @@ class Bootstrap:
     def estimate(
         self,
         logs: Sequence[Log],
-        estimator: RegressionFilter,
+        filter: RegressionFilter,
         start: np.ndarray,
         *,
         max_samples: int | None = REHEARSAL_SAMPLES,
         max_evaluations: int | None = REHEARSAL_EVALUATIONS,
     ) -> np.ndarray:
-        """θ̂ from ``logs`` with ``estimator`` (ordinary least squares for linear models)."""
+        """θ̂ from ``logs`` with ``filter`` (ordinary least squares for linear models)."""
         options = {"max_samples": max_samples, "max_evaluations": max_evaluations}
-        return self.fit(logs, estimator, start, **options).theta
+        return self.fit(logs, filter, start, **options).theta
 
 
 def choose_filter(

@@ -1,7 +1,7 @@
 r"""Inverse-model identification (the paper's eq. 25 in discrete form): the front door.
 
 :func:`identify` checks the logs against the robot, resolves the derivative filter once — an
-estimator object, a spec string (``"harris:80:4"``, :mod:`dynid.filters.spec`) or ``"auto"``,
+filter object, a spec string (``"harris:80:4"``, :mod:`dynid.filters.spec`) or ``"auto"``,
 the automatic choice of :mod:`dynid.identification.autofilter` — and hands everything to
 :func:`dynid.identification.fitting.fit`, which knows nothing of how the filter was chosen.
 """
@@ -21,7 +21,7 @@ from dynid.filters.base import DerivativeFilter
 from dynid.filters.regression import RegressionFilter
 from dynid.filters.spec import is_auto, parse_filter
 from dynid.identification.autofilter import PILOT_SECONDS, choose_filter, smallest_half_width
-from dynid.identification.fitting import LINEAR_METHODS, MAX_SAMPLES, fit
+from dynid.identification.fitting import LINEAR_METHODS, MAX_SAMPLES, FitOptions, fit
 from dynid.identification.predict import predict_at, predict_torques
 from dynid.identification.result import FilterSelection, IdentificationResult
 from dynid.identification.select import TermSelection, select_joint_terms
@@ -48,23 +48,22 @@ def _as_logs(robot: Robot, logs: Log | Sequence[Log]) -> list[Log]:
     return [log.select(robot.joint_names) for log in items]
 
 
-def resolve_filter(estimator: str | DerivativeFilter, dt: float) -> DerivativeFilter | None:
-    """The derivative filter ``estimator`` names at period ``dt`` [s]; ``None`` for ``"auto"``.
+def resolve_filter(filter: str | DerivativeFilter, dt: float) -> DerivativeFilter | None:
+    """The derivative filter ``filter`` names at period ``dt`` [s]; ``None`` for ``"auto"``.
 
     Spec strings follow :func:`dynid.filters.spec.parse_filter` (case and surrounding blanks do
     not matter, ``" Auto "`` is ``"auto"``).
 
     Raises:
         FilterConfigError: a malformed spec.
-        InputError: something that is neither a spec nor a derivative estimator.
+        InputError: something that is neither a spec nor a derivative filter.
     """
-    if isinstance(estimator, str):
-        return None if is_auto(estimator) else parse_filter(estimator, dt=dt)
-    if isinstance(estimator, DerivativeFilter):
-        return estimator
+    if isinstance(filter, str):
+        return None if is_auto(filter) else parse_filter(filter, dt=dt)
+    if isinstance(filter, DerivativeFilter):
+        return filter
     raise InputError(
-        f"estimator must be a filter spec, 'auto' or a derivative estimator, not "
-        f"{type(estimator).__name__}"
+        f"filter must be a filter spec, 'auto' or a derivative filter, not {type(filter).__name__}"
     )
 
 
@@ -73,50 +72,36 @@ def identify(
     robot: Robot,
     logs: Log | Sequence[Log],
     *,
-    parametrization: Parametrization | None = None,
-    estimator: str | DerivativeFilter = "auto",
+    filter: str | DerivativeFilter = "auto",
     method: str | None = None,
-    stride: int | None = None,
-    max_samples: int | None = MAX_SAMPLES,
-    trim_edges: bool = True,
-    prior: np.ndarray | None = None,
-    start: np.ndarray | None = None,
-    truth: bool = False,
-    prior_weight: float = 1e-3,
-    max_evaluations: int | None = None,
     terms: str | JointTerms | None = None,
+    parametrization: Parametrization | None = None,
+    prior: np.ndarray | None = None,
+    options: FitOptions = FitOptions(),  # noqa: B008 - frozen
 ) -> IdentificationResult:
     """Identify the parameters of ``robot`` from ``logs``.
 
     Args:
         robot: the robot; its current model is the prior / starting point and is not modified.
         logs: one or more logs (segments) at uniform sampling periods, joints named as the robot's.
-        parametrization: a :class:`dynid.model.parametrization.Parametrization`; default standard
-            inertial parameters of every body
-            (:class:`~dynid.model.parametrization.StandardInertial`).
-        estimator: a derivative estimator (``RegressionFilter`` or a baseline), a spec string
+        filter: a derivative filter (``RegressionFilter`` or a baseline), a spec string
             (``"harris:80:4"``, ``"finite"``, ...), or ``"auto"`` to choose the regressive filter's
             half-width and order from the data
             (:func:`dynid.identification.autofilter.choose_filter`).
         method: ``"consistent"`` (default), ``"ols"`` or ``"wls"`` for linear parametrizations;
             nonlinear ones always use bounded nonlinear least squares (``"nls"``).
-        stride: decimation after filtering (default: about M/8, raised so that at most
-            ``max_samples`` samples are used).
-        max_samples: cap on the samples used by the default stride (``None``: no cap). Filtered
-            signals are smooth over the window, so a long log carries no more information per
-            sample than this many; the cap bounds the regressor cost of long logs.
-        trim_edges: drop the filter's one-sided edge samples of every log (default).
-        prior: starting-model parameters (default: read from ``robot.model``).
-        start: initial guess for nonlinear parametrizations (default: the prior).
-        truth: use the simulated logs' ground truth instead of filtering (sanity checks).
-        prior_weight: ε of the consistent estimator's prior term.
-        max_evaluations: cap on the nonlinear solver's function evaluations (default: its own).
         terms: joint terms of the default parametrization (standard inertial parameters):
             ``"auto"`` chooses each joint's terms from the data
             (:func:`dynid.identification.select.select_joint_terms`, with a pilot filter), a
             :class:`dynid.dynamics.terms.JointTerms` fixes them; ``None`` (default): the rigid body
             only. Not with ``parametrization``.
+        parametrization: a :class:`dynid.model.parametrization.Parametrization`; default standard
+            inertial parameters of every body
+            (:class:`~dynid.model.parametrization.StandardInertial`).
+        prior: the input model's parameters (default: read from ``robot.model``).
+        options: sampling and solver settings (:class:`~dynid.identification.fitting.FitOptions`).
     """
+    trim_edges, start, truth = options.trim_edges, options.start, options.truth
     t0 = time.perf_counter()
     segments = _as_logs(robot, logs)
     chosen_terms: TermSelection | None = None
@@ -145,7 +130,7 @@ def identify(
     selection: FilterSelection | None = None
     est: DerivativeFilter | None = None
     if not truth:
-        est = resolve_filter(estimator, segments[0].dt)
+        est = resolve_filter(filter, segments[0].dt)
         if est is None:
             est, selection = choose_filter(
                 robot,
@@ -155,22 +140,32 @@ def identify(
                 trim_edges=trim_edges,
                 structure=structure,
             )
-    options = {
-        "method": method,
-        "stride": stride,
-        "max_samples": max_samples,
-        "trim_edges": trim_edges,
-        "start": start,
-        "prior_weight": prior_weight,
-        "max_evaluations": max_evaluations,
-        "selection": selection,
-        "started": t0,
-    }
-    result = fit(robot, segments, param, est, prior=pi0, structure=structure, **options)
+    result = fit(
+        robot,
+        segments,
+        param,
+        est,
+        method=method,
+        prior=pi0,
+        options=options,
+        structure=structure,
+        selection=selection,
+        started=t0,
+    )
     if isinstance(param, StandardInertial) and param.terms.needs_load:
         # The load of the load-dependent friction is the rigid-body torque: refit once with
         # the identified rigid body as its reference instead of the input model's.
         nb10 = 10 * param.nbodies
         param = StandardInertial(robot, terms=param.terms.with_load_reference(result.theta[:nb10]))
-        result = fit(robot, segments, param, est, prior=pi0, **options)
+        result = fit(
+            robot,
+            segments,
+            param,
+            est,
+            method=method,
+            prior=pi0,
+            options=options,
+            selection=selection,
+            started=t0,
+        )
     return replace(result, term_selection=chosen_terms)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import time
 import warnings as _warnings
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -47,7 +47,7 @@ from dynid.logs.base import Log
 from dynid.model.parametrization import Parametrization
 from dynid.model.robot import Robot
 
-__all__ = ["LINEAR_METHODS", "MAX_SAMPLES", "fit", "reduce_samples"]
+__all__ = ["LINEAR_METHODS", "MAX_SAMPLES", "FitOptions", "fit", "reduce_samples"]
 
 #: Estimators of linear parametrizations; the first is the default.
 LINEAR_METHODS = ("consistent", "ols", "wls")
@@ -82,45 +82,58 @@ def reduce_samples(robot: Robot, samples: Samples, structure: LinearStructure) -
     return ReducedData.from_blocks(blocks())
 
 
+@dataclass(frozen=True)
+class FitOptions:
+    """How one identification samples the logs and solves; the defaults suit every robot.
+
+    Attributes:
+        stride: decimation after filtering (default: about M/8, raised so that at most
+            ``max_samples`` samples are used).
+        max_samples: cap on the samples used by the default stride (``None``: no cap). Filtered
+            signals are smooth over the window, so a long log carries no more information per
+            sample than this many; the cap bounds the regressor cost of long logs.
+        trim_edges: drop the filter's one-sided edge samples of every segment (default).
+        truth: use the simulated logs' ground truth instead of filtering (sanity checks).
+        start: initial guess for nonlinear parametrizations (default: the prior).
+        max_evaluations: cap on the nonlinear solver's function evaluations (default: its own).
+    """
+
+    stride: int | None = None
+    max_samples: int | None = MAX_SAMPLES
+    trim_edges: bool = True
+    truth: bool = False
+    start: np.ndarray | None = field(default=None, compare=False)
+    max_evaluations: int | None = None
+
+
 def fit(
     robot: Robot,
     logs: Sequence[Log],
     param: Parametrization,
-    estimator: DerivativeFilter | None,
+    filter: DerivativeFilter | None,
     *,
     method: str | None = None,
-    stride: int | None = None,
-    max_samples: int | None = MAX_SAMPLES,
-    trim_edges: bool = True,
     prior: np.ndarray | None = None,
-    start: np.ndarray | None = None,
-    prior_weight: float = 1e-3,
-    max_evaluations: int | None = None,
+    options: FitOptions = FitOptions(),
     structure: LinearStructure | None = None,
     selection: FilterSelection | None = None,
     started: float | None = None,
     warn: bool = True,
 ) -> IdentificationResult:
-    """Identify ``param`` from ``logs`` with the derivative filter ``estimator``.
+    """Identify ``param`` from ``logs`` with the derivative filter ``filter``.
 
     Args:
         robot: the robot; its current model is the prior / starting point and is not modified.
         logs: segments at uniform sampling periods, joints in the robot's order (see
             :func:`dynid.identification.identify`, which checks that).
         param: the parametrization.
-        estimator: the derivative filter; ``None`` uses the logs' ground-truth derivatives.
+        filter: the derivative filter; ``None`` uses the logs' ground-truth derivatives.
         method: ``"consistent"`` (default), ``"ols"`` or ``"wls"`` for linear parametrizations;
             nonlinear ones always use bounded nonlinear least squares (``"nls"``).
-        stride: decimation after filtering (default: about M/8, raised so that at most
-            ``max_samples`` samples are used).
-        max_samples: cap on the samples used by the default stride (``None``: no cap).
-        trim_edges: drop the filter's one-sided edge samples of every segment.
-        prior: starting-model parameters (default: read from ``robot.model``).
-        start: initial guess for nonlinear parametrizations (default: the prior).
-        prior_weight: ε of the consistent estimator's prior term.
-        max_evaluations: cap on the nonlinear solver's function evaluations.
+        prior: the input model's parameters (default: read from ``robot.model``).
+        options: sampling and solver settings (:class:`FitOptions`).
         structure: the base parameters of a linear ``param`` (default: computed here).
-        selection: how ``estimator`` was chosen, recorded in the result.
+        selection: how ``filter`` was chosen, recorded in the result.
         started: :func:`time.perf_counter` at the start of the whole identification (default:
             now), for the result's ``seconds``.
         warn: emit the identifiability warnings (they are in the result either way).
@@ -129,16 +142,18 @@ def fit(
         InputError: an unknown method, or too few samples.
         SignalError: no segment long enough for the filter.
     """
+    stride, max_samples, trim_edges = options.stride, options.max_samples, options.trim_edges
+    start, max_evaluations = options.start, options.max_evaluations
     t0 = time.perf_counter() if started is None else started
-    segments, notes = usable_segments(logs, estimator, trim_edges=trim_edges)
+    segments, notes = usable_segments(logs, filter, trim_edges=trim_edges)
     if stride is None and max_samples is not None:
         total = sum(log.n_samples for log in segments)
-        stride = max(1 if estimator is None else auto_stride(estimator), -(-total // max_samples))
+        stride = max(1 if filter is None else auto_stride(filter), -(-total // max_samples))
     samples = filter_logs(
-        segments, estimator, stride=stride, trim_edges=trim_edges, truth=estimator is None
+        segments, filter, stride=stride, trim_edges=trim_edges, truth=filter is None
     )
     if stride is None:
-        stride = 1 if estimator is None else auto_stride(estimator)
+        stride = 1 if filter is None else auto_stride(filter)
     if samples.n_samples < 2:
         raise InputError("too few samples left after trimming the filter's edges")
     pi0 = np.asarray(param.from_model(robot.model) if prior is None else prior, dtype=float)
@@ -148,7 +163,7 @@ def fit(
             raise InputError(f"method must be one of {', '.join(LINEAR_METHODS)}, got {method!r}")
         if structure is None:
             structure = LinearStructure.of(robot.model, param)
-        solved = _fit_linear(robot, samples, param, pi0, method, prior_weight, structure)
+        solved = _fit_linear(robot, samples, param, pi0, method, structure)
     else:
         method = "nls"
         solved = _fit_nonlinear(
@@ -167,8 +182,8 @@ def fit(
         residual_rms=solved.residual_rms,
         torque_rms=np.sqrt(np.mean(samples.tau**2, axis=0)),
         n_samples=samples.n_samples,
-        estimator="ground truth" if estimator is None else estimator.name,
-        estimator_info={"name": "ground truth"} if estimator is None else estimator.describe(),
+        filter_name="ground truth" if filter is None else filter.name,
+        filter_info={"name": "ground truth"} if filter is None else filter.describe(),
         method=method,
         seconds=time.perf_counter() - t0,
         condition_number=solved.condition_number,
@@ -180,7 +195,7 @@ def fit(
         filter_selection=selection,
         prior=pi0,
         parametrization=param,
-        filter=estimator,
+        filter=filter,
         stride=int(stride),
         base=solved.base,
         weights=solved.weights,
@@ -238,7 +253,6 @@ def _fit_linear(
     param: Parametrization,
     pi0: np.ndarray,
     method: str,
-    prior_weight: float,
     structure: LinearStructure,
 ) -> _Solved:
     base = structure.base

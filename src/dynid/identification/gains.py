@@ -74,7 +74,7 @@ from dynid.identification.samples import Samples, auto_stride, filter_logs, usab
 from dynid.identification.structure import LinearStructure
 from dynid.logs.base import Log
 from dynid.logs.io import LogItem, as_log, log_items
-from dynid.logs.options import ReaderOptions
+from dynid.logs.options import LogOptions, ReaderOptions
 from dynid.logs.prepare import PreparedLogs, prepare_logs
 from dynid.model.parametrization import StandardInertial
 
@@ -506,6 +506,49 @@ def _lstsq(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
 
 
 @serial_blas
+def _status(
+    joints: Sequence[str],
+    gains: np.ndarray,
+    std: np.ndarray,
+    known_ok: np.ndarray,
+    solve: Solve,
+    notes: list[str],
+) -> list[Status]:
+    """Each joint's status (``ok``, ``poor``, ``undetermined``); its notes appended to ``notes``."""
+    status: list[Status] = []
+    for j, name in enumerate(joints):
+        rel = abs(std[j] / gains[j]) if np.isfinite(gains[j]) and gains[j] != 0 else np.inf
+        if not np.isfinite(rel) or rel > UNDETERMINED:
+            status.append("undetermined")
+            why = (
+                "the payload does not change its torque in a way the unknown parameters cannot "
+                "mimic"
+                if not known_ok[j]
+                else "the payload changes its torque too little along these motions"
+            )
+            notes.append(f"{name}: drive gain not determined by these logs ({why})")
+        elif rel > POOR:
+            status.append("poor")
+            notes.append(
+                f"{name}: drive gain poorly determined (σ/K = {100 * rel:.2g} %: the payload "
+                "changes its torque little along these motions, or the model misses part of it)"
+            )
+        else:
+            status.append("ok")
+        if np.isfinite(gains[j]) and gains[j] < 0 and status[-1] != "undetermined":
+            notes.append(
+                f"{name}: negative drive gain: the logged current's sign is opposite to the "
+                "joint torque's; check the sign convention"
+            )
+    for j, name in enumerate(joints):
+        if not known_ok[j] and solve == "joint" and status[j] != "undetermined":
+            notes.append(
+                f"{name}: the payload does not determine this gain on its own; it follows from "
+                "the parameters shared with the other joints"
+            )
+    return status
+
+
 def identify_drive_gains(
     robot: Robot,
     unloaded_logs: LogItem | Sequence[LogItem],
@@ -517,9 +560,7 @@ def identify_drive_gains(
     terms: JointTerms | Sequence[str] | None = None,
     filter: str | DerivativeFilter = "auto",
     solve: Solve = "joint",
-    joint_map: Mapping[str, str] | None = None,
-    max_gap: float | None = None,
-    reader: ReaderOptions | None = None,
+    inputs: LogOptions | None = None,
     max_samples: int = MAX_SAMPLES,
 ) -> DriveGains:
     r"""Identify per-joint drive gains K [N·m/A] from motions without and with a known payload.
@@ -537,14 +578,13 @@ def identify_drive_gains(
             gain).
         terms: joint terms of every joint (default :data:`DEFAULT_TERMS`: viscous, Coulomb,
             offset), or a :class:`dynid.dynamics.terms.JointTerms`.
-        filter: derivative filter spec (``"harris:M:n"``, ...) or estimator; ``"auto"``: the
+        filter: derivative filter spec (``"harris:M:n"``, ...) or filter; ``"auto"``: the
             Harris filter of order 4 with ~80 ms half-width.
         solve: ``"joint"`` (default: shared parameters, see the module docstring) or
             ``"per_joint"``.
-        joint_map: log joint name → URDF joint name.
-        max_gap: as in :func:`dynid.logs.prepare_logs`.
-        reader: how to read the log files (:class:`dynid.logs.ReaderOptions`); its ``effort``
-            defaults to ``"current"`` here (ROS ``JointState.effort``, RTDE ``actual_current``).
+        inputs: how the logs are read and prepared (:class:`dynid.logs.LogOptions`); its
+            reader's ``effort`` defaults to ``"current"`` here (ROS ``JointState.effort``, RTDE
+            ``actual_current``); drive gains are what is identified, so it must give none.
         max_samples: samples kept per group after filtering (more decimation beyond).
 
     Returns:
@@ -561,7 +601,11 @@ def identify_drive_gains(
         raise InputError(f"solve must be 'joint' or 'per_joint', not {solve!r}")
     payload = _payload(robot, payload_link, payload_mass, payload_com)
     joint_terms = _terms(robot, terms)
-    options = {"joint_map": joint_map, "lock": robot.locked, "max_gap": max_gap}
+    inputs = LogOptions() if inputs is None else inputs
+    if inputs.drive_gains is not None:
+        raise InputError("drive gains are what identify_drive_gains finds: give none in inputs")
+    reader = inputs.reader
+    options = {"joint_map": inputs.joint_map, "lock": robot.locked, "max_gap": inputs.max_gap}
     unloaded, signal = _prepare(unloaded_logs, robot, "unloaded", reader, options)
     loaded, signal_l = _prepare(
         loaded_logs, robot, "loaded", reader, {**options, "dt": unloaded.dt}
@@ -601,37 +645,7 @@ def identify_drive_gains(
         std = np.sqrt(np.maximum(cov_u, 0.0)) / u**2
         gains_pj = 1.0 / fit_pj.u
         std_pj = np.sqrt(np.maximum(fit_pj.cov, 0.0)) / fit_pj.u**2
-    status: list[Status] = []
-    for j, name in enumerate(robot.joint_names):
-        rel = abs(std[j] / gains[j]) if np.isfinite(gains[j]) and gains[j] != 0 else np.inf
-        if not np.isfinite(rel) or rel > UNDETERMINED:
-            status.append("undetermined")
-            why = (
-                "the payload does not change its torque in a way the unknown parameters cannot "
-                "mimic"
-                if not known_ok[j]
-                else "the payload changes its torque too little along these motions"
-            )
-            notes.append(f"{name}: drive gain not determined by these logs ({why})")
-        elif rel > POOR:
-            status.append("poor")
-            notes.append(
-                f"{name}: drive gain poorly determined (σ/K = {100 * rel:.2g} %: the payload "
-                "changes its torque little along these motions, or the model misses part of it)"
-            )
-        else:
-            status.append("ok")
-        if np.isfinite(gains[j]) and gains[j] < 0 and status[-1] != "undetermined":
-            notes.append(
-                f"{name}: negative drive gain: the logged current's sign is opposite to the "
-                "joint torque's; check the sign convention"
-            )
-    for j, name in enumerate(robot.joint_names):
-        if not known_ok[j] and solve == "joint" and status[j] != "undetermined":
-            notes.append(
-                f"{name}: the payload does not determine this gain on its own; it follows from "
-                "the parameters shared with the other joints"
-            )
+    status = _status(robot.joint_names, gains, std, known_ok, solve, notes)
     undetermined = [s == "undetermined" for s in status]
     gains = np.where(undetermined, np.nan, gains)
     std = np.where(undetermined, np.inf, std)

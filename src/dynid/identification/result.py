@@ -63,8 +63,8 @@ class IdentificationResult:
         residual_rms: RMS of τ^f − τ̂ per joint on the training samples [N·m].
         torque_rms: RMS of τ^f per joint on the training samples [N·m].
         n_samples: samples used (after edge trimming and decimation).
-        estimator: name of the derivative filter used.
-        estimator_info: its description (JSON-able).
+        filter_name: name of the derivative filter used.
+        filter_info: its description (JSON-able).
         method: ``"ols"``, ``"wls"``, ``"consistent"`` or ``"nls"``.
         seconds: wall time of the identification [s].
         condition_number: of the column-scaled (base) regressor or Jacobian.
@@ -100,8 +100,8 @@ class IdentificationResult:
     residual_rms: np.ndarray
     torque_rms: np.ndarray
     n_samples: int
-    estimator: str
-    estimator_info: dict[str, Any]
+    filter_name: str
+    filter_info: dict[str, Any]
     method: str
     seconds: float
     condition_number: float
@@ -226,8 +226,8 @@ class IdentificationResult:
 
         d: dict[str, Any] = {
             "method": self.method,
-            "estimator": self.estimator,
-            "estimator_info": self.estimator_info,
+            "filter": self.filter_name,
+            "filter_info": self.filter_info,
             "seconds": self.seconds,
             "n_samples": self.n_samples,
             "condition_number": _finite_or_none(self.condition_number),
@@ -297,7 +297,7 @@ class IdentificationResult:
     def summary(self, max_rows: int = 60) -> str:
         """A readable table of the estimates (base parameters for linear models)."""
         lines = [
-            f"method {self.method}, filter {self.estimator}, {self.n_samples} samples, "
+            f"method {self.method}, filter {self.filter_name}, {self.n_samples} samples, "
             f"{self.seconds:.2f} s, rank {self.rank}, condition number {self.condition_number:.3g}"
         ]
         if self.beta is not None:

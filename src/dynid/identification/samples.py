@@ -1,7 +1,7 @@
 """From logs to identification samples: filter each segment, trim its edges, decimate.
 
 Every log (segment) is filtered on its own, never across a boundary. The positions go through the
-estimator's outputs 0..2 (q^f, q̇^f, q̈^f); the measured torque goes through the same estimator's
+filter's outputs 0..2 (q^f, q̇^f, q̈^f); the measured torque goes through the same filter's
 output 0 (τ^f), so both sides of eq. (25) see the same low-pass (the paper's eq. 26).
 """
 
@@ -53,44 +53,44 @@ class Samples:
         return Samples(*(getattr(self, f)[mask] for f in ("q", "dq", "ddq", "tau", "segment", "t")))
 
 
-def auto_stride(estimator: DerivativeFilter) -> int:
+def auto_stride(filter: DerivativeFilter) -> int:
     """Default decimation after filtering: about 8 samples per filter half-width.
 
     The filtered signals are band-limited to the filter's passband and their noise is correlated
     over the window, so consecutive samples carry almost the same information; keeping one in
     ``edge_samples / 8`` loses little accuracy and divides the regressor cost accordingly.
     """
-    return max(1, int(getattr(estimator, "edge_samples", 0)) // 8)
+    return max(1, int(getattr(filter, "edge_samples", 0)) // 8)
 
 
-def support(estimator: DerivativeFilter, dt: float, *, trim_edges: bool = True) -> int:
-    """Fewest samples a segment needs to give at least one sample through ``estimator``."""
-    est = estimator.with_dt(dt)
+def support(filter: DerivativeFilter, dt: float, *, trim_edges: bool = True) -> int:
+    """Fewest samples a segment needs to give at least one sample through ``filter``."""
+    est = filter.with_dt(dt)
     edge = int(est.edge_samples) if trim_edges else 0
     return max(2 * edge + 1, int(est.min_samples))
 
 
 def usable_segments(
-    logs: Sequence[Log], estimator: DerivativeFilter | None, *, trim_edges: bool = True
+    logs: Sequence[Log], filter: DerivativeFilter | None, *, trim_edges: bool = True
 ) -> tuple[list[Log], list[str]]:
-    """The logs long enough for ``estimator`` and a note on those dropped (none if all fit).
+    """The logs long enough for ``filter`` and a note on those dropped (none if all fit).
 
     Raises:
         SignalError: no log is long enough.
     """
-    if estimator is None:
+    if filter is None:
         return list(logs), []
     kept, dropped = [], []
     for log in logs:
         (
-            kept if log.n_samples >= support(estimator, log.dt, trim_edges=trim_edges) else dropped
+            kept if log.n_samples >= support(filter, log.dt, trim_edges=trim_edges) else dropped
         ).append(log)
     if not kept:
         longest = max(logs, key=lambda s: s.n_samples)
-        need = support(estimator, longest.dt, trim_edges=trim_edges)
+        need = support(filter, longest.dt, trim_edges=trim_edges)
         raise SignalError(
             f"{longest.source or 'log'}: {longest.n_samples} samples "
-            f"({longest.n_samples * longest.dt:.3g} s), too short for the filter {estimator.name} "
+            f"({longest.n_samples * longest.dt:.3g} s), too short for the filter {filter.name} "
             f"(needs more than {need - 1}, {need * longest.dt:.3g} s); record a longer log or give "
             "a narrower --filter",
             file=longest.source,
@@ -100,8 +100,8 @@ def usable_segments(
         total = sum(s.n_samples for s in logs)
         lost = sum(s.n_samples for s in dropped)
         notes.append(
-            f"{len(dropped)} of {len(logs)} segments shorter than the filter {estimator.name} "
-            f"needs ({support(estimator, dropped[0].dt, trim_edges=trim_edges)} samples) were "
+            f"{len(dropped)} of {len(logs)} segments shorter than the filter {filter.name} "
+            f"needs ({support(filter, dropped[0].dt, trim_edges=trim_edges)} samples) were "
             f"left out: {lost} of {total} samples ({100.0 * lost / total:.3g} %)"
         )
     return kept, notes
@@ -154,20 +154,20 @@ def _filter_chunked(est: RegressionFilter, x: np.ndarray, keep: slice, outputs: 
 
 def filter_logs(
     logs: Sequence[Log],
-    estimator: DerivativeFilter | None,
+    filter: DerivativeFilter | None,
     *,
     stride: int | None = None,
     trim_edges: bool = True,
     truth: bool = False,
 ) -> Samples:
-    """Filter every log with ``estimator`` and stack the samples.
+    """Filter every log with ``filter`` and stack the samples.
 
     Args:
         logs: logs (segments) at uniform sampling periods; each is filtered separately.
-        estimator: a derivative estimator with ``order >= 2`` (``apply``, ``with_dt``,
+        filter: a derivative filter with ``order >= 2`` (``apply``, ``with_dt``,
             ``edge_samples``); ignored when ``truth`` is true.
         stride: keep every ``stride``-th sample after filtering (default :func:`auto_stride`).
-        trim_edges: drop the ``estimator.edge_samples`` samples at each end of every segment, where
+        trim_edges: drop the ``filter.edge_samples`` samples at each end of every segment, where
             the one-sided windows make the estimates noisier (default). With ``False`` they are
             used.
         truth: use the logs' ground-truth ``q_true``/``dq``/``ddq``/``tau_true`` columns instead of
@@ -177,13 +177,13 @@ def filter_logs(
         SignalError: a log too short for the filter, or lacking the truth columns.
     """
     if stride is None:
-        stride = 1 if truth or estimator is None else auto_stride(estimator)
+        stride = 1 if truth or filter is None else auto_stride(filter)
     if stride < 1:
         raise SignalError(f"stride must be >= 1, got {stride}")
     parts: list[tuple[np.ndarray, ...]] = []
     for index, log in enumerate(logs):
         name = log.source or f"log {index}"
-        if truth or estimator is None:
+        if truth or filter is None:
             if log.dq is None or log.ddq is None:
                 raise SignalError(f"{name}: no ground-truth dq_/ddq_ columns", file=log.source)
             keep = slice(0, log.n_samples, stride)
@@ -191,9 +191,9 @@ def filter_logs(
             tau = log.tau_true if log.tau_true is not None else log.tau
             cols = tuple(c[keep] for c in (q, log.dq, log.ddq, tau))
         else:
-            if estimator.order < 2:
-                raise SignalError(f"the derivative estimator must give 2 derivatives: {estimator}")
-            est = estimator.with_dt(log.dt)
+            if filter.order < 2:
+                raise SignalError(f"the derivative filter must give 2 derivatives: {filter}")
+            est = filter.with_dt(log.dt)
             edge = int(est.edge_samples) if trim_edges else 0
             if log.n_samples <= 2 * edge + 1:
                 raise SignalError(

@@ -92,7 +92,7 @@ class _CrossValidation:
 def select_joint_terms(
     robot: Robot,
     logs: Sequence[Log],
-    estimator: DerivativeFilter,
+    filter: DerivativeFilter,
     *,
     candidates: Sequence[str] = CANDIDATES,
     folds: int = FOLDS,
@@ -106,7 +106,7 @@ def select_joint_terms(
     Args:
         robot: the robot; its model's rigid body is the reference of the load term.
         logs: uniform-period segments with the robot's joints in order.
-        estimator: the derivative filter (the same low-pass for positions and torques).
+        filter: the derivative filter (the same low-pass for positions and torques).
         candidates: the terms each joint may get (a subset of :data:`dynid.dynamics.terms.TERMS`).
         folds: contiguous blocks of time for the cross-validation.
         min_gain: the least relative gain of held-out error that adds a term.
@@ -134,10 +134,10 @@ def select_joint_terms(
         (joints[j], term) for j, term in full.columns_of if (j, term) not in separable
     )
     rigid_cols = [i for i, c in enumerate(base.independent) if c < nb10]
-    kept, _ = usable_segments(logs, estimator, trim_edges=trim_edges)
+    kept, _ = usable_segments(logs, filter, trim_edges=trim_edges)
     total = sum(log.n_samples for log in kept)
-    stride = max(auto_stride(estimator), -(-total // max_samples))
-    samples = filter_logs(kept, estimator, stride=stride, trim_edges=trim_edges)
+    stride = max(auto_stride(filter), -(-total // max_samples))
+    samples = filter_logs(kept, filter, stride=stride, trim_edges=trim_edges)
     data = reduce_samples(robot, samples, structure).columns(base.independent)
     weights = joint_weights(rms=fit_reduced(data).residual_rms)
     blocks = [

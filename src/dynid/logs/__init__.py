@@ -23,7 +23,7 @@ from dynid.logs.io import (
     write_log,
 )
 from dynid.logs.joints import match_joints, name_by_position, parse_joint_map, parse_lock
-from dynid.logs.options import ReaderOptions, parse_columns
+from dynid.logs.options import LogOptions, ReaderOptions, parse_columns
 from dynid.logs.prepare import PreparedLogs, prepare_logs
 from dynid.logs.quality import DataQuality, find_stale, quantization_step
 from dynid.logs.timing import (
@@ -40,6 +40,7 @@ __all__ = [
     "GapThreshold",
     "Log",
     "LogItem",
+    "LogOptions",
     "PreparedLogs",
     "ReaderOptions",
     "TimingRepair",

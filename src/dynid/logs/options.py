@@ -17,7 +17,15 @@ from dynid.exceptions import InputError, LogFormatError
 from dynid.logs._columns import PREFIXES, TIME_NAMES
 from dynid.logs.joints import name_value_pairs
 
-__all__ = ["EFFORTS", "STAMPS", "Effort", "ReaderOptions", "Stamps", "parse_columns"]
+__all__ = [
+    "EFFORTS",
+    "STAMPS",
+    "Effort",
+    "LogOptions",
+    "ReaderOptions",
+    "Stamps",
+    "parse_columns",
+]
 
 #: What a log's effort channel holds: joint torques [N·m] or motor currents [A].
 Effort = Literal["torque", "current"]
@@ -133,3 +141,28 @@ def parse_columns(items: str | Iterable[str]) -> dict[str, str]:
             raise InputError(f"columns: {key} is mapped twice")
         out[key] = value
     return out
+
+
+@dataclass(frozen=True)
+class LogOptions:
+    """How logs are read and prepared onto the model, in every workflow that reads logs.
+
+    Attributes:
+        reader: how to read the files (:class:`ReaderOptions`).
+        joint_map: log joint name → model joint name.
+        max_gap: steps longer than this many sampling periods split a log; ``None`` (default)
+            decides from the motion which steps can be interpolated across
+            (:func:`dynid.logs.timing.gap_threshold`).
+        drive_gains: model joint → drive gain [N·m/A]: the torques are the gain × the logs' motor
+            currents (:func:`dynid.logs.apply_drive_gains`).
+    """
+
+    reader: ReaderOptions = field(default_factory=ReaderOptions)
+    joint_map: Mapping[str, str] | None = None
+    max_gap: float | None = None
+    drive_gains: Mapping[str, float] | None = None
+
+    def __post_init__(self) -> None:
+        gap = self.max_gap
+        if gap is not None and not (gap == gap and gap > 1.0 and gap != float("inf")):
+            raise InputError(f"max_gap must be a number of sampling periods above 1, not {gap}")

@@ -31,7 +31,7 @@ __all__ = [
     "DifferentiationExperiment",
     "DifferentiationRow",
     "approximation_errors",
-    "default_estimators",
+    "default_filters",
     "quantize",
     "run_differentiation_experiment",
 ]
@@ -43,9 +43,9 @@ PAPER_APPROXIMATION_ERRORS = (0.0533604e-2, 0.0442875e-2, 3.11234e-2, 2.84098e-2
 ERROR_DEFINITION = (
     "e = estimate - exact second derivative (-ω² sin ωt); rel. RMS = sqrt(Σe² / Σ(x'')²) over the "
     "interior (the first and last `margin` samples left out, the same samples for every "
-    "estimator); 'all' is the same over every sample, edges included; max = max|e| / max|x''|; "
+    "filter); 'all' is the same over every sample, edges included; max = max|e| / max|x''|; "
     "energy = Σe² / Σ(x'')² (the squared rel. RMS, a quadratic criterion like eq. (25)); bias = "
-    "rel. RMS of the same estimator on the unquantized signal"
+    "rel. RMS of the same filter on the unquantized signal"
 )
 
 
@@ -96,10 +96,10 @@ def quantize(x: np.ndarray, bits: int = 16, lo: float = -1.0, hi: float = 1.0) -
 
 @dataclass(frozen=True)
 class DifferentiationRow:
-    """Errors of one estimator of the second derivative (fractions; see ``ERROR_DEFINITION``).
+    """Errors of one filter of the second derivative (fractions; see ``ERROR_DEFINITION``).
 
     Attributes:
-        estimator: the estimator's name (``DerivativeFilter.name``).
+        filter_name: the filter's name (``DerivativeFilter.name``).
         window: window name for regressive filters, else None.
         half_width: M for regressive filters, else None.
         order: polynomial degree n for regressive filters, else None.
@@ -111,7 +111,7 @@ class DifferentiationRow:
             distortion of the sine).
     """
 
-    estimator: str
+    filter_name: str
     window: str | None
     half_width: int | None
     order: int | None
@@ -132,7 +132,7 @@ class DifferentiationExperiment:
         bits: A/D resolution.
         duration: signal length [s].
         margin: samples left out at each end for the interior errors.
-        rows: one row per estimator.
+        rows: one row per filter.
         definition: how the errors are defined.
         paper: the paper's figures for comparison (fractions).
     """
@@ -162,8 +162,8 @@ class DifferentiationExperiment:
         return min(rows, key=lambda r: r.rel_rms)
 
 
-def default_estimators(dt: float = 1e-3) -> list[DerivativeFilter]:
-    """The estimators of the experiment table.
+def default_filters(dt: float = 1e-3) -> list[DerivativeFilter]:
+    """The filters of the experiment table.
 
     The difference quotient, regressive filters (Harris and rectangular windows, M = 25..150,
     n = 2, 3, 4) and the Butterworth baseline at 10 and 5 Hz, all for the period ``dt`` [s].
@@ -182,7 +182,7 @@ def run_differentiation_experiment(
     dt: float = 1e-3,
     bits: int = 16,
     duration: float = 10.0,
-    estimators: Sequence[DerivativeFilter] | None = None,
+    filters: Sequence[DerivativeFilter] | None = None,
     margin: int | None = None,
 ) -> DifferentiationExperiment:
     """Second derivative of sin(ωt), quantized by a ``bits``-bit A/D over [-1, 1] (eq. (22)).
@@ -192,14 +192,14 @@ def run_differentiation_experiment(
         dt: sampling period Δ [s].
         bits: A/D resolution.
         duration: length of the signal [s], t = 0, Δ, ..., duration.
-        estimators: estimators of order >= 2 with this ``dt`` (default :func:`default_estimators`).
+        filters: filters of order >= 2 with this ``dt`` (default :func:`default_filters`).
         margin: samples left out at each end for the interior errors (default: the largest
-            ``edge_samples`` of the estimators, at least 1).
+            ``edge_samples`` of the filters, at least 1).
 
     Returns:
-        The table of errors, one row per estimator.
+        The table of errors, one row per filter.
     """
-    ests = list(default_estimators(dt) if estimators is None else estimators)
+    ests = list(default_filters(dt) if filters is None else filters)
     for est in ests:
         if est.order < 2:
             raise FilterConfigError(f"{est.name} has order {est.order}; the experiment needs 2")
@@ -227,7 +227,7 @@ def run_differentiation_experiment(
         is_reg = isinstance(est, RegressionFilter)
         rows.append(
             DifferentiationRow(
-                estimator=est.name,
+                filter_name=est.name,
                 window=est.window if is_reg else None,
                 half_width=est.half_width if is_reg else None,
                 order=est.order if is_reg else None,

@@ -28,7 +28,7 @@ are its
   does not count those of its finite-difference Jacobian). The full table never reaches it: the
   converging rows take 30–45 residual passes (Jacobian included); finite differences 27–171,
   while the solver runs away to a wrong point, often on the bounds.
-- ``regressive-harris`` is the engine's automatic choice (``estimator="auto"``) on each log;
+- ``regressive-harris`` is the engine's automatic choice (``filter="auto"``) on each log;
   ``regressive-rectangular`` is fixed (:data:`RECTANGULAR`); ``savgol`` (cubic, the usual choice)
   and ``butterworth`` (4th-order zero-phase low-pass, then central differences) have their one
   setting tuned per excitation with the truth known, on a calibration log with another noise draw
@@ -52,6 +52,7 @@ from dynid._util.workers import Workers
 from dynid.exceptions import InputError
 from dynid.filters import ButterworthDifference, FiniteDifference, RegressionFilter, SavitzkyGolay
 from dynid.identification.engine import identify
+from dynid.identification.fitting import FitOptions
 from dynid.logs.base import Log
 from dynid.model.parametrization import PointMassChain
 from dynid.model.robot import Robot, load_robot
@@ -86,8 +87,8 @@ __all__ = [
     "PaperRow",
     "PaperSettings",
     "TuningRow",
-    "estimator_for",
     "excitation_spec",
+    "filter_for",
     "identify_log",
     "make_logs",
     "run_paper",
@@ -200,7 +201,7 @@ class PaperRow:
         theta: θ̂ (8,) [kg, m].
         max_rel_error: max_o |θ̂_o − θ_o| / θ_o (a fraction).
         seconds: wall time of the identification [s] (the automatic filter choice included).
-        estimator: the derivative estimator actually used (e.g. the filter ``auto`` chose).
+        filter_name: the derivative filter actually used (e.g. the one ``auto`` chose).
         notes: the engine's warnings (solver stopped, poorly identified parameters).
         evaluations: residual evaluations of the nonlinear solver.
     """
@@ -211,14 +212,14 @@ class PaperRow:
     theta: tuple[float, ...]
     max_rel_error: float
     seconds: float
-    estimator: str
+    filter_name: str
     notes: tuple[str, ...] = ()
     evaluations: int | None = None
 
     @property
     def label(self) -> str:
         """Method and setting for tables and legends, e.g. ``regressive-harris auto M=128,n=6``."""
-        name = self.estimator
+        name = self.filter_name
         inner = name[name.find("(") + 1 : name.find(")")] if "(" in name else ""
         if self.method == "regressive-harris":
             inner = f"auto {inner}"
@@ -374,12 +375,12 @@ def make_logs(
     return out
 
 
-def estimator_for(method: str, excitation: str, dt: float) -> DerivativeFilter | str:
-    """The derivative estimator of paper method ``method`` at period ``dt`` [s].
+def filter_for(method: str, excitation: str, dt: float) -> DerivativeFilter | str:
+    """The derivative filter of paper method ``method`` at period ``dt`` [s].
 
     The baselines get the settings of ``excitation`` (tuned for the arm4 by
     :func:`tune_baselines`); ``"auto"`` stands for the automatic choice. Not for the exact
-    derivatives, which use no estimator.
+    derivatives, which use no filter.
     """
     if method == "regressive-harris":
         return "auto"
@@ -401,7 +402,7 @@ def _identify_row(
     log_name: str,
     excitation: str,
     method: str,
-    estimator: DerivativeFilter | str | None,
+    derivative_filter: DerivativeFilter | str | None,
     start: np.ndarray,
     truth: np.ndarray,
 ) -> PaperRow:
@@ -413,11 +414,13 @@ def _identify_row(
             log,
             parametrization=param,
             # None: the exact derivatives (truth=True), where no filter is used.
-            estimator="auto" if estimator is None else estimator,
-            start=start,
-            truth=estimator is None,
-            max_samples=MAX_SAMPLES,
-            max_evaluations=MAX_EVALUATIONS,
+            filter="auto" if derivative_filter is None else derivative_filter,
+            options=FitOptions(
+                max_samples=MAX_SAMPLES,
+                truth=derivative_filter is None,
+                start=start,
+                max_evaluations=MAX_EVALUATIONS,
+            ),
         )
     seconds = time.perf_counter() - t0
     theta = np.asarray(result.theta, dtype=float)
@@ -429,7 +432,7 @@ def _identify_row(
         theta=tuple(float(v) for v in theta),
         max_rel_error=float(np.max(np.abs(theta - truth) / np.abs(truth))),
         seconds=seconds,
-        estimator=result.estimator,
+        filter_name=result.filter_name,
         notes=notes,
         evaluations=result.solver_evaluations,
     )
@@ -463,8 +466,12 @@ def _row(start_factor: float, log: Log, log_name: str, excitation: str, method: 
     truth = np.asarray(THETA_TRUE)
     start = start_factor * truth
     robot, param = _identification_robot(start)
-    estimator = None if method == "exact-derivatives" else estimator_for(method, excitation, log.dt)
-    return _identify_row(robot, param, log, log_name, excitation, method, estimator, start, truth)
+    derivative_filter = (
+        None if method == "exact-derivatives" else filter_for(method, excitation, log.dt)
+    )
+    return _identify_row(
+        robot, param, log, log_name, excitation, method, derivative_filter, start, truth
+    )
 
 
 def identify_log(
@@ -481,7 +488,7 @@ def identify_log(
     Args:
         log: a log of the arm4 (e.g. a noise draw of :func:`make_logs`).
         method: one of :data:`METHODS` (its setting for ``excitation``), or a derivative
-            estimator (the row's ``method`` is then its name).
+            filter (the row's ``method`` is then its name).
         excitation: which excitation's baseline settings to use (``"steps"``, ``"fourier"``).
         start_factor: the solver starts at ``start_factor`` × ``truth``.
         truth: the true θ of the arm that made the log (errors are relative to it).
@@ -492,12 +499,12 @@ def identify_log(
     robot, param = _identification_robot(start)
     if isinstance(method, str):
         name = method
-        estimator = (
-            None if method == "exact-derivatives" else estimator_for(method, excitation, log.dt)
+        derivative_filter = (
+            None if method == "exact-derivatives" else filter_for(method, excitation, log.dt)
         )
     else:
-        name, estimator = type(method).__name__, method
-    return _identify_row(robot, param, log, label, excitation, name, estimator, start, t)
+        name, derivative_filter = type(method).__name__, method
+    return _identify_row(robot, param, log, label, excitation, name, derivative_filter, start, t)
 
 
 def _shown(measured: Mapping[str, Log]) -> Log:

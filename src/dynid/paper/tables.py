@@ -132,7 +132,7 @@ def format_filters(filter_errors: Sequence[float], experiment: DifferentiationEx
     for i, (ours, paper) in enumerate(zip(filter_errors, PAPER_FILTER_ERRORS, strict=True)):
         lines.append(f"   {i:>2}  {ours:>11.6g} %  {paper:>11.6g} %")
     e = experiment
-    rows = {r.estimator: r for r in e.rows}
+    rows = {r.filter_name: r for r in e.rows}
     dq = rows["finite-difference"]
     table = rows.get("regressive-harris(M=100,n=3)")
     best_h, best_r = e.best("harris"), e.best("rectangular")
@@ -148,12 +148,12 @@ def format_filters(filter_errors: Sequence[float], experiment: DifferentiationEx
     ]
     if table is not None:
         lines.append(
-            f"     {table.estimator + ' (as in the paper)':<53}"
+            f"     {table.filter_name + ' (as in the paper)':<53}"
             f"{pct(table.rel_rms):>10}   (its bias: {pct(table.bias)})"
         )
     lines += [
-        f"     {best_h.estimator + ' (best Harris)':<53}{pct(best_h.rel_rms):>10}",
-        f"     {best_r.estimator + ' (best rectangular)':<53}{pct(best_r.rel_rms):>10}",
+        f"     {best_h.filter_name + ' (best Harris)':<53}{pct(best_h.rel_rms):>10}",
+        f"     {best_r.filter_name + ' (best rectangular)':<53}{pct(best_r.rel_rms):>10}",
         "   (`dynid filters` prints all the filters and the definitions)",
     ]
     return "\n".join(lines)

@@ -53,8 +53,16 @@ from dynid.identification.reduced import ReducedData
 from dynid.identification.regressor import joint_torque_regressor
 from dynid.identification.result import FilterSelection
 from dynid.identification.samples import Samples, auto_stride, filter_logs, usable_segments
-from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_logs
-from dynid.logs.options import ReaderOptions
+from dynid.logs import (
+    Log,
+    LogItem,
+    LogOptions,
+    PreparedLogs,
+    as_log,
+    log_items,
+    log_source,
+    prepare_logs,
+)
 from dynid.model.parametrization import StandardInertial
 from dynid.model.robot import Robot, load_robot
 from dynid.payload.frame import PayloadFrame, payload_frame, rigid_body
@@ -292,35 +300,27 @@ def identify_payload(
     validate: LogItem | Sequence[LogItem] = (),
     filter: str | DerivativeFilter = "auto",
     robot_report: str | os.PathLike[str] | Mapping[str, object] | None = None,
-    lock: Mapping[str, float] | None = None,
-    joint_map: Mapping[str, str] | None = None,
-    reader: ReaderOptions | None = None,
-    max_gap: float | None = None,
+    inputs: LogOptions | None = None,
     max_samples: int | None = MAX_SAMPLES,
 ) -> PayloadResult:
     """Identify the payload fixed to ``link`` from logs of the robot carrying it.
 
     Args:
         robot: the robot *without* the payload, its model known (e.g. identified before by
-            ``dynid identify``): a URDF or MJCF file, an example-robot-data name, or a
-            :class:`dynid.Robot`. Its rigid bodies and joint friction are held fixed.
+            ``dynid identify``, whose model file holds every identified joint term): a URDF or
+            MJCF file, an example-robot-data name, or a :class:`dynid.Robot` (e.g. with locked
+            joints, ``load_robot(path, lock=...)``). Its rigid bodies and joint terms are held
+            fixed.
         logs: training logs of the robot carrying the payload: file paths (CSV, NPZ, ROS bags)
             or :class:`dynid.Log` objects.
         link: the link the payload is fixed to (a URDF link name; the COM and inertia are given
             in its frame).
         validate: held-out logs of the loaded robot: the torque fit with and without the payload.
         filter: ``"auto"`` (default: chosen by rehearsing the identification on a synthetic
-            copy of the logs) or a spec such as ``"harris:80:4"``, or a derivative estimator.
+            copy of the logs) or a spec such as ``"harris:80:4"``, or a derivative filter.
         robot_report: the JSON report of the robot's identification (``dynid identify
-            --report``): its joint terms that a model file cannot hold (torque offsets, load- and
-            direction-dependent friction, a URDF's armature) are kept too.
-        lock: joints to remove from the model, locked at the given positions [rad] (not with a
-            loaded :class:`dynid.Robot`, whose own ``locked`` apply).
-        joint_map: log joint name → model joint name.
-        reader: how to read the log files (:class:`dynid.logs.ReaderOptions`: the ROS topic,
-            what the effort channel holds, a column mapping); default: ``ReaderOptions()``.
-        max_gap: steps longer than this many sampling periods split a log (default: decided from
-            the motion, as in ``dynid identify``).
+            --report``): its joint terms override the model file's.
+        inputs: how the logs are read and prepared (:class:`dynid.logs.LogOptions`).
         max_samples: cap on the samples fitted after decimation.
 
     Returns:
@@ -335,19 +335,10 @@ def identify_payload(
     train_items, held_items = log_items(logs), log_items(validate)
     if not train_items:
         raise InputError("no training logs given")
-    if isinstance(robot, Robot):
-        if lock:
-            raise InputError("lock is for a model file; a loaded Robot has its own locked joints")
-        model_robot = robot
-    else:
-        model_robot = load_robot(robot, lock=dict(lock or {}))
+    model_robot = robot if isinstance(robot, Robot) else load_robot(robot)
     frame = payload_frame(model_robot, link)
     known = known_robot(model_robot, robot_report)
-    prepare = {"joint_map": joint_map, "lock": model_robot.locked, "max_gap": max_gap}
-    train = prepare_logs([as_log(i, reader) for i in train_items], model_robot, **prepare)
-    held: list[PreparedLogs] = [
-        prepare_logs([as_log(i, reader)], model_robot, dt=train.dt, **prepare) for i in held_items
-    ]
+    train, held = _prepared(model_robot, train_items, held_items, inputs or LogOptions())
     segments = [s.select(model_robot.joint_names) for s in train]
     est = resolve_filter(filter, train.dt)
     selection: FilterSelection | None = None
@@ -368,11 +359,8 @@ def identify_payload(
         tau_robot = along.robot_torque(known, found.pi)
         data = ReducedData.from_arrays(along.y, samples.tau - tau_robot)
         found = _estimate(data, frame, sources)
-    pi, wls = found.pi, found.fit
-    mass, com, inertia, _ = rigid_body(frame, pi)
-    std10 = np.sqrt(np.maximum(np.diag(wls.cov), 0.0))
     joints = tuple(model_robot.joint_names)
-    training = _fit("training", sources, joints, along, known, pi)
+    training = _fit("training", sources, joints, along, known, found.pi)
     validation = None
     if held:
         parts = []
@@ -382,8 +370,10 @@ def identify_payload(
             notes.extend(held_notes)
             parts.append(_Along.of(model_robot, known, frame, held_samples, held_truth))
         sources_held = [log_source(i) for i in held_items]
-        validation = _fit("validation", sources_held, joints, _pool(parts), known, pi)
+        validation = _fit("validation", sources_held, joints, _pool(parts), known, found.pi)
     notes = [*train.notes, *(n for h in held for n in h.notes), *notes]
+    mass, com, inertia, _ = rigid_body(frame, found.pi)
+    std10 = np.sqrt(np.maximum(np.diag(found.fit.cov), 0.0))
     return PayloadResult(
         link=frame.link,
         joint=frame.joint,
@@ -393,13 +383,13 @@ def identify_payload(
         mass_std=float(std10[0]),
         com_std=found.com_std,
         inertia_std=found.inertia_std,
-        parameters=np.asarray(pi, dtype=float),
+        parameters=np.asarray(found.pi, dtype=float),
         parameters_std=std10,
         constrained=found.constrained,
         filter=est.name,
         filter_selection=selection,
         n_samples=samples.n_samples,
-        condition_number=wls.condition_number,
+        condition_number=found.fit.condition_number,
         training=training,
         validation=validation,
         known=known,
@@ -410,6 +400,25 @@ def identify_payload(
         notes=tuple(dict.fromkeys(notes)),
         seconds=time.perf_counter() - t0,
     )
+
+
+def _prepared(
+    robot: Robot,
+    train_items: Sequence[LogItem],
+    held_items: Sequence[LogItem],
+    inputs: LogOptions,
+) -> tuple[PreparedLogs, list[PreparedLogs]]:
+    """The training and held-out logs read and prepared onto the robot."""
+    prepare = {
+        "joint_map": inputs.joint_map,
+        "lock": robot.locked,
+        "max_gap": inputs.max_gap,
+        "drive_gains": inputs.drive_gains,
+    }
+    reader = inputs.reader
+    train = prepare_logs([as_log(i, reader) for i in train_items], robot, **prepare)
+    held = [prepare_logs([as_log(i, reader)], robot, dt=train.dt, **prepare) for i in held_items]
+    return train, held
 
 
 def _pool(parts: Sequence[_Along]) -> _Along:

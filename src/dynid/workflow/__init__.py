@@ -4,7 +4,7 @@
 :class:`IdentificationReport`.
 """
 
-from dynid.workflow.identify import ESTIMATORS, FRICTION_MODELS, PLOT_FILES, identify_robot
+from dynid.workflow.identify import METHODS, PLOT_FILES, identify_robot
 from dynid.workflow.report import (
     IdentificationRefused,
     IdentificationReport,
@@ -14,8 +14,7 @@ from dynid.workflow.report import (
 )
 
 __all__ = [
-    "ESTIMATORS",
-    "FRICTION_MODELS",
+    "METHODS",
     "PLOT_FILES",
     "IdentificationRefused",
     "IdentificationReport",

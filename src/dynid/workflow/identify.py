@@ -7,7 +7,7 @@
    joint names, values, time stamps, segments), training and held-out logs alike;
 3. **identify** (:func:`dynid.identification.identify`: the filter chosen automatically by default,
 the
-   physically consistent estimator);
+   physically consistent method);
 4. **validate**: the torques the identified model and the input URDF predict, on the training
    samples and on every held-out log filtered the same way (:mod:`dynid.identification.predict`);
 5. **write** the identified URDF (:func:`dynid.model.urdf_writer.write_identified_urdf`), the plots
@@ -21,7 +21,7 @@ from __future__ import annotations
 import os
 import time
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -31,22 +31,21 @@ from dynid._util.io import check_not_input
 from dynid._util.progress import Steps
 from dynid._util.threads import serial_blas
 from dynid._version import __version__
-from dynid.dynamics.terms import COULOMB_EPS, TERM_TABLE, JointTerms
+from dynid.dynamics.terms import COULOMB_EPS, TERM_TABLE, JointTerms, parse_terms
 from dynid.exceptions import IdentifiabilityWarning, InputError, ModelError
 from dynid.filters.base import DerivativeFilter
 from dynid.identification import (
     LINEAR_METHODS,
-    MAX_SAMPLES,
     IdentificationResult,
     identify,
     resolve_filter,
 )
-from dynid.identification.fitting import fit
+from dynid.identification.fitting import FitOptions, fit
 from dynid.identification.samples import support, usable_segments
 from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_logs
-from dynid.logs.options import ReaderOptions
+from dynid.logs.options import LogOptions, ReaderOptions
 from dynid.model.extension import ModelExtension
-from dynid.model.parametrization import FRICTION_MODELS, StandardInertial
+from dynid.model.parametrization import StandardInertial
 from dynid.model.robot import Robot, load_robot
 from dynid.model.urdf_writer import body_parameters
 from dynid.model.write import write_identified_model
@@ -60,10 +59,10 @@ from dynid.workflow.report import (
     torque_fit,
 )
 
-__all__ = ["ESTIMATORS", "FRICTION_MODELS", "PLOT_FILES", "identify_robot"]
+__all__ = ["METHODS", "PLOT_FILES", "identify_robot"]
 
-#: The estimators ``identify_robot`` accepts (the engine's linear methods).
-ESTIMATORS = LINEAR_METHODS
+#: The least-squares methods ``identify_robot`` accepts (the engine's linear methods).
+METHODS = LINEAR_METHODS
 #: Files ``plots=DIR`` writes.
 PLOT_FILES = ("torque_fit.png", "parameters.png")
 #: The self-check refuses a model whose held-out torque error exceeds the input URDF's by more
@@ -257,71 +256,58 @@ class WrittenModels:
 
 @serial_blas
 def identify_robot(
-    urdf: str | os.PathLike[str] | Robot,
+    model: str | os.PathLike[str] | Robot,
     logs: LogItem | Sequence[LogItem],
     *,
+    validate: LogItem | Sequence[LogItem] = (),
     out: str | os.PathLike[str] | None = None,
     report: str | os.PathLike[str] | None = None,
-    validate: LogItem | Sequence[LogItem] = (),
-    friction: str = "auto",
-    armature: bool | None = None,
-    filter: str | DerivativeFilter = "auto",
-    estimator: str = "consistent",
-    lock: Mapping[str, float] | None = None,
-    joint_map: Mapping[str, str] | None = None,
-    reader: ReaderOptions | None = None,
-    max_gap: float | None = None,
     plots: str | os.PathLike[str] | None = None,
-    progress: bool = False,
-    max_samples: int | None = None,
+    terms: str | Iterable[str] | JointTerms = "auto",
+    filter: str | DerivativeFilter = "auto",
+    method: str = "consistent",
+    inputs: LogOptions | None = None,
     force: bool = False,
-    drive_gains: Mapping[str, float] | None = None,
+    progress: bool = False,
 ) -> IdentificationReport:
-    """Identify a robot's dynamic parameters from logs; optionally write the identified URDF.
+    """Identify a robot's dynamic parameters from logs; optionally write the identified model.
 
     Args:
-        urdf: the robot: a URDF file, ``"arm4"``, an example-robot-data name (``"ur5"``), or a
-            loaded :class:`dynid.Robot` (then ``lock`` is the robot's own).
-        logs: training logs: file paths (CSV, NPZ, ROS bags) or :class:`dynid.Log` objects, one
-            or a sequence. Each is filtered on its own (never across a boundary or a gap).
-        out: write the identified URDF there (a copy of the input with the identified
-            ``<inertial>`` of every moving link and, with ``friction``, ``<dynamics damping
-            friction>``). Must not be an input.
-        report: write the JSON report there.
+        model: the robot: a URDF or MJCF file, ``"arm4"``, an example-robot-data name
+            (``"ur5"``), or a loaded :class:`dynid.Robot` (e.g. with locked joints,
+            ``load_robot(path, lock=...)``).
+        logs: training logs: file paths (CSV, NPZ, ROS bags, ...) or :class:`dynid.Log`
+            objects, one or a sequence. Each is filtered on its own (never across a boundary or
+            a gap).
         validate: held-out logs: the identified model predicts their torques, filtered with the
             same filter (the honest test of the model).
-        friction: ``"auto"`` (default, with ``armature=None``: each joint's terms — armature,
-            viscous and Coulomb friction, torque offset, direction- and load-dependent
-            friction, Stribeck — chosen from the data, see :mod:`dynid.identification.select`), or a
-            fixed model for every joint: ``"none"``, ``"viscous"``, ``"coulomb"``,
-            ``"viscous+coulomb"``.
-        armature: ``None`` (default): chosen with the friction; ``True``/``False`` fixes the
-            model (then ``friction="auto"`` means ``"none"``). Written to MJCF; a URDF has no
-            field for it.
+        out: write the identified model there, in the input's format: a copy of the input file
+            whose standard elements hold the best model that format can hold (the standard
+            part) and whose dynid extension holds the whole identified model
+            (:mod:`dynid.model.extension`; :func:`dynid.load_robot` reads it back). Must not be
+            an input.
+        report: write the JSON report there.
+        plots: write ``torque_fit.png`` (training and validation) and ``parameters.png``
+            (identified base parameters ± 2σ against the input's) into this directory.
+        terms: the joint terms: ``"auto"`` (default: each joint's terms — armature, viscous
+            and Coulomb friction, torque offset, direction- and load-dependent friction,
+            Stribeck — chosen from the data, see :mod:`dynid.identification.select`), the same
+            terms for every joint (``"viscous+coulomb"``, ``"armature,viscous,coulomb"``,
+            ``"none"``: :func:`dynid.dynamics.terms.parse_terms`), or a
+            :class:`dynid.dynamics.terms.JointTerms`.
         filter: ``"auto"`` (the regressive filter's half-width and order chosen by rehearsing
             the identification on a synthetic copy of the logs), a spec such as
             ``"harris:80:4"``, ``"rectangular:M:n"``, ``"butterworth:HZ"``, ``"finite"``, or a
-            derivative estimator object.
-        estimator: ``"consistent"`` (default: physically consistent standard parameters, every
+            derivative filter object.
+        method: ``"consistent"`` (default: physically consistent standard parameters, every
             body a realisable rigid body), ``"ols"`` or ``"wls"`` (unconstrained base
-            parameters; the URDF is then written only if the standard parameters happen to be
-            physical).
-        lock: joints to remove from the model, locked at the given positions [rad] (gripper
-            fingers the logs do not contain).
-        joint_map: log joint name → URDF joint name.
-        reader: how to read the log files (:class:`dynid.logs.ReaderOptions`: the ROS topic,
-            what the effort channel holds, a column mapping); default: ``ReaderOptions()``.
-        max_gap: steps longer than ``max_gap`` sampling periods split a log into segments;
-            ``None`` (default) decides from the motion which steps can be interpolated across
-            (:func:`dynid.logs.timing.gap_threshold`).
-        plots: write ``torque_fit.png`` (training and validation) and ``parameters.png``
-            (identified base parameters ± 2σ against the input URDF's) into this directory.
+            parameters; the model file is then written only if the standard parameters happen
+            to be physical).
+        inputs: how the logs are read and prepared (:class:`dynid.logs.LogOptions`: reader
+            options, joint map, gaps, drive gains); default ``LogOptions()``.
+        force: write the model even if the self-check refuses it (it predicts held-out torques
+            worse than the input model, or fits the training torques poorly).
         progress: show a progress bar on stderr (only if it is a terminal).
-        max_samples: cap on the samples used after decimation (default: the engine's).
-        force: write the URDF even if the self-check refuses the model (it predicts held-out
-            torques worse than the input URDF, or fits the training torques poorly).
-        drive_gains: URDF joint → drive gain [N·m/A]: the torques of every log (training and
-            held-out) are the gain × its motor currents (:func:`dynid.logs.apply_drive_gains`).
 
     Returns:
         The :class:`~dynid.workflow.report.IdentificationReport` (``.result`` is the engine's
@@ -332,35 +318,35 @@ def identify_robot(
             time stamps, NaN/Inf, a log shorter than the filter, an output equal to an input),
             as a subclass naming the file. Nothing is written then.
         IdentificationRefused: a model the self-check refuses (unless ``force``), or an
-            estimate that cannot be written as a URDF (``ols``/``wls`` estimates that are not
-            physical; a locked subtree heavier than the body carrying it). The report and plots
-            are written all the same; the exception's ``report`` holds the
+            estimate that cannot be written as a model file (``ols``/``wls`` estimates that are
+            not physical; a locked subtree heavier than the body carrying it). The report and
+            plots are written all the same; the exception's ``report`` holds the
             :class:`~dynid.workflow.report.IdentificationReport`.
     """
     t_start = time.perf_counter()
-    if estimator not in ESTIMATORS:
-        raise InputError(f"estimator must be one of {', '.join(ESTIMATORS)}, not {estimator!r}")
-    if friction != "auto" and friction not in FRICTION_MODELS:
-        raise InputError(
-            f"friction must be auto or one of {', '.join(FRICTION_MODELS)}, not {friction!r}"
-        )
-    if max_gap is not None and not (np.isfinite(max_gap) and max_gap > 1.0):
-        raise InputError(f"max_gap must be a number of sampling periods above 1, not {max_gap}")
-    files = _Files.check(urdf, logs, validate, out, report, plots)
+    if method not in METHODS:
+        raise InputError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
+    chosen = terms if isinstance(terms, JointTerms) or terms == "auto" else parse_terms(terms)
+    inputs = LogOptions() if inputs is None else inputs
+    files = _Files.check(model, logs, validate, out, report, plots)
     steps = Steps(5 + len(files.train) + len(files.validate) + int(bool(files.validate)), progress)
     try:
-        with steps.step("loading the URDF"):
-            robot = urdf if isinstance(urdf, Robot) else load_robot(urdf, lock=dict(lock or {}))
+        with steps.step("loading the model"):
+            robot = model if isinstance(model, Robot) else load_robot(model)
         if robot.model_path is not None:
             files.protect(Path(robot.model_path))
-        prepare = {"joint_map": joint_map, "lock": robot.locked, "max_gap": max_gap}
-        prepare["drive_gains"] = drive_gains
-        raw_train = [_read(item, reader, steps) for item in files.train]
-        raw_held = [_read(item, reader, steps) for item in files.validate]
+        prepare = {
+            "joint_map": inputs.joint_map,
+            "lock": robot.locked,
+            "max_gap": inputs.max_gap,
+            "drive_gains": inputs.drive_gains,
+        }
+        raw_train = [_read(item, inputs.reader, steps) for item in files.train]
+        raw_held = [_read(item, inputs.reader, steps) for item in files.validate]
         train = prepare_logs(raw_train, robot, **prepare)
         # Held-out logs are checked (joints, values, stamps) now, not after the identification.
         held = [prepare_logs([raw], robot, dt=train.dt, **prepare) for raw in raw_held]
-        result = _identify(robot, train, friction, armature, filter, estimator, max_samples, steps)
+        result = _identify(robot, train, chosen, filter, method, steps)
         models = _models(robot, train, result, steps)
         rep, plotted = _validate(models, result, train, held, files, steps)
         with steps.step("self-check"):
@@ -372,7 +358,7 @@ def identify_robot(
             )
             rep = replace(rep, warnings=(*rep.warnings, skipped))
         rep = replace(rep, self_check=check)
-        return _write(rep, plotted, models, files, estimator, t_start, steps)
+        return _write(rep, plotted, models, files, method, t_start, steps)
     finally:
         steps.close()
 
@@ -387,31 +373,23 @@ def _read(item: LogItem, reader: ReaderOptions | None, steps: Steps) -> Log:
 def _identify(
     robot: Robot,
     train: PreparedLogs,
-    friction: str,
-    armature: bool | None,
+    terms: str | tuple[str, ...] | JointTerms,
     spec: str | DerivativeFilter,
-    estimator: str,
-    max_samples: int | None,
+    method: str,
     steps: Steps,
 ) -> IdentificationResult:
     est = resolve_filter(spec, train.dt)
-    automatic = friction == "auto" and armature is None
-    param = None
-    if not automatic:
-        fixed = "none" if friction == "auto" else friction
-        param = StandardInertial(robot, armature=bool(armature), friction=fixed)
+    fixed: str | JointTerms | None = "auto"
+    if isinstance(terms, JointTerms):
+        fixed = terms
+    elif terms != "auto":
+        fixed = JointTerms.uniform(robot.joint_names, terms)
     what = "identifying (automatic filter choice)" if est is None else "identifying"
     with steps.step(what), warnings.catch_warnings():
         # The report lists the identifiability warnings (result.warnings); don't repeat them.
         warnings.simplefilter("ignore", IdentifiabilityWarning)
         return identify(
-            robot,
-            list(train),
-            parametrization=param,
-            estimator="auto" if est is None else est,
-            method=estimator,
-            max_samples=MAX_SAMPLES if max_samples is None else max_samples,
-            terms="auto" if automatic else None,
+            robot, list(train), filter="auto" if est is None else est, method=method, terms=fixed
         )
 
 
@@ -447,8 +425,8 @@ def _models(
             standard,
             result.filter,
             method=result.method,
-            stride=result.stride,
             prior=standard.from_model(robot.model),
+            options=FitOptions(stride=result.stride),
             warn=False,
         )
     return WrittenModels(robot, full, standard.to_robot(robot, refit.theta), refit)
@@ -670,8 +648,8 @@ def _refit(
             param,
             found.filter,
             method=found.method,
-            stride=found.stride,
             prior=found.prior,
+            options=FitOptions(stride=found.stride),
             warn=False,
         )
         return param.to_robot(robot, check.theta), check

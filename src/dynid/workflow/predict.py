@@ -28,7 +28,7 @@ from dynid.filters.regression import RegressionFilter
 from dynid.filters.spec import is_auto, parse_filter
 from dynid.identification.autofilter import PILOT_SECONDS, smallest_half_width
 from dynid.identification.samples import usable_segments
-from dynid.logs import Log, LogItem, as_log, log_source, prepare_logs
+from dynid.logs import Log, LogItem, LogOptions, as_log, log_source, prepare_logs
 from dynid.logs.quality import DataQuality
 from dynid.model.robot import Robot, load_robot
 from dynid.workflow.report import TorqueFit, torque_fit
@@ -285,9 +285,7 @@ def predict(
     filter: str | DerivativeFilter | None = None,
     out: str | os.PathLike[str] | None = None,
     report: str | os.PathLike[str] | None = None,
-    joint_map: Mapping[str, str] | None = None,
-    drive_gains: Mapping[str, float] | None = None,
-    max_gap: float | None = None,
+    inputs: LogOptions | None = None,
     dt: float | None = None,
 ) -> PredictionReport:
     """The torques ``model`` predicts along ``log``, with their errors where the log has torques.
@@ -305,9 +303,8 @@ def predict(
         filter: the derivative filter (object or spec such as ``"harris:16:6"``).
         out: write the prediction CSV there (:func:`write_prediction`).
         report: write the JSON report there.
-        joint_map: log joint name → model joint name.
-        drive_gains: model joint → drive gain [N·m/A], for logs of motor currents.
-        max_gap: as in :func:`dynid.logs.prepare_logs`.
+        inputs: how the log is read and prepared (:class:`dynid.logs.LogOptions`: reader
+            options, joint map, gaps, drive gains for logs of motor currents).
         dt: resample the log onto this period [s] (default: the one the model file records
             with its filter, as the identification prepared its held-out logs; else the log's
             own).
@@ -316,20 +313,23 @@ def predict(
         InputError: a log whose joints do not match the model, an output onto an input, and
             every bad input of reading the log and the model. Nothing is written then.
     """
-    inputs = [os.fspath(i) for i in (model, log) if isinstance(i, (str, os.PathLike))]
+    robot = model if isinstance(model, Robot) else load_robot(model)
+    protect = [os.fspath(i) for i in (model, log) if isinstance(i, (str, os.PathLike))]
+    if robot.model_path is not None:
+        protect.append(os.fspath(robot.model_path))
     for target in (t for t in (out, report) if t is not None):
-        check_not_input(target, inputs)
+        check_not_input(target, protect)
     if out is not None and report is not None:
         check_not_input(report, [out])
-    robot = model if isinstance(model, Robot) else load_robot(model)
-    raw = log if isinstance(log, Log) else as_log(log)
+    inputs = LogOptions() if inputs is None else inputs
+    raw = log if isinstance(log, Log) else as_log(log, inputs.reader)
     spec, recorded_dt = (filter, None) if filter is not None else _recorded_filter(robot)
     prepared = prepare_logs(
         [raw],
         robot,
-        joint_map=joint_map,
-        drive_gains=drive_gains,
-        max_gap=max_gap,
+        joint_map=inputs.joint_map,
+        drive_gains=inputs.drive_gains,
+        max_gap=inputs.max_gap,
         dt=recorded_dt if dt is None else dt,
     )
     segments = list(prepared)
@@ -339,7 +339,7 @@ def predict(
     fit = prediction.fit("prediction", [source]) if prediction.measured is not None else None
     outputs: dict[str, str] = {}
     if out is not None:
-        outputs["prediction"] = os.fspath(write_prediction(prediction, out, protect=inputs))
+        outputs["prediction"] = os.fspath(write_prediction(prediction, out, protect=protect))
     if report is not None:
         outputs["report"] = os.fspath(report)
     rep = PredictionReport(

@@ -410,9 +410,9 @@ class IdentificationReport:
         """The derivative filter and, if chosen automatically, every candidate's score."""
         r = self.result
         out: dict[str, Any] = {
-            "name": r.estimator,
+            "name": r.filter_name,
             "spec": None if r.filter is None else r.filter.spec,
-            "description": r.estimator_info,
+            "description": r.filter_info,
         }
         if r.filter_selection is not None:
             out["selection"] = r.filter_selection.to_dict()
@@ -538,9 +538,9 @@ class IdentificationReport:
         r = self.result
         sel = r.filter_selection
         if sel is None:
-            return [f"filter: {r.estimator}"]
+            return [f"filter: {r.filter_name}"]
         lines = [
-            f"filter: {r.estimator}, chosen automatically; candidates by score ({sel.criterion}):"
+            f"filter: {r.filter_name}, chosen automatically; candidates by score ({sel.criterion}):"
         ]
         order = np.argsort(np.asarray(sel.scores, dtype=float), kind="stable")
         for rank, i in enumerate(order):
