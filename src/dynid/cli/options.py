@@ -16,6 +16,8 @@ from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING
 
 from dynid.exceptions import InputError, JointMismatchError
+from dynid.logs.joints import parse_lock
+from dynid.logs.options import ReaderOptions, parse_columns
 
 if TYPE_CHECKING:
     from dynid.logs.options import ReaderOptions
@@ -230,8 +232,6 @@ def reader_options(args: argparse.Namespace) -> ReaderOptions:
     Raises:
         InputError: a ``--columns`` entry that is not ``LAYOUT=FILE`` or not a layout name.
     """
-    from dynid.logs.options import ReaderOptions, parse_columns
-
     columns = parse_columns(args.columns) if args.columns else {}
     return ReaderOptions(topic=args.topic, effort=args.effort, columns=columns)
 
@@ -301,6 +301,5 @@ def lock_option(items: Sequence[str] | None) -> dict[str, float] | None:
     """
     if not items:
         return None
-    from dynid.logs.joints import parse_lock
 
     return parse_lock(items)

@@ -413,6 +413,19 @@ class Bootstrap:
         return self.fit(logs, filter, start, **options).theta
 
 
+def _too_short(logs: Sequence[Log], dt: float) -> SignalError:
+    """The error for logs too short for every candidate filter."""
+    longest = max(logs, key=lambda log: log.n_samples)
+    need = 4 * max(round(DEFAULT_SECONDS[0] / dt), min(DEFAULT_ORDERS) + 1, 2)
+    return SignalError(
+        f"{longest.source or 'log'}: {longest.n_samples} samples "
+        f"({longest.n_samples * dt:.3g} s at {1 / dt:.4g} Hz), too short for the automatic "
+        f"filter choice (its narrowest candidate needs {need} samples, {need * dt:.3g} s); "
+        "record a longer log or give a filter (--filter harris:M:n)",
+        file=longest.source,
+    )
+
+
 def choose_filter(
     robot: Robot,
     logs: Sequence[Log],
@@ -451,15 +464,7 @@ def choose_filter(
     if candidates is None:
         candidates = candidate_filters(dt, shortest)
     if not candidates:
-        longest = max(logs, key=lambda log: log.n_samples)
-        need = 4 * max(round(DEFAULT_SECONDS[0] / dt), min(DEFAULT_ORDERS) + 1, 2)
-        raise SignalError(
-            f"{longest.source or 'log'}: {longest.n_samples} samples "
-            f"({longest.n_samples * dt:.3g} s at {1 / dt:.4g} Hz), too short for the automatic "
-            f"filter choice (its narrowest candidate needs {need} samples, {need * dt:.3g} s); "
-            "record a longer log or give a filter (--filter harris:M:n)",
-            file=longest.source,
-        )
+        raise _too_short(logs, dt)
     # Segments too short for even the narrowest candidate take no part in the rehearsals (the
     # identification leaves them out too).
     narrowest = min(int(c.half_width) for c in candidates)

@@ -30,6 +30,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 import scipy.optimize
 
 from dynid.identification.reduced import ReducedData
@@ -117,7 +118,6 @@ def standard_from_log_cholesky_batch(theta: np.ndarray) -> tuple[np.ndarray, np.
 
 
 def _pseudo_inertia(pi: np.ndarray) -> np.ndarray:
-    import pinocchio as pin
 
     return np.asarray(pin.PseudoInertia.FromDynamicParameters(np.asarray(pi, float)).toMatrix())
 
@@ -129,8 +129,6 @@ def nearest_consistent(pi: np.ndarray, *, rel_floor: float = 1e-6) -> np.ndarray
     mass becomes a tiny one), which turns point masses and massless links into valid starting
     points.
     """
-    import pinocchio as pin
-
     j = _pseudo_inertia(pi)
     vals, vecs = np.linalg.eigh(j)
     top = max(float(vals.max()), 1e-12)
@@ -341,10 +339,7 @@ def fit_consistent_reduced(
             friction are non-negative; -inf for a free term such as a torque offset).
         solver: the solver's settings.
     """
-    prior_weight, max_nfev, method = solver.prior_weight, solver.max_nfev, solver.method
-    x_scale, tol, start_floor = solver.x_scale, solver.tol, solver.start_floor
-    target = None if metric is not None else solver.target
-    target_gap = solver.target_gap
+    max_nfev, target = solver.max_nfev, (None if metric is not None else solver.target)
     # With a metric the cost is in units of information (a χ²): a change of PLATEAU_COST over
     # PLATEAU_EVALUATIONS evaluations is no change; the prior's pull in the data's null space
     # is a small share of the whole cost and must not be stopped as a relative plateau.
@@ -357,8 +352,7 @@ def fit_consistent_reduced(
     r_pi, z = data.stacked(w)
     col2 = np.sum(r_pi**2, axis=0)
     if metric is None:
-        lam = prior_weight**2 * (col2 + 1e-6 * col2.max())
-        metric = np.diag(np.sqrt(lam))
+        metric = np.diag(solver.prior_weight * np.sqrt(col2 + 1e-6 * col2.max()))
     nb10 = 10 * n_bodies
     prior = np.asarray(prior, dtype=float)
     x0_pi = prior if start is None else np.asarray(start, dtype=float)
@@ -367,53 +361,15 @@ def fit_consistent_reduced(
         # The same cost without the physical constraints is a linear least-squares problem:
         # its optimum is the answer when every body is physical and every bound holds, and the
         # solver's start otherwise (it is then close by).
-        stacked = np.vstack([r_pi, metric])
-        norms = np.linalg.norm(stacked, axis=0)
-        scale = np.where(norms > 0, norms, 1.0)
-        rhs = np.concatenate([z, metric @ prior])
-        ridge = np.linalg.lstsq(stacked / scale, rhs, rcond=None)[0] / scale
-        if _physical(ridge, n_bodies) and np.all(ridge[nb10:] >= lower_extra):
-            resid_ss = data.residual_ss(ridge)
-            return ConsistentFit(
-                pi=ridge,
-                residual_rms=np.sqrt(resid_ss / max(data.n_samples, 1)),
-                iterations=0,
-                success=True,
-                weighted_cost=float(np.sum(resid_ss * w**2)),
-            )
-        x0_pi = ridge
-    x0 = np.empty(p)
-    for b in range(n_bodies):
-        sl = slice(10 * b, 10 * b + 10)
-        x0[sl] = log_cholesky_from_standard(nearest_consistent(x0_pi[sl], rel_floor=start_floor))
-    # A bounded extra (armature, friction: v >= L) is v = L + e^u, so that the problem has no
-    # bounds and Levenberg-Marquardt applies (trust-region reflective with bounds was ~10x
-    # slower per step). Its start is the given value, or where it would move the torques by
-    # 1e-6 of the data if that is at the bound.
-    pos = nb10 + np.flatnonzero(np.isfinite(lower_extra))
-    low = lower_extra[pos - nb10]
-    col = np.maximum(np.sqrt(col2[pos]), 1e-300)
-    floor = 1e-6 * max(float(np.linalg.norm(z)), 1e-300) / col
-    x0[nb10:] = x0_pi[nb10:]
-    x0[pos] = np.log(np.maximum(x0_pi[pos] - low, floor))
-    blocks = np.arange(nb10).reshape(n_bodies, 10)
-
-    def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        pi = np.empty(p)
-        jac = np.zeros((p, p))
-        body_pi, body_jac = standard_from_log_cholesky_batch(x[:nb10].reshape(n_bodies, 10))
-        pi[:nb10] = body_pi.reshape(-1)
-        jac[blocks[:, :, None], blocks[:, None, :]] = body_jac
-        pi[nb10:] = x[nb10:]
-        jac[nb10:, nb10:] = np.eye(p - nb10)
-        grown = np.exp(x[pos])
-        pi[pos] = low + grown
-        jac[pos, pos] = grown
-        return pi, jac
+        x0_pi = _ridge(np.vstack([r_pi, metric]), np.concatenate([z, metric @ prior]))
+        if _physical(x0_pi, n_bodies) and np.all(x0_pi[nb10:] >= lower_extra):
+            return _finished(data, x0_pi, w, 0, True)
+    chart = _Chart(n_bodies, p, lower_extra)
+    x0 = chart.start(x0_pi, solver.start_floor, np.sqrt(col2), float(np.linalg.norm(z)))
 
     def fun(x: np.ndarray) -> np.ndarray:
         with np.errstate(over="ignore", invalid="ignore"):
-            pi, _ = unpack(x)
+            pi, _ = chart.unpack(x)
             out = np.concatenate([r_pi @ pi - z, metric @ (pi - prior)])
         # A trial step that overflows exp() gets a huge residual, so the solver backs off.
         # (Clipped at 1e50: products with the Jacobian, clipped alike, still fit in a double.)
@@ -421,7 +377,7 @@ def fit_consistent_reduced(
 
     def jac(x: np.ndarray) -> np.ndarray:
         with np.errstate(over="ignore", invalid="ignore"):
-            _, d = unpack(x)
+            _, d = chart.unpack(x)
             out = np.vstack([r_pi @ d, metric @ d])
         return np.clip(np.nan_to_num(out, nan=0.0), -1e50, 1e50)
 
@@ -431,23 +387,23 @@ def fit_consistent_reduced(
     # torques. The check runs inside the residual function, so the solver is never restarted
     # (restarting Levenberg-Marquardt in stages lost its damping and, on a 525-sample UR5 log,
     # ended 4x further from the optimum).
-    threshold = None if target is None else (1.0 + target_gap) * target
+    threshold = None if target is None else (1.0 + solver.target_gap) * target
     try:
         sol = scipy.optimize.least_squares(
             _stopping(fun, r_pi.shape[0], threshold, plateau),
             x0,
             jac=jac,
-            method=method or "lm",
-            x_scale=x_scale,
+            method=solver.method or "lm",
+            x_scale=solver.x_scale,
             max_nfev=max_nfev,
-            xtol=tol,
-            ftol=tol,
-            gtol=tol,
+            xtol=solver.tol,
+            ftol=solver.tol,
+            gtol=solver.tol,
         )
         x, nfev, success = sol.x, int(sol.nfev), bool(sol.success)
     except _Reached as reached:
         x, nfev, success = reached.x, reached.evaluations, True
-    pi, _ = unpack(x)
+    pi, _ = chart.unpack(x)
     # Bodies whose best fit lies on the boundary of physical consistency (a point mass, an inertia
     # meeting the triangle inequality, as UR5's wrist links) are approached only asymptotically:
     # keep their pseudo-inertia a relative CONSISTENCY_MARGIN inside, so that the result stays
@@ -455,11 +411,71 @@ def fit_consistent_reduced(
     for b in range(n_bodies):
         sl = slice(10 * b, 10 * b + 10)
         pi[sl] = nearest_consistent(pi[sl], rel_floor=CONSISTENCY_MARGIN)
+    return _finished(data, pi, w, nfev, success)
+
+
+def _ridge(stacked: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """The least-squares solution of ``stacked @ x ≈ rhs``, columns scaled to unit norm."""
+    norms = np.linalg.norm(stacked, axis=0)
+    scale = np.where(norms > 0, norms, 1.0)
+    return np.linalg.lstsq(stacked / scale, rhs, rcond=None)[0] / scale
+
+
+def _finished(
+    data: ReducedData, pi: np.ndarray, w: np.ndarray, evaluations: int, success: bool
+) -> ConsistentFit:
     resid_ss = data.residual_ss(pi)
     return ConsistentFit(
         pi=pi,
         residual_rms=np.sqrt(resid_ss / max(data.n_samples, 1)),
-        iterations=nfev,
+        iterations=evaluations,
         success=success,
         weighted_cost=float(np.sum(resid_ss * w**2)),
     )
+
+
+class _Chart:
+    """The unconstrained coordinates x of the consistent fit and their map to π (and dπ/dx).
+
+    Each body's 10 log-Cholesky parameters; a bounded extra (armature, friction: v ≥ L) is
+    v = L + e^u, so that the problem has no bounds and Levenberg-Marquardt applies (trust-region
+    reflective with bounds was ~10x slower per step); a free extra is itself.
+    """
+
+    def __init__(self, n_bodies: int, p: int, lower_extra: np.ndarray) -> None:
+        self.n_bodies, self.p, self.nb10 = n_bodies, p, 10 * n_bodies
+        self.pos = self.nb10 + np.flatnonzero(np.isfinite(lower_extra))
+        self.low = lower_extra[self.pos - self.nb10]
+        self.blocks = np.arange(self.nb10).reshape(n_bodies, 10)
+
+    def start(
+        self, pi: np.ndarray, start_floor: float, column_norm: np.ndarray, data_norm: float
+    ) -> np.ndarray:
+        """The coordinates of ``pi``, each body made strictly physical first.
+
+        A bounded extra at its bound starts where it would move the torques by 1e-6 of the data.
+        """
+        x0 = np.empty(self.p)
+        for b in range(self.n_bodies):
+            sl = slice(10 * b, 10 * b + 10)
+            x0[sl] = log_cholesky_from_standard(nearest_consistent(pi[sl], rel_floor=start_floor))
+        col = np.maximum(column_norm[self.pos], 1e-300)
+        floor = 1e-6 * max(data_norm, 1e-300) / col
+        x0[self.nb10 :] = pi[self.nb10 :]
+        x0[self.pos] = np.log(np.maximum(pi[self.pos] - self.low, floor))
+        return x0
+
+    def unpack(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """π (p,) and dπ/dx (p, p) at ``x``."""
+        nb10, blocks, pos = self.nb10, self.blocks, self.pos
+        pi = np.empty(self.p)
+        jac = np.zeros((self.p, self.p))
+        body_pi, body_jac = standard_from_log_cholesky_batch(x[:nb10].reshape(self.n_bodies, 10))
+        pi[:nb10] = body_pi.reshape(-1)
+        jac[blocks[:, :, None], blocks[:, None, :]] = body_jac
+        pi[nb10:] = x[nb10:]
+        jac[nb10:, nb10:] = np.eye(self.p - nb10)
+        grown = np.exp(x[pos])
+        pi[pos] = self.low + grown
+        jac[pos, pos] = grown
+        return pi, jac

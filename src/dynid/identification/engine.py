@@ -67,6 +67,41 @@ def resolve_filter(filter: str | DerivativeFilter, dt: float) -> DerivativeFilte
     )
 
 
+def _parametrization(
+    robot: Robot,
+    segments: Sequence[Log],
+    terms: str | JointTerms | None,
+    parametrization: Parametrization | None,
+    prior: np.ndarray | None,
+    options: FitOptions,
+) -> tuple[Parametrization, TermSelection | None]:
+    """The parametrization of ``identify``: given, or standard inertial with the joint terms."""
+    if terms is not None and parametrization is not None:
+        raise InputError("give a parametrization or joint terms, not both")
+    if isinstance(terms, str):
+        if terms != "auto":
+            raise InputError(
+                f"terms must be 'auto' or dynid.dynamics.terms.JointTerms, not {terms!r}"
+            )
+        dt = segments[0].dt
+        pilot = RegressionFilter(max(round(PILOT_SECONDS / dt), smallest_half_width(4)), 4, dt=dt)
+        rigid = StandardInertial(robot).from_model(robot.model)
+        chosen = select_joint_terms(
+            robot,
+            segments,
+            pilot,
+            trim_edges=options.trim_edges,
+            prior=rigid if prior is None else prior,
+        )
+        return StandardInertial(robot, terms=chosen.terms), chosen
+    if terms is not None:
+        if terms.needs_load and terms.load_reference is None:
+            # The load terms' first reference is the input model's rigid body (refitted later).
+            terms = terms.with_load_reference(StandardInertial(robot).from_model(robot.model))
+        return StandardInertial(robot, terms=terms), None
+    return (parametrization if parametrization is not None else StandardInertial(robot)), None
+
+
 @serial_blas
 def identify(
     robot: Robot,
@@ -104,27 +139,7 @@ def identify(
     trim_edges, start, truth = options.trim_edges, options.start, options.truth
     t0 = time.perf_counter()
     segments = _as_logs(robot, logs)
-    chosen_terms: TermSelection | None = None
-    if terms is not None and parametrization is not None:
-        raise InputError("give a parametrization or joint terms, not both")
-    if isinstance(terms, str):
-        if terms != "auto":
-            raise InputError(
-                f"terms must be 'auto' or dynid.dynamics.terms.JointTerms, not {terms!r}"
-            )
-        dt = segments[0].dt
-        pilot = RegressionFilter(max(round(PILOT_SECONDS / dt), smallest_half_width(4)), 4, dt=dt)
-        rigid = StandardInertial(robot).from_model(robot.model)
-        chosen_terms = select_joint_terms(
-            robot, segments, pilot, trim_edges=trim_edges, prior=rigid if prior is None else prior
-        )
-        parametrization = StandardInertial(robot, terms=chosen_terms.terms)
-    elif terms is not None:
-        if terms.needs_load and terms.load_reference is None:
-            # The load terms' first reference is the input model's rigid body (refitted below).
-            terms = terms.with_load_reference(StandardInertial(robot).from_model(robot.model))
-        parametrization = StandardInertial(robot, terms=terms)
-    param = parametrization if parametrization is not None else StandardInertial(robot)
+    param, chosen_terms = _parametrization(robot, segments, terms, parametrization, prior, options)
     pi0 = np.asarray(param.from_model(robot.model) if prior is None else prior, dtype=float)
     structure = LinearStructure.of(robot.model, param) if param.linear else None
     selection: FilterSelection | None = None

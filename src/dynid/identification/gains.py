@@ -57,6 +57,7 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+import pinocchio as pin
 import scipy.linalg
 import scipy.optimize
 
@@ -249,7 +250,6 @@ def payload_transform(placement: pin.SE3) -> np.ndarray:
     moves by :math:`R h + m p`, the inertia by the parallel-axis terms), so A is read column by
     column from ``placement.act``, which is what Pinocchio does to merge a fixed link.
     """
-    import pinocchio as pin
 
     def act(params: np.ndarray) -> np.ndarray:
         inertia = pin.Inertia.FromDynamicParameters(params)
@@ -279,7 +279,6 @@ class _Payload:
 
 
 def _payload(robot: Robot, link: str, mass: float, com: Sequence[float] | None) -> _Payload:
-    import pinocchio as pin
 
     model = robot.model
     try:

@@ -28,6 +28,7 @@ filtered residuals are correlated over about a window, so read them as relative 
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -35,6 +36,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
+from dynid.dynamics.rigid import inverse_dynamics
 from dynid.identification.chain import PointMassColumns
 from dynid.identification.regressor import joint_torque_regressor
 from dynid.identification.samples import Samples
@@ -69,7 +71,6 @@ class _LengthPolynomial:
         center: np.ndarray,
         degree: int,
     ) -> None:
-        import itertools
 
         self.center = np.asarray(center, dtype=float)
         self.scale = np.maximum(np.abs(self.center), 1e-2)
@@ -380,7 +381,6 @@ def _varpro(
 def _generic(
     robot: Robot, samples: Samples, param: Parametrization, start: np.ndarray, max_nfev: int
 ) -> NonlinearFit:
-    from dynid.dynamics.rigid import inverse_dynamics
 
     model = robot.model.copy()
     data = model.createData()

@@ -15,6 +15,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
+import pinocchio as pin
 
 from dynid.dynamics.terms import FRICTION_MODELS, JointTerms, terms_from_flags
 from dynid.model.parametrization import Parametrization
@@ -109,8 +110,6 @@ def joint_torque_regressor(
     Returns:
         Y of shape (K, n, p) with τ_k = Y[k] @ π [N·m].
     """
-    import pinocchio as pin
-
     extra = joint_terms_of(model, armature=armature, friction=friction, terms=terms)
     q = np.ascontiguousarray(q, dtype=float)
     dq = np.ascontiguousarray(dq, dtype=float)

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pinocchio as pin
 
 from dynid.identification.prior import DETERMINED
 
@@ -201,8 +202,6 @@ class IdentificationResult:
         A body passes when the smallest eigenvalue of its pseudo-inertia exceeds ``tol`` times
         the largest (a negative ``tol`` admits rounding around singular bodies).
         """
-        import pinocchio as pin
-
         out = []
         for i, name in enumerate(self.names):
             if not name.endswith(".m"):

@@ -36,6 +36,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+import pinocchio as pin
 
 from dynid._util.threads import serial_blas
 from dynid.exceptions import InputError, SignalError
@@ -145,7 +146,6 @@ def _samples(
 
 
 def _consistent(pi: np.ndarray) -> bool:
-    import pinocchio as pin
 
     ev = np.linalg.eigvalsh(pin.PseudoInertia.FromDynamicParameters(pi).toMatrix())
     return bool(ev[0] > CONSISTENT * max(ev[-1], 1e-300))
@@ -164,8 +164,6 @@ class _Estimate:
 
 def _prior(pi: np.ndarray) -> np.ndarray:
     """A solid sphere of radius :data:`PRIOR_RADIUS` with the mass and COM of ``pi``."""
-    import pinocchio as pin
-
     m = float(pi[0])
     inertia = 0.4 * m * PRIOR_RADIUS**2 * np.eye(3)
     return np.asarray(pin.Inertia(m, pi[1:4] / m, inertia).toDynamicParameters(), dtype=float)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
 from dynid.exceptions import InputError
 
@@ -60,8 +61,6 @@ class PayloadFrame:
 
     def placement(self) -> pinocchio.SE3:
         """The link's placement in the joint frame, as a Pinocchio ``SE3``."""
-        import pinocchio as pin
-
         return pin.SE3(self.rotation, self.translation)
 
 
@@ -72,8 +71,6 @@ def payload_frame(robot: Robot, link: str) -> PayloadFrame:
         InputError: an unknown link (the message lists the links), or one the robot does not
             move (fixed to the world, or the base).
     """
-    import pinocchio as pin
-
     model = robot.model
     bodies = [f for f in model.frames if f.type == pin.FrameType.BODY]
     found = [f for f in bodies if f.name == link]
@@ -162,7 +159,5 @@ def standard_parameters(
         com: centre of mass in the link's frame (3,) [m].
         inertia: inertia about the centre of mass in the link's axes (3, 3) [kg·m²].
     """
-    import pinocchio as pin
-
     body = pin.Inertia(float(mass), np.asarray(com, dtype=float), np.asarray(inertia, dtype=float))
     return np.asarray(frame.placement().act(body).toDynamicParameters(), dtype=float)

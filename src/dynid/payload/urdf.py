@@ -31,6 +31,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
+import pinocchio as pin
+from lxml import etree
 
 from dynid._util.io import atomic_path, check_not_input, number_text
 from dynid.exceptions import InputError, ModelError
@@ -186,8 +188,6 @@ def _names(urdf: UrdfDocument, source: str, link: str, name: str) -> str:
 def _render(
     urdf_in: str | os.PathLike[str], link: str, payload: PayloadInertia, name: str
 ) -> tuple[str, UrdfDocument]:
-    import pinocchio as pin
-    from lxml import etree
 
     source = os.fspath(urdf_in)
     urdf = read_urdf(urdf_in)
@@ -221,8 +221,6 @@ def _verify(
     source: str,
 ) -> None:
     """The new model: the link's body plus the payload, everything else as before."""
-    import pinocchio as pin
-
     frame = before.frames[before.getFrameId(link, pin.FrameType.BODY)]
     joint = int(frame.parentJoint)
     expected = _bodies(before)

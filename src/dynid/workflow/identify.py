@@ -335,17 +335,7 @@ def identify_robot(
             robot = model if isinstance(model, Robot) else load_robot(model)
         if robot.model_path is not None:
             files.protect(Path(robot.model_path))
-        prepare = {
-            "joint_map": inputs.joint_map,
-            "lock": robot.locked,
-            "max_gap": inputs.max_gap,
-            "drive_gains": inputs.drive_gains,
-        }
-        raw_train = [_read(item, inputs.reader, steps) for item in files.train]
-        raw_held = [_read(item, inputs.reader, steps) for item in files.validate]
-        train = prepare_logs(raw_train, robot, **prepare)
-        # Held-out logs are checked (joints, values, stamps) now, not after the identification.
-        held = [prepare_logs([raw], robot, dt=train.dt, **prepare) for raw in raw_held]
+        train, held = _prepared(robot, files, inputs, steps)
         result = _identify(robot, train, chosen, filter, method, steps)
         models = _models(robot, train, result, steps)
         rep, plotted = _validate(models, result, train, held, files, steps)
@@ -361,6 +351,26 @@ def identify_robot(
         return _write(rep, plotted, models, files, method, t_start, steps)
     finally:
         steps.close()
+
+
+def _prepared(
+    robot: Robot, files: _Files, inputs: LogOptions, steps: Steps
+) -> tuple[PreparedLogs, list[PreparedLogs]]:
+    """Every log read and prepared onto the robot; the held-out ones at the training Δ.
+
+    Held-out logs are checked (joints, values, stamps) now, not after the identification.
+    """
+    prepare = {
+        "joint_map": inputs.joint_map,
+        "lock": robot.locked,
+        "max_gap": inputs.max_gap,
+        "drive_gains": inputs.drive_gains,
+    }
+    raw_train = [_read(item, inputs.reader, steps) for item in files.train]
+    raw_held = [_read(item, inputs.reader, steps) for item in files.validate]
+    train = prepare_logs(raw_train, robot, **prepare)
+    held = [prepare_logs([raw], robot, dt=train.dt, **prepare) for raw in raw_held]
+    return train, held
 
 
 def _read(item: LogItem, reader: ReaderOptions | None, steps: Steps) -> Log:
