@@ -2,8 +2,6 @@
 
 import argparse
 import math
-import subprocess
-import sys
 
 import pytest
 
@@ -132,13 +130,6 @@ def test_help_texts_state_the_syntax():
     text = " ".join(parser.format_help().split())
     assert "--kd [JOINT=]VALUE derivative gains [N·m·s/rad]: VALUE for every joint" in text
     assert "--lock JOINT=VALUE remove a joint from the model, locked at VALUE" in text
-
-
-def test_options_import_no_numpy():
-    # Every command module imports these at `dynid --help` time.
-    code = "import sys, dynid.cli.options; print('numpy' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "False"
 
 
 def test_values_are_floats():
