@@ -197,8 +197,13 @@ class _Header:
                 groups[split[0]][split[1]] = i
         return groups, ignored
 
-    def require_pairs(self, groups: dict[str, dict[str, int]]) -> tuple[str, tuple[str, ...]]:
-        """The effort signal (``tau``, else ``current``) and the joints; both for every joint."""
+    def require_pairs(
+        self, groups: dict[str, dict[str, int]], motion_only: bool = False
+    ) -> tuple[str | None, tuple[str, ...]]:
+        """The effort signal (``tau``, else ``current``) and the joints; both for every joint.
+
+        With ``motion_only``, a file without any effort column gives ``None`` (positions only).
+        """
         if not groups["q"]:
             raise LogFormatError(
                 f"{self.source}: no position columns {self.prefix('q')}<joint> [rad] (found: "
@@ -206,13 +211,15 @@ class _Header:
                 file=self.source,
             )
         effort = "tau" if groups["tau"] else "current"
+        joints = tuple(sorted(groups["q"], key=groups["q"].__getitem__))
+        if not groups[effort] and motion_only:
+            return None, joints
         if not groups[effort]:
             raise LogFormatError(
                 f"{self.source}: no torque columns {self.prefix('tau')}<joint> [N·m] nor motor "
                 f"currents {self.prefix('current')}<joint> [A] (found: {self.found})",
                 file=self.source,
             )
-        joints = tuple(sorted(groups["q"], key=groups["q"].__getitem__))
         no_effort = [j for j in joints if j not in groups[effort]]
         no_q = [j for j in groups[effort] if j not in groups["q"]]
         if no_effort or no_q:
@@ -234,7 +241,11 @@ class _Header:
 
 
 def plan_columns(
-    raw_names: Sequence[str], source: str, columns: Mapping[str, str] | None = None
+    raw_names: Sequence[str],
+    source: str,
+    columns: Mapping[str, str] | None = None,
+    *,
+    motion_only: bool = False,
 ) -> ColumnPlan:
     """Map a header onto the log layout.
 
@@ -243,6 +254,7 @@ def plan_columns(
         source: the file, for messages.
         columns: the file's names for layout columns (module docstring); default: the layout's
             own names.
+        motion_only: accept a file without torque and current columns (positions only).
 
     Raises:
         LogFormatError: no time column, no position columns, neither torque nor current columns,
@@ -254,8 +266,10 @@ def plan_columns(
     header.refuse_duplicates()
     time = header.time_column()
     groups, ignored = header.groups(time)
-    effort, joints = header.require_pairs(groups)
-    fields = {"q": [groups["q"][j] for j in joints], effort: [groups[effort][j] for j in joints]}
+    effort, joints = header.require_pairs(groups, motion_only)
+    fields = {"q": [groups["q"][j] for j in joints]}
+    if effort is not None:
+        fields[effort] = [groups[effort][j] for j in joints]
     notes = []
     for fld in PREFIXES:
         if fld in fields or not groups[fld]:

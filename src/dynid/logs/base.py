@@ -68,6 +68,9 @@ class Log:
             sensors, such as UR arms, log these).
         source: where the log came from (a file name), used in error messages.
         meta: free-form information (simulation settings, resampling notes).
+        motion_only: a log of positions alone, without torques or currents (read with
+            :attr:`ReaderOptions.motion_only <dynid.logs.ReaderOptions.motion_only>`, for
+            ``dynid predict``); any other log needs ``tau`` or ``current``.
     """
 
     t: np.ndarray
@@ -81,6 +84,7 @@ class Log:
     source: str | None = None
     meta: dict[str, Any] = field(default_factory=dict)  # JSON-able, free-form
     current: np.ndarray | None = None
+    motion_only: bool = False
 
     def __post_init__(self) -> None:
         t = _aligned(self.t).reshape(-1)
@@ -93,7 +97,7 @@ class Log:
         shape = (t.size, len(names))
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "joint_names", names)
-        if self.tau is None and self.current is None:
+        if self.tau is None and self.current is None and not self.motion_only:
             raise LogFormatError(
                 f"{self.source or 'log'}: no torques (tau) and no motor currents (current); a "
                 "log needs one of them",

@@ -56,6 +56,9 @@ class ReaderOptions:
             ``"tautrue_"``) mapped to the file's prefix, or one whole column (``"q_elbow"``)
             mapped to one file column. ``{"time": "t", "q_": "pos_", "tau_": "eff_"}`` reads
             ``pos_elbow`` as ``q_elbow``. Names the mapping replaces are ignored in the file.
+        motion_only: CSV and column NPZ logs: read a file that has neither torque nor current
+            columns as positions only (``dynid predict``: a prediction without errors);
+            otherwise such a file is refused.
     """
 
     topic: str | None = "/joint_states"
@@ -63,6 +66,7 @@ class ReaderOptions:
     stamps: Stamps = "auto"
     effort: Effort | None = None
     columns: Mapping[str, str] = field(default_factory=dict)
+    motion_only: bool = False
 
     def __post_init__(self) -> None:
         if self.effort is not None and self.effort not in EFFORTS:
@@ -74,7 +78,16 @@ class ReaderOptions:
         object.__setattr__(self, "columns", _checked_columns(self.columns))
 
     def __hash__(self) -> int:
-        return hash((self.topic, self.joints, self.stamps, self.effort, *self.columns.items()))
+        return hash(
+            (
+                self.topic,
+                self.joints,
+                self.stamps,
+                self.effort,
+                self.motion_only,
+                *self.columns.items(),
+            )
+        )
 
     def updated(self, **changes: object) -> ReaderOptions:
         """These options with some fields changed (``dataclasses.replace``, checked).

@@ -255,7 +255,7 @@ def _match(
     m = match_joints(log, names, joint_map=joint_map, lock=lock, ignore=ignore)
     if gains is not None:
         return apply_drive_gains(m, gains)
-    if m.tau is None:
+    if m.tau is None and m.current is not None:
         raise LogFormatError(
             f"{m.source or 'log'}: motor currents i_<joint> [A] but no torques; {DRIVE_GAIN_HINT}",
             file=m.source,
@@ -298,7 +298,8 @@ def _check(
     check_time_unit(m.t, source)
     check_motion(m.q, m.joint_names, source, m.duration)
     check_degrees(m.t, m.q, m.joint_names, source, **limits)
-    check_torques(m.q, m.tau, m.joint_names, source)
+    if m.tau is not None:
+        check_torques(m.q, m.tau, m.joint_names, source)
     stale = find_stale(m.t, m.q)
     clean = _keep(m, ~stale)
     if clean.n_samples < min_samples:
@@ -350,8 +351,16 @@ def _quality(c: _Checked, done: TimingRepair) -> DataQuality:
         segments_dropped=done.dropped,
         samples_kept_fraction=done.kept / m.n_samples,
         position_step=tuple(float(x) for x in quantization_step(m.q)[0]),
-        torque_step=tuple(float(x) for x in quantization_step(m.tau)[0]),
+        torque_step=(
+            (np.nan,) * len(m.joint_names)
+            if m.tau is None
+            else tuple(float(x) for x in quantization_step(m.tau)[0])
+        ),
         range=tuple(float(x) for x in span),
         still_joints=tuple(n for n, r in zip(m.joint_names, span, strict=True) if r < STILL_RANGE),
-        saturated=tuple(float(x) for x in saturation(m.tau)),
+        saturated=(
+            (0.0,) * len(m.joint_names)
+            if m.tau is None
+            else tuple(float(x) for x in saturation(m.tau))
+        ),
     )

@@ -32,7 +32,7 @@ from dynid._util.progress import Steps
 from dynid._util.threads import serial_blas
 from dynid._version import __version__
 from dynid.dynamics.terms import COULOMB_EPS, TERM_TABLE, JointTerms, parse_terms
-from dynid.exceptions import IdentifiabilityWarning, InputError, ModelError
+from dynid.exceptions import IdentifiabilityWarning, InputError, LogFormatError, ModelError
 from dynid.filters.base import DerivativeFilter
 from dynid.identification import (
     LINEAR_METHODS,
@@ -368,6 +368,13 @@ def _prepared(
     }
     raw_train = [_read(item, inputs.reader, steps) for item in files.train]
     raw_held = [_read(item, inputs.reader, steps) for item in files.validate]
+    for raw in (*raw_train, *raw_held):
+        if raw.tau is None and raw.current is None:
+            raise LogFormatError(
+                f"{raw.source or 'log'}: positions only, no torques or motor currents: an "
+                "identification needs them",
+                file=raw.source,
+            )
     train = prepare_logs(raw_train, robot, **prepare)
     held = [prepare_logs([raw], robot, dt=train.dt, **prepare) for raw in raw_held]
     return train, held

@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -246,10 +246,14 @@ class PredictionReport:
             "outputs": dict(self.outputs),
         }
 
+    def json_text(self) -> str:
+        """The JSON report as text."""
+        return json.dumps(self.to_dict(), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+
     def write_json(self, path: str | os.PathLike[str]) -> Path:
         """Write the JSON report atomically."""
         out = Path(path)
-        text = json.dumps(self.to_dict(), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+        text = self.json_text()
         with atomic_path(out) as tmp:
             tmp.write_text(text, encoding="utf-8")
         return out
@@ -322,7 +326,8 @@ def predict(
     if out is not None and report is not None:
         check_not_input(report, [out])
     inputs = LogOptions() if inputs is None else inputs
-    raw = log if isinstance(log, Log) else as_log(log, inputs.reader)
+    # A log of positions alone is predicted too (without errors).
+    raw = log if isinstance(log, Log) else as_log(log, replace(inputs.reader, motion_only=True))
     spec, recorded_dt = (filter, None) if filter is not None else _recorded_filter(robot)
     prepared = prepare_logs(
         [raw],
@@ -339,7 +344,7 @@ def predict(
     fit = prediction.fit("prediction", [source]) if prediction.measured is not None else None
     outputs: dict[str, str] = {}
     if out is not None:
-        outputs["prediction"] = os.fspath(write_prediction(prediction, out, protect=protect))
+        outputs["prediction"] = os.fspath(out)
     if report is not None:
         outputs["report"] = os.fspath(report)
     rep = PredictionReport(
@@ -351,8 +356,13 @@ def predict(
         data_quality=tuple(prepared.quality),
         outputs=outputs,
     )
-    if report is not None:
-        rep.write_json(report)
+    # Everything that can fail is done before the first file is written.
+    text = rep.json_text() if report is not None else None
+    if out is not None:
+        write_prediction(prediction, out, protect=protect)
+    if report is not None and text is not None:
+        with atomic_path(Path(report)) as tmp:
+            tmp.write_text(text, encoding="utf-8")
     return rep
 
 

@@ -239,7 +239,11 @@ def _parse_large(
 
 
 def _read_large(
-    arrow: tuple[ModuleType, ModuleType], path: Path, source: str, columns: Mapping[str, str]
+    arrow: tuple[ModuleType, ModuleType],
+    path: Path,
+    source: str,
+    columns: Mapping[str, str],
+    motion_only: bool = False,
 ) -> Log | None:
     """A large CSV log read without decoding it line by line (see :func:`_parse_large`)."""
     with open(path, "rb") as fh:
@@ -251,7 +255,7 @@ def _read_large(
     rows = _clean_stream(path)
     if rows is None:
         return None
-    plan = plan_columns(_split(head[0].strip(), ","), source, columns)
+    plan = plan_columns(_split(head[0].strip(), ","), source, columns, motion_only=motion_only)
     fields = {fld: np.empty((rows, len(idx))) for fld, idx in plan.fields.items()}
     t = np.empty(rows)
     targets = {plan.time: t}
@@ -293,7 +297,8 @@ def _assemble(
         "ignored_columns": list(plan.ignored),
         "notes": [*notes, *plan.notes],
     }
-    return Log(t=t, joint_names=plan.joints, source=source, meta=meta, **fields)
+    motion = "tau" not in fields and "current" not in fields
+    return Log(t=t, joint_names=plan.joints, source=source, meta=meta, motion_only=motion, **fields)
 
 
 def read_csv(path: str | os.PathLike[str], options: ReaderOptions | None = None) -> Log:
@@ -301,7 +306,8 @@ def read_csv(path: str | os.PathLike[str], options: ReaderOptions | None = None)
 
     Args:
         path: the ``.csv`` (or ``.tsv``, ``.txt``) file. It is only read.
-        options: its ``columns`` mapping, for files that name their columns otherwise.
+        options: its ``columns`` mapping, for files that name their columns otherwise, and
+            ``motion_only`` for a log of positions alone.
 
     Returns:
         The :class:`Log`; ``meta`` holds ``format``, ``delimiter``, ``decimal_comma``,
@@ -316,12 +322,13 @@ def read_csv(path: str | os.PathLike[str], options: ReaderOptions | None = None)
     """
     path = Path(path)
     source = str(path)
-    columns = (options or ReaderOptions()).columns
+    options = options or ReaderOptions()
+    columns, motion_only = options.columns, options.motion_only
     notes: list[str] = []
     try:
         size = path.stat().st_size
         arrow = _pyarrow() if size >= FAST_PARSE_BYTES else None
-        large = None if arrow is None else _read_large(arrow, path, source, columns)
+        large = None if arrow is None else _read_large(arrow, path, source, columns, motion_only)
         if large is not None:
             return large
         if size >= FAST_PARSE_BYTES and arrow is None:
@@ -337,7 +344,9 @@ def read_csv(path: str | os.PathLike[str], options: ReaderOptions | None = None)
     lines = decode_text(raw, source).splitlines()
     h = _find_header(lines, source, time_names(columns))
     delimiter = _detect_delimiter(lines[h])
-    plan = plan_columns(_split(lines[h].strip(), delimiter), source, columns)
+    plan = plan_columns(
+        _split(lines[h].strip(), delimiter), source, columns, motion_only=motion_only
+    )
     data: list[str] = []
     line_no: list[int] = []
     for i in range(h + 1, len(lines)):

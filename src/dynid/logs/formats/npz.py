@@ -83,7 +83,8 @@ def read_npz(path: str | os.PathLike[str], options: ReaderOptions | None = None)
         raise LogFormatError(f"{source}: empty NPZ archive (no arrays)", file=source)
     if "q" in arrays or "joint_names" in arrays:
         return _read_matrix(arrays, source)
-    return _read_columns(arrays, source, (options or ReaderOptions()).columns)
+    options = options or ReaderOptions()
+    return _read_columns(arrays, source, options.columns, options.motion_only)
 
 
 def _read_matrix(arrays: dict[str, np.ndarray], source: str) -> Log:
@@ -135,9 +136,14 @@ def _read_matrix(arrays: dict[str, np.ndarray], source: str) -> Log:
     return Log(t=t, joint_names=names, source=source, meta=meta, **fields)
 
 
-def _read_columns(arrays: dict[str, np.ndarray], source: str, columns: Mapping[str, str]) -> Log:
+def _read_columns(
+    arrays: dict[str, np.ndarray],
+    source: str,
+    columns: Mapping[str, str],
+    motion_only: bool = False,
+) -> Log:
     keys = list(arrays)
-    plan = plan_columns(keys, source, columns)
+    plan = plan_columns(keys, source, columns, motion_only=motion_only)
     used = plan.used
     columns = {}
     size = None
@@ -160,7 +166,8 @@ def _read_columns(arrays: dict[str, np.ndarray], source: str, columns: Mapping[s
     check_increasing(t, source, column=plan.names[plan.time])
     fields = {fld: np.column_stack([columns[c] for c in idx]) for fld, idx in plan.fields.items()}
     meta = {"format": "npz", "ignored_columns": list(plan.ignored), "notes": list(plan.notes)}
-    return Log(t=t, joint_names=plan.joints, source=source, meta=meta, **fields)
+    motion = "tau" not in fields and "current" not in fields
+    return Log(t=t, joint_names=plan.joints, source=source, meta=meta, motion_only=motion, **fields)
 
 
 def write_npz(log: Log, path: str | os.PathLike[str]) -> Path:
