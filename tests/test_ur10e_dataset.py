@@ -214,3 +214,62 @@ def test_identify_with_friction_predicts_held_out_torques(converted, tmp_path):
     # Measured 4.5 % held out (input URDF: 37.5 %); joint 1 and the wrists are mostly friction.
     assert total["relative_rms"] < 0.07
     assert total["prior_relative_rms"] > 0.3
+
+
+# --- the development case of "One identified model" --------------------------------------------
+# Identified on 50sec_12harm (rows 355-5090, as the authors' main.m), validated on ptp_10_points
+# (700-4200) and 15harm50sec (101-5070), with the defaults.
+MODEL_CASE = {
+    "ur-20_02_12-50sec_12harm": (355, 5090),
+    "ur-20_01_17-ptp_10_points": (700, 4200),
+    "ur-20_02_19_15harm50sec": (101, 5070),
+}
+
+
+@pytest.fixture(scope="module")
+def model_case(tmp_path_factory):
+    import json
+
+    out = tmp_path_factory.mktemp("ur10e_model")
+    info = {i.name: i for i in EXAMPLE["convert"](_checkout(), out, only=tuple(MODEL_CASE))}
+    gains = np.array(json.loads((out / "runs.json").read_text())["drive_gains"])
+    for name, rows in MODEL_CASE.items():
+        EXAMPLE["convert_run"](_checkout() / info[name].source, out / f"{name}.csv", list(JOINTS),
+                               gains, rows=rows)  # fmt: skip
+    train, *held = (str(out / f"{n}.csv") for n in MODEL_CASE)
+    argv = ["identify", "--urdf", str(out / "ur10e.urdf"), train, "--out", str(out / "id.urdf")]
+    assert dynid([*argv, "--report", str(out / "r.json"), "--validate", *held]) == 0
+    return out, json.loads((out / "r.json").read_text()), held
+
+
+@pytest.mark.slow
+@needs_data
+def test_the_written_model_predicts_the_held_out_logs(model_case, capsys):
+    import json
+
+    out, report, held = model_case
+    for fit in report["validation"]:
+        assert fit["relative_rms"] < 0.04  # the whole model (measured 3.87 %, 3.61 %)
+        assert fit["standard_relative_rms"] < 0.055  # the URDF alone (measured 4.91 %, 4.61 %)
+    # dynid predict with the model file reproduces the report's figures.
+    for log, fit in zip(held, report["validation"], strict=True):
+        rep = out / "p.json"
+        argv = ["predict", "--model", str(out / "id.urdf"), log, "--out", str(out / "p.csv")]
+        assert dynid([*argv, "--report", str(rep)]) == 0
+        got = json.loads(rep.read_text())["fit"]["relative_rms"]
+        assert got == pytest.approx(fit["relative_rms"], rel=1e-9)
+    capsys.readouterr()
+
+
+@pytest.mark.slow
+@needs_data
+def test_the_masses_stay_at_the_urdfs_where_the_data_are_silent(model_case):
+    out, report, _ = model_case
+    urdf = load_robot(out / "ur10e.urdf")
+    values = {p["name"]: p for p in report["parameters"]}
+    links = [n[: -len(".m")] for n in values if n.endswith(".m")]
+    for j, link in enumerate(links):
+        ratio = values[f"{link}.m"]["value"] / urdf.model.inertias[j + 1].mass
+        # Link 1 turns about a vertical axis: its mass moves no torque (the null space).
+        assert abs(ratio - 1.0) < (0.02 if j == 0 else 0.10), (link, ratio)
+    assert values[f"{links[0]}.m"]["source"] == "input model"
