@@ -46,6 +46,7 @@ from dynid.identification.base import structural_regressor
 from dynid.identification.engine import identify
 from dynid.model.parametrization import PointMassChain, StandardInertial
 from dynid.model.robot import load_robot
+from dynid.simulation.control import PD
 from dynid.simulation.measurement import Measurement
 from dynid.simulation.setpoints import TrajectorySetpoint
 from dynid.simulation.simulator import simulate
@@ -190,8 +191,7 @@ def level_errors(robot, sp, measurement, args, truth: dict, row: dict, level: st
                 sp,
                 args.duration,
                 seed=seed,
-                natural_frequency=args.natural_frequency,
-                gravity_feedforward=True,
+                controller=PD(natural_frequency=args.natural_frequency, gravity_feedforward=True),
                 measurement=measurement,
             )
         meta = log.meta["measurement"]

@@ -43,6 +43,7 @@ from dynid.identification.engine import identify
 from dynid.identification.regressor import joint_torque_regressor
 from dynid.model.parametrization import StandardInertial
 from dynid.model.robot import load_robot
+from dynid.simulation.control import PD
 from dynid.simulation.measurement import Measurement
 from dynid.simulation.simulator import simulate
 
@@ -76,9 +77,13 @@ def invariant_figures(robot, cols, sp, period, test) -> tuple[float, float]:
 def held_out_error(robot, sp, duration, args, heldout, pi_true) -> list[float]:
     """Held-out torque errors of identifications from one simulation measured ``draws`` times."""
     exact = simulate(
-        robot, sp, duration, seed=0, natural_frequency=args.natural_frequency,
-        gravity_feedforward=True, measurement=Measurement.exact(),
-    )  # fmt: skip
+        robot,
+        sp,
+        duration,
+        seed=0,
+        controller=PD(natural_frequency=args.natural_frequency, gravity_feedforward=True),
+        measurement=Measurement.exact(),
+    )
     errors = []
     for draw in range(args.draws):
         # Converters of 19 bits over ±2 × the effort limit: the tracking controller adds to the

@@ -35,6 +35,7 @@ from dynid.identification.engine import identify
 from dynid.model.parametrization import PointMassChain
 from dynid.model.robot import load_robot
 from dynid.paper.run import MAX_EVALUATIONS, MAX_SAMPLES, THETA_TRUE, excitation_spec, make_logs
+from dynid.simulation.control import PD
 from dynid.simulation.measurement import Measurement
 from dynid.simulation.simulator import default_setpoint, simulate
 
@@ -89,8 +90,7 @@ def output_error(log, setpoint, start, max_nfev):
                 robot,
                 setpoint,
                 duration,
-                kp=kp,
-                kd=kd,
+                controller=PD(kp=kp, kd=kd),
                 q0=q0,
                 measurement=Measurement.exact(),
             )

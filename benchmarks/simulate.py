@@ -39,7 +39,8 @@ import numpy as np
 import pinocchio as pin
 
 from dynid import load_robot
-from dynid.simulation.simulator import default_gains, default_setpoint, simulate
+from dynid.simulation.control import default_gains
+from dynid.simulation.simulator import RK4, default_setpoint, simulate
 
 GOALS = {"arm4": 40.0, "ur5": 20.0}
 COMMAND_GOAL = 20.0  # whole `dynid simulate` command, arm4, 20 s
@@ -90,7 +91,7 @@ def library(args: argparse.Namespace) -> None:
             one = []
             for _ in range(args.repeat):
                 t0 = time.perf_counter()
-                log1 = simulate(robot, sp, args.duration, samples_per_step=1)
+                log1 = simulate(robot, sp, args.duration, integrator=RK4(samples_per_step=1))
                 one.append(time.perf_counter() - t0)
             lsb = 2 * np.pi / 2**16
             dq_lsb = np.abs(log1.q_true - log.q_true).max() / lsb

@@ -6,8 +6,8 @@ import pytest
 from dynid import load_robot, read_log
 from dynid.cli import main
 from dynid.dynamics.rigid import inverse_dynamics
+from dynid.simulation.control import default_gains
 from dynid.simulation.setpoints import FourierSetpoint
-from dynid.simulation.simulator import default_gains
 
 
 def run(capsys, *argv):
@@ -123,16 +123,16 @@ def test_unknown_setpoint_joint_and_protected_input(tmp_path, capsys):
 @pytest.fixture
 def captured(monkeypatch):
     """The logs ``dynid simulate`` simulates (their meta holds the gains and the set-point)."""
-    import dynid.simulation.simulator
+    import dynid.cli.simulate
 
     logs = []
-    real = dynid.simulation.simulator.simulate
+    real = dynid.cli.simulate.simulate
 
     def spy(*args, **kwargs):
         logs.append(real(*args, **kwargs))
         return logs[-1]
 
-    monkeypatch.setattr(dynid.simulation.simulator, "simulate", spy)
+    monkeypatch.setattr(dynid.cli.simulate, "simulate", spy)
     return logs
 
 

@@ -8,6 +8,7 @@ import pytest
 from dynid import load_robot, read_log
 from dynid.dynamics.rigid import inverse_dynamics
 from dynid.excite import Search, Series, design_excitation, write_trajectory
+from dynid.simulation.control import PD
 from dynid.simulation.setpoints import TrajectorySetpoint
 from dynid.simulation.simulator import simulate
 
@@ -43,7 +44,7 @@ def test_csv_is_read_by_simulate_and_by_read_log(tmp_path, arm4, design):
         log.tau, inverse_dynamics(arm4.model, arm4.data, log.q, log.dq, log.ddq), rtol=1e-9,
         atol=1e-8,
     )  # fmt: skip
-    run = simulate(arm4, traj, 1.0, natural_frequency=25, gravity_feedforward=True)
+    run = simulate(arm4, traj, 1.0, controller=PD(natural_frequency=25, gravity_feedforward=True))
     assert run.n_samples == 1001
 
 

@@ -175,14 +175,19 @@ def test_logs_are_the_simulators_measurements():
     paper's one RK4 step per sample)."""
     from dynid.model.robot import load_robot
     from dynid.simulation.measurement import Measurement
-    from dynid.simulation.simulator import default_setpoint, simulate
+    from dynid.simulation.simulator import RK4, default_setpoint, simulate
 
     robot = load_robot("arm4")
     spec = excitation_spec("steps", quick=True)
     logs = make_logs(robot, spec, seed=3)
     sp = default_setpoint(robot, "steps", spec.duration, seed=3)
     direct = simulate(
-        robot, sp, spec.duration, measurement=Measurement(), seed=3, samples_per_step=1
+        robot,
+        sp,
+        spec.duration,
+        measurement=Measurement(),
+        seed=3,
+        integrator=RK4(samples_per_step=1),
     )
     np.testing.assert_array_equal(logs["quantized+noise"].q, direct.q)
     np.testing.assert_array_equal(logs["quantized+noise"].tau, direct.tau)

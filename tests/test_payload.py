@@ -42,7 +42,7 @@ from dynid.payload import (
     write_payload_urdf,
 )
 from dynid.simulation.measurement import Measurement
-from dynid.simulation.simulator import default_setpoint, simulate
+from dynid.simulation.simulator import RK4, default_setpoint, simulate
 
 MASS = 2.5  # [kg]
 COM = np.array([0.01, -0.02, 0.04])  # [m] in tool0's frame
@@ -98,7 +98,12 @@ class Case:
             truth = ur5(payload, friction)
             sp = default_setpoint(truth, "fourier", DURATION, seed=seed)
             log = simulate(
-                truth, sp, DURATION, measurement=MEASUREMENT, seed=seed, substeps=substeps
+                truth,
+                sp,
+                DURATION,
+                measurement=MEASUREMENT,
+                seed=seed,
+                integrator=RK4(substeps=substeps),
             )
             self.logs[tag] = log
             write_log(log, directory / f"{tag}.npz")

@@ -19,9 +19,10 @@ from dynid.exceptions import (
     SimulationError,
 )
 from dynid.model.parametrization import PointMassChain
+from dynid.simulation.control import PD, default_gains, static_equilibrium
 from dynid.simulation.measurement import Measurement
 from dynid.simulation.setpoints import FourierSetpoint, Setpoint, StepSetpoint, TrajectorySetpoint
-from dynid.simulation.simulator import default_gains, default_setpoint, simulate, static_equilibrium
+from dynid.simulation.simulator import RK4, default_setpoint, simulate
 
 EXACT = Measurement.exact()
 
@@ -48,9 +49,8 @@ def test_ground_truth_satisfies_inverse_dynamics(arm4, controller, gravity_feedf
         arm4,
         StepSetpoint.default(arm4, 2.0, period=0.5),
         2.0,
-        controller=controller,
-        gravity_feedforward=gravity_feedforward,
-        substeps=2 if friction else 1,
+        controller=PD(held=controller == "discrete", gravity_feedforward=gravity_feedforward),
+        integrator=RK4(substeps=2 if friction else 1),
     )
     tau = inverse_dynamics(arm4.model, arm4.data, log.q_true, log.dq, log.ddq)
     scale = np.abs(log.tau_true).max()
@@ -65,15 +65,20 @@ def test_continuous_log_matches_scipy_and_rk4_order(arm4):
     errors = []
     for substeps in (1, 2):
         log = simulate(
-            arm4, sp, 1.0, kp=KP, kd=KD, measurement=EXACT, q0=np.zeros(4), substeps=substeps,
-            samples_per_step=1,
-        )  # fmt: skip
+            arm4,
+            sp,
+            1.0,
+            controller=PD(kp=KP, kd=KD),
+            measurement=EXACT,
+            q0=np.zeros(4),
+            integrator=RK4(substeps=substeps, samples_per_step=1),
+        )
         errors.append(np.abs(log.q_true - ref[:, :4]).max())
     assert errors[0] < 1e-8  # [rad]
     assert errors[0] / errors[1] > 10  # fourth order: 16 in the limit
     # The default step length (here 4 samples per RK4 step) stays far below a 16-bit LSB
     # (2π / 65536 = 9.6e-5 rad).
-    log = simulate(arm4, sp, 1.0, kp=KP, kd=KD, measurement=EXACT, q0=np.zeros(4))
+    log = simulate(arm4, sp, 1.0, controller=PD(kp=KP, kd=KD), measurement=EXACT, q0=np.zeros(4))
     assert log.meta["samples_per_step"] > 1
     assert np.abs(log.q_true - ref[:, :4]).max() < 1e-6
 
@@ -84,7 +89,7 @@ def test_discrete_controller_holds_the_torque_and_matches_scipy(arm4):
     add_friction(arm4, coulomb=False)
     sp = steps4()
     log = simulate(
-        arm4, sp, 0.3, kp=KP, kd=KD, measurement=EXACT, q0=np.zeros(4), controller="discrete"
+        arm4, sp, 0.3, controller=PD(kp=KP, kd=KD, held=True), measurement=EXACT, q0=np.zeros(4)
     )
     # The logged torque is the PD law on the state sampled at t_k.
     held = KP * (sp.position(log.t) - log.q_true) - KD * log.dq
@@ -103,7 +108,7 @@ def test_discrete_controller_holds_the_torque_and_matches_scipy(arm4):
 
 def test_continuous_torque_follows_the_setpoint_at_every_sample(arm4):
     sp = FourierSetpoint.default(arm4, 3.0, max_frequency=10.0)
-    log = simulate(arm4, sp, 3.0, kp=KP, kd=KD, measurement=EXACT)
+    log = simulate(arm4, sp, 3.0, controller=PD(kp=KP, kd=KD), measurement=EXACT)
     law = KP * (sp.position(log.t) - log.q_true) - KD * log.dq
     np.testing.assert_allclose(log.tau_true, law, atol=1e-9)
 
@@ -124,9 +129,15 @@ def test_energy_is_conserved_in_free_motion(arm4):
     drift = []
     for substeps in (1, 2):
         log = simulate(
-            arm4, steps4(), 2.0, kp=0, kd=0, q0=q0, dq0=dq0, measurement=EXACT, substeps=substeps,
-            samples_per_step=1,
-        )  # fmt: skip
+            arm4,
+            steps4(),
+            2.0,
+            controller=PD(kp=0, kd=0),
+            q0=q0,
+            dq0=dq0,
+            measurement=EXACT,
+            integrator=RK4(substeps=substeps, samples_per_step=1),
+        )
         e = energy(log)
         drift.append(np.abs(e - e[0]).max())
     kinetic = pin.computeKineticEnergy(model, data, q0, dq0)
@@ -140,7 +151,7 @@ def test_pd_steady_state_matches_gravity_over_kp(arm4):
     sp = StepSetpoint(r, [np.inf] * 4, r)
     kp = np.array([2000.0, 3000, 800, 50])
     kd = 2.0 * np.sqrt(kp * np.diag(mass_matrix(arm4.model, arm4.data, r)))
-    log = simulate(arm4, sp, 6.0, kp=kp, kd=kd, q0=r, measurement=EXACT)
+    log = simulate(arm4, sp, 6.0, controller=PD(kp=kp, kd=kd), q0=r, measurement=EXACT)
     expected = fsolve(
         lambda q: kp * (r - q) - gravity_torque(arm4.model, arm4.data, q), r, xtol=1e-13
     )
@@ -152,7 +163,12 @@ def test_pd_steady_state_matches_gravity_over_kp(arm4):
     np.testing.assert_allclose(static_equilibrium(arm4, r, kp), expected, atol=1e-10)
     # With gravity feed-forward the arm rests on the set-point itself.
     log = simulate(
-        arm4, sp, 6.0, kp=kp, kd=kd, q0=np.zeros(4), gravity_feedforward=True, measurement=EXACT
+        arm4,
+        sp,
+        6.0,
+        controller=PD(kp=kp, kd=kd, gravity_feedforward=True),
+        q0=np.zeros(4),
+        measurement=EXACT,
     )
     np.testing.assert_allclose(log.q_true[-1], r, atol=1e-7)
 
@@ -227,22 +243,29 @@ def test_default_logs_stay_inside_the_converter_ranges(name, excitation):
 
 
 def test_measured_columns_follow_the_measurement_model(arm4):
-    log = simulate(arm4, steps4(), 1.0, kp=KP, kd=KD, seed=5)
+    log = simulate(arm4, steps4(), 1.0, controller=PD(kp=KP, kd=KD), seed=5)
     info = log.meta["measurement"]
     lsb_q = np.array(info["position_lsb"])
     lsb_t = np.array(info["torque_lsb"])
     assert np.all(np.abs(log.q - log.q_true) <= lsb_q * (0.5 + 6.0))
     assert np.all(np.abs(log.tau - log.tau_true) <= lsb_t * (0.5 + 6.0))
     assert np.std((log.tau - log.tau_true) / lsb_t) == pytest.approx(1.04, rel=0.05)
-    again = simulate(arm4, steps4(), 1.0, kp=KP, kd=KD, seed=5)
+    again = simulate(arm4, steps4(), 1.0, controller=PD(kp=KP, kd=KD), seed=5)
     np.testing.assert_array_equal(again.q, log.q)
-    exact = simulate(arm4, steps4(), 1.0, kp=KP, kd=KD, measurement=EXACT)
+    exact = simulate(arm4, steps4(), 1.0, controller=PD(kp=KP, kd=KD), measurement=EXACT)
     np.testing.assert_array_equal(exact.q, exact.q_true)
     np.testing.assert_array_equal(exact.q_true, log.q_true)
 
 
 def test_meta_records_the_settings(arm4):
-    log = simulate(arm4, steps4(), 0.5, kp=KP, kd=KD, controller="discrete", substeps=3, seed=7)
+    log = simulate(
+        arm4,
+        steps4(),
+        0.5,
+        controller=PD(kp=KP, kd=KD, held=True),
+        integrator=RK4(substeps=3),
+        seed=7,
+    )
     meta = log.meta
     assert meta["controller"] == "discrete" and meta["substeps"] == 3 and meta["seed"] == 7
     assert meta["kp"] == KP.tolist() and meta["dt"] == 1e-3 and meta["integrator"] == "rk4"
@@ -255,7 +278,7 @@ def test_trajectory_setpoint_gives_its_own_duration(arm4):
     q = 0.2 * np.sin(np.outer(t, [1.0, 2.0, 3.0, 4.0]))
     names = list(reversed(arm4.joint_names))
     traj = TrajectorySetpoint(t, q[:, ::-1], joint_names=names)
-    log = simulate(arm4, traj, kp=KP, kd=KD, measurement=EXACT)
+    log = simulate(arm4, traj, controller=PD(kp=KP, kd=KD), measurement=EXACT)
     assert log.t[-1] == pytest.approx(1.5)
     law = KP * (q[-1] - log.q_true[-1]) - KD * log.dq[-1]  # reordered to the robot's joints
     np.testing.assert_allclose(log.tau_true[-1], law, atol=1e-9)
@@ -302,13 +325,15 @@ def test_bad_input_raises_clear_errors(arm4):
             ),
         )
     with pytest.raises(InputError, match=r"kp has shape \(2,\)"):
-        simulate(arm4, sp, 1.0, kp=[1.0, 2.0])
+        simulate(arm4, sp, 1.0, controller=PD(kp=[1.0, 2.0]))
     with pytest.raises(InputError, match="kd must be finite and >= 0"):
-        simulate(arm4, sp, 1.0, kp=KP, kd=-1.0)
-    with pytest.raises(InputError, match="unknown controller 'pid'"):
+        simulate(arm4, sp, 1.0, controller=PD(kp=KP, kd=-1.0))
+    with pytest.raises(InputError, match="controller must be a PD, got str 'pid'"):
         simulate(arm4, sp, 1.0, controller="pid")
-    with pytest.raises(InputError, match="substeps"):
-        simulate(arm4, sp, 1.0, substeps=0)
+    with pytest.raises(InputError, match="integrator must be a RK4"):
+        simulate(arm4, sp, 1.0, integrator={"substeps": 2})
+    with pytest.raises(InputError, match="substeps must be an integer >= 1, got 0"):
+        RK4(substeps=0)
     with pytest.raises(InputError, match="duration must be > 0"):
         simulate(arm4, sp, -1.0)
     with pytest.raises(InputError, match="no own duration"):
@@ -328,9 +353,13 @@ def test_divergence_names_time_and_joint(arm4, controller):
     # (One RK4 step per sample asked for: by default the continuous loop takes substeps.)
     with pytest.raises(SimulationError, match=r"diverged at t = [0-9.]+ s: joint joint\d") as err:
         simulate(
-            arm4, steps4(), 2.0, kp=1e8, kd=0.0, controller=controller, q0=np.zeros(4),
-            substeps=1,
-        )  # fmt: skip
+            arm4,
+            steps4(),
+            2.0,
+            controller=PD(kp=1e8, kd=0.0, held=controller == "discrete"),
+            q0=np.zeros(4),
+            integrator=RK4(substeps=1),
+        )
     t = float(str(err.value).split("t = ")[1].split(" s")[0])
     assert 0.0 < t < 0.5
 
@@ -340,8 +369,8 @@ def test_work_rows_need_no_initialisation(arm4, monkeypatch):
     # must not leak into the products that read the slots not yet computed.
     import dynid.simulation.simulator
 
-    log = simulate(arm4, steps4(), 0.5, kp=KP, kd=KD, measurement=EXACT)
+    log = simulate(arm4, steps4(), 0.5, controller=PD(kp=KP, kd=KD), measurement=EXACT)
     nan_empty = lambda shape, *args, **kwargs: np.full(shape, np.nan)  # noqa: E731
     monkeypatch.setattr(dynid.simulation.simulator.np, "empty", nan_empty)
-    again = simulate(arm4, steps4(), 0.5, kp=KP, kd=KD, measurement=EXACT)
+    again = simulate(arm4, steps4(), 0.5, controller=PD(kp=KP, kd=KD), measurement=EXACT)
     np.testing.assert_array_equal(again.q_true, log.q_true)

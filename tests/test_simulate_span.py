@@ -12,17 +12,11 @@ from _pd_reference import KD, KP, dop853_reference, steps4
 from dynid import load_robot
 from dynid.dynamics.rigid import inverse_dynamics
 from dynid.exceptions import InputError, SimulationError
+from dynid.simulation._rk4 import Integrator, span_steps
+from dynid.simulation.control import PD, default_gains, fastest_mode
 from dynid.simulation.measurement import Measurement
 from dynid.simulation.setpoints import FourierSetpoint, StepSetpoint
-from dynid.simulation.simulator import (
-    STABLE_BOUND,
-    STEP_BOUND,
-    _Integrator,
-    _span_steps,
-    default_gains,
-    default_setpoint,
-    simulate,
-)
+from dynid.simulation.simulator import RK4, STABLE_BOUND, STEP_BOUND, default_setpoint, simulate
 
 EXACT = Measurement.exact()
 LSB = 2 * np.pi / 2**16  # [rad], 16-bit position converter over [-π, π)
@@ -39,7 +33,13 @@ def test_two_sample_step_matches_scipy(arm4):
     errors = {}
     for span in (1, 2, 3):
         log = simulate(
-            arm4, sp, 1.0, kp=KP, kd=KD, measurement=EXACT, q0=np.zeros(4), samples_per_step=span
+            arm4,
+            sp,
+            1.0,
+            controller=PD(kp=KP, kd=KD),
+            measurement=EXACT,
+            q0=np.zeros(4),
+            integrator=RK4(samples_per_step=span),
         )
         assert log.meta["samples_per_step"] == span
         errors[span] = np.abs(log.q_true - ref[:, :4]).max(), np.abs(log.dq - ref[:, 4:]).max()
@@ -56,7 +56,14 @@ def test_two_sample_step_matches_scipy(arm4):
 def test_every_sample_satisfies_inverse_dynamics_and_the_pd_law(arm4, span):
     # 1.001 s: 1001 steps, not a multiple of 2 or 3 (a shorter last RK4 step).
     sp = FourierSetpoint.default(arm4, 1.001, max_frequency=10.0)
-    log = simulate(arm4, sp, 1.001, kp=KP, kd=KD, measurement=EXACT, samples_per_step=span)
+    log = simulate(
+        arm4,
+        sp,
+        1.001,
+        controller=PD(kp=KP, kd=KD),
+        measurement=EXACT,
+        integrator=RK4(samples_per_step=span),
+    )
     assert log.n_samples == 1002
     tau = inverse_dynamics(arm4.model, arm4.data, log.q_true, log.dq, log.ddq)
     scale = np.abs(log.tau_true).max()
@@ -72,9 +79,9 @@ def test_default_logs_match_the_substepped_reference(name, excitation):
     robot = load_robot(name)
     sp = default_setpoint(robot, excitation, 4.0)
     lsb = Measurement().resolve(robot)["torque_lsb"]
-    ref = simulate(robot, sp, 4.0, substeps=4, measurement=EXACT)
-    one = simulate(robot, sp, 4.0, samples_per_step=1, measurement=EXACT)
-    two = simulate(robot, sp, 4.0, samples_per_step=2, measurement=EXACT)
+    ref = simulate(robot, sp, 4.0, integrator=RK4(substeps=4), measurement=EXACT)
+    one = simulate(robot, sp, 4.0, integrator=RK4(samples_per_step=1), measurement=EXACT)
+    two = simulate(robot, sp, 4.0, integrator=RK4(samples_per_step=2), measurement=EXACT)
     q_err = [np.abs(log.q_true - ref.q_true).max() for log in (one, two)]
     tau_err = [np.abs(log.tau_true - ref.tau_true).max(axis=0) for log in (one, two)]
     # Far below an LSB (UR5's steps: 0.016 LSB in q, 0.47 LSB in τ, both, at the steps' kinks,
@@ -87,7 +94,7 @@ def test_default_logs_match_the_substepped_reference(name, excitation):
 
 def test_steps_with_a_kink_inside_are_split():
     # Kinks at 2.5 ms (inside the step 2-4) and 6 ms (a step boundary); 7 samples, 2 per step.
-    starts, lengths = _span_steps(7, 2, 1e-3, np.array([0.0025, 0.006]))
+    starts, lengths = span_steps(7, 2, 1e-3, np.array([0.0025, 0.006]))
     assert starts.tolist() == [0, 2, 3, 4, 6]
     assert lengths.tolist() == [2, 1, 1, 2, 1]
     sp = StepSetpoint(np.zeros(2), [[0.0025, np.inf], [0.006, 0.0025]], [[1.0, 0.0], [2.0, 2.0]])
@@ -112,9 +119,7 @@ def test_hermite_interpolation_is_exact_for_quintics(arm4):
         ).sum(axis=1),
     )
     zero = np.zeros(n)
-    integ = _Integrator(
-        pin, arm4.model, arm4.data, n, dt, KP, KD, zero, arm4.terms, False, "continuous"
-    )
+    integ = Integrator(arm4.model, arm4.data, dt, KP, KD, zero, arm4.terms)
     zlog = np.zeros((t.size, 9 * n))
     ends = np.arange(0, t.size, span)
     zlog[ends, :n], zlog[ends, n : 2 * n], zlog[ends, 2 * n : 3 * n] = q[ends], v[ends], a[ends]
@@ -127,37 +132,62 @@ def test_hermite_interpolation_is_exact_for_quintics(arm4):
 def test_settings_outside_the_fast_path(arm4):
     sp = steps4()
     # Default: the span where it applies, 1 elsewhere; meta records the value used.
-    for options in (
-        {"controller": "discrete"},
-        {"gravity_feedforward": True},
-        {"substeps": 2},
+    for controller, steps in (
+        (PD(kp=KP, kd=KD, held=True), {}),
+        (PD(kp=KP, kd=KD, gravity_feedforward=True), {}),
+        (PD(kp=KP, kd=KD), {"substeps": 2}),
     ):
-        log = simulate(arm4, sp, 0.2, kp=KP, kd=KD, **options)
+        log = simulate(arm4, sp, 0.2, controller=controller, integrator=RK4(**steps))
         assert log.meta["samples_per_step"] == 1 and log.meta["integrator"] == "rk4"
         with pytest.raises(InputError, match="samples_per_step=2 needs the continuous"):
-            simulate(arm4, sp, 0.2, kp=KP, kd=KD, samples_per_step=2, **options)
+            simulate(
+                arm4, sp, 0.2, controller=controller, integrator=RK4(samples_per_step=2, **steps)
+            )
     arm4.model.friction = np.array([1.0, 1, 1, 0.1])
     with pytest.raises(InputError, match="not with joint terms other than viscous friction"):
-        simulate(arm4, sp, 0.2, kp=KP, kd=KD, samples_per_step=2)
-    assert simulate(arm4, sp, 0.2, kp=KP, kd=KD).meta["samples_per_step"] == 1
+        simulate(arm4, sp, 0.2, controller=PD(kp=KP, kd=KD), integrator=RK4(samples_per_step=2))
+    assert simulate(arm4, sp, 0.2, controller=PD(kp=KP, kd=KD)).meta["samples_per_step"] == 1
     for bad in (0, -1, 1.5, "2"):
         with pytest.raises(InputError, match="samples_per_step must be an integer"):
-            simulate(arm4, sp, 0.2, samples_per_step=bad)
+            RK4(samples_per_step=bad)
 
 
 def test_span_meta_and_divergence(arm4):
-    log = simulate(arm4, steps4(), 0.2, kp=KP, kd=KD, samples_per_step=2)
+    log = simulate(
+        arm4, steps4(), 0.2, controller=PD(kp=KP, kd=KD), integrator=RK4(samples_per_step=2)
+    )
     assert log.meta["samples_per_step"] == 2 and log.meta["integrator"] == "rk4+hermite"
     with pytest.raises(SimulationError, match=r"diverged at t = [0-9.]+ s: joint joint\d") as err:
-        simulate(arm4, steps4(), 2.0, kp=1e8, kd=0.0, q0=np.zeros(4), samples_per_step=2)
+        simulate(
+            arm4,
+            steps4(),
+            2.0,
+            controller=PD(kp=1e8, kd=0.0),
+            q0=np.zeros(4),
+            integrator=RK4(samples_per_step=2),
+        )
     t = float(str(err.value).split("t = ")[1].split(" s")[0])
     assert 0.0 < t < 0.5
 
 
 def test_span_longer_than_the_log(arm4):
     # 3 samples with 4 per step: one shorter step covers them all.
-    log = simulate(arm4, steps4(), 0.003, kp=KP, kd=KD, measurement=EXACT, samples_per_step=4)
-    ref = simulate(arm4, steps4(), 0.003, kp=KP, kd=KD, measurement=EXACT, substeps=4)
+    log = simulate(
+        arm4,
+        steps4(),
+        0.003,
+        controller=PD(kp=KP, kd=KD),
+        measurement=EXACT,
+        integrator=RK4(samples_per_step=4),
+    )
+    ref = simulate(
+        arm4,
+        steps4(),
+        0.003,
+        controller=PD(kp=KP, kd=KD),
+        measurement=EXACT,
+        integrator=RK4(substeps=4),
+    )
     assert log.n_samples == 4
     assert np.abs(log.q_true - ref.q_true).max() < 1e-6 * LSB
 
@@ -173,12 +203,11 @@ def test_energy_drift_in_free_motion_is_fourth_order(arm4):
             arm4,
             steps4(),
             2.0,
-            kp=0,
-            kd=0,
+            controller=PD(kp=0, kd=0),
             q0=q0,
             dq0=dq0,
             measurement=EXACT,
-            samples_per_step=span,
+            integrator=RK4(samples_per_step=span),
         )
         e = np.array(
             [
@@ -211,8 +240,6 @@ def _closed_loop_jacobian(robot, q, kp, kd, eps=1e-6):
 
 @pytest.mark.parametrize("name", ["arm4", "ur5"])
 def test_fastest_mode_matches_a_numerical_linearisation(name):
-    from dynid.simulation.control import fastest_mode
-
     robot = load_robot(name)
     robot.model.damping = np.linspace(0.5, 1.5, robot.nq)
     q = np.linspace(-0.6, 0.9, robot.nq)
@@ -236,7 +263,7 @@ def test_default_step_length_follows_the_stiffest_mode(arm4):
     assert used == {1e-3: 4, 2e-3: 2, 5e-3: 1}
     # Ten times the gains: |λ|max ≈ 10× larger, one sample per step.
     kp, kd = default_gains(arm4, sp.position(np.zeros(1))[0])
-    log = simulate(arm4, sp, 0.2, kp=100 * kp, kd=10 * kd, measurement=EXACT)
+    log = simulate(arm4, sp, 0.2, controller=PD(kp=100 * kp, kd=10 * kd), measurement=EXACT)
     assert log.meta["samples_per_step"] == 1 and log.meta["substeps"] == 1
 
 
@@ -246,7 +273,7 @@ def test_default_step_length_is_far_below_one_lsb(excitation):
     # over 20 s; bounded at 0.05 LSB over 4 s.
     robot = load_robot("ur5")
     sp = default_setpoint(robot, excitation, 4.0)
-    ref = simulate(robot, sp, 4.0, substeps=4, measurement=EXACT)
+    ref = simulate(robot, sp, 4.0, integrator=RK4(substeps=4), measurement=EXACT)
     log = simulate(robot, sp, 4.0, measurement=EXACT)
     assert log.meta["samples_per_step"] == 4
     assert np.abs(log.q_true - ref.q_true).max() < 0.05 * LSB
@@ -263,8 +290,15 @@ def test_default_substeps_keep_a_stiff_loop_stable(arm4):
     kp, kd = default_gains(arm4, r0)
     kp, kd = 1e6 * kp, 1e3 * kd
     with pytest.raises(SimulationError, match="diverged"):
-        simulate(arm4, sp, 0.2, kp=kp, kd=kd, substeps=1, measurement=EXACT)
-    log = simulate(arm4, sp, 0.2, kp=kp, kd=kd, measurement=EXACT)
+        simulate(
+            arm4,
+            sp,
+            0.2,
+            controller=PD(kp=kp, kd=kd),
+            integrator=RK4(substeps=1),
+            measurement=EXACT,
+        )
+    log = simulate(arm4, sp, 0.2, controller=PD(kp=kp, kd=kd), measurement=EXACT)
     lam = log.meta["fastest_mode"]
     assert log.meta["substeps"] == int(np.ceil(1e-3 * lam / STABLE_BOUND)) > 1
     assert np.all(np.isfinite(log.q_true))
@@ -272,18 +306,22 @@ def test_default_substeps_keep_a_stiff_loop_stable(arm4):
     assert np.abs(log.q_true - ref).max() < 1e-3
 
 
-def test_fast_loop_with_substeps_equals_the_general_loop(arm4, monkeypatch):
-    # Substeps run in the inlined loop, block by block; with it turned off (the method reports
-    # no sample done) the general loop integrates the same steps: the logs agree to rounding.
-    import dynid.simulation.simulator
-
+def test_one_sample_steps_of_the_span_loop_equal_the_general_loop(arm4):
+    # One RK4 step per sample in the default case runs in the inlined loop of run_span; the
+    # general loop integrates the same steps: the work vectors agree to rounding.
+    n, dt, steps = 4, 1e-3, 500
     sp = steps4()
-    monkeypatch.setattr(dynid.simulation.simulator, "_SUBSTEP_ROWS", 64)  # blocks of 21 samples
-    fast = simulate(arm4, sp, 0.5, kp=KP, kd=KD, measurement=EXACT, substeps=3)
-    monkeypatch.setattr(
-        dynid.simulation.simulator._Integrator, "_run_fast_substeps", lambda *args: 0
-    )
-    general = simulate(arm4, sp, 0.5, kp=KP, kd=KD, measurement=EXACT, substeps=3)
-    for name in ("q_true", "dq", "ddq", "tau_true"):
-        a, b = getattr(fast, name), getattr(general, name)
-        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
+    integ = Integrator(arm4.model, arm4.data, dt, KP, KD, np.full(n, 0.5), arm4.terms)
+    b = KP * sp.position(np.arange(2 * steps + 1) * (0.5 * dt))
+    x0 = np.concatenate([sp.position([0.0])[0], np.zeros(n)])
+    general, spanned = np.empty((steps + 1, 9 * n)), np.empty((steps + 1, 9 * n))
+    integ.run(x0, b, steps, 1, general, lambda k0, k1: None)
+    starts, lengths = span_steps(steps, 1, dt, sp.kinks())
+    assert lengths.tolist() == [1] * steps
+    integ.run_span(x0, b[::2], b[1::2], starts, lengths, spanned, lambda k0, k1: None)
+    # [q, q̇, four stage accelerations, K_p φ_r at the sample] of every step; the last sample
+    # has only [q, q̇, q̈].
+    a, e = spanned[:-1, : 7 * n], general[:-1, : 7 * n]
+    np.testing.assert_allclose(a, e, rtol=1e-12, atol=1e-12 * np.abs(e).max())
+    np.testing.assert_allclose(spanned[-1, : 3 * n], general[-1, : 3 * n], rtol=1e-12)
+    assert np.ptp(e[:, :n], axis=0).min() > 0.01  # the arm moved

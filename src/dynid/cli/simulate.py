@@ -9,9 +9,13 @@ Example::
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import warnings
+from pathlib import Path
+from typing import Any
 
+from dynid._util.io import check_not_input
 from dynid.cli import COMMANDS
 from dynid.cli.options import (
     add_lock_option,
@@ -20,6 +24,12 @@ from dynid.cli.options import (
     per_joint,
 )
 from dynid.exceptions import InputError
+from dynid.logs import Log, write_log
+from dynid.model.robot import JointValues, Robot, load_robot
+from dynid.simulation.control import CONTROLLERS, PD
+from dynid.simulation.measurement import Measurement
+from dynid.simulation.setpoints import Setpoint, TrajectorySetpoint
+from dynid.simulation.simulator import RK4, default_setpoint, simulate
 
 __all__ = ["register", "run"]
 
@@ -42,6 +52,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "paper's eq. (24) (Pinocchio ABA, RK4 at --dt), sensors quantised and noisy, and write "
         "the log: t, q_<joint>, tau_<joint> and the truth columns dq_, ddq_, qtrue_, tautrue_.",
     )
+    _add_run_options(p)
+    _add_integrator_options(p)
+    _add_setpoint_options(p.add_argument_group("set-point"))
+    _add_controller_options(p.add_argument_group("controller"))
+    _add_measurement_options(p.add_argument_group("measurement"))
+    p.add_argument("--seed", type=int, default=0, help="seed of the excitation and the noise")
+    p.set_defaults(func=run)
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    """The robot, the output log and the simulated time."""
     p.add_argument(
         "--urdf",
         default="arm4",
@@ -56,6 +77,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="simulated time [s] (default 20, or the --setpoint file's duration)",
     )
     p.add_argument("--dt", type=float, default=1e-3, help="sampling period [s] (default 0.001)")
+
+
+def _add_integrator_options(p: argparse.ArgumentParser) -> None:
+    """The RK4 step length (:class:`~dynid.simulation.simulator.RK4`)."""
     p.add_argument(
         "--substeps",
         type=int,
@@ -73,7 +98,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "loop's stiffest mode; N > 1 needs the continuous controller, no gravity feed-forward, "
         "no Coulomb friction and one substep)",
     )
-    g = p.add_argument_group("set-point")
+
+
+def _add_setpoint_options(g: argparse._ArgumentGroup) -> None:
+    """The default excitation, or a trajectory file."""
     g.add_argument(
         "--excitation",
         choices=("steps", "fourier"),
@@ -107,10 +135,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=6.0,
         help="fourier: highest harmonic [rad/s] (default 6)",
     )
-    c = p.add_argument_group("controller")
+
+
+def _add_controller_options(c: argparse._ArgumentGroup) -> None:
+    """The PD law (:class:`~dynid.simulation.control.PD`)."""
     c.add_argument(
         "--controller",
-        choices=("continuous", "discrete"),
+        choices=CONTROLLERS,
         default="continuous",
         help="continuous PD law, or torque computed at each sample and held (ZOH)",
     )
@@ -129,7 +160,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="damping ratio of the default gains (default 0.5)",
     )
     c.add_argument("--gravity-feedforward", action="store_true", help="add g(q) to the PD torque")
-    m = p.add_argument_group("measurement")
+
+
+def _add_measurement_options(m: argparse._ArgumentGroup) -> None:
+    """The sensors (:class:`~dynid.simulation.measurement.Measurement`)."""
     m.add_argument(
         "--bits", type=int, default=16, help="A/D resolution (default 16; 0 = no quantisation)"
     )
@@ -150,8 +184,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="LO,HI",
         help="torque converter range [N·m] (default ± each joint's effort limit)",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the excitation and the noise")
-    p.set_defaults(func=run)
 
 
 def _pair(name: str, values: list[float] | None) -> tuple[float, float] | None:
@@ -162,52 +194,49 @@ def _pair(name: str, values: list[float] | None) -> tuple[float, float] | None:
     return (values[0], values[1])
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run ``dynid simulate``."""
-    import math
+def _setpoint(
+    args: argparse.Namespace, robot: Robot, kp: JointValues | None
+) -> tuple[Setpoint, float | None]:
+    """The set-point and the duration to simulate (``None``: the trajectory file's)."""
+    joints = robot.joint_names
+    if args.setpoint:
+        return TrajectorySetpoint.from_csv(args.setpoint, joints), args.duration
+    duration = 20.0 if args.duration is None else args.duration
+    options: dict[str, object] = {
+        "center": per_joint("center", args.center, joints),
+        "amplitude": per_joint("amplitude", args.amplitude, joints),
+    }
+    if args.excitation == "steps":
+        # The step sizes respect the torque budget of the gains they are simulated with.
+        options.update(
+            cutoff=args.cutoff,
+            period=args.period,
+            kp=kp,
+            natural_frequency=args.natural_frequency,
+        )
+    else:
+        options.update(harmonics=args.harmonics, max_frequency=args.max_frequency)
+    return default_setpoint(robot, args.excitation, duration, seed=args.seed, **options), duration
 
-    from dynid._util.io import check_not_input
-    from dynid.logs import write_log
-    from dynid.model.robot import load_robot
-    from dynid.simulation.measurement import Measurement
-    from dynid.simulation.setpoints import TrajectorySetpoint
-    from dynid.simulation.simulator import (
-        DEFAULT_DAMPING_RATIO,
-        DEFAULT_NATURAL_FREQUENCY,
-        default_setpoint,
-        simulate,
+
+def _controller(args: argparse.Namespace, kp: JointValues | None, kd: JointValues | None) -> PD:
+    tuning: dict[str, Any] = {}
+    if args.natural_frequency is not None:
+        tuning["natural_frequency"] = args.natural_frequency
+    if args.damping_ratio is not None:
+        tuning["damping_ratio"] = args.damping_ratio
+    return PD(
+        kp=kp,
+        kd=kd,
+        gravity_feedforward=args.gravity_feedforward,
+        held=args.controller == "discrete",
+        **tuning,
     )
 
-    inputs = [args.urdf] + ([args.setpoint] if args.setpoint else [])
-    check_not_input(args.out, inputs)
-    if not str(args.out).lower().endswith((".csv", ".npz")):
-        raise InputError(f"{args.out}: unknown log format; use a .csv or .npz file", file=args.out)
-    robot = load_robot(args.urdf, lock=lock_option(args.lock))
-    joints = robot.joint_names
-    kp = per_joint("kp", args.kp, joints)
-    kd = per_joint("kd", args.kd, joints)
-    if args.setpoint:
-        setpoint = TrajectorySetpoint.from_csv(args.setpoint, robot.joint_names)
-        duration = args.duration
-    else:
-        duration = 20.0 if args.duration is None else args.duration
-        options: dict[str, object] = {
-            "center": per_joint("center", args.center, joints),
-            "amplitude": per_joint("amplitude", args.amplitude, joints),
-        }
-        if args.excitation == "steps":
-            # The step sizes respect the torque budget of the gains they are simulated with.
-            options.update(
-                cutoff=args.cutoff,
-                period=args.period,
-                kp=kp,
-                natural_frequency=args.natural_frequency,
-            )
-        else:
-            options.update(harmonics=args.harmonics, max_frequency=args.max_frequency)
-        setpoint = default_setpoint(robot, args.excitation, duration, seed=args.seed, **options)
+
+def _measurement(args: argparse.Namespace) -> Measurement:
     prange = _pair("position-range", args.position_range)
-    measurement = Measurement(
+    return Measurement(
         bits=args.bits,
         position_range=(-math.pi, math.pi) if prange is None else prange,
         torque_range=_pair("torque-range", args.torque_range),
@@ -215,6 +244,18 @@ def run(args: argparse.Namespace) -> int:
         position_noise=args.position_noise,
         torque_noise=args.torque_noise,
     )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``dynid simulate``."""
+    inputs = [args.urdf] + ([args.setpoint] if args.setpoint else [])
+    check_not_input(args.out, inputs)
+    if not str(args.out).lower().endswith((".csv", ".npz")):
+        raise InputError(f"{args.out}: unknown log format; use a .csv or .npz file", file=args.out)
+    robot = load_robot(args.urdf, lock=lock_option(args.lock))
+    kp = per_joint("kp", args.kp, robot.joint_names)
+    kd = per_joint("kd", args.kd, robot.joint_names)
+    setpoint, duration = _setpoint(args, robot, kp)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         log = simulate(
@@ -222,26 +263,20 @@ def run(args: argparse.Namespace) -> int:
             setpoint,
             duration,
             dt=args.dt,
-            kp=kp,
-            kd=kd,
-            gravity_feedforward=args.gravity_feedforward,
-            controller=args.controller,
-            substeps=args.substeps,
-            samples_per_step=args.samples_per_step,
-            measurement=measurement,
+            controller=_controller(args, kp, kd),
+            integrator=RK4(substeps=args.substeps, samples_per_step=args.samples_per_step),
+            measurement=_measurement(args),
             seed=args.seed,
-            natural_frequency=(
-                DEFAULT_NATURAL_FREQUENCY
-                if args.natural_frequency is None
-                else args.natural_frequency
-            ),
-            damping_ratio=(
-                DEFAULT_DAMPING_RATIO if args.damping_ratio is None else args.damping_ratio
-            ),
         )
     for w in caught:
         print(f"dynid simulate: warning: {w.message}", file=sys.stderr)
     path = write_log(log, args.out)
+    print(_summary(log, path, args))
+    return 0
+
+
+def _summary(log: Log, path: Path, args: argparse.Namespace) -> str:
+    """The line ``dynid simulate`` prints: what was written and how it was simulated."""
     meta = log.meta
     span, substeps = meta["samples_per_step"], meta["substeps"]
     stiff = f"stiffest closed-loop mode {meta['fastest_mode']:.0f} rad/s"
@@ -252,10 +287,9 @@ def run(args: argparse.Namespace) -> int:
         if substeps > 1
         else "RK4 per sample"
     )
-    print(
+    return (
         f"wrote {path}: {log.n_samples} samples x {log.n_joints} joints "
         f"({', '.join(log.joint_names)}), {meta['duration']:g} s simulated in "
         f"{meta['wall_time']:.2f} s ({meta['real_time_factor']:.0f}x real time), "
         f"{meta['controller']} PD, {rk4}, {args.bits}-bit, noise {args.noise:g} LSB"
     )
-    return 0

@@ -62,7 +62,7 @@ from dynid.paper.experiments import (
     run_differentiation_experiment,
 )
 from dynid.simulation.measurement import Measurement
-from dynid.simulation.simulator import default_setpoint, simulate
+from dynid.simulation.simulator import RK4, default_setpoint, simulate
 
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeFilter
@@ -352,8 +352,7 @@ def make_logs(
         spec.duration,
         measurement=Measurement.exact(),
         seed=seed,
-        samples_per_step=1,
-        substeps=1,
+        integrator=RK4(samples_per_step=1, substeps=1),
     )
     out: dict[str, Log] = {}
     sensors = {
@@ -658,8 +657,7 @@ def tune_baselines(
             spec.duration,
             measurement=Measurement(),
             seed=seed + 1,
-            samples_per_step=1,
-            substeps=1,
+            integrator=RK4(samples_per_step=1, substeps=1),
         )
         trials: list[tuple[str, float, DerivativeFilter]] = [
             ("savgol", m, SavitzkyGolay(m, 3, log.dt)) for m in SAVGOL_GRID

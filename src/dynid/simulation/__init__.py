@@ -1,7 +1,8 @@
 """Closed-loop simulation.
 
 PD control, set-points, the sensor model and the RK4 simulator that writes logs with ground
-truth.
+truth: ``simulate(robot, setpoint, duration, controller=PD(...), integrator=RK4(...),
+measurement=Measurement(...))``.
 """
 
 from dynid.simulation.control import (
@@ -9,6 +10,7 @@ from dynid.simulation.control import (
     DEFAULT_DAMPING_RATIO,
     DEFAULT_MAX_SAG,
     DEFAULT_NATURAL_FREQUENCY,
+    PD,
     check_gains,
     default_gains,
     fastest_mode,
@@ -23,8 +25,8 @@ from dynid.simulation.setpoints import (
     TrajectorySetpoint,
 )
 from dynid.simulation.simulator import (
-    DEFAULT_SAMPLES_PER_STEP,
     MAX_SAMPLES_PER_STEP,
+    RK4,
     STABLE_BOUND,
     STEP_BOUND,
     default_setpoint,
@@ -37,8 +39,9 @@ __all__ = [
     "DEFAULT_DAMPING_RATIO",
     "DEFAULT_MAX_SAG",
     "DEFAULT_NATURAL_FREQUENCY",
-    "DEFAULT_SAMPLES_PER_STEP",
     "MAX_SAMPLES_PER_STEP",
+    "PD",
+    "RK4",
     "STABLE_BOUND",
     "STEP_BOUND",
     "FourierSetpoint",

@@ -2,19 +2,22 @@ r"""The joint PD controller of the paper's eq. (24): its gains and its rest pose
 
 .. math:: Mzr_j = K_{pj}(\varphi_{rj} - \varphi_j) - K_{dj}\dot\varphi_j\ [+\ g_j(\varphi)]
 
-The gains are scaled to the robot (:func:`default_gains`): a closed-loop natural frequency ω_n and
-damping ratio ζ per joint, with the static sag under gravity bounded. :func:`static_equilibrium`
-is the pose the loop rests in for a constant set-point. The simulator
+:class:`PD` describes the controller a simulation runs (gains, feed-forward, continuous or
+held torque). The gains are scaled to the robot (:func:`default_gains`): a closed-loop natural
+frequency ω_n and damping ratio ζ per joint, with the static sag under gravity bounded.
+:func:`static_equilibrium` is the pose the loop rests in for a constant set-point. The simulator
 (:mod:`dynid.simulation.simulator`) and the default excitations (:mod:`dynid.simulation.setpoints`)
 both use them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
 from dynid.dynamics.rigid import gravity_torque, mass_matrix
 from dynid.exceptions import InputError, SimulationError
@@ -22,21 +25,22 @@ from dynid.exceptions import InputError, SimulationError
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-    from dynid.model.robot import Robot
+    from dynid.model.robot import JointValues, Robot
 
 __all__ = [
     "CONTROLLERS",
     "DEFAULT_DAMPING_RATIO",
     "DEFAULT_MAX_SAG",
     "DEFAULT_NATURAL_FREQUENCY",
+    "PD",
     "check_gains",
     "default_gains",
     "fastest_mode",
     "static_equilibrium",
 ]
 
-#: Controller modes of :func:`dynid.simulation.simulator.simulate`: the PD law acting continuously,
-#: or the torque computed at each sample and held (zero-order hold).
+#: Controller modes (a log's ``meta["controller"]``, ``dynid simulate --controller``): the PD law
+#: acting continuously, or the torque computed at each sample and held (``PD(held=True)``).
 CONTROLLERS = ("continuous", "discrete")
 
 #: Closed-loop natural frequency ω_n of the default gains [rad/s]: a step settles in about
@@ -53,6 +57,62 @@ DEFAULT_MAX_SAG = 0.2
 
 # Rest pose: a residual below this position error [rad] is converged (far below any sensor's LSB).
 _REST_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class PD:
+    r"""The joint PD law of eq. (24) that a simulation runs.
+
+    Attributes:
+        kp: proportional gains K_p, scalar, (n,) or {joint: value} [N·m/rad]; ``None``:
+            :func:`default_gains` at the set-point's start pose (also for the joints a mapping
+            leaves out).
+        kd: derivative gains K_d, scalar, (n,) or {joint: value} [N·m·s/rad]; ``None``:
+            :func:`default_gains`.
+        gravity_feedforward: add g(q) to the PD torque.
+        held: the torque is computed from the noise-free state sampled at t_k and held over
+            [t_k, t_k + Δ) (zero-order hold, as on a real robot; the ``"discrete"`` mode); by
+            default the law acts continuously.
+        natural_frequency: closed-loop ω_n of the default gains [rad/s].
+        damping_ratio: ζ of the default gains.
+    """
+
+    kp: JointValues | None = None
+    kd: JointValues | None = None
+    gravity_feedforward: bool = False
+    held: bool = False
+    natural_frequency: float = DEFAULT_NATURAL_FREQUENCY
+    damping_ratio: float = DEFAULT_DAMPING_RATIO
+
+    @property
+    def mode(self) -> str:
+        """``"discrete"`` (held torque) or ``"continuous"``: one of :data:`CONTROLLERS`."""
+        return CONTROLLERS[1] if self.held else CONTROLLERS[0]
+
+    def gains(self, robot: Robot, q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """K_p (n,) [N·m/rad] and K_d (n,) [N·m·s/rad] for ``robot``, defaults at pose ``q``.
+
+        Raises:
+            InputError: a shape other than a scalar or (n,), a negative or non-finite gain; ω_n
+                ≤ 0 or ζ < 0 where default gains are needed.
+        """
+        kp, kd = self.kp, self.kd
+        if kp is None or kd is None or isinstance(kp, Mapping) or isinstance(kd, Mapping):
+            kp_def, kd_def = default_gains(
+                robot,
+                q,
+                self.natural_frequency,
+                self.damping_ratio,
+                max_sag=None if self.gravity_feedforward else DEFAULT_MAX_SAG,
+            )
+            kp = kp_def if kp is None else _override(robot, kp, "kp", kp_def)
+            kd = kd_def if kd is None else _override(robot, kd, "kd", kd_def)
+        return check_gains("kp", kp, robot.nq), check_gains("kd", kd, robot.nq)
+
+
+def _override(robot: Robot, value: JointValues, name: str, default: np.ndarray) -> JointValues:
+    """``value``, or for a mapping joint → value the defaults with those joints replaced."""
+    return robot.joint_vector(value, name, default) if isinstance(value, Mapping) else value
 
 
 def default_gains(
@@ -91,8 +151,6 @@ def default_gains(
     Raises:
         InputError: ω_n ≤ 0, ζ < 0 or δ ≤ 0.
     """
-    import pinocchio as pin
-
     if not (natural_frequency > 0 and damping_ratio >= 0):
         raise InputError(
             f"natural frequency must be > 0 and damping ratio >= 0, got "
@@ -149,8 +207,6 @@ def fastest_mode(robot: Robot, q: ArrayLike, kp: ArrayLike, kd: ArrayLike) -> fl
         kp: proportional gains (n,) [N·m/rad].
         kd: derivative gains (n,) [N·m·s/rad].
     """
-    import pinocchio as pin
-
     n = robot.nq
     q = np.asarray(q, dtype=float)
     mass = mass_matrix(robot.model, robot.data, q)
@@ -197,6 +253,8 @@ def static_equilibrium(
     q = _newton(robot, r, kp, residual, scale)
     if q is not None:
         return q
+    # Imported here, on the rare fallback: at module top scipy.optimize would add about a third
+    # of a second to every `dynid simulate` (its ≥ 20× real time is for the whole command).
     from scipy.optimize import root
 
     sol = root(residual, r, method="hybr", options={"xtol": 1e-13})
@@ -217,8 +275,6 @@ def _newton(
     max_iter: int = 50,
 ) -> np.ndarray | None:
     """Damped Newton iteration for the rest pose; ``None`` if it does not converge."""
-    import pinocchio as pin
-
     model, data = robot.model, robot.data
     q = r.copy()
     f = residual(q)
