@@ -44,16 +44,13 @@ import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
+from lxml import etree
 
 from dynid.exceptions import DynidWarning, ModelError
 from dynid.model.urdf_reader import ElementSpan, scan_elements
-
-if TYPE_CHECKING:
-    import pinocchio
-    from lxml import etree
 
 __all__ = [
     "MJCF_SUFFIXES",
@@ -238,8 +235,6 @@ class MjcfDocument:
 
 def xml_root_name(path: str | os.PathLike[str]) -> str | None:
     """Local name of the root element of an XML file, or None if it does not parse that far."""
-    from lxml import etree
-
     try:
         for _, el in etree.iterparse(
             str(path), events=("start",), resolve_entities=False, no_network=True
@@ -291,8 +286,6 @@ def parse_mjcf(raw: bytes, path: Path) -> MjcfDocument:
     Raises:
         ModelError: as :func:`read_mjcf`.
     """
-    from lxml import etree
-
     source = str(path)
     if not raw.strip():
         raise ModelError(f"{source}: empty file, not an MJCF model", file=source)
@@ -342,7 +335,6 @@ def parse_mjcf(raw: bytes, path: Path) -> MjcfDocument:
 
 
 def _parse_xml(raw: bytes, source: str) -> etree._Element:
-    from lxml import etree
 
     parser = etree.XMLParser(
         remove_blank_text=False, remove_comments=False, resolve_entities=False, no_network=True
@@ -359,8 +351,6 @@ def _parse_xml(raw: bytes, source: str) -> etree._Element:
 
 def _inline_includes(root: etree._Element, main: Path, stack: list[Path]) -> list[Path]:
     """Replace every ``<include file>`` under ``root`` by the included file's children."""
-    from lxml import etree
-
     found: list[Path] = []
     for inc in list(root.iter("include")):
         name = inc.get("file")
@@ -786,8 +776,6 @@ def _efforts(doc: MjcfDocument, autolimits: bool) -> dict[str, float]:
 
 def _for_pinocchio(doc: MjcfDocument, expanded: etree._Element | None = None) -> bytes:
     """The expanded model as bytes, asset directories absolute (it is read from elsewhere)."""
-    from lxml import etree
-
     root = copy.deepcopy(doc.expanded if expanded is None else expanded)
     base = doc.path.parent.resolve()
     compiler = root.find("compiler")
@@ -809,7 +797,7 @@ def _pinocchio_error(doc: MjcfDocument, err: Exception) -> ModelError:
     return ModelError(f"{doc.path}: Pinocchio cannot read this MJCF ({first})", file=str(doc.path))
 
 
-def build_mjcf_model(doc: MjcfDocument, expanded: etree._Element | None = None) -> pinocchio.Model:
+def build_mjcf_model(doc: MjcfDocument, expanded: etree._Element | None = None) -> pin.Model:
     """Pinocchio's model of an MJCF document, completed by dynid (module docstring).
 
     Joint limits and effort limits are those of :attr:`MjcfDocument.joints`; the gravity is that
@@ -823,8 +811,6 @@ def build_mjcf_model(doc: MjcfDocument, expanded: etree._Element | None = None) 
     Raises:
         ModelError: Pinocchio fails to read it, or reads other joints than dynid does.
     """
-    import pinocchio as pin
-
     with tempfile.TemporaryDirectory(prefix="dynid-mjcf-") as tmp:
         file = Path(tmp) / "model.xml"
         file.write_bytes(_for_pinocchio(doc, expanded))
@@ -837,15 +823,13 @@ def build_mjcf_model(doc: MjcfDocument, expanded: etree._Element | None = None) 
 
 
 def build_mjcf_geometry(
-    doc: MjcfDocument, model: pinocchio.Model, kind: pinocchio.GeometryType
-) -> pinocchio.GeometryModel:
+    doc: MjcfDocument, model: pin.Model, kind: pin.GeometryType
+) -> pin.GeometryModel:
     """Pinocchio's geometry (``pin.VISUAL`` or ``pin.COLLISION``) of an MJCF document.
 
     Raises:
         ModelError: Pinocchio fails to read it (a mesh file that is missing, for instance).
     """
-    import pinocchio as pin
-
     with tempfile.TemporaryDirectory(prefix="dynid-mjcf-") as tmp:
         file = Path(tmp) / "model.xml"
         file.write_bytes(_for_pinocchio(doc))
@@ -855,7 +839,7 @@ def build_mjcf_geometry(
             raise _pinocchio_error(doc, err) from err
 
 
-def _complete(doc: MjcfDocument, model: pinocchio.Model) -> None:
+def _complete(doc: MjcfDocument, model: pin.Model) -> None:
     """Set what Pinocchio's reader leaves out or gets wrong: limits, efforts, gravity."""
     names = [str(model.names[i]) for i in range(1, model.njoints)]
     ours = [j.name for j in doc.joints]

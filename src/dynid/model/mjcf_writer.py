@@ -44,6 +44,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Union
 
 import numpy as np
+import pinocchio as pin
+from lxml import etree
 
 from dynid._util.io import atomic_path, check_not_input, number_text
 from dynid.dynamics.terms import JointTerms
@@ -63,8 +65,6 @@ from dynid.model.urdf_reader import element_removal
 from dynid.model.urdf_writer import body_parameters, body_table
 
 if TYPE_CHECKING:
-    import pinocchio
-    from lxml import etree
     from numpy.typing import ArrayLike
 
 __all__ = ["JointParameter", "Welded", "render_identified_mjcf", "write_identified_mjcf"]
@@ -251,7 +251,7 @@ def _about_com(pi: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
 
 
 def _inertial_values(
-    pi_joint: np.ndarray, body_in_joint: pinocchio.SE3, where: str, hint: str
+    pi_joint: np.ndarray, body_in_joint: pin.SE3, where: str, hint: str
 ) -> tuple[float, np.ndarray, np.ndarray]:
     """Mass [kg], centre of mass [m] and inertia about it [kg·m²] in the MJCF body frame.
 
@@ -299,8 +299,6 @@ _ZERO = {"mass": "0", "pos": "0 0 0", "diaginertia": "0 0 0"}
 
 def _set_inertial(body: etree._Element, values: Mapping[str, str]) -> None:
     """Give ``body`` (of a scratch tree) exactly this ``<inertial>``."""
-    from lxml import etree
-
     for old in body.findall("inertial"):
         body.remove(old)
     body.insert(0, etree.Element("inertial", dict(values)))
@@ -332,14 +330,12 @@ def _label(body: etree._Element) -> str:
     return body.get("name") or f"on line {body.sourceline}"
 
 
-def _reduced(model: pinocchio.Model, lock: Mapping[str, float]) -> pinocchio.Model:
+def _reduced(model: pin.Model, lock: Mapping[str, float]) -> pin.Model:
     return robot_from_model(model, lock=lock).model
 
 
-def _body_placement(model: pinocchio.Model, joint_id: int) -> pinocchio.SE3:
+def _body_placement(model: pin.Model, joint_id: int) -> pin.SE3:
     """Placement of the MJCF body of joint ``joint_id`` in its joint frame (its BODY frame)."""
-    import pinocchio as pin
-
     for frame in model.frames:
         if frame.parentJoint == joint_id and frame.type == pin.FrameType.BODY:
             return frame.placement
@@ -492,8 +488,6 @@ def _own_inertials(
     The body minus what the document lumps into it besides the MJCF body (welded bodies,
     locked subtrees), from the joint frame to the body frame.
     """
-    import pinocchio as pin
-
     source = str(doc.path)
     lock, names = dict(robot.locked), tuple(robot.joint_names)
     joints = {j.name: j for j in doc.joints}
@@ -528,7 +522,7 @@ def _extend(
     out_dir: Path,
     robot: Robot,
     extension: ModelExtension,
-    standard: pinocchio.Model,
+    standard: pin.Model,
 ) -> str:
     """``text`` (the standard part, for ``out_dir``) with the dynid ``<custom>`` entries."""
     new = parse_mjcf(doc.encode(text), out_dir / doc.path.name)
@@ -564,7 +558,7 @@ def _verify_extension(
     doc: MjcfDocument,
     robot: Robot,
     extension: ModelExtension,
-    standard: pinocchio.Model,
+    standard: pin.Model,
 ) -> None:
     """The written text: the standard part as without the extension, the extension exact."""
     final = parse_mjcf(doc.encode(text), doc.path)
@@ -602,7 +596,7 @@ def _render(
     joint_values: Mapping[str, JointParameter | None],
     out_dir: Path,
     welded: Welded,
-) -> tuple[str, pinocchio.Model]:
+) -> tuple[str, pin.Model]:
     """(text, Pinocchio's reduced model of it)."""
     source = str(doc.path)
     if welded not in ("merge", "keep"):
@@ -669,8 +663,6 @@ def _render(
         for body in merged.get(names[i], []):
             _set_inertial(twin[id(body)], _ZERO)
     others = body_parameters(_reduced(build_mjcf_model(doc, variant), lock))
-
-    import pinocchio as pin
 
     ref_inertia = pin.Inertia(1.0, np.zeros(3), np.eye(3))
     bounds = (
@@ -761,7 +753,7 @@ def _verify(
     skip: np.ndarray,
     tables: Mapping[str, Mapping[str, float]],
     names: Sequence[str],
-) -> pinocchio.Model:
+) -> pin.Model:
     """Read the new text with Pinocchio: it must hold exactly the identified values."""
     source = str(doc.path)
     new = parse_mjcf(doc.encode(text), out_dir / doc.path.name)
@@ -792,7 +784,7 @@ def _check_with_mujoco(
     written: Path,
     source: Path,
     out: Path,
-    model: pinocchio.Model,
+    model: pin.Model,
     lock: Mapping[str, float],
     names: Sequence[str],
 ) -> None:
@@ -808,7 +800,6 @@ def _check_with_mujoco(
         import mujoco
     except ImportError:
         return
-    import pinocchio as pin
 
     try:
         mj = mujoco.MjModel.from_xml_path(str(written))

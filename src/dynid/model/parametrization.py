@@ -24,12 +24,12 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
 from dynid.dynamics.terms import COULOMB_EPS, FRICTION_MODELS, JointTerms, terms_from_flags
 from dynid.exceptions import InputError, ModelError
 
 if TYPE_CHECKING:
-    import pinocchio as pin
     from numpy.typing import ArrayLike
 
     from dynid.model.robot import Robot
@@ -126,8 +126,6 @@ def _joint_ids(model: pin.Model, joints: Sequence[str | int] | None) -> list[int
 
 def _body_name(model: pin.Model, joint_id: int) -> str:
     """Name of the body moved by joint ``joint_id``: its URDF child link (first BODY frame)."""
-    import pinocchio as pin
-
     for frame in model.frames:
         if frame.parentJoint == joint_id and frame.type == pin.FrameType.BODY:
             return str(frame.name)
@@ -240,8 +238,6 @@ class PointMassChain(Parametrization):
 
     def apply(self, model: pin.Model, theta: ArrayLike) -> None:
         """Write masses and lengths into ``model`` in place (inertias and child placements)."""
-        import pinocchio as pin
-
         theta = self.check(theta)
         n = len(self.joint_ids)
         zero = np.zeros((3, 3))
@@ -393,8 +389,6 @@ class StandardInertial(Parametrization):
             InputError: wrong shape, non-finite values, or a body with zero mass but a non-zero
                 first moment (not representable as a Pinocchio ``Inertia``).
         """
-        import pinocchio as pin
-
         theta = self.check(theta)
         pi = theta[: 10 * self.nbodies].reshape(self.nbodies, 10)
         for j in range(1, self.nbodies + 1):
@@ -467,8 +461,6 @@ def perturb_bodies(
     Returns:
         Standard parameters (nbodies, 10) in ``Inertia.toDynamicParameters()`` order.
     """
-    import pinocchio as pin
-
     rng = np.random.default_rng(seed)
     out = []
     for i in range(1, model.njoints):

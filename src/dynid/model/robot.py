@@ -15,13 +15,26 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Union
 
 import numpy as np
+import pinocchio as pin
+from example_robot_data import getModelPath
+from example_robot_data.robots_loader import ROBOTS
 
 from dynid.dynamics.rigid import forward_dynamics, inverse_dynamics
 from dynid.dynamics.terms import TERM_TABLE, JointTerms
 from dynid.exceptions import InputError, JointMismatchError, ModelError
+from dynid.model import bundled as models
+from dynid.model import extension as ext
+from dynid.model.mjcf_reader import (
+    MJCF_SUFFIXES,
+    build_mjcf_geometry,
+    build_mjcf_model,
+    mjcf_by_root,
+    read_mjcf,
+    xml_root_name,
+)
+from dynid.model.urdf_reader import read_urdf
 
 if TYPE_CHECKING:
-    import pinocchio
     from numpy.typing import ArrayLike
 
     from dynid.model.extension import StoredExtension
@@ -44,8 +57,6 @@ def bundled_model_path(name: str = "arm4") -> Path:
         raise ModelError(f"unknown bundled model {name!r}; available: {', '.join(BUNDLED_MODELS)}")
     # The package directory itself (dynid installs as files, never zipped): importlib.resources
     # would cost the command line 14 ms of imports for the same path.
-    from dynid.model import bundled as models
-
     return Path(models.__file__).with_name(f"{name}.urdf")
 
 
@@ -75,7 +86,7 @@ class Robot:
             :mod:`dynid.model.extension`); empty for other models.
     """
 
-    model: pinocchio.Model
+    model: pin.Model
     joint_names: tuple[str, ...]
     model_path: Path | None = None
     package_dirs: tuple[str, ...] = ()
@@ -174,12 +185,12 @@ class Robot:
         return np.array(self.model.effortLimit, dtype=float)
 
     @cached_property
-    def data(self) -> pinocchio.Data:
+    def data(self) -> pin.Data:
         """A Pinocchio ``Data`` for :attr:`model` (shared scratch space; not thread-safe)."""
         return self.model.createData()
 
     @cached_property
-    def visual_model(self) -> pinocchio.GeometryModel:
+    def visual_model(self) -> pin.GeometryModel:
         """Pinocchio ``GeometryModel`` of the model's visual elements (loaded on first use).
 
         For an MJCF model: the geoms that Pinocchio counts as visual (all but those of group
@@ -187,7 +198,7 @@ class Robot:
         """
         return self.geometry("visual")
 
-    def geometry(self, kind: Literal["visual", "collision"]) -> pinocchio.GeometryModel:
+    def geometry(self, kind: Literal["visual", "collision"]) -> pin.GeometryModel:
         """Pinocchio ``GeometryModel`` of the model file's visual or collision elements.
 
         Built from the model file (URDF meshes found through :attr:`package_dirs`), with the
@@ -196,14 +207,10 @@ class Robot:
         Raises:
             ModelError: the robot has no model file.
         """
-        import pinocchio as pin
-
         if self.model_path is None:
             raise ModelError(f"robot has no URDF file, so no {kind} geometry")
         gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
         if self.source_format == "mjcf":
-            from dynid.model.mjcf_reader import build_mjcf_geometry, build_mjcf_model, read_mjcf
-
             doc = read_mjcf(self.model_path)
             full = build_mjcf_model(doc)
             geom = build_mjcf_geometry(doc, full, gtype)
@@ -308,13 +315,6 @@ def load_robot(
             MJCF constructs that dynid does not support (:mod:`dynid.model.mjcf_reader`), a
             malformed or unknown dynid extension (with ``extensions``).
     """
-    import pinocchio as pin
-
-    # lxml and the readers load here, not on import: ``import dynid.model.robot`` stays light.
-    from dynid.model import extension as ext
-    from dynid.model.mjcf_reader import MJCF_SUFFIXES, mjcf_by_root, xml_root_name
-    from dynid.model.urdf_reader import read_urdf
-
     text = os.fspath(source)
     path = Path(text)
     if text in BUNDLED_MODELS:
@@ -350,7 +350,7 @@ def load_robot(
     return robot if stored is None else _extended(robot, stored, model)
 
 
-def _extended(robot: Robot, stored: StoredExtension, model: pinocchio.Model) -> Robot:
+def _extended(robot: Robot, stored: StoredExtension, model: pin.Model) -> Robot:
     """The robot with the full model's joint terms, settings and provenance of ``stored``."""
     model_joints = [str(model.names[j]) for j in range(1, model.njoints)]
     terms = stored.joint_terms(robot.joint_names, model_joints, robot.terms.value_of())
@@ -365,9 +365,6 @@ def _extended(robot: Robot, stored: StoredExtension, model: pinocchio.Model) -> 
 
 
 def _load_mjcf(path: Path, lock: Mapping[str, float] | None, extensions: bool) -> Robot:
-    from dynid.model import extension as ext
-    from dynid.model.mjcf_reader import build_mjcf_model, read_mjcf
-
     doc = read_mjcf(path)
     stored = ext.parse_mjcf_extension(doc) if extensions else None
     variant = ext.full_mjcf_tree(doc, stored) if stored is not None else None
@@ -384,9 +381,6 @@ def _load_mjcf(path: Path, lock: Mapping[str, float] | None, extensions: bool) -
 
 def _erd_urdf(name: str) -> Path:
     """URDF path of an example-robot-data robot, without building its model."""
-    from example_robot_data import getModelPath
-    from example_robot_data.robots_loader import ROBOTS
-
     loader = ROBOTS.get(name)
     if loader is None or not loader.urdf_filename:
         raise ModelError(
@@ -403,7 +397,7 @@ def _erd_urdf(name: str) -> Path:
 
 
 def robot_from_model(
-    model: pinocchio.Model,
+    model: pin.Model,
     *,
     lock: Mapping[str, float] | None = None,
     model_path: Path | None = None,
@@ -423,8 +417,6 @@ def robot_from_model(
     Raises:
         ModelError: a floating base or a joint with nq != 1 or nv != 1; unknown joints to lock.
     """
-    import pinocchio as pin
-
     lock = dict(lock or {})
     path = model_path
     where = f"{path}: " if path else ""

@@ -15,14 +15,11 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
+from lxml import etree
 
 from dynid.exceptions import ModelError
-
-if TYPE_CHECKING:
-    from lxml import etree
 
 __all__ = [
     "INERTIA_KEYS",
@@ -170,8 +167,6 @@ def parse_urdf(raw: bytes, path: Path) -> UrdfDocument:
     Raises:
         ModelError: as :func:`read_urdf`.
     """
-    from lxml import etree
-
     source = str(path)
     if not raw.strip():
         raise ModelError(f"{source}: empty file, not a URDF", file=source)

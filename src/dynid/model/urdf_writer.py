@@ -44,6 +44,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Union
 
 import numpy as np
+import pinocchio as pin
+from lxml import etree
 
 from dynid._util.io import atomic_path, check_not_input, number_text
 from dynid.dynamics.terms import JointTerms
@@ -76,8 +78,6 @@ from dynid.model.urdf_reader import (
 )
 
 if TYPE_CHECKING:
-    import pinocchio
-    from lxml import etree
     from numpy.typing import ArrayLike
 
 __all__ = [
@@ -96,7 +96,7 @@ FixedLinks = Literal["merge", "keep"]
 Friction = Union["ArrayLike", Mapping[str, Sequence[float | None]]]
 
 
-def body_parameters(model: pinocchio.Model) -> np.ndarray:
+def body_parameters(model: pin.Model) -> np.ndarray:
     """Standard parameters of every body of a Pinocchio model, shape (nbodies, 10).
 
     Rows in joint order (body of joint 1 first), columns as ``Inertia.toDynamicParameters()``.
@@ -158,7 +158,6 @@ def _set_attrs(
 
 
 def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
-    import pinocchio as pin
 
     return np.asarray(pin.rpy.rpyToMatrix(float(rpy[0]), float(rpy[1]), float(rpy[2])))
 
@@ -249,7 +248,7 @@ def _link_values(
     return values, tols
 
 
-def _reduced(model: pinocchio.Model, lock: Mapping[str, float]) -> pinocchio.Model:
+def _reduced(model: pin.Model, lock: Mapping[str, float]) -> pin.Model:
     return robot_from_model(model, lock=lock).model
 
 
@@ -338,7 +337,6 @@ def _render(
     allow_nonphysical: bool,
     extension: ModelExtension | None = None,
 ) -> tuple[str, UrdfDocument]:
-    import pinocchio as pin
 
     path = Path(urdf_in)
     source = str(path)
@@ -350,7 +348,7 @@ def _render(
     params, skip = body_table(body_params, names)
     table = _friction_table(friction, names)
 
-    def build(text: str) -> pinocchio.Model:
+    def build(text: str) -> pin.Model:
         try:
             return _reduced(pin.buildModelFromXML(text), lock)
         except (RuntimeError, ValueError) as err:
@@ -378,7 +376,6 @@ def _render(
         inertial = el.find("inertial") if el is not None else None
         if inertial is not None:
             el.remove(inertial)
-    from lxml import etree
 
     others = body_parameters(build(etree.tostring(stripped, encoding="unicode")))
     editor = _Editor(urdf)
@@ -435,7 +432,7 @@ def _without_extension(urdf: UrdfDocument) -> UrdfDocument:
 def _extend(
     text: str,
     urdf: UrdfDocument,
-    build: Callable[[str], pinocchio.Model],
+    build: Callable[[str], pin.Model],
     robot: Robot,
     extension: ModelExtension,
 ) -> str:
@@ -444,8 +441,6 @@ def _extend(
     Each full body becomes its link's ``<dynid:inertial>``: the body minus what the written
     standard part lumps into it besides the link (links fixed to it, locked subtrees).
     """
-    from lxml import etree
-
     source = str(urdf.path)
     doc = parse_urdf(urdf.encode(text), urdf.path)
     names = tuple(robot.joint_names)
@@ -491,7 +486,7 @@ def _extend(
     return out
 
 
-def _same_model(a: pinocchio.Model, b: pinocchio.Model) -> bool:
+def _same_model(a: pin.Model, b: pin.Model) -> bool:
     """Whether two models have bitwise the same bodies, joint placements and joint fields."""
     return (
         a.njoints == b.njoints
@@ -510,8 +505,8 @@ def _same_model(a: pinocchio.Model, b: pinocchio.Model) -> bool:
 def _verify_extension(
     text: str,
     doc: UrdfDocument,
-    build: Callable[[str], pinocchio.Model],
-    standard: pinocchio.Model,
+    build: Callable[[str], pin.Model],
+    standard: pin.Model,
     robot: Robot,
     extension: ModelExtension,
 ) -> None:
@@ -660,15 +655,13 @@ class _Editor:
 def _verify(
     text: str,
     urdf: UrdfDocument,
-    build: Callable[[str], pinocchio.Model],
+    build: Callable[[str], pin.Model],
     params: np.ndarray,
     skip: np.ndarray,
     table: Mapping[str, tuple[float | None, float | None]],
     names: Sequence[str],
 ) -> None:
     """Parse the new text with lxml and Pinocchio: it must hold exactly the identified values."""
-    from lxml import etree
-
     source = str(urdf.path)
     try:
         etree.fromstring(urdf.encode(text), etree.XMLParser(resolve_entities=False))

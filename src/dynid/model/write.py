@@ -26,7 +26,9 @@ import numpy as np
 
 from dynid.exceptions import InputError
 from dynid.model.mjcf_reader import is_mjcf
+from dynid.model.mjcf_writer import write_identified_mjcf
 from dynid.model.robot import Robot
+from dynid.model.urdf_writer import write_identified_urdf
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -133,8 +135,6 @@ def write_identified_model(
             raise InputError(f"{out}: the robot was not loaded from a model file; pass model_in")
         model_in = robot.model_path
     if model_format(model_in) == "mjcf":
-        from dynid.model.mjcf_writer import write_identified_mjcf
-
         path = write_identified_mjcf(
             model_in,
             out,
@@ -148,7 +148,6 @@ def write_identified_model(
             extension=extension,
         )
         return WrittenModel(path, "mjcf")
-    from dynid.model.urdf_writer import write_identified_urdf
 
     path = write_identified_urdf(
         model_in,
