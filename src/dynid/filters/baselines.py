@@ -13,6 +13,8 @@ import math
 from typing import Any
 
 import numpy as np
+import scipy.ndimage
+import scipy.signal
 
 from dynid.exceptions import FilterConfigError
 from dynid.filters.base import DerivativeFilter, check_dt, check_order
@@ -86,7 +88,6 @@ class FiniteDifference(DerivativeFilter):
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
         n = rows.shape[1]
         out[0] = rows
-        import scipy.ndimage  # lazily: keeps ``import dynid`` light
 
         for i in range(1, self.order + 1):
             st = self._stencils[i]
@@ -145,8 +146,6 @@ class SavitzkyGolay(DerivativeFilter):
         return {**super().describe(), "half_width": self.half_width}
 
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
-        import scipy.signal
-
         width = 2 * self.half_width + 1
         for i in range(self.order + 1):
             out[i] = scipy.signal.savgol_filter(
@@ -193,7 +192,6 @@ class ButterworthDifference(DerivativeFilter):
                 f"(dt = {self.dt:g} s); got {cutoff_hz!r}"
             )
         self.cutoff_hz = fc
-        import scipy.signal
 
         self._sos = scipy.signal.butter(
             self.filter_order, fc, btype="low", fs=1.0 / self.dt, output="sos"
@@ -203,8 +201,6 @@ class ButterworthDifference(DerivativeFilter):
         self.edge_samples = self._transient_samples() + self._fd.edge_samples
 
     def _transient_samples(self) -> int:
-        import scipy.signal
-
         # 30 time constants of the slowest pole, whose real part is ω_c·sin(π / 2N); capped.
         slowest = 2 * math.pi * self.cutoff_hz * math.sin(math.pi / (2 * self.filter_order))
         n = int(min(2_000_000, max(64, 30.0 / (slowest * self.dt))))
@@ -245,7 +241,5 @@ class ButterworthDifference(DerivativeFilter):
         }
 
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
-        import scipy.signal
-
         smooth = scipy.signal.sosfiltfilt(self._sos, rows, axis=-1, padlen=self._padlen)
         self._fd._apply_rows(np.ascontiguousarray(smooth), out)

@@ -7,12 +7,11 @@ M = half-width [samples], n = order), ``savgol:M:n``, ``butterworth:HZ`` (cut-of
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from dynid.exceptions import FilterConfigError
-
-if TYPE_CHECKING:
-    from dynid.filters.base import DerivativeFilter
+from dynid.filters.base import DerivativeFilter
+from dynid.filters.baselines import ButterworthDifference, FiniteDifference, SavitzkyGolay
+from dynid.filters.regression import RegressionFilter
+from dynid.filters.windows import WINDOWS
 
 __all__ = ["AUTO", "FILTER_SPEC_HELP", "is_auto", "parse_filter"]
 
@@ -47,10 +46,6 @@ def parse_filter(spec: str, *, dt: float = 1.0) -> DerivativeFilter:
     Raises:
         FilterConfigError: an unknown kind or malformed numbers (the message lists the grammar).
     """
-    from dynid.filters.baselines import ButterworthDifference, FiniteDifference, SavitzkyGolay
-    from dynid.filters.regression import RegressionFilter
-    from dynid.filters.windows import WINDOWS
-
     text = spec.strip().lower()
     kind, *parts = text.split(":")
     if kind in ("finite", "finite-difference", "fd") and not parts:

@@ -335,7 +335,6 @@ def parse_mjcf(raw: bytes, path: Path) -> MjcfDocument:
 
 
 def _parse_xml(raw: bytes, source: str) -> etree._Element:
-
     parser = etree.XMLParser(
         remove_blank_text=False, remove_comments=False, resolve_entities=False, no_network=True
     )

@@ -158,7 +158,6 @@ def _set_attrs(
 
 
 def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
-
     return np.asarray(pin.rpy.rpyToMatrix(float(rpy[0]), float(rpy[1]), float(rpy[2])))
 
 
@@ -337,7 +336,6 @@ def _render(
     allow_nonphysical: bool,
     extension: ModelExtension | None = None,
 ) -> tuple[str, UrdfDocument]:
-
     path = Path(urdf_in)
     source = str(path)
     if fixed_links not in ("merge", "keep"):
