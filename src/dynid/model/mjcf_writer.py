@@ -40,6 +40,7 @@ import math
 import os
 import re
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Union
 
@@ -59,7 +60,14 @@ from dynid.model.extension import (
     mjcf_extension_elements,
     parse_mjcf_extension,
 )
-from dynid.model.mjcf_reader import MjcfDocument, build_mjcf_model, number, parse_mjcf, read_mjcf
+from dynid.model.mjcf_reader import (
+    MjcfDocument,
+    MjcfJoint,
+    build_mjcf_model,
+    number,
+    parse_mjcf,
+    read_mjcf,
+)
 from dynid.model.robot import Robot, robot_from_model
 from dynid.model.urdf_reader import element_removal
 from dynid.model.urdf_writer import body_parameters, body_table
@@ -598,7 +606,6 @@ def _render(
     welded: Welded,
 ) -> tuple[str, pin.Model]:
     """(text, Pinocchio's reduced model of it)."""
-    source = str(doc.path)
     if welded not in ("merge", "keep"):
         raise InputError(f"welded must be 'merge' or 'keep', not {welded!r}")
     lock = dict(robot.locked)
@@ -607,33 +614,8 @@ def _render(
     tables = {attr: _joint_table(v, names, attr) for attr, v in joint_values.items()}
     full = build_mjcf_model(doc)
     model = _reduced(full, lock)
-    model_names = tuple(model.names[i] for i in range(1, model.njoints))
-    if model_names != names:
-        raise ModelError(
-            f"{source}: the robot's joints ({', '.join(names)}) are not those of this MJCF with "
-            f"lock={lock} ({', '.join(model_names)}); pass the file the robot was loaded from",
-            file=source,
-        )
-    if not np.all(skip) and doc.compiler("inertiafromgeom") == "true":
-        raise ModelError(
-            f'{source}: <compiler inertiafromgeom="true"> makes MuJoCo ignore every <inertial>; '
-            "remove it (bodies without <inertial> still take theirs from their geoms)",
-            file=source,
-        )
+    _check_writable(doc, model, names, lock, skip)
     joints = {j.name: j for j in doc.joints}
-    editor = _Editor(doc)
-    edits: list[Edit] = []
-
-    def original(element: etree._Element, what: str) -> etree._Element:
-        el = doc.original(element)
-        if el is None:
-            raise ModelError(
-                f"{source}: {what} is defined in an included file; load the robot from that "
-                "file to write its identified model",
-                file=source,
-            )
-        return el
-
     current = body_parameters(model)
     rewritten = [
         i
@@ -649,81 +631,176 @@ def _render(
     }
     if welded == "keep":
         merged = {}
-    # What else each body holds (welded bodies kept, locked subtrees): the model with the
-    # rewritten bodies' inertials set to a known reference and the merged ones to zero, minus
-    # that reference.
+    others = _lumped(doc, joints, [names[i] for i in rewritten], merged, lock)
+    bounds = _compiler_bounds(doc)
+    editor = _Editor(doc)
+    edits: list[Edit] = []
+    for i in rewritten:
+        name = names[i]
+        body = _BodyWrite(joints[name], params[i], others[i], merged.get(name, []))
+        edits.extend(_inertial_edits(doc, editor, full, body, welded, bounds))
+    edits.extend(_joint_edits(doc, editor, full, tables, joints))
+    edits.extend(_rebase_edits(doc, out_dir, editor))
+    text = editor.apply(edits)
+    written = _verify(text, doc, out_dir, lock, params, skip, tables, names)
+    return text, written
+
+
+def _check_writable(
+    doc: MjcfDocument,
+    model: pin.Model,
+    names: Sequence[str],
+    lock: Mapping[str, float],
+    skip: np.ndarray,
+) -> None:
+    """Raise ModelError unless the document is the robot's and MuJoCo reads its inertials."""
+    source = str(doc.path)
+    model_names = tuple(model.names[i] for i in range(1, model.njoints))
+    if model_names != tuple(names):
+        raise ModelError(
+            f"{source}: the robot's joints ({', '.join(names)}) are not those of this MJCF with "
+            f"lock={lock} ({', '.join(model_names)}); pass the file the robot was loaded from",
+            file=source,
+        )
+    if not np.all(skip) and doc.compiler("inertiafromgeom") == "true":
+        raise ModelError(
+            f'{source}: <compiler inertiafromgeom="true"> makes MuJoCo ignore every <inertial>; '
+            "remove it (bodies without <inertial> still take theirs from their geoms)",
+            file=source,
+        )
+
+
+def _original(doc: MjcfDocument, element: etree._Element, what: str) -> etree._Element:
+    """The element of the main file's text that ``element`` (of the expanded tree) comes from."""
+    el = doc.original(element)
+    if el is None:
+        source = str(doc.path)
+        raise ModelError(
+            f"{source}: {what} is defined in an included file; load the robot from that "
+            "file to write its identified model",
+            file=source,
+        )
+    return el
+
+
+def _lumped(
+    doc: MjcfDocument,
+    joints: Mapping[str, MjcfJoint],
+    rewritten: Sequence[str],
+    merged: Mapping[str, Sequence[etree._Element]],
+    lock: Mapping[str, float],
+) -> np.ndarray:
+    """What else each joint's body holds (welded bodies kept, locked subtrees), (n, 10).
+
+    The model with the rewritten bodies' inertials set to a known reference and the merged ones
+    to zero; the reference is subtracted by :func:`_inertial_edits`.
+    """
     variant = copy.deepcopy(doc.expanded)
     twin = {
         id(a): b
         for a, b in zip(doc.expanded.iter(), variant.iter(), strict=True)
         if isinstance(a.tag, str)
     }
-    for i in rewritten:
-        _set_inertial(twin[id(joints[names[i]].body)], _REFERENCE)
-        for body in merged.get(names[i], []):
+    for name in rewritten:
+        _set_inertial(twin[id(joints[name].body)], _REFERENCE)
+        for body in merged.get(name, []):
             _set_inertial(twin[id(body)], _ZERO)
-    others = body_parameters(_reduced(build_mjcf_model(doc, variant), lock))
+    return body_parameters(_reduced(build_mjcf_model(doc, variant), lock))
 
+
+@dataclass(frozen=True)
+class _BodyWrite:
+    """One joint's body to rewrite: its identified parameters and what else it holds."""
+
+    joint: MjcfJoint
+    params: np.ndarray  # identified body about the joint frame (10,)
+    others: np.ndarray  # :func:`_lumped`'s row, the reference inertial included (10,)
+    merged: Sequence[etree._Element]  # welded bodies whose inertials move into it
+
+
+def _inertial_edits(
+    doc: MjcfDocument,
+    editor: _Editor,
+    full: pin.Model,
+    body: _BodyWrite,
+    welded: Welded,
+    bounds: tuple[float, float],
+) -> list[Edit]:
+    """The edits that give one body its identified ``<inertial>`` (and zero the merged ones)."""
+    source = str(doc.path)
+    name = body.joint.name
+    placement = _body_placement(full, full.getJointId(name))
     ref_inertia = pin.Inertia(1.0, np.zeros(3), np.eye(3))
-    bounds = (
+    others = body.others - np.asarray(placement.act(ref_inertia).toDynamicParameters())
+    label = _label(body.joint.body)
+    where = f"{source}: body {label} (body of joint {name})"
+    hint = ""
+    if not np.allclose(others, 0.0, atol=1e-12):
+        hint = (
+            " after subtracting the bodies locked to it, which keep their inertials"
+            if welded == "merge"
+            else " after subtracting the bodies welded or locked to it, which keep their "
+            "inertials (welded='merge' puts the welded ones on it)"
+        )
+    mass, com, inertia = _inertial_values(body.params - others, placement, where, hint)
+    smallest = float(np.min(np.linalg.eigvalsh(inertia)))
+    for value, bound, what, attr in (
+        (mass, bounds[0], "mass", "boundmass"),
+        (smallest, bounds[1], "smallest principal moment of inertia", "boundinertia"),
+    ):
+        if value < bound:
+            raise ModelError(
+                f"{where}: identified {what} {value:.6g} is below <compiler {attr}="
+                f'"{bound:g}">, which would raise it; remove {attr} from <compiler>',
+                file=source,
+            )
+    values = {
+        "mass": number_text(mass),
+        "pos": _nums(com),
+        "fullinertia": _nums(_full_inertia(inertia)),
+    }
+    edits: list[Edit] = []
+    element = _original(doc, body.joint.body, f"body {label}")
+    inertial = element.find("inertial")
+    if inertial is None:
+        attrs = " ".join(f'{k}="{v}"' for k, v in values.items())
+        edits.append(editor.insert_first_child(element, f"<inertial {attrs}/>"))
+    else:
+        remove = ("diaginertia", *_ORIENTATIONS)
+        rename = {"fullinertia": "diaginertia"}
+        edits.append(editor.set_attrs(inertial, values, remove, rename))
+    note = f"<!-- dynid: inertial merged into body {label} -->"
+    for welded_body in body.merged:
+        child = _original(doc, welded_body, f"body {_label(welded_body)}")
+        inertial = child.find("inertial")
+        if inertial is None:
+            attrs = " ".join(f'{k}="{v}"' for k, v in _ZERO.items())
+            edits.append(editor.insert_first_child(child, f"<inertial {attrs}/> {note}"))
+        else:
+            remove = ("fullinertia", *_ORIENTATIONS)
+            edits.append(editor.set_attrs(inertial, _ZERO, remove, {"diaginertia": "fullinertia"}))
+            end = doc.span(inertial).end
+            edits.append((end, end, f" {note}"))
+    return edits
+
+
+def _compiler_bounds(doc: MjcfDocument) -> tuple[float, float]:
+    """``<compiler boundmass boundinertia>`` [kg], [kg·m²]: MuJoCo raises smaller values to them."""
+    source = str(doc.path)
+    return (
         number(doc.compiler("boundmass"), 0.0, f"{source}: <compiler>", "boundmass"),
         number(doc.compiler("boundinertia"), 0.0, f"{source}: <compiler>", "boundinertia"),
     )
-    for i in rewritten:
-        name = names[i]
-        joint = joints[name]
-        placement = _body_placement(full, full.getJointId(name))
-        others[i] -= np.asarray(placement.act(ref_inertia).toDynamicParameters())
-        label = _label(joint.body)
-        where = f"{source}: body {label} (body of joint {name})"
-        hint = ""
-        if not np.allclose(others[i], 0.0, atol=1e-12):
-            hint = (
-                " after subtracting the bodies locked to it, which keep their inertials"
-                if welded == "merge"
-                else " after subtracting the bodies welded or locked to it, which keep their "
-                "inertials (welded='merge' puts the welded ones on it)"
-            )
-        mass, com, inertia = _inertial_values(params[i] - others[i], placement, where, hint)
-        smallest = float(np.min(np.linalg.eigvalsh(inertia)))
-        for value, bound, what, attr in (
-            (mass, bounds[0], "mass", "boundmass"),
-            (smallest, bounds[1], "smallest principal moment of inertia", "boundinertia"),
-        ):
-            if value < bound:
-                raise ModelError(
-                    f"{where}: identified {what} {value:.6g} is below <compiler {attr}="
-                    f'"{bound:g}">, which would raise it; remove {attr} from <compiler>',
-                    file=source,
-                )
-        values = {
-            "mass": number_text(mass),
-            "pos": _nums(com),
-            "fullinertia": _nums(_full_inertia(inertia)),
-        }
-        body = original(joint.body, f"body {label}")
-        inertial = body.find("inertial")
-        if inertial is None:
-            attrs = " ".join(f'{k}="{v}"' for k, v in values.items())
-            edits.append(editor.insert_first_child(body, f"<inertial {attrs}/>"))
-        else:
-            remove = ("diaginertia", *_ORIENTATIONS)
-            rename = {"fullinertia": "diaginertia"}
-            edits.append(editor.set_attrs(inertial, values, remove, rename))
-        note = f"<!-- dynid: inertial merged into body {label} -->"
-        for welded_body in merged.get(name, []):
-            child = original(welded_body, f"body {_label(welded_body)}")
-            inertial = child.find("inertial")
-            if inertial is None:
-                attrs = " ".join(f'{k}="{v}"' for k, v in _ZERO.items())
-                edits.append(editor.insert_first_child(child, f"<inertial {attrs}/> {note}"))
-            else:
-                remove = ("fullinertia", *_ORIENTATIONS)
-                edits.append(
-                    editor.set_attrs(inertial, _ZERO, remove, {"diaginertia": "fullinertia"})
-                )
-                end = doc.span(inertial).end
-                edits.append((end, end, f" {note}"))
+
+
+def _joint_edits(
+    doc: MjcfDocument,
+    editor: _Editor,
+    full: pin.Model,
+    tables: Mapping[str, Mapping[str, float]],
+    joints: Mapping[str, MjcfJoint],
+) -> list[Edit]:
+    """The edits of the joint attributes whose identified value differs from the file's."""
     effective = {
         "armature": np.asarray(full.armature),
         "damping": np.asarray(full.damping),
@@ -736,12 +813,10 @@ def _render(
             if abs(effective[attr][v] - value) <= 1e-12 * max(1.0, abs(value)):
                 continue
             per_joint.setdefault(name, {})[attr] = number_text(value)
-    for name, values in per_joint.items():
-        edits.append(editor.set_attrs(original(joints[name].element, f"joint {name}"), values))
-    edits.extend(_rebase_edits(doc, out_dir, editor))
-    text = editor.apply(edits)
-    written = _verify(text, doc, out_dir, lock, params, skip, tables, names)
-    return text, written
+    return [
+        editor.set_attrs(_original(doc, joints[name].element, f"joint {name}"), values)
+        for name, values in per_joint.items()
+    ]
 
 
 def _verify(
