@@ -41,7 +41,7 @@ import math
 import os
 import tempfile
 import warnings
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -541,9 +541,19 @@ def _robot_tree(doc: MjcfDocument, worldbody: etree._Element) -> etree._Element 
     return trees[0] if trees else None
 
 
-def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
-    """The joints of a document in Pinocchio's order, after dynid's checks (module docstring)."""
-    root = doc.expanded
+@dataclass(frozen=True)
+class _Compiler:
+    """The ``<compiler>`` settings that the joints are read with."""
+
+    radian: bool  # angle="radian" (MuJoCo's default is degree)
+    autolimits: bool
+    eulerseq: str
+    from_geoms: str | None  # inertiafromgeom
+    group_range: np.ndarray  # inertiagrouprange (2,)
+
+
+def _compiler(doc: MjcfDocument) -> _Compiler:
+    """The document's compiler settings; ModelError for those Pinocchio does not apply."""
     source = str(doc.path)
     total_mass = doc.compiler("settotalmass")
     if total_mass is not None and _numbers(total_mass, 1, source, "settotalmass")[0] > 0:
@@ -552,14 +562,22 @@ def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
             "Pinocchio; scale the masses in the file and remove it",
             file=source,
         )
-    radian = doc.compiler("angle", "degree") == "radian"
-    autolimits = doc.compiler("autolimits", "true") == "true"
-    eulerseq = doc.compiler("eulerseq", "xyz") or "xyz"
-    from_geoms = doc.compiler("inertiafromgeom", "auto")
-    group_range = _numbers(
-        doc.compiler("inertiagrouprange", "0 5") or "0 5", 2, source, "inertiagrouprange"
+    return _Compiler(
+        radian=doc.compiler("angle", "degree") == "radian",
+        autolimits=doc.compiler("autolimits", "true") == "true",
+        eulerseq=doc.compiler("eulerseq", "xyz") or "xyz",
+        from_geoms=doc.compiler("inertiafromgeom", "auto"),
+        group_range=_numbers(
+            doc.compiler("inertiagrouprange", "0 5") or "0 5", 2, source, "inertiagrouprange"
+        ),
     )
-    worldbody = root.find("worldbody")
+
+
+def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
+    """The joints of a document in Pinocchio's order, after dynid's checks (module docstring)."""
+    source = str(doc.path)
+    compiler = _compiler(doc)
+    worldbody = doc.expanded.find("worldbody")
     if worldbody is None:
         return
     for el in worldbody.iter():
@@ -568,33 +586,18 @@ def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
                 f"{_where(doc.path, el)}: dynid does not read {_UNSUPPORTED[el.tag]}",
                 file=source,
             )
-    effort = _efforts(doc, autolimits)
+    effort = _efforts(doc, compiler.autolimits)
     tree = _robot_tree(doc, worldbody)
     if tree is None:
         return
     for body, moving in _bodies(tree):
         where = _where(doc.path, body, f"body {body.get('name')}" if body.get("name") else None)
-        joints = [c for c in body if c.tag in ("joint", "freejoint")]
-        kinds = [
-            "free" if c.tag == "freejoint" else (doc.attribute(c, "type") or "hinge")
-            for c in joints
-        ]
-        if "free" in kinds:
-            raise ModelError(
-                f"{where} has a free joint: dynid supports fixed-base arms only (remove the "
-                "free joint to fix the robot to the world)",
-                file=source,
-            )
-        if len(joints) > 1:
-            names = ", ".join(c.get("name") or "?" for c in joints)
-            raise ModelError(
-                f"{where} has {len(joints)} joints ({names}), which Pinocchio merges into one "
-                "composite joint; dynid needs one joint per body (nest a body per joint)",
-                file=source,
-            )
-        _check_orientations(doc, body, where, eulerseq)
+        joint, kind = _body_joint(doc, body, where)
+        _check_orientations(doc, body, where, compiler.eulerseq)
         if moving:
-            _check_inertia_source(doc, body, where, from_geoms, group_range, eulerseq)
+            _check_inertia_source(
+                doc, body, where, compiler.from_geoms, compiler.group_range, compiler.eulerseq
+            )
             gravcomp = body.get("gravcomp")
             if gravcomp is not None and _numbers(gravcomp, 1, where, "gravcomp")[0] != 0:
                 warnings.warn(
@@ -603,56 +606,97 @@ def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
                     DynidWarning,
                     stacklevel=4,
                 )
-        if not joints:
-            continue
-        joint, kind = joints[0], kinds[0]
-        name = joint.get("name")
-        jwhere = f"{source}: joint {name}" if name else f"{where}: its joint"
-        if not name:
-            raise ModelError(
-                f"{jwhere} has no name; dynid matches log columns by joint name: name it",
-                file=source,
-            )
-        if kind not in ("hinge", "slide"):
-            raise ModelError(
-                f"{jwhere} is a {kind} joint; dynid supports hinge and slide joints only",
-                file=source,
-                joint=name,
-            )
-        doc.agree(joint, ("type", "pos", "axis", "ref"), jwhere)
-        rng = doc.attribute(joint, "range")
-        limited = _limited(
-            doc.attribute(joint, "limited"), rng is not None, autolimits, jwhere, "limited"
+        if joint is not None:
+            yield _joint(doc, joint, kind, body, where, compiler, effort)
+
+
+def _body_joint(
+    doc: MjcfDocument, body: etree._Element, where: str
+) -> tuple[etree._Element | None, str]:
+    """The body's one joint and its type (``None`` for a body welded to its parent).
+
+    Raises:
+        ModelError: a free joint, or more than one joint in the body.
+    """
+    source = str(doc.path)
+    joints = [c for c in body if c.tag in ("joint", "freejoint")]
+    kinds = [
+        "free" if c.tag == "freejoint" else (doc.attribute(c, "type") or "hinge") for c in joints
+    ]
+    if "free" in kinds:
+        raise ModelError(
+            f"{where} has a free joint: dynid supports fixed-base arms only (remove the "
+            "free joint to fix the robot to the world)",
+            file=source,
         )
-        lower, upper = -math.inf, math.inf
-        if limited and rng is not None:
-            lower, upper = _numbers(rng, 2, jwhere, "range")
-            if kind == "hinge" and not radian:
-                lower, upper = math.radians(lower), math.radians(upper)
-        stiffness = doc.attribute(joint, "stiffness")
-        if stiffness is not None and _numbers(stiffness, 1, jwhere, "stiffness")[0] != 0:
-            warnings.warn(
-                f"{jwhere}: stiffness={stiffness} is a spring that dynid's model does not have: "
-                "torques logged in MuJoCo include its force",
-                DynidWarning,
-                stacklevel=4,
-            )
-        drive = {
-            attr: float(_numbers(doc.attribute(joint, attr) or "0", 1, jwhere, attr)[0])
-            for attr in ("armature", "damping", "frictionloss")
-        }
-        yield MjcfJoint(
-            name=name,
-            kind=kind,
-            element=joint,
-            body=body,
-            lower=float(lower),
-            upper=float(upper),
-            effort=effort.get(name, _joint_effort(doc, joint, jwhere, autolimits)),
-            armature=drive["armature"],
-            damping=drive["damping"],
-            frictionloss=drive["frictionloss"],
+    if len(joints) > 1:
+        names = ", ".join(c.get("name") or "?" for c in joints)
+        raise ModelError(
+            f"{where} has {len(joints)} joints ({names}), which Pinocchio merges into one "
+            "composite joint; dynid needs one joint per body (nest a body per joint)",
+            file=source,
         )
+    return (joints[0], kinds[0]) if joints else (None, "")
+
+
+def _joint(
+    doc: MjcfDocument,
+    joint: etree._Element,
+    kind: str,
+    body: etree._Element,
+    where: str,
+    compiler: _Compiler,
+    effort: Mapping[str, float],
+) -> MjcfJoint:
+    """One hinge or slide joint, checked, with its limits and drive attributes."""
+    source = str(doc.path)
+    name = joint.get("name")
+    jwhere = f"{source}: joint {name}" if name else f"{where}: its joint"
+    if not name:
+        raise ModelError(
+            f"{jwhere} has no name; dynid matches log columns by joint name: name it",
+            file=source,
+        )
+    if kind not in ("hinge", "slide"):
+        raise ModelError(
+            f"{jwhere} is a {kind} joint; dynid supports hinge and slide joints only",
+            file=source,
+            joint=name,
+        )
+    doc.agree(joint, ("type", "pos", "axis", "ref"), jwhere)
+    rng = doc.attribute(joint, "range")
+    limited = _limited(
+        doc.attribute(joint, "limited"), rng is not None, compiler.autolimits, jwhere, "limited"
+    )
+    lower, upper = -math.inf, math.inf
+    if limited and rng is not None:
+        lower, upper = _numbers(rng, 2, jwhere, "range")
+        if kind == "hinge" and not compiler.radian:
+            lower, upper = math.radians(lower), math.radians(upper)
+    stiffness = doc.attribute(joint, "stiffness")
+    if stiffness is not None and _numbers(stiffness, 1, jwhere, "stiffness")[0] != 0:
+        warnings.warn(
+            f"{jwhere}: stiffness={stiffness} is a spring that dynid's model does not have: "
+            "torques logged in MuJoCo include its force",
+            DynidWarning,
+            stacklevel=5,  # the caller of the code that reads the joints, as for gravcomp
+        )
+    drive = {
+        attr: float(_numbers(doc.attribute(joint, attr) or "0", 1, jwhere, attr)[0])
+        for attr in ("armature", "damping", "frictionloss")
+    }
+    return MjcfJoint(
+        name=name,
+        kind=kind,
+        element=joint,
+        body=body,
+        lower=float(lower),
+        upper=float(upper),
+        effort=effort.get(name, _joint_effort(doc, joint, jwhere, compiler.autolimits)),
+        armature=drive["armature"],
+        damping=drive["damping"],
+        frictionloss=drive["frictionloss"],
+    )
 
 
 def _check_orientations(doc: MjcfDocument, body: etree._Element, where: str, eulerseq: str) -> None:
