@@ -7,8 +7,8 @@
    N + 3 ABA calls per N samples). Goals: arm4 ≥ 40× (20 s of motion in ≤ 0.5 s), UR5 ≥ 20×.
    For scale, the same closed loop written as a textbook RK4 loop at Δ (separate numpy
    operations for q and q̇ in every stage) is timed as the baseline. One RK4 step per sample
-   (``samples_per_step=1``, the former default, 4 ABA calls per sample: the textbook loop's
-   numbers) is timed too, with the default's largest |q| difference from it in 16-bit LSB.
+   (``RK4(samples_per_step=1)``, 4 ABA calls per sample: the textbook loop's numbers) is timed
+   too, with the default's largest |q| difference from it in 16-bit LSB.
 2. The command: ``dynid simulate --urdf arm4 --out LOG.csv --duration 20`` in a subprocess, from
    interpreter start to the written CSV (imports, URDF, set-point, simulation, CSV), against real
    time. Goal ≥ 20× (20 s in ≤ 1 s); ``--samples-per-step 1`` is timed in alternation. The
@@ -86,7 +86,7 @@ def library(args: argparse.Namespace) -> None:
                 log = simulate(robot, sp, args.duration)
                 times.append(time.perf_counter() - t0)
                 cpu.append(time.process_time() - c0)
-            # One RK4 step per sample (the former default), and how far the default's
+            # One RK4 step per sample, and how far the default's
             # positions are from it.
             one = []
             for _ in range(args.repeat):
@@ -135,7 +135,7 @@ def command(args: argparse.Namespace) -> None:
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
         walls, cpus = [], []
-        # One RK4 step per sample (the former default), timed in alternation.
+        # One RK4 step per sample, timed in alternation.
         spanned = [*argv, "--samples-per-step", "1"]
         walls2 = []
         load = os.getloadavg()[0]
