@@ -3,18 +3,18 @@ r"""The closed loop's fixed-step RK4, written as matrix products on one work vec
 :class:`Integrator` advances the PD loop of :mod:`dynid.simulation.simulator` along one of two
 paths:
 
-- :meth:`Integrator.run`, the general path: every controller mode, gravity feed-forward, every
+- :meth:`Integrator.run`, the general path: either controller mode, gravity feed-forward, every
   joint term (:class:`~dynid.dynamics.terms.StateTerms`, the load-dependent ones by fixed-point
   passes), any number of RK4 steps per sample.
 - :meth:`Integrator.run_span`, for the continuous PD law without feed-forward and with no joint
-  term but viscous friction (the default case of ``dynid simulate``): each RK4 step spans N ≥ 1
-  samples, in one inlined loop; the samples inside a step come from quintic Hermite
-  interpolation, each with its own ABA acceleration (N + 3 ABA calls per N samples instead of 4N).
-  It serves the real-time factor users see: ``dynid simulate --urdf arm4 --duration 20`` as a
-  whole command (measured 33× best, load 1.0–1.2 on 2 cores, against 24× with the general path at
-  one step per sample; the promise is ≥ 20×), the library's ~150–200× for arm4 and UR5 in
-  ``benchmarks/simulate.py``, and ``--samples-per-step``. With N = 1 it is also the fast loop of
-  one RK4 step per sample (``dynid paper``'s simulations).
+  term but viscous friction (the default case): each RK4 step spans N ≥ 1 samples, in one
+  inlined loop; the samples inside a step come from quintic Hermite interpolation, each with its
+  own ABA acceleration (N + 3 ABA calls per N samples instead of 4N). It serves the real-time
+  factor users see, ``dynid simulate --urdf arm4 --duration 20`` as a whole command (promised
+  ≥ 20×; ``benchmarks/simulate.py``): on the shared 2-core machine 34× best with it, 25× with
+  the general path at one step per sample, which falls below 20× once the machine is loaded.
+  It also makes ``--samples-per-step`` and the library's 100–200× for arm4 and UR5, and with
+  N = 1 it is the loop of one RK4 step per sample (``dynid paper``'s simulations).
 """
 
 from __future__ import annotations
@@ -80,9 +80,10 @@ class Integrator:
     :math:`q' = q + h\dot q + \tfrac{h^2}{6}(a_1 + a_2 + a_3)`,
     :math:`\dot q' = \dot q + \tfrac h6 (a_1 + 2a_2 + 2a_3 + a_4)`.
 
-    In ``discrete`` mode the b slot holds the held motor torque instead, and the stage torque is
-    that torque minus viscous friction. Gravity feed-forward and the other joint terms are added to
-    the stage torque outside the matrix product (they are nonlinear).
+    With a held torque (``held``, the discrete controller) the b slot holds that motor torque
+    instead, and the stage torque is that torque minus viscous friction. Gravity feed-forward and
+    the other joint terms are added to the stage torque outside the matrix product (they are
+    nonlinear).
     """
 
     def __init__(

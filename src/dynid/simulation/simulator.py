@@ -314,14 +314,10 @@ def simulate(
     wall0 = time.perf_counter()
     measurement = Measurement() if measurement is None else measurement
     setpoint, steps = _validated(robot, setpoint, duration, dt, controller, integrator, measurement)
-    loop = _resolve(robot, setpoint, steps, dt, controller, integrator, q0, dq0)
+    loop = _plan(robot, setpoint, steps, dt, controller, integrator, q0, dq0)
     zlog = _integrate(robot, setpoint, controller, loop)
     q_true, dq_true, ddq_true, tau_true = _truth(robot, controller, loop, zlog)
-    if measurement.is_exact:
-        q_meas, tau_meas = q_true.copy(), tau_true.copy()
-        minfo: dict[str, Any] = {"bits": 0, "exact": True}  # JSON-able
-    else:
-        q_meas, tau_meas, minfo = measurement.apply(robot, q_true, tau_true, seed)
+    q_meas, tau_meas, minfo = _measure(measurement, robot, q_true, tau_true, seed)
     wall = time.perf_counter() - wall0
     return Log(
         t=np.arange(steps + 1) * dt,
@@ -377,7 +373,7 @@ def _validated(
     return setpoint, steps
 
 
-def _resolve(
+def _plan(
     robot: Robot,
     setpoint: Setpoint,
     steps: int,
@@ -480,6 +476,19 @@ def _truth(
     if controller.gravity_feedforward:
         tau = tau + gravity_torque(robot.model, robot.data, q)
     return q, dq, ddq, tau
+
+
+def _measure(
+    measurement: Measurement,
+    robot: Robot,
+    q_true: np.ndarray,
+    tau_true: np.ndarray,
+    seed: int,
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """The measured q and τ and the measurement's record for ``meta`` (JSON-able)."""
+    if measurement.is_exact:
+        return q_true.copy(), tau_true.copy(), {"bits": 0, "exact": True}
+    return measurement.apply(robot, q_true, tau_true, seed)
 
 
 def _meta(
