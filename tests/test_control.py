@@ -5,7 +5,6 @@ import pytest
 from scipy.optimize import root
 
 import dynid.simulation.control as control
-import dynid.simulation.simulator as simulate
 from dynid import load_robot
 from dynid.dynamics.rigid import gravity_torque
 from dynid.exceptions import InputError, SimulationError
@@ -75,7 +74,20 @@ def test_default_gains_refuse_bad_settings():
         control.default_gains(robot, max_sag=0.0)
 
 
-def test_simulate_keeps_exporting_the_controller_names():
-    for name in control.__all__:
-        if name != "check_gains":
-            assert getattr(simulate, name) is getattr(control, name)
+def test_pd_gives_the_default_gains_where_none_are_given():
+    robot = load_robot("arm4")
+    r = np.full(4, 0.3)
+    kp, kd = control.default_gains(robot, r)
+    got_kp, got_kd = control.PD().gains(robot, r)
+    np.testing.assert_array_equal(got_kp, kp)
+    np.testing.assert_array_equal(got_kd, kd)
+    # A mapping replaces the named joints' defaults; a scalar is every joint's.
+    got_kp, got_kd = control.PD(kp={"joint2": 500.0}, kd=3.0).gains(robot, r)
+    np.testing.assert_array_equal(got_kp, [kp[0], 500.0, kp[2], kp[3]])
+    np.testing.assert_array_equal(got_kd, [3.0] * 4)
+    # With gravity feed-forward the default K_p has no share for the static sag.
+    got_kp, _ = control.PD(gravity_feedforward=True, natural_frequency=7.0).gains(robot, r)
+    np.testing.assert_array_equal(got_kp, control.default_gains(robot, r, 7.0, max_sag=None)[0])
+    assert control.PD().mode == "continuous" and control.PD(held=True).mode == "discrete"
+    with pytest.raises(InputError, match="natural frequency must be > 0"):
+        control.PD(natural_frequency=0.0).gains(robot, r)
