@@ -10,17 +10,29 @@
 from __future__ import annotations
 
 import math
+from types import ModuleType
 from typing import Any
 
 import numpy as np
 import scipy.ndimage
-import scipy.signal
 
 from dynid.exceptions import FilterConfigError
 from dynid.filters.base import DerivativeFilter, check_dt, check_order
 from dynid.filters.regression import _fit_kernel, _legendre_derivative_matrices
 
 __all__ = ["ButterworthDifference", "FiniteDifference", "SavitzkyGolay"]
+
+
+def _signal() -> ModuleType:
+    """``scipy.signal``, imported on first use by the two filters that need it.
+
+    Its import takes 0.4–0.7 s on a 2-core machine: at module top every command that reads a
+    filter spec (identify, predict, payload, excite, fleet) would pay it, with the regressive
+    filters too.
+    """
+    import scipy.signal
+
+    return scipy.signal
 
 
 def _reach(i: int) -> int:
@@ -148,7 +160,7 @@ class SavitzkyGolay(DerivativeFilter):
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
         width = 2 * self.half_width + 1
         for i in range(self.order + 1):
-            out[i] = scipy.signal.savgol_filter(
+            out[i] = _signal().savgol_filter(
                 rows, width, self.order, deriv=i, delta=self.dt, mode="interp", axis=-1
             )
 
@@ -193,7 +205,7 @@ class ButterworthDifference(DerivativeFilter):
             )
         self.cutoff_hz = fc
 
-        self._sos = scipy.signal.butter(
+        self._sos = _signal().butter(
             self.filter_order, fc, btype="low", fs=1.0 / self.dt, output="sos"
         )
         self._padlen = 3 * (2 * self._sos.shape[0] + 1)
@@ -206,7 +218,7 @@ class ButterworthDifference(DerivativeFilter):
         n = int(min(2_000_000, max(64, 30.0 / (slowest * self.dt))))
         impulse = np.zeros(n)
         impulse[0] = 1.0
-        h = np.abs(np.diff(scipy.signal.sosfilt(self._sos, impulse), self.order))
+        h = np.abs(np.diff(_signal().sosfilt(self._sos, impulse), self.order))
         tail = np.cumsum(h[::-1])[::-1]
         settled = tail <= 1e-4 * tail[0]
         return int(np.argmax(settled)) if settled.any() else n
@@ -241,5 +253,5 @@ class ButterworthDifference(DerivativeFilter):
         }
 
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
-        smooth = scipy.signal.sosfiltfilt(self._sos, rows, axis=-1, padlen=self._padlen)
+        smooth = _signal().sosfiltfilt(self._sos, rows, axis=-1, padlen=self._padlen)
         self._fd._apply_rows(np.ascontiguousarray(smooth), out)
