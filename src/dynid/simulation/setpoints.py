@@ -582,6 +582,9 @@ class TrajectorySetpoint(Setpoint):
         joint_names: Sequence[str] | None = None,
         source: str | None = None,
     ) -> None:
+        # Imported here, for trajectories only: at module top scipy.interpolate would add about
+        # a third of a second to every `dynid simulate` (its ≥ 20× real time is for the whole
+        # command, and the default set-points need no spline).
         from scipy.interpolate import BPoly, CubicHermiteSpline, CubicSpline
 
         where = f"{source}: " if source else ""
