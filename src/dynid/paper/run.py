@@ -339,7 +339,7 @@ def make_logs(
         ``tau_true``). ``"quantized"`` is 16-bit A/D over [−π, π) for angles and ± the effort
         limits for torques; ``"quantized+noise"`` adds Gaussian noise of σ = 1 LSB before the
         conversion — the same as ``simulate(..., measurement=Measurement(), seed=seed,
-        samples_per_step=1)``: the table keeps one RK4 step per sample.
+        integrator=RK4(samples_per_step=1))``: the table keeps one RK4 step per sample.
     """
     unknown = [name for name in logs if name not in LOGS]
     if unknown:

@@ -106,7 +106,7 @@ class Setpoint(abc.ABC):
         """Sorted times [s] where the set-point's rate jumps (none here: a smooth set-point).
 
         The simulator does not let an RK4 step of several samples straddle one
-        (``simulate(samples_per_step=N)``): Runge–Kutta's order drops there.
+        (``simulate(..., integrator=RK4(samples_per_step=N))``): Runge–Kutta's order drops there.
         """
         return np.empty(0)
 
