@@ -10,15 +10,29 @@
 from __future__ import annotations
 
 import math
+from types import ModuleType
 from typing import Any
 
 import numpy as np
+import scipy.ndimage
 
 from dynid.exceptions import FilterConfigError
 from dynid.filters.base import DerivativeFilter, check_dt, check_order
 from dynid.filters.regression import _fit_kernel, _legendre_derivative_matrices
 
 __all__ = ["ButterworthDifference", "FiniteDifference", "SavitzkyGolay"]
+
+
+def _signal() -> ModuleType:
+    """``scipy.signal``, imported on first use by the two filters that need it.
+
+    Its import takes 0.4–0.7 s on a 2-core machine: at module top every command that reads a
+    filter spec (identify, predict, payload, excite, fleet) would pay it, with the regressive
+    filters too.
+    """
+    import scipy.signal
+
+    return scipy.signal
 
 
 def _reach(i: int) -> int:
@@ -86,7 +100,6 @@ class FiniteDifference(DerivativeFilter):
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
         n = rows.shape[1]
         out[0] = rows
-        import scipy.ndimage  # lazily: keeps ``import dynid`` light
 
         for i in range(1, self.order + 1):
             st = self._stencils[i]
@@ -145,11 +158,9 @@ class SavitzkyGolay(DerivativeFilter):
         return {**super().describe(), "half_width": self.half_width}
 
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
-        import scipy.signal
-
         width = 2 * self.half_width + 1
         for i in range(self.order + 1):
-            out[i] = scipy.signal.savgol_filter(
+            out[i] = _signal().savgol_filter(
                 rows, width, self.order, deriv=i, delta=self.dt, mode="interp", axis=-1
             )
 
@@ -193,9 +204,8 @@ class ButterworthDifference(DerivativeFilter):
                 f"(dt = {self.dt:g} s); got {cutoff_hz!r}"
             )
         self.cutoff_hz = fc
-        import scipy.signal
 
-        self._sos = scipy.signal.butter(
+        self._sos = _signal().butter(
             self.filter_order, fc, btype="low", fs=1.0 / self.dt, output="sos"
         )
         self._padlen = 3 * (2 * self._sos.shape[0] + 1)
@@ -203,14 +213,12 @@ class ButterworthDifference(DerivativeFilter):
         self.edge_samples = self._transient_samples() + self._fd.edge_samples
 
     def _transient_samples(self) -> int:
-        import scipy.signal
-
         # 30 time constants of the slowest pole, whose real part is ω_c·sin(π / 2N); capped.
         slowest = 2 * math.pi * self.cutoff_hz * math.sin(math.pi / (2 * self.filter_order))
         n = int(min(2_000_000, max(64, 30.0 / (slowest * self.dt))))
         impulse = np.zeros(n)
         impulse[0] = 1.0
-        h = np.abs(np.diff(scipy.signal.sosfilt(self._sos, impulse), self.order))
+        h = np.abs(np.diff(_signal().sosfilt(self._sos, impulse), self.order))
         tail = np.cumsum(h[::-1])[::-1]
         settled = tail <= 1e-4 * tail[0]
         return int(np.argmax(settled)) if settled.any() else n
@@ -245,7 +253,5 @@ class ButterworthDifference(DerivativeFilter):
         }
 
     def _apply_rows(self, rows: np.ndarray, out: np.ndarray) -> None:
-        import scipy.signal
-
-        smooth = scipy.signal.sosfiltfilt(self._sos, rows, axis=-1, padlen=self._padlen)
+        smooth = _signal().sosfiltfilt(self._sos, rows, axis=-1, padlen=self._padlen)
         self._fd._apply_rows(np.ascontiguousarray(smooth), out)

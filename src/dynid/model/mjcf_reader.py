@@ -41,19 +41,16 @@ import math
 import os
 import tempfile
 import warnings
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
+from lxml import etree
 
 from dynid.exceptions import DynidWarning, ModelError
 from dynid.model.urdf_reader import ElementSpan, scan_elements
-
-if TYPE_CHECKING:
-    import pinocchio
-    from lxml import etree
 
 __all__ = [
     "MJCF_SUFFIXES",
@@ -238,8 +235,6 @@ class MjcfDocument:
 
 def xml_root_name(path: str | os.PathLike[str]) -> str | None:
     """Local name of the root element of an XML file, or None if it does not parse that far."""
-    from lxml import etree
-
     try:
         for _, el in etree.iterparse(
             str(path), events=("start",), resolve_entities=False, no_network=True
@@ -291,8 +286,6 @@ def parse_mjcf(raw: bytes, path: Path) -> MjcfDocument:
     Raises:
         ModelError: as :func:`read_mjcf`.
     """
-    from lxml import etree
-
     source = str(path)
     if not raw.strip():
         raise ModelError(f"{source}: empty file, not an MJCF model", file=source)
@@ -342,8 +335,6 @@ def parse_mjcf(raw: bytes, path: Path) -> MjcfDocument:
 
 
 def _parse_xml(raw: bytes, source: str) -> etree._Element:
-    from lxml import etree
-
     parser = etree.XMLParser(
         remove_blank_text=False, remove_comments=False, resolve_entities=False, no_network=True
     )
@@ -359,8 +350,6 @@ def _parse_xml(raw: bytes, source: str) -> etree._Element:
 
 def _inline_includes(root: etree._Element, main: Path, stack: list[Path]) -> list[Path]:
     """Replace every ``<include file>`` under ``root`` by the included file's children."""
-    from lxml import etree
-
     found: list[Path] = []
     for inc in list(root.iter("include")):
         name = inc.get("file")
@@ -552,9 +541,19 @@ def _robot_tree(doc: MjcfDocument, worldbody: etree._Element) -> etree._Element 
     return trees[0] if trees else None
 
 
-def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
-    """The joints of a document in Pinocchio's order, after dynid's checks (module docstring)."""
-    root = doc.expanded
+@dataclass(frozen=True)
+class _Compiler:
+    """The ``<compiler>`` settings that the joints are read with."""
+
+    radian: bool  # angle="radian" (MuJoCo's default is degree)
+    autolimits: bool
+    eulerseq: str
+    from_geoms: str | None  # inertiafromgeom
+    group_range: np.ndarray  # inertiagrouprange (2,)
+
+
+def _compiler(doc: MjcfDocument) -> _Compiler:
+    """The document's compiler settings; ModelError for those Pinocchio does not apply."""
     source = str(doc.path)
     total_mass = doc.compiler("settotalmass")
     if total_mass is not None and _numbers(total_mass, 1, source, "settotalmass")[0] > 0:
@@ -563,14 +562,22 @@ def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
             "Pinocchio; scale the masses in the file and remove it",
             file=source,
         )
-    radian = doc.compiler("angle", "degree") == "radian"
-    autolimits = doc.compiler("autolimits", "true") == "true"
-    eulerseq = doc.compiler("eulerseq", "xyz") or "xyz"
-    from_geoms = doc.compiler("inertiafromgeom", "auto")
-    group_range = _numbers(
-        doc.compiler("inertiagrouprange", "0 5") or "0 5", 2, source, "inertiagrouprange"
+    return _Compiler(
+        radian=doc.compiler("angle", "degree") == "radian",
+        autolimits=doc.compiler("autolimits", "true") == "true",
+        eulerseq=doc.compiler("eulerseq", "xyz") or "xyz",
+        from_geoms=doc.compiler("inertiafromgeom", "auto"),
+        group_range=_numbers(
+            doc.compiler("inertiagrouprange", "0 5") or "0 5", 2, source, "inertiagrouprange"
+        ),
     )
-    worldbody = root.find("worldbody")
+
+
+def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
+    """The joints of a document in Pinocchio's order, after dynid's checks (module docstring)."""
+    source = str(doc.path)
+    compiler = _compiler(doc)
+    worldbody = doc.expanded.find("worldbody")
     if worldbody is None:
         return
     for el in worldbody.iter():
@@ -579,33 +586,18 @@ def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
                 f"{_where(doc.path, el)}: dynid does not read {_UNSUPPORTED[el.tag]}",
                 file=source,
             )
-    effort = _efforts(doc, autolimits)
+    effort = _efforts(doc, compiler.autolimits)
     tree = _robot_tree(doc, worldbody)
     if tree is None:
         return
     for body, moving in _bodies(tree):
         where = _where(doc.path, body, f"body {body.get('name')}" if body.get("name") else None)
-        joints = [c for c in body if c.tag in ("joint", "freejoint")]
-        kinds = [
-            "free" if c.tag == "freejoint" else (doc.attribute(c, "type") or "hinge")
-            for c in joints
-        ]
-        if "free" in kinds:
-            raise ModelError(
-                f"{where} has a free joint: dynid supports fixed-base arms only (remove the "
-                "free joint to fix the robot to the world)",
-                file=source,
-            )
-        if len(joints) > 1:
-            names = ", ".join(c.get("name") or "?" for c in joints)
-            raise ModelError(
-                f"{where} has {len(joints)} joints ({names}), which Pinocchio merges into one "
-                "composite joint; dynid needs one joint per body (nest a body per joint)",
-                file=source,
-            )
-        _check_orientations(doc, body, where, eulerseq)
+        joint, kind = _body_joint(doc, body, where)
+        _check_orientations(doc, body, where, compiler.eulerseq)
         if moving:
-            _check_inertia_source(doc, body, where, from_geoms, group_range, eulerseq)
+            _check_inertia_source(
+                doc, body, where, compiler.from_geoms, compiler.group_range, compiler.eulerseq
+            )
             gravcomp = body.get("gravcomp")
             if gravcomp is not None and _numbers(gravcomp, 1, where, "gravcomp")[0] != 0:
                 warnings.warn(
@@ -614,56 +606,97 @@ def _joints(doc: MjcfDocument) -> Iterator[MjcfJoint]:
                     DynidWarning,
                     stacklevel=4,
                 )
-        if not joints:
-            continue
-        joint, kind = joints[0], kinds[0]
-        name = joint.get("name")
-        jwhere = f"{source}: joint {name}" if name else f"{where}: its joint"
-        if not name:
-            raise ModelError(
-                f"{jwhere} has no name; dynid matches log columns by joint name: name it",
-                file=source,
-            )
-        if kind not in ("hinge", "slide"):
-            raise ModelError(
-                f"{jwhere} is a {kind} joint; dynid supports hinge and slide joints only",
-                file=source,
-                joint=name,
-            )
-        doc.agree(joint, ("type", "pos", "axis", "ref"), jwhere)
-        rng = doc.attribute(joint, "range")
-        limited = _limited(
-            doc.attribute(joint, "limited"), rng is not None, autolimits, jwhere, "limited"
+        if joint is not None:
+            yield _joint(doc, joint, kind, body, where, compiler, effort)
+
+
+def _body_joint(
+    doc: MjcfDocument, body: etree._Element, where: str
+) -> tuple[etree._Element | None, str]:
+    """The body's one joint and its type (``None`` for a body welded to its parent).
+
+    Raises:
+        ModelError: a free joint, or more than one joint in the body.
+    """
+    source = str(doc.path)
+    joints = [c for c in body if c.tag in ("joint", "freejoint")]
+    kinds = [
+        "free" if c.tag == "freejoint" else (doc.attribute(c, "type") or "hinge") for c in joints
+    ]
+    if "free" in kinds:
+        raise ModelError(
+            f"{where} has a free joint: dynid supports fixed-base arms only (remove the "
+            "free joint to fix the robot to the world)",
+            file=source,
         )
-        lower, upper = -math.inf, math.inf
-        if limited and rng is not None:
-            lower, upper = _numbers(rng, 2, jwhere, "range")
-            if kind == "hinge" and not radian:
-                lower, upper = math.radians(lower), math.radians(upper)
-        stiffness = doc.attribute(joint, "stiffness")
-        if stiffness is not None and _numbers(stiffness, 1, jwhere, "stiffness")[0] != 0:
-            warnings.warn(
-                f"{jwhere}: stiffness={stiffness} is a spring that dynid's model does not have: "
-                "torques logged in MuJoCo include its force",
-                DynidWarning,
-                stacklevel=4,
-            )
-        drive = {
-            attr: float(_numbers(doc.attribute(joint, attr) or "0", 1, jwhere, attr)[0])
-            for attr in ("armature", "damping", "frictionloss")
-        }
-        yield MjcfJoint(
-            name=name,
-            kind=kind,
-            element=joint,
-            body=body,
-            lower=float(lower),
-            upper=float(upper),
-            effort=effort.get(name, _joint_effort(doc, joint, jwhere, autolimits)),
-            armature=drive["armature"],
-            damping=drive["damping"],
-            frictionloss=drive["frictionloss"],
+    if len(joints) > 1:
+        names = ", ".join(c.get("name") or "?" for c in joints)
+        raise ModelError(
+            f"{where} has {len(joints)} joints ({names}), which Pinocchio merges into one "
+            "composite joint; dynid needs one joint per body (nest a body per joint)",
+            file=source,
         )
+    return (joints[0], kinds[0]) if joints else (None, "")
+
+
+def _joint(
+    doc: MjcfDocument,
+    joint: etree._Element,
+    kind: str,
+    body: etree._Element,
+    where: str,
+    compiler: _Compiler,
+    effort: Mapping[str, float],
+) -> MjcfJoint:
+    """One hinge or slide joint, checked, with its limits and drive attributes."""
+    source = str(doc.path)
+    name = joint.get("name")
+    jwhere = f"{source}: joint {name}" if name else f"{where}: its joint"
+    if not name:
+        raise ModelError(
+            f"{jwhere} has no name; dynid matches log columns by joint name: name it",
+            file=source,
+        )
+    if kind not in ("hinge", "slide"):
+        raise ModelError(
+            f"{jwhere} is a {kind} joint; dynid supports hinge and slide joints only",
+            file=source,
+            joint=name,
+        )
+    doc.agree(joint, ("type", "pos", "axis", "ref"), jwhere)
+    rng = doc.attribute(joint, "range")
+    limited = _limited(
+        doc.attribute(joint, "limited"), rng is not None, compiler.autolimits, jwhere, "limited"
+    )
+    lower, upper = -math.inf, math.inf
+    if limited and rng is not None:
+        lower, upper = _numbers(rng, 2, jwhere, "range")
+        if kind == "hinge" and not compiler.radian:
+            lower, upper = math.radians(lower), math.radians(upper)
+    stiffness = doc.attribute(joint, "stiffness")
+    if stiffness is not None and _numbers(stiffness, 1, jwhere, "stiffness")[0] != 0:
+        warnings.warn(
+            f"{jwhere}: stiffness={stiffness} is a spring that dynid's model does not have: "
+            "torques logged in MuJoCo include its force",
+            DynidWarning,
+            stacklevel=5,  # the caller of the code that reads the joints, as for gravcomp
+        )
+    drive = {
+        attr: float(_numbers(doc.attribute(joint, attr) or "0", 1, jwhere, attr)[0])
+        for attr in ("armature", "damping", "frictionloss")
+    }
+    return MjcfJoint(
+        name=name,
+        kind=kind,
+        element=joint,
+        body=body,
+        lower=float(lower),
+        upper=float(upper),
+        effort=effort.get(name, _joint_effort(doc, joint, jwhere, compiler.autolimits)),
+        armature=drive["armature"],
+        damping=drive["damping"],
+        frictionloss=drive["frictionloss"],
+    )
 
 
 def _check_orientations(doc: MjcfDocument, body: etree._Element, where: str, eulerseq: str) -> None:
@@ -786,8 +819,6 @@ def _efforts(doc: MjcfDocument, autolimits: bool) -> dict[str, float]:
 
 def _for_pinocchio(doc: MjcfDocument, expanded: etree._Element | None = None) -> bytes:
     """The expanded model as bytes, asset directories absolute (it is read from elsewhere)."""
-    from lxml import etree
-
     root = copy.deepcopy(doc.expanded if expanded is None else expanded)
     base = doc.path.parent.resolve()
     compiler = root.find("compiler")
@@ -809,7 +840,7 @@ def _pinocchio_error(doc: MjcfDocument, err: Exception) -> ModelError:
     return ModelError(f"{doc.path}: Pinocchio cannot read this MJCF ({first})", file=str(doc.path))
 
 
-def build_mjcf_model(doc: MjcfDocument, expanded: etree._Element | None = None) -> pinocchio.Model:
+def build_mjcf_model(doc: MjcfDocument, expanded: etree._Element | None = None) -> pin.Model:
     """Pinocchio's model of an MJCF document, completed by dynid (module docstring).
 
     Joint limits and effort limits are those of :attr:`MjcfDocument.joints`; the gravity is that
@@ -823,8 +854,6 @@ def build_mjcf_model(doc: MjcfDocument, expanded: etree._Element | None = None) 
     Raises:
         ModelError: Pinocchio fails to read it, or reads other joints than dynid does.
     """
-    import pinocchio as pin
-
     with tempfile.TemporaryDirectory(prefix="dynid-mjcf-") as tmp:
         file = Path(tmp) / "model.xml"
         file.write_bytes(_for_pinocchio(doc, expanded))
@@ -837,15 +866,13 @@ def build_mjcf_model(doc: MjcfDocument, expanded: etree._Element | None = None) 
 
 
 def build_mjcf_geometry(
-    doc: MjcfDocument, model: pinocchio.Model, kind: pinocchio.GeometryType
-) -> pinocchio.GeometryModel:
+    doc: MjcfDocument, model: pin.Model, kind: pin.GeometryType
+) -> pin.GeometryModel:
     """Pinocchio's geometry (``pin.VISUAL`` or ``pin.COLLISION``) of an MJCF document.
 
     Raises:
         ModelError: Pinocchio fails to read it (a mesh file that is missing, for instance).
     """
-    import pinocchio as pin
-
     with tempfile.TemporaryDirectory(prefix="dynid-mjcf-") as tmp:
         file = Path(tmp) / "model.xml"
         file.write_bytes(_for_pinocchio(doc))
@@ -855,7 +882,7 @@ def build_mjcf_geometry(
             raise _pinocchio_error(doc, err) from err
 
 
-def _complete(doc: MjcfDocument, model: pinocchio.Model) -> None:
+def _complete(doc: MjcfDocument, model: pin.Model) -> None:
     """Set what Pinocchio's reader leaves out or gets wrong: limits, efforts, gravity."""
     names = [str(model.names[i]) for i in range(1, model.njoints)]
     ours = [j.name for j in doc.joints]

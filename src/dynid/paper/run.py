@@ -63,7 +63,7 @@ from dynid.paper.experiments import (
     run_differentiation_experiment,
 )
 from dynid.simulation.measurement import Measurement
-from dynid.simulation.simulator import default_setpoint, simulate
+from dynid.simulation.simulator import RK4, default_setpoint, simulate
 
 if TYPE_CHECKING:
     from dynid.filters.base import DerivativeFilter
@@ -340,7 +340,7 @@ def make_logs(
         ``tau_true``). ``"quantized"`` is 16-bit A/D over [−π, π) for angles and ± the effort
         limits for torques; ``"quantized+noise"`` adds Gaussian noise of σ = 1 LSB before the
         conversion — the same as ``simulate(..., measurement=Measurement(), seed=seed,
-        samples_per_step=1)``: the table keeps one RK4 step per sample.
+        integrator=RK4(samples_per_step=1))``: the table keeps one RK4 step per sample.
     """
     unknown = [name for name in logs if name not in LOGS]
     if unknown:
@@ -353,8 +353,7 @@ def make_logs(
         spec.duration,
         measurement=Measurement.exact(),
         seed=seed,
-        samples_per_step=1,
-        substeps=1,
+        integrator=RK4(samples_per_step=1, substeps=1),
     )
     out: dict[str, Log] = {}
     sensors = {
@@ -665,8 +664,7 @@ def tune_baselines(
             spec.duration,
             measurement=Measurement(),
             seed=seed + 1,
-            samples_per_step=1,
-            substeps=1,
+            integrator=RK4(samples_per_step=1, substeps=1),
         )
         trials: list[tuple[str, float, DerivativeFilter]] = [
             ("savgol", m, SavitzkyGolay(m, 3, log.dt)) for m in SAVGOL_GRID
