@@ -116,6 +116,7 @@ def prepare_logs(
     interpolation: Interpolation = "akima",
     min_samples: int = 2,
     drive_gains: Mapping[str, float] | None = None,
+    still: bool = False,
 ) -> PreparedLogs:
     """Map joints onto the robot's, refuse export mistakes, repair samples and timing.
 
@@ -148,6 +149,9 @@ def prepare_logs(
         drive_gains: URDF joint name → drive gain K [N·m/A]: the torques are K × the logs' motor
             currents (:func:`~dynid.logs.drive_gains.apply_drive_gains`; a log of currents only
             needs a gain for every joint, and the given gains override a log's own torques).
+        still: accept a log in which the robot holds a pose (``dynid predict``: a pose held
+            while someone pushes the arm is offline collision detection); the identification
+            refuses such a log, which holds no dynamics.
 
     Returns:
         The :class:`PreparedLogs` (segments, common Δ, notes, one
@@ -180,7 +184,7 @@ def prepare_logs(
         m = _match(log, names, joint_map, lock, ignore, gains)
         notes.extend(n for n in m.notes if n not in notes)
         notes.extend(_ignored(m))
-        checked.append(_check(m, min_samples, limits, max_gap))
+        checked.append(_check(m, min_samples, limits, max_gap, still))
     common = float(dt) if dt is not None else min(c.dt for c in checked)
     if not (np.isfinite(common) and common > 0):
         raise InputError(f"dt must be a positive number of seconds, not {dt}")
@@ -286,7 +290,11 @@ class _Checked:
 
 
 def _check(
-    m: Log, min_samples: int, limits: Mapping[str, np.ndarray | None], max_gap: float | None
+    m: Log,
+    min_samples: int,
+    limits: Mapping[str, np.ndarray | None],
+    max_gap: float | None,
+    still: bool = False,
 ) -> _Checked:
     source = m.source or "log"
     for s in SIGNALS:
@@ -296,7 +304,7 @@ def _check(
     require_samples(m, min_samples)
     check_increasing(m.t, source)
     check_time_unit(m.t, source)
-    check_motion(m.q, m.joint_names, source, m.duration)
+    check_motion(m.q, m.joint_names, source, 0.0 if still else m.duration)
     check_degrees(m.t, m.q, m.joint_names, source, **limits)
     check_torques(m.q, m.tau, m.joint_names, source)
     stale = find_stale(m.t, m.q)
