@@ -9,7 +9,7 @@ tool bumps a fixture; the measured joint torque then holds an external term
 the measured torque through the derivative filter's output 0 minus the model's torque at the
 filtered motion, is the estimate that collision detection builds from a generalized-momentum
 observer (Haddadin, De Luca, Albu-Schäffer, *Robot collisions: a survey on detection,
-isolation, and identification*, IEEE T-RO 33(6), 2017, §IV): :math:`r = \tau_{ext}` passed
+isolation, and identification*, IEEE T-RO 33(6), 2017): :math:`r = \tau_{ext}` passed
 through a low-pass (there the observer's first-order filter, here the regressive filter's
 output 0) plus the model error and the filtered measurement noise. This module finds where
 :math:`|r|` leaves what the model error and the noise explain, per joint and in time
@@ -49,12 +49,17 @@ joint's residual, made time-varying where the model is known to be uncertain.
 
 **Spans.** Hysteresis per joint: a span opens where the residual exceeds the threshold with
 :math:`c` = :attr:`~DetectionSettings.enter` (5: beyond Gaussian noise by 6·10⁻⁷ per sample)
-and extends while it exceeds the threshold with :math:`c` = :attr:`~DetectionSettings.leave`
-(3), so that a contact is covered down to its tails, not only at its peak. The joints' spans are
-joined; spans closer than :attr:`~DetectionSettings.merge_seconds` are one contact; spans
-shorter than :attr:`~DetectionSettings.min_seconds` are dropped; each span is then widened by
-the filter's half-width on both sides, since a filtered sample within that distance of a
-contact has the contact in its window (the samples the identification must not use).
+and lasts while it exceeds the threshold with :math:`c` = :attr:`~DetectionSettings.leave`
+(3). The joints' spans are joined, spans closer than :attr:`~DetectionSettings.merge_seconds`
+are one contact, and spans shorter than :attr:`~DetectionSettings.min_seconds` are dropped
+(on the UR10e logs without contacts, the residual's excursions at reversals are that short).
+A contact starts where its residual starts to rise, not where it crosses the threshold: each
+joint's span is then taken back (and on) along its residual's flanks, while the magnitude
+(smoothed over half the filter's half-width) keeps falling and stays above the leave level
+without the friction band, by at most half the span's length (a raised-cosine bump below half
+its peak lasts half as long as above it). Each span is finally widened by the filter's
+half-width on both sides: a filtered sample within that distance of a contact has the contact
+in its window, and those are the samples an identification must leave out.
 
 **Kind.** A span whose residual has not returned to the model's level when its segment ends,
 or that holds for :attr:`~DetectionSettings.lasting_seconds` (3 s: longer than a push or a
@@ -304,11 +309,14 @@ def find_external_torques(
     over = np.abs(r)
     strong = (over > s.enter * scale + band) & keep[:, None]
     weak = (over > s.leave * scale + band) & keep[:, None]
-    per_joint = _hysteresis(weak, strong, segment)
-    a, e = _runs(per_joint.any(axis=1), segment)
-    a, e = _merge(a, e, segment, round(s.merge_seconds / dt) if dt > 0 else 0)
+    found = _hysteresis(weak, strong, segment)
+    gap = round(s.merge_seconds / dt) if dt > 0 else 0
+    a, e = _merge(*_runs(found.any(axis=1), segment), segment, gap)
     long = (e - a) * dt >= s.min_seconds
-    a, e = a[long], e[long]
+    confirmed = _widen(a[long], e[long], segment, 0)
+    tails = _to_onsets(found, np.abs(_smooth(r, segment, half // 2)), s.leave * scale, segment)
+    per_joint = _hysteresis(tails, np.broadcast_to(confirmed[:, None], tails.shape), segment)
+    a, e = _merge(*_runs(per_joint.any(axis=1), segment), segment, gap)
     last = _last_interior(keep, segment)
     lasting = (e - 1 >= last[a]) | ((e - a) * dt >= s.lasting_seconds)
     mask = _widen(a, e, segment, half)
@@ -415,6 +423,51 @@ def _hysteresis(weak: np.ndarray, strong: np.ndarray, segment: np.ndarray) -> np
         hits = np.bincount(label, weights=strong[:, j], minlength=a.size + 1)
         out[:, j] = weak[:, j] & (hits[label] > 0) & (label > 0)
     return out
+
+
+def _to_onsets(
+    runs: np.ndarray, level: np.ndarray, floor: np.ndarray, segment: np.ndarray
+) -> np.ndarray:
+    """Each column's runs extended to where the residual's magnitude ``level`` stops falling.
+
+    A contact starts where its residual starts to rise, not where it crosses the threshold:
+    from a run's first sample back, and from its last sample on, while the (smoothed)
+    magnitude keeps falling and stays above ``floor`` (n,), never across a segment boundary.
+    """
+    out = np.zeros_like(runs)
+    first = np.r_[True, segment[1:] != segment[:-1]]
+    last = np.r_[segment[1:] != segment[:-1], True]
+    for j in range(runs.shape[1]):  # over the joints; each pass is vectorised
+        a, e = _runs(runs[:, j], segment)
+        if not a.size:
+            continue
+        m = level[:, j]
+        low = m <= floor[j]
+        back = np.flatnonzero(first | low | np.r_[True, m[:-1] >= m[1:]])
+        ahead = np.flatnonzero(last | low | np.r_[m[1:] >= m[:-1], True])
+        lo = back[np.searchsorted(back, a, side="right") - 1]
+        hi = ahead[np.minimum(np.searchsorted(ahead, e - 1), ahead.size - 1)] + 1
+        reach = (e - a) // 2  # a bump's rise below half its peak takes half its time above
+        out[:, j] = _widen(np.maximum(lo, a - reach), np.minimum(hi, e + reach), segment, 0)
+    return out
+
+
+def _smooth(r: np.ndarray, segment: np.ndarray, width: int) -> np.ndarray:
+    """The centred mean of ``r`` over 2·width + 1 samples within each segment (K, n).
+
+    Near a segment's ends, where the window would cross it, the samples are left as they are.
+    """
+    k = r.shape[0]
+    if width < 1 or k < 2 * width + 1:
+        return r
+    total = np.vstack([np.zeros((1, r.shape[1])), np.cumsum(r, axis=0)])
+    index = np.arange(k)
+    lo, hi = index - width, index + width + 1
+    inside = (lo >= 0) & (hi <= k)
+    lo, hi = np.clip(lo, 0, k), np.clip(hi, 0, k)
+    inside &= segment[lo] == segment[hi - 1]
+    mean = (total[hi] - total[lo]) / (2 * width + 1)
+    return np.where(inside[:, None], mean, r)
 
 
 def _merge(
