@@ -27,6 +27,13 @@ from dynid.filters.base import DerivativeFilter
 from dynid.filters.regression import RegressionFilter
 from dynid.filters.spec import is_auto, parse_filter
 from dynid.identification.autofilter import PILOT_SECONDS, smallest_half_width
+from dynid.identification.external import (
+    ExternalTorque,
+    ExternalTorqueDetection,
+    find_external_torques,
+    joint_speeds,
+    static_friction,
+)
 from dynid.identification.samples import usable_segments
 from dynid.logs import Log, LogItem, as_log, log_source, prepare_logs
 from dynid.logs.quality import DataQuality
@@ -183,17 +190,25 @@ def _joined(arrays: Sequence[np.ndarray | None]) -> np.ndarray | None:
 
 
 def write_prediction(
-    prediction: Prediction, out: str | os.PathLike[str], *, protect: Sequence[str] = ()
+    prediction: Prediction,
+    out: str | os.PathLike[str],
+    *,
+    protect: Sequence[str] = (),
+    external: np.ndarray | None = None,
 ) -> Path:
     """Write the prediction as a dynid log CSV, atomically (``out`` must not be an input).
 
     Columns: ``t``, ``segment``, ``edge`` (1 for the samples near a segment end, which the
-    figures leave out), ``q_<joint>`` (filtered), ``tau_<joint>`` (predicted) and, where the log
-    has torques, ``residual_<joint>`` (measured − predicted, both through the filter).
+    figures leave out), ``external`` (with ``external``, the mask of
+    :func:`~dynid.identification.external.find_external_torques`: 1 inside a span of external
+    torque), ``q_<joint>`` (filtered), ``tau_<joint>`` (predicted) and, where the log has
+    torques, ``residual_<joint>`` (measured − predicted, both through the filter).
     """
     check_not_input(out, list(protect))
     p = prediction
     columns = {"t": p.t, "segment": p.segment.astype(float), "edge": (~p.interior).astype(float)}
+    if external is not None:
+        columns["external"] = np.asarray(external, dtype=float)
     for j, name in enumerate(p.joint_names):
         columns[f"q_{name}"] = p.q[:, j]
     for j, name in enumerate(p.joint_names):
@@ -221,6 +236,8 @@ class PredictionReport:
         notes: what was done to the log (resampling, segments), one line each.
         data_quality: the log's data quality.
         outputs: what was written (``"prediction"``, ``"report"``).
+        external_torque: the spans where the measured torque departs from the model's
+            (contacts, pushes, load changes: :mod:`dynid.identification.external`).
     """
 
     model: str | None
@@ -230,9 +247,14 @@ class PredictionReport:
     notes: tuple[str, ...] = ()
     data_quality: tuple[DataQuality, ...] = ()
     outputs: Mapping[str, str] = field(default_factory=dict)
+    external_torque: tuple[ExternalTorque, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON report: the filter, the figures (``relative_rms``, per joint), notes."""
+        """The JSON report: the filter, the figures (``relative_rms``, per joint), notes.
+
+        ``data_quality`` holds ``logs`` (the log's data quality) and ``external_torque`` (the
+        spans, :meth:`~dynid.identification.external.ExternalTorque.to_dict`).
+        """
         return {
             "dynid_version": __version__,
             "model": self.model,
@@ -241,7 +263,10 @@ class PredictionReport:
             "joints": list(self.prediction.joint_names),
             "n_samples": int(self.prediction.t.size),
             "fit": None if self.fit is None else self.fit.to_dict(),
-            "data_quality": [q.to_dict() for q in self.data_quality],
+            "data_quality": {
+                "logs": [q.to_dict() for q in self.data_quality],
+                "external_torque": [e.to_dict() for e in self.external_torque],
+            },
             "notes": list(self.notes),
             "outputs": dict(self.outputs),
         }
@@ -273,6 +298,7 @@ class PredictionReport:
             for j, name in enumerate(f.joint_names):
                 lines.append(f"  {name:<24} {f.torque_rms[j]:>12.4g} {100 * f.nrmse[j]:>10.4g}")
             lines.append(f"  {'overall (relative RMS)':<24} {'':>12} {100 * f.relative_rms:>10.4g}")
+        lines.extend(e.line() for e in self.external_torque)
         lines.extend(f"note: {n}" for n in self.notes)
         lines.extend(f"wrote {k}: {v}" for k, v in self.outputs.items())
         return "\n".join(lines)
@@ -297,6 +323,9 @@ def predict(
     :func:`default_filter`), and the whole model's inverse dynamics evaluated at every sample.
     On a held-out log of an identification, with the identification's filter, the figures are
     those of its report.
+    The spans where the measured torque departs from the model's (contacts, pushes, load
+    changes: :func:`~dynid.identification.external.find_external_torques`) are reported too:
+    offline collision detection on a log. A log at a held pose is accepted.
 
     Args:
         model: a model file (URDF/MJCF, identified by dynid or not), a name :func:`load_robot`
@@ -331,15 +360,20 @@ def predict(
         drive_gains=drive_gains,
         max_gap=max_gap,
         dt=recorded_dt if dt is None else dt,
+        still=True,
     )
     segments = list(prepared)
     has_tau = all(s.tau is not None for s in segments)
     prediction = predict_segments([robot], segments, spec, measured=has_tau)
     source = log_source(log)
     fit = prediction.fit("prediction", [source]) if prediction.measured is not None else None
+    external = _external_torque(robot, prediction, source)
     outputs: dict[str, str] = {}
     if out is not None:
-        outputs["prediction"] = os.fspath(write_prediction(prediction, out, protect=inputs))
+        mask = None if external is None else external.mask
+        outputs["prediction"] = os.fspath(
+            write_prediction(prediction, out, protect=inputs, external=mask)
+        )
     if report is not None:
         outputs["report"] = os.fspath(report)
     rep = PredictionReport(
@@ -350,6 +384,7 @@ def predict(
         notes=tuple(dict.fromkeys([*prepared.notes, *prediction.notes])),
         data_quality=tuple(prepared.quality),
         outputs=outputs,
+        external_torque=() if external is None else external.spans,
     )
     if report is not None:
         rep.write_json(report)
@@ -365,3 +400,23 @@ def _recorded_filter(robot: Robot) -> tuple[str | None, float | None]:
     provenance = getattr(robot, "provenance", None) or {}
     dt = provenance.get("dt")
     return provenance.get("filter"), None if dt is None else float(dt)
+
+
+def _external_torque(
+    robot: Robot, prediction: Prediction, source: str
+) -> ExternalTorqueDetection | None:
+    """The spans of external torque along the prediction (``None`` for a log without torques)."""
+    p = prediction
+    if p.residual is None:
+        return None
+    return find_external_torques(
+        p.residual,
+        p.t,
+        p.segment,
+        p.joint_names,
+        source,
+        dq=joint_speeds(p.q, p.t, p.segment),
+        friction=static_friction(robot.terms, p.predicted[0]),
+        half_width=p.filter.edge_samples * p.filter.dt,
+        interior=p.interior,
+    )
