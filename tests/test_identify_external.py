@@ -135,11 +135,11 @@ def test_a_load_held_longer_than_a_push_is_lasting_even_if_it_is_released():
 
 def test_spans_closer_than_the_merge_distance_are_one_and_short_ones_are_dropped():
     t, segment, interior, r = synthetic()
-    r[:, 0] += bump(t, 5.0, 0.8, 1.0) + bump(t, 5.9, 0.8, 1.0)  # released for ~0.3 s
+    r[:, 0] += bump(t, 5.0, 0.8, 1.0) + bump(t, 6.05, 0.8, 1.0)  # released for ~0.25 s
     r[:, 1] += bump(t, 12.0, 0.15, 1.0)  # above threshold for well under 0.2 s
     found = detect(t, segment, interior, r)
     (span,) = found.spans
-    assert span.start < 5.1 and span.end > 6.6
+    assert span.start < 5.1 and span.end > 6.8
     apart = detect(t, segment, interior, r, settings=DetectionSettings(merge_seconds=0.0))
     assert len(apart.spans) == 2
     keep_short = detect(t, segment, interior, r, settings=DetectionSettings(min_seconds=0.0))

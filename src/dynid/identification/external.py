@@ -286,8 +286,8 @@ def find_external_torques(
             no joint is taken to be at rest and ``friction`` is not used.
         friction: the friction the model leaves undetermined at rest, (K, n) or (n,) [N·m]
             (:func:`static_friction`), applied near rest; ``None``: none.
-        half_width: the filter's half-width MΔ [s]: the residual's scale is measured over one
-            window (2M+1 samples) and each span widened by it.
+        half_width: the filter's half-width MΔ [s]: the lag of the noise level's second
+            differences, and how far each span is widened.
         interior: True at the samples away from the segment ends (K,), where the filter's
             window is whole; spans start only there. ``None``: every sample.
         settings: the thresholds (default :class:`DetectionSettings`).
@@ -313,13 +313,13 @@ def find_external_torques(
     gap = round(s.merge_seconds / dt) if dt > 0 else 0
     a, e = _merge(*_runs(found.any(axis=1), segment), segment, gap)
     long = (e - a) * dt >= s.min_seconds
-    confirmed = _widen(a[long], e[long], segment, 0)
+    a, e = a[long], e[long]
+    lasting = (e - 1 >= _last_interior(keep, segment)[a]) | ((e - a) * dt >= s.lasting_seconds)
+    confirmed = _widen(a, e, segment, 0)
     tails = _to_onsets(found, np.abs(_smooth(r, segment, half // 2)), s.leave * scale, segment)
     per_joint = _hysteresis(tails, np.broadcast_to(confirmed[:, None], tails.shape), segment)
-    a, e = _merge(*_runs(per_joint.any(axis=1), segment), segment, gap)
-    last = _last_interior(keep, segment)
-    lasting = (e - 1 >= last[a]) | ((e - a) * dt >= s.lasting_seconds)
-    mask = _widen(a, e, segment, half)
+    joined = _merge(*_runs(per_joint.any(axis=1), segment), segment, gap)
+    mask = _widen(*joined, segment, half)
     seen = np.where(keep[:, None], r, 0.0)  # peaks away from the filter's edge effects
     spans = _records(mask, segment, per_joint, seen, t, a, lasting, tuple(joint_names), log)
     return ExternalTorqueDetection(
@@ -517,7 +517,11 @@ def _records(
     joint_names: tuple[str, ...],
     log: str,
 ) -> tuple[ExternalTorque, ...]:
-    """One :class:`ExternalTorque` per run of the widened mask."""
+    """One :class:`ExternalTorque` per run of the widened mask.
+
+    ``onset`` and ``lasting``: the first sample and the kind of each run the thresholds found
+    (before its flanks were added); a span holding a lasting one is lasting.
+    """
     a, e = _runs(mask, segment)
     out = []
     for lo, hi in zip(a, e, strict=True):  # over the spans found (few), not the samples
