@@ -277,7 +277,7 @@ def find_external_torques(
 
     Args:
         residual: measured − predicted torque, both through the filter's output 0 (K, n) [N·m]
-            (:attr:`dynid.workflow.predict.Prediction.residual`).
+            (:attr:`dynid.workflow.prediction.Prediction.residual`).
         t: each sample's time in the log's own clock (K,) [s], uniform within a segment.
         segment: the segment index of each sample (K,); spans never cross a segment boundary.
         joint_names: the n joints, in column order.

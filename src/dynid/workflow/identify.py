@@ -50,7 +50,7 @@ from dynid.model.robot import Robot, load_robot
 from dynid.model.urdf_writer import body_parameters
 from dynid.model.write import write_identified_model
 from dynid.plots.identification import plot_parameters, plot_torque_fit
-from dynid.workflow.predict import predict_segments
+from dynid.workflow.prediction import predict_segments
 from dynid.workflow.report import (
     IdentificationRefused,
     IdentificationReport,
@@ -200,7 +200,7 @@ class _Series:
 def series(models: WrittenModels, segments: Sequence[Log], est: DerivativeFilter) -> _Series:
     """Segments filtered as in ``dynid predict``, with each model's prediction.
 
-    Every sample away from the segment ends counts (:mod:`dynid.workflow.predict`), so the
+    Every sample away from the segment ends counts (:mod:`dynid.workflow.prediction`), so the
     validation figures are those ``dynid predict`` gives on the same log. Segments too short for
     the filter are left out (with a note).
     """

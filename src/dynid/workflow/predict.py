@@ -1,9 +1,10 @@
-r"""The torques a model predicts along logs: ``dynid predict`` and the identification's validation.
+r"""``dynid predict``: the torques a model predicts along a log, their errors, and its contacts.
 
-Each segment of a log is filtered with one derivative filter, as the identification does: the
-positions through outputs 0..2 (q, q̇, q̈), the measured torque through output 0. The model's
-whole inverse dynamics (:meth:`dynid.model.robot.Robot.inverse_dynamics`: rigid bodies and every
-joint term) is evaluated at every sample. The figures (:class:`~dynid.workflow.report.TorqueFit`)
+The log is read and prepared as the identification prepares its held-out logs, and filtered with
+the filter the model file records (:mod:`dynid.workflow.prediction`: positions through outputs
+0..2, the measured torque through output 0, the model's whole inverse dynamics at every sample).
+The spans of external torque along it are found as the identification finds them
+(:mod:`dynid.workflow.contacts`). The figures (:class:`~dynid.workflow.report.TorqueFit`)
 count the samples away from the segment ends, where the filter's windows are whole (the
 identification drops the same edge samples), so that ``dynid predict`` on a held-out log gives
 the figures the identification report gave for it.
@@ -22,171 +23,16 @@ import numpy as np
 
 from dynid._util.io import atomic_path, check_not_input
 from dynid._version import __version__
-from dynid.exceptions import InputError, SignalError
 from dynid.filters.base import DerivativeFilter
-from dynid.filters.regression import RegressionFilter
-from dynid.filters.spec import is_auto, parse_filter
-from dynid.identification.autofilter import PILOT_SECONDS, smallest_half_width
-from dynid.identification.external import (
-    ExternalTorque,
-    ExternalTorqueDetection,
-    find_external_torques,
-    joint_speeds,
-    static_friction,
-)
-from dynid.identification.samples import usable_segments
+from dynid.identification.external import ExternalTorque
 from dynid.logs import Log, LogItem, LogOptions, as_log, log_source, prepare_logs
 from dynid.logs.quality import DataQuality
 from dynid.model.robot import Robot, load_robot
-from dynid.workflow.report import TorqueFit, torque_fit
+from dynid.workflow.contacts import external_torques
+from dynid.workflow.prediction import Prediction, predict_segments
+from dynid.workflow.report import TorqueFit
 
-__all__ = [
-    "Prediction",
-    "PredictionReport",
-    "default_filter",
-    "predict",
-    "predict_segments",
-    "write_prediction",
-]
-
-
-@dataclass(frozen=True)
-class Prediction:
-    """Torques predicted along the segments of a log, and the measured ones through the filter.
-
-    Attributes:
-        joint_names: the model's joints, in column order (n).
-        t: time of each sample in its log's own clock (K,) [s].
-        segment: index of the segment each sample comes from (K,).
-        interior: whether a sample is away from its segment's ends (the figures count these).
-        q: filtered positions (K, n) [rad].
-        measured: measured torques through the filter's output 0 (K, n) [N·m], or ``None``.
-        predicted: the model's torques (K, n) [N·m], one array per model predicted.
-        filter: the derivative filter used.
-        truth: the noise-free torques through the filter's output 0 (simulated logs), or
-            ``None``.
-        notes: segments left out (too short for the filter), one line each.
-    """
-
-    joint_names: tuple[str, ...]
-    t: np.ndarray
-    segment: np.ndarray
-    interior: np.ndarray
-    q: np.ndarray
-    measured: np.ndarray | None
-    predicted: tuple[np.ndarray, ...]
-    filter: DerivativeFilter
-    truth: np.ndarray | None = None
-    notes: tuple[str, ...] = ()
-
-    @property
-    def residual(self) -> np.ndarray | None:
-        """Measured − predicted by the first model (K, n) [N·m], where the log has torques."""
-        return None if self.measured is None else self.measured - self.predicted[0]
-
-    def fit(self, label: str, sources: Sequence[str], *, prior: int | None = None) -> TorqueFit:
-        """The torque-fit figures of the first model on the interior samples.
-
-        Args:
-            label: the data set's name.
-            sources: the logs.
-            prior: index of the model whose figures go in the ``prior_*`` fields.
-
-        Raises:
-            InputError: the log has no torques.
-        """
-        if self.measured is None:
-            raise InputError("the log has no torques to compare the prediction with")
-        keep = self.interior
-        return torque_fit(
-            label,
-            sources,
-            self.joint_names,
-            self.measured[keep],
-            self.predicted[0][keep],
-            prior=None if prior is None else self.predicted[prior][keep],
-        )
-
-
-def default_filter(dt: float) -> RegressionFilter:
-    """The filter used when a model file names none: Harris, order 4, about 80 ms wide.
-
-    The identification's pilot filter (:data:`dynid.identification.autofilter.PILOT_SECONDS`):
-    wide enough for a smooth q̈, narrow enough for the motions arms make.
-    """
-    half = max(round(PILOT_SECONDS / dt), smallest_half_width(4))
-    return RegressionFilter(half, 4, dt=dt)
-
-
-def _resolve(spec: str | DerivativeFilter | None, dt: float) -> DerivativeFilter:
-    if spec is None or (isinstance(spec, str) and is_auto(spec)):
-        return default_filter(dt)
-    if isinstance(spec, str):
-        return parse_filter(spec, dt=dt)
-    return spec.with_dt(dt)
-
-
-def predict_segments(
-    models: Sequence[Robot],
-    segments: Sequence[Log],
-    filter: str | DerivativeFilter | None = None,
-    *,
-    measured: bool = True,
-) -> Prediction:
-    """Filter ``segments`` and predict their torques with each of ``models``.
-
-    Args:
-        models: models with the segments' joints (the first is the one :attr:`Prediction.residual`
-            and :meth:`Prediction.fit` score).
-        segments: uniformly sampled segments (:func:`dynid.logs.prepare_logs`), joints in the
-            models' order.
-        filter: the derivative filter: an object, a spec (``"harris:16:6"``), or ``None`` for
-            :func:`default_filter`.
-        measured: filter the segments' torques too (``False``: a log without torques).
-
-    Raises:
-        SignalError: no segment is long enough for the filter.
-        InputError: models whose joints differ from each other.
-    """
-    joints = tuple(models[0].joint_names)
-    for m in models[1:]:
-        if tuple(m.joint_names) != joints:
-            raise InputError(f"models with other joints: {', '.join(m.joint_names)}")
-    est = _resolve(filter, segments[0].dt)
-    kept, notes = usable_segments(segments, est)
-    parts: list[tuple[np.ndarray, ...]] = []
-    for index, seg in enumerate(kept):
-        f = est.with_dt(seg.dt)
-        d = f.apply(seg.q, axis=0)
-        edge = int(f.edge_samples)
-        inside = np.zeros(seg.n_samples, dtype=bool)
-        inside[edge : seg.n_samples - edge] = True
-        tau = f.apply(seg.tau, axis=0)[0] if measured and seg.tau is not None else None
-        truth = f.apply(seg.tau_true, axis=0)[0] if seg.tau_true is not None else None
-        parts.append((seg.t, np.full(seg.n_samples, index), inside, d[0], d[1], d[2], tau, truth))
-    t, segment, interior, q, dq, ddq = (np.concatenate([p[i] for p in parts]) for i in range(6))
-    tau_f, truth_f = (_joined([p[i] for p in parts]) for i in (6, 7))
-    if not interior.any():
-        raise SignalError(f"no sample is away from the segment ends for the filter {est.name}")
-    predicted = tuple(m.inverse_dynamics(q, dq, ddq) for m in models)
-    return Prediction(
-        joint_names=joints,
-        t=t,
-        segment=segment,
-        interior=interior,
-        q=q,
-        measured=tau_f,
-        predicted=predicted,
-        filter=est,
-        truth=truth_f,
-        notes=tuple(notes),
-    )
-
-
-def _joined(arrays: Sequence[np.ndarray | None]) -> np.ndarray | None:
-    """The arrays stacked, or ``None`` unless every one is present."""
-    present = [a for a in arrays if a is not None]
-    return np.concatenate(present) if present and len(present) == len(arrays) else None
+__all__ = ["PredictionReport", "predict", "write_prediction"]
 
 
 def write_prediction(
@@ -372,7 +218,7 @@ def predict(
     prediction = predict_segments([robot], segments, spec, measured=has_tau)
     source = log_source(log)
     fit = prediction.fit("prediction", [source]) if prediction.measured is not None else None
-    external = _external_torque(robot, prediction, source)
+    external = external_torques(robot, prediction, source)
     outputs: dict[str, str] = {}
     if out is not None:
         outputs["prediction"] = os.fspath(out)
@@ -408,23 +254,3 @@ def _recorded_filter(robot: Robot) -> tuple[str | None, float | None]:
     provenance = getattr(robot, "provenance", None) or {}
     dt = provenance.get("dt")
     return provenance.get("filter"), None if dt is None else float(dt)
-
-
-def _external_torque(
-    robot: Robot, prediction: Prediction, source: str
-) -> ExternalTorqueDetection | None:
-    """The spans of external torque along the prediction (``None`` for a log without torques)."""
-    p = prediction
-    if p.residual is None:
-        return None
-    return find_external_torques(
-        p.residual,
-        p.t,
-        p.segment,
-        p.joint_names,
-        source,
-        dq=joint_speeds(p.q, p.t, p.segment),
-        friction=static_friction(robot.terms, p.predicted[0]),
-        half_width=p.filter.edge_samples * p.filter.dt,
-        interior=p.interior,
-    )

@@ -1,0 +1,146 @@
+r"""External torques in logs: found along a model's prediction, and cut out of the training data.
+
+A contact, a push or a picked-up part adds a torque no joint model explains.
+:func:`external_torques` finds its spans along a :class:`~dynid.workflow.prediction.Prediction`
+(the detector is :func:`dynid.identification.external.find_external_torques`); ``dynid predict``
+reports them for any model and log, and :func:`dynid.workflow.identify.identify_robot` leaves
+them out of the fit: :func:`detect` runs the detector on every log of a prepared set with a
+model, and :func:`without` cuts each segment at the spans it found, so that the joint-term
+selection, the filter choice and the least squares see only the pieces between contacts (each
+piece is filtered on its own: no filter window reaches into a span).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from dynid.filters.base import DerivativeFilter
+from dynid.identification.external import (
+    ExternalTorque,
+    ExternalTorqueDetection,
+    find_external_torques,
+    joint_speeds,
+    static_friction,
+)
+from dynid.identification.samples import support
+from dynid.logs import Log, log_source
+from dynid.model.robot import Robot
+from dynid.workflow.prediction import Prediction, predict_segments
+
+__all__ = ["MOSTLY_CONTACT", "Contacts", "detect", "external_torques", "without"]
+
+#: A training log whose spans of external torque cover more than this share of its time is
+#: refused: what is left is too little, and too unlike the log, to stand for it.
+MOSTLY_CONTACT = 0.5
+
+
+def external_torques(
+    robot: Robot, prediction: Prediction, source: str
+) -> ExternalTorqueDetection | None:
+    """The spans of external torque along ``prediction`` of ``robot`` (``None``: no torques).
+
+    The residual is the measured torque through the filter's output 0 minus ``robot``'s
+    prediction; the band near rest is ``robot``'s own friction at breakaway.
+    """
+    p = prediction
+    if p.residual is None:
+        return None
+    return find_external_torques(
+        p.residual,
+        p.t,
+        p.segment,
+        p.joint_names,
+        source,
+        dq=joint_speeds(p.q, p.t, p.segment),
+        friction=static_friction(robot.terms, p.predicted[0]),
+        half_width=p.filter.edge_samples * p.filter.dt,
+        interior=p.interior,
+    )
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """The external torques found in a set of segments, per log, and where each segment holds them.
+
+    Attributes:
+        detections: one :class:`ExternalTorqueDetection` per log, in input order.
+        masks: for each segment of the set, True at its samples inside a span (its own length;
+            all False for a segment too short for the filter, which no fit uses).
+    """
+
+    detections: tuple[ExternalTorqueDetection, ...]
+    masks: tuple[np.ndarray, ...]
+
+    @property
+    def spans(self) -> tuple[ExternalTorque, ...]:
+        """Every span, log by log, in time order within each."""
+        return tuple(s for d in self.detections for s in d.spans)
+
+    def mostly_contact(self) -> ExternalTorqueDetection | None:
+        """The first log whose spans cover more than :data:`MOSTLY_CONTACT` of its time."""
+        return next((d for d in self.detections if d.share > MOSTLY_CONTACT), None)
+
+    def union(self, other: Contacts) -> Contacts:
+        """Where either set of masks holds a span (the detections are ``other``'s).
+
+        Spans found by an earlier model stay cut when a later one, fitted without them, finds
+        the same contact a little shorter.
+        """
+        masks = tuple(a | b for a, b in zip(self.masks, other.masks, strict=True))
+        return Contacts(other.detections, masks)
+
+    def covers(self, other: Contacts) -> bool:
+        """Whether every sample ``other`` masks is masked here already."""
+        return all(not (b & ~a).any() for a, b in zip(self.masks, other.masks, strict=True))
+
+
+def detect(robot: Robot, segments: Sequence[Log], filter: DerivativeFilter) -> Contacts:
+    """Run the detector on each log of ``segments`` (grouped by source) with ``robot``.
+
+    Args:
+        robot: the model whose residual is searched (every joint term).
+        segments: prepared segments (:func:`dynid.logs.prepare_logs`), with torques.
+        filter: the derivative filter of the residual (the identification's).
+    """
+    masks = [np.zeros(s.n_samples, dtype=bool) for s in segments]
+    detections: list[ExternalTorqueDetection] = []
+    for source, indices in _by_source(segments).items():
+        used = [i for i in indices if segments[i].n_samples >= support(filter, segments[i].dt)]
+        if not used or any(segments[i].tau is None for i in used):
+            continue
+        prediction = predict_segments([robot], [segments[i] for i in used], filter)
+        found = external_torques(robot, prediction, source)
+        if found is None:
+            continue
+        detections.append(found)
+        for k, i in enumerate(used):
+            masks[i] = found.mask[prediction.segment == k]
+    return Contacts(tuple(detections), tuple(masks))
+
+
+def without(segments: Sequence[Log], contacts: Contacts) -> list[Log]:
+    """``segments`` cut at the masked samples: the pieces between spans, in order.
+
+    A piece keeps its segment's source and meta; pieces too short for a filter are dropped by
+    the fit as any short segment is (:func:`dynid.identification.samples.usable_segments`).
+    """
+    pieces: list[Log] = []
+    for seg, mask in zip(segments, contacts.masks, strict=True):
+        if not mask.any():
+            pieces.append(seg)
+            continue
+        edges = np.flatnonzero(np.diff(np.concatenate(([1], mask.astype(np.int8), [1]))))
+        for start, stop in zip(edges[::2], edges[1::2], strict=True):
+            if stop - start >= 2:
+                pieces.append(seg.slice(int(start), int(stop)))
+    return pieces
+
+
+def _by_source(segments: Sequence[Log]) -> dict[str, list[int]]:
+    groups: dict[str, list[int]] = {}
+    for i, seg in enumerate(segments):
+        groups.setdefault(log_source(seg), []).append(i)
+    return groups
