@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import runpy
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +37,9 @@ from dynid.identification.external import (
     joint_speeds,
     static_friction,
 )
+from dynid.model.parametrization import perturb_bodies
 from dynid.model.robot import load_robot
+from dynid.model.urdf_writer import write_identified_urdf
 from dynid.simulation.simulator import default_setpoint, simulate
 from dynid.workflow.identify import identify_robot
 from dynid.workflow.predict import predict
@@ -317,12 +320,92 @@ def test_a_lasting_step_of_3_nm_is_lasting_and_a_push_transient(ur5_runs):
     assert 3.0 <= step.peak < 4.0  # the step and the noise on it
 
 
+# --- identify_robot on the log with pushes (issue 23: exclusion, reporting, refusal) -----------
+
+
+@pytest.fixture(scope="module")
+def push_identifications(ur5_runs, tmp_path_factory):
+    """The UR5 identified from a URDF 13 % wrong, on the push-free log and on the pushed one.
+
+    Both are validated on a third log, of another motion, without pushes.
+    """
+    robot, clean, pushed, _ = ur5_runs
+    root = tmp_path_factory.mktemp("pushes")
+    wrong = root / "wrong.urdf"
+    write_identified_urdf(robot.model_path, wrong, robot, perturb_bodies(robot.model, seed=5))
+    sp = default_setpoint(robot, "fourier", 30.0, seed=8)
+    held = dataclasses.replace(simulate(robot, sp, 30.0, seed=8), source="held")
+    reports = {}
+    for name, log in (("clean", clean), ("pushed", pushed)):
+        reports[name] = identify_robot(
+            str(wrong),
+            [log],
+            validate=[held],
+            report=root / f"{name}.json",
+            plots=root / f"{name}_plots",
+        )
+    return root, reports
+
+
+@pytest.mark.slow
+def test_identify_leaves_the_pushes_out_and_predicts_as_without_them(
+    ur5_runs, push_identifications
+):
+    robot, _, pushed, ext = ur5_runs
+    _, reports = push_identifications
+    clean, push = reports["clean"], reports["pushed"]
+    # Issue 23's goal: held-out error within 1.5x of the push-free log's, overall and worst joint.
+    assert push.validation_total.relative_rms <= 1.5 * clean.validation_total.relative_rms
+    assert np.nanmax(push.validation_total.nrmse) <= 1.5 * np.nanmax(clean.validation_total.nrmse)
+    assert push.self_check.passed and clean.self_check.passed
+    assert not clean.external_torque  # nothing in the push-free training and held-out logs
+    spans = push.external_torque
+    assert [s.log for s in spans] == ["pushed"] * 3
+    for span, (start, duration, joints, peaks) in zip(spans, PUSHES, strict=True):
+        assert set(span.joints) == {robot.joint_names[j] for j in joints}
+        assert span.kind == "transient"
+        assert span.peak == pytest.approx(max(abs(p) for p in peaks), rel=0.1)
+        # The time the push exceeds a tenth of its peak is inside the span; nothing 0.5 s beyond.
+        t = pushed.t
+        above = (np.abs(ext[:, list(joints)]) > 0.1 * np.abs(np.array(peaks))).any(axis=1)
+        assert span.start <= t[above & (t < start + duration)].min()
+        assert span.end >= t[above & (t < start + duration)].max()
+        assert start - 0.5 <= span.start and span.end <= start + duration + 0.5
+    # The fit used the time between the spans only.
+    covered = sum(s.end - s.start for s in spans)
+    assert push.samples_used <= 1.0 - covered / 30.0 + 0.01
+
+
+@pytest.mark.slow
+def test_the_report_lists_the_spans_in_its_json_and_terminal_table(push_identifications):
+    root, reports = push_identifications
+    data = json.loads((root / "pushed.json").read_text())
+    spans = data["data_quality"]["external_torque"]
+    assert [set(s) for s in spans] == [{"log", "start", "end", "joints", "kind", "peak"}] * 3
+    assert data["data_quality"]["external_torque_share"]["pushed"] > 0.1
+    assert json.loads((root / "clean.json").read_text())["data_quality"]["external_torque"] == []
+    table = reports["pushed"].table()
+    lines = [line for line in table.splitlines() if ": external torque " in line]
+    assert len(lines) == 3 and all("left out of the fit" in line for line in lines)
+    assert "external torque: none found in the 2 logs" in reports["clean"].table()
+    assert (root / "pushed_plots" / "torque_fit.png").stat().st_size > 0
+
+
 # --- the public UR10e dataset ------------------------------------------------------------------
 
-UR10E = Path(os.environ.get("DYNID_UR10E_LOGS", "/work/data/ur10e_dynid"))
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _checkout() -> Path | None:
+    env = os.environ.get("DYNID_UR10E_DATA")
+    path = Path(env) if env else Path("/work/data/dynamic_calibration")
+    return path if (path / "dataset_ur10e").is_dir() else None
+
+
 needs_ur10e = pytest.mark.skipif(
-    not (UR10E / "ur10e.urdf").is_file(),
-    reason="UR10e logs not converted: run examples/ur10e_dataset.py and set DYNID_UR10E_LOGS",
+    _checkout() is None,
+    reason="UR10e dataset not available: set DYNID_UR10E_DATA to a checkout of "
+    "github.com/shamilmamedov/dynamic_calibration",
 )
 TRAINING = "ur-20_02_12-50sec_12harm"
 #: The pushes of the collision runs, seen in the residual of the identified model: the time of
@@ -355,17 +438,26 @@ NO_CONTACT = (
 
 
 @pytest.fixture(scope="module")
-def ur10e_model(tmp_path_factory):
+def ur10e_logs(tmp_path_factory):
+    """The runs used here, converted by examples/ur10e_dataset.py (the converter's defaults)."""
+    out = tmp_path_factory.mktemp("ur10e_logs")
+    example = runpy.run_path(str(ROOT / "examples" / "ur10e_dataset.py"))
+    example["convert"](_checkout(), out, only=(*NO_CONTACT, *PUSH_RUNS))
+    return out
+
+
+@pytest.fixture(scope="module")
+def ur10e_model(ur10e_logs, tmp_path_factory):
     out = tmp_path_factory.mktemp("ur10e") / "ur10e_identified.urdf"
-    identify_robot(str(UR10E / "ur10e.urdf"), [str(UR10E / f"{TRAINING}.csv")], out=out)
+    identify_robot(str(ur10e_logs / "ur10e.urdf"), [str(ur10e_logs / f"{TRAINING}.csv")], out=out)
     return out
 
 
 @needs_ur10e
 @pytest.mark.slow
 @pytest.mark.parametrize("run", sorted(PUSH_RUNS))
-def test_every_push_of_the_ur10e_collision_runs_is_reported(run, ur10e_model, tmp_path):
-    report = predict(ur10e_model, UR10E / f"{run}.csv", out=tmp_path / "pred.csv")
+def test_every_push_of_the_ur10e_collision_runs_is_reported(run, ur10e_logs, ur10e_model, tmp_path):
+    report = predict(ur10e_model, ur10e_logs / f"{run}.csv", out=tmp_path / "pred.csv")
     spans = report.external_torque
     assert len(spans) == len(PUSH_RUNS[run])
     for peak, joint in PUSH_RUNS[run]:
@@ -377,8 +469,8 @@ def test_every_push_of_the_ur10e_collision_runs_is_reported(run, ur10e_model, tm
 
 @needs_ur10e
 @pytest.mark.slow
-def test_ur10e_logs_without_contacts_have_at_most_2_percent_reported(ur10e_model):
-    shares = {run: predict(ur10e_model, UR10E / f"{run}.csv") for run in NO_CONTACT}
+def test_ur10e_logs_without_contacts_have_at_most_2_percent_reported(ur10e_logs, ur10e_model):
+    shares = {run: predict(ur10e_model, ur10e_logs / f"{run}.csv") for run in NO_CONTACT}
     for run, report in shares.items():
         t = report.prediction.t
         reported = sum(s.end - s.start for s in report.external_torque)
@@ -387,14 +479,16 @@ def test_ur10e_logs_without_contacts_have_at_most_2_percent_reported(ur10e_model
 
 @needs_ur10e
 @pytest.mark.slow
-def test_dynid_predict_on_a_push_run_reports_the_spans_in_its_json(ur10e_model, tmp_path, capsys):
+def test_dynid_predict_on_a_push_run_reports_the_spans_in_its_json(
+    ur10e_logs, ur10e_model, tmp_path, capsys
+):
     run = "ur-20_01_22-push_pose_2"
     code = main(
         [
             "predict",
             "--model",
             str(ur10e_model),
-            str(UR10E / f"{run}.csv"),
+            str(ur10e_logs / f"{run}.csv"),
             "--out",
             str(tmp_path / "pred.csv"),
             "--report",

@@ -29,7 +29,11 @@ joint's residual, made time-varying where the model is known to be uncertain.
     controller's integral action at a held pose, cancels to first order;
   - the model error while the joint moves: 1.4826 × the median of :math:`|r_j|` over the
     samples away from rest (the spread of the model's error about zero, offsets included),
-    where there are at least :data:`MIN_WINDOWS` filter windows of such samples.
+    where there are at least :data:`MIN_WINDOWS` filter windows of such samples; for a
+    joint that hardly moves, 1.4826 × the median over every sample of what lies beyond the
+    friction band β below, :math:`\max(|r_j| - \beta_j, 0)`: a joint the log holds still
+    leaves the model's friction for it undetermined (no static friction in the model, say),
+    and its residual there is model error, not a contact, unless it stands out of that level.
 
   Medians, not standard deviations: contacts may hold up to half of a log's samples without
   inflating the scale that is to find them.
@@ -50,9 +54,11 @@ joint's residual, made time-varying where the model is known to be uncertain.
 **Spans.** Hysteresis per joint: a span opens where the residual exceeds the threshold with
 :math:`c` = :attr:`~DetectionSettings.enter` (5: beyond Gaussian noise by 6·10⁻⁷ per sample)
 and lasts while it exceeds the threshold with :math:`c` = :attr:`~DetectionSettings.leave`
-(3). The joints' spans are joined, spans closer than :attr:`~DetectionSettings.merge_seconds`
-are one contact, and spans shorter than :attr:`~DetectionSettings.min_seconds` are dropped
-(on the UR10e logs without contacts, the residual's excursions at reversals are that short).
+(3). The joints' spans are joined; spans shorter than :attr:`~DetectionSettings.min_seconds`
+are dropped (on the UR10e logs without contacts, the residual's excursions at reversals are
+that short; so are the spikes that quantised positions put into q̈ at slow, steady motion),
+and then spans closer than :attr:`~DetectionSettings.merge_seconds` are one contact (dropping
+first: isolated spikes close together are not one long contact).
 A contact starts where its residual starts to rise, not where it crosses the threshold: each
 joint's span is then taken back (and on) along its residual's flanks, while the magnitude
 (smoothed over half the filter's half-width) keeps falling and stays above the leave level
@@ -305,15 +311,15 @@ def find_external_torques(
     near = _near_rest(dq, r.shape, segment, half, s.rest_speed)
     level = 0.0 if friction is None else np.abs(np.asarray(friction, dtype=float))
     band = np.where(near, np.broadcast_to(level, r.shape), 0.0)  # β [N·m]
-    scale = _scale(r, segment, keep, near, half)
+    scale = _scale(r, segment, keep, near, half, band)
     over = np.abs(r)
     strong = (over > s.enter * scale + band) & keep[:, None]
     weak = (over > s.leave * scale + band) & keep[:, None]
     found = _hysteresis(weak, strong, segment)
     gap = round(s.merge_seconds / dt) if dt > 0 else 0
-    a, e = _merge(*_runs(found.any(axis=1), segment), segment, gap)
-    long = (e - a) * dt >= s.min_seconds
-    a, e = a[long], e[long]
+    a, e = _runs(found.any(axis=1), segment)
+    long = (e - a) * dt >= s.min_seconds  # each excursion must last, before any is merged
+    a, e = _merge(a[long], e[long], segment, gap)
     lasting = (e - 1 >= _last_interior(keep, segment)[a]) | ((e - a) * dt >= s.lasting_seconds)
     confirmed = _widen(a, e, segment, 0)
     tails = _to_onsets(found, np.abs(_smooth(r, segment, half // 2)), s.leave * scale, segment)
@@ -376,9 +382,18 @@ def _near_rest(
 
 
 def _scale(
-    r: np.ndarray, segment: np.ndarray, keep: np.ndarray, resting: np.ndarray, half: int
+    r: np.ndarray,
+    segment: np.ndarray,
+    keep: np.ndarray,
+    resting: np.ndarray,
+    half: int,
+    band: np.ndarray,
 ) -> np.ndarray:
-    """Each joint's robust scale σ (n,) [N·m]: the noise level or the model error in motion."""
+    """Each joint's robust scale σ (n,) [N·m]: the noise level or the model error.
+
+    The model error is measured in motion; for a joint that hardly moves, over every sample,
+    on the residual beyond the friction band (what the model's static friction cannot hold).
+    """
     lag = max(half, 1)
     k = r.shape[0]
     noise = np.zeros(r.shape[1])
@@ -390,11 +405,13 @@ def _scale(
     scale = np.empty(r.shape[1])
     for j in range(r.shape[1]):  # over the joints; each a vectorised median
         moving = keep & ~resting[:, j]
-        model = (
-            MAD_TO_SIGMA * float(np.median(np.abs(r[moving, j])))
-            if moving.sum() >= MIN_WINDOWS * (2 * half + 1)
-            else 0.0
-        )
+        if moving.sum() >= MIN_WINDOWS * (2 * half + 1):
+            model = MAD_TO_SIGMA * float(np.median(np.abs(r[moving, j])))
+        elif keep.any():
+            beyond = np.maximum(np.abs(r[keep, j]) - band[keep, j], 0.0)
+            model = MAD_TO_SIGMA * float(np.median(beyond))
+        else:
+            model = 0.0
         scale[j] = max(float(noise[j]), model)
     return scale
 

@@ -35,7 +35,7 @@ def _rms(x: np.ndarray) -> float:
 
 
 def plot_torque_fit(
-    fits: Mapping[str, tuple[ArrayLike, ArrayLike, ArrayLike]],
+    fits: Mapping[str, tuple[ArrayLike, ...]],
     joint_names: Sequence[str],
     *,
     units: Sequence[str] | str = "N·m",
@@ -50,8 +50,10 @@ def plot_torque_fit(
     y-range across data sets.
 
     Args:
-        fits: data set label → ``(t, measured, predicted)``: times (K,) [s] and torques (K, n)
-            [N·m].
+        fits: data set label → ``(t, measured, predicted)`` or ``(t, measured, predicted,
+            external)``: times (K,) [s], torques (K, n) [N·m], and optionally a mask (K,) of the
+            samples inside spans of external torque, shaded on every axes and left out of the
+            RMS figures of the titles.
         joint_names: the n joint names, in column order.
         units: unit of every joint's torque, or one per joint (``"N"`` for prismatic joints).
         path: write the figure there (``.png``, ``.svg`` or ``.pdf``).
@@ -72,22 +74,33 @@ def plot_torque_fit(
     if len(unit_list) != n:
         raise InputError(f"plot_torque_fit: {len(unit_list)} units for {n} joints")
     data = {}
-    for label, (t, measured, predicted) in fits.items():
-        t = np.asarray(t, dtype=float).reshape(-1)
-        meas = np.asarray(measured, dtype=float).reshape(t.size, -1)
-        pred = np.asarray(predicted, dtype=float).reshape(t.size, -1)
+    for label, fit in fits.items():
+        if len(fit) not in (3, 4):
+            raise InputError(
+                f"plot_torque_fit: data set {label!r}: give (t, measured, predicted[, external])"
+            )
+        t = np.asarray(fit[0], dtype=float).reshape(-1)
+        meas = np.asarray(fit[1], dtype=float).reshape(t.size, -1)
+        pred = np.asarray(fit[2], dtype=float).reshape(t.size, -1)
         if meas.shape != (t.size, n) or pred.shape != (t.size, n):
             raise InputError(
                 f"plot_torque_fit: data set {label!r}: measured {meas.shape} and predicted "
                 f"{pred.shape} torques must both be (samples={t.size}, joints={n})"
             )
-        data[label] = (t, meas, pred)
+        shaded = np.zeros(t.size, dtype=bool) if len(fit) == 3 else np.asarray(fit[3], dtype=bool)
+        if shaded.shape != (t.size,):
+            raise InputError(
+                f"plot_torque_fit: data set {label!r}: external mask {shaded.shape}, need "
+                f"({t.size},)"
+            )
+        data[label] = (t, meas, pred, shaded)
     cols = len(data)
     fig = new_figure(4.6 * cols + 0.6, 2.3 * n + 0.6)
     grid = fig.add_gridspec(2 * n, cols, height_ratios=[3, 1] * n)
     first_torque: list[Axes | None] = [None] * n
-    for c, (label, (t, meas, pred)) in enumerate(data.items()):
+    for c, (label, (t, meas, pred, shaded)) in enumerate(data.items()):
         res = meas - pred
+        spans = _runs(t, shaded)
         above: Axes | None = None
         for j in range(n):
             ax = fig.add_subplot(grid[2 * j, c], sharex=above, sharey=first_torque[j])
@@ -95,7 +108,8 @@ def plot_torque_fit(
             above = ax
             ax.plot(t, meas[:, j], color="C0", linewidth=1.2, label="measured")
             ax.plot(t, pred[:, j], color="C1", linewidth=1.2, linestyle="--", label="predicted")
-            rms_res, rms_tau = _rms(res[:, j]), _rms(meas[:, j])
+            _shade(ax, spans, label="external torque (left out)")
+            rms_res, rms_tau = _rms(res[~shaded, j]), _rms(meas[~shaded, j])
             ratio = f", {100 * rms_res / rms_tau:.2g} %" if rms_tau > 0 else ""
             head = f"{label}: " if j == 0 else ""
             ax.set_title(
@@ -109,6 +123,7 @@ def plot_torque_fit(
                 ax.legend(loc="upper right", fontsize="small")
             rax = fig.add_subplot(grid[2 * j + 1, c], sharex=ax)
             rax.plot(t, res[:, j], color="0.35", linewidth=1.0)
+            _shade(rax, spans)
             rax.axhline(0.0, color="black", linewidth=0.6)
             rax.set_ylabel(f"res. [{unit_list[j]}]", fontsize="small")
             rax.grid(True, alpha=0.3)
@@ -121,6 +136,17 @@ def plot_torque_fit(
         fig.suptitle(title)
     save_figure(fig, path)
     return fig
+
+
+def _runs(t: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
+    """The time ranges where ``mask`` holds, as (first, last) sample times."""
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
+    return [(float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def _shade(ax: Axes, spans: Sequence[tuple[float, float]], label: str | None = None) -> None:
+    for i, (a, b) in enumerate(spans):
+        ax.axvspan(a, b, color="C3", alpha=0.15, linewidth=0, label=label if i == 0 else None)
 
 
 def plot_parameters(

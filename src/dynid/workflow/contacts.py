@@ -13,9 +13,10 @@ piece is filtered on its own: no filter window reaches into a span).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.ndimage import maximum_filter1d
 
 from dynid.filters.base import DerivativeFilter
 from dynid.identification.external import (
@@ -69,10 +70,12 @@ class Contacts:
         detections: one :class:`ExternalTorqueDetection` per log, in input order.
         masks: for each segment of the set, True at its samples inside a span (its own length;
             all False for a segment too short for the filter, which no fit uses).
+        dts: each segment's sampling period [s].
     """
 
     detections: tuple[ExternalTorqueDetection, ...]
     masks: tuple[np.ndarray, ...]
+    dts: tuple[float, ...]
 
     @property
     def spans(self) -> tuple[ExternalTorque, ...]:
@@ -90,7 +93,15 @@ class Contacts:
         the same contact a little shorter.
         """
         masks = tuple(a | b for a, b in zip(self.masks, other.masks, strict=True))
-        return Contacts(other.detections, masks)
+        return replace(other, masks=masks)
+
+    def widened(self, seconds: float) -> Contacts:
+        """Each segment's spans widened by ``seconds`` on each side (within the segment)."""
+        masks = []
+        for mask, dt in zip(self.masks, self.dts, strict=True):
+            k = round(seconds / dt) if dt > 0 else 0
+            masks.append(maximum_filter1d(mask, 2 * k + 1) if mask.any() and k > 0 else mask)
+        return replace(self, masks=tuple(masks))
 
     def covers(self, other: Contacts) -> bool:
         """Whether every sample ``other`` masks is masked here already."""
@@ -118,7 +129,7 @@ def detect(robot: Robot, segments: Sequence[Log], filter: DerivativeFilter) -> C
         detections.append(found)
         for k, i in enumerate(used):
             masks[i] = found.mask[prediction.segment == k]
-    return Contacts(tuple(detections), tuple(masks))
+    return Contacts(tuple(detections), tuple(masks), tuple(float(s.dt) for s in segments))
 
 
 def without(segments: Sequence[Log], contacts: Contacts) -> list[Log]:

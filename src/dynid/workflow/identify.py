@@ -40,6 +40,7 @@ from dynid.identification import (
     identify,
     resolve_filter,
 )
+from dynid.identification.external import DetectionSettings, ExternalTorqueDetection
 from dynid.identification.fitting import FitOptions, fit
 from dynid.identification.samples import support, usable_segments
 from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_logs
@@ -50,7 +51,8 @@ from dynid.model.robot import Robot, load_robot
 from dynid.model.urdf_writer import body_parameters
 from dynid.model.write import write_identified_model
 from dynid.plots.identification import plot_parameters, plot_torque_fit
-from dynid.workflow.prediction import predict_segments
+from dynid.workflow.contacts import Contacts, detect, external_torques, without
+from dynid.workflow.prediction import Prediction, default_filter, predict_segments
 from dynid.workflow.report import (
     IdentificationRefused,
     IdentificationReport,
@@ -74,9 +76,18 @@ POOR_FIT = 0.2
 #: Without --validate logs, this share of the training samples (the end of the longest segment)
 #: is held out of a second fit with the chosen filter, and the self-check scores that fit there.
 HOLD_OUT_SHARE = 0.2
+#: Identifications at most: the first on every sample, the others without the external torques
+#: the previous model's residual shows (:func:`_identify_around_contacts`).
+CONTACT_PASSES = 2
+#: How far the pilot model's spans of external torque are widened on each side before they are
+#: cut out [s]: the detector's merge distance, within which two excursions are one contact.
+CONTACT_MARGIN = DetectionSettings().merge_seconds
+#: The joint terms of the pilot model that finds external torques before the identification.
+PILOT_TERMS = ("viscous", "coulomb", "offset")
 
-#: Time [s], measured and predicted torques [N·m] of a data set, for the torque-fit plot.
-Plotted = tuple[np.ndarray, np.ndarray, np.ndarray]
+#: Time [s], measured and predicted torques [N·m] of a data set, and the samples inside spans of
+#: external torque, for the torque-fit plot.
+Plotted = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -147,6 +158,8 @@ class _Series:
 
     ``predicted`` is the identified model's, ``prior`` the input model's, ``standard`` the
     standard part's (what a URDF/MJCF consumer reads of the written file), if it differs.
+    ``external`` marks the samples inside a span of external torque (K,): plotted, shaded, and
+    left out of the figures.
     """
 
     t: np.ndarray
@@ -157,22 +170,24 @@ class _Series:
     standard: np.ndarray | None
     truth: np.ndarray | None
     notes: tuple[str, ...]
+    external: np.ndarray
 
     def torque_fit(self, label: str, sources: Sequence[str], joints: Sequence[str]) -> TorqueFit:
+        k = ~self.external
         return torque_fit(
             label,
             sources,
             joints,
-            self.measured,
-            self.predicted,
-            prior=self.prior,
-            truth=self.truth,
-            standard=self.standard,
+            self.measured[k],
+            self.predicted[k],
+            prior=self.prior[k],
+            truth=None if self.truth is None else self.truth[k],
+            standard=None if self.standard is None else self.standard[k],
         )
 
     @property
     def plotted(self) -> Plotted:
-        return self.t, self.measured, self.predicted
+        return self.t, self.measured, self.predicted, self.external
 
     @classmethod
     def pooled(cls, parts: Sequence[_Series]) -> _Series:
@@ -194,20 +209,50 @@ class _Series:
             standard=joined([p.standard for p in parts]),
             truth=joined([p.truth for p in parts]),
             notes=tuple(n for p in parts for n in p.notes),
+            external=np.concatenate([p.external for p in parts]),
         )
 
 
-def series(models: WrittenModels, segments: Sequence[Log], est: DerivativeFilter) -> _Series:
+def series(
+    models: WrittenModels,
+    segments: Sequence[Log],
+    est: DerivativeFilter,
+    *,
+    external: Sequence[np.ndarray] | None = None,
+) -> _Series:
     """Segments filtered as in ``dynid predict``, with each model's prediction.
 
     Every sample away from the segment ends counts (:mod:`dynid.workflow.prediction`), so the
     validation figures are those ``dynid predict`` gives on the same log. Segments too short for
-    the filter are left out (with a note).
+    the filter are left out (with a note). ``external``: per segment, the samples inside spans
+    of external torque (:class:`dynid.workflow.contacts.Contacts`), left out of the figures.
     """
-    robots = [models.full, models.input]
-    if models.standard is not None:
-        robots.append(models.standard)
-    p = predict_segments(robots, segments, est)
+    p = predict_segments(_robots(models), segments, est)
+    mask = np.zeros(p.t.size, dtype=bool)
+    if external is not None:
+        kept = [
+            m for s, m in zip(segments, external, strict=True) if s.n_samples >= support(est, s.dt)
+        ]
+        mask = np.concatenate(kept)
+    return _series(p, models, mask)
+
+
+def _held_out_series(
+    models: WrittenModels, segments: Sequence[Log], est: DerivativeFilter, source: str
+) -> tuple[_Series, ExternalTorqueDetection | None]:
+    """A held-out log's series, and the external torques the identified model finds in it."""
+    p = predict_segments(_robots(models), segments, est)
+    found = external_torques(models.full, p, source)
+    mask = np.zeros(p.t.size, dtype=bool) if found is None else found.mask
+    return _series(p, models, mask), found
+
+
+def _robots(models: WrittenModels) -> list[Robot]:
+    """The models predicted: the identified one, the input, and the standard part if any."""
+    return [models.full, models.input, *([] if models.standard is None else [models.standard])]
+
+
+def _series(p: Prediction, models: WrittenModels, external: np.ndarray) -> _Series:
     keep = p.interior
     # A continuous time axis over the stacked segments, for plots.
     t = p.t[keep].copy()
@@ -216,17 +261,18 @@ def series(models: WrittenModels, segments: Sequence[Log], est: DerivativeFilter
     for index in np.unique(segment):
         mask = segment == index
         t[mask] = t[mask] - t[mask][0] + offset
-        offset = float(t[mask][-1]) + float(segments[0].dt)
+        offset = float(t[mask][-1]) + float(p.filter.dt)
     assert p.measured is not None
     return _Series(
         t=t,
-        dt=float(segments[-1].dt),
+        dt=float(p.filter.dt),
         measured=p.measured[keep],
         predicted=p.predicted[0][keep],
         prior=p.predicted[1][keep],
         standard=p.predicted[2][keep] if models.standard is not None else None,
         truth=None if p.truth is None else p.truth[keep],
         notes=p.notes,
+        external=external[keep],
     )
 
 
@@ -329,18 +375,19 @@ def identify_robot(
     chosen = terms if isinstance(terms, JointTerms) or terms == "auto" else parse_terms(terms)
     inputs = LogOptions() if inputs is None else inputs
     files = _Files.check(model, logs, validate, out, report, plots)
-    steps = Steps(5 + len(files.train) + len(files.validate) + int(bool(files.validate)), progress)
+    steps = Steps(6 + len(files.train) + len(files.validate) + int(bool(files.validate)), progress)
     try:
         with steps.step("loading the model"):
             robot = model if isinstance(model, Robot) else load_robot(model)
         if robot.model_path is not None:
             files.protect(Path(robot.model_path))
         train, held = _prepared(robot, files, inputs, steps)
-        result = _identify(robot, train, chosen, filter, method, steps)
-        models = _models(robot, train, result, steps)
-        rep, plotted = _validate(models, result, train, held, files, steps)
+        result, contacts = _identify_around_contacts(robot, train, chosen, filter, method, steps)
+        fitted = replace(train, segments=tuple(without(list(train), contacts)))
+        models = _models(robot, fitted, result, steps)
+        rep, plotted = _validate(models, result, train, contacts, held, files, steps)
         with steps.step("self-check"):
-            check = _self_check(models, result, train, rep, force)
+            check = _self_check(models, result, fitted, rep, force)
         if check is None:
             skipped = (
                 "no self-check: the training logs are too short to hold out a block for the "
@@ -410,6 +457,85 @@ def _identify(
         )
 
 
+def _identify_around_contacts(
+    robot: Robot,
+    train: PreparedLogs,
+    terms: str | tuple[str, ...] | JointTerms,
+    spec: str | DerivativeFilter,
+    method: str,
+    steps: Steps,
+) -> tuple[IdentificationResult, Contacts]:
+    """Identify from the training logs without their spans of external torque.
+
+    A contact bends every model fitted through it, and the term selection and the filter
+    choice with it, so the spans are found before any of them runs: a pilot model (the input's
+    rigid bodies fitted with viscous and Coulomb friction and an offset per joint, through the
+    pilot filter: one least-squares fit) is searched for external torques along each training
+    log (:func:`dynid.workflow.contacts.detect`); its spans, widened by
+    :data:`CONTACT_MARGIN` on each side (a model fitted through a push absorbs its flanks), are
+    cut out of the segments; the whole identification runs once on the pieces between; the
+    identified model is searched again, and if it finds samples not cut yet the identification
+    runs again without them too (at most :data:`CONTACT_PASSES` identifications). The spans
+    reported are the identified model's.
+
+    Raises:
+        LogFormatError: a training log whose spans of external torque cover more than half of
+            its time (:data:`dynid.workflow.contacts.MOSTLY_CONTACT`).
+    """
+    segments = list(train)
+    with steps.step("looking for external torques"):
+        pilot_filter = default_filter(train.dt)
+        pilot = detect(_pilot(robot, segments, pilot_filter), segments, pilot_filter)
+        _refuse_mostly_contact(pilot)
+        cut = pilot.widened(CONTACT_MARGIN)
+    for _ in range(CONTACT_PASSES):
+        pieces = replace(train, segments=tuple(without(segments, cut)))
+        result = _identify(robot, pieces, terms, spec, method, steps)
+        found = detect(_identified(robot, result), segments, _filter(result))
+        _refuse_mostly_contact(found)
+        done = cut.covers(found)
+        cut = cut.union(found)
+        if done:
+            break
+    return result, cut
+
+
+def _pilot(robot: Robot, segments: Sequence[Log], est: DerivativeFilter) -> Robot:
+    """The pilot model of the search for external torques (see _identify_around_contacts)."""
+    terms = JointTerms.uniform(robot.joint_names, PILOT_TERMS)
+    param = StandardInertial(robot, terms=terms)
+    found = fit(robot, segments, param, est, prior=param.from_model(robot.model), warn=False)
+    return param.to_robot(robot, found.theta)
+
+
+def _identified(robot: Robot, result: IdentificationResult) -> Robot:
+    """The identified model of ``result``, every joint term included."""
+    param = result.parametrization
+    if not isinstance(param, StandardInertial):
+        raise InputError("identify_robot writes standard inertial parameters only")
+    return param.to_robot(robot, result.theta)
+
+
+def _filter(result: IdentificationResult) -> DerivativeFilter:
+    assert result.filter is not None  # identify_robot identifies with a filter
+    return result.filter
+
+
+def _refuse_mostly_contact(contacts: Contacts) -> None:
+    found = contacts.mostly_contact()
+    if found is None:
+        return
+    first = found.spans[0]
+    raise LogFormatError(
+        f"{found.log}: external torque (contacts, pushes or load changes) during "
+        f"{100 * found.share:.0f} % of the log ({len(found.spans)} spans, the first "
+        f"{first.start:.4g}–{first.end:.4g} s on {', '.join(first.joints)}): over half of it "
+        "is not the robot's own dynamics; identify from logs without contact (dynid predict "
+        "shows where the spans are)",
+        file=found.log,
+    )
+
+
 def _native_terms(robot: Robot) -> tuple[str, ...]:
     """The joint terms the input's file format holds natively (read by standard consumers)."""
     attr = "mjcf" if robot.source_format == "mjcf" else "urdf"
@@ -426,10 +552,9 @@ def _models(
     method, so that a consumer who reads only the standard file gets the best model that file
     can hold, not the identified model with its other terms dropped.
     """
+    full = _identified(robot, result)
     param = result.parametrization
-    if not isinstance(param, StandardInertial):
-        raise InputError("identify_robot writes standard inertial parameters only")
-    full = param.to_robot(robot, result.theta)
+    assert isinstance(param, StandardInertial)
     native = _native_terms(robot)
     if param.terms.eps == COULOMB_EPS and all(set(t) <= set(native) for t in param.terms.terms):
         return WrittenModels(robot, full)
@@ -453,28 +578,34 @@ def _validate(
     models: WrittenModels,
     result: IdentificationResult,
     train: PreparedLogs,
+    contacts: Contacts,
     held: Sequence[PreparedLogs],
     files: _Files,
     steps: Steps,
 ) -> tuple[IdentificationReport, dict[str, Plotted]]:
-    """The report's torque fits on the training and held-out logs, and the series to plot."""
+    """The report's torque fits on the training and held-out logs, and the series to plot.
+
+    The samples inside spans of external torque count in neither: on the training logs those
+    the identification left out, on each held-out log those the identified model finds there.
+    """
     robot = models.input
     joints = tuple(robot.joint_names)
-    est = result.filter
-    assert est is not None
+    est = _filter(result)
     with steps.step("predicting the training torques"):
-        train_series = series(models, list(train), est)
+        train_series = series(models, list(train), est, external=contacts.masks)
     training = train_series.torque_fit("training", [log_source(i) for i in files.train], joints)
     plotted = {"training": train_series.plotted}
     validation: list[TorqueFit] = []
     total = None
     held_notes: list[str] = []
+    found = list(contacts.detections)
     if held:
         with steps.step("validating"):
             parts = []
             for item, prepared in zip(files.validate, held, strict=True):
                 held_notes.extend(prepared.notes)
-                part = series(models, list(prepared), est)
+                part, spans = _held_out_series(models, list(prepared), est, log_source(item))
+                found.extend([] if spans is None else [spans])
                 held_notes.extend(part.notes)
                 parts.append(part)
                 validation.append(part.torque_fit("validation", [log_source(item)], joints))
@@ -483,7 +614,6 @@ def _validate(
             plotted["validation"] = pooled.plotted
     caveats = list(result.warnings)
     notes = [*train.notes, *result.notes, *train_series.notes, *held_notes]
-    used = _share_used(result, train)
     rep = IdentificationReport(
         result=result,
         urdf=None if robot.model_path is None else str(robot.model_path),
@@ -496,16 +626,21 @@ def _validate(
         notes=tuple(dict.fromkeys(notes)),
         warnings=tuple(caveats),
         data_quality=(*train.quality, *(q for h in held for q in h.quality)),
-        samples_used=used,
+        samples_used=_share_used(result, train, contacts),
         standard=models.standard_result,
         file_format=robot.source_format,
+        external_torque=tuple(s for d in found for s in d.spans),
+        external_share={d.log: d.share for d in found},
     )
     return rep, plotted
 
 
-def _share_used(result: IdentificationResult, train: PreparedLogs) -> float:
-    """Share of the training logs' time in segments long enough for the chosen filter."""
-    kept, _ = usable_segments(list(train), result.filter)
+def _share_used(result: IdentificationResult, train: PreparedLogs, contacts: Contacts) -> float:
+    """Share of the training logs' time the fit used: pieces long enough for the chosen filter.
+
+    The spans of external torque are cut out of the segments first.
+    """
+    kept, _ = usable_segments(without(list(train), contacts), result.filter)
     total = sum(q.duration for q in train.quality) or sum(s.duration for s in train)
     return min(1.0, sum(s.duration for s in kept) / total) if total > 0 else 1.0
 

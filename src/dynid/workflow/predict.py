@@ -78,7 +78,8 @@ class PredictionReport:
         model: the model file (or ``None`` for a :class:`~dynid.model.robot.Robot` given).
         log: the log's source.
         prediction: the filtered samples and the model's torques.
-        fit: per-joint and overall torque errors on the interior samples, if the log has torques.
+        fit: per-joint and overall torque errors on the interior samples outside the spans of
+            external torque (as the identification's held-out figures), if the log has torques.
         notes: what was done to the log (resampling, segments), one line each.
         data_quality: the log's data quality.
         outputs: what was written (``"prediction"``, ``"report"``).
@@ -148,6 +149,10 @@ class PredictionReport:
             for j, name in enumerate(f.joint_names):
                 lines.append(f"  {name:<24} {f.torque_rms[j]:>12.4g} {100 * f.nrmse[j]:>10.4g}")
             lines.append(f"  {'overall (relative RMS)':<24} {'':>12} {100 * f.relative_rms:>10.4g}")
+        if self.external_torque:
+            lines.append("  (the figures leave out the spans listed below)")
+        elif self.fit is not None:
+            lines.append("  external torque: none found")
         lines.extend(e.line() for e in self.external_torque)
         lines.extend(f"note: {n}" for n in self.notes)
         lines.extend(f"wrote {k}: {v}" for k, v in self.outputs.items())
@@ -217,8 +222,14 @@ def predict(
     has_tau = all(s.tau is not None for s in segments)
     prediction = predict_segments([robot], segments, spec, measured=has_tau)
     source = log_source(log)
-    fit = prediction.fit("prediction", [source]) if prediction.measured is not None else None
     external = external_torques(robot, prediction, source)
+    fit = (
+        None
+        if prediction.measured is None
+        else prediction.fit(
+            "prediction", [source], exclude=None if external is None else external.mask
+        )
+    )
     outputs: dict[str, str] = {}
     if out is not None:
         outputs["prediction"] = os.fspath(out)

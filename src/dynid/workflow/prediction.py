@@ -61,20 +61,28 @@ class Prediction:
         """Measured − predicted by the first model (K, n) [N·m], where the log has torques."""
         return None if self.measured is None else self.measured - self.predicted[0]
 
-    def fit(self, label: str, sources: Sequence[str], *, prior: int | None = None) -> TorqueFit:
+    def fit(
+        self,
+        label: str,
+        sources: Sequence[str],
+        *,
+        prior: int | None = None,
+        exclude: np.ndarray | None = None,
+    ) -> TorqueFit:
         """The torque-fit figures of the first model on the interior samples.
 
         Args:
             label: the data set's name.
             sources: the logs.
             prior: index of the model whose figures go in the ``prior_*`` fields.
+            exclude: samples (K,) left out as well: those inside spans of external torque.
 
         Raises:
             InputError: the log has no torques.
         """
         if self.measured is None:
             raise InputError("the log has no torques to compare the prediction with")
-        keep = self.interior
+        keep = self.interior if exclude is None else self.interior & ~exclude
         return torque_fit(
             label,
             sources,

@@ -39,6 +39,7 @@ import numpy as np
 from dynid._util.io import atomic_path
 from dynid._version import __version__
 from dynid.exceptions import IdentificationError
+from dynid.identification.external import ExternalTorque
 from dynid.identification.fitting import WARN_REL_STD
 from dynid.identification.prior import DETERMINED
 from dynid.identification.result import IdentificationResult
@@ -365,6 +366,10 @@ class IdentificationReport:
             format holds: URDF viscous and Coulomb friction, MJCF also the armature), when the
             identified model has other terms; ``None`` when the identified model is the file.
         file_format: ``"urdf"`` or ``"mjcf"``, the format of the input and written model.
+        external_torque: the spans of external torque (contacts, pushes, load changes:
+            :mod:`dynid.workflow.contacts`) in the training logs, left out of the fit, and in
+            the held-out logs, left out of their figures.
+        external_share: per log searched, the share of its time inside those spans.
     """
 
     result: IdentificationResult
@@ -384,6 +389,8 @@ class IdentificationReport:
     samples_used: float | None = None
     standard: IdentificationResult | None = None
     file_format: str = "urdf"
+    external_torque: tuple[ExternalTorque, ...] = ()
+    external_share: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def theta(self) -> np.ndarray:
@@ -449,6 +456,8 @@ class IdentificationReport:
             "data_quality": {
                 "logs": [q.to_dict() for q in self.data_quality],
                 "training_samples_used": _json_num(self.samples_used),
+                "external_torque": [e.to_dict() for e in self.external_torque],
+                "external_torque_share": {k: _json_num(v) for k, v in self.external_share.items()},
             },
             "warnings": list(self.warnings),
             "notes": list(self.notes),
@@ -530,8 +539,15 @@ class IdentificationReport:
         if self.samples_used is not None:
             lines.append(
                 f"  {_pct(self.samples_used)} % of the training logs' time used (segments long "
-                "enough for the chosen filter)"
+                "enough for the chosen filter"
+                + (", spans of external torque left out)" if self.external_torque else ")")
             )
+        training = set(self.logs)
+        if self.external_share and not self.external_torque:
+            lines.append(f"  external torque: none found in the {len(self.external_share)} logs")
+        for span in self.external_torque:
+            where = "left out of the fit" if span.log in training else "left out of its figures"
+            lines.append(f"  {span.log}: {span.line()}, {where}")
         return lines
 
     def _filter_lines(self) -> list[str]:
