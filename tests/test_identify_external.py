@@ -37,6 +37,7 @@ from dynid.identification.external import (
     joint_speeds,
     static_friction,
 )
+from dynid.logs import write_log
 from dynid.model.parametrization import perturb_bodies
 from dynid.model.robot import load_robot
 from dynid.model.urdf_writer import write_identified_urdf
@@ -389,6 +390,35 @@ def test_the_report_lists_the_spans_in_its_json_and_terminal_table(push_identifi
     assert len(lines) == 3 and all("left out of the fit" in line for line in lines)
     assert "external torque: none found in the 2 logs" in reports["clean"].table()
     assert (root / "pushed_plots" / "torque_fit.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_a_load_kept_from_two_thirds_of_the_log_on_is_lasting_and_left_out(ur5_runs):
+    robot, clean, _, _ = ur5_runs
+    ext = np.zeros_like(clean.tau)
+    ext[:, 2] = smooth_step(clean.t, 20.0, 0.5, 3.0)  # 3 N·m on the elbow from t = 20 s on
+    report = identify_robot(robot, [dataclasses.replace(clean, tau=clean.tau + ext)])
+    (span,) = report.external_torque
+    assert span.kind == "lasting" and span.joints == ("elbow_joint",)
+    assert 19.4 < span.start < 20.2 and span.end == pytest.approx(clean.t[-1], abs=0.01)
+    assert report.samples_used < 0.7  # the fit used the time before it only
+
+
+def test_a_log_that_is_mostly_contact_is_refused_and_nothing_is_written(tmp_path, capsys):
+    robot = load_robot("ur5")
+    log = simulate(robot, default_setpoint(robot, "fourier", 20.0, seed=3), 20.0, seed=3)
+    ext = np.zeros_like(log.tau)
+    for k, start in enumerate(np.arange(0.5, 19.0, 2.0)):  # a 1.8 s push every 2 s
+        ext[:, k % 5] += bump(log.t, start, 1.8, 8.0 if k % 2 else -8.0)
+    path = tmp_path / "pushed.csv"
+    write_log(dataclasses.replace(log, tau=log.tau + ext), path)
+    out, report = tmp_path / "id.urdf", tmp_path / "r.json"
+    argv = ["identify", "--urdf", "ur5", str(path), "--out", str(out), "--report", str(report)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(path) in err
+    assert "external torque" in err and "over half" in err
+    assert not out.exists() and not report.exists()
 
 
 # --- the public UR10e dataset ------------------------------------------------------------------

@@ -83,7 +83,7 @@ CONTACT_PASSES = 2
 #: cut out [s]: the detector's merge distance, within which two excursions are one contact.
 CONTACT_MARGIN = DetectionSettings().merge_seconds
 #: The joint terms of the pilot model that finds external torques before the identification.
-PILOT_TERMS = ("viscous", "coulomb", "offset")
+PILOT_TERMS = ("viscous", "coulomb")
 
 #: Time [s], measured and predicted torques [N·m] of a data set, and the samples inside spans of
 #: external torque, for the torque-fit plot.
@@ -469,8 +469,8 @@ def _identify_around_contacts(
 
     A contact bends every model fitted through it, and the term selection and the filter
     choice with it, so the spans are found before any of them runs: a pilot model (the input's
-    rigid bodies fitted with viscous and Coulomb friction and an offset per joint, through the
-    pilot filter: one least-squares fit) is searched for external torques along each training
+    rigid bodies fitted with viscous and Coulomb friction, through the pilot filter: one
+    least-squares fit; no torque offset, which would absorb a load kept over most of a log) is searched for external torques along each training
     log (:func:`dynid.workflow.contacts.detect`); its spans, widened by
     :data:`CONTACT_MARGIN` on each side (a model fitted through a push absorbs its flanks), are
     cut out of the segments; the whole identification runs once on the pieces between; the
