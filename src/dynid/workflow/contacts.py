@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d
+from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from dynid.filters.base import DerivativeFilter
 from dynid.identification.external import (
@@ -26,10 +26,10 @@ from dynid.identification.external import (
     joint_speeds,
     static_friction,
 )
-from dynid.identification.samples import support
+from dynid.identification.samples import filter_logs, support
 from dynid.logs import Log, log_source
 from dynid.model.robot import Robot
-from dynid.workflow.prediction import Prediction, predict_segments
+from dynid.workflow.prediction import Prediction
 
 __all__ = ["MOSTLY_CONTACT", "Contacts", "detect", "external_torques", "without"]
 
@@ -103,13 +103,29 @@ class Contacts:
             masks.append(maximum_filter1d(mask, 2 * k + 1) if mask.any() and k > 0 else mask)
         return replace(self, masks=tuple(masks))
 
-    def covers(self, other: Contacts) -> bool:
-        """Whether every sample ``other`` masks is masked here already."""
-        return all(not (b & ~a).any() for a, b in zip(self.masks, other.masks, strict=True))
+    def covers(self, other: Contacts, slack: float = 0.0) -> bool:
+        """Whether what ``other`` masks, narrowed by ``slack`` [s] on each side, is masked here.
+
+        The detector widens each span by its filter's half-width (the samples whose filter
+        window reaches into it); a fit on pieces cut out of the segments filters each piece on
+        its own, so those samples need not be cut (``slack``: that half-width).
+        """
+        for a, b, dt in zip(self.masks, other.masks, self.dts, strict=True):
+            k = round(slack / dt) if dt > 0 else 0
+            inner = minimum_filter1d(b, 2 * k + 1) if k > 0 and b.any() else b
+            if (inner & ~a).any():
+                return False
+        return True
 
 
 def detect(robot: Robot, segments: Sequence[Log], filter: DerivativeFilter) -> Contacts:
     """Run the detector on each log of ``segments`` (grouped by source) with ``robot``.
+
+    The residual is evaluated at the identification's decimation
+    (:func:`dynid.identification.samples.auto_stride`: about 8 samples per filter half-width;
+    the filtered residual is band-limited to the filter's passband, and every threshold is in
+    seconds), so the search costs a small share of a fit on long logs; each segment's mask is
+    then read back at every sample, from the nearest sample searched.
 
     Args:
         robot: the model whose residual is searched (every joint term).
@@ -122,14 +138,62 @@ def detect(robot: Robot, segments: Sequence[Log], filter: DerivativeFilter) -> C
         used = [i for i in indices if segments[i].n_samples >= support(filter, segments[i].dt)]
         if not used or any(segments[i].tau is None for i in used):
             continue
-        prediction = predict_segments([robot], [segments[i] for i in used], filter)
-        found = external_torques(robot, prediction, source)
-        if found is None:
-            continue
-        detections.append(found)
+        samples = filter_logs([segments[i] for i in used], filter)
+        predicted = robot.inverse_dynamics(samples.q, samples.dq, samples.ddq)
+        est = filter.with_dt(segments[used[0]].dt)
+        found = find_external_torques(
+            samples.tau - predicted,
+            samples.t,
+            samples.segment,
+            robot.joint_names,
+            source,
+            dq=samples.dq,
+            friction=static_friction(robot.terms, predicted),
+            half_width=est.edge_samples * est.dt,
+        )
         for k, i in enumerate(used):
-            masks[i] = found.mask[prediction.segment == k]
+            rows = samples.segment == k
+            masks[i] = _at_every_sample(segments[i].t, samples.t[rows], found.mask[rows])
+        spans = tuple(
+            _extent(span, [segments[i] for i in used], [masks[i] for i in used])
+            for span in found.spans
+        )
+        detections.append(replace(found, spans=spans))
     return Contacts(tuple(detections), tuple(masks), tuple(float(s.dt) for s in segments))
+
+
+def _extent(
+    span: ExternalTorque, segments: Sequence[Log], masks: Sequence[np.ndarray]
+) -> ExternalTorque:
+    """``span`` with the start and end of its run in the mask read at every sample.
+
+    The samples searched stop at the filter's edge samples; a span that reaches them reaches
+    the segment's end.
+    """
+    for seg, mask in zip(segments, masks, strict=True):
+        inside = (seg.t >= span.start) & (seg.t <= span.end) & mask
+        if not inside.any():
+            continue
+        runs = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
+        first = int(np.flatnonzero(inside)[0])
+        a = int(runs[::2][runs[::2] <= first][-1])
+        e = int(runs[1::2][runs[1::2] > first][0])
+        return replace(span, start=float(seg.t[a]), end=float(seg.t[e - 1]))
+    return span
+
+
+def _at_every_sample(t: np.ndarray, searched: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """A mask on the samples ``searched`` read at every time of ``t``: the nearest one's."""
+    if not searched.size:
+        return np.zeros(t.size, dtype=bool)
+    right = (
+        np.clip(np.searchsorted(searched, t), 1, searched.size - 1) if searched.size > 1 else None
+    )
+    if right is None:
+        return np.full(t.size, bool(mask[0]))
+    left = right - 1
+    nearest = np.where(t - searched[left] <= searched[right] - t, left, right)
+    return mask[nearest]
 
 
 def without(segments: Sequence[Log], contacts: Contacts) -> list[Log]:

@@ -470,13 +470,13 @@ def _identify_around_contacts(
     A contact bends every model fitted through it, and the term selection and the filter
     choice with it, so the spans are found before any of them runs: a pilot model (the input's
     rigid bodies fitted with viscous and Coulomb friction, through the pilot filter: one
-    least-squares fit; no torque offset, which would absorb a load kept over most of a log) is searched for external torques along each training
-    log (:func:`dynid.workflow.contacts.detect`); its spans, widened by
-    :data:`CONTACT_MARGIN` on each side (a model fitted through a push absorbs its flanks), are
-    cut out of the segments; the whole identification runs once on the pieces between; the
-    identified model is searched again, and if it finds samples not cut yet the identification
-    runs again without them too (at most :data:`CONTACT_PASSES` identifications). The spans
-    reported are the identified model's.
+    least-squares fit; no torque offset, which would absorb a load kept over most of a log) is
+    searched for external torques along each training log (:func:`dynid.workflow.contacts.detect`);
+    its spans, widened by :data:`CONTACT_MARGIN` on each side (a model fitted through a push absorbs
+    its flanks), are cut out of the segments; the whole identification runs once on the pieces
+    between; the identified model is searched again, and if it finds samples not cut yet the
+    identification runs again without them too (at most :data:`CONTACT_PASSES` identifications). The
+    spans reported are the identified model's.
 
     Raises:
         LogFormatError: a training log whose spans of external torque cover more than half of
@@ -491,9 +491,10 @@ def _identify_around_contacts(
     for _ in range(CONTACT_PASSES):
         pieces = replace(train, segments=tuple(without(segments, cut)))
         result = _identify(robot, pieces, terms, spec, method, steps)
-        found = detect(_identified(robot, result), segments, _filter(result))
+        est = _filter(result)
+        found = detect(_identified(robot, result), segments, est)
         _refuse_mostly_contact(found)
-        done = cut.covers(found)
+        done = cut.covers(found, slack=est.edge_samples * est.dt)
         cut = cut.union(found)
         if done:
             break
