@@ -38,6 +38,7 @@ from dynid.model.parametrization import perturb_bodies
 from dynid.model.urdf_writer import write_identified_urdf
 from dynid.simulation.simulator import default_setpoint, simulate
 from dynid.workflow.contacts import Contacts
+from dynid.workflow.report import IdentificationReport
 
 #: (start [s], duration [s], joints, peaks [N·m]) of the three pushes.
 PUSHES = (
@@ -82,25 +83,32 @@ def main() -> int:
         write_identified_urdf(robot.model_path, wrong, robot, perturb_bodies(robot.model, seed=5))
         start = load_robot(str(wrong))
         search = workflow._identify_around_contacts
-        reports = {
-            name: workflow.identify_robot(start, [tr], validate=[held]) for name, tr in logs.items()
-        }
         times: dict[tuple[str, str], list[float]] = {}
+        found: dict[tuple[str, str], IdentificationReport] = {}
         for _ in range(args.repeats):
             for mode, function in (("baseline", _no_search), ("search", search)):
                 workflow._identify_around_contacts = function  # type: ignore[assignment]
                 for name, tr in logs.items():
                     t0 = time.perf_counter()
-                    workflow.identify_robot(start, [tr], validate=[held])
+                    found[(name, mode)] = workflow.identify_robot(
+                        start, [tr], validate=[held], force=True
+                    )
                     times.setdefault((name, mode), []).append(time.perf_counter() - t0)
         workflow._identify_around_contacts = search  # type: ignore[assignment]
+    reports = {name: found[(name, "search")] for name in logs}
+    base = found[("pushed", "baseline")].validation_total
+    assert base is not None
+    print(
+        f"without the search, from the pushed log: held-out {100 * base.relative_rms:.4f} % "
+        f"overall, {100 * np.nanmax(base.nrmse):.3f} % worst joint"
+    )
     print("held-out error          overall [%]   worst joint [%]   spans")
     for name, rep in reports.items():
         v = rep.validation_total
         assert v is not None
         print(
             f"  from the {name:<10} {100 * v.relative_rms:>12.4f} {100 * np.nanmax(v.nrmse):>17.3f}"
-            f"   {len(rep.external_torque)}"
+            f"   {len(rep.external_torque)}   filter {rep.result.filter_name}"
         )
     a, b = (reports[n].validation_total for n in logs)
     assert a is not None and b is not None
