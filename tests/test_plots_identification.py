@@ -62,6 +62,21 @@ def test_torque_fit_layout_data_and_residuals():
     assert fig.get_suptitle() == "fit"
 
 
+def test_torque_fit_shades_the_spans_of_external_torque_and_leaves_them_out_of_the_rms():
+    t = np.linspace(0, 10, 1001)
+    pred = np.column_stack([np.sin(t), np.cos(t)])
+    meas = pred.copy()
+    shaded = ((t > 2) & (t < 3)) | (t > 8)
+    meas[shaded, 0] += 5.0  # a push and a lasting load on joint a, only inside the spans
+    fig = plot_torque_fit({"training": (t, meas, pred, shaded)}, ["a", "b"])
+    for ax in fig.axes:  # torque and residual axes of both joints
+        spans = sorted(x for p in ax.patches for x in (p.get_x(), p.get_x() + p.get_width()))
+        assert spans == pytest.approx([2.01, 2.99, 8.01, 10.0])
+    assert "RMS residual 0 N·m" in fig.axes[0].get_title()  # the spans are left out
+    with pytest.raises(InputError, match="external mask"):
+        plot_torque_fit({"x": (t, meas, pred, shaded[:10])}, ["a", "b"])
+
+
 def test_torque_fit_rejects_mismatched_shapes():
     t = np.linspace(0, 1, 11)
     with pytest.raises(InputError, match=r"'train'.*must both be \(samples=11, joints=2\)"):

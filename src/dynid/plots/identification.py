@@ -73,27 +73,7 @@ def plot_torque_fit(
     unit_list = [units] * n if isinstance(units, str) else list(units)
     if len(unit_list) != n:
         raise InputError(f"plot_torque_fit: {len(unit_list)} units for {n} joints")
-    data = {}
-    for label, fit in fits.items():
-        if len(fit) not in (3, 4):
-            raise InputError(
-                f"plot_torque_fit: data set {label!r}: give (t, measured, predicted[, external])"
-            )
-        t = np.asarray(fit[0], dtype=float).reshape(-1)
-        meas = np.asarray(fit[1], dtype=float).reshape(t.size, -1)
-        pred = np.asarray(fit[2], dtype=float).reshape(t.size, -1)
-        if meas.shape != (t.size, n) or pred.shape != (t.size, n):
-            raise InputError(
-                f"plot_torque_fit: data set {label!r}: measured {meas.shape} and predicted "
-                f"{pred.shape} torques must both be (samples={t.size}, joints={n})"
-            )
-        shaded = np.zeros(t.size, dtype=bool) if len(fit) == 3 else np.asarray(fit[3], dtype=bool)
-        if shaded.shape != (t.size,):
-            raise InputError(
-                f"plot_torque_fit: data set {label!r}: external mask {shaded.shape}, need "
-                f"({t.size},)"
-            )
-        data[label] = (t, meas, pred, shaded)
+    data = _data_sets(fits, n)
     cols = len(data)
     fig = new_figure(4.6 * cols + 0.6, 2.3 * n + 0.6)
     grid = fig.add_gridspec(2 * n, cols, height_ratios=[3, 1] * n)
@@ -136,6 +116,34 @@ def plot_torque_fit(
         fig.suptitle(title)
     save_figure(fig, path)
     return fig
+
+
+def _data_sets(
+    fits: Mapping[str, tuple[ArrayLike, ...]], n: int
+) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Each data set as arrays (t, measured, predicted, shaded), the shapes checked."""
+    data = {}
+    for label, fit in fits.items():
+        if len(fit) not in (3, 4):
+            raise InputError(
+                f"plot_torque_fit: data set {label!r}: give (t, measured, predicted[, external])"
+            )
+        t = np.asarray(fit[0], dtype=float).reshape(-1)
+        meas = np.asarray(fit[1], dtype=float).reshape(t.size, -1)
+        pred = np.asarray(fit[2], dtype=float).reshape(t.size, -1)
+        if meas.shape != (t.size, n) or pred.shape != (t.size, n):
+            raise InputError(
+                f"plot_torque_fit: data set {label!r}: measured {meas.shape} and predicted "
+                f"{pred.shape} torques must both be (samples={t.size}, joints={n})"
+            )
+        shaded = np.zeros(t.size, dtype=bool) if len(fit) == 3 else np.asarray(fit[3], dtype=bool)
+        if shaded.shape != (t.size,):
+            raise InputError(
+                f"plot_torque_fit: data set {label!r}: external mask {shaded.shape}, need "
+                f"({t.size},)"
+            )
+        data[label] = (t, meas, pred, shaded)
+    return data
 
 
 def _runs(t: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
