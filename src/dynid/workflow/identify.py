@@ -52,7 +52,7 @@ from dynid.model.urdf_writer import body_parameters
 from dynid.model.write import write_identified_model
 from dynid.plots.identification import plot_parameters, plot_torque_fit
 from dynid.workflow.contacts import Contacts, detect, external_torques, without
-from dynid.workflow.prediction import Prediction, default_filter, predict_segments
+from dynid.workflow.prediction import Prediction, default_filter, predict_segments, strided_rows
 from dynid.workflow.report import (
     IdentificationRefused,
     IdentificationReport,
@@ -76,6 +76,10 @@ POOR_FIT = 0.2
 #: Without --validate logs, this share of the training samples (the end of the longest segment)
 #: is held out of a second fit with the chosen filter, and the self-check scores that fit there.
 HOLD_OUT_SHARE = 0.2
+#: The training figures count every filtered sample up to this many; a longer training log
+#: (over 4 minutes at 1 kHz) is scored on every k-th, so that it is never held whole at full
+#: rate with three models' torques (a 20-minute log: 1.4 GB instead of 0.7 GB).
+FIGURE_SAMPLES = 250_000
 #: Identifications at most: the first on every sample, the others without the external torques
 #: the previous model's residual shows (:func:`_identify_around_contacts`).
 CONTACT_PASSES = 2
@@ -219,6 +223,7 @@ def series(
     est: DerivativeFilter,
     *,
     external: Sequence[np.ndarray] | None = None,
+    stride: int = 1,
 ) -> _Series:
     """Segments filtered as in ``dynid predict``, with each model's prediction.
 
@@ -226,15 +231,24 @@ def series(
     validation figures are those ``dynid predict`` gives on the same log. Segments too short for
     the filter are left out (with a note). ``external``: per segment, the samples inside spans
     of external torque (:class:`dynid.workflow.contacts.Contacts`), left out of the figures.
+    ``stride``: every ``stride``-th of those samples only, as the fit takes them (the training
+    figures of a long log, without holding it whole at full rate).
     """
-    p = predict_segments(_robots(models), segments, est)
+    p = predict_segments(_robots(models), segments, est, stride=stride)
     mask = np.zeros(p.t.size, dtype=bool)
     if external is not None:
         kept = [
-            m for s, m in zip(segments, external, strict=True) if s.n_samples >= support(est, s.dt)
+            m[strided_rows(s, est, stride)] if stride > 1 else m
+            for s, m in zip(segments, external, strict=True)
+            if s.n_samples >= support(est, s.dt)
         ]
         mask = np.concatenate(kept)
     return _series(p, models, mask)
+
+
+def _figure_stride(segments: Sequence[Log]) -> int:
+    """Every sample for the training figures, or every k-th on logs over FIGURE_SAMPLES."""
+    return max(1, -(-sum(s.n_samples for s in segments) // FIGURE_SAMPLES))
 
 
 def _held_out_series(
@@ -593,7 +607,9 @@ def _validate(
     joints = tuple(robot.joint_names)
     est = _filter(result)
     with steps.step("predicting the training torques"):
-        train_series = series(models, list(train), est, external=contacts.masks)
+        train_series = series(
+            models, list(train), est, external=contacts.masks, stride=_figure_stride(train)
+        )
     training = train_series.torque_fit("training", [log_source(i) for i in files.train], joints)
     plotted = {"training": train_series.plotted}
     validation: list[TorqueFit] = []
@@ -744,7 +760,9 @@ def _self_check(
             return None  # too little data to hold a block out (the report says so)
         rest, block = split
         held = _refit(models, result, rest)
-        scored = series(held, [block], est).torque_fit("held out", [], robot.joint_names)
+        scored = series(held, [block], est, stride=_figure_stride([block])).torque_fit(
+            "held out", [], robot.joint_names
+        )
         share = 100 * HOLD_OUT_SHARE
         where = (
             f"the last {share:.0f} % of the training samples ({block.source or 'log'}, "

@@ -10,7 +10,7 @@ validation and the search for external torques (:mod:`dynid.workflow.contacts`) 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -19,12 +19,12 @@ from dynid.filters.base import DerivativeFilter
 from dynid.filters.regression import RegressionFilter
 from dynid.filters.spec import is_auto, parse_filter
 from dynid.identification.autofilter import PILOT_SECONDS, smallest_half_width
-from dynid.identification.samples import usable_segments
+from dynid.identification.samples import filter_logs, usable_segments
 from dynid.logs import Log
 from dynid.model.robot import Robot
 from dynid.workflow.report import TorqueFit, torque_fit
 
-__all__ = ["Prediction", "default_filter", "predict_segments"]
+__all__ = ["Prediction", "default_filter", "predict_segments", "strided_rows"]
 
 
 @dataclass(frozen=True)
@@ -117,6 +117,7 @@ def predict_segments(
     filter: str | DerivativeFilter | None = None,
     *,
     measured: bool = True,
+    stride: int = 1,
 ) -> Prediction:
     """Filter ``segments`` and predict their torques with each of ``models``.
 
@@ -128,6 +129,9 @@ def predict_segments(
         filter: the derivative filter: an object, a spec (``"harris:16:6"``), or ``None`` for
             :func:`default_filter`.
         measured: filter the segments' torques too (``False``: a log without torques).
+        stride: above 1, only every ``stride``-th sample away from the segment ends, as the
+            fit samples them (:func:`dynid.identification.samples.filter_logs`, block by block:
+            no full-rate array of a long log is held); every sample is then interior.
 
     Raises:
         SignalError: no segment is long enough for the filter.
@@ -139,6 +143,8 @@ def predict_segments(
             raise InputError(f"models with other joints: {', '.join(m.joint_names)}")
     est = _resolve(filter, segments[0].dt)
     kept, notes = usable_segments(segments, est)
+    if stride > 1 and measured:
+        return _strided(models, kept, est, stride, tuple(notes))
     parts: list[tuple[np.ndarray, ...]] = []
     for index, seg in enumerate(kept):
         f = est.with_dt(seg.dt)
@@ -166,6 +172,39 @@ def predict_segments(
         truth=truth_f,
         notes=tuple(notes),
     )
+
+
+def _strided(
+    models: Sequence[Robot],
+    segments: Sequence[Log],
+    est: DerivativeFilter,
+    stride: int,
+    notes: tuple[str, ...],
+) -> Prediction:
+    """The prediction at every ``stride``-th interior sample (see :func:`predict_segments`)."""
+    s = filter_logs(segments, est, stride=stride)
+    truth = None
+    if all(seg.tau_true is not None for seg in segments):
+        noise_free = [replace(seg, tau=seg.tau_true) for seg in segments]
+        truth = filter_logs(noise_free, est, stride=stride).tau
+    return Prediction(
+        joint_names=tuple(models[0].joint_names),
+        t=s.t,
+        segment=s.segment,
+        interior=np.ones(s.n_samples, dtype=bool),
+        q=s.q,
+        measured=s.tau,
+        predicted=tuple(m.inverse_dynamics(s.q, s.dq, s.ddq) for m in models),
+        filter=est,
+        truth=truth,
+        notes=notes,
+    )
+
+
+def strided_rows(segment: Log, est: DerivativeFilter, stride: int) -> slice:
+    """The rows of ``segment`` that :func:`predict_segments` with ``stride`` keeps."""
+    edge = int(est.with_dt(segment.dt).edge_samples)
+    return slice(edge, segment.n_samples - edge, stride)
 
 
 def _joined(arrays: Sequence[np.ndarray | None]) -> np.ndarray | None:
