@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields, replace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal, TypedDict, cast
 
 import numpy as np
 
@@ -13,10 +13,40 @@ from dynid.exceptions import JointMismatchError, LogFormatError
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-__all__ = ["SIGNALS", "Log"]
+__all__ = ["SIGNALS", "Log", "SignalName", "Signals", "map_signals"]
+
+#: The name of one of a Log's per-joint signals.
+SignalName = Literal["q", "tau", "dq", "ddq", "q_true", "tau_true", "current"]
 
 # The per-joint signals of a Log, (K, n) arrays each; "q" is required, and "tau" or "current".
-SIGNALS = ("q", "tau", "dq", "ddq", "q_true", "tau_true", "current")
+SIGNALS: tuple[SignalName, ...] = ("q", "tau", "dq", "ddq", "q_true", "tau_true", "current")
+
+
+class Signals(TypedDict, total=False):
+    """Some or all of a :class:`Log`'s signals by name (the keys of :data:`SIGNALS`).
+
+    As keyword arguments of ``Log`` or ``dataclasses.replace``.
+    """
+
+    q: np.ndarray
+    tau: np.ndarray | None
+    dq: np.ndarray | None
+    ddq: np.ndarray | None
+    q_true: np.ndarray | None
+    tau_true: np.ndarray | None
+    current: np.ndarray | None
+
+
+def map_signals(log: Log, fn: Callable[[np.ndarray], np.ndarray]) -> Signals:
+    """Every signal of ``log`` through ``fn``; an absent one (``None``) stays ``None``."""
+    # The keys are SIGNALS, each a key of Signals, and "q" is never None.
+    return cast(
+        Signals,
+        {
+            name: (None if getattr(log, name) is None else fn(getattr(log, name)))
+            for name in SIGNALS
+        },
+    )
 
 
 def _aligned(value: ArrayLike) -> np.ndarray:
@@ -158,16 +188,10 @@ class Log:
                 joint=missing[0],
             )
         idx = [self.joint_names.index(n) for n in joint_names]
-        cols = {
-            name: (None if getattr(self, name) is None else getattr(self, name)[:, idx])
-            for name in SIGNALS
-        }
+        cols = map_signals(self, lambda a: a[:, idx])
         return replace(self, joint_names=tuple(joint_names), **cols)
 
     def slice(self, start: int, stop: int) -> Log:
         """Return samples ``start:stop`` of the log."""
-        cols = {
-            name: (None if getattr(self, name) is None else getattr(self, name)[start:stop])
-            for name in SIGNALS
-        }
+        cols = map_signals(self, lambda a: a[start:stop])
         return replace(self, t=self.t[start:stop], **cols)

@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 
 from dynid.exceptions import InputError, JointMismatchError
-from dynid.logs.base import SIGNALS, Log
+from dynid.logs.base import Log, map_signals
 
 __all__ = ["match_joints", "name_by_position", "name_value_pairs", "parse_joint_map", "parse_lock"]
 
@@ -94,9 +94,9 @@ def match_joints(
         if extra:
             parts.append(f"log joints not in the URDF: {', '.join(extra)}")
         hint = "map log names onto URDF names, lock unlogged joints, or ignore extra log joints"
-        pairs = _suggest(missing, extra)
-        if pairs:
-            hint = f"perhaps map {', '.join(pairs)}; or " + hint
+        renames = _suggest(missing, extra)
+        if renames:
+            hint = f"perhaps map {', '.join(renames)}; or " + hint
         raise JointMismatchError(
             f"{source}: joint names do not match the URDF; {'; '.join(parts)} ({hint})",
             file=log.source,
@@ -114,10 +114,7 @@ def match_joints(
                 f"{q.min():.4g} and {q.max():.4g}; its motion is ignored"
             )
     idx = [renamed.index(j) for j in required]
-    cols = {
-        name: (None if getattr(log, name) is None else getattr(log, name)[:, idx])
-        for name in SIGNALS
-    }
+    cols = map_signals(log, lambda a: a[:, idx])
     meta = {**log.meta, "notes": notes}
     if joint_map:
         meta["joint_map"] = joint_map

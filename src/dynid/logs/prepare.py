@@ -27,7 +27,7 @@ from dynid.logs._checks import (
     check_time_unit,
     check_torques,
 )
-from dynid.logs.base import SIGNALS, Log
+from dynid.logs.base import SIGNALS, Log, map_signals
 from dynid.logs.drive_gains import DRIVE_GAIN_HINT, apply_drive_gains, check_gains
 from dynid.logs.joints import match_joints
 from dynid.logs.quality import (
@@ -192,9 +192,14 @@ def prepare_logs(
     quality: list[DataQuality] = []
     for c in checked:
         notes.extend(c.stale_notes())
-        timing = {"uniform_tol": uniform_tol, "interpolation": interpolation}
         done = repair_timing(
-            c.clean, dt=common, gap=c.gap, min_samples=min_samples, logged=c.log.t, **timing
+            c.clean,
+            dt=common,
+            gap=c.gap,
+            min_samples=min_samples,
+            logged=c.log.t,
+            uniform_tol=uniform_tol,
+            interpolation=interpolation,
         )
         notes.extend(done.notes)
         segments.extend(done.segments)
@@ -325,7 +330,7 @@ def _check(
 def _keep(log: Log, mask: np.ndarray) -> Log:
     if mask.all():
         return log
-    cols = {s: (None if getattr(log, s) is None else getattr(log, s)[mask]) for s in SIGNALS}
+    cols = map_signals(log, lambda a: a[mask])
     return replace(log, t=log.t[mask], **cols)
 
 

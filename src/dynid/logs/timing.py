@@ -40,7 +40,7 @@ import numpy as np
 
 from dynid.exceptions import InputError, LogFormatError
 from dynid.logs._checks import check_increasing
-from dynid.logs.base import SIGNALS, Log
+from dynid.logs.base import SIGNALS, Log, Signals
 from dynid.logs.quality import STILL_RANGE, noise_floor
 
 __all__ = [
@@ -306,7 +306,9 @@ def resample(log: Log, dt: float, *, method: Interpolation = "akima") -> Log:
     y = np.hstack([getattr(log, name) for name in present])
     yi = _interpolate(x, y, xi, method)
     n = log.n_joints
-    fields = {name: yi[:, i * n : (i + 1) * n] for i, name in enumerate(present)}
+    fields: Signals = {}
+    for i, name in enumerate(present):
+        fields[name] = yi[:, i * n : (i + 1) * n]
     return replace(log, t=t[0] + xi, **fields)
 
 

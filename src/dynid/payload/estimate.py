@@ -407,15 +407,21 @@ def _prepared(
     inputs: LogOptions,
 ) -> tuple[PreparedLogs, list[PreparedLogs]]:
     """The training and held-out logs read and prepared onto the robot."""
-    prepare = {
-        "joint_map": inputs.joint_map,
-        "lock": robot.locked,
-        "max_gap": inputs.max_gap,
-        "drive_gains": inputs.drive_gains,
-    }
+
+    def prepare(raw: list[Log], dt: float | None = None) -> PreparedLogs:
+        return prepare_logs(
+            raw,
+            robot,
+            joint_map=inputs.joint_map,
+            lock=robot.locked,
+            max_gap=inputs.max_gap,
+            drive_gains=inputs.drive_gains,
+            dt=dt,
+        )
+
     reader = inputs.reader
-    train = prepare_logs([as_log(i, reader) for i in train_items], robot, **prepare)
-    held = [prepare_logs([as_log(i, reader)], robot, dt=train.dt, **prepare) for i in held_items]
+    train = prepare([as_log(i, reader) for i in train_items])
+    held = [prepare([as_log(i, reader)], dt=train.dt) for i in held_items]
     return train, held
 
 

@@ -407,12 +407,18 @@ def _prepared(
 
     Held-out logs are checked (joints, values, stamps) now, not after the identification.
     """
-    prepare = {
-        "joint_map": inputs.joint_map,
-        "lock": robot.locked,
-        "max_gap": inputs.max_gap,
-        "drive_gains": inputs.drive_gains,
-    }
+
+    def prepare(raw: list[Log], dt: float | None = None) -> PreparedLogs:
+        return prepare_logs(
+            raw,
+            robot,
+            joint_map=inputs.joint_map,
+            lock=robot.locked,
+            max_gap=inputs.max_gap,
+            drive_gains=inputs.drive_gains,
+            dt=dt,
+        )
+
     raw_train = [_read(item, inputs.reader, steps) for item in files.train]
     raw_held = [_read(item, inputs.reader, steps) for item in files.validate]
     for raw in (*raw_train, *raw_held):
@@ -422,8 +428,8 @@ def _prepared(
                 "identification needs them",
                 file=raw.source,
             )
-    train = prepare_logs(raw_train, robot, **prepare)
-    held = [prepare_logs([raw], robot, dt=train.dt, **prepare) for raw in raw_held]
+    train = prepare(raw_train)
+    held = [prepare([raw], dt=train.dt) for raw in raw_held]
     return train, held
 
 

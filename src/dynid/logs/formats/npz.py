@@ -23,7 +23,7 @@ from dynid._util.io import atomic_path
 from dynid.exceptions import LogFormatError
 from dynid.logs._checks import check_finite, check_increasing
 from dynid.logs._columns import plan_columns
-from dynid.logs.base import SIGNALS, Log
+from dynid.logs.base import SIGNALS, Log, Signals
 from dynid.logs.formats.base import LogFormat
 from dynid.logs.options import ReaderOptions
 
@@ -113,7 +113,7 @@ def _read_matrix(arrays: dict[str, np.ndarray], source: str) -> Log:
         raise LogFormatError(f"{source}: t must be 1-D, not {t.shape}", file=source, column="t")
     if t.size == 0:
         raise LogFormatError(f"{source}: no samples (t is empty)", file=source, column="t")
-    fields: dict[str, np.ndarray] = {}
+    fields: Signals = {}
     for key in SIGNALS:
         if key not in arrays:
             continue
@@ -145,7 +145,7 @@ def _read_columns(
     keys = list(arrays)
     plan = plan_columns(keys, source, columns, motion_only=motion_only)
     used = plan.used
-    columns = {}
+    by_index: dict[int, np.ndarray] = {}
     size = None
     for c in used:
         value = _numeric(keys[c], arrays[keys[c]], source)
@@ -157,14 +157,14 @@ def _read_columns(
                 column=keys[c],
             )
         size = value.size
-        columns[c] = value
+        by_index[c] = value
     if not size:
         raise LogFormatError(f"{source}: no samples (arrays are empty)", file=source)
-    values = np.column_stack([columns[c] for c in used])
+    values = np.column_stack([by_index[c] for c in used])
     check_finite(values, [plan.names[c] for c in used], source)
-    t = columns[plan.time]
+    t = by_index[plan.time]
     check_increasing(t, source, column=plan.names[plan.time])
-    fields = {fld: np.column_stack([columns[c] for c in idx]) for fld, idx in plan.fields.items()}
+    fields = {fld: np.column_stack([by_index[c] for c in idx]) for fld, idx in plan.fields.items()}
     meta = {"format": "npz", "ignored_columns": list(plan.ignored), "notes": list(plan.notes)}
     motion = "tau" not in fields and "current" not in fields
     return Log(t=t, joint_names=plan.joints, source=source, meta=meta, motion_only=motion, **fields)

@@ -34,7 +34,7 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, cast
 
 import numpy as np
 
@@ -47,6 +47,7 @@ from dynid.logs.options import EFFORTS, Effort, ReaderOptions, Stamps
 if TYPE_CHECKING:
     from rosbags.highlevel import AnyReader
     from rosbags.interfaces import Connection
+    from rosbags.typesys.stores.ros2_humble import sensor_msgs__msg__JointState as JointState
 
 __all__ = ["JOINT_STATE", "ROS1", "ROS2", "read_rosbag", "write_rosbag"]
 
@@ -158,7 +159,8 @@ def _rows(reader: AnyReader, conns: list[Connection], source: str) -> list[Row]:
     names_cache: dict[tuple[str, ...], tuple[str, ...]] = {}
 
     def slow(raw: bytes, bag_ns: int) -> Row:
-        msg = reader.deserialize(raw, JOINT_STATE)
+        # deserialize is typed to return object; a JOINT_STATE connection yields a JointState.
+        msg = cast("JointState", reader.deserialize(raw, JOINT_STATE))
         stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
         key = tuple(msg.name)
         names = names_cache.setdefault(key, key)
@@ -375,9 +377,14 @@ def _part(
     if not set(names) <= set(key):
         skipped["without all joints"] += len(ks)
         return None
+    columns: tuple[tuple[str, Literal[3, 4, 5]], ...] = (
+        ("position", 3),
+        ("velocity", 4),
+        ("effort", 5),
+    )
     lengths = {
         label: np.fromiter((len(rows[k][col]) for k in ks), dtype=np.int64, count=len(ks))
-        for label, col in (("position", 3), ("velocity", 4), ("effort", 5))
+        for label, col in columns
     }
     malformed = False
     for label, n in lengths.items():
