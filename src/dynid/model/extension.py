@@ -74,7 +74,7 @@ from __future__ import annotations
 import copy
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
@@ -89,8 +89,10 @@ from dynid.model.mjcf_reader import MjcfDocument
 from dynid.model.urdf_reader import (
     INERTIA_KEYS,
     UrdfDocument,
+    attributes,
     check_physical_inertia,
     inertial_element_values,
+    parent_of,
 )
 
 __all__ = [
@@ -456,7 +458,7 @@ def _com_form(pi: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     return float(inertia.mass), np.asarray(inertia.lever), np.asarray(inertia.inertia)
 
 
-def _nums(values: Sequence[float]) -> str:
+def _nums(values: Iterable[float]) -> str:
     return " ".join(_exact(v) for v in values)
 
 
@@ -508,7 +510,7 @@ def urdf_extension_elements(doc: UrdfDocument) -> list[etree._Element]:
     return [
         el
         for el in doc.tree.getroot().iter(f"{_NS}*")
-        if not (el.getparent() is not None and el.getparent().tag.startswith(_NS))
+        if not ((parent := el.getparent()) is not None and parent.tag.startswith(_NS))
     ]
 
 
@@ -529,13 +531,14 @@ def parse_urdf_extension(doc: UrdfDocument) -> StoredExtension | None:
     terms: dict[str, dict[str, float]] = {}
     inertials: dict[str, np.ndarray] = {}
     for el in found:
-        parent = el.getparent()
+        # The root is <robot>, not a dynid element: every element found has a parent.
+        parent = parent_of(el)
         kind = etree.QName(el).localname
-        owner = parent.get("name") if parent is not None else None
+        owner = parent.get("name")
         if kind == "model" and parent is root:
             if model is not None:
                 raise ModelError(f"{source}: line {el.sourceline}: a second <dynid:model>")
-            model = dict(el.attrib)
+            model = attributes(el)
         elif kind == "terms" and parent.tag == "joint" and parent.getparent() is root:
             where = f"{source}: joint {owner}"
             if owner in terms:
@@ -563,7 +566,7 @@ def _urdf_terms(el: etree._Element, joint: etree._Element, where: str) -> dict[s
             joint=joint.get("name"),
         )
     values = {}
-    for key, text in el.attrib.items():
+    for key, text in attributes(el).items():
         term = _TERM_OF_SUFFIX.get(key)
         if term is None:
             raise ModelError(
@@ -601,7 +604,8 @@ def full_urdf_model(doc: UrdfDocument, stored: StoredExtension) -> pin.Model:
     """
     root = copy.deepcopy(doc.tree.getroot())
     for link in root.findall("link"):
-        pi = stored.inertials.get(link.get("name"))
+        name = link.get("name")
+        pi = stored.inertials.get(name) if name is not None else None
         if pi is None:
             continue
         for old in link.findall("inertial"):
@@ -701,6 +705,7 @@ def parse_mjcf_extension(doc: MjcfDocument) -> StoredExtension | None:
     seen = set()
     for el in entries:
         name = el.get("name")
+        assert name is not None  # mjcf_extension_elements: a name that starts with MJCF_PREFIX
         where = f"{source}: <{el.tag} name={name!r}>"
         if name in seen:
             raise ModelError(f"{where}: a second entry of that name", file=source)
@@ -753,7 +758,7 @@ def full_mjcf_tree(doc: MjcfDocument, stored: StoredExtension) -> etree._Element
     if not stored.inertials:
         return None
     variant = copy.deepcopy(doc.expanded)
-    bodies = {b.get("name"): b for b in variant.iter("body") if b.get("name")}
+    bodies = {name: b for b in variant.iter("body") if (name := b.get("name"))}
     for name, pi in stored.inertials.items():
         body = bodies.get(name)
         if body is None:

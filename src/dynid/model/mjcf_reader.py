@@ -50,7 +50,7 @@ import pinocchio as pin
 from lxml import etree
 
 from dynid.exceptions import DynidWarning, ModelError
-from dynid.model.urdf_reader import ElementSpan, scan_elements
+from dynid.model.urdf_reader import ElementSpan, parent_of, scan_elements
 
 __all__ = [
     "MJCF_SUFFIXES",
@@ -371,7 +371,7 @@ def _inline_includes(root: etree._Element, main: Path, stack: list[Path]) -> lis
             )
         found.append(target)
         found.extend(_inline_includes(sub, main, [*stack, target.resolve()]))
-        parent = inc.getparent()
+        parent = parent_of(inc)  # under root, the <mujoco> of a file
         at = parent.index(inc)
         parent.remove(inc)
         for k, child in enumerate(list(sub)):
@@ -431,7 +431,7 @@ class _Defaults:
                 f"default class {name!r}",
                 file=self.source,
             )
-        node = self.classes[name]
+        node: etree._Element | None = self.classes[name]
         while node is not None and node.tag == "default":
             yield node
             node = node.getparent()
@@ -805,10 +805,10 @@ def _efforts(doc: MjcfDocument, autolimits: bool) -> dict[str, float]:
             ):
                 limit = min(limit, float(np.max(np.abs(_numbers(cr, 2, where, "ctrlrange")))))
             total[joint] = total.get(joint, 0.0) + gear * limit
-    for joint in doc.expanded.iter("joint"):
-        name = joint.get("name")
+    for element in doc.expanded.iter("joint"):
+        name = element.get("name")
         if name in total:
-            own = _joint_effort(doc, joint, f"{doc.path}: joint {name}", autolimits)
+            own = _joint_effort(doc, element, f"{doc.path}: joint {name}", autolimits)
             total[name] = min(total[name], own)
     return total
 
@@ -910,8 +910,8 @@ def _complete(doc: MjcfDocument, model: pin.Model) -> None:
     model.friction = friction
     gravity = np.array([0.0, 0.0, -9.81])
     for option in doc.expanded.iter("option"):
-        if option.get("gravity") is not None:
-            gravity = _numbers(option.get("gravity"), 3, str(doc.path), "<option gravity>")
+        if (text := option.get("gravity")) is not None:
+            gravity = _numbers(text, 3, str(doc.path), "<option gravity>")
         for flag in option.iter("flag"):
             if flag.get("gravity") == "disable":
                 gravity = np.zeros(3)

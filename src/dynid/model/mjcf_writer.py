@@ -39,7 +39,7 @@ import copy
 import math
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Union
@@ -69,7 +69,7 @@ from dynid.model.mjcf_reader import (
     read_mjcf,
 )
 from dynid.model.robot import Robot, robot_from_model
-from dynid.model.urdf_reader import element_removal
+from dynid.model.urdf_reader import element_removal, parent_of
 from dynid.model.urdf_writer import body_parameters, body_table
 
 if TYPE_CHECKING:
@@ -108,7 +108,7 @@ Edit = tuple[int, int, str]  # replace text[a:b] by s
 _ATTR = re.compile(r"""(\s+)([^\s=/>]+)(\s*=\s*)("([^"]*)"|'([^']*)')""")
 
 
-def _nums(values: Sequence[float]) -> str:
+def _nums(values: Iterable[float]) -> str:
     return " ".join(number_text(v) for v in values)
 
 
@@ -378,12 +378,12 @@ def _rebase_edits(doc: MjcfDocument, out_dir: Path, editor: _Editor) -> list[Edi
             file=str(doc.path),
         )
     for el in doc.elements:
-        if el.tag == "include" and el.get("file") and not os.path.isabs(el.get("file")):
-            edits.append(editor.set_attrs(el, {"file": rel(el.get("file"))}))
+        if el.tag == "include" and (file := el.get("file")) and not os.path.isabs(file):
+            edits.append(editor.set_attrs(el, {"file": rel(file)}))
 
     def uses(kinds: Mapping[str, Sequence[str]]) -> bool:
         return any(
-            el.get(attr) and not os.path.isabs(el.get(attr))
+            (value := el.get(attr)) and not os.path.isabs(value)
             for tag, attrs in kinds.items()
             for el in doc.expanded.iter(tag)
             for attr in attrs
@@ -396,9 +396,9 @@ def _rebase_edits(doc: MjcfDocument, out_dir: Path, editor: _Editor) -> list[Edi
             needed[attr] = rel(".")
     for comp in compilers:
         values = {
-            a: rel(comp.get(a))
+            a: rel(value)
             for a in ("meshdir", "texturedir", "assetdir")
-            if comp.get(a) is not None and not os.path.isabs(comp.get(a))
+            if (value := comp.get(a)) is not None and not os.path.isabs(value)
         }
         if comp is compilers[0]:
             values.update(needed)
@@ -478,7 +478,7 @@ def _without_extension(doc: MjcfDocument) -> MjcfDocument:
             )
         gone.append(el)
     drop = []
-    for custom in {id(el.getparent()): el.getparent() for el in gone}.values():
+    for custom in {id(parent_of(el)): parent_of(el) for el in gone}.values():
         kids = [e for e in custom if isinstance(e.tag, str)]
         if all(any(k is g for g in gone) for k in kids):
             drop.append(custom)
@@ -921,12 +921,12 @@ def _check_with_mujoco(
         data.qpos[qadr], data.qvel[vadr], data.qacc[vadr] = q, v, a
         mujoco.mj_inverse(mj, data)
         tau = pin.rnea(model, pdata, q, v, a) + np.asarray(model.damping) * v
-        err = float(np.max(np.abs(data.qfrc_inverse[vadr] - tau)))
-        if err > 1e-8 * max(1.0, float(np.max(np.abs(tau)))):
+        gap = float(np.max(np.abs(data.qfrc_inverse[vadr] - tau)))
+        if gap > 1e-8 * max(1.0, float(np.max(np.abs(tau)))):
             j = int(np.argmax(np.abs(data.qfrc_inverse[vadr] - tau)))
             raise ModelError(
                 f"{out}: MuJoCo and Pinocchio read the identified model differently (torque of "
-                f"{names[j]} differs by {err:.3g}); the model uses a construct dynid does not "
+                f"{names[j]} differs by {gap:.3g}); the model uses a construct dynid does not "
                 "check, please report it",
                 file=str(out),
             )

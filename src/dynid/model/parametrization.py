@@ -171,7 +171,7 @@ class PointMassChain(Parametrization):
         bodies: Sequence[str | int] | None = None,
         axis: Sequence[float] = (1.0, 0.0, 0.0),
     ) -> None:
-        model = getattr(robot, "model", robot)
+        model: pin.Model = getattr(robot, "model", robot)
         a = np.asarray(axis, dtype=float)
         if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a) == 0:
             raise InputError(f"axis must be a non-zero 3-vector, got {axis!r}")
@@ -320,7 +320,7 @@ class StandardInertial(Parametrization):
         *,
         terms: JointTerms | None = None,
     ) -> None:
-        model = getattr(robot, "model", robot)
+        model: pin.Model = getattr(robot, "model", robot)
         self.nbodies = int(model.njoints) - 1
         self.body_names = tuple(_body_name(model, j) for j in range(1, model.njoints))
         self.joint_names = tuple(str(model.names[j]) for j in range(1, model.njoints))

@@ -122,8 +122,9 @@ class UrdfDocument:
         elements: every element in document order (comments and processing instructions left
             out), ``elements[k]`` at ``spans[k]`` in the text.
         spans: text positions of the elements.
-        links: ``<link>`` elements by name.
-        joints: ``<joint>`` elements by name.
+        links: ``<link>`` elements by name (``None``: one without a name, which Pinocchio's
+            parser refuses).
+        joints: ``<joint>`` elements by name (``None`` as for links).
     """
 
     path: Path
@@ -134,12 +135,39 @@ class UrdfDocument:
     tree: etree._ElementTree
     elements: list[etree._Element]
     spans: list[ElementSpan]
-    links: dict[str, etree._Element]
-    joints: dict[str, etree._Element]
+    links: dict[str | None, etree._Element]
+    joints: dict[str | None, etree._Element]
 
     def encode(self, text: str) -> bytes:
         """``text`` as bytes in this file's encoding, with its byte-order mark if it had one."""
         return (b"\xef\xbb\xbf" if self.bom else b"") + text.encode(self.encoding)
+
+
+def parent_of(element: etree._Element) -> etree._Element:
+    """The parent of an element that is not its tree's root (lxml types it as optional)."""
+    parent = element.getparent()
+    assert parent is not None, f"<{element.tag}> is the root"
+    return parent
+
+
+def attributes(element: etree._Element) -> dict[str, str]:
+    """A copy of an element's attributes, name → value."""
+    # lxml-stubs type the names and values as str | bytes; lxml returns str.
+    return dict(element.attrib)  # type: ignore[arg-type]
+
+
+def required_attr(element: etree._Element, name: str) -> str:
+    """An attribute that a file Pinocchio has read must have (a joint's ``<child link>``)."""
+    value = element.get(name)
+    assert value is not None, f"<{element.tag}> without {name}"
+    return value
+
+
+def required_child(element: etree._Element, tag: str) -> etree._Element:
+    """A child element that a file Pinocchio has read must have (a joint's ``<child>``)."""
+    child = element.find(tag)
+    assert child is not None, f"<{element.tag}> without <{tag}>"
+    return child
 
 
 def read_urdf(path: str | os.PathLike[str]) -> UrdfDocument:

@@ -75,6 +75,8 @@ from dynid.model.urdf_reader import (
     inertial_values,
     parse_urdf,
     read_urdf,
+    required_attr,
+    required_child,
 )
 
 if TYPE_CHECKING:
@@ -177,18 +179,20 @@ def _split_params(pi: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
 # --------------------------------------------------------------------------------------------
 
 
-def _fixed_descendants(urdf: UrdfDocument, link: str) -> list[str]:
-    children: dict[str, list[tuple[str, str]]] = {}
+def _fixed_descendants(urdf: UrdfDocument, link: str) -> list[str | None]:
+    # Keys and links are None where the URDF leaves the attribute out (Pinocchio refuses that).
+    children: dict[str | None, list[tuple[str | None, str | None]]] = {}
     for j in urdf.joints.values():
         parent, child = j.find("parent"), j.find("child")
         if parent is not None and child is not None:
             children.setdefault(parent.get("link"), []).append((j.get("type"), child.get("link")))
-    out, todo = [], [link]
+    out: list[str | None] = []
+    todo: list[str | None] = [link]
     while todo:
-        for kind, child in children.get(todo.pop(), []):
+        for kind, name in children.get(todo.pop(), []):
             if kind == "fixed":
-                out.append(child)
-                todo.append(child)
+                out.append(name)
+                todo.append(name)
     return out
 
 
@@ -200,6 +204,8 @@ def _merged_links(urdf: UrdfDocument, moving: Iterable[str]) -> dict[str, str]:
             el = urdf.links.get(child)
             if el is None or el.find("inertial") is None:
                 continue
+            # A link found by name has one (urdf.links' key None: a link without a name).
+            assert child is not None
             mass, _, _, inertia = inertial_values(el, f"{urdf.path}: link {child}")
             if mass != 0 or np.any(inertia != 0):
                 merged[child] = link
@@ -360,8 +366,9 @@ def _render(
             f"lock={lock} ({', '.join(model_names)}); pass the URDF the robot was loaded from",
             file=source,
         )
+    # Pinocchio has read the URDF (build above): every joint has a <child link>.
     moving = {
-        i: urdf.joints[name].find("child").get("link")
+        i: required_attr(required_child(urdf.joints[name], "child"), "link")
         for i, name in enumerate(names)
         if not skip[i]
     }
@@ -371,8 +378,7 @@ def _render(
     stripped = copy.deepcopy(urdf.tree.getroot())
     for link in (*moving.values(), *merged):
         el = stripped.find(f"link[@name='{link}']")
-        inertial = el.find("inertial") if el is not None else None
-        if inertial is not None:
+        if el is not None and (inertial := el.find("inertial")) is not None:
             el.remove(inertial)
 
     others = body_parameters(build(etree.tostring(stripped, encoding="unicode")))
@@ -394,7 +400,8 @@ def _render(
         )
         edits.extend(editor.inertial(el, values, tols))
     for child, link in merged.items():
-        inertial = urdf.links[child].find("inertial")
+        # A merged link has an inertial (_merged_links).
+        inertial = required_child(urdf.links[child], "inertial")
         edits.append(editor.replace(inertial, f"<!-- dynid: inertial merged into {link} -->"))
     for name, (viscous, coulomb) in table.items():
         for label, v in (("viscous friction", viscous), ("Coulomb friction", coulomb)):
@@ -442,14 +449,17 @@ def _extend(
     source = str(urdf.path)
     doc = parse_urdf(urdf.encode(text), urdf.path)
     names = tuple(robot.joint_names)
-    links = [doc.joints[n].find("child").get("link") for n in names]
+    # Pinocchio has read the text (the robot's model): every joint has a <child link>.
+    links = [required_attr(required_child(doc.joints[n], "child"), "link") for n in names]
     check_extension_joints(extension, names, links)
     standard = build(text)
     stripped = copy.deepcopy(doc.tree.getroot())
     for link in extension.inertials:
         el = stripped.find(f"link[@name='{link}']")
-        for inertial in el.findall("inertial"):
-            el.remove(inertial)
+        # check_extension_joints: the link of one of the robot's joints, which the URDF has.
+        assert el is not None
+        for stale in el.findall("inertial"):
+            el.remove(stale)
     others = body_parameters(build(etree.tostring(stripped, encoding="unicode")))
     editor = _Editor(doc)
     root = doc.tree.getroot()
@@ -610,7 +620,7 @@ class _Editor:
                 f"{inner}<inertia {attrs}/>{nl}"
                 f"{indent}</inertial>"
             )
-            if empty:
+            if inertial is not None:  # empty
                 span = self.span(inertial)
                 return [(span.start, span.end, snippet)]
             return [self.insert_child(link, snippet, first=True)]
@@ -668,12 +678,12 @@ def _verify(
     model = build(text)
     got = body_parameters(model)
     scale = np.maximum(np.max(np.abs(params[~skip]), axis=1, initial=1.0), 1.0)
-    err = np.max(np.abs(got[~skip] - params[~skip]), axis=1, initial=0.0) / scale
-    if np.any(err > 1e-9):  # pragma: no cover - a dynid bug, not a user error
-        i = int(np.flatnonzero(~skip)[np.argmax(err)])
+    rel_err = np.max(np.abs(got[~skip] - params[~skip]), axis=1, initial=0.0) / scale
+    if np.any(rel_err > 1e-9):  # pragma: no cover - a dynid bug, not a user error
+        i = int(np.flatnonzero(~skip)[np.argmax(rel_err)])
         raise ModelError(
             f"{source}: the edited URDF does not reproduce body {names[i]} (relative error "
-            f"{err.max():.2g}); please report this"
+            f"{rel_err.max():.2g}); please report this"
         )
     for name, (viscous, coulomb) in table.items():
         v = model.joints[model.getJointId(name)].idx_v

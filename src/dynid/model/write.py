@@ -159,7 +159,7 @@ def write_identified_model(
         protect=protect,
         extension=extension,
     )
-    notes = ()
+    notes: tuple[str, ...] = ()
     if _given(armature) and extension is None:
         notes = ("armature identified but not written: a URDF has no field for rotor inertia",)
     return WrittenModel(path, "urdf", notes)

@@ -172,7 +172,8 @@ def check_payload_link(urdf_in: str | os.PathLike[str], link: str, name: str = "
 def _names(urdf: UrdfDocument, source: str, link: str, name: str) -> str:
     """The payload joint's name, after checking ``link`` and ``name`` against the URDF."""
     if link not in urdf.links:
-        links = ", ".join(urdf.links)
+        # A <link> without a name (key None) makes this a TypeError (kept as it is).
+        links = ", ".join(urdf.links)  # type: ignore[arg-type]
         raise InputError(f"{source}: no link {link!r} (links: {links})", file=source)
     joint = f"{name}_joint"
     for kind, taken, what in (("link", urdf.links, name), ("joint", urdf.joints, joint)):
