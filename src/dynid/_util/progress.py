@@ -28,7 +28,7 @@ def terminal_bar(enabled: bool, **options: Any) -> Bar | None:
     if not (enabled and sys.stderr.isatty()):
         return None
     try:
-        return tqdm.tqdm(file=sys.stderr, **options)  # type: ignore[no-any-return]
+        return tqdm.tqdm(file=sys.stderr, **options)
     except MissingDependencyError:
         return None
 

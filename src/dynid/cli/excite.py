@@ -290,8 +290,7 @@ def _design_options(
 ) -> dict[str, object]:
     """The keyword arguments of :func:`~dynid.excite.design_excitation` the flags ask for.
 
-    Per-joint flags that are not given are left out of their option object, which then keeps
-    the library's default.
+    Per-joint flags that are not given keep the library's default in their option object.
 
     Args:
         args: the parsed flags of ``dynid excite``.
@@ -313,7 +312,9 @@ def _design_options(
         "limits": _limits(args, joints),
         "criterion": Criterion(
             args.criterion,
-            **_given(torque_noise=per_joint("torque-noise", args.torque_noise, joints)),
+            torque_noise=_or_default(
+                per_joint("torque-noise", args.torque_noise, joints), DEFAULT_TORQUE_NOISE
+            ),
             min_motion=args.min_motion,
         ),
         "search": Search(
@@ -330,24 +331,21 @@ def _design_options(
     }
 
 
-def _given(**values: object) -> dict[str, object]:
-    """The values that were given (not ``None``)."""
-    return {k: v for k, v in values.items() if v is not None}
+def _or_default(value: dict[str, float] | None, default: float) -> dict[str, float] | float:
+    """``value`` if it was given (not ``None``), else the library's ``default``."""
+    return default if value is None else value
 
 
 def _limits(args: argparse.Namespace, joints: Sequence[str]) -> Limits:
-    per = {
-        "margin": per_joint("margin", args.margin, joints),
-        # inf: the whole range.
-        "span": per_joint("span", args.span, joints, allow_inf=True),
-        "center": per_joint("center", args.center, joints),
-        "position_limits": per_joint_pairs("position-limit", args.position_limit, joints),
-        "velocity_limit": per_joint("velocity-limit", args.velocity_limit, joints),
-        "acceleration_limit": per_joint("acceleration-limit", args.acceleration_limit, joints),
-        "torque_limit": per_joint("torque-limit", args.torque_limit, joints),
-    }
     return Limits(
-        **_given(**per),
+        margin=_or_default(per_joint("margin", args.margin, joints), DEFAULT_MARGIN),
+        # inf: the whole range.
+        span=per_joint("span", args.span, joints, allow_inf=True),
+        center=per_joint("center", args.center, joints),
+        position_limits=per_joint_pairs("position-limit", args.position_limit, joints),
+        velocity_limit=per_joint("velocity-limit", args.velocity_limit, joints),
+        acceleration_limit=per_joint("acceleration-limit", args.acceleration_limit, joints),
+        torque_limit=per_joint("torque-limit", args.torque_limit, joints),
         velocity_fraction=args.velocity_fraction,
         torque_fraction=None if args.no_torque_limit else args.torque_fraction,
     )

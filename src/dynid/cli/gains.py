@@ -86,6 +86,7 @@ def drive_gain_values(
         return None
 
     if joints is None:
+        assert urdf is not None, "drive_gain_values needs joints or urdf"
         joints = load_robot(urdf, lock=lock_option(getattr(args, "lock", None))).joint_names
     direct = per_joint("drive-gain", args.drive_gain, joints) or {}
     gear = per_joint("gear-ratio", args.gear_ratio, joints)

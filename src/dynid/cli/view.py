@@ -18,7 +18,10 @@ from dynid.viz import MeshcatServer, Terminated, play, write_html
 __all__ = ["register", "run"]
 
 #: How the live view reports the signal that stopped it (its exit code is 128 + the signal).
-_STOPPED = {signal.SIGINT: "stopped by Ctrl-C", signal.SIGTERM: "stopped by SIGTERM"}
+_STOPPED: dict[int, str] = {
+    signal.SIGINT: "stopped by Ctrl-C",
+    signal.SIGTERM: "stopped by SIGTERM",
+}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

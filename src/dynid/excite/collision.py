@@ -211,7 +211,7 @@ def _collision_model(robot: Robot) -> pin.GeometryModel | None:
     return geom if geom.ngeoms else None
 
 
-def _hull(geometry: object) -> tuple[object, float]:
+def _hull(geometry: coal.CollisionGeometry) -> tuple[object, float]:
     """(the convex hull of a mesh or the shape itself, radius bound about its origin [m])."""
     if isinstance(geometry, coal.BVHModelBase):
         geometry.buildConvexHull(True, "Qt")

@@ -84,7 +84,7 @@ DEFAULT_MIN_MOTION = 0.2
 ObjectiveValue = Callable[[np.ndarray, np.ndarray, float, np.ndarray | None], np.ndarray]
 #: The same arguments, one trajectory (K, n, r) → (objective, ∂f/∂Y of the shape of ``yb``).
 ObjectiveGradient = Callable[
-    [np.ndarray, np.ndarray, float, np.ndarray | None], tuple[np.ndarray, np.ndarray]
+    [np.ndarray, np.ndarray, float, np.ndarray | None], tuple[float | np.ndarray, np.ndarray]
 ]
 
 
@@ -253,7 +253,7 @@ def _variance_value(
 
 def _variance_gradient(
     yb: np.ndarray, weight: np.ndarray, power: float, test: np.ndarray | None
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[float, np.ndarray]:
     return prediction_variance(yb, weight, _need(test))
 
 

@@ -114,7 +114,7 @@ def design_frequencies(
     if base_frequency is None:
         # The shortest whole number of periods no longer than DEFAULT_LONGEST_PERIOD each, within
         # the bandwidth.
-        periods = max(1, int(np.ceil(duration / DEFAULT_LONGEST_PERIOD - 1e-9)))
+        periods: float = max(1, int(np.ceil(duration / DEFAULT_LONGEST_PERIOD - 1e-9)))
         while periods > 1 and harmonics * periods / duration > bandwidth:
             periods -= 1
         base_frequency = periods / duration

@@ -139,7 +139,8 @@ def _per_joint(
                 raise InputError(
                     f"{name}: unknown joint {joint!r} (joints: {', '.join(names)})", joint=joint
                 )
-            out[names.index(joint)] = np.nan if (v is None and allow_none) else float(v)
+            # A None without allow_none raises TypeError here, not InputError (kept as it is).
+            out[names.index(joint)] = np.nan if (v is None and allow_none) else float(v)  # type: ignore[arg-type]
         return out
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:

@@ -153,7 +153,8 @@ def slsqp(
         if best and lost[0] >= LOST:
             raise StopIteration
 
-    sol = scipy.optimize.minimize(
+    # scipy-stubs type a constraint dict's fun as scalar-valued; SLSQP takes vector-valued ones.
+    sol = scipy.optimize.minimize(  # type: ignore[call-overload]
         problem.objective,
         x,
         jac=problem.gradient,

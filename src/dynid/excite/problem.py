@@ -16,7 +16,7 @@ instead of position rows.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal, TypedDict
 
 import numpy as np
 import pinocchio as pin
@@ -40,8 +40,14 @@ if TYPE_CHECKING:
 
 __all__ = ["Constraint", "DesignProblem"]
 
-#: One constraint in scipy's SLSQP format: ``{"type": "ineq", "fun": f, "jac": J}``, f(z) ≥ 0.
-Constraint = dict[str, str | Callable[[np.ndarray], np.ndarray]]
+
+class Constraint(TypedDict):
+    """One constraint in scipy's SLSQP format: ``{"type": "ineq", "fun": f, "jac": J}``, f ≥ 0."""
+
+    type: Literal["ineq"]
+    fun: Callable[[np.ndarray], np.ndarray]
+    jac: Callable[[np.ndarray], np.ndarray]
+
 
 # Forward-difference step of the objective's gradient along q and q̇ (variables are O(1)).
 _FD_STEP = 1e-6
@@ -380,7 +386,7 @@ class DesignProblem:
 
     def constraints(self) -> list[Constraint]:
         """The constraints in scipy's SLSQP format."""
-        out = [{"type": "ineq", "fun": self.linear, "jac": self.linear_jac}]
+        out: list[Constraint] = [{"type": "ineq", "fun": self.linear, "jac": self.linear_jac}]
         if self.min_motion > 0:
             out.append({"type": "ineq", "fun": self.motion, "jac": self.motion_jac})
         if self.has_torque():

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import statistics
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, TypeVar
 
@@ -80,8 +80,8 @@ class DrawRow:
         draw: int,
         method: str,
         estimator: str,
-        errors: tuple[float, Sequence[float], float],
-        theta: Sequence[float],
+        errors: tuple[float, Iterable[float], float],
+        theta: Iterable[float],
         truth: tuple[float, ...],
         seconds: float,
     ) -> DrawRow:
@@ -129,7 +129,7 @@ class DrawRow:
 
 #: One method's identification of a draw: the estimator's name, (metric, its parts, the start's
 #: metric), the estimate, and its seconds (the arguments of :meth:`DrawRow.succeeded`).
-Attempt = tuple[str, tuple[float, Sequence[float], float], Sequence[float], float]
+Attempt = tuple[str, tuple[float, Iterable[float], float], Iterable[float], float]
 
 _R = TypeVar("_R")
 

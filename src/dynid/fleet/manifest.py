@@ -326,7 +326,7 @@ def read_manifest(path: str | os.PathLike[str], defaults: ItemOptions | None = N
     items: list[FleetItem] = []
     seen: dict[str, int] = {}
     for line, row in rows:
-        if row.get(None):  # type: ignore[call-overload]
+        if row.get(None):
             raise InputError(
                 f"{_where(path, line)}: more cells than columns", file=str(path), row=line
             )

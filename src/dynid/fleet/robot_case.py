@@ -266,10 +266,12 @@ class RobotCase:
                     options=FitOptions(truth=method == EXACT),
                     terms="auto",
                 )
+            assert result.parametrization is not None  # every identification sets it
             return result, predict_at(start, result.parametrization, result.theta, *motion)
 
         def score(outcome: tuple[IdentificationResult, np.ndarray], seconds: float) -> Attempt:
             result, predicted = outcome
+            assert held.tau_true is not None  # a simulated log
             overall, per_joint = _held_out_error(predicted, held.tau_true)
             beta = base.from_standard(np.asarray(result.theta[:nb10], dtype=float))
             return result.filter_name, (overall, per_joint, start_error), beta, seconds

@@ -176,6 +176,12 @@ def excerpt(logs: Sequence[Log], budget: int, blocks: int, min_block: int) -> li
     return out
 
 
+def _torques(log: Log) -> np.ndarray:
+    """The torques of a prepared log (preparation turns motor currents into torques)."""
+    assert log.tau is not None
+    return log.tau
+
+
 def _measure(x: np.ndarray, like: np.ndarray, draw: np.ndarray) -> np.ndarray:
     """``x`` measured like ``like``: white noise of its level, then its quantisation grid if any.
 
@@ -314,7 +320,8 @@ class Bootstrap:
             [rng.standard_normal(log.q.shape) for log in self.logs] for _ in range(replicates)
         ]
         self.tau_draws = [
-            [rng.standard_normal(log.tau.shape) for log in self.logs] for _ in range(replicates)
+            [rng.standard_normal(_torques(log).shape) for log in self.logs]
+            for _ in range(replicates)
         ]
 
     def synthetic(self, theta: np.ndarray, replicate: int = 0) -> list[Log]:
@@ -340,7 +347,7 @@ class Bootstrap:
                 strict=True,
             )
         ):
-            measured = _measure(tau, log.tau, dt_)
+            measured = _measure(tau, _torques(log), dt_)
             if self.residuals is not None and self.mismatch is not None:
                 # Joints the model cannot explain: their own residual, not white noise.
                 mis = self.mismatch

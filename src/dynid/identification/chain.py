@@ -28,7 +28,7 @@ the lengths to that many rows (:meth:`PointMassColumns.reduce`).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -291,7 +291,8 @@ class PointMassColumns:
         the same norm, in n(n+1)/2 + n + 1 entries.
         """
         mat = np.column_stack([self.basis, np.asarray(target, dtype=float).reshape(-1)])
-        r = np.linalg.qr(mat, mode="r")
+        # mode="r" returns R alone; numpy's stubs type every mode as the (Q, R) pair.
+        r = cast(np.ndarray, np.linalg.qr(mat, mode="r"))
         self.r_basis = r[:, :-1]
         self.r_target = r[:, -1]
 

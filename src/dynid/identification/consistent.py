@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -300,8 +300,8 @@ class ConsistentSolver:
 
     prior_weight: float = 1e-3
     max_nfev: int = 500
-    method: str | None = None
-    x_scale: str | float = "jac"
+    method: Literal["trf", "dogbox", "lm"] | None = None
+    x_scale: Literal["jac"] | float = "jac"
     tol: float = 1e-10
     start_floor: float = START_FLOOR
     target: float | None = None

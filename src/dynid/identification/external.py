@@ -82,12 +82,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from dynid.dynamics.terms import JointTerms
 from dynid.exceptions import InputError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "DetectionSettings",
@@ -416,7 +419,7 @@ def _scale(
     return scale
 
 
-def _runs(mask: np.ndarray, segment: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _runs(mask: ArrayLike, segment: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Start and end (exclusive) indices of the runs of True, broken at segment boundaries."""
     mask = np.asarray(mask, dtype=bool)
     if not mask.size:

@@ -22,6 +22,7 @@ import time
 import warnings as _warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Literal
 
 import numpy as np
 
@@ -71,7 +72,7 @@ def reduce_samples(robot: Robot, samples: Samples, structure: LinearStructure) -
     model = robot.model
     data = model.createData()
 
-    def blocks() -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    def blocks() -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         for a in range(0, samples.n_samples, CHUNK_SAMPLES):
             sl = slice(a, a + CHUNK_SAMPLES)
             y = joint_torque_regressor(
@@ -355,7 +356,9 @@ def _consistent(
     extra_lower = lower[10 * n_bodies :]
 
     def run(
-        start: np.ndarray | None, how: str | None = None, floor: float | None = None
+        start: np.ndarray | None,
+        how: Literal["trf", "dogbox", "lm"] | None = None,
+        floor: float | None = None,
     ) -> ConsistentFit:
         solver = ConsistentSolver(method=how, target=best_free)
         if floor is not None:

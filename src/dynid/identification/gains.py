@@ -509,7 +509,7 @@ def _status(
     joints: Sequence[str],
     gains: np.ndarray,
     std: np.ndarray,
-    known_ok: np.ndarray,
+    known_ok: Sequence[bool],
     solve: Solve,
     notes: list[str],
 ) -> list[Status]:

@@ -229,6 +229,7 @@ class _MassLengthModel:
         if reduced and self._chain is not None:
             a = self._chain.reduced(lengths)
             rhs = self._chain.r_target
+            assert rhs is not None  # reduced: set by reduce()
         elif reduced and self._poly is not None:
             b = self._poly.reduced(lengths)
             a = b[:, :-1]
@@ -354,7 +355,7 @@ def _varpro(
         bounds=(lo, hi),
         method="trf",
         x_scale=np.maximum(np.abs(x0), 1e-3),
-        diff_step=_STEP,
+        diff_step=_STEP,  # type: ignore[arg-type]  # scipy-stubs: 1-D only; scipy takes a scalar
         # Relative tolerances of 1e-10 on a physical parameter are far below any identification
         # error; tighter ones only add evaluations.
         xtol=1e-10,
@@ -370,10 +371,10 @@ def _varpro(
     resid = (ym @ masses + y0 - samples.tau).reshape(-1)
     # Full Jacobian [∂τ̂/∂m, ∂τ̂/∂l] at the solution for the covariance.
     jl = mm.length_jacobian(lengths, masses)
-    jac = np.zeros((resid.size, param.size))
-    jac[:, mm.im] = ym.reshape(resid.size, -1)
-    jac[:, mm.il] = jl
-    cov, cond = _covariance(jac, resid, param.size)
+    jacobian = np.zeros((resid.size, param.size))
+    jacobian[:, mm.im] = ym.reshape(resid.size, -1)
+    jacobian[:, mm.il] = jl
+    cov, cond = _covariance(jacobian, resid, param.size)
     notes = [] if sol.success else [f"nonlinear solver stopped: {sol.message}"]
     return _fields(param.names, theta, cov, cond, resid.reshape(samples.tau.shape), notes, nfev)
 
@@ -399,10 +400,11 @@ def _generic(
         bounds=(param.lower, param.upper),
         method="trf",
         x_scale=np.maximum(np.abs(start), 1e-3),
-        diff_step=_STEP,
+        diff_step=_STEP,  # type: ignore[arg-type]  # scipy-stubs: 1-D only; scipy takes a scalar
         max_nfev=max_nfev,
     )
     resid = fun(sol.x)
+    assert isinstance(sol.jac, np.ndarray)  # finite differences of a dense residual
     cov, cond = _covariance(sol.jac, resid, param.size)
     notes = [] if sol.success else [f"nonlinear solver stopped: {sol.message}"]
     return _fields(param.names, sol.x, cov, cond, resid.reshape(s.tau.shape), notes, nfev)
@@ -445,7 +447,7 @@ def _fields(
     with np.errstate(over="ignore", divide="ignore"):
         rel = 100.0 * std / np.maximum(np.abs(theta), 1e-300)
     for i in np.flatnonzero(~np.isfinite(rel) | (rel > WARN_REL_STD)):
-        notes.append(f"parameter {names[i]!r} is poorly identified (rel. std {rel[i]:.3g} %)")
+        notes.append(f"parameter {names[int(i)]!r} is poorly identified (rel. std {rel[i]:.3g} %)")
     return NonlinearFit(
         theta=theta,
         std=std,

@@ -93,6 +93,7 @@ def predict_at(
 
 def predict_torques(robot: Robot, result: IdentificationResult, samples: Samples) -> np.ndarray:
     """Torques (K, n) [N·m] the identified model predicts at filtered ``samples``."""
+    assert result.parametrization is not None  # every identification sets it
     return predict_at(
         robot, result.parametrization, result.theta, samples.q, samples.dq, samples.ddq
     )

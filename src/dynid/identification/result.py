@@ -300,7 +300,9 @@ class IdentificationResult:
             f"{self.seconds:.2f} s, rank {self.rank}, condition number {self.condition_number:.3g}"
         ]
         if self.beta is not None:
-            rows = zip(self.base_names, self.beta, self.beta_std, self.beta_rel_std, strict=True)
+            beta_std, beta_rel_std = self.beta_std, self.beta_rel_std
+            assert beta_std is not None and beta_rel_std is not None  # estimated with beta
+            rows = zip(self.base_names, self.beta, beta_std, beta_rel_std, strict=True)
             head = f"{'base parameter':<48} {'value':>12} {'std':>10} {'rel std %':>9}"
         else:
             rows = zip(

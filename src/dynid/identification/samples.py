@@ -80,7 +80,8 @@ def usable_segments(
     """
     if filter is None:
         return list(logs), []
-    kept, dropped = [], []
+    kept: list[Log] = []
+    dropped: list[Log] = []
     for log in logs:
         (
             kept if log.n_samples >= support(filter, log.dt, trim_edges=trim_edges) else dropped
@@ -189,6 +190,7 @@ def filter_logs(
             keep = slice(0, log.n_samples, stride)
             q = log.q_true if log.q_true is not None else log.q
             tau = log.tau_true if log.tau_true is not None else log.tau
+            assert tau is not None  # prepared logs carry torques (currents converted)
             cols = tuple(c[keep] for c in (q, log.dq, log.ddq, tau))
         else:
             if filter.order < 2:
@@ -204,14 +206,16 @@ def filter_logs(
                 )
             keep = slice(edge, log.n_samples - edge, stride)
             fir = _fir(est)
-            finite = np.isfinite(log.q).all() and np.isfinite(log.tau).all()
+            measured = log.tau
+            assert measured is not None  # prepared logs carry torques (currents converted)
+            finite = np.isfinite(log.q).all() and np.isfinite(measured).all()
             if fir is not None and finite and edge >= fir.half_width:
                 d = _filter_chunked(fir, log.q, keep, 3)
-                tau = _filter_chunked(fir, log.tau, keep, 1)[0]
+                tau = _filter_chunked(fir, measured, keep, 1)[0]
             else:
                 # Full-rate filtering (which also names any non-finite sample).
                 d = est.apply(log.q, axis=0)[:, keep]
-                tau = est.apply(log.tau, axis=0)[0][keep]
+                tau = est.apply(measured, axis=0)[0][keep]
             cols = (d[0], d[1], d[2], tau)
         kept = len(range(*keep.indices(log.n_samples)))
         parts.append((*cols, np.full(kept, index), log.t[keep]))

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import scipy.linalg
@@ -68,7 +68,8 @@ class _CrossValidation:
         for i in range(len(blocks)):
             others = [self.held[k] for k in range(len(blocks)) if k != i]
             a = np.vstack([np.column_stack(ab) for ab in others])
-            r = np.linalg.qr(a, mode="r")
+            # mode="r" returns R alone; numpy's stubs type every mode as the (Q, R) pair.
+            r = cast(np.ndarray, np.linalg.qr(a, mode="r"))
             self.train.append((r[:, :-1], r[:, -1]))
         self.total = float(sum(np.sum(b**2) for _, b in self.held))
 
@@ -164,6 +165,7 @@ def select_joint_terms(
               for j in range(len(joints))}  # fmt: skip
     terms = JointTerms.per_joint(joints, picked, prismatic=full.prismatic)
     if terms.needs_load:
+        assert full.load_reference is not None  # given to `full` above
         terms = terms.with_load_reference(full.load_reference)
     return TermSelection(
         terms=terms,

@@ -224,13 +224,13 @@ def run_differentiation_experiment(
         err = both[:, 0] - exact
         err_clean = both[:, 1] - exact
         energy = float(np.sum(err[inner] ** 2)) / ref_energy
-        is_reg = isinstance(est, RegressionFilter)
+        reg = est if isinstance(est, RegressionFilter) else None
         rows.append(
             DifferentiationRow(
                 filter_name=est.name,
-                window=est.window if is_reg else None,
-                half_width=est.half_width if is_reg else None,
-                order=est.order if is_reg else None,
+                window=reg.window if reg is not None else None,
+                half_width=reg.half_width if reg is not None else None,
+                order=reg.order if reg is not None else None,
                 rel_rms=float(np.sqrt(energy)),
                 rel_rms_all=float(np.sqrt(np.sum(err**2) / ref_energy_all)),
                 rel_max=float(np.max(np.abs(err[inner]))) / ref_max,

@@ -225,7 +225,7 @@ class PaperRow:
             inner = f"auto {inner}"
         return f"{self.method} {inner}".strip()
 
-    def rel_errors(self, truth: Sequence[float] = THETA_TRUE) -> np.ndarray:
+    def rel_errors(self, truth: Sequence[float] | np.ndarray = THETA_TRUE) -> np.ndarray:
         """Signed relative errors (θ̂ − θ)/θ (8,)."""
         t = np.asarray(truth, dtype=float)
         return (np.asarray(self.theta) - t) / t
@@ -366,6 +366,7 @@ def make_logs(
         if sensor is None:
             out[name] = dataclasses.replace(exact, source=f"arm4 {spec.name}, exact")
             continue
+        assert exact.q_true is not None and exact.tau_true is not None  # a simulated log
         q, tau, info = sensor.apply(robot, exact.q_true, exact.tau_true, seed)
         meta = {**exact.meta, "measurement": info}
         out[name] = dataclasses.replace(

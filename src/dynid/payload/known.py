@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -149,7 +149,10 @@ def _report_values(
     term_of = {suffix: term for term, suffix in SUFFIX.items()}
     terms: dict[tuple[int, str], float] = {}
     others: dict[str, float] = {}
-    for k, entry in enumerate(data["parameters"]):  # type: ignore[union-attr]
+    # JSON data: a list in a report read from a file (_read_report checks); a mapping given as
+    # such is iterated as it comes.
+    parameters = cast("Iterable[object]", data["parameters"])
+    for k, entry in enumerate(parameters):
         if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
             raise InputError(f"{source}: parameters[{k}] has no name", file=source, row=k)
         name, value = entry["name"], entry.get("value")

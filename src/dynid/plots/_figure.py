@@ -32,7 +32,7 @@ def new_figure(width: float, height: float) -> Figure:
     Raises:
         MissingDependencyError: if matplotlib is not installed.
     """
-    return figure.Figure(figsize=(width, height), layout="constrained")  # type: ignore[no-any-return]
+    return figure.Figure(figsize=(width, height), layout="constrained")
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str] | None) -> Path | None:

@@ -110,6 +110,7 @@ def plot_torque_fit(
             if j < n - 1:
                 rax.tick_params(labelbottom=False)
             above = rax
+        assert above is not None  # a robot has at least one joint
         above.set_xlabel("t [s]")
         above.set_xlim(t[0], t[-1])
     if title:

@@ -196,7 +196,7 @@ class Integrator:
         z = np.zeros(9 * n)
         z[:n2] = x0
         if self.discrete:
-            bz = None
+            bz = np.empty((0, 0))  # unused: inputs are held from b
         else:
             # b at t, t + h/2, t + h for every internal step i: rows 2i, 2i+1, 2i+2.
             bz = np.hstack([b[:-1:2], b[1::2], b[2::2]])

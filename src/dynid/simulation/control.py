@@ -110,7 +110,7 @@ class PD:
         return check_gains("kp", kp, robot.nq), check_gains("kd", kd, robot.nq)
 
 
-def _override(robot: Robot, value: JointValues, name: str, default: np.ndarray) -> JointValues:
+def _override(robot: Robot, value: JointValues, name: str, default: np.ndarray) -> ArrayLike:
     """``value``, or for a mapping joint → value the defaults with those joints replaced."""
     return robot.joint_vector(value, name, default) if isinstance(value, Mapping) else value
 

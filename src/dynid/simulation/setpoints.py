@@ -585,7 +585,7 @@ class TrajectorySetpoint(Setpoint):
         # Imported here, for trajectories only: at module top scipy.interpolate would add about
         # a third of a second to every `dynid simulate` (its ≥ 20× real time is for the whole
         # command, and the default set-points need no spline).
-        from scipy.interpolate import BPoly, CubicHermiteSpline, CubicSpline
+        from scipy.interpolate import BPoly, CubicHermiteSpline, CubicSpline, PPoly
 
         where = f"{source}: " if source else ""
         self.t = np.asarray(t, dtype=float).reshape(-1)
@@ -622,7 +622,9 @@ class TrajectorySetpoint(Setpoint):
                 file=source,
                 row=k,
             )
+        self._spline: BPoly | PPoly
         if self.ddq is not None:
+            assert self.dq is not None  # accelerations without velocities are refused above
             self._spline = BPoly.from_derivatives(self.t, np.stack([self.q, self.dq, self.ddq], 1))
         elif self.dq is not None:
             self._spline = CubicHermiteSpline(self.t, self.q, self.dq, axis=0)
@@ -767,8 +769,9 @@ class TrajectorySetpoint(Setpoint):
                 )
             return values[:, [header.index(c) for c in cols]]
 
-        dq, ddq = block("dq_"), block("ddq_")
+        q, dq, ddq = block("q_"), block("dq_"), block("ddq_")
+        assert q is not None  # the joints are those of the q_ columns
         if ddq is not None and dq is None:
             ddq = None
-        traj = cls(values[:, header.index("t")], block("q_"), dq, ddq, joints, source=src)
+        traj = cls(values[:, header.index("t")], q, dq, ddq, joints, source=src)
         return traj.reorder(joint_names) if joint_names is not None else traj

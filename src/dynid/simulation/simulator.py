@@ -63,7 +63,7 @@ from dynid.simulation.setpoints import FourierSetpoint, Setpoint, StepSetpoint, 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-    from dynid.model.robot import JointValues, Robot
+    from dynid.model.robot import Robot
 
 __all__ = [
     "MAX_SAMPLES_PER_STEP",
@@ -149,7 +149,9 @@ def default_setpoint(
     duration: float = 20.0,
     *,
     seed: int = 0,
-    **options: JointValues | None,
+    # Any: the keywords of whichever of two constructors `excitation` names at run time (each
+    # takes its own; a wrong one is a TypeError there).
+    **options: Any,
 ) -> Setpoint:
     """The default excitation of ``dynid simulate``: ``"steps"`` or ``"fourier"``.
 

@@ -219,7 +219,7 @@ def _read_urls(proc: subprocess.Popen[bytes], timeout: float) -> tuple[str, str]
         selector.register(fd, selectors.EVENT_READ)
         while True:
             lines = text.decode("utf-8", "replace").split("\n")[:-1]  # complete lines only
-            found = dict(m.groups() for m in map(_URL_LINE.match, lines) if m)
+            found = {m[1]: m[2] for m in map(_URL_LINE.match, lines) if m}
             if "zmq_url" in found and "web_url" in found:
                 return found["zmq_url"].strip(), found["web_url"].strip()
             left = deadline - time.monotonic()

@@ -139,7 +139,7 @@ def predict_segments(
             raise InputError(f"models with other joints: {', '.join(m.joint_names)}")
     est = _resolve(filter, segments[0].dt)
     kept, notes = usable_segments(segments, est)
-    parts: list[tuple[np.ndarray, ...]] = []
+    parts: list[tuple[np.ndarray | None, ...]] = []
     for index, seg in enumerate(kept):
         f = est.with_dt(seg.dt)
         d = f.apply(seg.q, axis=0)

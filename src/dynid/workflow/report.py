@@ -574,7 +574,9 @@ class IdentificationReport:
             rows = list(zip(r.names, r.theta, r.std, r.rel_std, strict=True))
             label = "parameter"
         else:
-            rows = list(zip(r.base_names, r.beta, r.beta_std, r.beta_rel_std, strict=True))
+            beta_std, beta_rel_std = r.beta_std, r.beta_rel_std
+            assert beta_std is not None and beta_rel_std is not None  # estimated with beta
+            rows = list(zip(r.base_names, r.beta, beta_std, beta_rel_std, strict=True))
             label = "base parameter (expression)"
         lines.append(
             f"  {'#':>4} {label:<{_EXPR_WIDTH}} {'value':>12} {'std':>10} {'rel std %':>10}"
