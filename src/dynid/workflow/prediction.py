@@ -145,7 +145,7 @@ def predict_segments(
     kept, notes = usable_segments(segments, est)
     if stride > 1 and measured:
         return _strided(models, kept, est, stride, tuple(notes))
-    parts: list[tuple[np.ndarray, ...]] = []
+    parts: list[tuple[np.ndarray | None, ...]] = []
     for index, seg in enumerate(kept):
         f = est.with_dt(seg.dt)
         d = f.apply(seg.q, axis=0)
