@@ -9,7 +9,7 @@ from dynid import load_robot
 from dynid.exceptions import ConstraintError, InputError
 from dynid.excite import DEFAULT_MARGIN, DEFAULT_SPAN
 from dynid.excite.frequencies import design_frequencies
-from dynid.excite.limits import Limits, design_limits
+from dynid.excite.limits import Limits, design_limits, per_joint_values
 
 
 @pytest.fixture(scope="module")
@@ -59,6 +59,8 @@ def test_limit_errors_name_the_joint(arm4):
         design_limits(arm4, Limits(margin={"elbow": 0.1}))
     with pytest.raises(InputError, match="one per joint"):
         design_limits(arm4, Limits(margin=[0.1, 0.2]))
+    with pytest.raises(InputError, match="torque noise: no value for joint 'joint2'"):
+        per_joint_values("torque noise", {"joint2": None}, arm4, 0.05)
     with pytest.raises(InputError, match="two finite numbers"):
         design_limits(arm4, Limits(position_limits={"joint1": (0.0, np.inf)}))
 

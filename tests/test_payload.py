@@ -41,6 +41,7 @@ from dynid.payload import (
     standard_parameters,
     write_payload_urdf,
 )
+from dynid.payload.urdf import check_payload_link
 from dynid.simulation.measurement import Measurement
 from dynid.simulation.simulator import RK4, default_setpoint, simulate
 
@@ -492,3 +493,13 @@ def test_an_unexcited_inertia_is_a_warning_and_stays_physical(plain):
     moments = result.principal_moments
     # Held near a 5 cm sphere (0.0025 kg·m²) where not excited, not the noise's 1e9 kg·m².
     assert 0 <= moments[0] and moments[0] + moments[1] >= moments[2] and moments[2] < 0.01
+
+
+def test_a_urdf_with_a_nameless_link_gets_the_list_of_links_not_a_type_error(tmp_path):
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text(
+        '<robot name="r"><link name="base"/><link/><joint name="j" type="fixed">'
+        '<parent link="base"/><child link="base"/></joint></robot>'
+    )
+    with pytest.raises(InputError, match=r"no link 'tool0' \(links: base, and a <link> without"):
+        check_payload_link(urdf, "tool0")

@@ -139,8 +139,14 @@ def _per_joint(
                 raise InputError(
                     f"{name}: unknown joint {joint!r} (joints: {', '.join(names)})", joint=joint
                 )
-            # A None without allow_none raises TypeError here, not InputError (kept as it is).
-            out[names.index(joint)] = np.nan if (v is None and allow_none) else float(v)  # type: ignore[arg-type]
+            if v is None:
+                if not allow_none:
+                    raise InputError(
+                        f"{name}: no value for joint {joint!r}; give a number", joint=joint
+                    )
+                out[names.index(joint)] = np.nan
+            else:
+                out[names.index(joint)] = float(v)
         return out
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:

@@ -172,8 +172,9 @@ def check_payload_link(urdf_in: str | os.PathLike[str], link: str, name: str = "
 def _names(urdf: UrdfDocument, source: str, link: str, name: str) -> str:
     """The payload joint's name, after checking ``link`` and ``name`` against the URDF."""
     if link not in urdf.links:
-        # A <link> without a name (key None) makes this a TypeError (kept as it is).
-        links = ", ".join(urdf.links)  # type: ignore[arg-type]
+        links = ", ".join(str(k) for k in urdf.links if k is not None)
+        if None in urdf.links:
+            links += ", and a <link> without a name"
         raise InputError(f"{source}: no link {link!r} (links: {links})", file=source)
     joint = f"{name}_joint"
     for kind, taken, what in (("link", urdf.links, name), ("joint", urdf.joints, joint)):
