@@ -24,7 +24,7 @@ from dynid.logs.io import (
 )
 from dynid.logs.joints import match_joints, name_by_position, parse_joint_map, parse_lock
 from dynid.logs.options import LogOptions, ReaderOptions, parse_columns
-from dynid.logs.prepare import PreparedLogs, prepare_logs
+from dynid.logs.prepare import PreparedLogs, prepare_logs, prepare_with
 from dynid.logs.quality import DataQuality, find_stale, quantization_step
 from dynid.logs.timing import (
     GapThreshold,
@@ -59,6 +59,7 @@ __all__ = [
     "parse_joint_map",
     "parse_lock",
     "prepare_logs",
+    "prepare_with",
     "quantization_step",
     "read_log",
     "repair_timing",

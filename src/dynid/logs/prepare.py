@@ -30,6 +30,7 @@ from dynid.logs._checks import (
 from dynid.logs.base import SIGNALS, Log, map_signals
 from dynid.logs.drive_gains import DRIVE_GAIN_HINT, apply_drive_gains, check_gains
 from dynid.logs.joints import match_joints
+from dynid.logs.options import LogOptions
 from dynid.logs.quality import (
     STILL_RANGE,
     DataQuality,
@@ -51,7 +52,7 @@ from dynid.logs.timing import (
 if TYPE_CHECKING:
     from dynid.model.robot import Robot
 
-__all__ = ["PreparedLogs", "prepare_logs"]
+__all__ = ["PreparedLogs", "prepare_logs", "prepare_with"]
 
 
 @dataclass(frozen=True)
@@ -101,6 +102,30 @@ class PreparedLogs(Sequence[Log]):
     def shortest(self) -> int:
         """Samples in the shortest segment (the longest filter window that fits every segment)."""
         return min(s.n_samples for s in self.segments)
+
+
+def prepare_with(
+    logs: Log | Sequence[Log],
+    robot: Robot,
+    inputs: LogOptions,
+    *,
+    dt: float | None = None,
+    still: bool = False,
+) -> PreparedLogs:
+    """:func:`prepare_logs` with a workflow's :class:`~dynid.logs.options.LogOptions`.
+
+    The joint map, the gap threshold and the drive gains come from ``inputs``; the locked joints
+    from ``robot``.
+    """
+    return prepare_logs(
+        logs,
+        robot,
+        joint_map=inputs.joint_map,
+        max_gap=inputs.max_gap,
+        drive_gains=inputs.drive_gains,
+        dt=dt,
+        still=still,
+    )
 
 
 def prepare_logs(

@@ -62,7 +62,7 @@ from dynid.logs import (
     as_log,
     log_items,
     log_source,
-    prepare_logs,
+    prepare_with,
 )
 from dynid.model.parametrization import StandardInertial
 from dynid.model.robot import Robot, load_robot
@@ -407,21 +407,9 @@ def _prepared(
     inputs: LogOptions,
 ) -> tuple[PreparedLogs, list[PreparedLogs]]:
     """The training and held-out logs read and prepared onto the robot."""
-
-    def prepare(raw: list[Log], dt: float | None = None) -> PreparedLogs:
-        return prepare_logs(
-            raw,
-            robot,
-            joint_map=inputs.joint_map,
-            lock=robot.locked,
-            max_gap=inputs.max_gap,
-            drive_gains=inputs.drive_gains,
-            dt=dt,
-        )
-
     reader = inputs.reader
-    train = prepare([as_log(i, reader) for i in train_items])
-    held = [prepare([as_log(i, reader)], dt=train.dt) for i in held_items]
+    train = prepare_with([as_log(i, reader) for i in train_items], robot, inputs)
+    held = [prepare_with([as_log(i, reader)], robot, inputs, dt=train.dt) for i in held_items]
     return train, held
 
 

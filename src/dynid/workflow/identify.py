@@ -43,7 +43,7 @@ from dynid.identification import (
 from dynid.identification.external import DetectionSettings, ExternalTorqueDetection
 from dynid.identification.fitting import FitOptions, fit
 from dynid.identification.samples import support, usable_segments
-from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_logs
+from dynid.logs import Log, LogItem, PreparedLogs, as_log, log_items, log_source, prepare_with
 from dynid.logs.options import LogOptions, ReaderOptions
 from dynid.model.extension import ModelExtension
 from dynid.model.parametrization import StandardInertial
@@ -421,18 +421,6 @@ def _prepared(
 
     Held-out logs are checked (joints, values, stamps) now, not after the identification.
     """
-
-    def prepare(raw: list[Log], dt: float | None = None) -> PreparedLogs:
-        return prepare_logs(
-            raw,
-            robot,
-            joint_map=inputs.joint_map,
-            lock=robot.locked,
-            max_gap=inputs.max_gap,
-            drive_gains=inputs.drive_gains,
-            dt=dt,
-        )
-
     raw_train = [_read(item, inputs.reader, steps) for item in files.train]
     raw_held = [_read(item, inputs.reader, steps) for item in files.validate]
     for raw in (*raw_train, *raw_held):
@@ -442,8 +430,8 @@ def _prepared(
                 "identification needs them",
                 file=raw.source,
             )
-    train = prepare(raw_train)
-    held = [prepare([raw], dt=train.dt) for raw in raw_held]
+    train = prepare_with(raw_train, robot, inputs)
+    held = [prepare_with([raw], robot, inputs, dt=train.dt) for raw in raw_held]
     return train, held
 
 

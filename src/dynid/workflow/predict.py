@@ -25,7 +25,7 @@ from dynid._util.io import atomic_path, check_not_input
 from dynid._version import __version__
 from dynid.filters.base import DerivativeFilter
 from dynid.identification.external import ExternalTorque
-from dynid.logs import Log, LogItem, LogOptions, as_log, log_source, prepare_logs
+from dynid.logs import Log, LogItem, LogOptions, as_log, log_source, prepare_with
 from dynid.logs.quality import DataQuality
 from dynid.model.robot import Robot, load_robot
 from dynid.workflow.contacts import external_torques
@@ -209,15 +209,7 @@ def predict(
     # A log of positions alone is predicted too (without errors).
     raw = log if isinstance(log, Log) else as_log(log, replace(inputs.reader, motion_only=True))
     spec, recorded_dt = (filter, None) if filter is not None else _recorded_filter(robot)
-    prepared = prepare_logs(
-        [raw],
-        robot,
-        joint_map=inputs.joint_map,
-        drive_gains=inputs.drive_gains,
-        max_gap=inputs.max_gap,
-        dt=recorded_dt if dt is None else dt,
-        still=True,
-    )
+    prepared = prepare_with([raw], robot, inputs, dt=recorded_dt if dt is None else dt, still=True)
     segments = list(prepared)
     has_tau = all(s.tau is not None for s in segments)
     prediction = predict_segments([robot], segments, spec, measured=has_tau)
