@@ -23,13 +23,12 @@ from dynid.identification.external import (
     ExternalTorque,
     ExternalTorqueDetection,
     find_external_torques,
-    joint_speeds,
     static_friction,
 )
-from dynid.identification.samples import filter_logs, support
+from dynid.identification.samples import auto_stride, support
 from dynid.logs import Log, log_source
 from dynid.model.robot import Robot
-from dynid.workflow.prediction import Prediction
+from dynid.workflow.prediction import Prediction, predict_segments
 
 __all__ = ["MOSTLY_CONTACT", "Contacts", "detect", "external_torques", "without"]
 
@@ -44,7 +43,8 @@ def external_torques(
     """The spans of external torque along ``prediction`` of ``robot`` (``None``: no torques).
 
     The residual is the measured torque through the filter's output 0 minus ``robot``'s
-    prediction; the band near rest is ``robot``'s own friction at breakaway.
+    prediction, rest is told by the filter's q̇, and the band near rest is ``robot``'s own
+    friction at breakaway.
     """
     p = prediction
     if p.residual is None:
@@ -55,7 +55,7 @@ def external_torques(
         p.segment,
         p.joint_names,
         source,
-        dq=joint_speeds(p.q, p.t, p.segment),
+        dq=p.dq,
         friction=static_friction(robot.terms, p.predicted[0]),
         half_width=p.filter.edge_samples * p.filter.dt,
         interior=p.interior,
@@ -138,22 +138,13 @@ def detect(robot: Robot, segments: Sequence[Log], filter: DerivativeFilter) -> C
         used = [i for i in indices if segments[i].n_samples >= support(filter, segments[i].dt)]
         if not used or any(segments[i].tau is None for i in used):
             continue
-        samples = filter_logs([segments[i] for i in used], filter)
-        predicted = robot.inverse_dynamics(samples.q, samples.dq, samples.ddq)
-        est = filter.with_dt(segments[used[0]].dt)
-        found = find_external_torques(
-            samples.tau - predicted,
-            samples.t,
-            samples.segment,
-            robot.joint_names,
-            source,
-            dq=samples.dq,
-            friction=static_friction(robot.terms, predicted),
-            half_width=est.edge_samples * est.dt,
-        )
+        stride = auto_stride(filter)
+        prediction = predict_segments([robot], [segments[i] for i in used], filter, stride=stride)
+        found = external_torques(robot, prediction, source)
+        assert found is not None  # every segment used has torques
         for k, i in enumerate(used):
-            rows = samples.segment == k
-            masks[i] = _at_every_sample(segments[i].t, samples.t[rows], found.mask[rows])
+            rows = prediction.segment == k
+            masks[i] = _at_every_sample(segments[i].t, prediction.t[rows], found.mask[rows])
         spans = tuple(
             _extent(span, [segments[i] for i in used], [masks[i] for i in used])
             for span in found.spans

@@ -37,6 +37,7 @@ class Prediction:
         segment: index of the segment each sample comes from (K,).
         interior: whether a sample is away from its segment's ends (the figures count these).
         q: filtered positions (K, n) [rad].
+        dq: filtered velocities, the filter's output 1 (K, n) [rad/s].
         measured: measured torques through the filter's output 0 (K, n) [N·m], or ``None``.
         predicted: the model's torques (K, n) [N·m], one array per model predicted.
         filter: the derivative filter used.
@@ -50,6 +51,7 @@ class Prediction:
     segment: np.ndarray
     interior: np.ndarray
     q: np.ndarray
+    dq: np.ndarray
     measured: np.ndarray | None
     predicted: tuple[np.ndarray, ...]
     filter: DerivativeFilter
@@ -166,6 +168,7 @@ def predict_segments(
         segment=segment,
         interior=interior,
         q=q,
+        dq=dq,
         measured=tau_f,
         predicted=predicted,
         filter=est,
@@ -193,6 +196,7 @@ def _strided(
         segment=s.segment,
         interior=np.ones(s.n_samples, dtype=bool),
         q=s.q,
+        dq=s.dq,
         measured=s.tau,
         predicted=tuple(m.inverse_dynamics(s.q, s.dq, s.ddq) for m in models),
         filter=est,
