@@ -59,7 +59,7 @@ def _no_search(robot, train: PreparedLogs, terms, spec, method, steps):  # type:
     result = workflow._identify(robot, train, terms, spec, method, steps)
     segments = list(train)
     masks = tuple(np.zeros(s.n_samples, dtype=bool) for s in segments)
-    return result, Contacts((), masks, tuple(float(s.dt) for s in segments))
+    return result, train, Contacts((), masks, tuple(float(s.dt) for s in segments))
 
 
 def main() -> int:

@@ -396,10 +396,11 @@ def identify_robot(
         if robot.model_path is not None:
             files.protect(Path(robot.model_path))
         train, held = _prepared(robot, files, inputs, steps)
-        result, contacts = _identify_around_contacts(robot, train, chosen, filter, method, steps)
-        fitted = replace(train, segments=tuple(without(list(train), contacts)))
+        result, fitted, contacts = _identify_around_contacts(
+            robot, train, chosen, filter, method, steps
+        )
         models = _models(robot, fitted, result, steps)
-        rep, plotted = _validate(models, result, train, contacts, held, files, steps)
+        rep, plotted = _validate(models, result, train, fitted, contacts, held, files, steps)
         with steps.step("self-check"):
             check = _self_check(models, result, fitted, rep, force)
         if check is None:
@@ -472,7 +473,7 @@ def _identify_around_contacts(
     spec: str | DerivativeFilter,
     method: str,
     steps: Steps,
-) -> tuple[IdentificationResult, Contacts]:
+) -> tuple[IdentificationResult, PreparedLogs, Contacts]:
     """Identify from the training logs without their spans of external torque.
 
     A contact bends every model fitted through it, and the term selection and the filter
@@ -485,6 +486,10 @@ def _identify_around_contacts(
     between; the identified model is searched again, and if it finds samples not cut yet the
     identification runs again without them too (at most :data:`CONTACT_PASSES` identifications). The
     spans reported are the identified model's.
+
+    Returns:
+        The result; the pieces it was fitted on (the standard part and the self-check use the
+        same samples); the spans, whose masks hold every sample cut or found.
 
     Raises:
         LogFormatError: a training log whose spans of external torque cover more than half of
@@ -506,7 +511,7 @@ def _identify_around_contacts(
         cut = cut.union(found)
         if done:
             break
-    return result, cut
+    return result, pieces, cut
 
 
 def _pilot(robot: Robot, segments: Sequence[Log], est: DerivativeFilter) -> Robot:
@@ -587,6 +592,7 @@ def _validate(
     models: WrittenModels,
     result: IdentificationResult,
     train: PreparedLogs,
+    fitted: PreparedLogs,
     contacts: Contacts,
     held: Sequence[PreparedLogs],
     files: _Files,
@@ -637,7 +643,7 @@ def _validate(
         notes=tuple(dict.fromkeys(notes)),
         warnings=tuple(caveats),
         data_quality=(*train.quality, *(q for h in held for q in h.quality)),
-        samples_used=_share_used(result, train, contacts),
+        samples_used=_share_used(result, fitted),
         standard=models.standard_result,
         file_format=robot.source_format,
         external_torque=tuple(s for d in found for s in d.spans),
@@ -646,13 +652,13 @@ def _validate(
     return rep, plotted
 
 
-def _share_used(result: IdentificationResult, train: PreparedLogs, contacts: Contacts) -> float:
+def _share_used(result: IdentificationResult, fitted: PreparedLogs) -> float:
     """Share of the training logs' time the fit used: pieces long enough for the chosen filter.
 
-    The spans of external torque are cut out of the segments first.
+    ``fitted``: the segments the fit saw (the spans of external torque cut out).
     """
-    kept, _ = usable_segments(without(list(train), contacts), result.filter)
-    total = sum(q.duration for q in train.quality) or sum(s.duration for s in train)
+    kept, _ = usable_segments(list(fitted), result.filter)
+    total = sum(q.duration for q in fitted.quality) or sum(s.duration for s in fitted)
     return min(1.0, sum(s.duration for s in kept) / total) if total > 0 else 1.0
 
 
