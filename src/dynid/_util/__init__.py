@@ -2,5 +2,5 @@
 
 Atomic file writes and input protection (:mod:`~dynid._util.io`), the packages of the optional
 extras imported on first use (:mod:`~dynid._util.optional`), progress bars, BLAS on one thread,
-and calls shared out over worker processes.
+calls shared out over worker processes, and the runs of True in a mask.
 """

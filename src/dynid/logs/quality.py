@@ -33,6 +33,8 @@ from typing import Any
 
 import numpy as np
 
+from dynid._util.runs import true_runs
+
 __all__ = [
     "STILL_RANGE",
     "DataQuality",
@@ -155,8 +157,8 @@ def repeat_runs(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     q = np.asarray(q, dtype=float)
     same = np.all(q[1:] == q[:-1], axis=1)
-    edges = np.diff(np.r_[0, same.astype(np.int8), 0])
-    return np.flatnonzero(edges == 1) + 1, np.flatnonzero(edges == -1) + 1
+    start, stop = true_runs(same)
+    return start + 1, stop + 1
 
 
 def stale_tolerance(t: np.ndarray, q: np.ndarray) -> np.ndarray:

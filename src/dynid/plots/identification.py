@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dynid._util.runs import true_runs
 from dynid.exceptions import InputError
 from dynid.plots._figure import new_figure, save_figure
 
@@ -149,8 +150,8 @@ def _data_sets(
 
 def _runs(t: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
     """The time ranges where ``mask`` holds, as (first, last) sample times."""
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
-    return [(float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    starts, stops = true_runs(mask)
+    return [(float(t[a]), float(t[b - 1])) for a, b in zip(starts, stops, strict=True)]
 
 
 def _shade(ax: Axes, spans: Sequence[tuple[float, float]], label: str | None = None) -> None:

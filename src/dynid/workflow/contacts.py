@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
+from dynid._util.runs import true_runs
 from dynid.filters.base import DerivativeFilter
 from dynid.identification.external import (
     ExternalTorque,
@@ -165,10 +166,10 @@ def _extent(
         inside = (seg.t >= span.start) & (seg.t <= span.end) & mask
         if not inside.any():
             continue
-        runs = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
+        starts, stops = true_runs(mask)
         first = int(np.flatnonzero(inside)[0])
-        a = int(runs[::2][runs[::2] <= first][-1])
-        e = int(runs[1::2][runs[1::2] > first][0])
+        a = int(starts[starts <= first][-1])
+        e = int(stops[stops > first][0])
         return replace(span, start=float(seg.t[a]), end=float(seg.t[e - 1]))
     return span
 
@@ -198,8 +199,7 @@ def without(segments: Sequence[Log], contacts: Contacts) -> list[Log]:
         if not mask.any():
             pieces.append(seg)
             continue
-        edges = np.flatnonzero(np.diff(np.concatenate(([1], mask.astype(np.int8), [1]))))
-        for start, stop in zip(edges[::2], edges[1::2], strict=True):
+        for start, stop in zip(*true_runs(~mask), strict=True):
             if stop - start >= 2:
                 pieces.append(seg.slice(int(start), int(stop)))
     return pieces
